@@ -1,0 +1,116 @@
+// `idisim bench`: cycles per second of the cycle model (double and ceres::Jet) and the accuracy of
+// the default step against a four-times-finer reference.
+// SPDX-License-Identifier: MIT
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <ceres/jet.h>
+
+#include "cli/commands.h"
+#include "core/units.h"
+#include "engine/integrate.h"
+#include "engine/steady.h"
+#include "io/model_json.h"
+
+namespace idisim::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Runs `cycles` cycles at the model's operating point from the periodic state `y0`; returns
+// wall-clock seconds.
+template <typename T>
+double TimeCycles(const engine::EngineParams<double>& pd, const engine::CycleState<double>& y0,
+                  int cycles) {
+  const engine::EngineParams<T> p = pd.template Cast<T>();
+  thermo::GasModel gas(p.gas);
+  engine::CycleModel<T> model(p, gas);
+  const double phi0 = engine::IvcAngle(p);
+  const int n = engine::StepsPerCycle(p.numerics.step_rad);
+  const double h = 4.0 * kPi / n;
+  engine::CycleState<T> y;
+  for (int i = 0; i < engine::kStateSize; ++i) y[i] = T(y0[i]);
+  const auto cond = engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
+                                           p.operating.fuel_kg, 0.0);
+  const auto t0 = Clock::now();
+  for (int c = 0; c < cycles; ++c) {
+    for (int i = engine::kWork; i < engine::kStateSize; ++i) y[i] = T(0.0);
+    for (int b : {engine::kMain, engine::kPre})
+      for (int i = engine::kFuelIn; i <= engine::kFuelPrep; ++i) y[b + i] = T(0.0);
+    engine::IntegrateCycle(model, cond, phi0, n, h, &y, [](int, double, const auto&, const auto&) {});
+  }
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+}  // namespace
+
+Runner RegisterBench(CLI::App& app) {
+  struct Opts {
+    std::string model;
+    std::vector<std::string> sets;
+    int cycles = 200;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* cmd = app.add_subcommand("bench", "benchmark the cycle model (double and Jet)");
+  cmd->add_option("model", o->model, "engine model file (JSON)")->required();
+  cmd->add_option("--set", o->sets, "override a model value: /json/pointer=value (repeatable)");
+  cmd->add_option("--cycles", o->cycles, "cycles to time (double; Jets run a tenth)")
+      ->check(CLI::Range(1, 1000000));
+  return [o]() -> int {
+    const io::LoadedModel m = io::LoadModel(o->model, o->sets);
+    engine::EngineParams<double> p = m.params;
+    engine::SteadyOptions opt;
+    opt.record_trace = false;
+    const auto t0 = Clock::now();
+    const engine::SteadyResult ref = engine::RunSteady(p, opt);
+    const double steady_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    // Periodic state at IVC of the default step.
+    thermo::GasModel gas(p.gas);
+    engine::CycleModel<double> model(p, gas);
+    const double phi0 = engine::IvcAngle(p);
+    auto y0 = engine::InitialState<double>(model, phi0, p.boundary.p_intake_pa,
+                                           p.boundary.t_intake_k + 40.0, 0.0);
+    // A few settling cycles from the initial estimate so the timed cycles are representative.
+    {
+      const int n = engine::StepsPerCycle(p.numerics.step_rad);
+      const auto cond = engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
+                                               p.operating.fuel_kg, 0.0);
+      for (int c = 0; c < 4; ++c) {
+        for (int i = engine::kWork; i < engine::kStateSize; ++i) y0[i] = 0;
+        for (int b : {engine::kMain, engine::kPre})
+          for (int i = engine::kFuelIn; i <= engine::kFuelPrep; ++i) y0[b + i] = 0;
+        engine::IntegrateCycle(model, cond, phi0, n, 4.0 * kPi / n, &y0,
+                               [](int, double, const auto&, const auto&) {});
+      }
+    }
+    const double t_double = TimeCycles<double>(p, y0, o->cycles);
+    const int jet_cycles = std::max(1, o->cycles / 10);
+    const double t_jet = TimeCycles<ceres::Jet<double, 8>>(p, y0, jet_cycles);
+    // Accuracy against a 4x finer step.
+    engine::EngineParams<double> fine = p;
+    fine.numerics.step_rad = p.numerics.step_rad / 4.0;
+    const engine::SteadyResult rf = engine::RunSteady(fine, opt);
+    const auto rel = [](double a, double b) { return std::fabs(a - b) / std::fabs(b); };
+    io::Json j;
+    j["model"] = p.name;
+    j["step_deg"] = units::RadToDeg(p.numerics.step_rad);
+    j["steps_per_cycle"] = engine::StepsPerCycle(p.numerics.step_rad);
+    j["cycles_per_second_double"] = o->cycles / t_double;
+    j["cycles_per_second_jet8"] = jet_cycles / t_jet;
+    j["steady_run_wall_s"] = steady_s;
+    j["steady_cycles"] = ref.summary.cycles_simulated;
+    j["pmax_bar"] = units::PaToBar(ref.summary.pmax_main_pa);
+    j["pmax_bar_fine"] = units::PaToBar(rf.summary.pmax_main_pa);
+    j["imep_bar"] = units::PaToBar(ref.summary.imep_net_pa);
+    j["imep_bar_fine"] = units::PaToBar(rf.summary.imep_net_pa);
+    j["pmax_rel_error_vs_fine"] = rel(ref.summary.pmax_main_pa, rf.summary.pmax_main_pa);
+    j["imep_rel_error_vs_fine"] = rel(ref.summary.imep_net_pa, rf.summary.imep_net_pa);
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  };
+}
+
+}  // namespace idisim::cli

@@ -1,0 +1,17 @@
+// Subcommand registration for the idisim command line (CLI11).
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace idisim::cli {
+
+/// Each Register* adds a subcommand to `app` and returns the function that runs it (returns the
+/// process exit code) once parsing succeeded.
+using Runner = std::function<int()>;
+Runner RegisterSimulate(CLI::App& app);
+Runner RegisterBench(CLI::App& app);
+
+}  // namespace idisim::cli

@@ -1,0 +1,166 @@
+// `idisim simulate`: steady-state cycle of one cylinder at one operating point.
+// SPDX-License-Identifier: MIT
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "cli/commands.h"
+#include "core/errors.h"
+#include "core/units.h"
+#include "engine/steady.h"
+#include "io/files.h"
+#include "io/model_json.h"
+#include "io/outputs.h"
+
+namespace idisim::cli {
+namespace {
+
+using io::Json;
+
+Json NumberOrNull(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
+
+bool TraceFinite(const engine::SteadyResult& r) {
+  for (const auto& row : r.trace)
+    if (!std::isfinite(row.d.p_main) || !std::isfinite(row.d.t_main) ||
+        !std::isfinite(row.d.p_pre) || !std::isfinite(row.d.t_pre))
+      return false;
+  return !r.trace.empty();
+}
+
+std::string TraceCsv(const engine::SteadyResult& r) {
+  using namespace units;
+  io::CsvTable t({"theta_deg", "v_main_cm3", "p_main_bar", "p_pre_bar", "T_main_K", "T_pre_K",
+                  "mdot_throat_g_s", "mdot_intake_g_s", "mdot_exhaust_g_s", "lift_intake_mm",
+                  "lift_exhaust_mm", "injection_rate_mg_deg", "prep_main_mg_deg",
+                  "prep_pre_mg_deg", "react_main_mg_deg", "react_pre_mg_deg", "hrr_main_J_deg",
+                  "hrr_pre_J_deg", "heat_loss_main_J_deg", "heat_loss_pre_J_deg",
+                  "heat_release_cum_J"});
+  const double per_deg = kRadPerDeg;  // [x/rad] → [x/deg]
+  for (const auto& row : r.trace) {
+    const auto& d = row.d;
+    t.AddRow({RadToDeg(row.theta_rad), d.v_main / kM3PerCm3, PaToBar(d.p_main), PaToBar(d.p_pre),
+              d.t_main, d.t_pre, d.mdot_throat / kKgPerG, d.mdot_intake / kKgPerG,
+              d.mdot_exhaust / kKgPerG, d.lift_intake / kMPerMm, d.lift_exhaust / kMPerMm,
+              d.injection_rate * per_deg / kKgPerMg, d.prep_main * per_deg / kKgPerMg,
+              d.prep_pre * per_deg / kKgPerMg, d.react_main * per_deg / kKgPerMg,
+              d.react_pre * per_deg / kKgPerMg, d.hrr_main * per_deg, d.hrr_pre * per_deg,
+              -d.qw_main * per_deg, -d.qw_pre * per_deg, row.heat_release_cum_j});
+  }
+  return t.ToString();
+}
+
+const char* kPlotScript = R"(# gnuplot script written by idisim simulate; data: trace.csv
+set datafile separator ','
+set terminal pngcairo size 1000,800 noenhanced
+set output 'cycle.png'
+set multiplot layout 2,1 title '%TITLE%'
+set key top right
+set grid
+set xrange [-90:120]
+set ylabel 'pressure [bar]'
+plot 'trace.csv' using 1:3 with lines lw 2 title 'main chamber', \
+     'trace.csv' using 1:4 with lines lw 2 dt 2 title 'prechamber'
+set xlabel 'crank angle [deg], 0 = firing TDC'
+set ylabel 'heat-release rate [J/deg]'
+plot 'trace.csv' using 1:17 with lines lw 2 title 'main chamber', \
+     'trace.csv' using 1:18 with lines lw 2 dt 2 title 'prechamber'
+unset multiplot
+)";
+
+}  // namespace
+
+Runner RegisterSimulate(CLI::App& app) {
+  struct Opts {
+    std::string model, out;
+    std::vector<std::string> sets;
+    double speed_rpm = -1, fuel_mg = -1;
+    bool no_plot = false;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* cmd = app.add_subcommand("simulate", "steady-state cycle at one operating point");
+  cmd->add_option("model", o->model, "engine model file (JSON)")->required();
+  cmd->add_option("--speed-rpm", o->speed_rpm, "engine speed [rpm] (default: the model's)");
+  cmd->add_option("--fuel-mg", o->fuel_mg, "fuel per cycle [mg]; 0 = motored");
+  cmd->add_option("--set", o->sets, "override a model value: /json/pointer=value (repeatable)");
+  cmd->add_option("--out", o->out, "output directory")->required();
+  cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot");
+  return [o]() -> int {
+    std::vector<std::string> sets = o->sets;
+    if (o->speed_rpm >= 0) sets.push_back("/operating_point/speed_rpm=" + std::to_string(o->speed_rpm));
+    if (o->fuel_mg >= 0) sets.push_back("/operating_point/fuel_mg=" + std::to_string(o->fuel_mg));
+    const io::LoadedModel m = io::LoadModel(o->model, sets);  // validates everything first
+    const auto& p = m.params;
+    std::fprintf(stderr, "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
+                 units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
+    const auto t0 = std::chrono::steady_clock::now();
+    const engine::SteadyResult r = engine::RunSteady(p);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto& s = r.summary;
+    const bool finite = TraceFinite(r) && std::isfinite(s.imep_net_pa);
+    using namespace units;
+    Json j;
+    j["status"] = !finite ? "diverged" : (s.converged ? "converged" : "not_converged");
+    j["model"] = p.name;
+    j["speed_rpm"] = RadSToRpm(p.operating.speed_rad_s);
+    j["fuel_mg"] = p.operating.fuel_kg / kKgPerMg;
+    j["imep_gross_bar"] = NumberOrNull(PaToBar(s.imep_gross_pa));
+    j["imep_net_bar"] = NumberOrNull(PaToBar(s.imep_net_pa));
+    j["bmep_bar"] = NumberOrNull(PaToBar(s.bmep_pa));
+    j["fmep_bar"] = NumberOrNull(PaToBar(s.fmep_pa));
+    j["pmax_main_bar"] = NumberOrNull(PaToBar(s.pmax_main_pa));
+    j["pmax_main_deg"] = NumberOrNull(RadToDeg(s.pmax_main_rad));
+    j["pmax_pre_bar"] = NumberOrNull(PaToBar(s.pmax_pre_pa));
+    j["pmax_pre_deg"] = NumberOrNull(RadToDeg(s.pmax_pre_rad));
+    j["ca50_deg"] = NumberOrNull(RadToDeg(s.ca50_rad));
+    j["indicated_efficiency"] = NumberOrNull(s.indicated_efficiency);
+    j["bsfc_g_kwh"] = NumberOrNull(s.bsfc_kg_j * 1e3 * 3.6e6);
+    j["volumetric_efficiency"] = NumberOrNull(s.volumetric_efficiency);
+    j["trapped_mass_mg"] = NumberOrNull(s.trapped_mass_kg / kKgPerMg);
+    j["residual_products_fraction"] = NumberOrNull(s.residual_fraction);
+    j["combustion_efficiency"] = NumberOrNull(s.combustion_efficiency);
+    j["heat_loss_J"] = NumberOrNull(s.heat_loss_j);
+    j["energy_closure_rel"] = NumberOrNull(s.energy_closure_rel);
+    j["mass_closure_rel"] = NumberOrNull(s.mass_closure_rel);
+    j["cycles_to_converge"] = s.cycles_to_converge;
+    j["cycles_simulated"] = s.cycles_simulated;
+    j["steady_tolerance"] = p.numerics.steady_tolerance;
+    j["step_deg"] = RadToDeg(s.step_rad);
+    j["integrator"] = "ROS2 (Rosenbrock-W, order 2), fixed step";
+    j["wall_time_s"] = wall;
+    Json inputs;
+    inputs["model_file"] = o->model;
+    inputs["model_sha256"] = io::Sha256File(o->model);
+    inputs["overrides"] = sets;
+    inputs["model"] = io::ModelToJson(m);
+    j["inputs"] = inputs;
+    j["idisim_version"] = IDISIM_VERSION;
+    j["git_revision"] = IDISIM_GIT_REVISION;
+
+    io::EnsureDirectory(o->out);
+    const std::string dir = o->out + "/";
+    if (finite) io::WriteFileAtomic(dir + "trace.csv", TraceCsv(r));
+    io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
+    if (finite && !o->no_plot) {
+      std::string script = kPlotScript;
+      const std::string title = p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) + " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
+      script.replace(script.find("%TITLE%"), 7, title);
+      io::WriteFileAtomic(dir + "cycle.gp", script);
+      const std::string warn = io::RunGnuplot(dir + "cycle.gp");
+      if (!warn.empty()) std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
+    }
+    std::fprintf(stderr,
+                 "idisim simulate: %s after %d cycles (%d simulated): IMEP %.3f bar, p_max %.1f bar, "
+                 "%.3f s\n",
+                 j["status"].get<std::string>().c_str(), s.cycles_to_converge, s.cycles_simulated,
+                 PaToBar(s.imep_net_pa), PaToBar(s.pmax_main_pa), wall);
+    if (!finite) {
+      std::fprintf(stderr, "idisim simulate: the cycle diverged (non-finite state); see summary.json\n");
+      return 3;
+    }
+    return 0;
+  };
+}
+
+}  // namespace idisim::cli

@@ -1,0 +1,180 @@
+// Steady-state runner (double) built on the scalar-generic cycle.
+// SPDX-License-Identifier: MIT
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "engine/integrate.h"
+#include "engine/steady.h"
+#include "friction/millington_hartless.h"
+
+namespace idisim::engine {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double Interp(double x0, double y0, double x1, double y1, double x) {
+  return y0 + (y1 - y0) * (x - x0) / (x1 - x0);
+}
+
+}  // namespace
+
+SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) {
+  thermo::GasModel gas(p.gas);
+  CycleModel<double> model(p, gas);
+  const double omega = p.operating.speed_rad_s;
+  const double fuel = p.operating.fuel_kg;
+  const double phi0 = IvcAngle(p);
+  const int n = StepsPerCycle(p.numerics.step_rad);
+  const double h = 4.0 * kPi / n;
+  const auto& g = p.cal.geometry;
+
+  double y_ex = 0.0;
+  CycleState<double> y = InitialState<double>(model, phi0, p.boundary.p_intake_pa,
+                                              p.boundary.t_intake_k + 40.0, 0.0);
+  SteadyResult res;
+  SteadySummary& s = res.summary;
+  s.step_rad = h;
+  s.steps_per_cycle = n;
+  s.cycles_to_converge = -1;
+  double prev_imep = kNaN;
+  double total_release = 0;
+  const int max_cycles = p.numerics.max_cycles;
+  bool record = false;
+  for (int cycle = 1; cycle <= max_cycles + 1; ++cycle) {
+    CycleConditions cond = MakeConditions(p, omega, fuel, fuel, y_ex);
+    cond.gas_exchange = opt.gas_exchange;
+    cond.heat_transfer = opt.heat_transfer;
+    CycleState<double> start = y;
+    for (int i = kFuelIn; i <= kFuelPrep; ++i) {
+      start[kMain + i] = 0;
+      if (p.HasPrechamber()) start[kPre + i] = 0;
+    }
+    for (int i = kWork; i < kStateSize; ++i) start[i] = 0;
+    y = start;
+    const double e0 = model.StoredEnergy(phi0, start);
+    double w180 = kNaN, w540 = kNaN, prev_phi = phi0, prev_w = 0;
+    double y_evo = kNaN;
+    double pm = -1, pm_phi = 0, pp = -1, pp_phi = 0;
+    const double evo = std::fmod(p.exhaust.open_rad - phi0 + 8 * kPi, 4 * kPi) + phi0;
+    if (record) res.trace.clear();
+    auto obs = [&](int i, double phi, const CycleState<double>& st, double k1f) {
+      const double w = st[kWork];
+      if (std::isnan(w180) && phi >= kPi) w180 = Interp(prev_phi, prev_w, phi, w, kPi);
+      if (std::isnan(w540) && phi >= 3 * kPi) w540 = Interp(prev_phi, prev_w, phi, w, 3 * kPi);
+      if (std::isnan(y_evo) && phi >= evo)
+        y_evo = st[kMain + kBurned] * model.AfrPlusOne() / st[kMain + kMass];
+      prev_phi = phi;
+      prev_w = w;
+      const double vm = geometry::MainVolume(g, phi);
+      const auto cm = model.Props(st, kMain, vm);
+      if (cm.p > pm) {
+        pm = cm.p;
+        pm_phi = phi;
+      }
+      if (p.HasPrechamber()) {
+        const auto cpr = model.Props(st, kPre, g.prechamber_volume_m3);
+        if (cpr.p > pp) {
+          pp = cpr.p;
+          pp_phi = phi;
+        }
+      }
+      if (record && i < n) {
+        TraceRow row;
+        row.theta_rad = phi;
+        CycleState<double> dummy;
+        model.Rhs(phi, st, cond, k1f, &dummy, nullptr, &row.d);
+        row.heat_release_cum_j = st[kCombMain] + st[kCombPre];
+        res.trace.push_back(row);
+      }
+    };
+    IntegrateCycle(model, cond, phi0, n, h, &y, obs);
+    total_release = y[kCombMain] + y[kCombPre];
+    const double vs = g.SweptVolume();
+    const double imep = y[kWork] / vs;
+    // Convergence: IVC state and IMEP.
+    double change = 0;
+    for (int base : {kMain, kPre}) {
+      if (base == kPre && !p.HasPrechamber()) continue;
+      change = std::max(change, std::fabs(y[base + kMass] - start[base + kMass]) / start[base + kMass]);
+      change = std::max(change, std::fabs(y[base + kTemp] - start[base + kTemp]) / start[base + kTemp]);
+    }
+    if (!std::isnan(prev_imep))
+      change = std::max(change, std::fabs(imep - prev_imep) / std::max(std::fabs(imep), 1e5));
+    else
+      change = std::max(change, 1.0);
+    prev_imep = imep;
+    if (!std::isnan(y_evo)) y_ex = std::clamp(y_evo, 0.0, 1.0);
+    s.cycles_simulated = cycle;
+
+    // Summary of this cycle.
+    s.imep_net_pa = imep;
+    s.imep_gross_pa = (w180 + (y[kWork] - w540)) / vs;
+    s.fmep_pa = friction::SteadyFmep(p.cal.friction, g.compression_ratio, omega);
+    s.bmep_pa = s.imep_net_pa - s.fmep_pa;
+    s.pmax_main_pa = pm;
+    if (pm_phi >= 2 * kPi) pm_phi -= 4 * kPi;
+    if (pp_phi >= 2 * kPi) pp_phi -= 4 * kPi;
+    s.pmax_main_rad = pm_phi;
+    s.pmax_pre_pa = p.HasPrechamber() ? pp : pm;
+    s.pmax_pre_rad = p.HasPrechamber() ? pp_phi : pm_phi;
+    const double rho_in =
+        p.boundary.p_intake_pa / (gas.GasConstant(0.0) * p.boundary.t_intake_k);
+    s.volumetric_efficiency = y[kMassIn] / (rho_in * vs);
+    s.trapped_mass_kg = start[kMain + kMass] + (p.HasPrechamber() ? start[kPre + kMass] : 0.0);
+    s.residual_fraction = start[kMain + kBurned] * model.AfrPlusOne() / start[kMain + kMass];
+    const double q_comb = y[kCombMain] + y[kCombPre];
+    s.fuel_energy_j = fuel * p.cal.lhv_j_kg;
+    s.has_combustion = fuel > 0;
+    s.combustion_efficiency = fuel > 0 ? q_comb / s.fuel_energy_j : kNaN;
+    s.indicated_efficiency = fuel > 0 ? y[kWork] / s.fuel_energy_j : kNaN;
+    const double wb = s.bmep_pa * vs;
+    s.bsfc_kg_j = (fuel > 0 && wb > 0) ? fuel / wb : kNaN;
+    s.heat_loss_j = -(y[kHeatMain] + y[kHeatPre]);
+    s.work_net_j = y[kWork];
+    const double e1 = model.StoredEnergy(phi0 + n * h, y);
+    const double balance = -y[kWork] + y[kHeatMain] + y[kHeatPre] + y[kEnthIn] - y[kEnthEx] + q_comb;
+    const double scale = std::max({std::fabs(y[kEnthIn]) + std::fabs(y[kEnthEx]) + std::fabs(q_comb) +
+                                       std::fabs(y[kWork]),
+                                   1e-9});
+    s.energy_closure_rel = std::fabs((e1 - e0) - balance) / scale;
+    const double mass0 = start[kMain + kMass] + start[kPre + kMass];
+    const double mass1 = y[kMain + kMass] + y[kPre + kMass];
+    const double burned = (y[kCombMain] + y[kCombPre]) / p.cal.lhv_j_kg;
+    s.mass_closure_rel =
+        std::fabs((mass1 - mass0) - (y[kMassIn] - y[kMassEx] + burned)) / mass0;
+
+    if (record) break;
+    if (change < p.numerics.steady_tolerance) {
+      s.converged = true;
+      s.cycles_to_converge = cycle;
+      if (!opt.record_trace) break;
+      record = true;  // one more (identical-state) cycle with the trace recorded
+    } else if (cycle == max_cycles) {
+      if (!opt.record_trace) break;
+      record = true;
+    }
+  }
+  // CA50 from the cumulative heat release of the recorded (or last) cycle.
+  s.ca50_rad = kNaN;
+  if (s.has_combustion && !res.trace.empty()) {
+    const double total = total_release;
+    for (size_t i = 1; i < res.trace.size(); ++i) {
+      const auto& a = res.trace[i - 1];
+      const auto& b = res.trace[i];
+      if (a.heat_release_cum_j < 0.5 * total && b.heat_release_cum_j >= 0.5 * total) {
+        s.ca50_rad = Interp(a.heat_release_cum_j, a.theta_rad, b.heat_release_cum_j, b.theta_rad,
+                            0.5 * total);
+        break;
+      }
+    }
+  }
+  // Sort the trace into −2π..2π (0 = firing TDC).
+  for (auto& r : res.trace)
+    if (r.theta_rad >= 2 * kPi - 1e-12) r.theta_rad -= 4 * kPi;
+  std::stable_sort(res.trace.begin(), res.trace.end(),
+                   [](const TraceRow& a, const TraceRow& b) { return a.theta_rad < b.theta_rad; });
+  return res;
+}
+
+}  // namespace idisim::engine

@@ -1,0 +1,122 @@
+// One engine cycle integrated at a fixed crank-angle step (scalar-generic).
+// SPDX-License-Identifier: MIT
+//
+// The cycle starts at IVC and spans 4π. At the step that contains the dynamic start of injection
+// the gas density of the injection chamber is sampled for the Hiroyasu SMD and held for the rest
+// of the cycle: K1 = K1_0 (SMD_0/SMD)² · {transient factor} (eqs. 4–5).
+// @tparam T double or ceres::Jet.
+#pragma once
+
+#include <cmath>
+
+#include "combustion/injection.h"
+#include "combustion/whitehouse_way.h"
+#include "engine/cycle.h"
+
+namespace idisim::engine {
+
+/// Angle of IVC in the cycle frame [−2π, 2π) [rad].
+template <typename T>
+double IvcAngle(const EngineParams<T>& p) {
+  double a = p.intake.close_rad;
+  while (a >= 2.0 * kPi) a -= 4.0 * kPi;
+  while (a < -2.0 * kPi) a += 4.0 * kPi;
+  return a;
+}
+
+/// Number of fixed steps per cycle and the step [rad] (720° divided evenly).
+inline int StepsPerCycle(double step_rad) {
+  const int n = static_cast<int>(std::lround(4.0 * kPi / step_rad));
+  return n < 8 ? 8 : n;
+}
+
+/// Builds the per-cycle conditions: dynamic SOI = static timing + ω·delay, duration from fuel.
+template <typename T>
+CycleConditions MakeConditions(const EngineParams<T>& p, double omega, double fuel_kg,
+                               double previous_fuel_kg, double exhaust_y) {
+  CycleConditions c;
+  c.omega_rad_s = omega;
+  c.fuel_kg = fuel_kg;
+  c.previous_fuel_kg = previous_fuel_kg;
+  c.exhaust_products_fraction = exhaust_y;
+  const auto& inj = p.injection;
+  const double start = inj.static_timing_rad + omega * inj.delay_s;
+  double frac = inj.full_load_fuel_kg > 0 ? fuel_kg / inj.full_load_fuel_kg : 1.0;
+  if (frac < 1e-3) frac = 1e-3;
+  const double duration = inj.duration_full_load_rad * std::pow(frac, inj.duration_exponent);
+  c.injection = combustion::MakeInjectionEvent(start, duration, inj.shape_n);
+  return c;
+}
+
+/// Integrates one cycle from phi0 over n steps of h. obs(i, phi, y) is called at every grid
+/// point, i = 0..n, with the K1 factor in force (k1). Returns the K1 factor that was applied.
+template <typename T, typename Obs>
+T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond, double phi0, int n,
+                 double h, CycleState<T>* y, Obs&& obs) {
+  const auto& p = model.params();
+  const double transient = combustion::TransientK1Factor(
+      p.injection.c_comb, cond.fuel_kg, cond.previous_fuel_kg, p.injection.full_load_fuel_kg);
+  T k1 = T(transient);
+  bool sampled = false;
+  const double soi = cond.injection.start_rad;
+  auto rhs = [&](double phi, const CycleState<T>& s, CycleState<T>* dy,
+                 numerics::LowRankJacobian<T, kStateSize, kMaxJacobianTerms>* jac) {
+    model.Rhs(phi, s, cond, k1, dy, jac, nullptr);
+  };
+  obs(0, phi0, *y, k1);
+  const bool scale_smd = p.injection.smd_scaling && cond.fuel_kg > 0;
+  const int base = p.HasPrechamber() ? kPre : kMain;
+  auto density = [&](double phi, const CycleState<T>& s) -> T {
+    const T vol = p.HasPrechamber() ? p.cal.geometry.prechamber_volume_m3
+                                    : geometry::MainVolume(p.cal.geometry, phi);
+    return s[base + kMass] / vol;
+  };
+  for (int i = 0; i < n; ++i) {
+    const double phi = phi0 + i * h;
+    const bool crosses = !sampled && scale_smd && soi < phi + h && soi >= phi - 1e-12;
+    T rho0 = T(0.0);
+    if (crosses) rho0 = density(phi, *y);
+    numerics::Ros2Step<T, kStateSize, kMaxJacobianTerms>(rhs, phi, h, y);
+    if (crosses) {
+      // ρ_g at the start of injection, interpolated within the step (keeps the K1 factor
+      // second-order accurate in h). The preparation rate in this first step is negligible
+      // (M_i ∝ (φ − φ_s)^n), so applying the factor from the next step on is consistent.
+      sampled = true;
+      const T rho1 = density(phi + h, *y);
+      const T rho = rho0 + (rho1 - rho0) * ((soi - phi) / h);
+      const double v_tot_mm3 = cond.fuel_kg / p.injection.fuel_density_kg_m3 / units::kM3PerMm3;
+      const T smd = combustion::SauterMeanDiameterUm(p.injection.smd_coefficient,
+                                                     p.injection.delta_p_mpa, rho, v_tot_mm3);
+      const T ratio = p.injection.smd_reference_um / smd;
+      k1 = k1 * ratio * ratio;
+    }
+    obs(i + 1, phi0 + (i + 1) * h, *y, k1);
+  }
+  return k1;
+}
+
+/// Initial state at IVC: both chambers at (p, T) with products fraction y_res.
+template <typename T>
+CycleState<T> InitialState(const CycleModel<T>& model, double phi, const T& p_pa, const T& t_k,
+                           const T& y_res) {
+  const auto& p = model.params();
+  CycleState<T> s;
+  s.fill(T(0.0));
+  const T r = model.gas().GasConstant(y_res);
+  const T vm = geometry::MainVolume(p.cal.geometry, phi);
+  s[kMain + kMass] = p_pa * vm / (r * t_k);
+  s[kMain + kTemp] = t_k;
+  s[kMain + kBurned] = y_res * s[kMain + kMass] / model.AfrPlusOne();
+  if (p.HasPrechamber()) {
+    const T vp = p.cal.geometry.prechamber_volume_m3;
+    s[kPre + kMass] = p_pa * vp / (r * t_k);
+    s[kPre + kTemp] = t_k;
+    s[kPre + kBurned] = y_res * s[kPre + kMass] / model.AfrPlusOne();
+  } else {
+    s[kPre + kMass] = T(1.0);
+    s[kPre + kTemp] = t_k;
+  }
+  return s;
+}
+
+}  // namespace idisim::engine

@@ -1,0 +1,27 @@
+// File helpers: atomic writes, SHA-256 digests (provenance), output directories.
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <string>
+
+namespace idisim::io {
+
+/// Reads a whole file as bytes. Throws idisim::Error naming the path.
+std::string ReadFileToString(const std::string& path);
+
+/// Writes `content` to `<path>.tmp.<pid>`, flushes it to disk and renames it over `path`, so that
+/// readers see either the old or the new file. On failure the temporary file is removed and
+/// idisim::Error naming `path` is thrown. The parent directory must exist.
+void WriteFileAtomic(const std::string& path, const std::string& content);
+
+/// SHA-256 of a file's bytes, 64 lowercase hex digits. Throws idisim::Error naming the path.
+std::string Sha256File(const std::string& path);
+
+/// SHA-256 of a byte string, 64 lowercase hex digits.
+std::string Sha256Hex(const std::string& data);
+
+/// Creates `dir` and its parents if needed. Throws idisim::Error if it exists as a non-directory
+/// or cannot be created.
+void EnsureDirectory(const std::string& dir);
+
+}  // namespace idisim::io

@@ -1,0 +1,99 @@
+// Result writers: CSV tables, optional gnuplot rendering.
+// SPDX-License-Identifier: MIT
+#include "io/outputs.h"
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+#include <system_error>
+#include <utility>
+
+#include "core/errors.h"
+
+namespace idisim::io {
+namespace {
+
+/// POSIX shell single-quoting.
+std::string ShellQuote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) {
+    if (c == '\'') {
+      out += "'\\''";
+    } else {
+      out.push_back(c);
+    }
+  }
+  out.push_back('\'');
+  return out;
+}
+
+}  // namespace
+
+CsvTable::CsvTable(std::vector<std::string> columns) : columns_(std::move(columns)) {
+  IDISIM_DEMAND(!columns_.empty());
+  std::set<std::string> seen;
+  for (const std::string& c : columns_) {
+    IDISIM_DEMAND(!c.empty());
+    IDISIM_DEMAND(c.find_first_of(",\"\r\n") == std::string::npos);
+    IDISIM_DEMAND(seen.insert(c).second);
+  }
+}
+
+void CsvTable::AddRow(const std::vector<double>& row) {
+  IDISIM_DEMAND(row.size() == columns_.size());
+  values_.insert(values_.end(), row.begin(), row.end());
+}
+
+double CsvTable::at(std::size_t row, std::size_t column) const {
+  IDISIM_DEMAND(row < num_rows() && column < columns_.size());
+  return values_[row * columns_.size() + column];
+}
+
+std::string CsvTable::ToString() const {
+  std::string out;
+  out.reserve(16 * (values_.size() + columns_.size()));
+  for (std::size_t c = 0; c < columns_.size(); ++c) {
+    if (c > 0) out.push_back(',');
+    out += columns_[c];
+  }
+  out.push_back('\n');
+  char buf[32];
+  for (std::size_t i = 0; i < values_.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%.9g", values_[i]);
+    out += buf;
+    out.push_back((i + 1) % columns_.size() == 0 ? '\n' : ',');
+  }
+  return out;
+}
+
+std::string RunGnuplot(const std::string& script_path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_regular_file(script_path, ec)) {
+    return "plot script " + script_path + " not found; plot skipped";
+  }
+  if (std::system(nullptr) == 0) return "no command shell available; plot " + script_path + " skipped";
+  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
+    return "gnuplot not found on PATH; plot " + script_path + " skipped";
+  }
+  const fs::path p(script_path);
+  const std::string dir = p.has_parent_path() ? p.parent_path().string() : std::string(".");
+  const std::string cmd = "cd " + ShellQuote(dir) + " && gnuplot " +
+                          ShellQuote(p.filename().string()) + " </dev/null";
+  const int rc = std::system(cmd.c_str());
+  if (rc == -1) return "could not start gnuplot for " + script_path;
+  if (WIFEXITED(rc)) {
+    const int status = WEXITSTATUS(rc);
+    if (status == 0) return "";
+    return "gnuplot failed on " + script_path + " (exit status " + std::to_string(status) + ")";
+  }
+  if (WIFSIGNALED(rc)) {
+    return "gnuplot was killed by signal " + std::to_string(WTERMSIG(rc)) + " on " + script_path;
+  }
+  return "gnuplot failed on " + script_path;
+}
+
+}  // namespace idisim::io

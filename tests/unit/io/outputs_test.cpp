@@ -1,0 +1,63 @@
+// Tests of io/outputs: CSV formatting and the optional gnuplot call.
+// SPDX-License-Identifier: MIT
+#include "io/outputs.h"
+
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "io/files.h"
+
+namespace {
+namespace fs = std::filesystem;
+using Catch::Contains;
+}  // namespace
+
+TEST_CASE("CsvTable formats deterministically with %.9g", "[io][outputs]") {
+  idisim::io::CsvTable t({"theta_deg", "p_main_bar", "T_main_K"});
+  t.AddRow({-180.0, 1.013, 298.15});
+  t.AddRow({0.25, 1.0 / 3.0, 1e-12});
+  t.AddRow({-0.0, 123456789012.0, std::numeric_limits<double>::quiet_NaN()});
+  REQUIRE(t.num_rows() == 3);
+  REQUIRE(t.at(1, 1) == 1.0 / 3.0);
+  REQUIRE(t.ToString() ==
+          "theta_deg,p_main_bar,T_main_K\n"
+          "-180,1.013,298.15\n"
+          "0.25,0.333333333,1e-12\n"
+          "-0,1.23456789e+11,nan\n");
+  idisim::io::CsvTable empty({"x_m"});
+  REQUIRE(empty.ToString() == "x_m\n");
+}
+
+TEST_CASE("CsvTable checks its invariants", "[io][outputs]") {
+  idisim::io::CsvTable t({"a_m", "b_s"});
+  REQUIRE_THROWS_AS(t.AddRow({1.0}), std::logic_error);
+  REQUIRE_THROWS_AS(t.AddRow({1.0, 2.0, 3.0}), std::logic_error);
+  REQUIRE_THROWS_AS(t.at(0, 0), std::logic_error);
+  REQUIRE_THROWS_AS(idisim::io::CsvTable({}), std::logic_error);
+  REQUIRE_THROWS_AS(idisim::io::CsvTable({"a,b"}), std::logic_error);
+  REQUIRE_THROWS_AS(idisim::io::CsvTable({"a", "a"}), std::logic_error);
+  REQUIRE_THROWS_AS(idisim::io::CsvTable({""}), std::logic_error);
+}
+
+TEST_CASE("RunGnuplot returns a warning instead of throwing", "[io][outputs]") {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("idisim_outputs_test_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  REQUIRE_THAT(idisim::io::RunGnuplot((dir / "missing.gp").string()), Contains("not found"));
+  const std::string ok = (dir / "ok.gp").string();
+  idisim::io::WriteFileAtomic(ok, "a = 1\n");
+  const std::string msg = idisim::io::RunGnuplot(ok);
+  if (msg.find("gnuplot not found") == std::string::npos) {
+    REQUIRE(msg.empty());
+    const std::string bad = (dir / "bad.gp").string();
+    idisim::io::WriteFileAtomic(bad, "set print '/dev/null'\nthis_is_not_a_command\n");
+    REQUIRE_THAT(idisim::io::RunGnuplot(bad), Contains("gnuplot failed on " + bad));
+  }
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
