@@ -28,9 +28,7 @@ double TimeCycles(const engine::EngineParams<double>& pd, const engine::CycleSta
   const engine::EngineParams<T> p = pd.template Cast<T>();
   thermo::GasModel gas(p.gas);
   engine::CycleModel<T> model(p, gas);
-  const double phi0 = engine::IvcAngle(p);
-  const int n = engine::StepsPerCycle(p.numerics.step_rad);
-  const double h = 4.0 * kPi / n;
+  const std::vector<double> grid = engine::CycleGrid(p);
   engine::CycleState<T> y;
   for (int i = 0; i < engine::kStateSize; ++i) y[i] = T(y0[i]);
   const auto cond = engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
@@ -40,7 +38,7 @@ double TimeCycles(const engine::EngineParams<double>& pd, const engine::CycleSta
     for (int i = engine::kWork; i < engine::kStateSize; ++i) y[i] = T(0.0);
     for (int b : {engine::kMain, engine::kPre})
       for (int i = engine::kFuelIn; i <= engine::kFuelPrep; ++i) y[b + i] = T(0.0);
-    engine::IntegrateCycle(model, cond, phi0, n, h, &y, [](int, double, const auto&, const auto&) {});
+    engine::IntegrateCycle(model, cond, grid, &y, [](int, double, const auto&, const auto&) {});
   }
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -75,14 +73,14 @@ Runner RegisterBench(CLI::App& app) {
                                            p.boundary.t_intake_k + 40.0, 0.0);
     // A few settling cycles from the initial estimate so the timed cycles are representative.
     {
-      const int n = engine::StepsPerCycle(p.numerics.step_rad);
+      const std::vector<double> grid = engine::CycleGrid(p);
       const auto cond = engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
                                                p.operating.fuel_kg, 0.0);
       for (int c = 0; c < 4; ++c) {
         for (int i = engine::kWork; i < engine::kStateSize; ++i) y0[i] = 0;
         for (int b : {engine::kMain, engine::kPre})
           for (int i = engine::kFuelIn; i <= engine::kFuelPrep; ++i) y0[b + i] = 0;
-        engine::IntegrateCycle(model, cond, phi0, n, 4.0 * kPi / n, &y0,
+        engine::IntegrateCycle(model, cond, grid, &y0,
                                [](int, double, const auto&, const auto&) {});
       }
     }
@@ -92,12 +90,14 @@ Runner RegisterBench(CLI::App& app) {
     // Accuracy against a 4x finer step.
     engine::EngineParams<double> fine = p;
     fine.numerics.step_rad = p.numerics.step_rad / 4.0;
+    fine.numerics.coarse_step_rad = p.numerics.coarse_step_rad / 4.0;
     const engine::SteadyResult rf = engine::RunSteady(fine, opt);
     const auto rel = [](double a, double b) { return std::fabs(a - b) / std::fabs(b); };
     io::Json j;
     j["model"] = p.name;
     j["step_deg"] = units::RadToDeg(p.numerics.step_rad);
-    j["steps_per_cycle"] = engine::StepsPerCycle(p.numerics.step_rad);
+    j["coarse_step_deg"] = units::RadToDeg(p.numerics.coarse_step_rad);
+    j["steps_per_cycle"] = engine::CycleGrid(p).size() - 1;
     j["cycles_per_second_double"] = o->cycles / t_double;
     j["cycles_per_second_jet8"] = jet_cycles / t_jet;
     j["steady_run_wall_s"] = steady_s;

@@ -25,8 +25,8 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
   const double omega = p.operating.speed_rad_s;
   const double fuel = p.operating.fuel_kg;
   const double phi0 = IvcAngle(p);
-  const int n = StepsPerCycle(p.numerics.step_rad);
-  const double h = 4.0 * kPi / n;
+  const std::vector<double> grid = CycleGrid(p);
+  const int n = static_cast<int>(grid.size()) - 1;
   const auto& g = p.cal.geometry;
 
   double y_ex = 0.0;
@@ -34,7 +34,7 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
                                               p.boundary.t_intake_k + 40.0, 0.0);
   SteadyResult res;
   SteadySummary& s = res.summary;
-  s.step_rad = h;
+  s.step_rad = p.numerics.step_rad;
   s.steps_per_cycle = n;
   s.cycles_to_converge = -1;
   double prev_imep = kNaN;
@@ -88,7 +88,7 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
         res.trace.push_back(row);
       }
     };
-    IntegrateCycle(model, cond, phi0, n, h, &y, obs);
+    IntegrateCycle(model, cond, grid, &y, obs);
     total_release = y[kCombMain] + y[kCombPre];
     const double vs = g.SweptVolume();
     const double imep = y[kWork] / vs;
@@ -132,7 +132,7 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
     s.bsfc_kg_j = (fuel > 0 && wb > 0) ? fuel / wb : kNaN;
     s.heat_loss_j = -(y[kHeatMain] + y[kHeatPre]);
     s.work_net_j = y[kWork];
-    const double e1 = model.StoredEnergy(phi0 + n * h, y);
+    const double e1 = model.StoredEnergy(grid[n], y);
     const double balance = -y[kWork] + y[kHeatMain] + y[kHeatPre] + y[kEnthIn] - y[kEnthEx] + q_comb;
     const double scale = std::max({std::fabs(y[kEnthIn]) + std::fabs(y[kEnthEx]) + std::fabs(q_comb) +
                                        std::fabs(y[kWork]),

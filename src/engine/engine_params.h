@@ -89,7 +89,10 @@ struct BoundaryConfig {
 
 /// Integrator and steady-state iteration settings.
 struct NumericsConfig {
-  double step_rad = 0.25 * units::kRadPerDeg;  ///< fixed step [rad]; 720°/step is rounded
+  double step_rad = 0.4 * units::kRadPerDeg;   ///< fixed step in the combustion window [rad]
+  double coarse_step_rad = 1.0 * units::kRadPerDeg;  ///< fixed step outside the window [rad]
+  double window_start_rad = -40.0 * units::kRadPerDeg;  ///< fine window start (0 = firing TDC)
+  double window_end_rad = 100.0 * units::kRadPerDeg;    ///< fine window end
   int max_cycles = 40;                          ///< cycle limit of the periodic iteration
   double steady_tolerance = 1e-4;               ///< max relative change of IVC state and IMEP
   double flow_band = 0.02;                      ///< low-Δp band of the orifice law [-]
@@ -231,7 +234,10 @@ void VisitFields(P& m, F&& f) {
   f(m.operating.speed_rad_s, FieldInfo{"/operating_point/speed_rpm", kRadSPerRpm, 0, 0, 20000, false, true, false, false, "engine speed [rpm]"});
   f(m.operating.fuel_kg, FieldInfo{"/operating_point/fuel_mg", kKgPerMg, 0, 0, 10000, true, true, false, false, "fuel per cycle [mg] (0 = motored)"});
   // numerics
-  f(m.numerics.step_rad, FieldInfo{"/numerics/step_deg", d2r, 0, 0.001, 5, true, true, false, false, "fixed integration step [°CA]"});
+  f(m.numerics.step_rad, FieldInfo{"/numerics/step_deg", d2r, 0, 0.001, 5, true, true, false, false, "fixed integration step in the combustion window [°CA]"});
+  f(m.numerics.coarse_step_rad, FieldInfo{"/numerics/coarse_step_deg", d2r, 0, 0.001, 5, true, true, false, false, "fixed integration step outside the combustion window [°CA]"});
+  f(m.numerics.window_start_rad, FieldInfo{"/numerics/fine_window_start_deg", d2r, 0, -140, 0, true, true, false, false, "start of the fine-step window, ° from firing TDC (negative = before)"});
+  f(m.numerics.window_end_rad, FieldInfo{"/numerics/fine_window_end_deg", d2r, 0, 0, 130, true, true, false, false, "end of the fine-step window, ° after firing TDC"});
   f(m.numerics.steady_tolerance, FieldInfo{"/numerics/steady_tolerance", 1, 0, 0, 0.1, false, true, false, false, "periodic-steady-state tolerance (relative) [-]"});
   f(m.numerics.flow_band, FieldInfo{"/numerics/flow_band", 1, 0, 1e-4, 0.2, true, true, false, false, "low-Δp regularization band of the orifice law [-]"});
 }

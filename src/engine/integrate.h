@@ -7,7 +7,10 @@
 // @tparam T double or ceres::Jet.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "combustion/injection.h"
 #include "combustion/whitehouse_way.h"
@@ -28,6 +31,45 @@ double IvcAngle(const EngineParams<T>& p) {
 inline int StepsPerCycle(double step_rad) {
   const int n = static_cast<int>(std::lround(4.0 * kPi / step_rad));
   return n < 8 ? 8 : n;
+}
+
+/// Uniform grid of n steps over one cycle from phi0.
+inline std::vector<double> UniformGrid(double phi0, int n) {
+  std::vector<double> g(n + 1);
+  const double h = 4.0 * kPi / n;
+  for (int i = 0; i <= n; ++i) g[i] = phi0 + i * h;
+  return g;
+}
+
+/// The fixed crank-angle grid of one cycle from IVC: the fine step inside the combustion window
+/// [window_start, window_end] and the coarse step elsewhere, each segment divided evenly. The grid
+/// depends only on the numerics settings and valve timing, never on the state, so the residual of
+/// a calibration stays smooth in the parameters.
+template <typename T>
+std::vector<double> CycleGrid(const EngineParams<T>& p) {
+  const double phi0 = IvcAngle(p);
+  const double phi_end = phi0 + 4.0 * kPi;
+  const auto& nm = p.numerics;
+  // Window in the cycle frame [phi0, phi0 + 4π).
+  double ws = nm.window_start_rad, we = nm.window_end_rad;
+  while (ws < phi0) {
+    ws += 4.0 * kPi;
+    we += 4.0 * kPi;
+  }
+  std::vector<double> g{phi0};
+  auto segment = [&](double a, double b, double step) {
+    if (b <= a + 1e-12) return;
+    const int n = std::max(1, static_cast<int>(std::lround((b - a) / step)));
+    for (int i = 1; i <= n; ++i) g.push_back(i == n ? b : a + (b - a) * i / n);
+  };
+  if (we <= phi_end) {
+    segment(phi0, ws, nm.coarse_step_rad);
+    segment(ws, we, nm.step_rad);
+    segment(we, phi_end, nm.coarse_step_rad);
+  } else {  // window wraps over IVC: not expected for the usual timings
+    segment(phi0, phi_end, nm.step_rad);
+  }
+  return g;
 }
 
 /// Builds the per-cycle conditions: dynamic SOI = static timing + ω·delay, duration from fuel.
@@ -51,8 +93,10 @@ CycleConditions MakeConditions(const EngineParams<T>& p, double omega, double fu
 /// Integrates one cycle from phi0 over n steps of h. obs(i, phi, y) is called at every grid
 /// point, i = 0..n, with the K1 factor in force (k1). Returns the K1 factor that was applied.
 template <typename T, typename Obs>
-T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond, double phi0, int n,
-                 double h, CycleState<T>* y, Obs&& obs) {
+T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond,
+                 const std::vector<double>& grid, CycleState<T>* y, Obs&& obs) {
+  const int n = static_cast<int>(grid.size()) - 1;
+  const double phi0 = grid[0];
   const auto& p = model.params();
   const double transient = combustion::TransientK1Factor(
       p.injection.c_comb, cond.fuel_kg, cond.previous_fuel_kg, p.injection.full_load_fuel_kg);
@@ -72,7 +116,8 @@ T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond, double
     return s[base + kMass] / vol;
   };
   for (int i = 0; i < n; ++i) {
-    const double phi = phi0 + i * h;
+    const double phi = grid[i];
+    const double h = grid[i + 1] - phi;
     const bool crosses = !sampled && scale_smd && soi < phi + h && soi >= phi - 1e-12;
     T rho0 = T(0.0);
     if (crosses) rho0 = density(phi, *y);
@@ -90,9 +135,18 @@ T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond, double
       const T ratio = p.injection.smd_reference_um / smd;
       k1 = k1 * ratio * ratio;
     }
-    obs(i + 1, phi0 + (i + 1) * h, *y, k1);
+    obs(i + 1, grid[i + 1], *y, k1);
   }
   return k1;
+}
+
+/// Uniform-step variant: n steps of h from phi0.
+template <typename T, typename Obs>
+T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond, double phi0, int n,
+                 double h, CycleState<T>* y, Obs&& obs) {
+  std::vector<double> grid(n + 1);
+  for (int i = 0; i <= n; ++i) grid[i] = phi0 + i * h;
+  return IntegrateCycle(model, cond, grid, y, std::forward<Obs>(obs));
 }
 
 /// Initial state at IVC: both chambers at (p, T) with products fraction y_res.

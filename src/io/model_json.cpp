@@ -789,9 +789,9 @@ Json ModelToJson(const engine::EngineParams<double>& m) {
     if (f.idi_only && !m.HasPrechamber()) return;
     const std::string p = f.pointer;
     if (p == "/thermo/constant_gamma" && !gas_law_done) gas_law();
+    if (p == "/numerics/steady_tolerance" && !cycles_done) cycles();
     j[Pointer(p)] = NumberJson(ToFileUnits(v, f));
     if (p == "/injection/smd_reference_um") smd();
-    if (p == "/numerics/step_deg") cycles();
   });
   if (!gas_law_done) gas_law();
   if (!smd_done) smd();

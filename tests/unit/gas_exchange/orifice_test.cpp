@@ -110,7 +110,8 @@ TEST_CASE("Orifice: value and slope continuous at the low-dp band edge and at ch
       double p1, d1, p2, d2;
       FlowFunction(edge - d, g, band, &p1, &d1);  // outside the band: exact subsonic law
       FlowFunction(edge + d, g, band, &p2, &d2);  // inside: quadratic
-      CHECK(p2 == Approx(p1).epsilon(1e-7));
+      // A jump would show as a deviation from the first-order extrapolation across 2d.
+      CHECK(p2 == Approx(p1 + d1 * 2 * d).epsilon(1e-10));
       CHECK(d2 == Approx(d1).epsilon(1e-6));
       // Inside the band Ψ → 0 at π = 1.
       FlowFunction(1.0, g, band, &p2, &d2);

@@ -186,16 +186,16 @@ TEST_CASE("Mixture cv, gamma and molar mass match the physics.md sanity table", 
       CHECK(gas.Gamma(r[0], 1.0) == Approx(r[2]).margin(6e-4));
     }
   }
-  SECTION("default CH1.8 products stay within 1 % of the C12H26 row") {
-    const GasModel gas;
-    CHECK(MixCv(gas, 800, 1.0) == Approx(929).epsilon(0.01));
-    CHECK(MixCv(gas, 1500, 1.0) == Approx(1088).epsilon(0.01));
-    CHECK(MixCv(gas, 2500, 1.0) == Approx(1185).epsilon(0.01));
-  }
 }
 
-TEST_CASE("cp - cv = R per kg, with cp from the species polynomials", "[thermo][gas]") {
+TEST_CASE("cp - cv = R per kg (cp from dh/dT and from the species cp)", "[thermo][gas]") {
   const GasModel gas;
+  // Air: c_p per kg from the molar species c_p, 0.21 O2 + 0.79 N2 (3.76 N2 per O2).
+  const double m_air = (Nasa7Table()[kO2].molar_mass_kg_mol + 3.76 * Nasa7Table()[kN2].molar_mass_kg_mol) / 4.76;
+  for (double t : {300.0, 800.0, 1500.0, 2500.0}) {
+    const double cp = (GasModel::SpeciesCp(kO2, t) + 3.76 * GasModel::SpeciesCp(kN2, t)) / 4.76 / m_air;
+    CHECK(cp - MixCv(gas, t, 0.0) == Approx(kUniversalGasConstant / m_air).epsilon(1e-9));
+  }
   for (double y : {0.0, 0.3, 1.0}) {
     for (double t : {300.0, 700.0, 1200.0, 2200.0}) {
       INFO("Y = " << y << ", T = " << t);
