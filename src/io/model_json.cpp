@@ -814,7 +814,9 @@ std::string ModelFieldsMarkdown(const engine::EngineParams<double>& example) {
       " | Notes |\n|---|---|---|---|---|---|\n";
   for (auto it = flat.begin(); it != flat.end(); ++it) {
     const std::string& p = it.key();
-    const std::string value = "`" + MdEscape(Dump(*it)) + "`";
+    const double x = it->is_number() ? it->get<double>() : 0.0;
+    const std::string text = it->is_number() && std::fabs(x) >= 1e6 ? Num6(x) : Dump(*it);
+    const std::string value = "`" + MdEscape(text) + "`";
     if (const ExplicitKey* k = FindExplicit(p)) {
       out += "| `" + p + "` | " + MdEscape(k->doc) + " | " + k->type + " | " +
              MdEscape(k->allowed) + " | " + value + " | |\n";
