@@ -75,21 +75,30 @@ Runner RegisterSimulate(CLI::App& app) {
   struct Opts {
     std::string model, out;
     std::vector<std::string> sets;
-    double speed_rpm = -1, fuel_mg = -1;
+    double speed_rpm = 0, fuel_mg = 0;
+    CLI::Option* speed_opt = nullptr;
+    CLI::Option* fuel_opt = nullptr;
     bool no_plot = false;
   };
   auto o = std::make_shared<Opts>();
   auto* cmd = app.add_subcommand("simulate", "steady-state cycle at one operating point");
   cmd->add_option("model", o->model, "engine model file (JSON)")->required();
-  cmd->add_option("--speed-rpm", o->speed_rpm, "engine speed [rpm] (default: the model's)");
-  cmd->add_option("--fuel-mg", o->fuel_mg, "fuel per cycle [mg]; 0 = motored");
+  o->speed_opt =
+      cmd->add_option("--speed-rpm", o->speed_rpm, "engine speed [rpm] (default: the model's)");
+  o->fuel_opt = cmd->add_option("--fuel-mg", o->fuel_mg, "fuel per cycle [mg]; 0 = motored");
   cmd->add_option("--set", o->sets, "override a model value: /json/pointer=value (repeatable)");
   cmd->add_option("--out", o->out, "output directory")->required();
   cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot");
   return [o]() -> int {
     std::vector<std::string> sets = o->sets;
-    if (o->speed_rpm >= 0) sets.push_back("/operating_point/speed_rpm=" + std::to_string(o->speed_rpm));
-    if (o->fuel_mg >= 0) sets.push_back("/operating_point/fuel_mg=" + std::to_string(o->fuel_mg));
+    // The flags are overrides of the operating point, validated like any other value.
+    auto num = [](double x) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.17g", x);
+      return std::string(buf);
+    };
+    if (o->speed_opt->count()) sets.push_back("/operating_point/speed_rpm=" + num(o->speed_rpm));
+    if (o->fuel_opt->count()) sets.push_back("/operating_point/fuel_mg=" + num(o->fuel_mg));
     const io::LoadedModel m = io::LoadModel(o->model, sets);  // validates everything first
     const auto& p = m.params;
     std::fprintf(stderr, "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),

@@ -92,6 +92,14 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
     total_release = y[kCombMain] + y[kCombPre];
     const double vs = g.SweptVolume();
     const double imep = y[kWork] / vs;
+    bool finite = std::isfinite(imep);
+    for (double v : y) finite = finite && std::isfinite(v);
+    if (!finite) {  // diverged: reported by the caller (non-finite summary), no more cycles
+      s.cycles_simulated = cycle;
+      s.imep_net_pa = kNaN;
+      res.trace.clear();
+      return res;
+    }
     // Convergence: IVC state and IMEP.
     double change = 0;
     for (int base : {kMain, kPre}) {

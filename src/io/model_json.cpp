@@ -3,8 +3,8 @@
 #include "io/model_json.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -52,8 +52,7 @@ constexpr ExplicitKey kExplicitKeys[] = {
      "string", "\"idi\", \"di\""},
     {kGasLaw, "gas-property law: NASA7 polynomials or constant γ", "string",
      "\"nasa7\", \"constant_gamma\""},
-    {kSmdScaling, "apply the SMD scaling K1 = K1_0 (SMD_0/SMD)² of (5)", "boolean",
-     "true, false"},
+    {kSmdScaling, "apply the SMD scaling K1 = K1_0 (SMD_0/SMD)² of (5)", "boolean", "true, false"},
     {kMaxCycles, "cycle limit of the periodic-steady-state iteration", "integer", "[1, 1000]"},
 };
 
@@ -86,9 +85,7 @@ std::string EscapeToken(const std::string& key) {
   return out;
 }
 
-std::string LastToken(const std::string& pointer) {
-  return pointer.substr(pointer.rfind('/') + 1);
-}
+std::string LastToken(const std::string& pointer) { return pointer.substr(pointer.rfind('/') + 1); }
 
 /// "/a/b/c" → {"", "/a", "/a/b"}.
 std::vector<std::string> Ancestors(const std::string& pointer) {
@@ -291,9 +288,9 @@ void CheckKeys(const Json& node, const std::string& path, bool di, Problems& pr,
       continue;
     }
     const auto ch = s.children.find(path);
-    const std::string hint =
-        ch == s.children.end() ? std::string() : Suggest(it.key(), ch->second);
-    pr.Add(p, "unknown key " + p + (hint.empty() ? "" : " (did you mean " + path + "/" + hint + "?)"));
+    const std::string hint = ch == s.children.end() ? std::string() : Suggest(it.key(), ch->second);
+    pr.Add(p,
+           "unknown key " + p + (hint.empty() ? "" : " (did you mean " + path + "/" + hint + "?)"));
   }
 }
 
@@ -456,8 +453,7 @@ void CheckCrossFields(const engine::EngineParams<double>& m, Reader& r) {
       r.Violation(c.close_pointer, std::string(c.name) + " open duration < 720 deg" + where);
     }
     if (!(c.v.diameter_m < g.bore_m)) {
-      r.Violation(c.diameter_pointer,
-                  "diameter_mm < bore_mm = " + Num6(g.bore_m / units::kMPerMm));
+      r.Violation(c.diameter_pointer, "diameter_mm < bore_mm = " + Num6(g.bore_m / units::kMPerMm));
     }
   }
 }
@@ -597,12 +593,13 @@ std::optional<FieldInfo> FindField(const std::string& pointer) {
 
 Json LoadJsonFile(const std::string& path) {
   std::error_code ec;
-  if (fs::is_directory(path, ec)) throw ConfigError(path + ": is a directory, expected a JSON file");
+  if (fs::is_directory(path, ec))
+    throw ConfigError(path + ": is a directory, expected a JSON file");
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    throw ConfigError(path + ": cannot open file" +
-                      (fs::exists(path, ec) ? std::string(" (permission?)")
-                                            : std::string(": no such file")));
+    throw ConfigError(
+        path + ": cannot open file" +
+        (fs::exists(path, ec) ? std::string(" (permission?)") : std::string(": no such file")));
   }
   std::ostringstream ss;
   ss << in.rdbuf();
@@ -694,8 +691,9 @@ void ApplyOverrides(Json& j, const std::vector<std::string>& sets, const std::st
     }
     const std::size_t eq = item.find('=');
     if (eq == std::string::npos) {
-      throw ConfigError(where + ": expected /json/pointer=value (no '=' found), e.g. "
-                                "--set /geometry/bore_mm=76.2");
+      throw ConfigError(where +
+                        ": expected /json/pointer=value (no '=' found), e.g. "
+                        "--set /geometry/bore_mm=76.2");
     }
     const std::string ptr_text = item.substr(0, eq);
     const std::string value_text = item.substr(eq + 1);
@@ -724,8 +722,9 @@ void ApplyOverrides(Json& j, const std::vector<std::string>& sets, const std::st
           std::vector<std::string> keys;
           for (auto it = parent.begin(); it != parent.end(); ++it) keys.push_back(it.key());
           const std::string s = Suggest(child.back(), keys);
-          if (!s.empty()) hint = " (did you mean " + child.parent_pointer().to_string() + "/" +
-                                 EscapeToken(s) + "?)";
+          if (!s.empty())
+            hint = " (did you mean " + child.parent_pointer().to_string() + "/" + EscapeToken(s) +
+                   "?)";
         }
       } catch (const Json::exception&) {
         hint.clear();
@@ -809,9 +808,8 @@ Json ModelToJson(const LoadedModel& m) {
 std::string ModelFieldsMarkdown(const engine::EngineParams<double>& example) {
   const Schema& s = GetSchema();
   const Json flat = ModelToJson(example).flatten();
-  std::string out =
-      "| Key | Meaning | File value → SI | Valid range | " + MdEscape(example.name) +
-      " | Notes |\n|---|---|---|---|---|---|\n";
+  std::string out = "| Key | Meaning | File value → SI | Valid range | " + MdEscape(example.name) +
+                    " | Notes |\n|---|---|---|---|---|---|\n";
   for (auto it = flat.begin(); it != flat.end(); ++it) {
     const std::string& p = it.key();
     const double x = it->is_number() ? it->get<double>() : 0.0;

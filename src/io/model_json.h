@@ -10,11 +10,10 @@
 // the calibration writes and which are carried through unchanged. See docs/model_file.md.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "engine/engine_params.h"
 

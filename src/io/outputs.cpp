@@ -75,14 +75,15 @@ std::string RunGnuplot(const std::string& script_path) {
   if (!fs::is_regular_file(script_path, ec)) {
     return "plot script " + script_path + " not found; plot skipped";
   }
-  if (std::system(nullptr) == 0) return "no command shell available; plot " + script_path + " skipped";
+  if (std::system(nullptr) == 0)
+    return "no command shell available; plot " + script_path + " skipped";
   if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
     return "gnuplot not found on PATH; plot " + script_path + " skipped";
   }
   const fs::path p(script_path);
   const std::string dir = p.has_parent_path() ? p.parent_path().string() : std::string(".");
-  const std::string cmd = "cd " + ShellQuote(dir) + " && gnuplot " +
-                          ShellQuote(p.filename().string()) + " </dev/null";
+  const std::string cmd =
+      "cd " + ShellQuote(dir) + " && gnuplot " + ShellQuote(p.filename().string()) + " </dev/null";
   const int rc = std::system(cmd.c_str());
   if (rc == -1) return "could not start gnuplot for " + script_path;
   if (WIFEXITED(rc)) {

@@ -18,11 +18,11 @@
 namespace {
 
 namespace fs = std::filesystem;
+using Catch::Contains;
+using Catch::Equals;
 using idisim::ConfigError;
 using idisim::io::Json;
 using idisim::io::LoadedModel;
-using Catch::Contains;
-using Catch::Equals;
 
 const std::string kE6Path = std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json";
 const std::string kDiPath = std::string(IDISIM_SOURCE_DIR) + "/models/di-example/engine.json";
@@ -32,9 +32,8 @@ class TempDir {
  public:
   TempDir() {
     static int counter = 0;
-    path_ = fs::temp_directory_path() /
-            ("idisim_model_json_test_" + std::to_string(::getpid()) + "_" +
-             std::to_string(counter++));
+    path_ = fs::temp_directory_path() / ("idisim_model_json_test_" + std::to_string(::getpid()) +
+                                         "_" + std::to_string(counter++));
     fs::create_directories(path_);
   }
   ~TempDir() {
@@ -246,7 +245,8 @@ TEST_CASE("LoadJsonFile reports file problems", "[io][model_json]") {
   }
   SECTION("duplicate key") {
     const std::string p =
-        dir.Write("dup.json", R"({"geometry": {"bore_mm": 76.2, "bore_mm": 80}, "x": [{}, {"k": 1, "k": 2}]})");
+        dir.Write("dup.json",
+                  R"({"geometry": {"bore_mm": 76.2, "bore_mm": 80}, "x": [{}, {"k": 1, "k": 2}]})");
     REQUIRE_THROWS_WITH(idisim::io::LoadJsonFile(p),
                         Contains(p + ": duplicate key /geometry/bore_mm"));
     const std::string q = dir.Write("dup2.json", R"({"x": [{}, {"k": 1, "k": 2}]})");
@@ -327,15 +327,13 @@ TEST_CASE("values out of range are rejected with the constraint", "[io][model_js
   REQUIRE_THROWS_WITH(
       Parse(WithValue(E6(), "/geometry/bore_mm", -86)),
       Equals("models/x.json: /geometry/bore_mm = -86: violated constraint bore_mm > 0"));
-  REQUIRE_THROWS_WITH(Parse(WithValue(E6(), "/geometry/bore_mm", 0)),
-                      Contains("bore_mm > 0"));
+  REQUIRE_THROWS_WITH(Parse(WithValue(E6(), "/geometry/bore_mm", 0)), Contains("bore_mm > 0"));
   REQUIRE_THROWS_WITH(Parse(WithValue(E6(), "/prechamber/throat_cd_in", 1.2)),
                       Contains("/prechamber/throat_cd_in = 1.2: violated constraint "
                                "throat_cd_in <= 1"));
   REQUIRE_THROWS_WITH(Parse(WithValue(E6(), "/thermo/constant_gamma", 2)),
                       Contains("constant_gamma < 2"));
-  REQUIRE_THROWS_WITH(Parse(WithValue(E6(), "/walls/liner_K", 200)),
-                      Contains("liner_K >= 250"));
+  REQUIRE_THROWS_WITH(Parse(WithValue(E6(), "/walls/liner_K", 200)), Contains("liner_K >= 250"));
   REQUIRE_THROWS_WITH(Parse(WithValue(E6(), "/numerics/max_cycles", 0)),
                       Contains("/numerics/max_cycles = 0: violated constraint max_cycles >= 1"));
   REQUIRE_THROWS_WITH(Parse(WithValue(E6(), "/numerics/max_cycles", 5000)),
@@ -363,9 +361,8 @@ TEST_CASE("all field problems are reported together", "[io][model_json]") {
 }
 
 TEST_CASE("IDI-only keys are rejected for DI models", "[io][model_json]") {
-  REQUIRE_THROWS_WITH(
-      Parse(WithValue(Di(), "/walls/prechamber_K", 650)),
-      Contains("/walls/prechamber_K: not allowed for combustion_system \"di\""));
+  REQUIRE_THROWS_WITH(Parse(WithValue(Di(), "/walls/prechamber_K", 650)),
+                      Contains("/walls/prechamber_K: not allowed for combustion_system \"di\""));
   Json j = Di();
   j["prechamber"] = E6().at("prechamber");
   REQUIRE_THROWS_WITH(Parse(j), Contains("/prechamber: not allowed for combustion_system \"di\""));
@@ -412,9 +409,9 @@ TEST_CASE("--set overrides", "[io][model_json]") {
   using idisim::io::ApplyOverrides;
   SECTION("numbers, strings and booleans") {
     Json j = E6();
-    ApplyOverrides(j, {"/geometry/bore_mm=80", "/name=e6-variant", "/injection/smd_scaling=false",
-                       "/description=\"quoted text\"", "/numerics/max_cycles=12",
-                       "/geometry/bore_mm=81.5"});
+    ApplyOverrides(
+        j, {"/geometry/bore_mm=80", "/name=e6-variant", "/injection/smd_scaling=false",
+            "/description=\"quoted text\"", "/numerics/max_cycles=12", "/geometry/bore_mm=81.5"});
     const LoadedModel m = Parse(j);
     REQUIRE(m.params.cal.geometry.bore_m == Approx(0.0815));
     REQUIRE(m.params.name == "e6-variant");
@@ -439,9 +436,9 @@ TEST_CASE("--set overrides", "[io][model_json]") {
     Json j = E6();
     REQUIRE_THROWS_WITH(ApplyOverrides(j, {"geometry/bore_mm=3"}),
                         Contains("--set geometry/bore_mm=3: expected /json/pointer=value"));
-    REQUIRE_THROWS_WITH(ApplyOverrides(j, {"/geometry/bore_mm"}),
-                        Contains("--set /geometry/bore_mm: expected /json/pointer=value") &&
-                            Contains("no '='"));
+    REQUIRE_THROWS_WITH(
+        ApplyOverrides(j, {"/geometry/bore_mm"}),
+        Contains("--set /geometry/bore_mm: expected /json/pointer=value") && Contains("no '='"));
     REQUIRE_THROWS_WITH(ApplyOverrides(j, {""}), Contains("expected /json/pointer=value"));
     REQUIRE_THROWS_WITH(ApplyOverrides(j, {"/geometry/a~2=3"}),
                         Contains("--set /geometry/a~2=3: invalid JSON pointer"));
@@ -455,8 +452,7 @@ TEST_CASE("--set overrides", "[io][model_json]") {
                         Contains("--set /x/y=3: no such key in models/x.json"));
     REQUIRE_THROWS_WITH(ApplyOverrides(j, {"/geometry/bore_mm/x=3"}), Contains("no such key"));
     Json d = Di();
-    REQUIRE_THROWS_WITH(ApplyOverrides(d, {"/prechamber/volume_cm3=10"}),
-                        Contains("no such key"));
+    REQUIRE_THROWS_WITH(ApplyOverrides(d, {"/prechamber/volume_cm3=10"}), Contains("no such key"));
   }
   SECTION("LoadModel names the --set item of a bad value") {
     REQUIRE_THROWS_WITH(idisim::io::LoadModel(kE6Path, {"/geometry/bore_mm=-5"}),

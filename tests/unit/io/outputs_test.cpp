@@ -45,8 +45,8 @@ TEST_CASE("CsvTable checks its invariants", "[io][outputs]") {
 }
 
 TEST_CASE("RunGnuplot returns a warning instead of throwing", "[io][outputs]") {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("idisim_outputs_test_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("idisim_outputs_test_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   REQUIRE_THAT(idisim::io::RunGnuplot((dir / "missing.gp").string()), Contains("not found"));
   const std::string ok = (dir / "ok.gp").string();

@@ -1,0 +1,118 @@
+// Automatic differentiation through the whole cycle: CycleModel<ceres::Jet<double, 2>> against
+// central finite differences of the double model, and value identity of the two instantiations.
+// SPDX-License-Identifier: MIT
+#include <ceres/jet.h>
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "engine/cycle.h"
+#include "engine/integrate.h"
+#include "support/e6_params.h"
+#include "thermo/gas.h"
+
+namespace {
+
+using idisim::engine::CycleModel;
+using idisim::engine::CycleState;
+using idisim::engine::EngineParams;
+using idisim::engine::kMain;
+using Jet2 = ceres::Jet<double, 2>;
+
+// Result of one cycle from the IVC initial state: p_max of the main chamber over the grid
+// points, and the main-chamber pressure trace.
+template <typename T>
+struct CycleOut {
+  T pmax;
+  int pmax_index = -1;
+  std::vector<T> p_main;
+};
+
+template <typename T>
+CycleOut<T> RunOneCycle(const EngineParams<T>& p) {
+  const idisim::thermo::GasModel gas(p.gas);
+  const CycleModel<T> model(p, gas);
+  const double omega = p.operating.speed_rad_s;
+  const auto cond = idisim::engine::MakeConditions(p, omega, p.operating.fuel_kg,
+                                                   p.operating.fuel_kg, 0.0);
+  const double phi0 = idisim::engine::IvcAngle(p);
+  const int n = idisim::engine::StepsPerCycle(p.numerics.step_rad);
+  const double h = 4.0 * idisim::kPi / n;
+  CycleState<T> y = idisim::engine::InitialState<T>(model, phi0, T(p.boundary.p_intake_pa),
+                                                    T(p.boundary.t_intake_k + 40.0), T(0.0));
+  CycleOut<T> out;
+  out.pmax = T(-1.0);
+  idisim::engine::IntegrateCycle(model, cond, phi0, n, h, &y,
+                                 [&](int i, double phi, const CycleState<T>& s, const T&) {
+                                   const T vm = idisim::geometry::MainVolume(p.cal.geometry, phi);
+                                   const T pm = model.Props(s, kMain, vm).p;
+                                   out.p_main.push_back(pm);
+                                   if (idisim::Value(pm) > idisim::Value(out.pmax)) {
+                                     out.pmax = pm;
+                                     out.pmax_index = i;
+                                   }
+                                 });
+  return out;
+}
+
+// p_max of the double model with ww_pre.K1 and annand_main.a scaled by (1 + d1), (1 + d2).
+CycleOut<double> Perturbed(double d1, double d2) {
+  auto p = idisim::test::E6Params();
+  p.cal.ww_pre.k1_per_deg *= 1.0 + d1;
+  p.cal.annand_main.a *= 1.0 + d2;
+  return RunOneCycle(p);
+}
+
+}  // namespace
+
+TEST_CASE("Jet and double cycles give identical values", "[numerics][jet]") {
+  const auto pd = idisim::test::E6Params();
+  auto pj = pd.Cast<Jet2>();
+  pj.cal.ww_pre.k1_per_deg.v[0] = 1.0;
+  pj.cal.annand_main.a.v[1] = 1.0;
+  const auto od = RunOneCycle(pd);
+  const auto oj = RunOneCycle(pj);
+  REQUIRE(od.p_main.size() == oj.p_main.size());
+  REQUIRE(od.p_main.size() == static_cast<size_t>(idisim::engine::StepsPerCycle(pd.numerics.step_rad)) + 1);
+  // Not bit-identical: ceres::Jet's operator/ forms the value as f.a · (1/g.a), one rounding
+  // more than f.a/g.a (ceres/jet.h), so the two differ by O(1e-16) per division. Anything beyond
+  // rounding (a branch taken differently, a term dropped for Jets) shows up far above 1e-12.
+  double max_rel = 0;
+  for (size_t i = 0; i < od.p_main.size(); ++i)
+    max_rel = std::fmax(max_rel, std::fabs(oj.p_main[i].a - od.p_main[i]) / od.p_main[i]);
+  INFO("max relative difference of p_main over the cycle: " << max_rel);
+  CHECK(max_rel < 1e-12);
+  CHECK(oj.pmax.a == Approx(od.pmax).epsilon(1e-12));
+  CHECK(oj.pmax_index == od.pmax_index);
+  // The fired cycle does burn (p_max well above the motored compression pressure).
+  CHECK(od.pmax > 60e5);
+}
+
+TEST_CASE("Jet derivatives of p_max match central finite differences", "[numerics][jet]") {
+  const auto pd = idisim::test::E6Params();
+  auto pj = pd.Cast<Jet2>();
+  pj.cal.ww_pre.k1_per_deg.v[0] = 1.0;  // dual 0: Whitehouse–Way K1 of the prechamber
+  pj.cal.annand_main.a.v[1] = 1.0;      // dual 1: Annand a of the main chamber
+  const auto oj = RunOneCycle(pj);
+  const double rel = 1e-4;
+  const auto k1p = Perturbed(rel, 0), k1m = Perturbed(-rel, 0);
+  const auto ap = Perturbed(0, rel), am = Perturbed(0, -rel);
+  // The maximum stays at the same grid point under the perturbation (else FD is meaningless).
+  REQUIRE(k1p.pmax_index == oj.pmax_index);
+  REQUIRE(k1m.pmax_index == oj.pmax_index);
+  REQUIRE(ap.pmax_index == oj.pmax_index);
+  REQUIRE(am.pmax_index == oj.pmax_index);
+  const double fd_k1 = (k1p.pmax - k1m.pmax) / (2 * rel * pd.cal.ww_pre.k1_per_deg);
+  const double fd_a = (ap.pmax - am.pmax) / (2 * rel * pd.cal.annand_main.a);
+  INFO("dpmax/dK1_pre: jet " << oj.pmax.v[0] << ", fd " << fd_k1);
+  INFO("dpmax/da_main: jet " << oj.pmax.v[1] << ", fd " << fd_a);
+  CHECK(oj.pmax.v[0] == Approx(fd_k1).epsilon(1e-3));
+  CHECK(oj.pmax.v[1] == Approx(fd_a).epsilon(1e-3));
+  // Both sensitivities are non-trivial (so the comparison tests something).
+  CHECK(std::fabs(oj.pmax.v[0] * pd.cal.ww_pre.k1_per_deg) > 1e3);   // Pa per unit relative change
+  CHECK(std::fabs(oj.pmax.v[1] * pd.cal.annand_main.a) > 1e3);
+  // Heat transfer lowers the peak pressure.
+  CHECK(oj.pmax.v[1] < 0);
+}
