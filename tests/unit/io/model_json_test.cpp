@@ -405,7 +405,7 @@ TEST_CASE("cross-field constraints", "[io][model_json]") {
   }
 }
 
-TEST_CASE("--set overrides", "[io][model_json]") {
+TEST_CASE("set overrides (--set)", "[io][model_json]") {
   using idisim::io::ApplyOverrides;
   SECTION("numbers, strings and booleans") {
     Json j = E6();
