@@ -132,6 +132,9 @@ TEST_CASE("Steady E-6 runs close mass and energy", "[physics][cycle][steady]") {
       CHECK(s.combustion_efficiency <= 1.0);
     } else {
       CHECK(s.imep_net_pa < 0);  // motored: pumping and heat loss
+      // Without combustion the integration error of the closure is 3e-6 at 0.5°; a bookkeeping
+      // slip of 0.1 % in any accumulator (work, heat, enthalpy) would exceed 2e-5.
+      CHECK(s.energy_closure_rel < 2e-5);
     }
   }
 }
