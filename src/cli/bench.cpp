@@ -1,13 +1,13 @@
 // `idisim bench`: cycles per second of the cycle model (double and ceres::Jet) and the accuracy of
 // the default step against a four-times-finer reference.
 // SPDX-License-Identifier: MIT
+#include <ceres/jet.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
-
-#include <ceres/jet.h>
 
 #include "cli/commands.h"
 #include "core/units.h"
@@ -35,9 +35,7 @@ double TimeCycles(const engine::EngineParams<double>& pd, const engine::CycleSta
                                            p.operating.fuel_kg, 0.0);
   const auto t0 = Clock::now();
   for (int c = 0; c < cycles; ++c) {
-    for (int i = engine::kWork; i < engine::kStateSize; ++i) y[i] = T(0.0);
-    for (int b : {engine::kMain, engine::kPre})
-      for (int i = engine::kFuelIn; i <= engine::kFuelPrep; ++i) y[b + i] = T(0.0);
+    engine::ResetForNewCycle(&y);
     engine::IntegrateCycle(model, cond, grid, &y, [](int, double, const auto&, const auto&) {});
   }
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -77,9 +75,7 @@ Runner RegisterBench(CLI::App& app) {
       const auto cond = engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
                                                p.operating.fuel_kg, 0.0);
       for (int c = 0; c < 4; ++c) {
-        for (int i = engine::kWork; i < engine::kStateSize; ++i) y0[i] = 0;
-        for (int b : {engine::kMain, engine::kPre})
-          for (int i = engine::kFuelIn; i <= engine::kFuelPrep; ++i) y0[b + i] = 0;
+        engine::ResetForNewCycle(&y0);
         engine::IntegrateCycle(model, cond, grid, &y0,
                                [](int, double, const auto&, const auto&) {});
       }

@@ -31,22 +31,37 @@ bool TraceFinite(const engine::SteadyResult& r) {
 
 std::string TraceCsv(const engine::SteadyResult& r) {
   using namespace units;
-  io::CsvTable t({"theta_deg", "v_main_cm3", "p_main_bar", "p_pre_bar", "T_main_K", "T_pre_K",
-                  "mdot_throat_g_s", "mdot_intake_g_s", "mdot_exhaust_g_s", "lift_intake_mm",
-                  "lift_exhaust_mm", "injection_rate_mg_deg", "prep_main_mg_deg",
-                  "prep_pre_mg_deg", "react_main_mg_deg", "react_pre_mg_deg", "hrr_main_J_deg",
-                  "hrr_pre_J_deg", "heat_loss_main_J_deg", "heat_loss_pre_J_deg",
-                  "heat_release_cum_J"});
+  io::CsvTable t(
+      {"theta_deg",         "v_main_cm3",      "p_main_bar",           "p_pre_bar",
+       "T_main_K",          "T_pre_K",         "mdot_throat_g_s",      "mdot_intake_g_s",
+       "mdot_exhaust_g_s",  "lift_intake_mm",  "lift_exhaust_mm",      "injection_rate_mg_deg",
+       "prep_main_mg_deg",  "prep_pre_mg_deg", "react_main_mg_deg",    "react_pre_mg_deg",
+       "hrr_main_J_deg",    "hrr_pre_J_deg",   "heat_loss_main_J_deg", "heat_loss_pre_J_deg",
+       "heat_release_cum_J"});
   const double per_deg = kRadPerDeg;  // [x/rad] → [x/deg]
   for (const auto& row : r.trace) {
     const auto& d = row.d;
-    t.AddRow({RadToDeg(row.theta_rad), d.v_main / kM3PerCm3, PaToBar(d.p_main), PaToBar(d.p_pre),
-              d.t_main, d.t_pre, d.mdot_throat / kKgPerG, d.mdot_intake / kKgPerG,
-              d.mdot_exhaust / kKgPerG, d.lift_intake / kMPerMm, d.lift_exhaust / kMPerMm,
-              d.injection_rate * per_deg / kKgPerMg, d.prep_main * per_deg / kKgPerMg,
-              d.prep_pre * per_deg / kKgPerMg, d.react_main * per_deg / kKgPerMg,
-              d.react_pre * per_deg / kKgPerMg, d.hrr_main * per_deg, d.hrr_pre * per_deg,
-              -d.qw_main * per_deg, -d.qw_pre * per_deg, row.heat_release_cum_j});
+    t.AddRow({RadToDeg(row.theta_rad),
+              d.v_main / kM3PerCm3,
+              PaToBar(d.p_main),
+              PaToBar(d.p_pre),
+              d.t_main,
+              d.t_pre,
+              d.mdot_throat / kKgPerG,
+              d.mdot_intake / kKgPerG,
+              d.mdot_exhaust / kKgPerG,
+              d.lift_intake / kMPerMm,
+              d.lift_exhaust / kMPerMm,
+              d.injection_rate * per_deg / kKgPerMg,
+              d.prep_main * per_deg / kKgPerMg,
+              d.prep_pre * per_deg / kKgPerMg,
+              d.react_main * per_deg / kKgPerMg,
+              d.react_pre * per_deg / kKgPerMg,
+              d.hrr_main * per_deg,
+              d.hrr_pre * per_deg,
+              -d.qw_main * per_deg,
+              -d.qw_pre * per_deg,
+              row.heat_release_cum_j});
   }
   return t.ToString();
 }
@@ -105,7 +120,8 @@ Runner RegisterSimulate(CLI::App& app) {
                  units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
     const auto t0 = std::chrono::steady_clock::now();
     const engine::SteadyResult r = engine::RunSteady(p);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const auto& s = r.summary;
     const bool finite = TraceFinite(r) && std::isfinite(s.imep_net_pa);
     using namespace units;
@@ -153,19 +169,24 @@ Runner RegisterSimulate(CLI::App& app) {
     io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
     if (finite && !o->no_plot) {
       std::string script = kPlotScript;
-      const std::string title = p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) + " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
+      const std::string title =
+          p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) +
+          " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
       script.replace(script.find("%TITLE%"), 7, title);
       io::WriteFileAtomic(dir + "cycle.gp", script);
       const std::string warn = io::RunGnuplot(dir + "cycle.gp");
-      if (!warn.empty()) std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
+      if (!warn.empty())
+        std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
     }
-    std::fprintf(stderr,
-                 "idisim simulate: %s after %d cycles (%d simulated): IMEP %.3f bar, p_max %.1f bar, "
-                 "%.3f s\n",
-                 j["status"].get<std::string>().c_str(), s.cycles_to_converge, s.cycles_simulated,
-                 PaToBar(s.imep_net_pa), PaToBar(s.pmax_main_pa), wall);
+    std::fprintf(
+        stderr,
+        "idisim simulate: %s after %d cycles (%d simulated): IMEP %.3f bar, p_max %.1f bar, "
+        "%.3f s\n",
+        j["status"].get<std::string>().c_str(), s.cycles_to_converge, s.cycles_simulated,
+        PaToBar(s.imep_net_pa), PaToBar(s.pmax_main_pa), wall);
     if (!finite) {
-      std::fprintf(stderr, "idisim simulate: the cycle diverged (non-finite state); see summary.json\n");
+      std::fprintf(stderr,
+                   "idisim simulate: the cycle diverged (non-finite state); see summary.json\n");
       return 3;
     }
     return 0;

@@ -68,10 +68,10 @@ inline double GammaQuantile(double n, double p) {
 
 /// Injection event for one cycle (angles in rad, mass in kg).
 struct InjectionEvent {
-  double start_rad = 0;    ///< φ_s, dynamic start of injection [rad]
-  double scale_rad = 0.04; ///< φ_d [rad], > 0
-  double shape_n = 3.6;    ///< n [-], > 1
-  double log_gamma_n = 0;  ///< ln Γ(n), cached
+  double start_rad = 0;     ///< φ_s, dynamic start of injection [rad]
+  double scale_rad = 0.04;  ///< φ_d [rad], > 0
+  double shape_n = 3.6;     ///< n [-], > 1
+  double log_gamma_n = 0;   ///< ln Γ(n), cached
 };
 
 /// Builds the event from a start angle, a 99 %-duration and the shape n.

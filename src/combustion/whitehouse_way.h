@@ -1,12 +1,13 @@
-// Whitehouse–Way preparation and reaction rates (eqs. 2–3) and the Hiroyasu SMD scaling of K1 (4–5).
-// SPDX-License-Identifier: MIT
+// Whitehouse–Way preparation and reaction rates (eqs. 2–3) and the Hiroyasu SMD scaling of K1
+// (4–5). SPDX-License-Identifier: MIT
 //
 //   P = K1 M_i^(1−x) M_u^x p_O2^y                                       [kg/°CA]   (2)
 //   R = K2 p_O2 / (N sqrt(T)) exp(−act/T) M_p,   M_p = ∫(P − R) dφ      [kg/°CA]   (3)
 // p_O2 in bar, N in rpm, T in K; the constants K1 [1/(°CA bar^y)] and K2 [K^½ rpm/(°CA bar)]
 // keep the publication's per-degree units in the model file and are converted here to per-radian.
 //   SMD = 25.1 Δp^−0.135 ρ_g^0.12 V_tot^0.131   [µm; Δp MPa, ρ_g kg/m³, V_tot mm³]     (4)
-//   K1 = K1_0 (SMD_0/SMD)² {1 − c_comb (M_tot − M'_tot)/M_max}  (the brace only when M_tot > M'_tot) (5)
+//   K1 = K1_0 (SMD_0/SMD)² {1 − c_comb (M_tot − M'_tot)/M_max}  (the brace only when M_tot >
+//   M'_tot) (5)
 // Ref: Whitehouse & Way, Proc. IMechE 184 (1969); Hiroyasu & Kadota, SAE 740715 (1974);
 // Rakopoulos et al. (1997).
 // @tparam T double or ceres::Jet.
@@ -22,11 +23,11 @@ namespace idisim::combustion {
 /// Whitehouse–Way constants of one chamber (per-degree units as in the literature).
 template <typename T>
 struct WhitehouseWayParams {
-  T k1_per_deg;   ///< K1 [1/(°CA bar^y)], > 0; default 0.05
-  T k2_per_deg;   ///< K2 [K^½ rpm/(°CA bar)], > 0; default 1.5e6
-  T act_k;        ///< reduced activation temperature act [K], > 0; default 7500
-  T x;            ///< M_u exponent x [-], [0, 1]; default 0.4
-  T y;            ///< p_O2 exponent y [-], [0, 2]; default 0.4
+  T k1_per_deg;  ///< K1 [1/(°CA bar^y)], > 0; default 0.05
+  T k2_per_deg;  ///< K2 [K^½ rpm/(°CA bar)], > 0; default 1.5e6
+  T act_k;       ///< reduced activation temperature act [K], > 0; default 7500
+  T x;           ///< M_u exponent x [-], [0, 1]; default 0.4
+  T y;           ///< p_O2 exponent y [-], [0, 2]; default 0.4
 
   template <typename U>
   WhitehouseWayParams<U> Cast() const {
@@ -45,7 +46,8 @@ T PreparationRate(const WhitehouseWayParams<T>& w, const T& k1_factor, const T& 
   if (Value(m_i) <= 0 || Value(m_u) <= 0 || Value(p_o2_pa) <= 0) return T(0.0) * m_i;
   const T ratio = m_u / m_i;
   const T p_bar = p_o2_pa / units::kPaPerBar;
-  return w.k1_per_deg * units::kDegPerRad * k1_factor * m_i * exp(w.x * log(ratio) + w.y * log(p_bar));
+  return w.k1_per_deg * units::kDegPerRad * k1_factor * m_i *
+         exp(w.x * log(ratio) + w.y * log(p_bar));
 }
 
 /// Specific reaction rate k = R/M_p [1/rad] (3); R = k M_p.

@@ -30,8 +30,8 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
   const auto& g = p.cal.geometry;
 
   double y_ex = 0.0;
-  CycleState<double> y = InitialState<double>(model, phi0, p.boundary.p_intake_pa,
-                                              p.boundary.t_intake_k + 40.0, 0.0);
+  CycleState<double> y =
+      InitialState<double>(model, phi0, p.boundary.p_intake_pa, p.boundary.t_intake_k + 40.0, 0.0);
   SteadyResult res;
   SteadySummary& s = res.summary;
   s.step_rad = p.numerics.step_rad;
@@ -46,11 +46,7 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
     cond.gas_exchange = opt.gas_exchange;
     cond.heat_transfer = opt.heat_transfer;
     CycleState<double> start = y;
-    for (int i = kFuelIn; i <= kFuelPrep; ++i) {
-      start[kMain + i] = 0;
-      if (p.HasPrechamber()) start[kPre + i] = 0;
-    }
-    for (int i = kWork; i < kStateSize; ++i) start[i] = 0;
+    ResetForNewCycle(&start);
     y = start;
     const double e0 = model.StoredEnergy(phi0, start);
     double w180 = kNaN, w540 = kNaN, prev_phi = phi0, prev_w = 0;
@@ -104,8 +100,10 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
     double change = 0;
     for (int base : {kMain, kPre}) {
       if (base == kPre && !p.HasPrechamber()) continue;
-      change = std::max(change, std::fabs(y[base + kMass] - start[base + kMass]) / start[base + kMass]);
-      change = std::max(change, std::fabs(y[base + kTemp] - start[base + kTemp]) / start[base + kTemp]);
+      change =
+          std::max(change, std::fabs(y[base + kMass] - start[base + kMass]) / start[base + kMass]);
+      change =
+          std::max(change, std::fabs(y[base + kTemp] - start[base + kTemp]) / start[base + kTemp]);
     }
     if (!std::isnan(prev_imep))
       change = std::max(change, std::fabs(imep - prev_imep) / std::max(std::fabs(imep), 1e5));
@@ -126,8 +124,7 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
     s.pmax_main_rad = pm_phi;
     s.pmax_pre_pa = p.HasPrechamber() ? pp : pm;
     s.pmax_pre_rad = p.HasPrechamber() ? pp_phi : pm_phi;
-    const double rho_in =
-        p.boundary.p_intake_pa / (gas.GasConstant(0.0) * p.boundary.t_intake_k);
+    const double rho_in = p.boundary.p_intake_pa / (gas.GasConstant(0.0) * p.boundary.t_intake_k);
     s.volumetric_efficiency = y[kMassIn] / (rho_in * vs);
     s.trapped_mass_kg = start[kMain + kMass] + (p.HasPrechamber() ? start[kPre + kMass] : 0.0);
     s.residual_fraction = start[kMain + kBurned] * model.AfrPlusOne() / start[kMain + kMass];
@@ -141,16 +138,16 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
     s.heat_loss_j = -(y[kHeatMain] + y[kHeatPre]);
     s.work_net_j = y[kWork];
     const double e1 = model.StoredEnergy(grid[n], y);
-    const double balance = -y[kWork] + y[kHeatMain] + y[kHeatPre] + y[kEnthIn] - y[kEnthEx] + q_comb;
-    const double scale = std::max({std::fabs(y[kEnthIn]) + std::fabs(y[kEnthEx]) + std::fabs(q_comb) +
-                                       std::fabs(y[kWork]),
-                                   1e-9});
+    const double balance =
+        -y[kWork] + y[kHeatMain] + y[kHeatPre] + y[kEnthIn] - y[kEnthEx] + q_comb;
+    const double scale = std::max(
+        {std::fabs(y[kEnthIn]) + std::fabs(y[kEnthEx]) + std::fabs(q_comb) + std::fabs(y[kWork]),
+         1e-9});
     s.energy_closure_rel = std::fabs((e1 - e0) - balance) / scale;
     const double mass0 = start[kMain + kMass] + start[kPre + kMass];
     const double mass1 = y[kMain + kMass] + y[kPre + kMass];
     const double burned = (y[kCombMain] + y[kCombPre]) / p.cal.lhv_j_kg;
-    s.mass_closure_rel =
-        std::fabs((mass1 - mass0) - (y[kMassIn] - y[kMassEx] + burned)) / mass0;
+    s.mass_closure_rel = std::fabs((mass1 - mass0) - (y[kMassIn] - y[kMassEx] + burned)) / mass0;
 
     if (record) break;
     if (change < p.numerics.steady_tolerance) {

@@ -35,18 +35,24 @@ namespace idisim::engine {
 
 /// Indices of the state vector.
 enum : int {
-  kMass = 0, kTemp = 1, kBurned = 2, kFuelIn = 3, kFuelUnprep = 4, kFuelPrep = 5,
+  kMass = 0,
+  kTemp = 1,
+  kBurned = 2,
+  kFuelIn = 3,
+  kFuelUnprep = 4,
+  kFuelPrep = 5,
   kChamberStride = 6,
-  kMain = 0, kPre = 6,
-  kWork = 12,       ///< ∫ p dV of the main chamber [J]
-  kHeatMain = 13,   ///< ∫ Q̇_w dt, main (into gas) [J]
-  kHeatPre = 14,    ///< prechamber [J]
-  kCombMain = 15,   ///< ∫ LHV R dφ, main [J]
-  kCombPre = 16,    ///< prechamber [J]
-  kMassIn = 17,     ///< net mass through the intake valve into the cylinder [kg]
-  kEnthIn = 18,     ///< net enthalpy through the intake valve into the cylinder [J]
-  kMassEx = 19,     ///< net mass through the exhaust valve out of the cylinder [kg]
-  kEnthEx = 20,     ///< net enthalpy out through the exhaust valve [J]
+  kMain = 0,
+  kPre = 6,
+  kWork = 12,          ///< ∫ p dV of the main chamber [J]
+  kHeatMain = 13,      ///< ∫ Q̇_w dt, main (into gas) [J]
+  kHeatPre = 14,       ///< prechamber [J]
+  kCombMain = 15,      ///< ∫ LHV R dφ, main [J]
+  kCombPre = 16,       ///< prechamber [J]
+  kMassIn = 17,        ///< net mass through the intake valve into the cylinder [kg]
+  kEnthIn = 18,        ///< net enthalpy through the intake valve into the cylinder [J]
+  kMassEx = 19,        ///< net mass through the exhaust valve out of the cylinder [kg]
+  kEnthEx = 20,        ///< net enthalpy out through the exhaust valve [J]
   kFuelInjected = 21,  ///< fuel injected [kg]
   kStateSize = 22,
 };
@@ -59,25 +65,25 @@ using CycleState = std::array<T, kStateSize>;
 
 /// Conditions that are fixed over one cycle.
 struct CycleConditions {
-  double omega_rad_s = 157.08;         ///< crank speed ω [rad/s]
-  double fuel_kg = 0;                  ///< M_tot this cycle [kg]
-  double previous_fuel_kg = 0;         ///< M'_tot for the transient K1 correction [kg]
+  double omega_rad_s = 157.08;           ///< crank speed ω [rad/s]
+  double fuel_kg = 0;                    ///< M_tot this cycle [kg]
+  double previous_fuel_kg = 0;           ///< M'_tot for the transient K1 correction [kg]
   double exhaust_products_fraction = 0;  ///< Y of the exhaust reservoir (back-flow) [-]
   combustion::InjectionEvent injection;
-  bool gas_exchange = true;            ///< false: valves closed (closed-system tests)
-  bool heat_transfer = true;           ///< false: adiabatic
+  bool gas_exchange = true;   ///< false: valves closed (closed-system tests)
+  bool heat_transfer = true;  ///< false: adiabatic
 };
 
 /// Instantaneous diagnostics of one evaluation (double, for traces).
 struct Diagnostics {
   double p_main = 0, p_pre = 0, t_main = 0, t_pre = 0, v_main = 0;
-  double mdot_throat = 0;   ///< main → prechamber [kg/s]
-  double mdot_intake = 0;   ///< into the cylinder [kg/s]
-  double mdot_exhaust = 0;  ///< out of the cylinder [kg/s]
+  double mdot_throat = 0;     ///< main → prechamber [kg/s]
+  double mdot_intake = 0;     ///< into the cylinder [kg/s]
+  double mdot_exhaust = 0;    ///< out of the cylinder [kg/s]
   double injection_rate = 0;  ///< [kg/rad]
   double prep_main = 0, prep_pre = 0, react_main = 0, react_pre = 0;  ///< [kg/rad]
-  double hrr_main = 0, hrr_pre = 0;    ///< heat release [J/rad]
-  double qw_main = 0, qw_pre = 0;      ///< wall heat into gas [J/rad]
+  double hrr_main = 0, hrr_pre = 0;                                   ///< heat release [J/rad]
+  double qw_main = 0, qw_pre = 0;  ///< wall heat into gas [J/rad]
   double lift_intake = 0, lift_exhaust = 0;
 };
 
@@ -166,8 +172,9 @@ class CycleModel {
       if (idi) {
         const T rho_p = cp.m / cp.vol;
         const T v_throat = throat.mdot / (rho_p * cal.throat_area_m2);
-        const T vel = sqrt(cal.swirl_velocity_ratio * cal.swirl_velocity_ratio * v_throat * v_throat +
-                           cbar * cbar);
+        const T vel =
+            sqrt(cal.swirl_velocity_ratio * cal.swirl_velocity_ratio * v_throat * v_throat +
+                 cbar * cbar);
         const T hp = heat_transfer::AnnandCoefficient(cal.annand_pre, rho_p, cp.temp, vel,
                                                       cal.prechamber_ht_length_m);
         const T tw = cal.wall_prechamber_k;
@@ -253,8 +260,8 @@ class CycleModel {
       gas_exchange::PortState<T> res{T(p_res), T(t_res), T(r_r), T(g_r)};
       gas_exchange::PortState<T> cyl{cm.p, cm.temp, cm.r, cm.gamma};
       // ṁ > 0 into the cylinder (reservoir upstream: forward coefficient).
-      const auto f = gas_exchange::RestrictionFlow(res, cyl, T(a_fwd), T(a_bwd),
-                                                   p_.numerics.flow_band);
+      const auto f =
+          gas_exchange::RestrictionFlow(res, cyl, T(a_fwd), T(a_bwd), p_.numerics.flow_band);
       const T q = f.mdot * inv_w;
       unit.fill(T(0.0));
       const int acc_m = is_intake ? kMassIn : kMassEx;
@@ -300,8 +307,8 @@ class CycleModel {
       if (Value(s[base + kFuelIn]) <= 0) return;
       T po2 = c.p * gas_.O2MoleFraction(c.y);
       if (Value(po2) <= 0) po2 = T(0.0) * po2;
-      const T prep = combustion::PreparationRate(ww, k1_factor, s[base + kFuelIn],
-                                                 s[base + kFuelUnprep], po2);
+      const T prep =
+          combustion::PreparationRate(ww, k1_factor, s[base + kFuelIn], s[base + kFuelUnprep], po2);
       raw[base + kFuelUnprep] -= prep;
       raw[base + kFuelPrep] += prep;
       if (Value(po2) <= 0) return;
@@ -330,14 +337,18 @@ class CycleModel {
 
     // Transform raw (dm, dE, ...) to state derivatives, and the Jacobian columns likewise.
     Transform(cm, kMain, &raw);
-    if (idi) Transform(cp, kPre, &raw);
-    else for (int i = kPre; i < kPre + kChamberStride; ++i) raw[i] = T(0.0);
+    if (idi)
+      Transform(cp, kPre, &raw);
+    else
+      for (int i = kPre; i < kPre + kChamberStride; ++i) raw[i] = T(0.0);
     *dy = raw;
     if (jac) {
       for (int k = 0; k < jac->count; ++k) {
         Transform(cm, kMain, &jac->terms[k].u);
-        if (idi) Transform(cp, kPre, &jac->terms[k].u);
-        else for (int i = kPre; i < kPre + kChamberStride; ++i) jac->terms[k].u[i] = T(0.0);
+        if (idi)
+          Transform(cp, kPre, &jac->terms[k].u);
+        else
+          for (int i = kPre; i < kPre + kChamberStride; ++i) jac->terms[k].u[i] = T(0.0);
       }
     }
     if (diag) {

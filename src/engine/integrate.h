@@ -149,6 +149,16 @@ T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond, double
   return IntegrateCycle(model, cond, grid, y, std::forward<Obs>(obs));
 }
 
+/// Start of a cycle at IVC: the fuel pools of both chambers and the accumulators are reset; the
+/// gas state carries over. Unburnt fuel left from the previous cycle is counted as combustion
+/// inefficiency of that cycle.
+template <typename T>
+void ResetForNewCycle(CycleState<T>* y) {
+  for (int b : {kMain, kPre})
+    for (int i = kFuelIn; i <= kFuelPrep; ++i) (*y)[b + i] = T(0.0);
+  for (int i = kWork; i < kStateSize; ++i) (*y)[i] = T(0.0);
+}
+
 /// Initial state at IVC: both chambers at (p, T) with products fraction y_res.
 template <typename T>
 CycleState<T> InitialState(const CycleModel<T>& model, double phi, const T& p_pa, const T& t_k,

@@ -13,25 +13,26 @@ namespace idisim::engine {
 struct TraceRow {
   double theta_rad;
   Diagnostics d;
-  double heat_release_cum_j;   ///< cumulative heat release of both chambers since IVC [J]
+  double heat_release_cum_j;  ///< cumulative heat release of both chambers since IVC [J]
 };
 
 /// Cycle-level results of a steady run (SI).
 struct SteadySummary {
   double imep_gross_pa = 0, imep_net_pa = 0, fmep_pa = 0, bmep_pa = 0;
   double pmax_main_pa = 0, pmax_main_rad = 0, pmax_pre_pa = 0, pmax_pre_rad = 0;
-  double ca50_rad = 0;          ///< NaN when motored
+  double ca50_rad = 0;  ///< NaN when motored
   bool has_combustion = false;
-  double indicated_efficiency = 0;  ///< net indicated work / (M_f LHV), NaN when motored
-  double bsfc_kg_j = 0;             ///< fuel per brake work [kg/J], NaN if brake work ≤ 0
-  double volumetric_efficiency = 0; ///< net intake mass / (ρ_intake V_s)
-  double trapped_mass_kg = 0;       ///< total gas mass at IVC
-  double residual_fraction = 0;     ///< products mass fraction at IVC (main chamber)
-  double combustion_efficiency = 0; ///< burned / injected
+  double indicated_efficiency = 0;   ///< net indicated work / (M_f LHV), NaN when motored
+  double bsfc_kg_j = 0;              ///< fuel per brake work [kg/J], NaN if brake work ≤ 0
+  double volumetric_efficiency = 0;  ///< net intake mass / (ρ_intake V_s)
+  double trapped_mass_kg = 0;        ///< total gas mass at IVC
+  double residual_fraction = 0;      ///< products mass fraction at IVC (main chamber)
+  double combustion_efficiency = 0;  ///< burned / injected
   double heat_loss_j = 0, work_net_j = 0, fuel_energy_j = 0;
-  double energy_closure_rel = 0;    ///< |ΔE − (−W + Q + H_in − H_ex + Q_comb)| / scale of the last cycle
+  double energy_closure_rel =
+      0;  ///< |ΔE − (−W + Q + H_in − H_ex + Q_comb)| / scale of the last cycle
   double mass_closure_rel = 0;
-  int cycles_to_converge = 0;       ///< cycles until the tolerance was met (−1 if not)
+  int cycles_to_converge = 0;  ///< cycles until the tolerance was met (−1 if not)
   int cycles_simulated = 0;
   bool converged = false;
   double step_rad = 0;

@@ -1,8 +1,8 @@
 // Millington–Hartless friction mean effective pressure with the transient term (eqs. 7–8).
 // SPDX-License-Identifier: MIT
 //
-//   fmep_st = c0 CR + c1 N                  [bar, N in rpm], c0 = 0.123 bar, c1 = 4.774e-4 bar/rpm (7)
-//   fmep    = fmep_st (1 + c_fr |ε/ε_max|)                                                        (8)
+//   fmep_st = c0 CR + c1 N                  [bar, N in rpm], c0 = 0.123 bar, c1 = 4.774e-4 bar/rpm
+//   (7) fmep    = fmep_st (1 + c_fr |ε/ε_max|) (8)
 // Ref: Millington & Hartless, SAE 680590 (1968), as used by Rakopoulos et al. (1997).
 // Internally in Pa and rad/s.
 #pragma once
@@ -16,9 +16,9 @@ namespace idisim::friction {
 /// Friction constants.
 template <typename T>
 struct FrictionParams {
-  T cr_coefficient_pa;      ///< c0 [Pa per unit CR], ≥ 0; default 0.123 bar
-  T speed_coefficient_pa_s; ///< c1 [Pa per rad/s], ≥ 0; default 4.774e-4 bar/rpm
-  T c_fr;                   ///< transient multiplier c_fr [-], ≥ 0; default 0
+  T cr_coefficient_pa;       ///< c0 [Pa per unit CR], ≥ 0; default 0.123 bar
+  T speed_coefficient_pa_s;  ///< c1 [Pa per rad/s], ≥ 0; default 4.774e-4 bar/rpm
+  T c_fr;                    ///< transient multiplier c_fr [-], ≥ 0; default 0
 
   template <typename U>
   FrictionParams<U> Cast() const {

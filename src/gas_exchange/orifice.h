@@ -17,7 +17,6 @@
 
 #include "core/scalar.h"
 
-
 namespace idisim::gas_exchange {
 
 /// Upstream/downstream gas state at one side of a restriction.

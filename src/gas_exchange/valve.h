@@ -1,7 +1,8 @@
 // Poppet-valve lift law and lift-dependent flow coefficient.
 // SPDX-License-Identifier: MIT
 //
-// Lift: constant-acceleration (piecewise parabolic) profile over the open duration Δ, φ' = φ − φ_open:
+// Lift: constant-acceleration (piecewise parabolic) profile over the open duration Δ, φ' = φ −
+// φ_open:
 //   L = 12 L_max φ'²/Δ²                        0 ≤ φ' ≤ Δ/6
 //   L = L_max (−6 φ'²/Δ² + 6 φ'/Δ − ½)           Δ/6 ≤ φ' ≤ 5Δ/6
 //   L = 12 L_max (Δ − φ')²/Δ²                  5Δ/6 ≤ φ' ≤ Δ
@@ -20,11 +21,11 @@ namespace idisim::gas_exchange {
 /// One valve: opening/closing angle in the cycle's crank-angle frame [rad] (0 = firing TDC, cycle
 /// spans 4π), inner-seat diameter and maximum lift.
 struct Valve {
-  double open_rad = 0;      ///< opening angle (may be negative) [rad]
-  double close_rad = 0;     ///< closing angle, > open_rad [rad]
-  double diameter_m = 0.03; ///< inner seat diameter D_v [m], > 0
-  double max_lift_m = 0.008;///< L_max [m], > 0
-  double cd_scale = 1.0;    ///< multiplies the flow-coefficient curve [-], (0, 1.5]
+  double open_rad = 0;        ///< opening angle (may be negative) [rad]
+  double close_rad = 0;       ///< closing angle, > open_rad [rad]
+  double diameter_m = 0.03;   ///< inner seat diameter D_v [m], > 0
+  double max_lift_m = 0.008;  ///< L_max [m], > 0
+  double cd_scale = 1.0;      ///< multiplies the flow-coefficient curve [-], (0, 1.5]
 };
 
 /// Wraps a crank angle into [open, open + 4π).
@@ -49,7 +50,8 @@ inline double ValveLift(const Valve& v, double phi) {
 
 /// Flow coefficient on the inner-seat area [-]; forward = into the cylinder.
 inline double FlowCoefficient(double lift_over_d, bool forward) {
-  const double x = std::fmin(lift_over_d, 0.3);  // curves fitted up to L/D = 0.3: port-limited above
+  const double x =
+      std::fmin(lift_over_d, 0.3);  // curves fitted up to L/D = 0.3: port-limited above
   if (x <= 0) return 0.0;
   if (forward) return ((70.60033 * x - 53.48961) * x + 8.324442) * x * x + 2.341224 * x;
   return ((58.48379 * x - 41.68971) * x + 4.793636) * x * x + 2.759528 * x;

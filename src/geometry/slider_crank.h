@@ -19,11 +19,11 @@ namespace idisim::geometry {
 /// Cylinder geometry [SI]. Main dead volume is derived from the compression ratio.
 template <typename T>
 struct CylinderGeometry {
-  T bore_m;               ///< D [m], > 0. E-6: 0.0762.
-  T stroke_m;             ///< S = 2r [m], > 0. E-6: 0.1112.
-  T con_rod_m;            ///< L [m], > S/2. E-6: 0.2405.
-  T compression_ratio;    ///< CR = (V_s + V_c)/V_c [-], > 1. E-6: 21.29.
-  T prechamber_volume_m3; ///< V_pc [m³], ≥ 0 and < V_c. E-6: 11.5e-6.
+  T bore_m;                ///< D [m], > 0. E-6: 0.0762.
+  T stroke_m;              ///< S = 2r [m], > 0. E-6: 0.1112.
+  T con_rod_m;             ///< L [m], > S/2. E-6: 0.2405.
+  T compression_ratio;     ///< CR = (V_s + V_c)/V_c [-], > 1. E-6: 21.29.
+  T prechamber_volume_m3;  ///< V_pc [m³], ≥ 0 and < V_c. E-6: 11.5e-6.
 
   T CrankRadius() const { return 0.5 * stroke_m; }
   T Lambda() const { return CrankRadius() / con_rod_m; }

@@ -18,9 +18,9 @@ namespace idisim::heat_transfer {
 /// Annand constants of one chamber.
 template <typename T>
 struct AnnandParams {
-  T a;               ///< convective constant a [-], domain (0, 2]; default 0.35 (main)
-  T b;               ///< Reynolds exponent b [-], domain (0.3, 1); default 0.7
-  T c_w_m2k4;        ///< radiative constant c [W/(m² K⁴)], ≥ 0; default 3.27e-8 (0.576 σ)
+  T a;         ///< convective constant a [-], domain (0, 2]; default 0.35 (main)
+  T b;         ///< Reynolds exponent b [-], domain (0.3, 1); default 0.7
+  T c_w_m2k4;  ///< radiative constant c [W/(m² K⁴)], ≥ 0; default 3.27e-8 (0.576 σ)
 
   template <typename U>
   AnnandParams<U> Cast() const {

@@ -22,13 +22,13 @@ namespace idisim::thermo {
 
 /// Mass-basis polynomial of one fixed mixture, two ranges at T_mid: c_p(T)/R_mix = Σ a_k T^k.
 struct MixturePolynomial {
-  double gas_constant_j_kgk = 0;   ///< R_mix [J/(kg K)].
-  double molar_mass_kg_mol = 0;    ///< M_mix [kg/mol].
+  double gas_constant_j_kgk = 0;  ///< R_mix [J/(kg K)].
+  double molar_mass_kg_mol = 0;   ///< M_mix [kg/mol].
   double t_mid_k = 1000.0;
-  std::array<double, 5> low{};     ///< c_p/R_mix coefficients, T < T_mid.
+  std::array<double, 5> low{};  ///< c_p/R_mix coefficients, T < T_mid.
   std::array<double, 5> high{};
-  double u_offset_low = 0;         ///< so that u_s(T_ref) = 0 (low range) [J/kg].
-  double u_offset_high = 0;        ///< continuity at T_mid [J/kg].
+  double u_offset_low = 0;   ///< so that u_s(T_ref) = 0 (low range) [J/kg].
+  double u_offset_high = 0;  ///< continuity at T_mid [J/kg].
 };
 
 /// Which gas-property law a model uses.
@@ -37,8 +37,8 @@ enum class GasLaw { kNasa7, kConstantGamma };
 /// Settings of the gas model.
 struct GasSettings {
   GasLaw law = GasLaw::kNasa7;
-  double fuel_h_to_c = 1.8;         ///< y in CH_y [-], domain [0, 4]. Default 1.8 (diesel).
-  double constant_gamma = 1.4;      ///< γ for GasLaw::kConstantGamma [-], domain (1, 2).
+  double fuel_h_to_c = 1.8;     ///< y in CH_y [-], domain [0, 4]. Default 1.8 (diesel).
+  double constant_gamma = 1.4;  ///< γ for GasLaw::kConstantGamma [-], domain (1, 2).
 };
 
 /// Gas property evaluator. Coefficients are doubles (fixed data); the functions are generic.
@@ -69,8 +69,8 @@ class GasModel {
   T O2MoleFraction(const T& y) const {
     const T r = GasConstant(y);
     // n_O2 per kg = (1−Y) w_O2,air / M_O2; n_total per kg = R/R_u.
-    return (1.0 - y) * (w_o2_air_ / Nasa7Table()[kO2].molar_mass_kg_mol) *
-           kUniversalGasConstant / r;
+    return (1.0 - y) * (w_o2_air_ / Nasa7Table()[kO2].molar_mass_kg_mol) * kUniversalGasConstant /
+           r;
   }
 
   /// Sensible internal energy u_s(T, Y) [J/kg] and c_v(T, Y) [J/(kg K)] and ∂u/∂Y [J/kg].
@@ -91,7 +91,8 @@ class GasModel {
     *du_dy = up - ua;
   }
 
-  /// Sensible enthalpy h_s = u_s + R (T − T_ref) ... of the mixture [J/kg] (consistent with Energy).
+  /// Sensible enthalpy h_s = u_s + R (T − T_ref) ... of the mixture [J/kg] (consistent with
+  /// Energy).
   template <typename T>
   T Enthalpy(const T& temp, const T& y) const {
     T u, cv, duy;
@@ -121,8 +122,10 @@ class GasModel {
     const T cp_r = a[0] + temp * (a[1] + temp * (a[2] + temp * (a[3] + temp * a[4])));
     *cv = r * (cp_r - 1.0);
     // u/R = (a0 − 1) T + a1 T²/2 + a2 T³/3 + a3 T⁴/4 + a4 T⁵/5 + offset
-    const T u_r = temp * ((a[0] - 1.0) +
-                          temp * (a[1] / 2.0 + temp * (a[2] / 3.0 + temp * (a[3] / 4.0 + temp * a[4] / 5.0))));
+    const T u_r =
+        temp *
+        ((a[0] - 1.0) +
+         temp * (a[1] / 2.0 + temp * (a[2] / 3.0 + temp * (a[3] / 4.0 + temp * a[4] / 5.0))));
     *u = r * u_r + (lo ? m.u_offset_low : m.u_offset_high);
   }
 

@@ -4,7 +4,6 @@
 #include <ceres/jet.h>
 
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <vector>
 
@@ -35,8 +34,8 @@ CycleOut<T> RunOneCycle(const EngineParams<T>& p) {
   const idisim::thermo::GasModel gas(p.gas);
   const CycleModel<T> model(p, gas);
   const double omega = p.operating.speed_rad_s;
-  const auto cond = idisim::engine::MakeConditions(p, omega, p.operating.fuel_kg,
-                                                   p.operating.fuel_kg, 0.0);
+  const auto cond =
+      idisim::engine::MakeConditions(p, omega, p.operating.fuel_kg, p.operating.fuel_kg, 0.0);
   const double phi0 = idisim::engine::IvcAngle(p);
   const int n = idisim::engine::StepsPerCycle(p.numerics.step_rad);
   const double h = 4.0 * idisim::kPi / n;
@@ -64,7 +63,6 @@ CycleOut<double> Perturbed(double d1, double d2) {
   p.cal.annand_main.a *= 1.0 + d2;
   return RunOneCycle(p);
 }
-
 
 // Largest relative difference of the main-chamber pressure between the two runs over the grid
 // points [first, last].
@@ -101,8 +99,9 @@ BothRuns RunBoth() {
 TEST_CASE("Jet and double cycles give identical values (IVC to EVO)", "[numerics][jet]") {
   const auto r = RunBoth();
   REQUIRE(r.d.p_main.size() == r.j.p_main.size());
-  REQUIRE(r.d.p_main.size() ==
-          static_cast<size_t>(idisim::engine::StepsPerCycle(idisim::test::E6Params().numerics.step_rad)) + 1);
+  REQUIRE(r.d.p_main.size() == static_cast<size_t>(idisim::engine::StepsPerCycle(
+                                   idisim::test::E6Params().numerics.step_rad)) +
+                                   1);
   const double max_rel = MaxRelDiff(r.d, r.j, 0, r.evo_index);
   INFO("max relative difference of p_main, IVC to EVO: " << max_rel);
   CHECK(max_rel < 1e-12);
@@ -117,7 +116,8 @@ TEST_CASE("Jet and double cycles give identical values (IVC to EVO)", "[numerics
 // M_u → 0, is integrated explicitly (no Jacobian term), and is switched off hard for M_u ≤ 0
 // (combustion/whitehouse_way.h). The run then amplifies rounding differences to ~1e-9 relative in
 // p. Remove [!mayfail] once the preparation rate is regularized.
-TEST_CASE("Jet and double cycles give identical values (whole cycle)", "[numerics][jet][!mayfail]") {
+TEST_CASE("Jet and double cycles give identical values (whole cycle)",
+          "[numerics][jet][!mayfail]") {
   const auto r = RunBoth();
   const double max_rel = MaxRelDiff(r.d, r.j, 0, r.d.p_main.size() - 1);
   INFO("max relative difference of p_main over the whole cycle: " << max_rel);
@@ -145,7 +145,7 @@ TEST_CASE("Jet derivatives of p_max match central finite differences", "[numeric
   CHECK(oj.pmax.v[0] == Approx(fd_k1).epsilon(1e-3));
   CHECK(oj.pmax.v[1] == Approx(fd_a).epsilon(1e-3));
   // Both sensitivities are non-trivial (so the comparison tests something).
-  CHECK(std::fabs(oj.pmax.v[0] * pd.cal.ww_pre.k1_per_deg) > 1e3);   // Pa per unit relative change
+  CHECK(std::fabs(oj.pmax.v[0] * pd.cal.ww_pre.k1_per_deg) > 1e3);  // Pa per unit relative change
   CHECK(std::fabs(oj.pmax.v[1] * pd.cal.annand_main.a) > 1e3);
   // Heat transfer lowers the peak pressure.
   CHECK(oj.pmax.v[1] < 0);

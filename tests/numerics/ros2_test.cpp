@@ -3,18 +3,17 @@
 // SPDX-License-Identifier: MIT
 #include "numerics/ros2.h"
 
-#include <catch2/catch.hpp>
-
 #include <Eigen/Dense>
 #include <array>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <random>
 
 namespace {
 
 using idisim::numerics::LowRankJacobian;
-using idisim::numerics::Ros2Step;
 using idisim::numerics::Rk4Step;
+using idisim::numerics::Ros2Step;
 using idisim::numerics::WoodburySolver;
 
 // Prothero–Robinson-type test problem y' = −λ (y − cos t). Written as one rate r = y − cos t with
@@ -65,7 +64,8 @@ void CheckOrders(double lambda, bool forcing, double t_end, int n0, int doubling
     const int n = n0 << k;
     const double e = Ros2Error(lambda, forcing, y0, t_end, n);
     INFO("lambda = " << lambda << ", forcing = " << forcing << ", h = " << t_end / n
-                     << ", lambda h = " << lambda * t_end / n << ", errors " << prev << " -> " << e);
+                     << ", lambda h = " << lambda * t_end / n << ", errors " << prev << " -> "
+                     << e);
     CHECK(ObservedOrder(prev, e) > lo);
     CHECK(ObservedOrder(prev, e) < hi);
     prev = e;
@@ -151,7 +151,9 @@ TEST_CASE("Woodbury solve with no terms is the identity", "[numerics][ros2]") {
 }
 
 TEST_CASE("RK4 is fourth order on y' = y", "[numerics][rk4]") {
-  auto rhs = [](double, const std::array<double, 1>& y, std::array<double, 1>* dy) { (*dy)[0] = y[0]; };
+  auto rhs = [](double, const std::array<double, 1>& y, std::array<double, 1>* dy) {
+    (*dy)[0] = y[0];
+  };
   auto err = [&](int n) {
     std::array<double, 1> y = {1.0};
     const double h = 1.0 / n;

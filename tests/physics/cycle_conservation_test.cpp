@@ -2,7 +2,6 @@
 // isentropic closed cycle, mass and first-law closure of steady runs, ROS2 order on the engine.
 // SPDX-License-Identifier: MIT
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <vector>
 
@@ -44,13 +43,13 @@ ClosedRun RunClosed(const EngineParams<double>& p, double step_rad, bool heat_tr
   r.start = idisim::engine::InitialState<double>(model, phi0, p.boundary.p_intake_pa,
                                                  p.boundary.t_intake_k + 40.0, 0.0);
   CycleState<double> y = r.start;
-  idisim::engine::IntegrateCycle(model, cond, phi0, n, h, &y,
-                                 [&](int, double phi, const CycleState<double>& s, double) {
-                                   const double vm = idisim::geometry::MainVolume(p.cal.geometry, phi);
-                                   r.phi.push_back(phi);
-                                   r.v.push_back(vm);
-                                   r.p.push_back(model.Props(s, kMain, vm).p);
-                                 });
+  idisim::engine::IntegrateCycle(
+      model, cond, phi0, n, h, &y, [&](int, double phi, const CycleState<double>& s, double) {
+        const double vm = idisim::geometry::MainVolume(p.cal.geometry, phi);
+        r.phi.push_back(phi);
+        r.v.push_back(vm);
+        r.p.push_back(model.Props(s, kMain, vm).p);
+      });
   r.end = y;
   return r;
 }
@@ -119,9 +118,9 @@ TEST_CASE("Steady E-6 runs close mass and energy", "[physics][cycle][steady]") {
     const auto res = idisim::engine::RunSteady(p, opt);
     const auto& s = res.summary;
     INFO("fuel " << c.fuel_mg << " mg, step " << c.step_deg << " deg: mass closure "
-                 << s.mass_closure_rel << ", energy closure " << s.energy_closure_rel
-                 << ", cycles " << s.cycles_to_converge << ", IMEP " << s.imep_net_pa / 1e5
-                 << " bar, p_max " << s.pmax_main_pa / 1e5 << " bar");
+                 << s.mass_closure_rel << ", energy closure " << s.energy_closure_rel << ", cycles "
+                 << s.cycles_to_converge << ", IMEP " << s.imep_net_pa / 1e5 << " bar, p_max "
+                 << s.pmax_main_pa / 1e5 << " bar");
     CHECK(s.converged);
     CHECK(s.mass_closure_rel < 1e-9);
     CHECK(s.energy_closure_rel < 1e-3);
@@ -163,13 +162,11 @@ double PressureAtTdc(const EngineParams<double>& p, double step_deg, bool refere
       idisim::numerics::Rk4Step<double, idisim::engine::kStateSize>(rk4_rhs, phi0 + i * h, h, &y);
     p_tdc = model.Props(y, kMain, idisim::geometry::MainVolume(p.cal.geometry, 0.0)).p;
   } else {
-    idisim::engine::IntegrateCycle(model, cond, phi0, n, h, &y,
-                                   [&](int i, double phi, const CycleState<double>& s, double) {
-                                     if (i == i_tdc)
-                                       p_tdc = model.Props(s, kMain,
-                                                           idisim::geometry::MainVolume(p.cal.geometry, phi))
-                                                   .p;
-                                   });
+    idisim::engine::IntegrateCycle(
+        model, cond, phi0, n, h, &y, [&](int i, double phi, const CycleState<double>& s, double) {
+          if (i == i_tdc)
+            p_tdc = model.Props(s, kMain, idisim::geometry::MainVolume(p.cal.geometry, phi)).p;
+        });
   }
   return p_tdc;
 }

@@ -1,11 +1,10 @@
 // End-to-end checks of `idisim simulate`: outputs, and bad input that must leave no output.
+#include <catch2/catch.hpp>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <string>
-
-#include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace fs = std::filesystem;
 
@@ -22,7 +21,8 @@ fs::path FreshDir(const std::string& name) {
 // Runs the CLI; returns the exit status and captures stderr into *err.
 int Run(const std::string& args, std::string* err) {
   const fs::path log = fs::temp_directory_path() / "idisim_cli_stderr.txt";
-  const std::string cmd = std::string(IDISIM_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
+  const std::string cmd =
+      std::string(IDISIM_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
   const int rc = std::system(cmd.c_str());
   std::ifstream in(log);
   err->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
@@ -39,11 +39,11 @@ TEST_CASE("simulate writes summary, trace and plot script", "[cli]") {
   REQUIRE(fs::exists(out / "trace.csv"));
   std::ifstream f(out / "summary.json");
   const auto j = nlohmann::json::parse(f);
-  for (const char* key : {"imep_gross_bar", "imep_net_bar", "bmep_bar", "fmep_bar", "pmax_main_bar",
-                          "pmax_main_deg", "pmax_pre_bar", "pmax_pre_deg", "ca50_deg",
-                          "indicated_efficiency", "bsfc_g_kwh", "volumetric_efficiency",
-                          "trapped_mass_mg", "cycles_to_converge", "cycles_simulated",
-                          "wall_time_s", "inputs"})
+  for (const char* key :
+       {"imep_gross_bar", "imep_net_bar", "bmep_bar", "fmep_bar", "pmax_main_bar", "pmax_main_deg",
+        "pmax_pre_bar", "pmax_pre_deg", "ca50_deg", "indicated_efficiency", "bsfc_g_kwh",
+        "volumetric_efficiency", "trapped_mass_mg", "cycles_to_converge", "cycles_simulated",
+        "wall_time_s", "inputs"})
     CHECK(j.contains(key));
   CHECK(j["status"] == "converged");
   CHECK(j["imep_net_bar"].get<double>() > 5.0);

@@ -3,7 +3,6 @@
 #include "combustion/injection.h"
 
 #include <catch2/catch.hpp>
-
 #include <cmath>
 
 #include "core/units.h"

@@ -3,7 +3,6 @@
 #include "combustion/whitehouse_way.h"
 
 #include <catch2/catch.hpp>
-
 #include <cmath>
 
 #include "core/units.h"
@@ -23,9 +22,12 @@ TEST_CASE("Preparation rate scales as Mi^(1-x) Mu^x pO2^y", "[combustion][whiteh
   const double mi = 15e-6, mu = 9e-6, po2 = 0.21 * 55e5;
   const double p0 = PreparationRate(kWw, 1.0, mi, mu, po2);
   REQUIRE(p0 > 0);
-  CHECK(PreparationRate(kWw, 1.0, 2 * mi, mu, po2) / p0 == Approx(std::pow(2.0, 0.6)).epsilon(1e-12));
-  CHECK(PreparationRate(kWw, 1.0, mi, 2 * mu, po2) / p0 == Approx(std::pow(2.0, 0.4)).epsilon(1e-12));
-  CHECK(PreparationRate(kWw, 1.0, mi, mu, 3 * po2) / p0 == Approx(std::pow(3.0, 0.4)).epsilon(1e-12));
+  CHECK(PreparationRate(kWw, 1.0, 2 * mi, mu, po2) / p0 ==
+        Approx(std::pow(2.0, 0.6)).epsilon(1e-12));
+  CHECK(PreparationRate(kWw, 1.0, mi, 2 * mu, po2) / p0 ==
+        Approx(std::pow(2.0, 0.4)).epsilon(1e-12));
+  CHECK(PreparationRate(kWw, 1.0, mi, mu, 3 * po2) / p0 ==
+        Approx(std::pow(3.0, 0.4)).epsilon(1e-12));
   CHECK(PreparationRate(kWw, 1.7, mi, mu, po2) / p0 == Approx(1.7).epsilon(1e-14));
   // Homogeneous of degree 1 in the masses: K1 does not depend on the mass unit (physics.md 2.1).
   CHECK(PreparationRate(kWw, 1.0, 1e3 * mi, 1e3 * mu, po2) / p0 == Approx(1e3).epsilon(1e-12));
@@ -33,8 +35,10 @@ TEST_CASE("Preparation rate scales as Mi^(1-x) Mu^x pO2^y", "[combustion][whiteh
   other.x = 0.7;
   other.y = 0.5;
   const double q0 = PreparationRate(other, 1.0, mi, mu, po2);
-  CHECK(PreparationRate(other, 1.0, mi, 2 * mu, po2) / q0 == Approx(std::pow(2.0, 0.7)).epsilon(1e-12));
-  CHECK(PreparationRate(other, 1.0, mi, mu, 2 * po2) / q0 == Approx(std::pow(2.0, 0.5)).epsilon(1e-12));
+  CHECK(PreparationRate(other, 1.0, mi, 2 * mu, po2) / q0 ==
+        Approx(std::pow(2.0, 0.7)).epsilon(1e-12));
+  CHECK(PreparationRate(other, 1.0, mi, mu, 2 * po2) / q0 ==
+        Approx(std::pow(2.0, 0.5)).epsilon(1e-12));
   // Zero without fuel (injected or unprepared) or without oxygen.
   CHECK(PreparationRate(kWw, 1.0, 0.0, 0.0, po2) == 0.0);
   CHECK(PreparationRate(kWw, 1.0, mi, 0.0, po2) == 0.0);
@@ -62,7 +66,9 @@ TEST_CASE("Reaction constant follows Arrhenius in T", "[combustion][whitehouse_w
     auto w = kWw;
     w.act_k = act;
     // ln(k sqrt(T)/pO2) is linear in 1/T with slope −act.
-    auto g = [&](double t) { return std::log(ReactionRateConstant(w, po2, t, n) * std::sqrt(t) / po2); };
+    auto g = [&](double t) {
+      return std::log(ReactionRateConstant(w, po2, t, n) * std::sqrt(t) / po2);
+    };
     const double t1 = 800.0, t2 = 1000.0, t3 = 2000.0;
     CHECK((g(t2) - g(t1)) / (1 / t2 - 1 / t1) == Approx(-act).epsilon(1e-10));
     CHECK((g(t3) - g(t2)) / (1 / t3 - 1 / t2) == Approx(-act).epsilon(1e-10));
@@ -73,13 +79,14 @@ TEST_CASE("Reaction constant follows Arrhenius in T", "[combustion][whitehouse_w
   CHECK(ReactionRateConstant(kWw, po2, 1000.0, 2 * n) / k0 == Approx(0.5).epsilon(1e-14));
 }
 
-TEST_CASE("Reaction kinetic factor matches the physics.md 2.2 table", "[combustion][whitehouse_way]") {
+TEST_CASE("Reaction kinetic factor matches the physics.md 2.2 table",
+          "[combustion][whitehouse_way]") {
   // f = pO2/(N sqrt T) exp(−act/T), pO2 = 0.21·55 bar, N = 1500 rpm (K2 = 1, per °CA).
   struct Row {
     double act, t, f;
   };
-  const Row rows[] = {{5000, 900, 9.9e-7},   {5000, 1000, 1.6e-6},   {5000, 1800, 1.1e-5},
-                      {7500, 900, 6.2e-8},   {7500, 1000, 1.3e-7},   {7500, 1800, 2.8e-6},
+  const Row rows[] = {{5000, 900, 9.9e-7},   {5000, 1000, 1.6e-6},  {5000, 1800, 1.1e-5},
+                      {7500, 900, 6.2e-8},   {7500, 1000, 1.3e-7},  {7500, 1800, 2.8e-6},
                       {12000, 900, 4.2e-10}, {12000, 1000, 1.5e-9}, {12000, 1800, 2.3e-7}};
   for (const auto& r : rows) {
     WhitehouseWayParams<double> w{0.05, 1.0, r.act, 0.4, 0.4};
@@ -95,9 +102,12 @@ TEST_CASE("Hiroyasu-Kadota SMD (physics.md 7.2)", "[combustion][whitehouse_way]"
   CHECK(smd >= 39.0);
   CHECK(smd <= 41.0);
   // Exponents by ratios: Δp^−0.135, V^0.131, ρ^0.12 (physics.md quotes 0.121).
-  CHECK(SauterMeanDiameterUm(25.1, 30.0, 23.0, 36.0) / smd == Approx(std::pow(2.0, -0.135)).epsilon(1e-12));
-  CHECK(SauterMeanDiameterUm(25.1, 15.0, 23.0, 72.0) / smd == Approx(std::pow(2.0, 0.131)).epsilon(1e-12));
-  const double rho_exp = std::log(SauterMeanDiameterUm(25.1, 15.0, 46.0, 36.0) / smd) / std::log(2.0);
+  CHECK(SauterMeanDiameterUm(25.1, 30.0, 23.0, 36.0) / smd ==
+        Approx(std::pow(2.0, -0.135)).epsilon(1e-12));
+  CHECK(SauterMeanDiameterUm(25.1, 15.0, 23.0, 72.0) / smd ==
+        Approx(std::pow(2.0, 0.131)).epsilon(1e-12));
+  const double rho_exp =
+      std::log(SauterMeanDiameterUm(25.1, 15.0, 46.0, 36.0) / smd) / std::log(2.0);
   CHECK(rho_exp >= 0.12 - 1e-12);
   CHECK(rho_exp <= 0.121 + 1e-12);
   CHECK(SauterMeanDiameterUm(22.4, 15.0, 23.0, 36.0) / smd == Approx(22.4 / 25.1).epsilon(1e-14));
@@ -107,7 +117,8 @@ TEST_CASE("Transient K1 factor of eq. 5", "[combustion][whitehouse_way]") {
   using idisim::combustion::TransientK1Factor;
   CHECK(TransientK1Factor(0.5, 20e-6, 25e-6, 30e-6) == 1.0);  // fuel falls
   CHECK(TransientK1Factor(0.5, 20e-6, 20e-6, 30e-6) == 1.0);  // steady
-  CHECK(TransientK1Factor(0.5, 25e-6, 10e-6, 30e-6) == Approx(1.0 - 0.5 * 15.0 / 30.0).epsilon(1e-14));
+  CHECK(TransientK1Factor(0.5, 25e-6, 10e-6, 30e-6) ==
+        Approx(1.0 - 0.5 * 15.0 / 30.0).epsilon(1e-14));
   CHECK(TransientK1Factor(2.0, 30e-6, 27e-6, 30e-6) == Approx(1.0 - 2.0 * 0.1).epsilon(1e-12));
   CHECK(TransientK1Factor(0.0, 30e-6, 0.0, 30e-6) == 1.0);
 }

@@ -1,16 +1,15 @@
 // Tests of friction/millington_hartless.h (eqs. 7–8), physics.md §9.
 // SPDX-License-Identifier: MIT
-#include "friction/millington_hartless.h"
-
 #include <catch2/catch.hpp>
-
 #include <cmath>
 
 #include "core/units.h"
+#include "friction/millington_hartless.h"
 
 namespace {
 // c0 = 0.123 bar per unit CR; c1 = 4.774e-4 bar/rpm converted to Pa per rad/s.
-const idisim::friction::FrictionParams<double> kMh{0.123e5, 4.774e-4 * 1e5 / (2 * idisim::kPi / 60), 0};
+const idisim::friction::FrictionParams<double> kMh{0.123e5, 4.774e-4 * 1e5 / (2 * idisim::kPi / 60),
+                                                   0};
 }  // namespace
 
 TEST_CASE("Millington-Hartless fmep at CR 21.29, 1500 rpm is 3.33 bar", "[friction]") {
@@ -33,5 +32,6 @@ TEST_CASE("Transient fmep multiplier 1 + c_fr |eps/eps_max| (eq. 8)", "[friction
   CHECK(idisim::friction::TransientFmep(f, 21.29, w, 0.0) == Approx(st).epsilon(1e-15));
   CHECK(idisim::friction::TransientFmep(f, 21.29, w, 0.4) == Approx(1.2 * st).epsilon(1e-14));
   CHECK(idisim::friction::TransientFmep(f, 21.29, w, -0.4) == Approx(1.2 * st).epsilon(1e-14));
-  CHECK(idisim::friction::TransientFmep(kMh, 21.29, w, 0.9) == Approx(st).epsilon(1e-15));  // c_fr = 0
+  CHECK(idisim::friction::TransientFmep(kMh, 21.29, w, 0.9) ==
+        Approx(st).epsilon(1e-15));  // c_fr = 0
 }

@@ -3,9 +3,8 @@
 // SPDX-License-Identifier: MIT
 #include "gas_exchange/orifice.h"
 
-#include <catch2/catch.hpp>
-
 #include <array>
+#include <catch2/catch.hpp>
 #include <cmath>
 
 #include "core/units.h"
@@ -21,9 +20,7 @@ using idisim::gas_exchange::RestrictionFlow;
 constexpr double kR = 287.0;
 constexpr double kCdA = 0.85 * 68.4e-6;
 
-PortState<double> Port(double p, double t = 800.0, double gamma = 1.4) {
-  return {p, t, kR, gamma};
-}
+PortState<double> Port(double p, double t = 800.0, double gamma = 1.4) { return {p, t, kR, gamma}; }
 
 // Independent closed form (Heywood App. C): ṁ = CdA p_u/sqrt(R T_u) Ψ(π).
 double ClosedForm(double cda, double pu, double tu, double pd, double g) {
@@ -37,9 +34,7 @@ double ClosedForm(double cda, double pu, double tu, double pd, double g) {
   return cda * pu / std::sqrt(kR * tu) * psi;
 }
 
-double Mdot(double pa, double pb) {
-  return RestrictionFlow(Port(pa), Port(pb), kCdA, kCdA).mdot;
-}
+double Mdot(double pa, double pb) { return RestrictionFlow(Port(pa), Port(pb), kCdA, kCdA).mdot; }
 
 }  // namespace
 

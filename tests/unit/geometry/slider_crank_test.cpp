@@ -3,7 +3,6 @@
 #include "geometry/slider_crank.h"
 
 #include <catch2/catch.hpp>
-
 #include <cmath>
 
 #include "core/units.h"
@@ -54,9 +53,9 @@ TEST_CASE("dV/dphi equals the central finite difference of V (A2)", "[geometry]"
   for (double deg = -350; deg <= 350; deg += 23) {
     const double phi = idisim::units::DegToRad(deg);
     INFO("phi = " << deg << " deg");
-    const double fd = (idisim::geometry::MainVolume(kE6, phi + d) -
-                       idisim::geometry::MainVolume(kE6, phi - d)) /
-                      (2 * d);
+    const double fd =
+        (idisim::geometry::MainVolume(kE6, phi + d) - idisim::geometry::MainVolume(kE6, phi - d)) /
+        (2 * d);
     CHECK(idisim::geometry::MainVolumeRate(kE6, phi) == Approx(fd).epsilon(1e-7).margin(1e-14));
   }
 }
@@ -73,8 +72,7 @@ TEST_CASE("R2 equals the phi-derivative of R1 (A3)", "[geometry]") {
   }
 }
 
-TEST_CASE("Peak piston acceleration at 1500 rpm is r w^2 (1 + lambda) = 1689 m/s^2",
-          "[geometry]") {
+TEST_CASE("Peak piston acceleration at 1500 rpm is r w^2 (1 + lambda) = 1689 m/s^2", "[geometry]") {
   const double w = idisim::units::RpmToRadS(1500.0);
   const double r = kE6.CrankRadius();
   double amax = 0;

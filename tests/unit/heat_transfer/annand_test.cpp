@@ -3,7 +3,6 @@
 #include "heat_transfer/annand.h"
 
 #include <catch2/catch.hpp>
-
 #include <cmath>
 
 namespace {
@@ -29,7 +28,8 @@ TEST_CASE("Annand transport properties agree with Sutherland's law", "[heat_tran
   for (double t = 300; t <= 2000; t += 10) {
     INFO("T = " << t);
     CHECK(std::fabs(idisim::heat_transfer::Conductivity(t) / SutherlandConductivity(t) - 1) < 0.04);
-    const double mu_err = std::fabs(idisim::heat_transfer::Viscosity(t) / SutherlandViscosity(t) - 1);
+    const double mu_err =
+        std::fabs(idisim::heat_transfer::Viscosity(t) / SutherlandViscosity(t) - 1);
     if (t >= 305)
       CHECK(mu_err < 0.04);
     else
@@ -52,7 +52,8 @@ TEST_CASE("Annand flux is zero at equal temperatures and has the right sign",
         Approx(hc * (500.0 - 1500.0) + 3.27e-8 * (std::pow(500.0, 4) - std::pow(1500.0, 4)))
             .epsilon(1e-13));
   // Re^b scaling: doubling the velocity multiplies h_c by 2^b.
-  CHECK(AnnandCoefficient(kMain, rho, 1500.0, 2 * u, d) / hc == Approx(std::pow(2.0, 0.7)).epsilon(1e-13));
+  CHECK(AnnandCoefficient(kMain, rho, 1500.0, 2 * u, d) / hc ==
+        Approx(std::pow(2.0, 0.7)).epsilon(1e-13));
 }
 
 TEST_CASE("Annand h_c at TDC in the main chamber is about 1700 W/m2K", "[heat_transfer][annand]") {

@@ -2,9 +2,8 @@
 // SPDX-License-Identifier: MIT
 #include "thermo/gas.h"
 
-#include <catch2/catch.hpp>
-
 #include <array>
+#include <catch2/catch.hpp>
 #include <cmath>
 
 #include "core/units.h"
@@ -104,8 +103,7 @@ TEST_CASE("NASA7 species enthalpy (with formation) matches the physics.md h tabl
   }
 }
 
-TEST_CASE("Per-kg species u differences and cv match the physics.md spot values",
-          "[thermo][gas]") {
+TEST_CASE("Per-kg species u differences and cv match the physics.md spot values", "[thermo][gas]") {
   for (size_t r = 0; r < kRows.size(); ++r) {
     const int i = kRows[r];
     for (size_t j = 0; j < kSpotTemps.size(); ++j) {
@@ -165,8 +163,8 @@ TEST_CASE("Mixture cv, gamma and molar mass match the physics.md sanity table", 
   SECTION("air") {
     const GasModel gas;
     CHECK(gas.air().molar_mass_kg_mol * 1e3 == Approx(28.85).margin(0.005));
-    const std::array<std::array<double, 3>, 3> rows = {{
-        {300, 722, 1.399}, {800, 817, 1.353}, {1500, 931, 1.310}}};
+    const std::array<std::array<double, 3>, 3> rows = {
+        {{300, 722, 1.399}, {800, 817, 1.353}, {1500, 931, 1.310}}};
     for (const auto& r : rows) {
       INFO("air at " << r[0] << " K");
       CHECK(MixCv(gas, r[0], 0.0) == Approx(r[1]).margin(0.6));
@@ -178,8 +176,8 @@ TEST_CASE("Mixture cv, gamma and molar mass match the physics.md sanity table", 
     s.fuel_h_to_c = 26.0 / 12.0;
     const GasModel gas(s);
     CHECK(gas.products().molar_mass_kg_mol * 1e3 == Approx(28.67).margin(0.005));
-    const std::array<std::array<double, 3>, 3> rows = {{
-        {800, 929, 1.312}, {1500, 1088, 1.267}, {2500, 1185, 1.245}}};
+    const std::array<std::array<double, 3>, 3> rows = {
+        {{800, 929, 1.312}, {1500, 1088, 1.267}, {2500, 1185, 1.245}}};
     for (const auto& r : rows) {
       INFO("products at " << r[0] << " K");
       CHECK(MixCv(gas, r[0], 1.0) == Approx(r[1]).margin(0.6));
@@ -191,9 +189,11 @@ TEST_CASE("Mixture cv, gamma and molar mass match the physics.md sanity table", 
 TEST_CASE("cp - cv = R per kg (cp from dh/dT and from the species cp)", "[thermo][gas]") {
   const GasModel gas;
   // Air: c_p per kg from the molar species c_p, 0.21 O2 + 0.79 N2 (3.76 N2 per O2).
-  const double m_air = (Nasa7Table()[kO2].molar_mass_kg_mol + 3.76 * Nasa7Table()[kN2].molar_mass_kg_mol) / 4.76;
+  const double m_air =
+      (Nasa7Table()[kO2].molar_mass_kg_mol + 3.76 * Nasa7Table()[kN2].molar_mass_kg_mol) / 4.76;
   for (double t : {300.0, 800.0, 1500.0, 2500.0}) {
-    const double cp = (GasModel::SpeciesCp(kO2, t) + 3.76 * GasModel::SpeciesCp(kN2, t)) / 4.76 / m_air;
+    const double cp =
+        (GasModel::SpeciesCp(kO2, t) + 3.76 * GasModel::SpeciesCp(kN2, t)) / 4.76 / m_air;
     CHECK(cp - MixCv(gas, t, 0.0) == Approx(kUniversalGasConstant / m_air).epsilon(1e-9));
   }
   for (double y : {0.0, 0.3, 1.0}) {
@@ -231,8 +231,8 @@ TEST_CASE("u is continuous at T_mid = 1000 K and zero at the reference temperatu
   for (double y : {0.0, 0.5, 1.0}) {
     INFO("Y = " << y);
     const double below = std::nextafter(1000.0, 0.0);
-    CHECK(std::fabs(MixU(gas, below, y) - MixU(gas, 1000.0, y)) < 1.0);   // J/kg
-    CHECK(std::fabs(MixCv(gas, below, y) - MixCv(gas, 1000.0, y)) < 1.0); // J/kg/K
+    CHECK(std::fabs(MixU(gas, below, y) - MixU(gas, 1000.0, y)) < 1.0);    // J/kg
+    CHECK(std::fabs(MixCv(gas, below, y) - MixCv(gas, 1000.0, y)) < 1.0);  // J/kg/K
     CHECK(std::fabs(MixU(gas, kReferenceTemperature, y)) < 1e-9);
   }
 }
@@ -248,8 +248,8 @@ TEST_CASE("Stoichiometric AFR and O2 mole fractions", "[thermo][gas]") {
   // Exact value for the model's own air: 1.45 · 4.76 · M_air / M_CH1.8.
   const GasModel gas;
   const double m_air = gas.air().molar_mass_kg_mol;
-  CHECK(gas.StoichiometricAfr() == Approx(1.45 * 4.76 * m_air / (12.011e-3 + 1.8 * 1.008e-3))
-                                       .epsilon(1e-12));
+  CHECK(gas.StoichiometricAfr() ==
+        Approx(1.45 * 4.76 * m_air / (12.011e-3 + 1.8 * 1.008e-3)).epsilon(1e-12));
   CHECK(gas.O2MoleFraction(0.0) == Approx(0.21).margin(0.0005));
   CHECK(gas.O2MoleFraction(1.0) == Approx(0.0).margin(1e-15));
   CHECK(gas.AirO2MassFraction() == Approx(0.21 * 31.998 / 28.851).epsilon(1e-3));
