@@ -35,19 +35,34 @@ struct WhitehouseWayParams {
   }
 };
 
-/// Preparation rate P [kg/rad] (2). m_i, m_u in kg (only their ratio matters: x + (1 − x) = 1),
-/// p_o2 in Pa. k1_factor carries the SMD and transient corrections (5).
+/// Smoothing width δ of the unprepared-fuel ratio M_u/M_i in the preparation rate.
+constexpr double kPreparationSmoothing = 1e-3;
+
+/// Preparation rate P [kg/rad] (2) and its derivative ∂P/∂M_u [1/rad]. m_i, m_u in kg (only their
+/// ratio r = M_u/M_i matters, since x + (1 − x) = 1), p_o2 in Pa. k1_factor carries the SMD and
+/// transient corrections (5).
+/// M_u^x has an infinite slope at M_u → 0, so a fixed-step integrator drives M_u through zero and
+/// makes the residual non-smooth. r^x is therefore evaluated as r (r² + δ²)^((x−1)/2), δ = 1e-3:
+/// identical to r^x for r ≫ δ (relative difference < 0.5 δ²/r² (1 − x)), linear in r near zero,
+/// so M_u decays to zero and never changes sign, and C^∞ in the parameters.
 template <typename T>
 T PreparationRate(const WhitehouseWayParams<T>& w, const T& k1_factor, const T& m_i, const T& m_u,
-                  const T& p_o2_pa) {
+                  const T& p_o2_pa, T* dp_dmu = nullptr) {
   using std::exp;
   using std::log;
-  // M_i^(1−x) M_u^x = M_i (M_u/M_i)^x, written through log for smooth Jets; zero if no fuel.
-  if (Value(m_i) <= 0 || Value(m_u) <= 0 || Value(p_o2_pa) <= 0) return T(0.0) * m_i;
-  const T ratio = m_u / m_i;
+  if (Value(m_i) <= 0 || Value(p_o2_pa) <= 0) {
+    if (dp_dmu) *dp_dmu = T(0.0) * m_i;
+    return T(0.0) * m_i;
+  }
+  const T r = m_u / m_i;
+  const double d2 = kPreparationSmoothing * kPreparationSmoothing;
+  const T q = r * r + d2;
   const T p_bar = p_o2_pa / units::kPaPerBar;
-  return w.k1_per_deg * units::kDegPerRad * k1_factor * m_i *
-         exp(w.x * log(ratio) + w.y * log(p_bar));
+  // K (r² + δ²)^((x−1)/2) p^y, through log/exp for smooth Jets.
+  const T base = w.k1_per_deg * units::kDegPerRad * k1_factor *
+                 exp(0.5 * (w.x - 1.0) * log(q) + w.y * log(p_bar));
+  if (dp_dmu) *dp_dmu = base * (1.0 + (w.x - 1.0) * r * r / q);
+  return base * m_u;
 }
 
 /// Specific reaction rate k = R/M_p [1/rad] (3); R = k M_p.

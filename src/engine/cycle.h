@@ -57,8 +57,8 @@ enum : int {
   kStateSize = 22,
 };
 
-/// Maximum number of rank-one terms: intake, exhaust, throat, two reactions.
-constexpr int kMaxJacobianTerms = 5;
+/// Maximum number of rank-one terms: intake, exhaust, throat, two preparations, two reactions.
+constexpr int kMaxJacobianTerms = 7;
 
 template <typename T>
 using CycleState = std::array<T, kStateSize>;
@@ -307,10 +307,19 @@ class CycleModel {
       if (Value(s[base + kFuelIn]) <= 0) return;
       T po2 = c.p * gas_.O2MoleFraction(c.y);
       if (Value(po2) <= 0) po2 = T(0.0) * po2;
-      const T prep =
-          combustion::PreparationRate(ww, k1_factor, s[base + kFuelIn], s[base + kFuelUnprep], po2);
-      raw[base + kFuelUnprep] -= prep;
-      raw[base + kFuelPrep] += prep;
+      T dprep;
+      const T prep = combustion::PreparationRate(ww, k1_factor, s[base + kFuelIn],
+                                                 s[base + kFuelUnprep], po2, &dprep);
+      unit.fill(T(0.0));
+      unit[base + kFuelUnprep] = T(-1.0);
+      unit[base + kFuelPrep] = T(1.0);
+      add_term(prep, unit);
+      if (jac) {
+        auto& t = jac->Add();
+        t.u = unit;
+        t.AddV(base + kFuelUnprep, dprep);
+      }
+      if (dp) *dp = Value(prep);
       if (Value(po2) <= 0) return;
       const T k = combustion::ReactionRateConstant(ww, po2, c.temp, n_rpm);
       const T rate = k * s[base + kFuelPrep];
@@ -325,8 +334,10 @@ class CycleModel {
         auto& t = jac->Add();
         t.u = unit;
         t.AddV(base + kFuelPrep, k);
+        // ∂R/∂T (thermal runaway) is left out on purpose: it is a growing mode, and putting a
+        // positive eigenvalue into W = I − γhJ makes W near-singular when γhλ ≈ 1 (tried: the
+        // full-load cycle then loses 30 % of its IMEP at the default step).
       }
-      if (dp) *dp = Value(prep);
       if (dr) *dr = Value(rate);
     };
     combustion(kMain, cm, cal.ww_main, kCombMain, diag ? &diag->prep_main : nullptr,

@@ -111,13 +111,10 @@ TEST_CASE("Jet and double cycles give identical values (IVC to EVO)", "[numerics
   CHECK(r.d.pmax > 60e5);
 }
 
-// KNOWN MODEL ISSUE (reported): after EVO the main-chamber unprepared-fuel pool M_u falls to 0
-// and chatters around it (down to −1e-10 kg). P ∝ M_u^x (x = 0.4) has an infinite slope at
-// M_u → 0, is integrated explicitly (no Jacobian term), and is switched off hard for M_u ≤ 0
-// (combustion/whitehouse_way.h). The run then amplifies rounding differences to ~1e-9 relative in
-// p. Remove [!mayfail] once the preparation rate is regularized.
-TEST_CASE("Jet and double cycles give identical values (whole cycle)",
-          "[numerics][jet][!mayfail]") {
+// Whole cycle including the exhaust stroke, where the unprepared-fuel pools run out. Before the
+// preparation rate was regularized (r^x → r (r² + δ²)^((x−1)/2)) M_u chattered around zero and
+// this differed by ~1e-9.
+TEST_CASE("Jet and double cycles give identical values (whole cycle)", "[numerics][jet]") {
   const auto r = RunBoth();
   const double max_rel = MaxRelDiff(r.d, r.j, 0, r.d.p_main.size() - 1);
   INFO("max relative difference of p_main over the whole cycle: " << max_rel);

@@ -19,13 +19,15 @@ constexpr double kPerDeg = idisim::units::kRadPerDeg;  // multiply a per-rad rat
 }  // namespace
 
 TEST_CASE("Preparation rate scales as Mi^(1-x) Mu^x pO2^y", "[combustion][whitehouse_way]") {
+  // r = M_u/M_i = 0.6 ≫ δ = 1e-3: the regularized r (r² + δ²)^((x−1)/2) equals r^x to
+  // 0.5 δ²/r² (1 − x) ≈ 1e-6, so the mass ratios are checked to 1e-5.
   const double mi = 15e-6, mu = 9e-6, po2 = 0.21 * 55e5;
   const double p0 = PreparationRate(kWw, 1.0, mi, mu, po2);
   REQUIRE(p0 > 0);
   CHECK(PreparationRate(kWw, 1.0, 2 * mi, mu, po2) / p0 ==
-        Approx(std::pow(2.0, 0.6)).epsilon(1e-12));
+        Approx(std::pow(2.0, 0.6)).epsilon(1e-5));
   CHECK(PreparationRate(kWw, 1.0, mi, 2 * mu, po2) / p0 ==
-        Approx(std::pow(2.0, 0.4)).epsilon(1e-12));
+        Approx(std::pow(2.0, 0.4)).epsilon(1e-5));
   CHECK(PreparationRate(kWw, 1.0, mi, mu, 3 * po2) / p0 ==
         Approx(std::pow(3.0, 0.4)).epsilon(1e-12));
   CHECK(PreparationRate(kWw, 1.7, mi, mu, po2) / p0 == Approx(1.7).epsilon(1e-14));
@@ -36,9 +38,22 @@ TEST_CASE("Preparation rate scales as Mi^(1-x) Mu^x pO2^y", "[combustion][whiteh
   other.y = 0.5;
   const double q0 = PreparationRate(other, 1.0, mi, mu, po2);
   CHECK(PreparationRate(other, 1.0, mi, 2 * mu, po2) / q0 ==
-        Approx(std::pow(2.0, 0.7)).epsilon(1e-12));
+        Approx(std::pow(2.0, 0.7)).epsilon(1e-5));
   CHECK(PreparationRate(other, 1.0, mi, mu, 2 * po2) / q0 ==
         Approx(std::pow(2.0, 0.5)).epsilon(1e-12));
+  // Regularization near M_u = 0: linear in M_u (so M_u decays and never changes sign), and the
+  // returned ∂P/∂M_u matches a central difference.
+  const double small = 1e-6 * mi;
+  CHECK(PreparationRate(kWw, 1.0, mi, 2 * small, po2) / PreparationRate(kWw, 1.0, mi, small, po2) ==
+        Approx(2.0).epsilon(1e-5));
+  for (double m : {small, 1e-3 * mi, 0.3 * mi}) {
+    double dp = 0;
+    PreparationRate(kWw, 1.0, mi, m, po2, &dp);
+    const double e = 1e-6 * m;
+    const double fd = (PreparationRate(kWw, 1.0, mi, m + e, po2) -
+                       PreparationRate(kWw, 1.0, mi, m - e, po2)) / (2 * e);
+    CHECK(dp == Approx(fd).epsilon(1e-6));
+  }
   // Zero without fuel (injected or unprepared) or without oxygen.
   CHECK(PreparationRate(kWw, 1.0, 0.0, 0.0, po2) == 0.0);
   CHECK(PreparationRate(kWw, 1.0, mi, 0.0, po2) == 0.0);
