@@ -3,6 +3,7 @@
 // SPDX-License-Identifier: MIT
 #include <ceres/jet.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -53,7 +54,7 @@ Runner RegisterBench(CLI::App& app) {
   auto* cmd = app.add_subcommand("bench", "benchmark the cycle model (double and Jet)");
   cmd->add_option("model", o->model, "engine model file (JSON)")->required();
   cmd->add_option("--set", o->sets, "override a model value: /json/pointer=value (repeatable)");
-  cmd->add_option("--cycles", o->cycles, "cycles to time (double; Jets run a tenth)")
+  cmd->add_option("--cycles", o->cycles, "cycles to time (double, in 5 repetitions; Jets run a tenth)")
       ->check(CLI::Range(1, 1000000));
   return [o]() -> int {
     const io::LoadedModel m = io::LoadModel(o->model, o->sets);
@@ -80,9 +81,18 @@ Runner RegisterBench(CLI::App& app) {
                                [](int, double, const auto&, const auto&) {});
       }
     }
-    const double t_double = TimeCycles<double>(p, y0, o->cycles);
-    const int jet_cycles = std::max(1, o->cycles / 10);
-    const double t_jet = TimeCycles<ceres::Jet<double, 8>>(p, y0, jet_cycles);
+    // Best of five repetitions (wall-clock time on a shared VM is noisy upwards only).
+    auto best = [&](auto timer, int cycles) {
+      double t = 1e300;
+      for (int r = 0; r < 5; ++r) t = std::min(t, timer(cycles));
+      return t;
+    };
+    const int reps_cycles = std::max(1, o->cycles / 5);
+    const double t_double =
+        best([&](int c) { return TimeCycles<double>(p, y0, c); }, reps_cycles);
+    const int jet_cycles = std::max(1, o->cycles / 50);
+    const double t_jet =
+        best([&](int c) { return TimeCycles<ceres::Jet<double, 8>>(p, y0, c); }, jet_cycles);
     // Accuracy against a 4x finer step.
     engine::EngineParams<double> fine = p;
     fine.numerics.step_rad = p.numerics.step_rad / 4.0;
@@ -94,7 +104,8 @@ Runner RegisterBench(CLI::App& app) {
     j["step_deg"] = units::RadToDeg(p.numerics.step_rad);
     j["coarse_step_deg"] = units::RadToDeg(p.numerics.coarse_step_rad);
     j["steps_per_cycle"] = engine::CycleGrid(p).size() - 1;
-    j["cycles_per_second_double"] = o->cycles / t_double;
+    j["timing"] = "best of 5 repetitions, one core";
+    j["cycles_per_second_double"] = reps_cycles / t_double;
     j["cycles_per_second_jet8"] = jet_cycles / t_jet;
     j["steady_run_wall_s"] = steady_s;
     j["steady_cycles"] = ref.summary.cycles_simulated;
