@@ -12,5 +12,8 @@ namespace idisim::cli {
 using Runner = std::function<int()>;
 Runner RegisterSimulate(CLI::App& app);
 Runner RegisterBench(CLI::App& app);
+Runner RegisterSynthesize(CLI::App& app);   // cli/synthesize.cpp (calibration issue)
+Runner RegisterCalibrate(CLI::App& app);    // cli/calibrate.cpp (calibration issue)
+Runner RegisterTransient(CLI::App& app);    // cli/transient.cpp (transient issue)
 
 }  // namespace idisim::cli

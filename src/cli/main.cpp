@@ -1,4 +1,4 @@
-// idisim command line: subcommands simulate and bench.
+// idisim command line: simulate, bench, synthesize, calibrate, transient.
 // SPDX-License-Identifier: MIT
 #include <cstdio>
 #include <exception>
@@ -15,6 +15,9 @@ int main(int argc, char** argv) {
   std::map<std::string, idisim::cli::Runner> runners;
   runners["simulate"] = idisim::cli::RegisterSimulate(app);
   runners["bench"] = idisim::cli::RegisterBench(app);
+  runners["synthesize"] = idisim::cli::RegisterSynthesize(app);
+  runners["calibrate"] = idisim::cli::RegisterCalibrate(app);
+  runners["transient"] = idisim::cli::RegisterTransient(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

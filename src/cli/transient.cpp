@@ -1,0 +1,14 @@
+// `idisim transient`: placeholder until its issue lands (reports clearly that it is not available).
+// SPDX-License-Identifier: MIT
+#include "cli/commands.h"
+#include "core/errors.h"
+
+namespace idisim::cli {
+
+Runner RegisterTransient(CLI::App& app) {
+  auto* cmd = app.add_subcommand("transient", "(not yet available in this build)");
+  cmd->allow_extras();
+  return []() -> int { throw Error("idisim transient is not implemented yet in this version"); };
+}
+
+}  // namespace idisim::cli

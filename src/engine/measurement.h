@@ -1,0 +1,47 @@
+// Measured operating points as the calibration consumes them (plain structs, SI, no I/O).
+// SPDX-License-Identifier: MIT
+//
+// io/measurements.{h,cpp} builds these from a measurement-set JSON and the bench files it names;
+// calibration/ fits the model to them. Angles: 0 = firing TDC, radians, increasing; the cycle
+// window is [−2π, 2π).
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace idisim::engine {
+
+/// One pre-processing step that was applied, for the provenance record.
+struct ProcessingStep {
+  std::string name;     ///< "average", "smooth_savitzky_golay", "peg", "tdc_shift", ...
+  std::string detail;   ///< human-readable parameters and result (e.g. "offset −0.312 bar")
+};
+
+/// One operating point: a (cycle-averaged) pressure trace and its operating data.
+struct MeasuredPoint {
+  std::string name;                  ///< unique within the set
+  double speed_rad_s = 0;            ///< engine speed
+  double fuel_kg = 0;                ///< fuel per cycle (0 = motored)
+  double p_intake_pa = 1.013e5;      ///< intake pressure
+  double t_intake_k = 298.0;         ///< intake temperature
+  bool has_injection_timing = false;
+  double static_injection_rad = 0;   ///< static (or measured start of) injection, 0 = firing TDC
+  std::vector<double> theta_rad;     ///< crank angle of each sample, strictly increasing
+  std::vector<double> p_main_pa;     ///< main-chamber (or only-chamber) pressure, absolute
+  std::vector<double> sigma_pa;      ///< per-sample standard deviation (weights), > 0
+  std::vector<double> p_pre_pa;      ///< prechamber pressure (empty if none measured)
+  std::vector<double> sigma_pre_pa;  ///< its standard deviation (empty if none)
+  int cycles_averaged = 1;           ///< number of cycles in the average
+  std::vector<ProcessingStep> processing;
+  std::vector<std::string> source_files;  ///< the files it was read from (for SHA-256)
+};
+
+/// A set of operating points.
+struct MeasurementSet {
+  std::string name;
+  std::string description;
+  std::string path;                  ///< the measurement-set file
+  std::vector<MeasuredPoint> points;
+};
+
+}  // namespace idisim::engine
