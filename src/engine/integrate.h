@@ -90,54 +90,96 @@ CycleConditions MakeConditions(const EngineParams<T>& p, double omega, double fu
   return c;
 }
 
-/// Integrates one cycle from phi0 over n steps of h. obs(i, phi, y) is called at every grid
-/// point, i = 0..n, with the K1 factor in force (k1). Returns the K1 factor that was applied.
-template <typename T, typename Obs>
-T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond,
-                 const std::vector<double>& grid, CycleState<T>* y, Obs&& obs) {
-  const int n = static_cast<int>(grid.size()) - 1;
-  const double phi0 = grid[0];
-  const auto& p = model.params();
-  const double transient = combustion::TransientK1Factor(
-      p.injection.c_comb, cond.fuel_kg, cond.previous_fuel_kg, p.injection.full_load_fuel_kg);
-  T k1 = T(transient);
-  bool sampled = false;
-  const double soi = cond.injection.start_rad;
-  auto rhs = [&](double phi, const CycleState<T>& s, CycleState<T>* dy,
-                 numerics::LowRankJacobian<T, kStateSize, kMaxJacobianTerms>* jac) {
-    model.Rhs(phi, s, cond, k1, dy, jac, nullptr);
-  };
-  obs(0, phi0, *y, k1);
-  const bool scale_smd = p.injection.smd_scaling && cond.fuel_kg > 0;
-  const int base = p.HasPrechamber() ? kPre : kMain;
-  auto density = [&](double phi, const CycleState<T>& s) -> T {
-    const T vol = p.HasPrechamber() ? p.cal.geometry.prechamber_volume_m3
-                                    : geometry::MainVolume(p.cal.geometry, phi);
-    return s[base + kMass] / vol;
-  };
-  for (int i = 0; i < n; ++i) {
-    const double phi = grid[i];
-    const double h = grid[i + 1] - phi;
-    const bool crosses = !sampled && scale_smd && soi < phi + h && soi >= phi - 1e-12;
+/// Advances the cycle state one fixed step at a time, holding the per-cycle combustion state
+/// (the K1 factor, with the SMD sampled at the start of injection). One stepper per cycle; the
+/// conditions may change between steps (the transient sets the fuel at the static injection
+/// event and the speed every step), but must not be changed by the caller after the start of
+/// injection has been passed in the same cycle.
+template <typename T>
+class CycleStepper {
+ public:
+  CycleStepper(const CycleModel<T>& model, const CycleConditions& cond)
+      : model_(model), cond_(cond) {
+    Restart(cond);
+  }
+
+  /// Sets new conditions for the following steps (e.g. a new ω); recomputes the transient K1
+  /// factor from the fuel unless the start of injection has already been sampled.
+  void SetConditions(const CycleConditions& cond) {
+    cond_ = cond;
+    if (!sampled_) k1_ = T(TransientFactor());
+  }
+  /// Starts a new cycle.
+  void Restart(const CycleConditions& cond) {
+    cond_ = cond;
+    sampled_ = false;
+    k1_ = T(TransientFactor());
+  }
+
+  const CycleConditions& conditions() const { return cond_; }
+  const T& k1_factor() const { return k1_; }
+
+  /// One ROS2 step from phi to phi + h.
+  void Step(double phi, double h, CycleState<T>* y) {
+    const auto& p = model_.params();
+    const double soi = cond_.injection.start_rad;
+    const bool scale_smd = p.injection.smd_scaling && cond_.fuel_kg > 0;
+    const bool crosses = !sampled_ && scale_smd && soi < phi + h && soi >= phi - 1e-12;
     T rho0 = T(0.0);
-    if (crosses) rho0 = density(phi, *y);
+    if (crosses) rho0 = Density(phi, *y);
+    auto rhs = [&](double ph, const CycleState<T>& s, CycleState<T>* dy,
+                   numerics::LowRankJacobian<T, kStateSize, kMaxJacobianTerms>* jac) {
+      model_.Rhs(ph, s, cond_, k1_, dy, jac, nullptr);
+    };
     numerics::Ros2Step<T, kStateSize, kMaxJacobianTerms>(rhs, phi, h, y);
     if (crosses) {
       // ρ_g at the start of injection, interpolated within the step (keeps the K1 factor
       // second-order accurate in h). The preparation rate in this first step is negligible
       // (M_i ∝ (φ − φ_s)^n), so applying the factor from the next step on is consistent.
-      sampled = true;
-      const T rho1 = density(phi + h, *y);
+      sampled_ = true;
+      const T rho1 = Density(phi + h, *y);
       const T rho = rho0 + (rho1 - rho0) * ((soi - phi) / h);
-      const double v_tot_mm3 = cond.fuel_kg / p.injection.fuel_density_kg_m3 / units::kM3PerMm3;
+      const double v_tot_mm3 = cond_.fuel_kg / p.injection.fuel_density_kg_m3 / units::kM3PerMm3;
       const T smd = combustion::SauterMeanDiameterUm(p.injection.smd_coefficient,
                                                      p.injection.delta_p_mpa, rho, v_tot_mm3);
       const T ratio = p.injection.smd_reference_um / smd;
-      k1 = k1 * ratio * ratio;
+      k1_ = k1_ * ratio * ratio;
     }
-    obs(i + 1, grid[i + 1], *y, k1);
   }
-  return k1;
+
+ private:
+  double TransientFactor() const {
+    const auto& inj = model_.params().injection;
+    return combustion::TransientK1Factor(inj.c_comb, cond_.fuel_kg, cond_.previous_fuel_kg,
+                                         inj.full_load_fuel_kg);
+  }
+  T Density(double phi, const CycleState<T>& s) const {
+    const auto& p = model_.params();
+    const int base = p.HasPrechamber() ? kPre : kMain;
+    const T vol = p.HasPrechamber() ? p.cal.geometry.prechamber_volume_m3
+                                    : geometry::MainVolume(p.cal.geometry, phi);
+    return s[base + kMass] / vol;
+  }
+
+  const CycleModel<T>& model_;
+  CycleConditions cond_;
+  T k1_;
+  bool sampled_ = false;
+};
+
+/// Integrates one cycle over `grid`. obs(i, phi, y, k1) is called at every grid point,
+/// i = 0..n, with the K1 factor in force. Returns the K1 factor that was applied.
+template <typename T, typename Obs>
+T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond,
+                 const std::vector<double>& grid, CycleState<T>* y, Obs&& obs) {
+  const int n = static_cast<int>(grid.size()) - 1;
+  CycleStepper<T> stepper(model, cond);
+  obs(0, grid[0], *y, stepper.k1_factor());
+  for (int i = 0; i < n; ++i) {
+    stepper.Step(grid[i], grid[i + 1] - grid[i], y);
+    obs(i + 1, grid[i + 1], *y, stepper.k1_factor());
+  }
+  return stepper.k1_factor();
 }
 
 /// Uniform-step variant: n steps of h from phi0.
