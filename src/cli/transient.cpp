@@ -1,14 +1,174 @@
-// `idisim transient`: placeholder until its issue lands (reports clearly that it is not available).
+// `idisim transient`: load-acceptance transient from a scenario file.
 // SPDX-License-Identifier: MIT
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
 #include "cli/commands.h"
 #include "core/errors.h"
+#include "core/units.h"
+#include "io/files.h"
+#include "io/model_json.h"
+#include "io/outputs.h"
+#include "io/scenario_json.h"
+#include "transient/transient.h"
 
 namespace idisim::cli {
+namespace {
+
+using io::Json;
+
+Json NumberOrNull(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
+
+std::string CyclesCsv(const transient::TransientResult& r) {
+  using namespace units;
+  io::CsvTable t({"cycle", "time_s", "speed_rpm", "speed_end_rpm", "fuel_mg", "engine_torque_Nm",
+                  "indicated_torque_Nm", "load_torque_Nm", "bmep_bar", "sleeve_z_mm", "servo_y_mm",
+                  "rack_mm", "mean_accel_rad_s2", "bsfc_g_kWh", "pmax_main_bar", "pmax_pre_bar",
+                  "k1_factor", "fmep_bar"});
+  auto add = [&](const transient::CycleRecord& c) {
+    t.AddRow({double(c.cycle), c.t_end_s, RadSToRpm(c.speed_rad_s), RadSToRpm(c.speed_end_rad_s),
+              c.fuel_kg / kKgPerMg, c.engine_torque_nm, c.indicated_torque_nm, c.load_torque_nm,
+              PaToBar(c.bmep_pa), c.sleeve_m / kMPerMm, c.servo_m / kMPerMm, c.rack_m / kMPerMm,
+              c.mean_accel_rad_s2, c.bsfc_kg_j * 1e3 * 3.6e6, PaToBar(c.pmax_main_pa),
+              PaToBar(c.pmax_pre_pa), c.k1_factor, PaToBar(c.fmep_pa)});
+  };
+  for (const auto& c : r.settle_cycles) add(c);
+  for (const auto& c : r.cycles) add(c);
+  return t.ToString();
+}
+
+std::string SamplesCsv(const transient::TransientResult& r) {
+  using namespace units;
+  io::CsvTable t({"time_s", "theta_deg", "speed_rpm", "p_main_bar", "p_pre_bar", "gas_torque_Nm",
+                  "inertia_torque_Nm", "load_torque_Nm", "injection_rate_mg_deg"});
+  for (const auto& s : r.samples)
+    t.AddRow({s.t_s, RadToDeg(s.theta_rad), RadSToRpm(s.omega), PaToBar(s.p_main),
+              PaToBar(s.p_pre), s.gas_torque, s.inertia_torque, s.load_torque,
+              s.fuel_rate * kRadPerDeg / kKgPerMg});
+  return t.ToString();
+}
+
+// Multi-panel plot in the manner of the publication's Fig. 1 (columns of cycles.csv).
+const char* kPlot = R"(# gnuplot script written by idisim transient; data: cycles.csv
+set datafile separator ','
+set terminal pngcairo size 1200,1400 noenhanced
+set output 'transient.png'
+set multiplot layout 4,2 title '%TITLE%'
+set grid
+set key top right
+set xlabel 'cycle (0 = load change)'
+set ylabel 'speed [rpm]'
+plot 'cycles.csv' using 1:3 with linespoints pt 7 ps 0.4 title 'mean speed'
+set ylabel 'fuel [mg/cycle]'
+plot 'cycles.csv' using 1:5 with linespoints pt 7 ps 0.4 title 'fuel'
+set ylabel 'torque [N m]'
+plot 'cycles.csv' using 1:6 with lines lw 2 title 'engine (brake)', 'cycles.csv' using 1:8 with lines lw 2 dt 2 title 'load'
+set ylabel 'bmep [bar]'
+plot 'cycles.csv' using 1:9 with lines lw 2 title 'bmep'
+set ylabel 'governor [mm]'
+plot 'cycles.csv' using 1:10 with lines lw 2 title 'sleeve z', 'cycles.csv' using 1:11 with lines lw 2 title 'servo y', 'cycles.csv' using 1:12 with lines lw 2 title 'rack h'
+set ylabel 'mean angular acceleration [rad/s^2]'
+plot 'cycles.csv' using 1:13 with lines lw 2 title 'epsilon'
+set ylabel 'bsfc [g/kWh]'
+set yrange [0:1000]
+plot 'cycles.csv' using 1:14 with lines lw 2 title 'bsfc'
+set autoscale y
+set ylabel 'p_max [bar]'
+plot 'cycles.csv' using 1:15 with lines lw 2 title 'main', 'cycles.csv' using 1:16 with lines lw 2 dt 2 title 'prechamber'
+unset multiplot
+)";
+
+}  // namespace
 
 Runner RegisterTransient(CLI::App& app) {
-  auto* cmd = app.add_subcommand("transient", "(not yet available in this build)");
-  cmd->allow_extras();
-  return []() -> int { throw Error("idisim transient is not implemented yet in this version"); };
+  struct Opts {
+    std::string scenario, model, out;
+    std::vector<std::string> sets;
+    bool per_degree = false, no_plot = false;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* cmd = app.add_subcommand("transient", "load-acceptance transient from a scenario file");
+  cmd->add_option("scenario", o->scenario, "scenario file (JSON)")->required();
+  cmd->add_option("--model", o->model, "engine model file (replaces the scenario's /model)");
+  cmd->add_option("--set", o->sets,
+                  "override: /pointer=value, in the scenario if it has the key, else in the model");
+  cmd->add_option("--out", o->out, "output directory")->required();
+  cmd->add_flag("--per-degree", o->per_degree, "also write per-crank-angle samples");
+  cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot");
+  return [o]() -> int {
+    const io::LoadedScenario ls = io::LoadScenario(o->scenario, o->model, o->sets);
+    const auto& p = ls.model.params;
+    std::fprintf(stderr, "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
+                 ls.scenario.model_path.c_str());
+    transient::TransientOptions opt;
+    opt.record_per_degree = o->per_degree;
+    const auto t0 = std::chrono::steady_clock::now();
+    const transient::TransientResult r = transient::RunTransient(p, ls.scenario, opt);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    using namespace units;
+    Json j;
+    j["scenario"] = ls.scenario.name;
+    j["stop_reason"] = r.stop_reason;
+    j["converged"] = r.converged;
+    j["stalled"] = r.stalled;
+    j["speed_droop_pct"] = NumberOrNull(100.0 * r.speed_droop);
+    j["recovery_period_s"] = NumberOrNull(r.recovery_period_s);
+    j["recovery_period_definition"] =
+        "time from the start of the load change to the first instant after the speed minimum at "
+        "which the speed has made up 98 % of the difference between its minimum and its final "
+        "value (cycle-end speeds, linear interpolation); without undershoot, the time at which 98 % "
+        "of the total speed change is complete";
+    j["min_speed_rpm"] = NumberOrNull(RadSToRpm(r.min_speed_rad_s));
+    j["min_speed_cycle"] = r.min_speed_cycle;
+    j["initial_speed_rpm"] = RadSToRpm(r.initial_speed_rad_s);
+    j["final_speed_rpm"] = NumberOrNull(RadSToRpm(r.final_speed_rad_s));
+    j["initial_fuel_mg"] = r.initial_fuel_kg / kKgPerMg;
+    j["final_fuel_mg"] = NumberOrNull(r.final_fuel_kg / kKgPerMg);
+    j["final_load_pct"] = NumberOrNull(100.0 * r.final_load_fraction);
+    j["full_load_torque_Nm"] = r.full_load_torque_nm;
+    j["cycles"] = static_cast<int>(r.cycles.size());
+    j["thermo_settle_cycles"] = r.thermo_cycles;
+    j["simulated_time_s"] = r.simulated_time_s;
+    j["wall_time_s"] = wall;
+    j["real_time_factor"] = wall > 0 ? r.simulated_time_s / wall : 0.0;
+    j["warnings"] = r.warnings;
+    Json prov;
+    prov["scenario_file"] = o->scenario;
+    prov["scenario_sha256"] = io::Sha256File(o->scenario);
+    prov["model_file"] = ls.scenario.model_path;
+    prov["model_sha256"] = io::Sha256File(ls.scenario.model_path);
+    prov["overrides"] = o->sets;
+    if (!ls.model.provenance.is_null()) prov["model_provenance"] = ls.model.provenance;
+    prov["idisim_version"] = IDISIM_VERSION;
+    prov["git_revision"] = IDISIM_GIT_REVISION;
+    j["provenance"] = prov;
+    j["scenario_document"] = ls.scenario_json;
+
+    io::EnsureDirectory(o->out);
+    const std::string dir = o->out + "/";
+    io::WriteFileAtomic(dir + "cycles.csv", CyclesCsv(r));
+    if (o->per_degree) io::WriteFileAtomic(dir + "per_degree.csv", SamplesCsv(r));
+    io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
+    if (!o->no_plot) {
+      std::string script = kPlot;
+      script.replace(script.find("%TITLE%"), 7, ls.scenario.name);
+      io::WriteFileAtomic(dir + "transient.gp", script);
+      const std::string warn = io::RunGnuplot(dir + "transient.gp");
+      if (!warn.empty()) std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
+    }
+    for (const auto& w : r.warnings) std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
+    std::fprintf(stderr,
+                 "idisim transient: %s after %zu cycles: droop %.2f %%, min %.1f rpm at cycle %d, "
+                 "final %.1f rpm, %.2f mg; real-time factor %.1f\n",
+                 r.stop_reason.c_str(), r.cycles.size(), 100 * r.speed_droop,
+                 RadSToRpm(r.min_speed_rad_s), r.min_speed_cycle, RadSToRpm(r.final_speed_rad_s),
+                 r.final_fuel_kg / kKgPerMg, j["real_time_factor"].get<double>());
+    return 0;
+  };
 }
 
 }  // namespace idisim::cli

@@ -48,6 +48,7 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
     CycleState<double> start = y;
     ResetForNewCycle(&start);
     y = start;
+    res.ivc_state = start;
     const double e0 = model.StoredEnergy(phi0, start);
     double w180 = kNaN, w540 = kNaN, prev_phi = phi0, prev_w = 0;
     double y_evo = kNaN;
@@ -160,6 +161,8 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
       record = true;
     }
   }
+  res.end_state = y;
+  res.exhaust_products_fraction = y_ex;
   // CA50 from the cumulative heat release of the recorded (or last) cycle.
   s.ca50_rad = kNaN;
   if (s.has_combustion && !res.trace.empty()) {

@@ -41,7 +41,12 @@ struct SteadySummary {
 
 struct SteadyResult {
   SteadySummary summary;
+  CycleState<double> end_state{};       ///< state at the end of the last cycle (= next IVC)
+  double exhaust_products_fraction = 0; ///< Y of the exhaust reservoir for the next cycle
   std::vector<TraceRow> trace;  ///< last cycle, sorted by θ in [−π·2, 2π)
+  /// State at IVC at the start of the last simulated cycle (fuel pools and accumulators reset);
+  /// the calibration starts its closed-cycle runs from it.
+  CycleState<double> ivc_state{};
 };
 
 /// Options of a steady run.

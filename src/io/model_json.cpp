@@ -33,6 +33,9 @@ constexpr const char* kUncertainty = "/uncertainty";
 constexpr const char* kGasLaw = "/thermo/gas_law";
 constexpr const char* kSmdScaling = "/injection/smd_scaling";
 constexpr const char* kMaxCycles = "/numerics/max_cycles";
+constexpr const char* kPumpSpeeds = "/fuel_pump/speed_rpm";
+constexpr const char* kPumpRacks = "/fuel_pump/rack_mm";
+constexpr const char* kPumpFuel = "/fuel_pump/fuel_mg";
 constexpr int kMaxCyclesMin = 1;
 constexpr int kMaxCyclesMax = 1000;
 /// At most this many problems are listed in one ConfigError.
@@ -54,6 +57,12 @@ constexpr ExplicitKey kExplicitKeys[] = {
      "\"nasa7\", \"constant_gamma\""},
     {kSmdScaling, "apply the SMD scaling K1 = K1_0 (SMD_0/SMD)² of (5)", "boolean", "true, false"},
     {kMaxCycles, "cycle limit of the periodic-steady-state iteration", "integer", "[1, 1000]"},
+    {kPumpSpeeds, "fuel-pump map: speed axis [rpm]", "array of numbers",
+     "strictly increasing, >= 2 values"},
+    {kPumpRacks, "fuel-pump map: rack axis h [mm]", "array of numbers",
+     "strictly increasing, >= 2 values"},
+    {kPumpFuel, "fuel-pump map: fuel per cycle [mg], one row per speed, one column per rack",
+     "array of arrays", "finite, >= 0, rows x columns = speeds x racks"},
 };
 
 const ExplicitKey* FindExplicit(const std::string& pointer) {
@@ -401,6 +410,39 @@ class Reader {
     }
   }
 
+  /// An array of finite numbers (or, with `rows`, an array of such arrays, flattened row-major).
+  bool NumberArray(const std::string& p, double scale, std::vector<double>* out,
+                   std::size_t* rows = nullptr) {
+    const Json* v = FindOfKind(p, FindExplicit(p)->doc, rows ? "an array of arrays" : "an array",
+                               [](const Json& x) { return x.is_array(); });
+    if (v == nullptr) return false;
+    out->clear();
+    auto take = [&](const Json& x, const std::string& where) {
+      if (!x.is_number() || !std::isfinite(x.get<double>())) {
+        pr_.Add(p, where + ": expected a finite number, got " + GotText(x));
+        return false;
+      }
+      out->push_back(x.get<double>() * scale);
+      return true;
+    };
+    if (rows == nullptr) {
+      for (std::size_t i = 0; i < v->size(); ++i)
+        if (!take((*v)[i], p + "/" + std::to_string(i))) return false;
+      return true;
+    }
+    *rows = v->size();
+    for (std::size_t i = 0; i < v->size(); ++i) {
+      const Json& row = (*v)[i];
+      if (!row.is_array()) {
+        pr_.Add(p, p + "/" + std::to_string(i) + ": expected an array, got " + GotText(row));
+        return false;
+      }
+      for (std::size_t k = 0; k < row.size(); ++k)
+        if (!take(row[k], p + "/" + std::to_string(i) + "/" + std::to_string(k))) return false;
+    }
+    return true;
+  }
+
   const Json& doc() const { return j_; }
   bool di() const { return di_; }
 
@@ -415,6 +457,15 @@ class Reader {
 void CheckCrossFields(const engine::EngineParams<double>& m, Reader& r) {
   using units::kDegPerRad;
   const auto& g = m.cal.geometry;
+  if (m.mechanics.crank.rod_cg_from_crankpin_m > g.con_rod_m) {
+    r.Violation("/mechanics/rod_cg_from_crankpin_mm",
+                "rod_cg_from_crankpin_mm <= con_rod_mm = " + Num6(g.con_rod_m / units::kMPerMm));
+  }
+  {
+    governor::GovernorParams<double> gv = m.governor;
+    gv.preload_m = 0.0;  // set by the transient from its initial point
+    if (auto e = governor::Validate(gv)) r.Violation("/governor/servo_B", "governor: " + *e);
+  }
   if (!(g.con_rod_m > 0.5 * g.stroke_m)) {
     r.Violation("/geometry/con_rod_mm",
                 "con_rod_mm > stroke_mm/2 = " + Num6(0.5 * g.stroke_m / units::kMPerMm));
@@ -493,6 +544,23 @@ LoadedModel ParseModel(const Json& j, const std::string& label,
     if (f.idi_only && di) return;
     r.Scalar(v, f);
   });
+  {
+    std::vector<double> speeds, racks, fuel;
+    std::size_t rows = 0;
+    const bool ok = r.NumberArray(kPumpSpeeds, units::kRadSPerRpm, &speeds) &&
+                    r.NumberArray(kPumpRacks, units::kMPerMm, &racks) &&
+                    r.NumberArray(kPumpFuel, units::kKgPerMg, &fuel, &rows);
+    if (ok) {
+      if (rows != speeds.size() || (rows > 0 && fuel.size() != rows * racks.size())) {
+        pr.Add(kPumpFuel, std::string(kPumpFuel) + ": violated constraint " +
+                              std::to_string(speeds.size()) + " rows of " +
+                              std::to_string(racks.size()) + " values (speeds x racks)");
+      } else {
+        m.pump = governor::PumpMap{speeds, racks, fuel};
+        if (auto e = governor::Validate(m.pump)) pr.Add("/fuel_pump", "/fuel_pump: " + *e);
+      }
+    }
+  }
   if (di) {
     auto& c = m.cal;
     c.geometry.prechamber_volume_m3 = 0.0;
@@ -795,6 +863,25 @@ Json ModelToJson(const engine::EngineParams<double>& m) {
   if (!gas_law_done) gas_law();
   if (!smd_done) smd();
   if (!cycles_done) cycles();
+  Json speeds = Json::array(), racks = Json::array(), fuel = Json::array();
+  const auto& pm = m.pump;
+  auto to_file = [](double si, double scale) {
+    const FieldInfo f{"", scale, 0, 0, 0, false, false, false, false, ""};
+    return ToFileUnits(si, f);
+  };
+  for (double w : pm.speed_rad_s) speeds.push_back(NumberJson(to_file(w, units::kRadSPerRpm)));
+  for (double h : pm.rack_m) racks.push_back(NumberJson(to_file(h, units::kMPerMm)));
+  for (std::size_t i = 0; i < pm.speed_rad_s.size(); ++i) {
+    Json row = Json::array();
+    for (std::size_t k = 0; k < pm.rack_m.size(); ++k) {
+      const double f = pm.At(i, k);
+      row.push_back(NumberJson(to_file(f, units::kKgPerMg)));
+    }
+    fuel.push_back(row);
+  }
+  j["fuel_pump"]["speed_rpm"] = speeds;
+  j["fuel_pump"]["rack_mm"] = racks;
+  j["fuel_pump"]["fuel_mg"] = fuel;
   return j;
 }
 

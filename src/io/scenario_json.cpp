@@ -1,0 +1,171 @@
+// Transient scenario loading.
+// SPDX-License-Identifier: MIT
+#include "io/scenario_json.h"
+
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <set>
+
+#include "core/errors.h"
+#include "core/units.h"
+
+namespace idisim::io {
+namespace {
+
+namespace fs = std::filesystem;
+using Pointer = Json::json_pointer;
+
+struct Field {
+  const char* pointer;
+  double lo, hi;       ///< inclusive range in file units
+  bool integer;
+  const char* doc;
+};
+
+// Every numeric key of a scenario file (all required, in file units).
+constexpr Field kFields[] = {
+    {"/speed_rpm", 100, 10000, false, "initial engine speed [rpm]"},
+    {"/load/initial_fraction", 0, 2, false, "load before the change, fraction of full-load torque"},
+    {"/load/final_fraction", 0, 2, false, "load after the change, fraction of full-load torque"},
+    {"/load/schedule_s", 0, 100, false, "ramp time of the load change (0 = step) [s]"},
+    {"/inertia_kg_m2", 1e-3, 1e3, false, "total inertia G_tot of engine, flywheel and load [kg m²]"},
+    {"/transient/c_fr", 0, 100, false, "transient friction constant c_fr of (8)"},
+    {"/transient/c_comb", 0, 100, false, "transient combustion constant c_comb of (5)"},
+    {"/max_time_s", 0.01, 1000, false, "simulated-time limit after the load change [s]"},
+    {"/stop/stall_speed_rpm", 0, 5000, false, "stall floor [rpm]"},
+    {"/stop/speed_tolerance", 0, 0.1, false, "cycle-to-cycle tolerance of mean speed and torques"},
+    {"/stop/governor_tolerance", 0, 0.1, false, "cycle-to-cycle tolerance of governor positions"},
+    {"/stop/converged_cycles", 1, 100, true, "consecutive cycles within the tolerances"},
+    {"/settle/thermo_cycles_max", 1, 1000, true, "cycle limit of the initial thermodynamic equilibrium"},
+    {"/settle/dynamic_cycles", 0, 100, true, "cycles with dynamics on before the load change"},
+};
+constexpr const char* kStrings[] = {"/name", "/model", "/load/type"};
+
+std::string Num(double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.10g", v);
+  return b;
+}
+
+void CollectLeaves(const Json& j, const std::string& path, std::vector<std::string>* out) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) CollectLeaves(*it, path + "/" + it.key(), out);
+  } else {
+    out->push_back(path);
+  }
+}
+
+}  // namespace
+
+LoadedScenario LoadScenario(const std::string& path, const std::string& model_override,
+                            const std::vector<std::string>& sets) {
+  Json j = LoadJsonFile(path);
+  // Split the overrides: scenario keys first, the rest goes to the model.
+  std::vector<std::string> scen_sets, model_sets;
+  for (const std::string& item : sets) {
+    const auto eq = item.find('=');
+    const std::string ptr = eq == std::string::npos ? item : item.substr(0, eq);
+    bool in_scenario = false;
+    try {
+      in_scenario = !ptr.empty() && ptr[0] == '/' && j.contains(Pointer(ptr));
+    } catch (const Json::exception&) {
+      in_scenario = false;
+    }
+    (in_scenario ? scen_sets : model_sets).push_back(item);
+  }
+  ApplyOverrides(j, scen_sets, path);
+
+  std::vector<std::string> problems;
+  std::set<std::string> known;
+  for (const Field& f : kFields) known.insert(f.pointer);
+  for (const char* s : kStrings) known.insert(s);
+  std::vector<std::string> leaves;
+  if (!j.is_object()) throw ConfigError(path + ": expected a JSON object at the top level");
+  CollectLeaves(j, "", &leaves);
+  for (const std::string& l : leaves)
+    if (!known.count(l)) problems.push_back(path + ": unknown key " + l);
+
+  auto number = [&](const Field& f) -> double {
+    const Pointer p(f.pointer);
+    if (!j.contains(p)) {
+      problems.push_back(path + ": missing key " + f.pointer + " (" + f.doc + ")");
+      return 0;
+    }
+    const Json& v = j.at(p);
+    if (!v.is_number() || (f.integer && !v.is_number_integer())) {
+      problems.push_back(path + ": " + f.pointer + ": expected " +
+                         (f.integer ? "an integer" : "a number") + ", got " + v.dump());
+      return 0;
+    }
+    const double x = v.get<double>();
+    if (!std::isfinite(x) || x < f.lo || x > f.hi) {
+      problems.push_back(path + ": " + f.pointer + " = " + v.dump() + ": violated constraint " +
+                         Num(f.lo) + " <= " + std::string(f.pointer).substr(std::string(f.pointer).rfind('/') + 1) +
+                         " <= " + Num(f.hi));
+    }
+    return x;
+  };
+  auto string = [&](const char* ptr) -> std::string {
+    const Pointer p(ptr);
+    if (!j.contains(p)) {
+      problems.push_back(path + ": missing key " + ptr);
+      return "";
+    }
+    if (!j.at(p).is_string()) {
+      problems.push_back(path + ": " + std::string(ptr) + ": expected a string, got " + j.at(p).dump());
+      return "";
+    }
+    return j.at(p).get<std::string>();
+  };
+
+  LoadedScenario out;
+  transient::Scenario& s = out.scenario;
+  s.name = string("/name");
+  std::string model = string("/model");
+  const std::string type = string("/load/type");
+  double v[std::size(kFields)];
+  for (std::size_t i = 0; i < std::size(kFields); ++i) v[i] = number(kFields[i]);
+  if (type == "rigid") {
+    s.load = transient::LoadKind::kRigid;
+  } else if (type == "linear") {
+    s.load = transient::LoadKind::kLinear;
+  } else if (type == "quadratic") {
+    s.load = transient::LoadKind::kQuadratic;
+  } else if (!type.empty()) {
+    problems.push_back(path + ": /load/type = \"" + type +
+                       "\": violated constraint type in {\"rigid\", \"linear\", \"quadratic\"}");
+  }
+  if (!problems.empty()) {
+    std::string msg;
+    for (const auto& p : problems) msg += (msg.empty() ? "" : "\n") + p;
+    throw ConfigError(msg);
+  }
+  s.speed_rad_s = units::RpmToRadS(v[0]);
+  s.initial_fraction = v[1];
+  s.final_fraction = v[2];
+  s.schedule_s = v[3];
+  s.inertia_kg_m2 = v[4];
+  s.c_fr = v[5];
+  s.c_comb = v[6];
+  s.max_time_s = v[7];
+  s.stall_speed_rad_s = units::RpmToRadS(v[8]);
+  s.speed_tolerance = v[9];
+  s.governor_tolerance = v[10];
+  s.converged_cycles = static_cast<int>(v[11]);
+  s.thermo_cycles_max = static_cast<int>(v[12]);
+  s.dynamic_cycles = static_cast<int>(v[13]);
+
+  // The model path is relative to the scenario file.
+  if (!model_override.empty()) {
+    model = model_override;
+  } else if (!fs::path(model).is_absolute()) {
+    model = (fs::path(path).parent_path() / model).lexically_normal().string();
+  }
+  s.model_path = model;
+  out.model = LoadModel(model, model_sets);
+  out.scenario_json = j;
+  return out;
+}
+
+}  // namespace idisim::io

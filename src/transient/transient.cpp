@@ -1,0 +1,369 @@
+// Single-cylinder load-acceptance transient (spec §6 steps 1–4).
+// SPDX-License-Identifier: MIT
+//
+// Per fixed crank-angle step (the cycle grid of engine::CycleGrid):
+//  1. thermodynamics: one ROS2 step of the cycle state at the current ω (ω is frozen within the
+//     step for the thermodynamics — a splitting whose error is O(h Δω/ω), Δω/ω ≈ 1e-4 per step);
+//  2. crankshaft: dω/dφ = ε/ω with ε solved exactly from (9)–(10) including the inertia torque
+//     of piston and rod, T_in = t0 + t_eps ε (variable effective inertia), by Heun's method;
+//  3. governor (15) and servo (16) on a time basis, Heun over the step's dt, stops applied;
+//  4. at the static injection angle the pump map is read at the current ω and rack, and the
+//     injection event of this cycle is set (dynamic SOI = static + ω·delay).
+// At the end of every cycle: cycle means, the friction of the next cycle with the transient term
+// (8), and the previous-cycle fuel for the K1 correction (5).
+#include "transient/transient.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "dynamics/crank_train.h"
+#include "dynamics/load.h"
+#include "engine/integrate.h"
+#include "engine/steady.h"
+#include "friction/millington_hartless.h"
+#include "governor/governor.h"
+
+namespace idisim::transient {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+using engine::CycleState;
+
+/// Brake torque [N m] of a steady run at (ω, fuel); also returns the run.
+double SteadyBrakeTorque(const engine::EngineParams<double>& base, double omega, double fuel,
+                         engine::SteadyResult* out = nullptr) {
+  engine::EngineParams<double> p = base;
+  p.operating.speed_rad_s = omega;
+  p.operating.fuel_kg = fuel;
+  engine::SteadyOptions opt;
+  opt.record_trace = false;
+  engine::SteadyResult r = engine::RunSteady(p, opt);
+  const double torque = r.summary.bmep_pa * p.cal.geometry.SweptVolume() / (4.0 * kPi);
+  if (out) *out = std::move(r);
+  return torque;
+}
+
+/// Rack h at which the pump delivers `fuel` at ω (bisection; the map rises with h).
+double RackForFuel(const governor::PumpMap& map, const governor::GovernorParams<double>& g,
+                   double omega, double fuel) {
+  double lo = g.rack_min_m, hi = g.rack_max_m;
+  for (int i = 0; i < 100; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (governor::PumpFuel(map, omega, mid) < fuel ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+}  // namespace
+
+double RecoveryPeriod(const std::vector<CycleRecord>& c, double initial_speed) {
+  if (c.size() < 2) return kNaN;
+  const double final_speed = c.back().speed_rad_s;
+  std::size_t imin = 0;
+  for (std::size_t i = 1; i < c.size(); ++i)
+    if (c[i].speed_rad_s < c[imin].speed_rad_s) imin = i;
+  const double vmin = c[imin].speed_rad_s;
+  auto t_mid = [&](std::size_t i) { return 0.5 * (c[i].t_start_s + c[i].t_end_s); };
+  double target;
+  std::size_t from;
+  if (vmin < final_speed - 1e-9 * final_speed) {  // undershoot: recover 98 % of (final − min)
+    target = vmin + 0.98 * (final_speed - vmin);
+    from = imin;
+    for (std::size_t i = from + 1; i < c.size(); ++i) {
+      if (c[i].speed_rad_s >= target) {
+        const double a = c[i - 1].speed_rad_s, b = c[i].speed_rad_s;
+        return t_mid(i - 1) + (t_mid(i) - t_mid(i - 1)) * (target - a) / (b - a);
+      }
+    }
+    return kNaN;
+  }
+  // Monotone fall to the final value: 98 % of the total change.
+  target = initial_speed + 0.98 * (final_speed - initial_speed);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (c[i].speed_rad_s <= target) {
+      if (i == 0) return t_mid(0);
+      const double a = c[i - 1].speed_rad_s, b = c[i].speed_rad_s;
+      return t_mid(i - 1) + (t_mid(i) - t_mid(i - 1)) * (target - a) / (b - a);
+    }
+  }
+  return kNaN;
+}
+
+TransientResult RunTransient(const engine::EngineParams<double>& model, const Scenario& sc,
+                             const TransientOptions& opt) {
+  engine::EngineParams<double> p = model;
+  p.injection.c_comb = sc.c_comb;
+  p.cal.friction.c_fr = sc.c_fr;
+  p.numerics.max_cycles = sc.thermo_cycles_max;
+  const auto& g = p.cal.geometry;
+  const double w0 = sc.speed_rad_s;
+  const double g_tot = sc.inertia_kg_m2;
+  TransientResult res;
+  res.initial_speed_rad_s = w0;
+
+  // Reference torque and the initial operating point (spec §6 step 1).
+  const double m_full = p.injection.full_load_fuel_kg;
+  const double t_full = SteadyBrakeTorque(p, w0, m_full);
+  res.full_load_torque_nm = t_full;
+  const double t_init = sc.initial_fraction * t_full;
+  // Fuel for the initial torque: secant iteration (brake torque is close to linear in fuel).
+  double m_a = 0.0, t_a = SteadyBrakeTorque(p, w0, 0.0);
+  double m_b = m_full, t_b = t_full;
+  double m0 = m_full * sc.initial_fraction;
+  for (int it = 0; it < 30; ++it) {
+    m0 = m_b + (t_init - t_b) * (m_b - m_a) / (t_b - t_a);
+    m0 = std::clamp(m0, 0.0, 2.0 * m_full);
+    const double t0v = SteadyBrakeTorque(p, w0, m0);
+    m_a = m_b;
+    t_a = t_b;
+    m_b = m0;
+    t_b = t0v;
+    if (std::fabs(t0v - t_init) < 1e-6 * std::max(1.0, t_full)) break;
+  }
+  engine::SteadyResult init;
+  SteadyBrakeTorque(p, w0, m0, &init);
+  res.thermo_cycles = init.summary.cycles_simulated;
+  res.initial_fuel_kg = m0;
+
+  // Governor at the initial point: the speed setting ψ0 gives the initial rack at ω0.
+  governor::GovernorParams<double> gov = p.governor;
+  const double h0 = RackForFuel(p.pump, gov, w0, m0);
+  res.initial_rack_m = h0;
+  gov.preload_m = governor::PreloadForRack(gov, w0, h0);
+  governor::GovernorState<double> gs = governor::SteadyState(gov, w0).state;
+  if (!governor::SteadyState(gov, w0).stable)
+    res.warnings.push_back("governor sleeve is statically unstable at the initial speed (k <= b i^2 w^2)");
+
+  dynamics::LoadParams<double> load{};
+  load.type = sc.load == LoadKind::kRigid    ? dynamics::LoadType::kRigid
+              : sc.load == LoadKind::kLinear ? dynamics::LoadType::kLinear
+                                             : dynamics::LoadType::kQuadratic;
+  load.full_load_torque_nm = t_full;
+  load.reference_speed_rad_s = w0;
+  load.initial_fraction = sc.initial_fraction;
+  load.final_fraction = sc.final_fraction;
+  load.schedule_s = sc.schedule_s;
+  load.ramp = dynamics::RampShape::kLinear;
+
+  thermo::GasModel gas(p.gas);
+  engine::CycleModel<double> cm(p, gas);
+  const std::vector<double> grid = engine::CycleGrid(p);
+  const int n = static_cast<int>(grid.size()) - 1;
+  const double phi_static = [&] {
+    double a = p.injection.static_timing_rad;
+    while (a < grid[0]) a += 4.0 * kPi;
+    while (a >= grid[0] + 4.0 * kPi) a -= 4.0 * kPi;
+    return a;
+  }();
+  const double eps_max = t_full / g_tot;  // 0 → 100 % load with no engine response
+  const double p_cc = p.mechanics.crankcase_pressure_pa;
+
+  CycleState<double> y = init.end_state;
+  double y_ex = init.exhaust_products_fraction;
+  double omega = w0;
+  double prev_fuel = m0;
+  double fmep = friction::SteadyFmep(p.cal.friction, g.compression_ratio, w0);
+  double t = 0.0;
+  bool pump_warned = false;
+
+  auto gas_torque = [&](double phi, const CycleState<double>& s) {
+    const double pm = cm.Props(s, engine::kMain, geometry::MainVolume(g, phi)).p;
+    return dynamics::GasTorque(pm - p_cc, g, phi);
+  };
+  auto accel = [&](double phi, double w, double tg, double tt, double* t_in, double* t_l) {
+    const auto in = dynamics::InertiaTorque(p.mechanics.crank, g, phi, w);
+    const double tl = dynamics::LoadTorque(load, w, tt);
+    const double tfr = dynamics::FrictionTorque(fmep, g);
+    const double e = dynamics::AngularAcceleration(g_tot, in, tg, tl, tfr);
+    if (t_in) *t_in = in.At(e);
+    if (t_l) *t_l = tl;
+    return e;
+  };
+
+  const int total_settle = sc.dynamic_cycles;
+  int converged_run = 0;
+  CycleRecord last{};
+  bool have_last = false;
+  const double t_change_end = sc.schedule_s;
+  // Load change starts at t = 0 = the start of the first transient cycle. Settle cycles run
+  // before it with the load held at the initial level (time clamped below 0).
+  double t_settle = -1e9;
+  for (int cycle = -total_settle + 1;; ++cycle) {
+    const bool settling = cycle <= 0;
+    const double t_cycle_start = settling ? t_settle : t;
+    engine::CycleState<double> start = y;
+    engine::ResetForNewCycle(&start);
+    y = start;
+    engine::CycleConditions cond = engine::MakeConditions(p, omega, 0.0, prev_fuel, y_ex);
+    engine::CycleStepper<double> stepper(cm, cond);
+    double fuel = 0.0;
+    double w_start = omega, sum_dt = 0, sum_wdt = 0, w_gas = 0, w_in = 0, w_load = 0;
+    double pmax_m = 0, pmax_p = 0, y_evo = kNaN;
+    const double evo = std::fmod(p.exhaust.open_rad - grid[0] + 8 * kPi, 4 * kPi) + grid[0];
+    double tg_n = gas_torque(grid[0], y);
+    double tt = settling ? -1.0 : t;  // load time: the initial level while settling
+    for (int i = 0; i < n; ++i) {
+      const double phi = grid[i], h = grid[i + 1] - phi;
+      if (phi <= phi_static && phi_static < phi + h) {
+        const double rack = governor::RackPosition(gov, gs.y);
+        if (!pump_warned && !governor::InRange(p.pump, omega, rack)) {
+          res.warnings.push_back("speed or rack left the fuel-pump map range (the map is clamped)");
+          pump_warned = true;
+        }
+        fuel = governor::PumpFuel(p.pump, omega, rack);
+        cond = engine::MakeConditions(p, omega, fuel, prev_fuel, y_ex);
+      }
+      cond.omega_rad_s = omega;
+      stepper.SetConditions(cond);
+      stepper.Step(phi, h, &y);
+      const double tg_1 = gas_torque(phi + h, y);
+      // Crankshaft (Heun in φ).
+      double tin_n, tl_n, tin_1, tl_1;
+      const double e_n = accel(phi, omega, tg_n, tt, &tin_n, &tl_n);
+      const double f_n = e_n / omega;
+      const double w_star = omega + h * f_n;
+      const double t_star = tt + h / omega;
+      if (!(w_star > 0)) {
+        omega = 0;
+        break;
+      }
+      const double e_1 = accel(phi + h, w_star, tg_1, t_star, &tin_1, &tl_1);
+      const double w_new = omega + 0.5 * h * (f_n + e_1 / w_star);
+      if (!(w_new > 0) || !std::isfinite(w_new)) {
+        omega = 0;
+        break;
+      }
+      const double dt = 0.5 * h * (1.0 / omega + 1.0 / w_new);
+      // Governor (Heun in time, ω linear over the step).
+      {
+        const auto r1 = governor::GovernorDerivative(gov, gs, omega);
+        governor::GovernorState<double> s2{gs.z + dt * r1.dz_dt, gs.zdot + dt * r1.dzdot_dt,
+                                           gs.y + dt * r1.dy_dt};
+        const auto r2 = governor::GovernorDerivative(gov, s2, w_new);
+        gs.z += 0.5 * dt * (r1.dz_dt + r2.dz_dt);
+        gs.zdot += 0.5 * dt * (r1.dzdot_dt + r2.dzdot_dt);
+        gs.y += 0.5 * dt * (r1.dy_dt + r2.dy_dt);
+        gs = governor::ClampGovernorState(gov, gs);
+      }
+      sum_dt += dt;
+      sum_wdt += 0.5 * (omega + w_new) * dt;
+      w_gas += 0.5 * h * (tg_n + tg_1);
+      w_in += 0.5 * h * (tin_n + tin_1);
+      w_load += 0.5 * h * (tl_n + tl_1);
+      omega = w_new;
+      if (!settling) tt += dt;
+      tg_n = tg_1;
+      const double vm = geometry::MainVolume(g, phi + h);
+      pmax_m = std::max(pmax_m, cm.Props(y, engine::kMain, vm).p);
+      if (p.HasPrechamber())
+        pmax_p = std::max(pmax_p, cm.Props(y, engine::kPre, g.prechamber_volume_m3).p);
+      if (std::isnan(y_evo) && phi + h >= evo)
+        y_evo = y[engine::kMain + engine::kBurned] * cm.AfrPlusOne() / y[engine::kMain + engine::kMass];
+      if (opt.record_per_degree && !settling) {
+        TransientResult::Sample smp{tt, phi + h, omega, cm.Props(y, engine::kMain, vm).p,
+                                    p.HasPrechamber()
+                                        ? cm.Props(y, engine::kPre, g.prechamber_volume_m3).p
+                                        : cm.Props(y, engine::kMain, vm).p,
+                                    tg_1, tin_1, tl_1,
+                                    fuel * combustion::InjectionRateShape(cond.injection, phi + h)};
+        res.samples.push_back(smp);
+      }
+      if (omega < sc.stall_speed_rad_s) break;
+    }
+    if (!settling) t = tt;
+    if (!std::isnan(y_evo)) y_ex = std::clamp(y_evo, 0.0, 1.0);
+    bool finite = std::isfinite(omega);
+    for (double v : y) finite = finite && std::isfinite(v);
+
+    CycleRecord rec;
+    rec.cycle = cycle;
+    rec.t_start_s = settling ? 0.0 : t_cycle_start;
+    rec.t_end_s = settling ? 0.0 : t;
+    rec.speed_rad_s = sum_dt > 0 ? sum_wdt / sum_dt : omega;
+    rec.speed_end_rad_s = omega;
+    rec.fuel_kg = fuel;
+    rec.indicated_torque_nm = w_gas / (4.0 * kPi);
+    const double t_fr = dynamics::FrictionTorque(fmep, g);
+    rec.engine_torque_nm = (w_gas + w_in) / (4.0 * kPi) - t_fr;
+    rec.load_torque_nm = w_load / (4.0 * kPi);
+    rec.fmep_pa = fmep;
+    rec.bmep_pa = w_gas / g.SweptVolume() - fmep;
+    rec.sleeve_m = gs.z;
+    rec.servo_m = gs.y;
+    rec.rack_m = governor::RackPosition(gov, gs.y);
+    rec.mean_accel_rad_s2 = sum_dt > 0 ? (omega - w_start) / sum_dt : 0.0;
+    const double wb = rec.bmep_pa * g.SweptVolume();
+    rec.bsfc_kg_j = (fuel > 0 && wb > 0) ? fuel / wb : kNaN;
+    rec.pmax_main_pa = pmax_m;
+    rec.pmax_pre_pa = p.HasPrechamber() ? pmax_p : pmax_m;
+    rec.k1_factor = stepper.k1_factor();
+    (settling ? res.settle_cycles : res.cycles).push_back(rec);
+
+    if (!finite) {
+      res.stop_reason = "diverged (non-finite state)";
+      break;
+    }
+    if (omega < sc.stall_speed_rad_s) {
+      res.stalled = true;
+      res.stop_reason = "stalled (speed below the stall floor)";
+      break;
+    }
+    // Next cycle: friction with the transient term (8), previous fuel for (5).
+    fmep = friction::TransientFmep(p.cal.friction, g.compression_ratio, rec.speed_rad_s,
+                                   rec.mean_accel_rad_s2 / eps_max);
+    prev_fuel = fuel;
+    if (!settling) {
+      if (have_last && t > t_change_end) {
+        auto rel = [](double a, double b, double scale) { return std::fabs(a - b) / scale; };
+        const bool ok =
+            rel(rec.speed_rad_s, last.speed_rad_s, last.speed_rad_s) < sc.speed_tolerance &&
+            rel(rec.engine_torque_nm, last.engine_torque_nm, t_full) < sc.speed_tolerance &&
+            rel(rec.load_torque_nm, last.load_torque_nm, t_full) < sc.speed_tolerance &&
+            rel(rec.sleeve_m, last.sleeve_m, gov.sleeve_ref_m) < sc.governor_tolerance &&
+            rel(rec.servo_m, last.servo_m, gov.servo_ref_m) < sc.governor_tolerance;
+        converged_run = ok ? converged_run + 1 : 0;
+        if (converged_run >= sc.converged_cycles) {
+          res.converged = true;
+          res.stop_reason = "converged";
+          break;
+        }
+      }
+      if (t >= sc.max_time_s) {
+        res.time_limit = true;
+        res.stop_reason = "time limit";
+        break;
+      }
+      last = rec;
+      have_last = true;
+      if (opt.progress && cycle % 10 == 0)
+        std::fprintf(stderr, "transient: cycle %d, t = %.2f s, speed %.1f rpm, fuel %.2f mg\n",
+                     cycle, t, units::RadSToRpm(rec.speed_rad_s), fuel / units::kKgPerMg);
+    }
+  }
+
+  // Results (spec §7).
+  const double ref = res.settle_cycles.empty() ? w0 : res.settle_cycles.back().speed_rad_s;
+  res.initial_speed_rad_s = ref;
+  res.simulated_time_s = t;
+  if (!res.cycles.empty()) {
+    std::size_t imin = 0;
+    double droop = 0;
+    for (std::size_t i = 0; i < res.cycles.size(); ++i) {
+      droop = std::max(droop, std::fabs(res.cycles[i].speed_rad_s - ref) / ref);
+      if (res.cycles[i].speed_rad_s < res.cycles[imin].speed_rad_s) imin = i;
+    }
+    res.speed_droop = droop;
+    res.min_speed_rad_s = res.cycles[imin].speed_rad_s;
+    res.min_speed_cycle = res.cycles[imin].cycle;
+    res.final_speed_rad_s = res.cycles.back().speed_rad_s;
+    res.final_fuel_kg = res.cycles.back().fuel_kg;
+    res.final_load_fraction = res.cycles.back().load_torque_nm / t_full;
+    res.recovery_period_s = res.stalled ? kNaN : RecoveryPeriod(res.cycles, ref);
+  }
+  return res;
+}
+
+}  // namespace idisim::transient
