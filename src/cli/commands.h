@@ -14,6 +14,7 @@ Runner RegisterSimulate(CLI::App& app);
 Runner RegisterBench(CLI::App& app);
 Runner RegisterSynthesize(CLI::App& app);   // cli/synthesize.cpp (calibration issue)
 Runner RegisterCalibrate(CLI::App& app);    // cli/calibrate.cpp (calibration issue)
-Runner RegisterTransient(CLI::App& app);    // cli/transient.cpp (transient issue)
+Runner RegisterTransient(CLI::App& app);    // cli/transient.cpp
+Runner RegisterFitGovernor(CLI::App& app);  // cli/fit_governor.cpp
 
 }  // namespace idisim::cli

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   runners["synthesize"] = idisim::cli::RegisterSynthesize(app);
   runners["calibrate"] = idisim::cli::RegisterCalibrate(app);
   runners["transient"] = idisim::cli::RegisterTransient(app);
+  runners["fit-governor"] = idisim::cli::RegisterFitGovernor(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -79,8 +79,16 @@ inline InjectionEvent MakeInjectionEvent(double start_rad, double duration_rad, 
   InjectionEvent e;
   e.start_rad = start_rad;
   e.shape_n = n;
-  e.scale_rad = duration_rad / GammaQuantile(n, 0.99);
-  e.log_gamma_n = LogGammaStirling(n);
+  // The 99 % quantile and ln Γ(n) depend on n only; cache the last n (the transient calls this
+  // every cycle with the same shape).
+  thread_local double cached_n = -1, cached_q99 = 0, cached_lg = 0;
+  if (n != cached_n) {
+    cached_n = n;
+    cached_q99 = GammaQuantile(n, 0.99);
+    cached_lg = LogGammaStirling(n);
+  }
+  e.scale_rad = duration_rad / cached_q99;
+  e.log_gamma_n = cached_lg;
   return e;
 }
 

@@ -109,22 +109,20 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   const double t_full = SteadyBrakeTorque(p, w0, m_full);
   res.full_load_torque_nm = t_full;
   const double t_init = sc.initial_fraction * t_full;
-  // Fuel for the initial torque: secant iteration (brake torque is close to linear in fuel).
-  double m_a = 0.0, t_a = SteadyBrakeTorque(p, w0, 0.0);
-  double m_b = m_full, t_b = t_full;
-  double m0 = m_full * sc.initial_fraction;
-  for (int it = 0; it < 30; ++it) {
-    m0 = m_b + (t_init - t_b) * (m_b - m_a) / (t_b - t_a);
-    m0 = std::clamp(m0, 0.0, 2.0 * m_full);
-    const double t0v = SteadyBrakeTorque(p, w0, m0);
-    m_a = m_b;
-    t_a = t_b;
-    m_b = m0;
-    t_b = t0v;
-    if (std::fabs(t0v - t_init) < 1e-6 * std::max(1.0, t_full)) break;
-  }
+  // Fuel for the initial torque: secant iteration from the full-load point and a linear first
+  // guess (brake torque is close to linear in fuel); the last steady run is the initial state.
   engine::SteadyResult init;
-  SteadyBrakeTorque(p, w0, m0, &init);
+  double m_a = m_full, t_a = t_full;
+  double m0 = m_full * sc.initial_fraction;
+  double t_b = SteadyBrakeTorque(p, w0, m0, &init);
+  for (int it = 0; it < 20 && std::fabs(t_b - t_init) > 1e-4 * t_full; ++it) {
+    const double m_new = std::clamp(m0 + (t_init - t_b) * (m0 - m_a) / (t_b - t_a), 0.0,
+                                    2.0 * m_full);
+    m_a = m0;
+    t_a = t_b;
+    m0 = m_new;
+    t_b = SteadyBrakeTorque(p, w0, m0, &init);
+  }
   res.thermo_cycles = init.summary.cycles_simulated;
   res.initial_fuel_kg = m0;
 

@@ -1,0 +1,238 @@
+// Governor-constant fit (see governor_fit.h).
+// SPDX-License-Identifier: MIT
+#include "calibration/governor_fit.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <set>
+
+#include <ceres/ceres.h>
+
+#include "core/errors.h"
+
+namespace idisim::calibration {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+const std::set<std::string> kTargetNames = {"speed_droop_pct", "min_speed_time_s",
+                                            "recovery_period_s", "final_fuel_mg"};
+
+/// Sets the model value at `pointer` (file units) through the field registry.
+void SetModelValue(engine::EngineParams<double>* m, const std::string& pointer, double file_value) {
+  bool found = false;
+  engine::VisitFields(*m, [&](double& v, const engine::FieldInfo& f) {
+    if (pointer == f.pointer) {
+      v = io::ToSi(file_value, f);
+      found = true;
+    }
+  });
+  IDISIM_DEMAND(found);
+}
+
+double ModelValue(const engine::EngineParams<double>& m, const std::string& pointer) {
+  double out = kNaN;
+  engine::VisitFields(m, [&](const double& v, const engine::FieldInfo& f) {
+    if (pointer == f.pointer) out = io::ToFileUnits(v, f);
+  });
+  return out;
+}
+
+struct Problem {
+  const GovernorRecipe& recipe;
+  io::LoadedScenario base;
+  int* simulations;
+
+  transient::TransientResult Run(const double* theta) const {
+    engine::EngineParams<double> p = base.model.params;
+    for (std::size_t i = 0; i < recipe.free.size(); ++i)
+      SetModelValue(&p, recipe.free[i].pointer, theta[i]);
+    transient::TransientOptions opt;
+    opt.progress = false;
+    ++*simulations;
+    return transient::RunTransient(p, base.scenario, opt);
+  }
+};
+
+/// Residuals (y_k − target_k)/tol_k; a stall or an undefined output gives a large finite residual
+/// so that the line search backs off instead of failing.
+struct TargetsCost {
+  const Problem* problem;
+  bool operator()(double const* const* params, double* residuals) const {
+    const auto r = problem->Run(params[0]);
+    const auto& t = problem->recipe.targets;
+    for (std::size_t k = 0; k < t.size(); ++k) {
+      const double y = TargetQuantity(r, t[k].name);
+      residuals[k] = std::isfinite(y) ? (y - t[k].value) / t[k].tolerance : 1e3;
+    }
+    return true;
+  }
+};
+
+class Progress : public ceres::IterationCallback {
+ public:
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    std::fprintf(stderr, "fit-governor: iteration %d, cost %.6g, step %.3g\n", s.iteration, s.cost,
+                 s.step_norm);
+    return ceres::SOLVER_CONTINUE;
+  }
+};
+
+}  // namespace
+
+double TargetQuantity(const transient::TransientResult& r, const std::string& name) {
+  if (r.stalled || r.cycles.size() < 3) return kNaN;
+  if (name == "speed_droop_pct") return 100.0 * r.speed_droop;
+  if (name == "final_fuel_mg") return r.final_fuel_kg * 1e6;
+  if (name == "recovery_period_s") return r.recovery_period_s;
+  if (name == "min_speed_time_s") {
+    // Time of the speed minimum: vertex of the parabola through the cycle-mean speeds around the
+    // discrete minimum (continuous in the parameters, unlike the cycle index).
+    const auto& c = r.cycles;
+    std::size_t i = 0;
+    for (std::size_t k = 1; k < c.size(); ++k)
+      if (c[k].speed_rad_s < c[i].speed_rad_s) i = k;
+    auto tm = [&](std::size_t k) { return 0.5 * (c[k].t_start_s + c[k].t_end_s); };
+    if (i == 0 || i + 1 >= c.size()) return tm(i);
+    const double t0 = tm(i - 1), t1 = tm(i), t2 = tm(i + 1);
+    const double y0 = c[i - 1].speed_rad_s, y1 = c[i].speed_rad_s, y2 = c[i + 1].speed_rad_s;
+    const double d = (t0 - t1) * (t0 - t2) * (t1 - t2);
+    const double a = (t2 * (y1 - y0) + t1 * (y0 - y2) + t0 * (y2 - y1)) / d;
+    const double b = (t2 * t2 * (y0 - y1) + t1 * t1 * (y2 - y0) + t0 * t0 * (y1 - y2)) / d;
+    if (!(a > 0)) return t1;
+    return std::clamp(-b / (2 * a), t0, t2);
+  }
+  return kNaN;
+}
+
+GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std::string>& sets) {
+  GovernorRecipe rec;
+  rec.path = path;
+  io::Json j = io::LoadJsonFile(path);
+  io::ApplyOverrides(j, sets, path);
+  rec.document = j;
+  auto fail = [&](const std::string& what) { throw ConfigError(path + ": " + what); };
+  const std::set<std::string> keys = {"scenario", "scenario_set", "free", "targets", "solver",
+                                      "description"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!keys.count(it.key())) fail("unknown key /" + it.key());
+  for (const char* k : {"scenario", "free", "targets"})
+    if (!j.contains(k)) fail(std::string("missing key /") + k);
+  if (!j["scenario"].is_string()) fail("/scenario: expected a string");
+  fs::path sc = j["scenario"].get<std::string>();
+  if (!sc.is_absolute()) sc = fs::path(path).parent_path() / sc;
+  rec.scenario = sc.lexically_normal().string();
+  if (j.contains("scenario_set")) {
+    if (!j["scenario_set"].is_array()) fail("/scenario_set: expected an array of \"/ptr=value\"");
+    for (const auto& s : j["scenario_set"]) rec.scenario_sets.push_back(s.get<std::string>());
+  }
+  if (!j["free"].is_array() || j["free"].empty()) fail("/free: expected a non-empty array");
+  for (std::size_t i = 0; i < j["free"].size(); ++i) {
+    const auto& f = j["free"][i];
+    const std::string where = "/free/" + std::to_string(i);
+    for (auto it = f.begin(); it != f.end(); ++it)
+      if (it.key() != "pointer" && it.key() != "initial" && it.key() != "lower" &&
+          it.key() != "upper")
+        fail("unknown key " + where + "/" + it.key());
+    GovernorFree g;
+    if (!f.contains("pointer") || !f["pointer"].is_string()) fail(where + "/pointer: missing");
+    g.pointer = f["pointer"].get<std::string>();
+    if (!io::FindField(g.pointer)) fail(where + "/pointer = \"" + g.pointer + "\": no such model value");
+    for (const char* k : {"lower", "upper"})
+      if (!f.contains(k) || !f[k].is_number()) fail(where + "/" + k + ": expected a number");
+    g.lower = f["lower"].get<double>();
+    g.upper = f["upper"].get<double>();
+    g.initial = f.contains("initial") ? f["initial"].get<double>() : kNaN;
+    if (!(g.lower < g.upper)) fail(where + ": violated constraint lower < upper");
+    rec.free.push_back(g);
+  }
+  if (!j["targets"].is_object() || j["targets"].empty()) fail("/targets: expected an object");
+  for (auto it = j["targets"].begin(); it != j["targets"].end(); ++it) {
+    if (!kTargetNames.count(it.key()))
+      fail("/targets/" + it.key() +
+           ": unknown target (speed_droop_pct, min_speed_time_s, recovery_period_s, final_fuel_mg)");
+    GovernorTarget t;
+    t.name = it.key();
+    if (!it->contains("value") || !it->contains("tolerance"))
+      fail("/targets/" + it.key() + ": needs value and tolerance");
+    t.value = (*it)["value"].get<double>();
+    t.tolerance = (*it)["tolerance"].get<double>();
+    if (!(t.tolerance > 0)) fail("/targets/" + it.key() + "/tolerance: violated constraint > 0");
+    rec.targets.push_back(t);
+  }
+  if (j.contains("solver")) {
+    const auto& s = j["solver"];
+    for (auto it = s.begin(); it != s.end(); ++it) {
+      if (it.key() == "max_iterations") {
+        rec.max_iterations = it->get<int>();
+      } else if (it.key() == "relative_step") {
+        rec.relative_step = it->get<double>();
+      } else {
+        fail("unknown key /solver/" + it.key());
+      }
+    }
+  }
+  return rec;
+}
+
+GovernorFitResult FitGovernor(const GovernorRecipe& recipe) {
+  const auto t0 = std::chrono::steady_clock::now();
+  GovernorFitResult out;
+  Problem prob{recipe, io::LoadScenario(recipe.scenario, "", recipe.scenario_sets),
+               &out.simulations};
+  const std::size_t n = recipe.free.size();
+  std::vector<double> theta(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double init = std::isnan(recipe.free[i].initial)
+                            ? ModelValue(prob.base.model.params, recipe.free[i].pointer)
+                            : recipe.free[i].initial;
+    if (!(init >= recipe.free[i].lower && init <= recipe.free[i].upper))
+      throw ConfigError(recipe.path + ": /free/" + std::to_string(i) + ": initial value " +
+                        std::to_string(init) + " outside [lower, upper]");
+    theta[i] = init;
+  }
+  {
+    const auto r = prob.Run(theta.data());
+    for (const auto& t : recipe.targets) out.initial_outputs.push_back(TargetQuantity(r, t.name));
+  }
+  ceres::Problem problem;
+  ceres::NumericDiffOptions nd;
+  nd.relative_step_size = recipe.relative_step;
+  auto* cost = new ceres::DynamicNumericDiffCostFunction<TargetsCost, ceres::CENTRAL>(
+      new TargetsCost{&prob}, ceres::TAKE_OWNERSHIP, nd);
+  cost->AddParameterBlock(static_cast<int>(n));
+  cost->SetNumResiduals(static_cast<int>(recipe.targets.size()));
+  problem.AddResidualBlock(cost, nullptr, theta.data());
+  for (std::size_t i = 0; i < n; ++i) {
+    problem.SetParameterLowerBound(theta.data(), static_cast<int>(i), recipe.free[i].lower);
+    problem.SetParameterUpperBound(theta.data(), static_cast<int>(i), recipe.free[i].upper);
+  }
+  ceres::Solver::Options so;
+  so.max_num_iterations = recipe.max_iterations;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.num_threads = 1;
+  so.function_tolerance = 1e-6;
+  so.parameter_tolerance = 1e-6;
+  Progress progress;
+  so.callbacks.push_back(&progress);
+  so.update_state_every_iteration = true;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  out.values = theta;
+  out.initial_cost = summary.initial_cost;
+  out.final_cost = summary.final_cost;
+  out.iterations = static_cast<int>(summary.iterations.size());
+  out.termination = ceres::TerminationTypeToString(summary.termination_type);
+  out.full_report = summary.BriefReport();
+  out.model = prob.base.model;
+  for (std::size_t i = 0; i < n; ++i) SetModelValue(&out.model.params, recipe.free[i].pointer, theta[i]);
+  out.final_run = prob.Run(theta.data());
+  for (const auto& t : recipe.targets) out.outputs.push_back(TargetQuantity(out.final_run, t.name));
+  out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace idisim::calibration

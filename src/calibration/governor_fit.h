@@ -1,0 +1,67 @@
+// Fit of governor (and pump) constants to published transient targets with Ceres.
+// SPDX-License-Identifier: MIT
+//
+// The governor and fuel-pump constants of the E-6 are not published. They are found by
+// least squares: residual_k = (y_k(θ) − target_k)/tolerance_k, where y_k are outputs of the full
+// transient simulation (speed droop, time of the speed minimum, recovery period, final fuel) and
+// θ are model-file values named by JSON pointer. The simulation is double-only and its outputs
+// are only piecewise smooth (cycle-discrete events, interpolated), so derivatives are central
+// numeric differences with a relative step, and bounds keep θ physical.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "io/model_json.h"
+#include "io/scenario_json.h"
+#include "transient/transient.h"
+
+namespace idisim::calibration {
+
+struct GovernorTarget {
+  std::string name;  ///< speed_droop_pct, min_speed_time_s, recovery_period_s, final_fuel_mg
+  double value = 0;
+  double tolerance = 1;
+};
+
+struct GovernorFree {
+  std::string pointer;   ///< model-file pointer, e.g. /governor/servo_B
+  double initial = 0;    ///< file units
+  double lower = 0, upper = 0;
+};
+
+struct GovernorRecipe {
+  std::string path;
+  std::string scenario;  ///< resolved path
+  std::vector<std::string> scenario_sets;
+  std::vector<GovernorFree> free;
+  std::vector<GovernorTarget> targets;
+  int max_iterations = 30;
+  double relative_step = 1e-3;
+  io::Json document;
+};
+
+struct GovernorFitResult {
+  std::vector<double> values;        ///< fitted, file units (order of recipe.free)
+  std::vector<double> outputs;       ///< achieved target quantities (order of recipe.targets)
+  std::vector<double> initial_outputs;
+  double initial_cost = 0, final_cost = 0;
+  int iterations = 0;
+  std::string termination;
+  std::string full_report;
+  int simulations = 0;
+  double wall_time_s = 0;
+  io::LoadedModel model;             ///< the model with the fitted values
+  transient::TransientResult final_run;
+};
+
+/// Strict recipe loading (errors name the file and pointer).
+GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std::string>& sets);
+
+/// The target quantity `name` of a transient result (NaN if undefined, e.g. after a stall).
+double TargetQuantity(const transient::TransientResult& r, const std::string& name);
+
+/// Runs the fit. Progress on stderr.
+GovernorFitResult FitGovernor(const GovernorRecipe& recipe);
+
+}  // namespace idisim::calibration

@@ -1,0 +1,63 @@
+// `idisim fit-governor`: fit governor/pump constants to transient targets (Ceres).
+// SPDX-License-Identifier: MIT
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "calibration/governor_fit.h"
+#include "cli/commands.h"
+#include "io/files.h"
+
+namespace idisim::cli {
+
+Runner RegisterFitGovernor(CLI::App& app) {
+  struct Opts {
+    std::string recipe, out;
+    std::vector<std::string> sets;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* cmd = app.add_subcommand(
+      "fit-governor", "fit governor/pump constants so the transient meets published targets");
+  cmd->add_option("recipe", o->recipe, "governor-fit recipe (JSON)")->required();
+  cmd->add_option("--set", o->sets, "override a recipe value: /pointer=value (repeatable)");
+  cmd->add_option("--out", o->out, "output directory")->required();
+  return [o]() -> int {
+    const auto rec = calibration::LoadGovernorRecipe(o->recipe, o->sets);
+    const auto r = calibration::FitGovernor(rec);
+    io::Json j;
+    j["recipe"] = rec.document;
+    j["recipe_file"] = o->recipe;
+    j["recipe_sha256"] = io::Sha256File(o->recipe);
+    j["termination"] = r.termination;
+    j["solver_report"] = r.full_report;
+    j["initial_cost"] = r.initial_cost;
+    j["final_cost"] = r.final_cost;
+    j["iterations"] = r.iterations;
+    j["simulations"] = r.simulations;
+    j["wall_time_s"] = r.wall_time_s;
+    for (std::size_t i = 0; i < rec.free.size(); ++i)
+      j["fitted"][rec.free[i].pointer] = r.values[i];
+    for (std::size_t k = 0; k < rec.targets.size(); ++k) {
+      io::Json t;
+      t["target"] = rec.targets[k].value;
+      t["tolerance"] = rec.targets[k].tolerance;
+      t["initial"] = std::isfinite(r.initial_outputs[k]) ? io::Json(r.initial_outputs[k]) : io::Json();
+      t["achieved"] = std::isfinite(r.outputs[k]) ? io::Json(r.outputs[k]) : io::Json();
+      j["targets"][rec.targets[k].name] = t;
+    }
+    io::EnsureDirectory(o->out);
+    io::Json model = io::ModelToJson(r.model);
+    io::WriteFileAtomic(o->out + "/engine.json", model.dump(2) + "\n");
+    io::WriteFileAtomic(o->out + "/governor_fit.json", j.dump(2) + "\n");
+    std::fprintf(stderr, "fit-governor: %s after %d iterations (%d simulations, %.1f s)\n",
+                 r.termination.c_str(), r.iterations, r.simulations, r.wall_time_s);
+    for (std::size_t k = 0; k < rec.targets.size(); ++k)
+      std::fprintf(stderr, "  %-18s target %8.3f ± %.3f   achieved %8.3f\n",
+                   rec.targets[k].name.c_str(), rec.targets[k].value, rec.targets[k].tolerance,
+                   r.outputs[k]);
+    return 0;
+  };
+}
+
+}  // namespace idisim::cli
