@@ -1,26 +1,47 @@
 #!/usr/bin/env bash
-# The main job: set-up, then the E-6 at its nominal points; results in results/.
+# The main job: set-up, calibrate the E-6 on the shipped traces, export the parameter file, run
+# the nominal transient with it, and simulate the nominal steady points. Results in results/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 BIN=build/src/idisim
 OUT=${1:-results}
 mkdir -p "$OUT"
+MODEL=models/ricardo-e6/engine.json
+if [ -f calibration/ricardo-e6/steady.json ] && "$BIN" calibrate --help >/dev/null 2>&1; then
+  echo "main job: calibrating the E-6 (calibration/ricardo-e6/steady.json)" >&2
+  "$BIN" calibrate calibration/ricardo-e6/steady.json --out "$OUT/calibration"
+  MODEL="$OUT/calibration/calibrated.json"
+fi
+echo "main job: nominal transient with $MODEL" >&2
+"$BIN" transient models/ricardo-e6/scenarios/nominal.json --model "$MODEL" --out "$OUT/transient"
 for point in "motored 0" "load15 4.5" "load100 30"; do
   set -- $point
-  "$BIN" simulate models/ricardo-e6/engine.json --speed-rpm 1500 --fuel-mg "$2" --out "$OUT/e6-$1"
+  "$BIN" simulate "$MODEL" --speed-rpm 1500 --fuel-mg "$2" --out "$OUT/e6-$1"
 done
-"$BIN" simulate models/di-example/engine.json --out "$OUT/di-example"
-python3 - "$OUT" <<'PY' 2>/dev/null || true
-import json, sys, os
+python3 - "$OUT" <<'PY'
+import json, os, sys
 out = sys.argv[1]
-rows = []
+lines = ["# idisim main job", ""]
+cal = os.path.join(out, "calibration", "report.json")
+if os.path.exists(cal):
+    r = json.load(open(cal))
+    lines += ["## Calibration (calibration/ricardo-e6/steady.json)", "",
+              "| point | RMS [bar] | IMEP error [%] | p_max error [bar] |", "|---|---|---|---|"]
+    for p in r.get("operating_points", []):
+        lines.append(f"| {p['name']} | {p['rms_bar']:.3f} | {p['imep_error_pct']:.2f} | {p['pmax_error_bar']:.2f} |")
+    lines.append("")
+t = json.load(open(os.path.join(out, "transient", "summary.json")))
+lines += ["## Nominal transient", "",
+          f"- speed droop {t['speed_droop_pct']:.2f} %, minimum {t['min_speed_rpm']:.1f} rpm at cycle {t['min_speed_cycle']}",
+          f"- recovery period {t['recovery_period_s']:.2f} s, final speed {t['final_speed_rpm']:.1f} rpm, final fuel {t['final_fuel_mg']:.2f} mg",
+          f"- {t['cycles']} cycles, {t['stop_reason']}, real-time factor {t['real_time_factor']:.1f}", "",
+          "## Steady points", "", "| run | fuel mg | IMEP net bar | p_max bar | cycles |", "|---|---|---|---|---|"]
 for d in sorted(os.listdir(out)):
     f = os.path.join(out, d, "summary.json")
-    if os.path.exists(f):
+    if d.startswith("e6-") and os.path.exists(f):
         s = json.load(open(f))
-        rows.append(f"| {d} | {s['fuel_mg']:.1f} | {s['imep_net_bar']:.2f} | {s['pmax_main_bar']:.1f} | {s['cycles_to_converge']} |")
-open(os.path.join(out, "SUMMARY.md"), "w").write(
-    "| run | fuel mg | IMEP net bar | p_max bar | cycles |\n|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+        lines.append(f"| {d} | {s['fuel_mg']:.1f} | {s['imep_net_bar']:.2f} | {s['pmax_main_bar']:.1f} | {s['cycles_to_converge']} |")
+open(os.path.join(out, "SUMMARY.md"), "w").write("\n".join(lines) + "\n")
 PY
-echo "main job: results in $OUT/ (summary.json, trace.csv, cycle.png per run; SUMMARY.md)" >&2
+echo "main job: done; see $OUT/SUMMARY.md, $OUT/transient/transient.png" >&2

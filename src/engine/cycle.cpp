@@ -29,9 +29,11 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
   const int n = static_cast<int>(grid.size()) - 1;
   const auto& g = p.cal.geometry;
 
-  double y_ex = 0.0;
+  double y_ex = opt.initial_state ? opt.initial_exhaust_products_fraction : 0.0;
   CycleState<double> y =
-      InitialState<double>(model, phi0, p.boundary.p_intake_pa, p.boundary.t_intake_k + 40.0, 0.0);
+      opt.initial_state ? *opt.initial_state
+                        : InitialState<double>(model, phi0, p.boundary.p_intake_pa,
+                                               p.boundary.t_intake_k + 40.0, 0.0);
   SteadyResult res;
   SteadySummary& s = res.summary;
   s.step_rad = p.numerics.step_rad;

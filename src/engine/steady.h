@@ -54,6 +54,10 @@ struct SteadyOptions {
   bool record_trace = true;
   bool gas_exchange = true;
   bool heat_transfer = true;
+  /// Optional start at IVC (e.g. the end state of a nearby steady run) instead of the default
+  /// estimate (intake pressure, T_intake + 40 K); saves cycles in sequences of runs.
+  const CycleState<double>* initial_state = nullptr;
+  double initial_exhaust_products_fraction = 0.0;
 };
 
 /// Runs cycles at the model's operating point until periodic (or numerics.max_cycles).

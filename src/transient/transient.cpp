@@ -34,12 +34,17 @@ using engine::CycleState;
 
 /// Brake torque [N m] of a steady run at (ω, fuel); also returns the run.
 double SteadyBrakeTorque(const engine::EngineParams<double>& base, double omega, double fuel,
-                         engine::SteadyResult* out = nullptr) {
+                         engine::SteadyResult* out = nullptr,
+                         const engine::SteadyResult* seed = nullptr) {
   engine::EngineParams<double> p = base;
   p.operating.speed_rad_s = omega;
   p.operating.fuel_kg = fuel;
   engine::SteadyOptions opt;
   opt.record_trace = false;
+  if (seed) {
+    opt.initial_state = &seed->end_state;
+    opt.initial_exhaust_products_fraction = seed->exhaust_products_fraction;
+  }
   engine::SteadyResult r = engine::RunSteady(p, opt);
   const double torque = r.summary.bmep_pa * p.cal.geometry.SweptVolume() / (4.0 * kPi);
   if (out) *out = std::move(r);
@@ -106,7 +111,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
 
   // Reference torque and the initial operating point (spec §6 step 1).
   const double m_full = p.injection.full_load_fuel_kg;
-  const double t_full = SteadyBrakeTorque(p, w0, m_full);
+  engine::SteadyResult full;
+  const double t_full = SteadyBrakeTorque(p, w0, m_full, &full);
   res.full_load_torque_nm = t_full;
   const double t_init = sc.initial_fraction * t_full;
   // Fuel for the initial torque: secant iteration from the full-load point and a linear first
@@ -114,16 +120,20 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   engine::SteadyResult init;
   double m_a = m_full, t_a = t_full;
   double m0 = m_full * sc.initial_fraction;
-  double t_b = SteadyBrakeTorque(p, w0, m0, &init);
+  double t_b = SteadyBrakeTorque(p, w0, m0, &init, &full);
   for (int it = 0; it < 20 && std::fabs(t_b - t_init) > 1e-4 * t_full; ++it) {
     const double m_new = std::clamp(m0 + (t_init - t_b) * (m0 - m_a) / (t_b - t_a), 0.0,
                                     2.0 * m_full);
     m_a = m0;
     t_a = t_b;
     m0 = m_new;
-    t_b = SteadyBrakeTorque(p, w0, m0, &init);
+    const engine::SteadyResult seed = init;
+    t_b = SteadyBrakeTorque(p, w0, m0, &init, &seed);
   }
   res.thermo_cycles = init.summary.cycles_simulated;
+  if (!init.summary.converged)
+    res.warnings.push_back("the initial thermodynamic equilibrium did not converge within " +
+                           std::to_string(sc.thermo_cycles_max) + " cycles");
   res.initial_fuel_kg = m0;
 
   // Governor at the initial point: the speed setting ψ0 gives the initial rack at ω0.
