@@ -1,14 +1,358 @@
-// `idisim synthesize`: placeholder until its issue lands (reports clearly that it is not available).
-// SPDX-License-Identifier: MIT
+// `idisim synthesize`: a synthetic "measured" pressure trace from the model, with noise, cycle-to-
+// cycle scatter and sensor offsets, plus a measurement-set JSON that reads it
+// (docs/measurements.md). SPDX-License-Identifier: MIT
+//
+// Per operating point: engine::RunSteady (and, for the scatter, the same model motored), both
+// chambers resampled to a uniform grid θ_j = −360° + j·res by periodic linear interpolation, then
+// for cycle k = 1…N and sample j:
+//   p_k(a_j) = p_mot(a_j − D) + f_k [p(a_j − D) − p_mot(a_j − D)] + S z_kj − P,
+//   f_k = 1 + (C/100) z_k,
+// written at the file angle a_j (so the file's TDC is off by D: true θ = a − D), with z standard
+// normals from std::mt19937_64(seed) by Box–Muller (bit-for-bit reproducible; the draw order is
+// z_k, then z_kj for the main chamber and the prechamber, sample by sample).
+#include <algorithm>
+#include <cinttypes>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
 #include "cli/commands.h"
 #include "core/errors.h"
+#include "core/units.h"
+#include "engine/steady.h"
+#include "io/files.h"
+#include "io/model_json.h"
 
 namespace idisim::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using io::Json;
+
+/// Window of the intake-pressure peg written into the set (BDC of the intake stroke).
+constexpr int kPegWindowLoDeg = -190;
+constexpr int kPegWindowHiDeg = -170;
+
+/// Standard normal deviates by the Box–Muller transform (the standard library's
+/// std::normal_distribution is not specified bit for bit).
+class BoxMuller {
+ public:
+  explicit BoxMuller(std::uint64_t seed) : gen_(seed) {}
+  double operator()() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    const double u1 = static_cast<double>((gen_() >> 11) + 1) * 0x1.0p-53;  // (0, 1]
+    const double u2 = static_cast<double>(gen_() >> 11) * 0x1.0p-53;        // [0, 1)
+    const double r = std::sqrt(-2.0 * std::log(u1));
+    const double t = 2.0 * kPi * u2;
+    spare_ = r * std::sin(t);
+    has_spare_ = true;
+    return r * std::cos(t);
+  }
+
+ private:
+  std::mt19937_64 gen_;
+  bool has_spare_ = false;
+  double spare_ = 0;
+};
+
+/// Periodic linear interpolation of a trace (θ sorted in [θ_0, θ_0 + 4π)).
+class PeriodicTrace {
+ public:
+  PeriodicTrace(const engine::SteadyResult& r, bool pre) {
+    for (const auto& row : r.trace) {
+      theta_.push_back(row.theta_rad);
+      p_.push_back(pre ? row.d.p_pre : row.d.p_main);
+    }
+  }
+  double operator()(double theta_rad) const {
+    const double period = 4.0 * kPi;
+    double t = theta_rad - period * std::floor((theta_rad - theta_.front()) / period);
+    const std::size_t n = theta_.size();
+    // Segment i: [θ_i, θ_{i+1}], the last one wraps to θ_0 + period.
+    std::size_t hi = static_cast<std::size_t>(std::upper_bound(theta_.begin(), theta_.end(), t) -
+                                              theta_.begin());
+    const std::size_t i = hi - 1;  // hi ≥ 1 since t ≥ θ_0
+    const double t0 = theta_[i];
+    const double t1 = i + 1 < n ? theta_[i + 1] : theta_[0] + period;
+    const double p1 = i + 1 < n ? p_[i + 1] : p_[0];
+    const double w = (t - t0) / (t1 - t0);
+    return p_[i] + w * (p1 - p_[i]);
+  }
+
+ private:
+  std::vector<double> theta_, p_;
+};
+
+bool Finite(const engine::SteadyResult& r) {
+  if (r.trace.empty()) return false;
+  for (const auto& row : r.trace)
+    if (!std::isfinite(row.d.p_main) || !std::isfinite(row.d.p_pre)) return false;
+  return true;
+}
+
+std::string NumText(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", x);
+  return buf;
+}
+
+/// Short text of a number for descriptions.
+std::string ShortText(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", x);
+  return buf;
+}
+
+/// Decimals needed to print multiples of `res` exactly (at most 6).
+int DecimalsFor(double res) {
+  for (int d = 0; d < 6; ++d) {
+    const double s = res * std::pow(10.0, d);
+    if (std::fabs(s - std::round(s)) < 1e-9 * std::max(1.0, s)) return d;
+  }
+  return 6;
+}
+
+/// A model value in its file unit, as the shortest decimal (for the set JSON).
+double FileValue(double si, const char* pointer) {
+  const auto f = io::FindField(pointer);
+  IDISIM_DEMAND(f.has_value());
+  return io::ToFileUnits(si, *f);
+}
+
+[[noreturn]] void BadOption(const std::string& opt, double v, const std::string& rule) {
+  throw ConfigError(opt + " = " + ShortText(v) + ": violated constraint " + rule);
+}
+
+}  // namespace
 
 Runner RegisterSynthesize(CLI::App& app) {
-  auto* cmd = app.add_subcommand("synthesize", "(not yet available in this build)");
-  cmd->allow_extras();
-  return []() -> int { throw Error("idisim synthesize is not implemented yet in this version"); };
+  struct Opts {
+    std::string model, out, name;
+    std::vector<std::string> sets;
+    double speed_rpm = 0, fuel_mg = 0;
+    int cycles = 10;
+    double noise_bar = 0, scatter_pct = 0, peg_bar = 0, tdc_deg = 0, res_deg = 0.2;
+    std::uint64_t seed = 1;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* cmd = app.add_subcommand(
+      "synthesize",
+      "synthetic pressure trace (both chambers) with noise, scatter and offsets, "
+      "plus a measurement set that reads it");
+  cmd->add_option("model", o->model, "engine model file (JSON)")->required();
+  cmd->add_option("--speed-rpm", o->speed_rpm, "engine speed [rpm]")->required();
+  cmd->add_option("--fuel-mg", o->fuel_mg, "fuel per cycle [mg]; 0 = motored")->required();
+  cmd->add_option("--out", o->out, "trace file to write (CSV); the set goes to <stem>.set.json")
+      ->required();
+  cmd->add_option("--cycles", o->cycles, "number of stacked cycles (default 10)");
+  cmd->add_option("--noise-bar", o->noise_bar, "Gaussian noise σ per sample [bar] (default 0)");
+  cmd->add_option("--cycle-scatter-pct", o->scatter_pct,
+                  "σ of the per-cycle factor on the combustion pressure rise [%] (default 0)");
+  cmd->add_option("--peg-offset-bar", o->peg_bar,
+                  "subtracted from every pressure: the value a user must add back (default 0)");
+  cmd->add_option("--tdc-offset-deg", o->tdc_deg,
+                  "file angles are late by this: true θ = file angle − D (default 0)");
+  cmd->add_option("--seed", o->seed, "seed of std::mt19937_64 (default 1)");
+  cmd->add_option("--set", o->sets, "override a model value: /json/pointer=value (repeatable)");
+  cmd->add_option("--name", o->name, "operating-point and set name (default: the file stem)");
+  cmd->add_option("--resolution-deg", o->res_deg,
+                  "crank-angle step of the file [deg] (default 0.2)");
+  return [o]() -> int {
+    using namespace units;
+    // Options first (nothing is written on bad input).
+    if (o->cycles < 1 || o->cycles > 10000)
+      BadOption("--cycles", o->cycles, "1 <= cycles <= 10000");
+    if (!(o->noise_bar >= 0.0 && o->noise_bar <= 10.0))
+      BadOption("--noise-bar", o->noise_bar, "0 <= noise-bar <= 10");
+    if (!(o->scatter_pct >= 0.0 && o->scatter_pct <= 20.0))
+      BadOption("--cycle-scatter-pct", o->scatter_pct, "0 <= cycle-scatter-pct <= 20");
+    if (!(std::fabs(o->peg_bar) <= 10.0))
+      BadOption("--peg-offset-bar", o->peg_bar, "|peg-offset-bar| <= 10");
+    if (!(std::fabs(o->tdc_deg) <= 10.0))
+      BadOption("--tdc-offset-deg", o->tdc_deg, "|tdc-offset-deg| <= 10");
+    if (!(o->res_deg >= 0.01 && o->res_deg <= 5.0))
+      BadOption("--resolution-deg", o->res_deg, "0.01 <= resolution-deg <= 5");
+    const long m_long = std::lround(720.0 / o->res_deg);
+    if (std::fabs(static_cast<double>(m_long) * o->res_deg - 720.0) > 1e-9 * 720.0)
+      BadOption("--resolution-deg", o->res_deg, "720 / resolution-deg is an integer");
+    const std::size_t m = static_cast<std::size_t>(m_long);
+    const fs::path out(o->out);
+    if (out.filename().empty() || fs::is_directory(out))
+      throw ConfigError("--out " + o->out + ": expected a file name, not a directory");
+    const std::string stem = out.stem().string();
+    const fs::path set_path = out.parent_path() / (stem + ".set.json");
+    if (set_path == out)
+      throw ConfigError("--out " + o->out +
+                        ": the trace file would be its own set file; use "
+                        "another name, e.g. " +
+                        stem + ".csv");
+    const std::string name = o->name.empty() ? stem : o->name;
+    if (!out.parent_path().empty() && !fs::is_directory(out.parent_path()))
+      throw ConfigError("--out " + o->out + ": directory " + out.parent_path().string() +
+                        " does not exist");
+
+    std::vector<std::string> sets = o->sets;
+    sets.push_back("/operating_point/speed_rpm=" + NumText(o->speed_rpm));
+    sets.push_back("/operating_point/fuel_mg=" + NumText(o->fuel_mg));
+    const io::LoadedModel lm = io::LoadModel(o->model, sets);
+    const auto& p = lm.params;
+    const bool idi = p.HasPrechamber();
+    std::fprintf(
+        stderr, "idisim synthesize: %s at %g rpm, %g mg/cycle%s\n", p.name.c_str(), o->speed_rpm,
+        o->fuel_mg,
+        o->sets.empty() ? "" : (", " + std::to_string(o->sets.size()) + " overrides").c_str());
+
+    const engine::SteadyResult fired = engine::RunSteady(p);
+    if (!Finite(fired))
+      throw Error("the model diverged at this operating point (non-finite state); nothing written");
+    if (!fired.summary.converged)
+      std::fprintf(stderr,
+                   "idisim synthesize: warning: not periodic-steady after %d cycles; using the "
+                   "last cycle\n",
+                   fired.summary.cycles_simulated);
+    const bool scatter_on = o->scatter_pct > 0.0 && p.operating.fuel_kg > 0.0;
+    engine::SteadyResult motored;
+    if (scatter_on) {
+      auto pm = p;
+      pm.operating.fuel_kg = 0.0;
+      motored = engine::RunSteady(pm);
+      if (!Finite(motored)) throw Error("the motored baseline diverged; nothing written");
+    }
+    const PeriodicTrace f_main(fired, false), f_pre(fired, true);
+    const PeriodicTrace m_main(scatter_on ? motored : fired, false),
+        m_pre(scatter_on ? motored : fired, true);
+
+    // Noise-free model values at the true angle of each file sample.
+    std::vector<double> a_deg(m), fm(m), fp(m), bm(m), bp(m);
+    for (std::size_t j = 0; j < m; ++j) {
+      a_deg[j] = -360.0 + static_cast<double>(j) * o->res_deg;
+      const double th = DegToRad(a_deg[j] - o->tdc_deg);
+      fm[j] = f_main(th);
+      fp[j] = f_pre(th);
+      bm[j] = m_main(th);
+      bp[j] = m_pre(th);
+    }
+
+    BoxMuller normal(o->seed);
+    const int adec = DecimalsFor(o->res_deg);
+    const double noise_pa = BarToPa(o->noise_bar), peg_pa = BarToPa(o->peg_bar);
+    std::string csv;
+    csv.reserve(static_cast<std::size_t>(o->cycles) * m * 28);
+    char line[128];
+    std::vector<double> factors;
+    for (int k = 0; k < o->cycles; ++k) {
+      const double fk = 1.0 + 0.01 * o->scatter_pct * normal();
+      factors.push_back(fk);
+      for (std::size_t j = 0; j < m; ++j) {
+        const double pm = bm[j] + fk * (fm[j] - bm[j]) + noise_pa * normal() - peg_pa;
+        const double pp = bp[j] + fk * (fp[j] - bp[j]) + noise_pa * normal() - peg_pa;
+        if (idi) {
+          std::snprintf(line, sizeof line, "%.*f,%.4f,%.4f\n", adec, a_deg[j], PaToBar(pm),
+                        PaToBar(pp));
+        } else {
+          std::snprintf(line, sizeof line, "%.*f,%.4f\n", adec, a_deg[j], PaToBar(pm));
+        }
+        csv += line;
+      }
+    }
+
+    // The measurement set that reads the file (offsets deliberately not corrected: that is the
+    // calibration's job).
+    const double floor_bar = o->noise_bar > 0.0 ? 0.5 * o->noise_bar : 0.05;
+    Json fmt;
+    fmt["delimiter"] = ",";
+    fmt["header_lines"] = 0;
+    fmt["columns"] = idi ? Json{{"crank_angle", 1}, {"p_main", 2}, {"p_pre", 3}}
+                         : Json{{"crank_angle", 1}, {"p_main", 2}};
+    fmt["pressure_unit"] = "bar";
+    fmt["pressure_reference"] = "unpegged";
+    fmt["crank_angle"] = Json{{"convention", "tdc0_pm360"}};
+    fmt["cycle_layout"] = o->cycles > 1 ? Json{{"type", "stacked"}, {"cycles", o->cycles}}
+                                        : Json{{"type", "averaged"}};
+    fmt["samples_per_cycle"] = m;
+    Json op;
+    op["speed_rpm"] = o->speed_rpm;
+    op["fuel_mg"] = o->fuel_mg;
+    op["p_intake_bar"] = FileValue(p.boundary.p_intake_pa, "/boundary/p_intake_bar");
+    op["T_intake_K"] = FileValue(p.boundary.t_intake_k, "/boundary/T_intake_K");
+    if (p.operating.fuel_kg > 0.0)
+      op["static_injection_deg_btdc"] =
+          FileValue(p.injection.static_timing_rad, "/injection/static_timing_deg_btdc");
+    Json proc;
+    proc["pegging"] = Json{{"method", "intake_pressure"},
+                           {"window_deg", Json::array({kPegWindowLoDeg, kPegWindowHiDeg})}};
+    proc["tdc_offset_deg"] = 0;
+    Json point;
+    point["name"] = name;
+    point["description"] = "synthetic: " + p.name + " at " + ShortText(o->speed_rpm) + " rpm, " +
+                           ShortText(o->fuel_mg) + " mg/cycle";
+    point["file"] = out.filename().string();
+    point["format"] = fmt;
+    point["operating"] = op;
+    point["processing"] = proc;
+    Json prov;
+    prov["generator"] = "idisim synthesize";
+    prov["model"] = o->model;
+    prov["model_sha256"] = io::Sha256File(o->model);
+    prov["overrides"] = o->sets;
+    prov["speed_rpm"] = o->speed_rpm;
+    prov["fuel_mg"] = o->fuel_mg;
+    prov["cycles"] = o->cycles;
+    prov["resolution_deg"] = o->res_deg;
+    prov["noise_bar"] = o->noise_bar;
+    prov["cycle_scatter_pct"] = o->scatter_pct;
+    prov["peg_offset_bar"] = o->peg_bar;
+    prov["tdc_offset_deg"] = o->tdc_deg;
+    prov["seed"] = o->seed;
+    prov["method"] =
+        "p_k(a) = p_mot(a - D) + f_k [p(a - D) - p_mot(a - D)] + S z - P, f_k = 1 + C/100 z_k; "
+        "z: Box-Muller normals from std::mt19937_64(seed); linear periodic interpolation of the "
+        "RunSteady trace";
+    prov["model_imep_net_bar"] = PaToBar(fired.summary.imep_net_pa);
+    prov["model_pmax_main_bar"] = PaToBar(fired.summary.pmax_main_pa);
+    prov["model_converged"] = fired.summary.converged;
+    prov["trace_sha256"] = io::Sha256Hex(csv);
+    Json set;
+    set["name"] = name;
+    set["description"] =
+        "Synthetic pressure trace written by idisim synthesize, not measured. The file is "
+        "deliberately unpegged (offset " +
+        ShortText(-o->peg_bar) + " bar) and its TDC is off by " + ShortText(o->tdc_deg) +
+        " deg; this set does not correct either (see provenance).";
+    set["provenance"] = prov;
+    set["sigma_floor_bar"] = floor_bar;
+    set["points"] = Json::array({point});
+
+    io::WriteFileAtomic(out.string(), csv);
+    io::WriteFileAtomic(set_path.string(), set.dump(2) + "\n");
+    double fmin = 1, fmax = 1;
+    for (double f : factors) {
+      fmin = std::min(fmin, f);
+      fmax = std::max(fmax, f);
+    }
+    std::fprintf(
+        stderr, "idisim synthesize: model IMEP %.3f bar, p_max %.2f bar (%s after %d cycles)\n",
+        PaToBar(fired.summary.imep_net_pa), PaToBar(fired.summary.pmax_main_pa),
+        fired.summary.converged ? "converged" : "NOT converged", fired.summary.cycles_simulated);
+    std::fprintf(stderr,
+                 "idisim synthesize: %d cycle%s x %zu samples at %g deg; noise %g bar; scatter "
+                 "%g %% of the combustion rise%s (factors %.4f..%.4f); peg offset -%g bar; TDC "
+                 "offset %+g deg (true = file - D); seed %" PRIu64 "\n",
+                 o->cycles, o->cycles == 1 ? "" : "s", m, o->res_deg, o->noise_bar, o->scatter_pct,
+                 scatter_on ? "" : " (none: motored or 0)", fmin, fmax, o->peg_bar, o->tdc_deg,
+                 o->seed);
+    std::fprintf(stderr, "idisim synthesize: wrote %s and %s\n", out.string().c_str(),
+                 set_path.string().c_str());
+    return 0;
+  };
 }
 
 }  // namespace idisim::cli

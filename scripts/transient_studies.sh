@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The publication's parametric studies around the nominal transient (spec §7), one sweep each.
+# Usage: scripts/transient_studies.sh [MODEL.json] [OUT]   (default: the shipped E-6 model)
+# Writes OUT/<study>/<value>/ (summary.json, cycles.csv, transient.png) and OUT/studies.csv.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BIN=build/src/idisim
+MODEL=${1:-models/ricardo-e6/engine.json}
+OUT=${2:-results/studies}
+SC=models/ricardo-e6/scenarios/nominal.json
+mkdir -p "$OUT"
+echo "study,value,speed_droop_pct,recovery_period_s,min_speed_rpm,min_speed_cycle,final_speed_rpm,final_fuel_mg,cycles,stalled" > "$OUT/studies.csv.tmp"
+run() {  # study value --set args...
+  local study=$1 value=$2; shift 2
+  local dir="$OUT/$study/$value"
+  "$BIN" transient "$SC" --model "$MODEL" "$@" --out "$dir" 2>/dev/null
+  python3 - "$dir/summary.json" "$study" "$value" >> "$OUT/studies.csv.tmp" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+f = lambda k: "" if s[k] is None else f"{s[k]:.6g}"
+print(",".join([sys.argv[2], sys.argv[3], f("speed_droop_pct"), f("recovery_period_s"), f("min_speed_rpm"),
+                str(s["min_speed_cycle"]), f("final_speed_rpm"), f("final_fuel_mg"), str(s["cycles"]), str(s["stalled"]).lower()]))
+PY
+}
+for v in 0.45 0.8 1.0; do run final_load "$v" --set /load/final_fraction=$v; done
+for v in rigid linear quadratic; do run load_type "$v" --set "/load/type=\"$v\""; done
+for v in 0 0.2 1.5; do run schedule_s "$v" --set /load/schedule_s=$v; done
+for v in 0 0.5 1.0; do run c_fr "$v" --set /transient/c_fr=$v; done
+for v in 0 4 8; do run c_comb "$v" --set /transient/c_fr=1 --set /transient/c_comb=$v; done
+for v in 18 21.29 23; do run compression_ratio "$v" --set /geometry/compression_ratio=$v; done
+mv "$OUT/studies.csv.tmp" "$OUT/studies.csv"
+echo "studies: $OUT/studies.csv" >&2
