@@ -16,5 +16,6 @@ Runner RegisterSynthesize(CLI::App& app);   // cli/synthesize.cpp (calibration i
 Runner RegisterCalibrate(CLI::App& app);    // cli/calibrate.cpp (calibration issue)
 Runner RegisterTransient(CLI::App& app);    // cli/transient.cpp
 Runner RegisterFitGovernor(CLI::App& app);  // cli/fit_governor.cpp
+Runner RegisterModelFields(CLI::App& app);  // cli/model_fields.cpp
 
 }  // namespace idisim::cli

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   runners["calibrate"] = idisim::cli::RegisterCalibrate(app);
   runners["transient"] = idisim::cli::RegisterTransient(app);
   runners["fit-governor"] = idisim::cli::RegisterFitGovernor(app);
+  runners["model-fields"] = idisim::cli::RegisterModelFields(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -897,8 +897,25 @@ std::string ModelFieldsMarkdown(const engine::EngineParams<double>& example) {
   const Json flat = ModelToJson(example).flatten();
   std::string out = "| Key | Meaning | File value → SI | Valid range | " + MdEscape(example.name) +
                     " | Notes |\n|---|---|---|---|---|---|\n";
+  std::set<std::string> arrays_done;
   for (auto it = flat.begin(); it != flat.end(); ++it) {
     const std::string& p = it.key();
+    // Array elements (the pump map) are listed once, under the array's own pointer.
+    std::string parent = p;
+    auto numeric_last = [](const std::string& q) {
+      const std::string t = q.substr(q.rfind('/') + 1);
+      return !t.empty() && std::all_of(t.begin(), t.end(),
+                                       [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+    };
+    while (!parent.empty() && numeric_last(parent)) parent = parent.substr(0, parent.rfind('/'));
+    if (parent != p) {
+      if (!arrays_done.insert(parent).second) continue;
+      if (const ExplicitKey* k = FindExplicit(parent)) {
+        out += "| `" + parent + "` | " + MdEscape(k->doc) + " | " + k->type + " | " +
+               MdEscape(k->allowed) + " | (table) | |\n";
+      }
+      continue;
+    }
     const double x = it->is_number() ? it->get<double>() : 0.0;
     const std::string text = it->is_number() && std::fabs(x) >= 1e6 ? Num6(x) : Dump(*it);
     const std::string value = "`" + MdEscape(text) + "`";

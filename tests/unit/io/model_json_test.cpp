@@ -1,3 +1,5 @@
+#include <algorithm>
+#include <cctype>
 // Tests of io/model_json: strict model loading, --set overrides, round trip, docs generator.
 // SPDX-License-Identifier: MIT
 #include "io/model_json.h"
@@ -473,8 +475,17 @@ TEST_CASE("the field table covers every key and docs/model_file.md lists them",
       idisim::io::ReadFileToString(std::string(IDISIM_SOURCE_DIR) + "/docs/model_file.md");
   const Json flat = idisim::io::ModelToJson(e6.params).flatten();
   for (auto it = flat.begin(); it != flat.end(); ++it) {
-    INFO(it.key());
-    REQUIRE_THAT(table, Contains("| `" + it.key() + "` |"));
-    REQUIRE_THAT(docs, Contains("`" + it.key() + "`"));
+    // Array elements (the pump-map table) are documented under the array's pointer.
+    std::string key = it.key();
+    auto numeric_last = [](const std::string& q) {
+      const std::string t = q.substr(q.rfind('/') + 1);
+      return !t.empty() && std::all_of(t.begin(), t.end(), [](char c) {
+        return std::isdigit(static_cast<unsigned char>(c));
+      });
+    };
+    while (!key.empty() && numeric_last(key)) key = key.substr(0, key.rfind('/'));
+    INFO(key);
+    REQUIRE_THAT(table, Contains("| `" + key + "` |"));
+    REQUIRE_THAT(docs, Contains("`" + key + "`"));
   }
 }
