@@ -1,14 +1,131 @@
-// `idisim calibrate`: placeholder until its issue lands (reports clearly that it is not available).
+// `idisim calibrate`: fits a model to measured pressure traces as a recipe says; writes the
+// calibrated model file, the report and plots. See docs/calibration.md.
 // SPDX-License-Identifier: MIT
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "calibration/calibration.h"
+#include "calibration/output.h"
+#include "calibration/recipe.h"
 #include "cli/commands.h"
 #include "core/errors.h"
+#include "io/files.h"
+#include "io/measurements.h"
+#include "io/model_json.h"
+#include "io/outputs.h"
 
 namespace idisim::cli {
+namespace {
+
+std::string UtcNow() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+}  // namespace
 
 Runner RegisterCalibrate(CLI::App& app) {
-  auto* cmd = app.add_subcommand("calibrate", "(not yet available in this build)");
-  cmd->allow_extras();
-  return []() -> int { throw Error("idisim calibrate is not implemented yet in this version"); };
+  struct Opts {
+    std::string recipe, out;
+    std::vector<std::string> sets;
+    bool no_plot = false;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* cmd = app.add_subcommand("calibrate", "fit model constants to measured pressure traces");
+  cmd->add_option("recipe", o->recipe, "calibration recipe (JSON)")->required();
+  cmd->add_option("--out", o->out, "output directory")->required();
+  cmd->add_option("--set", o->sets,
+                  "override a recipe value: /json/pointer=value (repeatable), e.g. "
+                  "--set /solver/max_iterations=20");
+  cmd->add_flag("--no-plot", o->no_plot, "do not write plots");
+  return [o]() -> int {
+    // Everything is read and validated before the fit, and the fit before any file is written.
+    const calibration::Recipe recipe = calibration::LoadRecipe(o->recipe, o->sets);
+    const io::LoadedModel model = io::LoadModel(recipe.model_path);
+    const engine::MeasurementSet set = io::LoadMeasurementSet(recipe.measurements_path);
+    std::fprintf(stderr, "idisim calibrate: %s: model %s, measurements %s (%zu points)\n",
+                 recipe.path.c_str(), recipe.model_path.c_str(), recipe.measurements_path.c_str(),
+                 set.points.size());
+    std::vector<calibration::InputFile> inputs;
+    inputs.push_back({"recipe", recipe.path, io::Sha256File(recipe.path)});
+    inputs.push_back({"model", recipe.model_path, io::Sha256File(recipe.model_path)});
+    inputs.push_back(
+        {"measurement_set", recipe.measurements_path, io::Sha256File(recipe.measurements_path)});
+    std::set<std::string> seen;
+    for (const auto& p : set.points)
+      for (const auto& f : p.source_files)
+        if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
+
+    const calibration::CalibrationResult r = calibration::Calibrate(recipe, model, set);
+
+    // Documents (validated: the calibrated model must load back).
+    const io::Json calibrated = calibration::CalibratedModelJson(r, recipe, set, inputs, UtcNow());
+    io::ModelFromJson(calibrated, o->out + "/calibrated.json");
+    const bool plots = recipe.plots && !o->no_plot;
+    std::vector<std::string> pngs, bases;
+    std::map<std::string, int> used;
+    for (const auto& p : r.points) {
+      std::string base = calibration::SafeFileName(p.name);
+      if (used[base]++) base += "_" + std::to_string(used[base]);
+      bases.push_back(base);
+      pngs.push_back(plots ? "plots/" + base + ".png" : "");
+    }
+    const io::Json report = calibration::ReportJson(r, recipe, pngs);
+
+    io::EnsureDirectory(o->out);
+    const std::string dir = o->out + "/";
+    io::WriteFileAtomic(dir + "calibrated.json", calibrated.dump(2) + "\n");
+    io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
+    if (plots) {
+      io::EnsureDirectory(dir + "plots");
+      std::string warn;
+      for (size_t i = 0; i < r.points.size(); ++i) {
+        const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp";
+        io::WriteFileAtomic(dir + "plots/" + csv, calibration::PointCsv(r.points[i]));
+        io::WriteFileAtomic(dir + "plots/" + gp,
+                            calibration::PointPlotScript(r.points[i], csv, bases[i] + ".png"));
+        if (warn.empty()) warn = io::RunGnuplot(dir + "plots/" + gp);
+      }
+      if (!warn.empty())
+        std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", warn.c_str());
+    }
+    for (const auto& p : r.points) {
+      char ca50[32] = "n/a";
+      if (std::isfinite(p.ca50_error_deg))
+        std::snprintf(ca50, sizeof ca50, "%+.2f deg", p.ca50_error_deg);
+      std::fprintf(stderr,
+                   "idisim calibrate: %-24s %-10s RMS %.3f bar, IMEP error %+.2f %%, p_max error "
+                   "%+.2f bar @ %+.1f deg, CA50 error %s\n",
+                   p.name.c_str(), p.predicted ? "(held out)" : "", p.rms_bar, p.imep_error_pct,
+                   p.pmax_error_bar, p.pmax_angle_error_deg, ca50);
+    }
+    for (const auto& p : r.parameters)
+      if (!p.nuisance)
+        std::fprintf(stderr, "idisim calibrate: %-36s = %.6g +- %.3g (initial %.6g)%s\n",
+                     p.name.c_str(), p.value, p.std_error ? *p.std_error : 0.0, p.initial,
+                     p.at_bound ? "  AT BOUND" : "");
+    std::fprintf(
+        stderr,
+        "idisim calibrate: final cost %.6e, %.2f s; wrote %scalibrated.json, %sreport.json\n",
+        r.final_cost, r.wall_s, dir.c_str(), dir.c_str());
+    for (const auto& s : r.stages)
+      if (!s.usable) {
+        std::fprintf(stderr, "idisim calibrate: stage \"%s\" failed: %s\n", s.name.c_str(),
+                     s.message.c_str());
+        return 3;
+      }
+    return 0;
+  };
 }
 
 }  // namespace idisim::cli

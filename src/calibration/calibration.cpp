@@ -1,0 +1,1153 @@
+// The calibration: problem assembly, staged solves, covariance, identifiability, figures of merit.
+// SPDX-License-Identifier: MIT
+#include "calibration/calibration.h"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <memory>
+#include <set>
+
+#include "calibration/residual.h"
+#include "core/errors.h"
+#include "core/units.h"
+#include "engine/integrate.h"
+#include "engine/steady.h"
+
+namespace idisim::calibration {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string Num(double v, const char* fmt = "%.6g") {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+double Seconds(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// Ordinal of a pointer in VisitFields order.
+int FieldOrdinal(const std::string& pointer) {
+  engine::EngineParams<double> m{};
+  int i = 0, found = -1;
+  engine::VisitFields(m, [&](double&, const engine::FieldInfo& f) {
+    if (pointer == f.pointer) found = i;
+    ++i;
+  });
+  return found;
+}
+
+int NumFields() {
+  engine::EngineParams<double> m{};
+  int i = 0;
+  engine::VisitFields(m, [&](double&, const engine::FieldInfo&) { ++i; });
+  return i;
+}
+
+double GetField(const engine::EngineParams<double>& p, const std::string& pointer) {
+  double out = kNaN;
+  engine::EngineParams<double> copy = p;
+  engine::VisitFields(copy, [&](double& v, const engine::FieldInfo& f) {
+    if (pointer == f.pointer) out = io::ToFileUnits(v, f);
+  });
+  return out;
+}
+
+void SetField(engine::EngineParams<double>* p, const std::string& pointer, double file_value) {
+  engine::VisitFields(*p, [&](double& v, const engine::FieldInfo& f) {
+    if (pointer == f.pointer) v = io::ToSi(file_value, f);
+  });
+}
+
+/// One parameter block (size 1).
+struct Block {
+  double value = 0;  ///< stored value (ln v for log scale)
+  std::string name, quantity, point;
+  bool nuisance = false;
+  Nuisance kind = Nuisance::kPegBar;
+  int free_index = -1;   ///< index into recipe.free (model parameters)
+  int point_index = -1;  ///< −1: shared by all points
+  Scale scale = Scale::kLinear;
+  double lower = -kInf, upper = kInf;  ///< stored space
+  double initial_file = 0;
+  PriorSpec prior;
+  double prior_mean = 0;  ///< file units
+  bool predicted = false;
+
+  double File() const { return scale == Scale::kLog ? std::exp(value) : value; }
+  double ToStored(double v) const { return scale == Scale::kLog ? std::log(v) : v; }
+  double DFileDStored() const { return scale == Scale::kLog ? std::exp(value) : 1.0; }
+};
+
+struct PointRun {
+  const engine::MeasuredPoint* m = nullptr;
+  int set_index = 0;
+  bool motored = false, predicted = false, use_pre = false;
+  double weight = 1.0;
+  std::unique_ptr<PointResidualData> data;
+  std::vector<int> input_blocks;
+  std::unique_ptr<PointResidual> functor;
+  std::unique_ptr<ceres::CostFunction> cost;
+};
+
+class ProgressCallback : public ceres::IterationCallback {
+ public:
+  ProgressCallback(std::FILE* out, std::string stage) : out_(out), stage_(std::move(stage)) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (out_) {
+      std::fprintf(out_,
+                   "idisim calibrate: [%s] iter %3d  cost %.6e  |step| %.3e  tr_radius %.2e%s\n",
+                   stage_.c_str(), s.iteration, s.cost, s.step_norm, s.trust_region_radius,
+                   s.iteration > 0 && !s.step_is_successful ? "  (step rejected)" : "");
+      std::fflush(out_);
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  std::FILE* out_;
+  std::string stage_;
+};
+
+/// Resamples a strictly increasing trace onto a uniform grid if its steps are not uniform.
+bool UniformSamples(const std::vector<double>& theta, const std::vector<double>& y, double* theta0,
+                    double* step, std::vector<double>* out) {
+  const size_t n = theta.size();
+  *theta0 = theta.front();
+  *step = (theta.back() - theta.front()) / static_cast<double>(n - 1);
+  double dev = 0;
+  for (size_t i = 1; i < n; ++i) dev = std::max(dev, std::fabs(theta[i] - theta[i - 1] - *step));
+  if (dev <= 1e-3 * *step) {
+    *out = y;
+    return true;
+  }
+  out->resize(n);
+  size_t j = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double t = *theta0 + *step * static_cast<double>(i);
+    while (j + 2 < n && theta[j + 1] < t) ++j;
+    const double a = (t - theta[j]) / (theta[j + 1] - theta[j]);
+    (*out)[i] = y[j] + (y[j + 1] - y[j]) * std::clamp(a, 0.0, 1.0);
+  }
+  return false;
+}
+
+/// Linear interpolation on a strictly increasing table (clamped), with 4π wrap into its range.
+double Linear(const std::vector<double>& x, const std::vector<double>& y, double t) {
+  const double span = 4.0 * kPi;
+  if (t > x.back()) t -= span;
+  if (t < x.front()) t += span;
+  if (t <= x.front()) return y.front();
+  if (t >= x.back()) return y.back();
+  const size_t j = std::upper_bound(x.begin(), x.end(), t) - x.begin();
+  const double a = (t - x[j - 1]) / (x[j] - x[j - 1]);
+  return y[j - 1] + (y[j] - y[j - 1]) * a;
+}
+
+ceres::LinearSolverType LinearSolver(const std::string& s) {
+  return s == "DENSE_NORMAL_CHOLESKY" ? ceres::DENSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
+}
+
+/// The whole state of one calibration run.
+class Calibrator {
+ public:
+  Calibrator(const Recipe& r, const io::LoadedModel& model, const engine::MeasurementSet& set,
+             const CalibrationOptions& opt)
+      : r_(r), model_(model), set_(set), opt_(opt) {}
+
+  CalibrationResult Run();
+  PointJacobian Jacobian(const std::string& point, int repetitions);
+
+ private:
+  void Prepare();
+  [[noreturn]] void RecipeError(const std::string& ptr, const std::string& what) const {
+    throw ConfigError(r_.label + ": " + ptr + ": " + what);
+  }
+  [[noreturn]] void PointError(const PointRun& pr, const std::string& what) const {
+    throw DataError((set_.path.empty() ? set_.name : set_.path) + ": operating point \"" +
+                    pr.m->name + "\": " + what);
+  }
+  void Warn(const std::string& w) {
+    result_.warnings.push_back(w);
+    if (opt_.progress) std::fprintf(opt_.progress, "idisim calibrate: warning: %s\n", w.c_str());
+  }
+  void Validate();
+  void SetUpPoint(PointRun* pr);
+  void BuildBlocks();
+  void BuildResidual(PointRun* pr);
+  engine::EngineParams<double> PointParams(const PointRun& pr) const;
+  void RefreshReference(PointRun* pr, bool initial);
+  std::vector<int> SelectPoints(const PointSelector& s) const;
+  StageResult Solve(const std::string& name, const std::vector<int>& points,
+                    const std::set<int>& free, int max_iterations, bool keep);
+  void Covariance();
+  void Identifiability();
+  PointMetrics Metrics(const PointRun& pr) const;
+  double FreeValueFile(int free_index, int point_index) const;
+
+  const Recipe& r_;
+  const io::LoadedModel& model_;
+  const engine::MeasurementSet& set_;
+  CalibrationOptions opt_;
+  CalibrationResult result_;
+  std::vector<ModelInput> model_inputs_;
+  std::vector<double> initial_file_;  ///< per free spec
+  std::vector<PointRun> points_;
+  std::vector<Block> blocks_;
+  std::vector<std::unique_ptr<ceres::CostFunction>> priors_;  ///< per block (may be null)
+  std::unique_ptr<ceres::LossFunction> loss_;
+  std::unique_ptr<ceres::Problem> final_problem_;
+  std::vector<int> final_free_;  ///< block indices free in the final stage (order of covariance)
+  int num_fields_ = 0;
+};
+
+void Calibrator::Validate() {
+  const auto& mp = model_.params;
+  // Free parameters against the model.
+  for (size_t i = 0; i < r_.free.size(); ++i) {
+    const FreeSpec& f = r_.free[i];
+    for (size_t k = 0; k < f.pointers.size(); ++k)
+      if (f.fields[k].idi_only && !mp.HasPrechamber())
+        RecipeError(f.json_pointer + "/pointer", "\"" + f.pointers[k] +
+                                                     "\" exists only for IDI models; " +
+                                                     r_.model_path + " is a DI model");
+    const double v = f.initial ? *f.initial : GetField(mp, f.pointers[0]);
+    if (!(v >= f.lower && v <= f.upper))
+      RecipeError(f.json_pointer, "the model value " + Num(v) + " of " + f.pointers[0] +
+                                      " is outside the bounds [" + Num(f.lower) + ", " +
+                                      Num(f.upper) + "]; give \"initial\"");
+    initial_file_.push_back(v);
+    ModelInput mi;
+    mi.scale = f.scale;
+    for (size_t k = 0; k < f.pointers.size(); ++k) {
+      mi.ordinals.push_back(FieldOrdinal(f.pointers[k]));
+      mi.si_scale.push_back(f.fields[k].scale);
+      mi.si_offset.push_back(f.fields[k].offset);
+    }
+    model_inputs_.push_back(std::move(mi));
+  }
+  // Point names.
+  std::map<std::string, int> index;
+  for (size_t i = 0; i < set_.points.size(); ++i) {
+    if (!index.emplace(set_.points[i].name, static_cast<int>(i)).second)
+      throw DataError(set_.path + ": duplicate operating point name \"" + set_.points[i].name +
+                      "\"");
+  }
+  auto check = [&](const std::string& name, const std::string& ptr) {
+    if (!index.count(name)) {
+      std::string list;
+      for (const auto& p : set_.points) list += (list.empty() ? "" : ", ") + p.name;
+      RecipeError(ptr, "no operating point \"" + name + "\" in " +
+                           (set_.path.empty() ? set_.name : set_.path) + " (points: " + list + ")");
+    }
+  };
+  for (size_t i = 0; i < r_.points.size(); ++i) check(r_.points[i], "/points/" + std::to_string(i));
+  for (size_t i = 0; i < r_.predict.points.size(); ++i)
+    check(r_.predict.points[i], "/predict/points/" + std::to_string(i));
+  for (const auto& [name, w] : r_.weight_points) check(name, "/weights/points/" + name);
+  for (const auto& st : r_.stages)
+    for (size_t i = 0; i < st.points.names.size(); ++i)
+      check(st.points.names[i], st.points.json_pointer + "/" + std::to_string(i));
+  // The points used.
+  std::set<std::string> predicted(r_.predict.points.begin(), r_.predict.points.end());
+  std::vector<std::string> used = r_.points;
+  if (used.empty())
+    for (const auto& p : set_.points) used.push_back(p.name);
+  for (const auto& p : r_.predict.points)
+    if (std::find(used.begin(), used.end(), p) == used.end()) used.push_back(p);
+  for (const auto& name : used) {
+    PointRun pr;
+    pr.set_index = index.at(name);
+    pr.m = &set_.points[pr.set_index];
+    pr.motored = pr.m->fuel_kg <= 0;
+    pr.predicted = predicted.count(name) > 0;
+    auto it = r_.weight_points.find(name);
+    pr.weight = it == r_.weight_points.end() ? 1.0 : it->second;
+    points_.push_back(std::move(pr));
+  }
+  int fit = 0;
+  for (const auto& p : points_) fit += p.predicted ? 0 : 1;
+  if (fit == 0) RecipeError("/predict/points", "every operating point is held out: nothing to fit");
+  for (const auto& st : r_.stages)
+    for (size_t i = 0; i < st.points.names.size(); ++i)
+      if (predicted.count(st.points.names[i]))
+        RecipeError(st.points.json_pointer + "/" + std::to_string(i),
+                    "\"" + st.points.names[i] + "\" is held out in /predict/points");
+}
+
+engine::EngineParams<double> Calibrator::PointParams(const PointRun& pr) const {
+  engine::EngineParams<double> p = model_.params;
+  for (size_t i = 0; i < r_.free.size(); ++i)
+    for (const auto& ptr : r_.free[i].pointers)
+      SetField(&p, ptr, FreeValueFile(static_cast<int>(i), static_cast<int>(&pr - points_.data())));
+  const auto& m = *pr.m;
+  p.operating.speed_rad_s = m.speed_rad_s;
+  p.operating.fuel_kg = m.fuel_kg;
+  p.boundary.p_intake_pa = m.p_intake_pa;
+  p.boundary.t_intake_k = m.t_intake_k;
+  if (m.has_injection_timing) p.injection.static_timing_rad = m.static_injection_rad;
+  return p;
+}
+
+/// Current file-unit value of free spec i at point k (blocks if built, else the initial value).
+double Calibrator::FreeValueFile(int free_index, int point_index) const {
+  if (blocks_.empty()) return initial_file_[free_index];
+  const bool per_point = r_.free[free_index].per_point;
+  double sum = 0;
+  int count = 0;
+  for (const Block& b : blocks_) {
+    if (b.nuisance || b.free_index != free_index) continue;
+    if (!per_point) return b.File();
+    if (b.point_index == point_index) return b.File();
+    if (!b.predicted) {
+      sum += b.File();
+      ++count;
+    }
+  }
+  return count ? sum / count : initial_file_[free_index];
+}
+
+void Calibrator::RefreshReference(PointRun* pr, bool initial) {
+  const engine::EngineParams<double> p = PointParams(*pr);
+  engine::SteadyOptions so;
+  so.record_trace = false;
+  const engine::SteadyResult res = engine::RunSteady(p, so);
+  bool finite = std::isfinite(res.summary.imep_net_pa);
+  for (double v : res.ivc_state) finite = finite && std::isfinite(v);
+  if (!finite) {
+    if (initial)
+      PointError(*pr,
+                 "the model diverges at this operating point with the initial parameters "
+                 "(steady run for the reference IVC state)");
+    Warn("reference steady run diverged at \"" + pr->m->name + "\"; kept the previous IVC state");
+    return;
+  }
+  if (!res.summary.converged)
+    Warn("reference steady run at \"" + pr->m->name + "\" did not reach the periodic tolerance");
+  auto& d = *pr->data;
+  d.setup.ivc_ref = res.ivc_state;
+  const auto& st = res.ivc_state;
+  thermo::GasModel gas(p.gas);
+  engine::CycleModel<double> model(p, gas);
+  const double phi0 = d.setup.grid.front();
+  const auto cm = model.Props(st, engine::kMain, geometry::MainVolume(p.cal.geometry, phi0));
+  d.p_ivc_fixed_pa = cm.p;
+  d.t_ivc_fixed_k = cm.temp;
+}
+
+void Calibrator::SetUpPoint(PointRun* pr) {
+  const auto& m = *pr->m;
+  auto& d = *pr->data;
+  const engine::EngineParams<double> p = PointParams(*pr);
+  d.setup.base = p;
+  d.setup.gas = thermo::GasModel(p.gas);
+  d.setup.cond = engine::MakeConditions(p, m.speed_rad_s, m.fuel_kg, m.fuel_kg, 0.0);
+  d.setup.cond.gas_exchange = false;
+  if (!(m.speed_rad_s > 0)) PointError(*pr, "speed must be > 0");
+  // Grid and window.
+  std::vector<double> grid = engine::CycleGrid(p);
+  const double phi0 = grid.front();
+  const double evo = std::fmod(p.exhaust.open_rad - phi0 + 8 * kPi, 4 * kPi) + phi0;
+  auto frame = [&](double a) {
+    while (a < phi0 - 1e-9) a += 4 * kPi;
+    while (a >= phi0 + 4 * kPi) a -= 4 * kPi;
+    return a;
+  };
+  const double ws = r_.window_start_ivc ? phi0 : frame(r_.window_start_rad);
+  const double we = r_.window_end_evo ? evo : frame(r_.window_end_rad);
+  auto deg = [](double a) {
+    double x = units::RadToDeg(a);
+    if (x >= 360) x -= 720;
+    return x;
+  };
+  if (!(ws < we) || we > evo + 1e-9)
+    RecipeError("/window", "the window [" + Num(deg(ws)) + ", " + Num(deg(we)) +
+                               "] deg must lie inside IVC .. EVO = [" + Num(deg(phi0)) + ", " +
+                               Num(deg(evo)) + "] deg of the model (closed cycle)");
+  d.setup.sample_index.clear();
+  d.sample_phi.clear();
+  for (size_t i = 0; i < grid.size(); ++i)
+    if (grid[i] >= ws - 1e-9 && grid[i] <= we + 1e-9) {
+      d.setup.sample_index.push_back(static_cast<int>(i));
+      d.sample_phi.push_back(grid[i]);
+    }
+  if (d.sample_phi.size() < 10) RecipeError("/window", "fewer than 10 grid points in the window");
+  grid.resize(d.setup.sample_index.back() + 1);
+  d.setup.grid = std::move(grid);
+
+  // Measured traces.
+  const size_t n = m.theta_rad.size();
+  if (n < 8) PointError(*pr, "trace has fewer than 8 samples");
+  if (m.p_main_pa.size() != n) PointError(*pr, "p_main has another length than theta");
+  for (size_t i = 1; i < n; ++i)
+    if (!(m.theta_rad[i] > m.theta_rad[i - 1]))
+      PointError(*pr, "crank angles are not strictly increasing at sample " + std::to_string(i));
+  for (size_t i = 0; i < n; ++i)
+    if (!std::isfinite(m.p_main_pa[i]))
+      PointError(*pr, "non-finite pressure at sample " + std::to_string(i));
+  double t0, h;
+  std::vector<double> pm;
+  if (!UniformSamples(m.theta_rad, m.p_main_pa, &t0, &h, &pm))
+    Warn("\"" + m.name + "\": crank angles are not uniform; resampled (linear) onto a " +
+         Num(units::RadToDeg(h)) + " deg grid");
+  d.main.Reset(t0, h, pm);
+  const double span = m.theta_rad.back() - m.theta_rad.front();
+  const bool full_cycle = span >= 4 * kPi - 1.5 * h;
+  const auto& tdc = r_.nuisance[static_cast<int>(Nuisance::kTdcDeg)];
+  const double dmin = tdc.enabled ? units::DegToRad(*tdc.lower) : 0.0;
+  const double dmax = tdc.enabled ? units::DegToRad(*tdc.upper) : 0.0;
+  if (!full_cycle) {
+    auto wrap = [&](double a) {
+      if (a > m.theta_rad.back()) a -= 4 * kPi;
+      if (a < m.theta_rad.front()) a += 4 * kPi;
+      return a;
+    };
+    const double a = wrap(d.sample_phi.front() + dmin), b = wrap(d.sample_phi.back() + dmax);
+    if (a < m.theta_rad.front() || b > m.theta_rad.back() || b < a)
+      PointError(*pr, "the trace [" + Num(units::RadToDeg(m.theta_rad.front())) + ", " +
+                          Num(units::RadToDeg(m.theta_rad.back())) +
+                          "] deg does not cover the residual window (with the TDC-offset bounds)");
+  }
+  pr->use_pre = p.HasPrechamber() && !m.p_pre_pa.empty() && r_.weight_pre > 0;
+  if (!p.HasPrechamber() && !m.p_pre_pa.empty())
+    Warn("\"" + m.name + "\": prechamber trace ignored (DI model)");
+  if (pr->use_pre) {
+    if (m.p_pre_pa.size() != n) PointError(*pr, "p_pre has another length than theta");
+    std::vector<double> pp;
+    UniformSamples(m.theta_rad, m.p_pre_pa, &t0, &h, &pp);
+    d.pre.Reset(t0, h, pp);
+  }
+  // Weights √w/σ.
+  auto sigma_at = [&](const std::vector<double>& sig, double phi) {
+    double s = r_.sigma_constant_pa;
+    if (!r_.sigma_constant && sig.size() == n) s = Linear(m.theta_rad, sig, phi);
+    if (!(s > 0) || !std::isfinite(s)) s = r_.sigma_floor_pa;
+    return std::max(s, r_.sigma_floor_pa);
+  };
+  if (!r_.sigma_constant && m.sigma_pa.size() != n)
+    Warn("\"" + m.name + "\": no per-sample sigma; using sigma/constant_bar = " +
+         Num(r_.sigma_constant_pa / 1e5) + " bar");
+  d.w_main.clear();
+  d.w_pre.clear();
+  for (double phi : d.sample_phi) {
+    d.w_main.push_back(std::sqrt(pr->weight * r_.weight_main) / sigma_at(m.sigma_pa, phi));
+    if (pr->use_pre)
+      d.w_pre.push_back(std::sqrt(pr->weight * r_.weight_pre) /
+                        sigma_at(m.sigma_pre_pa.empty() ? m.sigma_pa : m.sigma_pre_pa, phi));
+  }
+  d.peg_pre_shares_main = true;
+}
+
+void Calibrator::BuildBlocks() {
+  // Model parameters.
+  for (size_t i = 0; i < r_.free.size(); ++i) {
+    const FreeSpec& f = r_.free[i];
+    auto make = [&](int point) {
+      Block b;
+      b.free_index = static_cast<int>(i);
+      b.point_index = point;
+      b.quantity = f.name;
+      b.point = point >= 0 ? points_[point].m->name : "";
+      b.name = point >= 0 ? f.name + "@" + b.point : f.name;
+      b.scale = f.scale;
+      b.initial_file = initial_file_[i];
+      b.value = b.ToStored(initial_file_[i]);
+      b.lower = std::isfinite(f.lower) ? b.ToStored(f.lower) : -kInf;
+      b.upper = std::isfinite(f.upper) ? b.ToStored(f.upper) : kInf;
+      b.prior = f.prior;
+      b.prior_mean = f.prior.mean ? *f.prior.mean : initial_file_[i];
+      b.predicted = point >= 0 && points_[point].predicted;
+      blocks_.push_back(b);
+    };
+    if (f.per_point) {
+      for (size_t k = 0; k < points_.size(); ++k) make(static_cast<int>(k));
+    } else {
+      make(-1);
+    }
+  }
+  // Nuisances.
+  for (size_t k = 0; k < points_.size(); ++k) {
+    PointRun& pr = points_[k];
+    for (int n = 0; n < static_cast<int>(Nuisance::kCount); ++n) {
+      const NuisanceSpec& s = r_.nuisance[n];
+      const Nuisance kind = static_cast<Nuisance>(n);
+      if (!s.enabled) continue;
+      if (kind == Nuisance::kPegPreBar && !pr.use_pre) continue;
+      Block b;
+      b.nuisance = true;
+      b.kind = kind;
+      b.point_index = static_cast<int>(k);
+      b.quantity = NuisanceName(kind);
+      b.point = pr.m->name;
+      b.name = b.quantity + "@" + b.point;
+      b.predicted = pr.predicted;
+      double init = 0;
+      if (kind == Nuisance::kIvcTempK) init = pr.data->t_ivc_fixed_k;
+      if (kind == Nuisance::kIvcPressBar) init = pr.data->p_ivc_fixed_pa / units::kPaPerBar;
+      if (s.initial) init = *s.initial;
+      b.lower = *s.lower;
+      b.upper = *s.upper;
+      if (init < b.lower || init > b.upper) {
+        const double c = std::clamp(init, b.lower, b.upper);
+        Warn("\"" + pr.m->name + "\": initial " + b.quantity + " " + Num(init) +
+             " outside its bounds; starts at " + Num(c));
+        init = c;
+      }
+      b.initial_file = init;
+      b.value = init;
+      b.prior = s.prior;
+      b.prior_mean = s.prior.mean ? *s.prior.mean : init;
+      blocks_.push_back(b);
+    }
+  }
+  priors_.resize(blocks_.size());
+  for (size_t i = 0; i < blocks_.size(); ++i) {
+    const Block& b = blocks_[i];
+    if (!b.prior.enabled) continue;
+    priors_[i] = std::make_unique<ceres::AutoDiffCostFunction<PriorResidual, 1, 1>>(
+        new PriorResidual{b.prior_mean, b.prior.sigma, b.scale == Scale::kLog});
+  }
+}
+
+void Calibrator::BuildResidual(PointRun* pr) {
+  auto& d = *pr->data;
+  const int k = static_cast<int>(pr - points_.data());
+  d.model_inputs = &model_inputs_;
+  d.inputs.clear();
+  pr->input_blocks.clear();
+  for (size_t i = 0; i < blocks_.size(); ++i) {
+    const Block& b = blocks_[i];
+    if (b.point_index >= 0 && b.point_index != k) continue;
+    ResidualInput in;
+    if (!b.nuisance) {
+      in.role = InputRole::kModel;
+      in.model_input = b.free_index;
+    } else {
+      switch (b.kind) {
+        case Nuisance::kPegBar:
+          in.role = InputRole::kPeg;
+          break;
+        case Nuisance::kPegPreBar:
+          in.role = InputRole::kPegPre;
+          break;
+        case Nuisance::kTdcDeg:
+          in.role = InputRole::kTdc;
+          break;
+        case Nuisance::kIvcTempK:
+          in.role = InputRole::kIvcTemperature;
+          break;
+        case Nuisance::kIvcPressBar:
+          in.role = InputRole::kIvcPressure;
+          break;
+        default:
+          break;
+      }
+    }
+    d.inputs.push_back(in);
+    pr->input_blocks.push_back(static_cast<int>(i));
+  }
+  d.IndexFields(num_fields_);
+  pr->functor = std::make_unique<PointResidual>(&d);
+  switch (r_.derivatives) {
+    case Derivatives::kAutomatic:
+      pr->cost = std::make_unique<PointCostFunction>(&d);
+      break;
+    case Derivatives::kAutomaticDynamic: {
+      auto c = std::make_unique<ceres::DynamicAutoDiffCostFunction<PointResidual, 8>>(
+          pr->functor.get(), ceres::DO_NOT_TAKE_OWNERSHIP);
+      for (size_t i = 0; i < d.inputs.size(); ++i) c->AddParameterBlock(1);
+      c->SetNumResiduals(d.NumResiduals());
+      pr->cost = std::move(c);
+      break;
+    }
+    case Derivatives::kNumeric: {
+      auto c =
+          std::make_unique<ceres::DynamicNumericDiffCostFunction<PointResidual, ceres::CENTRAL>>(
+              pr->functor.get(), ceres::DO_NOT_TAKE_OWNERSHIP);
+      for (size_t i = 0; i < d.inputs.size(); ++i) c->AddParameterBlock(1);
+      c->SetNumResiduals(d.NumResiduals());
+      pr->cost = std::move(c);
+      break;
+    }
+  }
+}
+
+std::vector<int> Calibrator::SelectPoints(const PointSelector& s) const {
+  std::vector<int> out;
+  for (size_t k = 0; k < points_.size(); ++k) {
+    const PointRun& p = points_[k];
+    if (p.predicted) continue;
+    bool take = s.kind == PointSelector::kAll || (s.kind == PointSelector::kMotored && p.motored) ||
+                (s.kind == PointSelector::kFired && !p.motored);
+    if (s.kind == PointSelector::kNames)
+      take = std::find(s.names.begin(), s.names.end(), p.m->name) != s.names.end();
+    if (take) out.push_back(static_cast<int>(k));
+  }
+  return out;
+}
+
+StageResult Calibrator::Solve(const std::string& name, const std::vector<int>& points,
+                              const std::set<int>& free, int max_iterations, bool keep) {
+  StageResult sr;
+  sr.name = name;
+  const auto t0 = Clock::now();
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  auto problem = std::make_unique<ceres::Problem>(po);
+  std::set<int> used;
+  for (int k : points) {
+    PointRun& pr = points_[k];
+    std::vector<double*> ptrs;
+    for (int b : pr.input_blocks) {
+      ptrs.push_back(&blocks_[b].value);
+      used.insert(b);
+    }
+    problem->AddResidualBlock(pr.cost.get(), loss_.get(), ptrs);
+    sr.points.push_back(pr.m->name);
+    sr.num_residuals += pr.cost->num_residuals();
+  }
+  for (int b : used) {
+    Block& bl = blocks_[b];
+    if (free.count(b)) {
+      if (std::isfinite(bl.lower)) problem->SetParameterLowerBound(&bl.value, 0, bl.lower);
+      if (std::isfinite(bl.upper)) problem->SetParameterUpperBound(&bl.value, 0, bl.upper);
+      if (priors_[b]) {
+        problem->AddResidualBlock(priors_[b].get(), nullptr, &bl.value);
+        sr.num_residuals += 1;
+      }
+      sr.free.push_back(bl.name);
+      ++sr.num_free;
+    } else {
+      problem->SetParameterBlockConstant(&bl.value);
+    }
+  }
+  ceres::Solver::Options so;
+  so.minimizer_progress_to_stdout = false;
+  so.logging_type = ceres::SILENT;
+  so.linear_solver_type = LinearSolver(r_.solver.linear_solver);
+  so.trust_region_strategy_type =
+      r_.solver.trust_region == "dogleg" ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
+  so.max_num_iterations = max_iterations;
+  so.function_tolerance = r_.solver.function_tolerance;
+  so.gradient_tolerance = r_.solver.gradient_tolerance;
+  so.parameter_tolerance = r_.solver.parameter_tolerance;
+  so.num_threads = r_.solver.num_threads;
+  so.max_solver_time_in_seconds = r_.solver.max_time_s;
+  ProgressCallback cb(opt_.progress, name);
+  so.callbacks.push_back(&cb);
+  if (opt_.progress)
+    std::fprintf(opt_.progress,
+                 "idisim calibrate: stage \"%s\": %zu points, %d free, %d residuals\n",
+                 name.c_str(), points.size(), sr.num_free, sr.num_residuals);
+  ceres::Solver::Summary summary;
+  if (sr.num_free > 0) {
+    ceres::Solve(so, problem.get(), &summary);
+    sr.termination = ceres::TerminationTypeToString(summary.termination_type);
+    sr.message = summary.message;
+    sr.iterations = static_cast<int>(summary.iterations.size()) - 1;
+    sr.initial_cost = summary.initial_cost;
+    sr.final_cost = summary.final_cost;
+    sr.usable = summary.IsSolutionUsable();
+  } else {
+    double cost = 0;
+    problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+    sr.termination = "NO_FREE_PARAMETERS";
+    sr.initial_cost = sr.final_cost = cost;
+    sr.usable = true;
+  }
+  sr.wall_s = Seconds(t0);
+  if (opt_.progress)
+    std::fprintf(opt_.progress,
+                 "idisim calibrate: stage \"%s\": %s after %d iterations, cost %.6e -> %.6e, "
+                 "%.2f s\n",
+                 name.c_str(), sr.termination.c_str(), sr.iterations, sr.initial_cost,
+                 sr.final_cost, sr.wall_s);
+  if (!sr.usable) Warn("stage \"" + name + "\": " + sr.message);
+  if (keep) {
+    final_problem_ = std::move(problem);
+    final_free_.assign(free.begin(), free.end());
+    final_free_.erase(std::remove_if(final_free_.begin(), final_free_.end(),
+                                     [&](int b) { return !used.count(b); }),
+                      final_free_.end());
+    result_.final_cost = sr.final_cost;
+    result_.num_residuals = sr.num_residuals;
+    result_.num_free = sr.num_free;
+  }
+  return sr;
+}
+
+void Calibrator::Covariance() {
+  const int n = static_cast<int>(final_free_.size());
+  if (n == 0) {
+    result_.covariance_message = "no free parameters";
+    return;
+  }
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = -1;  // drop eigenvalues below min_reciprocal_condition_number·λ_max
+  co.min_reciprocal_condition_number = 1e-14;
+  co.num_threads = 1;
+  co.apply_loss_function = true;
+  ceres::Covariance cov(co);
+  std::vector<const double*> ptrs;
+  for (int b : final_free_) ptrs.push_back(&blocks_[b].value);
+  std::vector<double> c(static_cast<size_t>(n) * n);
+  if (!cov.Compute(ptrs, final_problem_.get()) || !cov.GetCovarianceMatrix(ptrs, c.data())) {
+    result_.covariance_message = "ceres::Covariance failed (rank-deficient Jacobian?)";
+    Warn("covariance: " + result_.covariance_message);
+    return;
+  }
+  const int m = result_.num_residuals;
+  result_.sigma_scaled = !r_.absolute_sigma;
+  result_.residual_variance = m > n ? 2.0 * result_.final_cost / (m - n) : kNaN;
+  const double s2 = result_.sigma_scaled ? result_.residual_variance : 1.0;
+  std::vector<double> se(n);
+  for (int i = 0; i < n; ++i) se[i] = std::sqrt(std::max(0.0, c[i * n + i] * s2));
+  result_.correlation.assign(n, std::vector<double>(n, 0.0));
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double d = std::sqrt(c[i * n + i] * c[j * n + j]);
+      result_.correlation[i][j] = d > 0 ? c[i * n + j] / d : (i == j ? 1.0 : 0.0);
+    }
+  result_.corr_names.clear();
+  for (int i = 0; i < n; ++i) {
+    const Block& b = blocks_[final_free_[i]];
+    result_.corr_names.push_back(b.name);
+    for (auto& p : result_.parameters)
+      if (p.name == b.name) p.std_error = se[i] * b.DFileDStored();
+  }
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j)
+      if (std::fabs(result_.correlation[i][j]) > 0.95)
+        result_.high_correlations.emplace_back(result_.corr_names[i], result_.corr_names[j],
+                                               result_.correlation[i][j]);
+  result_.covariance_ok = true;
+  result_.covariance_message = std::string("dense SVD") +
+                               (result_.sigma_scaled ? ", scaled by the residual variance s^2 = " +
+                                                           Num(result_.residual_variance)
+                                                     : ", absolute sigma (not rescaled)");
+}
+
+void Calibrator::Identifiability() {
+  const int n = static_cast<int>(final_free_.size());
+  if (n == 0) return;
+  ceres::Problem::EvaluateOptions eo;
+  for (int b : final_free_) eo.parameter_blocks.push_back(&blocks_[b].value);
+  ceres::CRSMatrix crs;
+  double cost = 0;
+  if (!final_problem_->Evaluate(eo, &cost, nullptr, nullptr, &crs)) {
+    Warn("identifiability: Jacobian evaluation failed");
+    return;
+  }
+  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int r = 0; r < crs.num_rows; ++r)
+    for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) j(r, crs.cols[k]) = crs.values[k];
+  for (int c = 0; c < n; ++c) {
+    const double norm = j.col(c).norm();
+    if (norm > 0) j.col(c) /= norm;
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(j, Eigen::ComputeThinV);
+  const auto& s = svd.singularValues();
+  const double smax = s.size() ? s(0) : 0.0;
+  result_.singular_values.clear();
+  for (int i = 0; i < s.size(); ++i) result_.singular_values.push_back(smax > 0 ? s(i) / smax : 0);
+  for (int i = 0; i < s.size(); ++i) {
+    const double rel = smax > 0 ? s(i) / smax : 0;
+    if (rel >= 1e-3) continue;
+    FlatDirection fd;
+    fd.relative_singular_value = rel;
+    std::vector<std::pair<double, int>> comp;
+    for (int c = 0; c < n; ++c) comp.emplace_back(std::fabs(svd.matrixV()(c, i)), c);
+    std::sort(comp.rbegin(), comp.rend());
+    for (const auto& [mag, c] : comp) {
+      if (mag < 0.3 && fd.components.size() >= 2) break;
+      fd.components.emplace_back(blocks_[final_free_[c]].name, svd.matrixV()(c, i));
+      if (fd.components.size() >= 4) break;
+    }
+    result_.flat_directions.push_back(fd);
+  }
+  for (const auto& fd : result_.flat_directions) {
+    std::string w =
+        "flat direction (relative singular value " + Num(fd.relative_singular_value, "%.2e") + "):";
+    for (const auto& [name, v] : fd.components) w += " " + Num(v, "%+.2f") + " " + name;
+    Warn(w);
+  }
+  for (const auto& [a, b, c] : result_.high_correlations)
+    Warn("correlation " + Num(c, "%+.3f") + " between " + a + " and " + b);
+}
+
+PointMetrics Calibrator::Metrics(const PointRun& pr) const {
+  PointMetrics pm;
+  const auto& d = *pr.data;
+  pm.name = pr.m->name;
+  pm.predicted = pr.predicted;
+  pm.motored = pr.motored;
+  pm.num_samples = static_cast<int>(d.sample_phi.size());
+  std::vector<double> v(d.inputs.size());
+  double peg = 0, peg_pre = 0, tdc = 0;
+  bool own_pre = false;
+  for (size_t k = 0; k < d.inputs.size(); ++k) {
+    v[k] = blocks_[pr.input_blocks[k]].File();
+    switch (d.inputs[k].role) {
+      case InputRole::kPeg:
+        peg = v[k] * units::kPaPerBar;
+        break;
+      case InputRole::kPegPre:
+        peg_pre = v[k] * units::kPaPerBar;
+        own_pre = true;
+        break;
+      case InputRole::kTdc:
+        tdc = v[k] * units::kRadPerDeg;
+        break;
+      default:
+        break;
+    }
+  }
+  if (!own_pre) peg_pre = peg;
+  std::vector<double> p_model, p_pre_model;
+  pm.feasible = pr.functor->Model(v, &p_model, &p_pre_model);
+  const size_t n = d.sample_phi.size();
+  std::vector<double> p_meas(n), p_pre_meas;
+  for (size_t i = 0; i < n; ++i) p_meas[i] = d.main.At(d.sample_phi[i] + tdc) + peg;
+  if (pr.use_pre) {
+    p_pre_meas.resize(n);
+    for (size_t i = 0; i < n; ++i) p_pre_meas[i] = d.pre.At(d.sample_phi[i] + tdc) + peg_pre;
+  }
+  p_model.resize(n, kNaN);
+  if (pr.use_pre) p_pre_model.resize(n, kNaN);
+  double ss = 0, ss_pre = 0, cost = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double e = p_model[i] - p_meas[i];
+    ss += e * e;
+    cost += 0.5 * std::pow(e * d.w_main[i], 2);
+    if (pr.use_pre) {
+      const double ep = p_pre_model[i] - p_pre_meas[i];
+      ss_pre += ep * ep;
+      cost += 0.5 * std::pow(ep * d.w_pre[i], 2);
+    }
+  }
+  pm.cost = cost;
+  pm.rms_bar = std::sqrt(ss / n) / units::kPaPerBar;
+  pm.rms_pre_bar = pr.use_pre ? std::sqrt(ss_pre / n) / units::kPaPerBar : kNaN;
+  // p_max on the samples.
+  const size_t im = std::max_element(p_meas.begin(), p_meas.end()) - p_meas.begin();
+  const size_t jm = std::max_element(p_model.begin(), p_model.end()) - p_model.begin();
+  auto deg = [](double a) {
+    double x = units::RadToDeg(a);
+    if (x >= 360) x -= 720;
+    return x;
+  };
+  pm.pmax_measured_bar = p_meas[im] / units::kPaPerBar;
+  pm.pmax_model_bar = p_model[jm] / units::kPaPerBar;
+  pm.pmax_error_bar = pm.pmax_model_bar - pm.pmax_measured_bar;
+  pm.pmax_angle_measured_deg = deg(d.sample_phi[im]);
+  pm.pmax_angle_model_deg = deg(d.sample_phi[jm]);
+  pm.pmax_angle_error_deg = pm.pmax_angle_model_deg - pm.pmax_angle_measured_deg;
+  // CA50 from the apparent heat release of both traces (like for like).
+  engine::EngineParams<double> p = PointParams(pr);
+  std::vector<double> vol(n);
+  for (size_t i = 0; i < n; ++i) vol[i] = geometry::MainVolume(p.cal.geometry, d.sample_phi[i]);
+  pm.ca50_measured_deg = pm.ca50_model_deg = pm.ca50_error_deg = kNaN;
+  if (!pr.motored && pm.feasible) {
+    const double a = Ca50(d.sample_phi, ApparentHeatRelease(p_meas, vol));
+    const double b = Ca50(d.sample_phi, ApparentHeatRelease(p_model, vol));
+    pm.ca50_measured_deg = std::isfinite(a) ? deg(a) : kNaN;
+    pm.ca50_model_deg = std::isfinite(b) ? deg(b) : kNaN;
+    pm.ca50_error_deg = pm.ca50_model_deg - pm.ca50_measured_deg;
+  }
+  // IMEP: full-cycle steady run of the fitted model against the whole measured trace.
+  engine::SteadyOptions so;
+  so.record_trace = false;
+  const engine::SteadyResult sr = engine::RunSteady(p, so);
+  pm.imep_model_bar = sr.summary.imep_net_pa / units::kPaPerBar;
+  pm.imep_measured_bar = TraceImep(*pr.m, p.cal.geometry, tdc) / units::kPaPerBar;
+  pm.imep_measured_tdc0_bar = TraceImep(*pr.m, p.cal.geometry, 0.0) / units::kPaPerBar;
+  pm.imep_error_bar = pm.imep_model_bar - pm.imep_measured_bar;
+  pm.imep_error_pct = 100.0 * pm.imep_error_bar / std::fabs(pm.imep_measured_bar);
+  for (size_t i = 0; i < n; ++i) {
+    pm.theta_deg.push_back(deg(d.sample_phi[i]));
+    pm.p_measured_bar.push_back(p_meas[i] / units::kPaPerBar);
+    pm.p_model_bar.push_back(p_model[i] / units::kPaPerBar);
+    if (pr.use_pre) {
+      pm.p_pre_measured_bar.push_back(p_pre_meas[i] / units::kPaPerBar);
+      pm.p_pre_model_bar.push_back(p_pre_model[i] / units::kPaPerBar);
+    }
+  }
+  return pm;
+}
+
+void Calibrator::Prepare() {
+  num_fields_ = NumFields();
+  Validate();
+  for (auto& pr : points_) {
+    pr.data = std::make_unique<PointResidualData>();
+    SetUpPoint(&pr);
+  }
+  for (auto& pr : points_) RefreshReference(&pr, true);
+  BuildBlocks();
+  for (auto& pr : points_) BuildResidual(&pr);
+}
+
+PointJacobian Calibrator::Jacobian(const std::string& point, int repetitions) {
+  Prepare();
+  const PointRun* pr = nullptr;
+  for (const auto& p : points_)
+    if (p.m->name == point) pr = &p;
+  if (!pr) RecipeError("/points", "no operating point \"" + point + "\" in the calibration");
+  PointJacobian out;
+  const int n = static_cast<int>(pr->input_blocks.size());
+  const int m = pr->cost->num_residuals();
+  out.rows = m;
+  out.cols = n;
+  std::vector<const double*> params;
+  for (int b : pr->input_blocks) {
+    params.push_back(&blocks_[b].value);
+    out.names.push_back(blocks_[b].name);
+  }
+  std::vector<std::vector<double>> cols(n, std::vector<double>(m));
+  std::vector<double*> jac(n);
+  for (int k = 0; k < n; ++k) jac[k] = cols[k].data();
+  out.residuals.resize(m);
+  const auto t0 = Clock::now();
+  for (int rep = 0; rep < std::max(1, repetitions); ++rep)
+    out.ok = pr->cost->Evaluate(params.data(), out.residuals.data(), jac.data());
+  out.seconds_per_evaluation = Seconds(t0) / std::max(1, repetitions);
+  const auto t1 = Clock::now();
+  for (int rep = 0; rep < std::max(1, repetitions); ++rep)
+    pr->cost->Evaluate(params.data(), out.residuals.data(), nullptr);
+  out.seconds_per_residual = Seconds(t1) / std::max(1, repetitions);
+  out.jacobian.resize(static_cast<size_t>(m) * n);
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < n; ++k) out.jacobian[static_cast<size_t>(i) * n + k] = cols[k][i];
+  return out;
+}
+
+CalibrationResult Calibrator::Run() {
+  const auto t_start = Clock::now();
+  Prepare();
+  switch (r_.loss) {
+    case LossType::kHuber:
+      loss_ = std::make_unique<ceres::HuberLoss>(r_.loss_scale);
+      break;
+    case LossType::kCauchy:
+      loss_ = std::make_unique<ceres::CauchyLoss>(r_.loss_scale);
+      break;
+    case LossType::kSoftL1:
+      loss_ = std::make_unique<ceres::SoftLOneLoss>(r_.loss_scale);
+      break;
+    default:
+      break;
+  }
+  // Stages (validated before the first solve).
+  struct Plan {
+    std::string name;
+    std::vector<int> points;
+    std::set<int> free;
+    int max_iterations;
+  };
+  std::vector<Plan> plans;
+  std::vector<StageSpec> stages = r_.stages;
+  if (stages.empty()) {
+    StageSpec s;
+    s.name = "joint";
+    stages.push_back(s);
+  }
+  for (const auto& st : stages) {
+    Plan pl;
+    pl.name = st.name;
+    pl.points = SelectPoints(st.points);
+    if (pl.points.empty())
+      RecipeError(st.json_pointer.empty() ? "/stages" : st.json_pointer + "/points",
+                  "selects no operating point of the fit");
+    std::set<int> in_points(pl.points.begin(), pl.points.end());
+    for (size_t b = 0; b < blocks_.size(); ++b) {
+      const Block& bl = blocks_[b];
+      if (bl.predicted) continue;
+      if (bl.point_index >= 0 && !in_points.count(bl.point_index)) continue;
+      const bool named = std::find(st.free.begin(), st.free.end(), bl.quantity) != st.free.end();
+      if (st.all_free || named) pl.free.insert(static_cast<int>(b));
+    }
+    if (pl.free.empty())
+      RecipeError(st.json_pointer.empty() ? "/free" : st.json_pointer + "/free",
+                  "no free parameter for the selected points");
+    pl.max_iterations = st.max_iterations ? *st.max_iterations : r_.solver.max_iterations;
+    plans.push_back(std::move(pl));
+  }
+
+  if (opt_.progress)
+    std::fprintf(opt_.progress,
+                 "idisim calibrate: %zu operating points (%zu held out), %zu parameters "
+                 "(%zu model), derivatives %s\n",
+                 points_.size(), r_.predict.points.size(), blocks_.size(), r_.free.size(),
+                 r_.derivatives == Derivatives::kNumeric ? "numeric (central)"
+                 : r_.derivatives == Derivatives::kAutomaticDynamic
+                     ? "automatic (dynamic, stride 8)"
+                     : "automatic (fixed-size jets)");
+  const int updates = r_.solver.reference_updates;
+  for (size_t s = 0; s < plans.size(); ++s) {
+    if (s > 0)
+      for (int k : plans[s].points) RefreshReference(&points_[k], false);
+    const bool last = s + 1 == plans.size();
+    result_.stages.push_back(Solve(plans[s].name, plans[s].points, plans[s].free,
+                                   plans[s].max_iterations, last && updates == 0));
+  }
+  // Reference updates: the fixed part of the IVC state (chamber ratios, residual products) from a
+  // steady run with the fitted values, then the last stage again from where it stopped.
+  for (int u = 1; u <= updates; ++u) {
+    const Plan& pl = plans.back();
+    for (int k : pl.points) RefreshReference(&points_[k], false);
+    result_.stages.push_back(Solve(pl.name + " (reference update " + std::to_string(u) + ")",
+                                   pl.points, pl.free, pl.max_iterations, u == updates));
+  }
+
+  // Parameter table.
+  for (size_t b = 0; b < blocks_.size(); ++b) {
+    const Block& bl = blocks_[b];
+    ParameterResult p;
+    p.name = bl.name;
+    p.quantity = bl.quantity;
+    p.point = bl.point;
+    p.nuisance = bl.nuisance;
+    if (!bl.nuisance) p.pointers = r_.free[bl.free_index].pointers;
+    p.initial = bl.initial_file;
+    p.value = bl.File();
+    p.lower = bl.scale == Scale::kLog ? std::exp(bl.lower) : bl.lower;
+    p.upper = bl.scale == Scale::kLog ? std::exp(bl.upper) : bl.upper;
+    p.free_in_final_stage =
+        std::find(final_free_.begin(), final_free_.end(), static_cast<int>(b)) != final_free_.end();
+    p.predicted_point = bl.predicted;
+    const double tol = 1e-6 * std::max(1.0, std::fabs(bl.upper - bl.lower));
+    p.at_bound = !bl.predicted && ((std::isfinite(bl.lower) && bl.value - bl.lower <= tol) ||
+                                   (std::isfinite(bl.upper) && bl.upper - bl.value <= tol));
+    if (p.at_bound) {
+      result_.at_bound.push_back(p.name);
+      Warn(p.name + " = " + Num(p.value) + " is at a bound [" + Num(p.lower) + ", " + Num(p.upper) +
+           "]");
+    }
+    result_.parameters.push_back(p);
+  }
+  Covariance();
+  Identifiability();
+
+  // Held-out points: globals fixed, the listed nuisances refitted.
+  for (size_t k = 0; k < points_.size(); ++k) {
+    PointRun& pr = points_[k];
+    if (!pr.predicted) continue;
+    for (size_t b = 0; b < blocks_.size(); ++b)
+      if (!blocks_[b].nuisance && blocks_[b].point_index == static_cast<int>(k))
+        blocks_[b].value = blocks_[b].ToStored(FreeValueFile(blocks_[b].free_index, -2));
+    RefreshReference(&pr, false);
+    // IVC nuisances that are not refitted take the model's own values (reference steady run with
+    // the fitted constants), as when the nuisance is disabled.
+    for (auto& bl : blocks_) {
+      if (!bl.nuisance || bl.point_index != static_cast<int>(k)) continue;
+      if (std::find(r_.predict.free.begin(), r_.predict.free.end(), bl.kind) !=
+          r_.predict.free.end())
+        continue;
+      double v = bl.value;
+      if (bl.kind == Nuisance::kIvcTempK) v = pr.data->t_ivc_fixed_k;
+      if (bl.kind == Nuisance::kIvcPressBar) v = pr.data->p_ivc_fixed_pa / units::kPaPerBar;
+      bl.value = std::clamp(v, bl.lower, bl.upper);
+    }
+    std::set<int> free;
+    for (size_t b = 0; b < blocks_.size(); ++b) {
+      const Block& bl = blocks_[b];
+      if (bl.nuisance && bl.point_index == static_cast<int>(k) &&
+          std::find(r_.predict.free.begin(), r_.predict.free.end(), bl.kind) !=
+              r_.predict.free.end())
+        free.insert(static_cast<int>(b));
+    }
+    result_.stages.push_back(Solve("predict " + pr.m->name, {static_cast<int>(k)}, free,
+                                   r_.solver.max_iterations, false));
+    for (auto& p : result_.parameters)
+      for (size_t b = 0; b < blocks_.size(); ++b)
+        if (p.name == blocks_[b].name && blocks_[b].point_index == static_cast<int>(k))
+          p.value = blocks_[b].File();
+  }
+
+  // Fitted model and figures of merit.
+  result_.fitted = model_.params;
+  for (size_t i = 0; i < r_.free.size(); ++i)
+    for (const auto& ptr : r_.free[i].pointers)
+      SetField(&result_.fitted, ptr, FreeValueFile(static_cast<int>(i), -2));
+  for (const auto& pr : points_) result_.points.push_back(Metrics(pr));
+  result_.wall_s = Seconds(t_start);
+  return result_;
+}
+
+}  // namespace
+
+PointJacobian EvaluatePointJacobian(const Recipe& recipe, const io::LoadedModel& model,
+                                    const engine::MeasurementSet& set, const std::string& point,
+                                    int repetitions) {
+  CalibrationOptions o;
+  o.progress = nullptr;
+  Calibrator c(recipe, model, set, o);
+  return c.Jacobian(point, repetitions);
+}
+
+CalibrationResult Calibrate(const Recipe& recipe, const io::LoadedModel& model,
+                            const engine::MeasurementSet& set, const CalibrationOptions& options) {
+  Calibrator c(recipe, model, set, options);
+  return c.Run();
+}
+
+std::vector<double> ApparentHeatRelease(const std::vector<double>& p, const std::vector<double>& v,
+                                        double gamma) {
+  std::vector<double> q(p.size(), 0.0);
+  for (size_t i = 1; i < p.size(); ++i) {
+    const double pm = 0.5 * (p[i] + p[i - 1]), vm = 0.5 * (v[i] + v[i - 1]);
+    q[i] = q[i - 1] + gamma / (gamma - 1.0) * pm * (v[i] - v[i - 1]) +
+           1.0 / (gamma - 1.0) * vm * (p[i] - p[i - 1]);
+  }
+  return q;
+}
+
+double Ca50(const std::vector<double>& phi, const std::vector<double>& q) {
+  if (q.size() < 3) return kNaN;
+  const size_t imax = std::max_element(q.begin(), q.end()) - q.begin();
+  const size_t imin = std::min_element(q.begin(), q.begin() + imax + 1) - q.begin();
+  const double lo = q[imin], hi = q[imax];
+  if (!(hi > lo)) return kNaN;
+  const double half = lo + 0.5 * (hi - lo);
+  for (size_t i = imin + 1; i <= imax; ++i)
+    if (q[i] >= half) {
+      const double a = (half - q[i - 1]) / (q[i] - q[i - 1]);
+      return phi[i - 1] + a * (phi[i] - phi[i - 1]);
+    }
+  return kNaN;
+}
+
+double TraceImep(const engine::MeasuredPoint& m, const geometry::CylinderGeometry<double>& g,
+                 double tdc_offset_rad) {
+  const size_t n = m.theta_rad.size();
+  if (n < 4) return kNaN;
+  const double h = (m.theta_rad.back() - m.theta_rad.front()) / static_cast<double>(n - 1);
+  if (m.theta_rad.back() - m.theta_rad.front() < 4 * kPi - 1.5 * h) return kNaN;
+  // Closed loop over exactly one cycle: the samples plus the wrap from the last to the first.
+  double w = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const size_t j = (i + 1) % n;
+    const double ta = m.theta_rad[i] - tdc_offset_rad;
+    double tb = m.theta_rad[j] - tdc_offset_rad;
+    if (j == 0) tb += 4 * kPi;
+    if (j == 0 && tb - ta > 2.5 * h) break;  // more than a cycle covered: no wrap segment
+    const double va = geometry::MainVolume(g, ta), vb = geometry::MainVolume(g, tb);
+    w += 0.5 * (m.p_main_pa[i] + m.p_main_pa[j]) * (vb - va);
+  }
+  return w / g.SweptVolume();
+}
+
+}  // namespace idisim::calibration

@@ -1,0 +1,130 @@
+// The calibration: Ceres problem assembly from a recipe, a model and a measurement set; staged
+// solves with bounds, priors and a robust loss; covariance (dense SVD); identifiability; per-point
+// figures of merit. See docs/calibration.md.
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <cstdio>
+#include <optional>
+#include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include "calibration/recipe.h"
+#include "engine/engine_params.h"
+#include "engine/measurement.h"
+#include "io/model_json.h"
+
+namespace idisim::calibration {
+
+struct CalibrationOptions {
+  std::FILE* progress = stderr;  ///< per-iteration progress (nullptr: silent)
+};
+
+/// One fitted scalar (model parameter or per-point nuisance), file units.
+struct ParameterResult {
+  std::string name;                   ///< free-parameter name, or "<nuisance>@<point>"
+  std::string quantity;               ///< free-parameter name or nuisance name (without the point)
+  std::vector<std::string> pointers;  ///< model pointers (empty for nuisances)
+  std::string point;                  ///< operating point ("" for a shared model parameter)
+  bool nuisance = false;
+  double initial = 0, value = 0, lower = 0, upper = 0;
+  std::optional<double> std_error;  ///< from the covariance of the final stage
+  bool free_in_final_stage = false;
+  bool at_bound = false;
+  bool predicted_point = false;  ///< nuisance of a held-out point (refitted with globals fixed)
+};
+
+struct StageResult {
+  std::string name;
+  std::vector<std::string> points, free;
+  std::string termination;  ///< CONVERGENCE, NO_CONVERGENCE, FAILURE, ...
+  std::string message;
+  int iterations = 0;
+  double initial_cost = 0, final_cost = 0, wall_s = 0;
+  int num_residuals = 0, num_free = 0;
+  bool usable = false;
+};
+
+/// Figures of merit of one operating point (NaN where not defined, e.g. CA50 when motored).
+struct PointMetrics {
+  std::string name;
+  bool predicted = false;  ///< held out of the fit
+  bool motored = false;
+  bool feasible = true;
+  int num_samples = 0;
+  double rms_bar = 0, rms_pre_bar = 0;
+  double imep_measured_bar = 0, imep_model_bar = 0, imep_error_bar = 0, imep_error_pct = 0;
+  double imep_measured_tdc0_bar = 0;  ///< measured IMEP without the fitted TDC offset
+  double pmax_measured_bar = 0, pmax_model_bar = 0, pmax_error_bar = 0;
+  double pmax_angle_measured_deg = 0, pmax_angle_model_deg = 0, pmax_angle_error_deg = 0;
+  double ca50_measured_deg = 0, ca50_model_deg = 0, ca50_error_deg = 0;
+  double cost = 0;  ///< ½ Σ r² of this point at the solution (no loss)
+  // Traces at the samples, for the plots.
+  std::vector<double> theta_deg, p_measured_bar, p_model_bar, p_pre_measured_bar, p_pre_model_bar;
+};
+
+struct FlatDirection {
+  double relative_singular_value = 0;  ///< σ_k / σ_max of the column-scaled Jacobian
+  std::vector<std::pair<std::string, double>> components;  ///< dominant entries of the vector
+};
+
+struct CalibrationResult {
+  engine::EngineParams<double> fitted;  ///< the input model with the fitted values
+  std::vector<ParameterResult> parameters;
+  // Covariance of the parameters free in the final stage (order of corr_names).
+  bool covariance_ok = false;
+  std::string covariance_message;
+  std::vector<std::string> corr_names;
+  std::vector<std::vector<double>> correlation;
+  bool sigma_scaled = true;        ///< covariance multiplied by the residual variance s²
+  double residual_variance = 1.0;  ///< s² = 2 cost / (m − n)
+  int num_residuals = 0, num_free = 0;
+  double final_cost = 0;
+  std::vector<StageResult> stages;
+  std::vector<PointMetrics> points;
+  // Identifiability.
+  std::vector<std::string> at_bound;
+  std::vector<std::tuple<std::string, std::string, double>> high_correlations;
+  std::vector<FlatDirection> flat_directions;
+  std::vector<double> singular_values;  ///< relative, descending
+  std::vector<std::string> warnings;    ///< human-readable, also printed on progress
+  double wall_s = 0;
+};
+
+/// Runs the calibration. Everything (recipe against model and set) is validated before any
+/// solve; errors are ConfigError (recipe, naming its file and pointer) or DataError (traces).
+CalibrationResult Calibrate(const Recipe& recipe, const io::LoadedModel& model,
+                            const engine::MeasurementSet& set,
+                            const CalibrationOptions& options = {});
+
+/// Residuals and Jacobian of one point's cost function at the recipe's initial values, with the
+/// recipe's derivative method (tests and benchmarks). Row-major rows × cols; columns are the
+/// point's parameter blocks in `names` order (stored values: ln v for log-scale parameters).
+struct PointJacobian {
+  bool ok = false;
+  int rows = 0, cols = 0;
+  std::vector<std::string> names;
+  std::vector<double> residuals, jacobian;
+  double seconds_per_evaluation = 0;  ///< residuals + Jacobian, mean over the repetitions
+  double seconds_per_residual = 0;    ///< residuals only
+};
+PointJacobian EvaluatePointJacobian(const Recipe& recipe, const io::LoadedModel& model,
+                                    const engine::MeasurementSet& set, const std::string& point,
+                                    int repetitions = 1);
+
+/// Single-zone apparent heat release (γ constant) of a pressure trace on angles φ [rad] with
+/// main-chamber volumes V [m³]: cumulative Q(φ) [J]. dQ = γ/(γ−1) p dV + 1/(γ−1) V dp.
+std::vector<double> ApparentHeatRelease(const std::vector<double>& p_pa,
+                                        const std::vector<double>& v_m3, double gamma = 1.35);
+/// CA50 [rad] of a cumulative heat release: where Q reaches Q_min + ½(Q_max − Q_min), Q_min the
+/// minimum before the maximum. NaN when the release is not positive.
+double Ca50(const std::vector<double>& phi, const std::vector<double>& q);
+
+/// Net indicated mean effective pressure [Pa] of a measured trace over one whole cycle (the
+/// sample at θ is at crank angle θ − tdc_offset). NaN if the trace spans less than a cycle.
+double TraceImep(const engine::MeasuredPoint& m, const geometry::CylinderGeometry<double>& g,
+                 double tdc_offset_rad);
+
+}  // namespace idisim::calibration

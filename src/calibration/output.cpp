@@ -1,0 +1,300 @@
+// Calibration outputs.
+// SPDX-License-Identifier: MIT
+#include "calibration/output.h"
+
+#include <ceres/version.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "io/outputs.h"
+
+namespace idisim::calibration {
+namespace {
+
+using io::Json;
+
+Json Num(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
+Json Opt(const std::optional<double>& x) {
+  return x && std::isfinite(*x) ? Json(*x) : Json(nullptr);
+}
+
+Json StageJson(const StageResult& s) {
+  Json j;
+  j["name"] = s.name;
+  j["points"] = s.points;
+  j["free"] = s.free;
+  j["termination"] = s.termination;
+  j["message"] = s.message;
+  j["iterations"] = s.iterations;
+  j["initial_cost"] = Num(s.initial_cost);
+  j["final_cost"] = Num(s.final_cost);
+  j["wall_time_s"] = s.wall_s;
+  j["residuals"] = s.num_residuals;
+  j["free_parameters"] = s.num_free;
+  j["usable"] = s.usable;
+  return j;
+}
+
+Json ParameterJson(const ParameterResult& p) {
+  Json j;
+  j["name"] = p.name;
+  if (!p.nuisance) {
+    if (p.pointers.size() == 1)
+      j["pointer"] = p.pointers[0];
+    else
+      j["pointers"] = p.pointers;
+  } else {
+    j["nuisance"] = p.quantity;
+  }
+  if (!p.point.empty()) j["point"] = p.point;
+  j["value"] = Num(p.value);
+  j["std_error"] = Opt(p.std_error);
+  j["initial"] = Num(p.initial);
+  j["lower"] = Num(p.lower);
+  j["upper"] = Num(p.upper);
+  j["at_bound"] = p.at_bound;
+  j["free_in_final_stage"] = p.free_in_final_stage;
+  if (p.predicted_point) j["held_out_point"] = true;
+  return j;
+}
+
+Json CorrelationJson(const CalibrationResult& r) {
+  Json j;
+  j["names"] = r.corr_names;
+  Json m = Json::array();
+  for (const auto& row : r.correlation) {
+    Json jr = Json::array();
+    for (double c : row) jr.push_back(std::round(c * 1e6) / 1e6);
+    m.push_back(jr);
+  }
+  j["matrix"] = m;
+  return j;
+}
+
+const char* kCovarianceMethod =
+    "ceres::Covariance, DENSE_SVD, null_space_rank = -1, min_reciprocal_condition_number = 1e-14, "
+    "loss function applied; standard errors in file units (log-scale parameters via the delta "
+    "method)";
+
+}  // namespace
+
+Json CalibratedModelJson(const CalibrationResult& r, const Recipe& recipe,
+                         const engine::MeasurementSet& set, const std::vector<InputFile>& inputs,
+                         const std::string& date_utc) {
+  io::LoadedModel lm;
+  lm.params = r.fitted;
+  Json prov;
+  prov["tool"] = "idisim calibrate";
+  prov["idisim_version"] = IDISIM_VERSION;
+  prov["git_revision"] = IDISIM_GIT_REVISION;
+  prov["ceres_version"] = CERES_VERSION_STRING;
+  prov["date_utc"] = date_utc;
+  prov["recipe_file"] = recipe.path;
+  prov["overrides"] = recipe.overrides;
+  prov["recipe"] = recipe.document;
+  Json in = Json::array();
+  for (const auto& f : inputs)
+    in.push_back({{"role", f.role}, {"path", f.path}, {"sha256", f.sha256}});
+  prov["inputs"] = in;
+  Json pre = Json::object();
+  for (const auto& p : set.points) {
+    Json steps = Json::array();
+    for (const auto& s : p.processing) steps.push_back({{"step", s.name}, {"detail", s.detail}});
+    pre[p.name] = steps;
+  }
+  prov["measurement_processing"] = pre;
+  Json stages = Json::array();
+  for (const auto& s : r.stages) stages.push_back(StageJson(s));
+  prov["solver"] = stages;
+  prov["final_cost"] = Num(r.final_cost);
+  prov["residuals"] = r.num_residuals;
+  prov["free_parameters"] = r.num_free;
+  prov["wall_time_s"] = r.wall_s;
+  bool per_point = false;
+  for (const auto& f : recipe.free) per_point = per_point || f.per_point;
+  if (per_point)
+    prov["note"] = "parameters fitted per operating point carry the mean over the fitted points";
+  lm.provenance = prov;
+
+  Json unc;
+  unc["method"] = kCovarianceMethod;
+  unc["available"] = r.covariance_ok;
+  unc["message"] = r.covariance_message;
+  unc["sigma_scaled"] = r.sigma_scaled;
+  unc["residual_variance"] = Num(r.residual_variance);
+  Json params = Json::array();
+  for (const auto& p : r.parameters)
+    if (!p.nuisance) params.push_back(ParameterJson(p));
+  unc["parameters"] = params;
+  unc["correlation"] = CorrelationJson(r);
+  lm.uncertainty = unc;
+  return io::ModelToJson(lm);
+}
+
+Json ReportJson(const CalibrationResult& r, const Recipe& recipe,
+                const std::vector<std::string>& plot_files) {
+  Json j;
+  j["recipe"] = recipe.path;
+  j["model"] = recipe.model_path;
+  j["measurements"] = recipe.measurements_path;
+  Json pts = Json::array();
+  for (size_t i = 0; i < r.points.size(); ++i) {
+    const PointMetrics& p = r.points[i];
+    Json jp;
+    jp["name"] = p.name;
+    jp["used_for"] = p.predicted ? "prediction (held out)" : "fit";
+    jp["motored"] = p.motored;
+    jp["feasible"] = p.feasible;
+    jp["samples"] = p.num_samples;
+    jp["rms_bar"] = Num(p.rms_bar);
+    jp["rms_pre_bar"] = Num(p.rms_pre_bar);
+    jp["imep_error_pct"] = Num(p.imep_error_pct);
+    jp["imep_error_bar"] = Num(p.imep_error_bar);
+    jp["imep_measured_bar"] = Num(p.imep_measured_bar);
+    jp["imep_model_bar"] = Num(p.imep_model_bar);
+    jp["imep_measured_tdc0_bar"] = Num(p.imep_measured_tdc0_bar);
+    jp["pmax_error_bar"] = Num(p.pmax_error_bar);
+    jp["pmax_measured_bar"] = Num(p.pmax_measured_bar);
+    jp["pmax_model_bar"] = Num(p.pmax_model_bar);
+    jp["pmax_angle_error_deg"] = Num(p.pmax_angle_error_deg);
+    jp["pmax_angle_measured_deg"] = Num(p.pmax_angle_measured_deg);
+    jp["pmax_angle_model_deg"] = Num(p.pmax_angle_model_deg);
+    jp["ca50_error_deg"] = Num(p.ca50_error_deg);
+    jp["ca50_measured_deg"] = Num(p.ca50_measured_deg);
+    jp["ca50_model_deg"] = Num(p.ca50_model_deg);
+    jp["cost"] = Num(p.cost);
+    Json nu = Json::object();
+    for (const auto& q : r.parameters)
+      if (q.point == p.name)
+        nu[q.quantity] = {{"value", Num(q.value)},
+                          {"std_error", Opt(q.std_error)},
+                          {"initial", Num(q.initial)},
+                          {"at_bound", q.at_bound}};
+    jp["per_point_parameters"] = nu;
+    jp["plot"] =
+        i < plot_files.size() && !plot_files[i].empty() ? Json(plot_files[i]) : Json(nullptr);
+    pts.push_back(jp);
+  }
+  j["operating_points"] = pts;
+  Json params = Json::array();
+  for (const auto& p : r.parameters)
+    if (!p.nuisance) params.push_back(ParameterJson(p));
+  j["parameters"] = params;
+  Json nuis = Json::array();
+  for (const auto& p : r.parameters)
+    if (p.nuisance) nuis.push_back(ParameterJson(p));
+  j["nuisances"] = nuis;
+  Json id;
+  id["at_bound"] = r.at_bound;
+  Json hc = Json::array();
+  for (const auto& [a, b, c] : r.high_correlations)
+    hc.push_back({{"a", a}, {"b", b}, {"correlation", std::round(c * 1e4) / 1e4}});
+  id["high_correlations"] = hc;
+  id["correlation_threshold"] = 0.95;
+  Json fd = Json::array();
+  for (const auto& f : r.flat_directions) {
+    Json comps = Json::array();
+    for (const auto& [name, v] : f.components)
+      comps.push_back({{"name", name}, {"weight", std::round(v * 1e4) / 1e4}});
+    fd.push_back({{"relative_singular_value", f.relative_singular_value}, {"components", comps}});
+  }
+  id["flat_directions"] = fd;
+  id["flat_threshold"] = 1e-3;
+  id["relative_singular_values"] = r.singular_values;
+  id["warnings"] = r.warnings;
+  j["identifiability"] = id;
+  Json cov;
+  cov["method"] = kCovarianceMethod;
+  cov["available"] = r.covariance_ok;
+  cov["message"] = r.covariance_message;
+  cov["sigma_scaled"] = r.sigma_scaled;
+  cov["residual_variance"] = Num(r.residual_variance);
+  cov["correlation"] = CorrelationJson(r);
+  j["covariance"] = cov;
+  Json stages = Json::array();
+  for (const auto& s : r.stages) stages.push_back(StageJson(s));
+  j["stages"] = stages;
+  j["final_cost"] = Num(r.final_cost);
+  j["residuals"] = r.num_residuals;
+  j["free_parameters"] = r.num_free;
+  j["wall_time_s"] = r.wall_s;
+  j["definitions"] = {
+      {"rms_bar",
+       "RMS of p_model - (p_measured(theta + tdc_offset) + peg_offset) over the residual "
+       "window samples (main chamber)"},
+      {"imep_error_pct",
+       "net IMEP of a full-cycle steady run of the calibrated model at the point "
+       "vs the net IMEP of the whole measured trace (TDC offset applied)"},
+      {"pmax_error_bar",
+       "max of the closed-cycle model trace minus max of the corrected measured "
+       "trace, both on the residual samples"},
+      {"ca50_error_deg",
+       "CA50 of a single-zone apparent heat release (gamma 1.35) of the model "
+       "trace minus that of the corrected measured trace, same samples"}};
+  return j;
+}
+
+std::string PointCsv(const PointMetrics& p) {
+  const bool pre = !p.p_pre_model_bar.empty();
+  std::vector<std::string> cols = {"theta_deg", "p_measured_bar", "p_model_bar", "residual_bar"};
+  if (pre) {
+    cols.push_back("p_pre_measured_bar");
+    cols.push_back("p_pre_model_bar");
+    cols.push_back("residual_pre_bar");
+  }
+  io::CsvTable t(cols);
+  for (size_t i = 0; i < p.theta_deg.size(); ++i) {
+    std::vector<double> row = {p.theta_deg[i], p.p_measured_bar[i], p.p_model_bar[i],
+                               p.p_model_bar[i] - p.p_measured_bar[i]};
+    if (pre) {
+      row.push_back(p.p_pre_measured_bar[i]);
+      row.push_back(p.p_pre_model_bar[i]);
+      row.push_back(p.p_pre_model_bar[i] - p.p_pre_measured_bar[i]);
+    }
+    t.AddRow(row);
+  }
+  return t.ToString();
+}
+
+std::string PointPlotScript(const PointMetrics& p, const std::string& csv_name,
+                            const std::string& png_name) {
+  const bool pre = !p.p_pre_model_bar.empty();
+  char rms[64];
+  std::snprintf(rms, sizeof rms, "RMS %.3f bar", p.rms_bar);
+  std::string title = p.name + (p.predicted ? " (held out)" : "") + ": " + rms;
+  for (char& c : title)
+    if (c == '\'') c = ' ';
+  std::string s = "# gnuplot script written by idisim calibrate\n";
+  s += "set datafile separator ','\n";
+  s += "set terminal pngcairo size 1000,800 noenhanced\n";
+  s += "set output '" + png_name + "'\n";
+  s += "set multiplot layout 2,1 title '" + title + "'\n";
+  s += "set grid\nset key top right\nset ylabel 'pressure [bar]'\n";
+  s += "plot '" + csv_name +
+       "' using 1:2 with lines lw 2 title 'measured (pegged, TDC-corrected)', \\\n";
+  s += "     '" + csv_name + "' using 1:3 with lines lw 2 dt 2 title 'model'";
+  if (pre) {
+    s +=
+        ", \\\n     '" + csv_name + "' using 1:5 with lines lw 1 title 'measured prechamber', \\\n";
+    s += "     '" + csv_name + "' using 1:6 with lines lw 1 dt 2 title 'model prechamber'";
+  }
+  s += "\nset xlabel 'crank angle [deg], 0 = firing TDC'\nset ylabel 'model - measured [bar]'\n";
+  s += "plot '" + csv_name + "' using 1:4 with lines lw 2 title 'main chamber'";
+  if (pre) s += ", \\\n     '" + csv_name + "' using 1:7 with lines lw 1 title 'prechamber'";
+  s += "\nunset multiplot\n";
+  return s;
+}
+
+std::string SafeFileName(const std::string& name) {
+  std::string s;
+  for (char c : name) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '-' || c == '_' || c == '.';
+    s.push_back(ok ? c : '_');
+  }
+  if (s.empty() || s[0] == '.') s = "_" + s;
+  return s;
+}
+
+}  // namespace idisim::calibration

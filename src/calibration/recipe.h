@@ -1,0 +1,131 @@
+// Calibration recipes (JSON, calibration/*/ *.json): free parameters, nuisances, window, weights,
+// loss, solver, stages. Strict loading; every key is described in docs/calibration.md.
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calibration/types.h"
+#include "engine/engine_params.h"
+#include "io/model_json.h"
+
+namespace idisim::calibration {
+
+/// Optional Gaussian prior; the mean defaults to the initial value.
+struct PriorSpec {
+  bool enabled = false;
+  std::optional<double> mean;
+  double sigma = 0;
+};
+
+/// One free model parameter (possibly shared by several pointers, possibly one per point).
+struct FreeSpec {
+  std::string name;                   ///< label (defaults to the first pointer)
+  std::vector<std::string> pointers;  ///< fields that take this value (file units of the first)
+  std::vector<engine::FieldInfo> fields;
+  std::optional<double> initial;  ///< file units; default: the model's value
+  double lower = 0, upper = 0;    ///< file units
+  PriorSpec prior;
+  Scale scale = Scale::kLinear;
+  bool per_point = false;    ///< one value per operating point
+  std::string json_pointer;  ///< where it is in the recipe, for messages ("/free/3")
+};
+
+/// Per-point nuisance parameters.
+enum class Nuisance : int {
+  kPegBar = 0,       ///< peg_offset_bar: added to the measured main-chamber pressure
+  kPegPreBar = 1,    ///< peg_offset_pre_bar: added to the measured prechamber pressure
+  kTdcDeg = 2,       ///< tdc_offset_deg: the measured trace is read at φ + δ
+  kIvcTempK = 3,     ///< ivc_temperature_K: main-chamber temperature at IVC
+  kIvcPressBar = 4,  ///< ivc_pressure_bar: main-chamber pressure at IVC
+  kCount = 5,
+};
+const char* NuisanceName(Nuisance n);
+
+struct NuisanceSpec {
+  bool enabled = false;
+  std::optional<double> initial;  ///< default: 0 (offsets) or the reference steady run (IVC)
+  std::optional<double> lower, upper;
+  PriorSpec prior;
+};
+
+/// Which points a stage (or the fit) uses.
+struct PointSelector {
+  enum Kind { kAll, kMotored, kFired, kNames } kind = kAll;
+  std::vector<std::string> names;
+  std::string json_pointer;
+};
+
+struct StageSpec {
+  std::string name;
+  bool all_free = true;           ///< "free": "all"
+  std::vector<std::string> free;  ///< names of free parameters and nuisances
+  PointSelector points;
+  std::optional<int> max_iterations;
+  std::string json_pointer;
+};
+
+struct PredictSpec {
+  std::vector<std::string> points;
+  std::vector<Nuisance> free;  ///< nuisances refitted on held-out points (globals fixed)
+};
+
+enum class LossType { kTrivial, kHuber, kCauchy, kSoftL1 };
+enum class Derivatives { kAutomatic, kAutomaticDynamic, kNumeric };
+
+struct SolverSpec {
+  int max_iterations = 100;
+  double function_tolerance = 1e-8;
+  double gradient_tolerance = 1e-10;
+  double parameter_tolerance = 1e-8;
+  std::string linear_solver = "DENSE_QR";
+  std::string trust_region = "levenberg_marquardt";
+  int num_threads = 1;
+  double max_time_s = 3600;
+  /// After the last stage: refresh the reference IVC state (steady run with the fitted values)
+  /// and solve the last stage again, this many times.
+  int reference_updates = 1;
+};
+
+struct Recipe {
+  std::string path;   ///< recipe file ("" when built in code)
+  std::string label;  ///< prefix of messages (the path)
+  std::string dir;    ///< directory relative paths are resolved against
+  io::Json document;  ///< after --set overrides
+  std::vector<std::string> overrides;
+  std::string description;
+  std::string model_path;           ///< resolved
+  std::string measurements_path;    ///< resolved ("" when the set is given in code)
+  std::vector<std::string> points;  ///< subset of the set used at all (empty: all)
+  std::vector<FreeSpec> free;
+  std::array<NuisanceSpec, static_cast<int>(Nuisance::kCount)> nuisance;
+  bool window_start_ivc = true, window_end_evo = true;
+  double window_start_rad = 0, window_end_rad = 0;
+  double weight_main = 1, weight_pre = 1;
+  std::map<std::string, double> weight_points;
+  bool absolute_sigma = false;
+  bool sigma_constant = false;
+  double sigma_constant_pa = 0.1e5;
+  double sigma_floor_pa = 0.001e5;
+  LossType loss = LossType::kTrivial;
+  double loss_scale = 1.0;
+  SolverSpec solver;
+  Derivatives derivatives = Derivatives::kAutomatic;
+  std::vector<StageSpec> stages;  ///< empty: one stage, everything free, all points
+  PredictSpec predict;
+  bool plots = true;
+};
+
+/// Reads a recipe file, applies the --set overrides (io::ApplyOverrides) and validates it.
+/// Model-dependent checks (IDI-only pointers of a DI model) and point names are checked when the
+/// calibration is set up. Errors: ConfigError naming the file and the JSON pointer.
+Recipe LoadRecipe(const std::string& path, const std::vector<std::string>& sets = {});
+
+/// Same from a parsed document; `label` prefixes messages, `dir` resolves relative paths.
+Recipe RecipeFromJson(const io::Json& doc, const std::string& label, const std::string& dir);
+
+}  // namespace idisim::calibration

@@ -1,0 +1,156 @@
+// Fixed-size-Jet cost function of a point's pressure residual.
+// SPDX-License-Identifier: MIT
+#include "calibration/residual.h"
+
+#include <ceres/jet.h>
+
+#include <algorithm>
+
+namespace idisim::calibration {
+namespace {
+
+bool IsModelSide(InputRole r) {
+  return r == InputRole::kModel || r == InputRole::kIvcPressure || r == InputRole::kIvcTemperature;
+}
+
+}  // namespace
+
+template <int N>
+bool PointCostFunction::ModelJets(const std::vector<double>& v, const std::vector<int>& active,
+                                  int first, std::vector<double>* pm, std::vector<double>* pp,
+                                  double** jacobians, bool with_values) const {
+  using J = ceres::Jet<double, N>;
+  const int n_in = static_cast<int>(v.size());
+  std::vector<J> vj(n_in);
+  for (int k = 0; k < n_in; ++k) vj[k] = J(v[k]);
+  const int count = std::min<int>(N, static_cast<int>(active.size()) - first);
+  for (int j = 0; j < count; ++j) {
+    const int k = active[first + j];
+    const auto& in = d_->inputs[k];
+    // d(file value)/d(stored value): v for log storage, 1 for linear.
+    const bool log_scale =
+        in.role == InputRole::kModel && (*d_->model_inputs)[in.model_input].scale == Scale::kLog;
+    vj[k].v[j] = log_scale ? v[k] : 1.0;
+  }
+  std::vector<J> pmj, ppj;
+  if (!f_.Model(vj, &pmj, &ppj)) return false;
+  const size_t n = d_->sample_phi.size();
+  const bool pre = !d_->w_pre.empty();
+  if (with_values) {
+    pm->resize(n);
+    for (size_t i = 0; i < n; ++i) (*pm)[i] = pmj[i].a;
+    if (pre) {
+      pp->resize(n);
+      for (size_t i = 0; i < n; ++i) (*pp)[i] = ppj[i].a;
+    }
+  }
+  for (int j = 0; j < count; ++j) {
+    double* jac = jacobians[active[first + j]];
+    for (size_t i = 0; i < n; ++i) jac[i] = pmj[i].v[j];
+    if (pre)
+      for (size_t i = 0; i < n; ++i) jac[n + i] = ppj[i].v[j];
+  }
+  return true;
+}
+
+bool PointCostFunction::Evaluate(double const* const* parameters, double* residuals,
+                                 double** jacobians) const {
+  const int n_in = static_cast<int>(d_->inputs.size());
+  std::vector<double> v(n_in);
+  for (int k = 0; k < n_in; ++k) v[k] = f_.InputValue(k, parameters[k][0]);
+  std::vector<int> active;
+  if (jacobians)
+    for (int k = 0; k < n_in; ++k)
+      if (jacobians[k] && IsModelSide(d_->inputs[k].role)) active.push_back(k);
+  std::vector<double> pm, pp;
+  if (active.empty()) {
+    if (!f_.Model(v, &pm, &pp)) return false;
+  } else {
+    const int na = static_cast<int>(active.size());
+    for (int first = 0; first < na; first += 32) {
+      const int cnt = std::min(32, na - first);
+      const bool values = first == 0;
+      bool ok;
+      if (cnt <= 4)
+        ok = ModelJets<4>(v, active, first, &pm, &pp, jacobians, values);
+      else if (cnt <= 8)
+        ok = ModelJets<8>(v, active, first, &pm, &pp, jacobians, values);
+      else if (cnt <= 12)
+        ok = ModelJets<12>(v, active, first, &pm, &pp, jacobians, values);
+      else if (cnt <= 16)
+        ok = ModelJets<16>(v, active, first, &pm, &pp, jacobians, values);
+      else if (cnt <= 24)
+        ok = ModelJets<24>(v, active, first, &pm, &pp, jacobians, values);
+      else
+        ok = ModelJets<32>(v, active, first, &pm, &pp, jacobians, values);
+      if (!ok) return false;
+    }
+  }
+
+  double peg = d_->peg_fixed_pa, peg_pre = d_->peg_pre_fixed_pa, tdc = d_->tdc_fixed_rad;
+  int k_peg = -1, k_peg_pre = -1, k_tdc = -1;
+  for (int k = 0; k < n_in; ++k) {
+    switch (d_->inputs[k].role) {
+      case InputRole::kPeg:
+        peg = v[k] * units::kPaPerBar;
+        k_peg = k;
+        break;
+      case InputRole::kPegPre:
+        peg_pre = v[k] * units::kPaPerBar;
+        k_peg_pre = k;
+        break;
+      case InputRole::kTdc:
+        tdc = v[k] * units::kRadPerDeg;
+        k_tdc = k;
+        break;
+      default:
+        break;
+    }
+  }
+  const bool shares = k_peg_pre < 0 && d_->peg_pre_shares_main;
+  if (shares) peg_pre = peg;
+  const size_t n = d_->sample_phi.size();
+  const bool use_pre = !d_->w_pre.empty();
+  auto jac = [&](int k) -> double* { return (jacobians && k >= 0) ? jacobians[k] : nullptr; };
+  double* j_peg = jac(k_peg);
+  double* j_peg_pre = jac(k_peg_pre);
+  double* j_tdc = jac(k_tdc);
+  for (size_t i = 0; i < n; ++i) {
+    double f, df;
+    d_->main.At(d_->sample_phi[i] + tdc, &f, &df);
+    const double w = d_->w_main[i];
+    residuals[i] = (pm[i] - f - peg) * w;
+    if (j_peg) j_peg[i] = -w * units::kPaPerBar;
+    if (j_peg_pre) j_peg_pre[i] = 0.0;
+    if (j_tdc) j_tdc[i] = -w * df * units::kRadPerDeg;
+  }
+  if (use_pre) {
+    for (size_t i = 0; i < n; ++i) {
+      double f, df;
+      d_->pre.At(d_->sample_phi[i] + tdc, &f, &df);
+      const double w = d_->w_pre[i];
+      residuals[n + i] = (pp[i] - f - peg_pre) * w;
+      if (j_peg) j_peg[n + i] = shares ? -w * units::kPaPerBar : 0.0;
+      if (j_peg_pre) j_peg_pre[n + i] = -w * units::kPaPerBar;
+      if (j_tdc) j_tdc[n + i] = -w * df * units::kRadPerDeg;
+    }
+  }
+  // Weights on the model-side rows (ModelJets wrote ∂p/∂u).
+  for (int k : active) {
+    double* jk = jacobians[k];
+    for (size_t i = 0; i < n; ++i) jk[i] *= d_->w_main[i];
+    if (use_pre)
+      for (size_t i = 0; i < n; ++i) jk[n + i] *= d_->w_pre[i];
+  }
+  const int m = d_->NumResiduals();
+  for (int i = 0; i < m; ++i)
+    if (!std::isfinite(residuals[i])) return false;
+  if (jacobians)
+    for (int k = 0; k < n_in; ++k)
+      if (jacobians[k])
+        for (int i = 0; i < m; ++i)
+          if (!std::isfinite(jacobians[k][i])) return false;
+  return true;
+}
+
+}  // namespace idisim::calibration

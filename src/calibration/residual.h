@@ -1,0 +1,267 @@
+// Pressure-trace residual of one operating point: functor (scalar-generic) and Ceres cost
+// functions. SPDX-License-Identifier: MIT
+//
+// For the samples φ_i of the residual window (grid points of the model's fixed crank-angle grid):
+//   r_i = √w_c · (p_c,model(φ_i; θ, p_ivc, T_ivc) − [p_c,meas(φ_i + δ) + Δp_c]) / σ_c(φ_i)
+// for chamber c = main (and prechamber if its trace is used), with θ the free model parameters,
+// δ the TDC offset (the measured trace is read at φ + δ), Δp_c the pegging offset (added to the
+// measured pressure) and σ the per-sample standard deviation of the measurement. The measured
+// trace is a ceres::CubicInterpolator (Catmull–Rom) over its uniform samples, so r is C¹ in δ.
+// Every input is a parameter block of size 1. Model parameters are stored as their file-unit value
+// v (scale "linear") or as ln v (scale "log"); the field's SI value is v·scale + offset.
+//
+// Three cost functions share the functor:
+//   PointCostFunction     ("automatic"): the closed cycle with ceres::Jet<double, N>, N the
+//                          smallest of {4, 8, 12, 16, 24, 32} ≥ the number of active model inputs
+//                          (several passes above 32); peg and TDC offsets enter only the measured
+//                          side and get their exact derivatives from the interpolator.
+//   DynamicAutoDiffCostFunction<PointResidual, 8> ("automatic_dynamic"): every input carried as a
+//                          Jet of stride 8 (kept for comparison; see docs/calibration.md).
+//   DynamicNumericDiffCostFunction<PointResidual, CENTRAL> ("numeric").
+// None of them throws: an infeasible state returns false.
+// @tparam T double or ceres::Jet.
+#pragma once
+
+#include <ceres/ceres.h>
+#include <ceres/cubic_interpolation.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "calibration/closed_cycle.h"
+#include "calibration/types.h"
+#include "core/units.h"
+
+namespace idisim::calibration {
+
+/// What a parameter block of a residual is.
+enum class InputRole { kModel, kIvcPressure, kIvcTemperature, kPeg, kPegPre, kTdc };
+
+/// A free model parameter as the residual applies it: the fields it sets (ordinals in
+/// engine::VisitFields order, with their file → SI conversion) and its storage scale.
+struct ModelInput {
+  std::vector<int> ordinals;
+  std::vector<double> si_scale, si_offset;
+  Scale scale = Scale::kLinear;
+};
+
+/// One input (parameter block of size 1) of a point's residual.
+struct ResidualInput {
+  InputRole role = InputRole::kModel;
+  int model_input = -1;  ///< index into the ModelInput list (role kModel)
+};
+
+/// A measured trace on a uniform grid: Catmull–Rom interpolation with its derivative.
+class MeasuredTrace {
+ public:
+  MeasuredTrace() = default;
+  /// theta0 and step in rad; values in Pa (at least 4 samples).
+  MeasuredTrace(double theta0, double step, std::vector<double> values) {
+    Reset(theta0, step, std::move(values));
+  }
+  MeasuredTrace(const MeasuredTrace&) = delete;
+  MeasuredTrace& operator=(const MeasuredTrace&) = delete;
+  void Reset(double theta0, double step, std::vector<double> values) {
+    theta0_ = theta0;
+    step_ = step;
+    values_ = std::move(values);
+    grid_ = std::make_unique<ceres::Grid1D<double>>(values_.data(), 0,
+                                                    static_cast<int>(values_.size()));
+    interp_ = std::make_unique<ceres::CubicInterpolator<ceres::Grid1D<double>>>(*grid_);
+  }
+
+  bool empty() const { return values_.empty(); }
+  double theta0() const { return theta0_; }
+  double step() const { return step_; }
+  double theta_end() const { return theta0_ + step_ * (static_cast<double>(values_.size()) - 1); }
+
+  /// Index coordinate of θ, wrapped by the 4π cycle into the sampled range (value-only branch).
+  template <typename T>
+  T Index(const T& theta) const {
+    T t = theta;
+    const double span = 4.0 * kPi;
+    if (Value(t) > theta_end() + 0.5 * step_) t -= span;
+    if (Value(t) < theta0_ - 0.5 * step_) t += span;
+    return (t - theta0_) / step_;
+  }
+  /// p(θ) [Pa] (double or Jet).
+  template <typename T>
+  T At(const T& theta) const {
+    T f;
+    interp_->Evaluate(Index(theta), &f);
+    return f;
+  }
+  /// p(θ) and dp/dθ [Pa/rad].
+  void At(double theta, double* f, double* dfdtheta) const {
+    double dfdx;
+    interp_->Evaluate(Index(theta), f, &dfdx);
+    *dfdtheta = dfdx / step_;
+  }
+
+ private:
+  double theta0_ = 0, step_ = 1;
+  std::vector<double> values_;
+  std::unique_ptr<ceres::Grid1D<double>> grid_;
+  std::unique_ptr<ceres::CubicInterpolator<ceres::Grid1D<double>>> interp_;
+};
+
+/// Everything a point's residual reads (owned by the calibration; the reference state and the
+/// fixed IVC values may be refreshed between solves).
+struct PointResidualData {
+  ClosedCycleSetup setup;
+  const std::vector<ModelInput>* model_inputs = nullptr;
+  std::vector<ResidualInput> inputs;
+  double p_ivc_fixed_pa = 1e5;  ///< used when p_ivc is not an input
+  double t_ivc_fixed_k = 330;   ///< used when T_ivc is not an input
+  double peg_fixed_pa = 0, peg_pre_fixed_pa = 0, tdc_fixed_rad = 0;
+  bool peg_pre_shares_main = true;  ///< no own prechamber peg input: the main peg applies
+  MeasuredTrace main, pre;
+  std::vector<double> sample_phi;  ///< φ_i [rad]
+  std::vector<double> w_main;      ///< √w/σ per sample [1/Pa]
+  std::vector<double> w_pre;       ///< empty: the prechamber trace is not used
+  int num_fields = 0;              ///< number of VisitFields scalars
+  std::vector<int> field_slot;     ///< per field ordinal: slot in the assignment list, or −1
+  std::vector<int> slot_input;     ///< per slot: the input index
+  std::vector<double> slot_scale, slot_offset;
+
+  int NumResiduals() const { return static_cast<int>(sample_phi.size() * (w_pre.empty() ? 1 : 2)); }
+  /// Builds field_slot & co. from inputs and model_inputs.
+  void IndexFields(int fields) {
+    num_fields = fields;
+    field_slot.assign(fields, -1);
+    slot_input.clear();
+    slot_scale.clear();
+    slot_offset.clear();
+    for (size_t k = 0; k < inputs.size(); ++k) {
+      if (inputs[k].role != InputRole::kModel) continue;
+      const ModelInput& mi = (*model_inputs)[inputs[k].model_input];
+      for (size_t f = 0; f < mi.ordinals.size(); ++f) {
+        field_slot[mi.ordinals[f]] = static_cast<int>(slot_input.size());
+        slot_input.push_back(static_cast<int>(k));
+        slot_scale.push_back(mi.si_scale[f]);
+        slot_offset.push_back(mi.si_offset[f]);
+      }
+    }
+  }
+};
+
+/// The functor: templated operator() over the whole closed cycle (DynamicAutoDiff / NumericDiff).
+class PointResidual {
+ public:
+  explicit PointResidual(const PointResidualData* d) : d_(d) {}
+
+  /// File-unit value of input k from its stored value.
+  template <typename T>
+  T InputValue(int k, const T& stored) const {
+    using std::exp;
+    const auto& in = d_->inputs[k];
+    if (in.role == InputRole::kModel && (*d_->model_inputs)[in.model_input].scale == Scale::kLog)
+      return exp(stored);
+    return stored;
+  }
+
+  /// Model pressures at the samples for the given model-side inputs (file-unit values of every
+  /// input; only the model-side ones are read).
+  template <typename T>
+  bool Model(const std::vector<T>& v, std::vector<T>* pm, std::vector<T>* pp) const {
+    engine::EngineParams<T> p = d_->setup.base.template Cast<T>();
+    int ordinal = 0;
+    engine::VisitFields(p, [&](auto& field, const engine::FieldInfo&) {
+      using F = std::remove_reference_t<decltype(field)>;
+      const int slot = d_->field_slot[ordinal++];
+      if constexpr (std::is_same_v<F, T>) {
+        if (slot >= 0)
+          field = v[d_->slot_input[slot]] * d_->slot_scale[slot] + d_->slot_offset[slot];
+      }
+    });
+    T p_ivc = T(d_->p_ivc_fixed_pa), t_ivc = T(d_->t_ivc_fixed_k);
+    for (size_t k = 0; k < d_->inputs.size(); ++k) {
+      if (d_->inputs[k].role == InputRole::kIvcPressure) p_ivc = v[k] * units::kPaPerBar;
+      if (d_->inputs[k].role == InputRole::kIvcTemperature) t_ivc = v[k];
+    }
+    return ClosedCyclePressures(d_->setup, p, p_ivc, t_ivc, pm, pp);
+  }
+
+  template <typename T>
+  bool operator()(T const* const* params, T* residuals) const {
+    const int n_in = static_cast<int>(d_->inputs.size());
+    std::vector<T> v(n_in);
+    for (int k = 0; k < n_in; ++k) v[k] = InputValue(k, params[k][0]);
+    std::vector<T> pm, pp;
+    if (!Model(v, &pm, &pp)) return false;
+    T peg = T(d_->peg_fixed_pa), peg_pre = T(d_->peg_pre_fixed_pa), tdc = T(d_->tdc_fixed_rad);
+    bool own_pre = false;
+    for (int k = 0; k < n_in; ++k) {
+      switch (d_->inputs[k].role) {
+        case InputRole::kPeg:
+          peg = v[k] * units::kPaPerBar;
+          break;
+        case InputRole::kPegPre:
+          peg_pre = v[k] * units::kPaPerBar;
+          own_pre = true;
+          break;
+        case InputRole::kTdc:
+          tdc = v[k] * units::kRadPerDeg;
+          break;
+        default:
+          break;
+      }
+    }
+    if (!own_pre && d_->peg_pre_shares_main) peg_pre = peg;
+    const size_t n = d_->sample_phi.size();
+    for (size_t i = 0; i < n; ++i) {
+      const T meas = d_->main.At(T(d_->sample_phi[i]) + tdc) + peg;
+      residuals[i] = (pm[i] - meas) * d_->w_main[i];
+    }
+    if (!d_->w_pre.empty()) {
+      for (size_t i = 0; i < n; ++i) {
+        const T meas = d_->pre.At(T(d_->sample_phi[i]) + tdc) + peg_pre;
+        residuals[n + i] = (pp[i] - meas) * d_->w_pre[i];
+      }
+    }
+    for (int i = 0; i < d_->NumResiduals(); ++i)
+      if (!std::isfinite(Value(residuals[i]))) return false;
+    return true;
+  }
+
+  const PointResidualData& data() const { return *d_; }
+
+ private:
+  const PointResidualData* d_;
+};
+
+/// "automatic": fixed-size Jets over the active model-side inputs only (see the header comment).
+class PointCostFunction final : public ceres::CostFunction {
+ public:
+  explicit PointCostFunction(const PointResidualData* d) : d_(d), f_(d) {
+    set_num_residuals(d->NumResiduals());
+    for (size_t k = 0; k < d->inputs.size(); ++k) mutable_parameter_block_sizes()->push_back(1);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  template <int N>
+  bool ModelJets(const std::vector<double>& v, const std::vector<int>& active, int first,
+                 std::vector<double>* pm, std::vector<double>* pp, double** jacobians,
+                 bool with_values) const;
+  const PointResidualData* d_;
+  PointResidual f_;
+};
+
+/// Prior (θ − μ)/σ on one parameter block (file-unit value from the stored one).
+struct PriorResidual {
+  double mean, sigma;
+  bool log_scale;
+  template <typename T>
+  bool operator()(const T* u, T* r) const {
+    using std::exp;
+    const T v = log_scale ? exp(u[0]) : u[0];
+    r[0] = (v - mean) / sigma;
+    return true;
+  }
+};
+
+}  // namespace idisim::calibration

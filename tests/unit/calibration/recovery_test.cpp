@@ -1,0 +1,168 @@
+// Recovery of known constants: in-process synthetic traces (noise-free with offsets, noise-only
+// with interval coverage) and the shipped synthetic E-6 set with its recipe.
+// SPDX-License-Identifier: MIT
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <string>
+
+#include "calibration/calibration.h"
+#include "calibration/recipe.h"
+#include "io/measurements.h"
+#include "io/model_json.h"
+#include "support/e6_params.h"
+#include "support/synthetic_points.h"
+
+namespace {
+
+using idisim::calibration::Calibrate;
+using idisim::calibration::CalibrationOptions;
+using idisim::calibration::CalibrationResult;
+using idisim::calibration::RecipeFromJson;
+using idisim::io::Json;
+
+// E-6 test model on a uniform 0.5° grid (the synthetic samples then sit on the model's grid).
+idisim::engine::EngineParams<double> FastE6() {
+  auto p = idisim::test::E6Params();
+  p.numerics.step_rad = idisim::units::DegToRad(0.5);
+  p.numerics.coarse_step_rad = idisim::units::DegToRad(0.5);
+  return p;
+}
+
+idisim::engine::EngineParams<double> Truth() {
+  auto t = FastE6();
+  t.cal.ww_pre.k1_per_deg = 0.018;  // default 0.012
+  t.cal.ww_pre.k2_per_deg = 6e6;    // default 1e7
+  t.cal.annand_main.a = 0.42;       // default 0.35
+  return t;
+}
+
+const char* kRecipe = R"({
+  "model": "in-memory", "measurements": "in-memory",
+  "free": [
+    {"pointer": "/combustion/prechamber/K1", "lower": 0.001, "upper": 1, "scale": "log"},
+    {"pointer": "/combustion/prechamber/K2", "lower": 1e4, "upper": 1e10, "scale": "log"},
+    {"pointer": "/heat_transfer/main/a", "lower": 0.1, "upper": 1.5}
+  ]
+})";
+
+const idisim::calibration::ParameterResult& Param(const CalibrationResult& r,
+                                                  const std::string& name) {
+  for (const auto& p : r.parameters)
+    if (p.name == name) return p;
+  FAIL("no parameter " << name);
+  return r.parameters.front();
+}
+
+CalibrationResult Fit(const idisim::engine::MeasurementSet& set, const char* recipe = kRecipe) {
+  auto rc = RecipeFromJson(Json::parse(recipe), "test-recipe", "");
+  idisim::io::LoadedModel lm;
+  lm.params = FastE6();
+  CalibrationOptions o;
+  o.progress = nullptr;
+  return Calibrate(rc, lm, set, o);
+}
+
+}  // namespace
+
+TEST_CASE("noise-free synthetic traces with offsets: constants and offsets recovered",
+          "[calibration][recovery]") {
+  const auto truth = Truth();
+  idisim::engine::MeasurementSet set;
+  set.name = "synthetic";
+  idisim::test::SyntheticOptions so;
+  so.step_deg = 0.5;  // TDC shifts are whole samples: no interpolation error in the data
+  so.sensor_offset_bar = 0.3;
+  so.tdc_shift_deg = 0.5;
+  set.points.push_back(idisim::test::SyntheticPoint(truth, "motored", 0.0, so));
+  so.sensor_offset_bar = -0.2;
+  so.tdc_shift_deg = -1.0;
+  set.points.push_back(idisim::test::SyntheticPoint(truth, "12mg", 12e-6, so));
+  so.sensor_offset_bar = 0.1;
+  so.tdc_shift_deg = 0.0;
+  set.points.push_back(idisim::test::SyntheticPoint(truth, "30mg", 30e-6, so));
+  const auto r = Fit(set);
+  REQUIRE(r.stages.back().usable);
+  INFO("K1 " << Param(r, "/combustion/prechamber/K1").value << ", K2 "
+             << Param(r, "/combustion/prechamber/K2").value << ", a "
+             << Param(r, "/heat_transfer/main/a").value);
+  // Stated tolerances (noise-free): 0.1 % on K1 and a, 0.5 % on K2 (K2 trades against T_ivc).
+  CHECK(Param(r, "/combustion/prechamber/K1").value == Approx(0.018).epsilon(1e-3));
+  CHECK(Param(r, "/combustion/prechamber/K2").value == Approx(6e6).epsilon(5e-3));
+  CHECK(Param(r, "/heat_transfer/main/a").value == Approx(0.42).epsilon(1e-3));
+  // Offsets: peg_offset = −sensor offset, tdc_offset = +shift.
+  CHECK(Param(r, "peg_offset_bar@motored").value == Approx(-0.3).margin(2e-3));
+  CHECK(Param(r, "peg_offset_bar@12mg").value == Approx(0.2).margin(2e-3));
+  CHECK(Param(r, "tdc_offset_deg@motored").value == Approx(0.5).margin(5e-3));
+  CHECK(Param(r, "tdc_offset_deg@12mg").value == Approx(-1.0).margin(5e-3));
+  CHECK(Param(r, "tdc_offset_deg@30mg").value == Approx(0.0).margin(5e-3));
+  for (const auto& p : r.points) {
+    INFO(p.name);
+    CHECK(p.rms_bar < 0.01);
+    CHECK(std::fabs(p.pmax_error_bar) < 0.05);
+    CHECK(std::fabs(p.imep_error_pct) < 0.5);
+    if (!p.motored) CHECK(std::fabs(p.ca50_error_deg) < 0.05);
+  }
+}
+
+TEST_CASE("noise-only synthetic traces: the 95 % intervals cover the truth",
+          "[calibration][recovery]") {
+  const auto truth = Truth();
+  idisim::engine::MeasurementSet set;
+  set.name = "synthetic-noise";
+  idisim::test::SyntheticOptions so;
+  so.step_deg = 0.5;
+  so.noise_bar = 0.05;
+  so.seed = 7;
+  set.points.push_back(idisim::test::SyntheticPoint(truth, "motored", 0.0, so));
+  so.seed = 8;
+  set.points.push_back(idisim::test::SyntheticPoint(truth, "12mg", 12e-6, so));
+  so.seed = 9;
+  set.points.push_back(idisim::test::SyntheticPoint(truth, "30mg", 30e-6, so));
+  const auto r = Fit(set);
+  REQUIRE(r.stages.back().usable);
+  REQUIRE(r.covariance_ok);
+  // White noise of σ = 0.05 bar with σ-weights: the residual variance is close to one.
+  CHECK(r.residual_variance == Approx(1.0).margin(0.15));
+  const std::pair<const char*, double> truths[] = {{"/combustion/prechamber/K1", 0.018},
+                                                   {"/combustion/prechamber/K2", 6e6},
+                                                   {"/heat_transfer/main/a", 0.42}};
+  for (const auto& [name, value] : truths) {
+    const auto& p = Param(r, name);
+    REQUIRE(p.std_error.has_value());
+    INFO(name << " = " << p.value << " +- " << *p.std_error << ", truth " << value);
+    CHECK(*p.std_error > 0);
+    CHECK(std::fabs(p.value - value) < 1.96 * *p.std_error);
+  }
+}
+
+TEST_CASE("shipped synthetic E-6 set: calibration/ricardo-e6/steady.json recovers the truth",
+          "[calibration][recovery]") {
+  const std::string root = IDISIM_SOURCE_DIR;
+  const auto rc = idisim::calibration::LoadRecipe(root + "/calibration/ricardo-e6/steady.json");
+  const auto model = idisim::io::LoadModel(rc.model_path);
+  const auto set = idisim::io::LoadMeasurementSet(rc.measurements_path);
+  CalibrationOptions o;
+  o.progress = nullptr;
+  const auto r = Calibrate(rc, model, set, o);
+  for (const auto& s : r.stages) CHECK(s.usable);
+  // Truth of measurements/ricardo-e6/make.sh. The traces carry 1.5 % cycle-to-cycle scatter of
+  // the combustion rate, which the mean-value model cannot represent exactly: tolerances 3 % on
+  // K1, 1 % on act, 2 % on Annand a.
+  CHECK(Param(r, "/combustion/prechamber/K1").value == Approx(0.0156).epsilon(0.03));
+  CHECK(Param(r, "/combustion/main/K1").value == Approx(0.024).epsilon(0.03));
+  CHECK(Param(r, "/combustion/prechamber/act_K").value == Approx(12500).epsilon(0.01));
+  CHECK(Param(r, "/heat_transfer/main/a").value == Approx(0.42).epsilon(0.02));
+  CHECK(Param(r, "/heat_transfer/prechamber/a").value == Approx(0.30).epsilon(0.02));
+  // The TDC offsets of make.sh (within 0.1 deg: the premixed spike of the full-load point, smeared
+  // by the cycle scatter, pulls its offset by ~0.07 deg).
+  const std::pair<const char*, double> tdc[] = {
+      {"motored", 0.40}, {"load15", -0.30}, {"load45", 0.55}, {"load80", -0.45}, {"load100", 0.35}};
+  for (const auto& [point, value] : tdc)
+    CHECK(Param(r, std::string("tdc_offset_deg@") + point).value == Approx(value).margin(0.1));
+  for (const auto& p : r.points) {
+    INFO(p.name);
+    CHECK(p.rms_bar < 0.2);
+    CHECK(std::fabs(p.pmax_error_bar) < 1.0);
+  }
+  CHECK(r.wall_s < 30.0);
+}

@@ -1,0 +1,40 @@
+// Real data: calibration/tue-1d90/soi_sweep.json on the TU/e 1D90 traces (fit on 15/17/19/21 deg
+// BTDC, predict 16/18/20). Skips when ../shared/validation is not present.
+// SPDX-License-Identifier: MIT
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "calibration/calibration.h"
+#include "calibration/recipe.h"
+#include "io/measurements.h"
+#include "io/model_json.h"
+
+TEST_CASE("TU/e 1D90 SOI sweep: fit and held-out prediction", "[calibration][real-data]") {
+  const std::string data = std::string(IDISIM_SHARED_DIR) + "/validation/tue-1d90-2024-avg";
+  if (!std::filesystem::is_directory(data)) {
+    WARN("skipped: " << data << " is not present");
+    return;
+  }
+  const std::string root = IDISIM_SOURCE_DIR;
+  const auto rc = idisim::calibration::LoadRecipe(root + "/calibration/tue-1d90/soi_sweep.json");
+  const auto model = idisim::io::LoadModel(rc.model_path);
+  const auto set = idisim::io::LoadMeasurementSet(rc.measurements_path);
+  idisim::calibration::CalibrationOptions o;
+  o.progress = nullptr;
+  const auto r = idisim::calibration::Calibrate(rc, model, set, o);
+  for (const auto& s : r.stages) CHECK(s.usable);
+  int held_out = 0;
+  for (const auto& p : r.points) {
+    INFO(p.name << ": RMS " << p.rms_bar << " bar, IMEP " << p.imep_error_pct << " %, p_max "
+                << p.pmax_error_bar << " bar, CA50 " << p.ca50_error_deg << " deg");
+    held_out += p.predicted ? 1 : 0;
+    // Recorded in docs/validation.md; these bounds catch regressions, not tuning.
+    CHECK(p.rms_bar < 1.2);
+    CHECK(std::fabs(p.imep_error_pct) < 6.0);
+    CHECK(std::fabs(p.pmax_error_bar) < 4.0);
+    CHECK(std::fabs(p.ca50_error_deg) < 2.0);
+  }
+  CHECK(held_out == 3);
+}

@@ -1,0 +1,109 @@
+// End-to-end checks of `idisim calibrate`: the E-6 recipe writes a calibrated model that loads and
+// drives a steady run and `idisim simulate`; bad input leaves no output.
+// SPDX-License-Identifier: MIT
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "engine/steady.h"
+#include "io/model_json.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kRoot = IDISIM_SOURCE_DIR;
+
+fs::path FreshDir(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("idisim_calibrate_cli_" + name);
+  fs::remove_all(d);
+  return d;
+}
+
+// Runs the CLI from the source root; `tag` names the stderr log (tests run in parallel).
+int Run(const std::string& tag, const std::string& args, std::string* err) {
+  const fs::path log = fs::temp_directory_path() / ("idisim_calibrate_cli_" + tag + ".stderr");
+  const std::string cmd = "cd " + kRoot + " && " + std::string(IDISIM_BINARY) + " " + args +
+                          " 2> " + log.string() + " > /dev/null";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(log);
+  err->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+}  // namespace
+
+TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plots",
+          "[cli][calibration]") {
+  const fs::path out = FreshDir("e6");
+  std::string err;
+  REQUIRE(Run("e6", "calibrate calibration/ricardo-e6/steady.json --out " + out.string(), &err) ==
+          0);
+  INFO(err);
+  // Progress on stderr.
+  CHECK(err.find("iter   1  cost") != std::string::npos);
+  REQUIRE(fs::exists(out / "calibrated.json"));
+  REQUIRE(fs::exists(out / "report.json"));
+  CHECK(fs::exists(out / "plots" / "load100.csv"));
+  CHECK(fs::exists(out / "plots" / "load100.gp"));
+
+  // The calibrated model loads and runs.
+  const auto m = idisim::io::LoadModel((out / "calibrated.json").string());
+  CHECK(m.params.cal.ww_pre.k1_per_deg == Approx(0.0156).epsilon(0.03));
+  const auto& prov = m.provenance;
+  REQUIRE(prov.is_object());
+  for (const char* k :
+       {"idisim_version", "git_revision", "date_utc", "recipe", "inputs", "solver", "final_cost"})
+    CHECK(prov.contains(k));
+  CHECK(prov.at("inputs").size() == 3 + 5);  // recipe, model, set and the five traces
+  for (const auto& f : prov.at("inputs")) CHECK(f.at("sha256").get<std::string>().size() == 64);
+  const auto& unc = m.uncertainty;
+  REQUIRE(unc.is_object());
+  CHECK(unc.at("parameters").size() == 5);
+  CHECK(unc.at("correlation").at("names").size() == unc.at("correlation").at("matrix").size());
+  auto p = m.params;
+  p.operating.fuel_kg = 24e-6;
+  const auto r = idisim::engine::RunSteady(p);
+  CHECK(r.summary.converged);
+  CHECK(r.summary.imep_net_pa > 5e5);
+
+  // report.json
+  std::ifstream f(out / "report.json");
+  const auto rep = nlohmann::json::parse(f);
+  REQUIRE(rep.at("operating_points").size() == 5);
+  for (const auto& op : rep.at("operating_points"))
+    for (const char* k : {"name", "rms_bar", "imep_error_pct", "pmax_error_bar",
+                          "pmax_angle_error_deg", "ca50_error_deg"})
+      CHECK(op.contains(k));
+  for (const char* k : {"parameters", "identifiability", "covariance", "stages"})
+    CHECK(rep.contains(k));
+  for (const char* k : {"at_bound", "high_correlations", "flat_directions"})
+    CHECK(rep.at("identifiability").contains(k));
+
+  // idisim simulate takes the file unchanged.
+  const fs::path sim = FreshDir("e6_sim");
+  REQUIRE(Run("e6_sim",
+              "simulate " + (out / "calibrated.json").string() + " --no-plot --out " + sim.string(),
+              &err) == 0);
+  CHECK(fs::exists(sim / "summary.json"));
+}
+
+TEST_CASE("calibrate: bad input is an error and writes nothing", "[cli][calibration]") {
+  const fs::path out = FreshDir("bad");
+  std::string err;
+  CHECK(Run("bad1",
+            "calibrate calibration/ricardo-e6/steady.json --set /solvr/x=1 --out " + out.string(),
+            &err) == 2);
+  CHECK(err.find("no such key") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+  CHECK(Run("bad2",
+            "calibrate calibration/ricardo-e6/steady.json --set "
+            "/free/0/pointer='\"/combustion/prechamber/K3\"' --out " +
+                out.string(),
+            &err) == 2);
+  CHECK(err.find("/free/0/pointer") != std::string::npos);
+  CHECK(err.find("calibration/ricardo-e6/steady.json") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+}
