@@ -2,6 +2,10 @@
 // SPDX-License-Identifier: MIT
 #include "calibration/output.h"
 
+#include <algorithm>
+
+#include "core/units.h"
+
 #include <ceres/version.h>
 
 #include <cmath>
@@ -104,6 +108,18 @@ Json CalibratedModelJson(const CalibrationResult& r, const Recipe& recipe,
     pre[p.name] = steps;
   }
   prov["measurement_processing"] = pre;
+  // The operating range the constants were fitted on (the transient warns outside it).
+  if (!set.points.empty()) {
+    double s_lo = 1e300, s_hi = -1e300, f_lo = 1e300, f_hi = -1e300;
+    for (const auto& p : set.points) {
+      s_lo = std::min(s_lo, p.speed_rad_s);
+      s_hi = std::max(s_hi, p.speed_rad_s);
+      f_lo = std::min(f_lo, p.fuel_kg);
+      f_hi = std::max(f_hi, p.fuel_kg);
+    }
+    prov["operating_range"] = {{"speed_rpm", {units::RadSToRpm(s_lo), units::RadSToRpm(s_hi)}},
+                               {"fuel_mg", {f_lo / units::kKgPerMg, f_hi / units::kKgPerMg}}};
+  }
   Json stages = Json::array();
   for (const auto& s : r.stages) stages.push_back(StageJson(s));
   prov["solver"] = stages;

@@ -1,5 +1,6 @@
 // `idisim transient`: load-acceptance transient from a scenario file.
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -135,7 +136,35 @@ Runner RegisterTransient(CLI::App& app) {
     j["simulated_time_s"] = r.simulated_time_s;
     j["wall_time_s"] = wall;
     j["real_time_factor"] = wall > 0 ? r.simulated_time_s / wall : 0.0;
-    j["warnings"] = r.warnings;
+    // Extrapolation check against the calibrated operating range (if the model has one).
+    std::vector<std::string> warnings = r.warnings;
+    const auto& mp = ls.model.provenance;
+    if (mp.is_object() && mp.contains("operating_range")) {
+      const auto& rg = mp["operating_range"];
+      double s_lo = 1e300, s_hi = 0, f_lo = 1e300, f_hi = 0;
+      for (const auto& c : r.cycles) {
+        s_lo = std::min(s_lo, RadSToRpm(c.speed_rad_s));
+        s_hi = std::max(s_hi, RadSToRpm(c.speed_rad_s));
+        f_lo = std::min(f_lo, c.fuel_kg / kKgPerMg);
+        f_hi = std::max(f_hi, c.fuel_kg / kKgPerMg);
+      }
+      const double cs_lo = rg["speed_rpm"][0].get<double>(), cs_hi = rg["speed_rpm"][1].get<double>();
+      const double cf_lo = rg["fuel_mg"][0].get<double>(), cf_hi = rg["fuel_mg"][1].get<double>();
+      char buf[300];
+      if (!r.cycles.empty() && (s_lo < cs_lo - 1e-6 || s_hi > cs_hi + 1e-6)) {
+        std::snprintf(buf, sizeof buf,
+                      "speed %.0f-%.0f rpm leaves the calibrated range %.0f-%.0f rpm (extrapolation)",
+                      s_lo, s_hi, cs_lo, cs_hi);
+        warnings.push_back(buf);
+      }
+      if (!r.cycles.empty() && (f_lo < cf_lo - 1e-6 || f_hi > cf_hi + 1e-6)) {
+        std::snprintf(buf, sizeof buf,
+                      "fuel %.2f-%.2f mg leaves the calibrated range %.2f-%.2f mg (extrapolation)",
+                      f_lo, f_hi, cf_lo, cf_hi);
+        warnings.push_back(buf);
+      }
+    }
+    j["warnings"] = warnings;
     Json prov;
     prov["scenario_file"] = o->scenario;
     prov["scenario_sha256"] = io::Sha256File(o->scenario);
@@ -160,7 +189,7 @@ Runner RegisterTransient(CLI::App& app) {
       const std::string warn = io::RunGnuplot(dir + "transient.gp");
       if (!warn.empty()) std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
     }
-    for (const auto& w : r.warnings) std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
+    for (const auto& w : warnings) std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
     std::fprintf(stderr,
                  "idisim transient: %s after %zu cycles: droop %.2f %%, min %.1f rpm at cycle %d, "
                  "final %.1f rpm, %.2f mg; real-time factor %.1f\n",
