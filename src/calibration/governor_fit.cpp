@@ -19,7 +19,8 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const std::set<std::string> kTargetNames = {"speed_droop_pct", "min_speed_time_s",
-                                            "recovery_period_s", "final_fuel_mg"};
+                                            "recovery_period_s", "settling_time_s",
+                                            "final_fuel_mg"};
 
 /// Sets the model value at `pointer` (file units) through the field registry.
 void SetModelValue(engine::EngineParams<double>* m, const std::string& pointer, double file_value) {
@@ -88,6 +89,18 @@ double TargetQuantity(const transient::TransientResult& r, const std::string& na
   if (name == "speed_droop_pct") return 100.0 * r.speed_droop;
   if (name == "final_fuel_mg") return r.final_fuel_kg * 1e6;
   if (name == "recovery_period_s") return r.recovery_period_s;
+  if (name == "settling_time_s") {
+    // Last time the cycle-mean speed is outside ±0.1 % of its final value (interpolated between
+    // cycle mid-times): a continuous stand-in for the cycle at which the stop criteria hold.
+    const auto& c = r.cycles;
+    const double wf = c.back().speed_rad_s, band = 1e-3 * wf;
+    auto tm = [&](std::size_t k) { return 0.5 * (c[k].t_start_s + c[k].t_end_s); };
+    for (std::size_t k = c.size() - 1; k > 0; --k) {
+      const double e1 = std::fabs(c[k].speed_rad_s - wf), e0 = std::fabs(c[k - 1].speed_rad_s - wf);
+      if (e0 > band && e1 <= band) return tm(k - 1) + (tm(k) - tm(k - 1)) * (e0 - band) / (e0 - e1);
+    }
+    return tm(0);
+  }
   if (name == "min_speed_time_s") {
     // Time of the speed minimum: vertex of the parabola through the cycle-mean speeds around the
     // discrete minimum (continuous in the parameters, unlike the cycle index).
@@ -153,7 +166,8 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
   for (auto it = j["targets"].begin(); it != j["targets"].end(); ++it) {
     if (!kTargetNames.count(it.key()))
       fail("/targets/" + it.key() +
-           ": unknown target (speed_droop_pct, min_speed_time_s, recovery_period_s, final_fuel_mg)");
+           ": unknown target (speed_droop_pct, min_speed_time_s, recovery_period_s, settling_time_s, "
+           "final_fuel_mg)");
     GovernorTarget t;
     t.name = it.key();
     if (!it->contains("value") || !it->contains("tolerance"))
