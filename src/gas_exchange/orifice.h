@@ -47,15 +47,10 @@ void FlowFunction(const T& pr, const T& gamma, double band, T* psi, T* dpsi) {
   const T g1 = gamma - 1.0;
   const T inv_g = 1.0 / gamma;
   const T c = 2.0 * gamma / g1;
-  // Critical ratio compared on values only (a branch, not part of the function).
-  const double gv = Value(gamma);
-  const double pr_crit = std::pow(2.0 / (gv + 1.0), gv / (gv - 1.0));
+  // Branches compare value parts only. Inside the low-Δp band (π > 1 − band > π*, since the
+  // band is below 0.2 and π* ≈ 0.53) no critical-ratio test is needed; elsewhere it is done in
+  // log space, reusing ln π, which saves a pow per call.
   const double prv = Value(pr);
-  if (prv <= pr_crit) {
-    *psi = sqrt(gamma * exp((gamma + 1.0) / g1 * log(2.0 / (gamma + 1.0))));
-    *dpsi = 0.0 * pr;
-    return;
-  }
   // Ψ² = c π^{2/γ} (1 − π^{(γ−1)/γ}); x^a evaluated as exp(a ln x) with one log per call.
   auto subsonic = [&](const T& x, const T& lnx, T* f, T* df) {
     const T a = exp(2.0 * inv_g * lnx);
@@ -68,7 +63,15 @@ void FlowFunction(const T& pr, const T& gamma, double band, T* psi, T* dpsi) {
   };
   const T e = 1.0 - pr;
   if (1.0 - prv >= band) {
-    subsonic(pr, log(pr), psi, dpsi);
+    const double gv = Value(gamma);
+    const T lnpr = log(pr);
+    const double ln_crit = gv / (gv - 1.0) * std::log(2.0 / (gv + 1.0));
+    if (Value(lnpr) <= ln_crit) {
+      *psi = sqrt(gamma * exp((gamma + 1.0) / g1 * log(2.0 / (gamma + 1.0))));
+      *dpsi = 0.0 * pr;
+      return;
+    }
+    subsonic(pr, lnpr, psi, dpsi);
     return;
   }
   // Quadratic in e matched at e = band: f(e) = a e + b e², f(band) = f0, f'(band) = −dΨ/dπ.
