@@ -1,5 +1,6 @@
 // Calibration recipes: strict loading.
 // SPDX-License-Identifier: MIT
+#include "io/text.h"
 #include "calibration/recipe.h"
 
 #include <cmath>
@@ -20,9 +21,7 @@ using io::Json;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string Num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
+  return io::FormatG(v, 10);
 }
 
 std::string Dump(const Json& v) {

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "io/text.h"
 #include "cli/commands.h"
 #include "core/errors.h"
 #include "core/units.h"
@@ -108,9 +109,7 @@ Runner RegisterSimulate(CLI::App& app) {
     std::vector<std::string> sets = o->sets;
     // The flags are overrides of the operating point, validated like any other value.
     auto num = [](double x) {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%.17g", x);
-      return std::string(buf);
+      return io::FormatG(x, 17);
     };
     if (o->speed_opt->count()) sets.push_back("/operating_point/speed_rpm=" + num(o->speed_rpm));
     if (o->fuel_opt->count()) sets.push_back("/operating_point/fuel_mg=" + num(o->fuel_mg));

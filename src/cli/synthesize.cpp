@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "io/text.h"
 #include "cli/commands.h"
 #include "core/errors.h"
 #include "core/units.h"
@@ -99,16 +100,12 @@ bool Finite(const engine::SteadyResult& r) {
 }
 
 std::string NumText(double x) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", x);
-  return buf;
+  return io::FormatG(x, 17);
 }
 
 /// Short text of a number for descriptions.
 std::string ShortText(double x) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", x);
-  return buf;
+  return io::FormatG(x, 10);
 }
 
 /// Decimals needed to print multiples of `res` exactly (at most 6).

@@ -1,5 +1,6 @@
 // Measurement sets: reads bench pressure traces as they are and pre-processes them for calibration.
 // SPDX-License-Identifier: MIT
+#include "io/text.h"
 #include "io/measurements.h"
 
 #include <algorithm>
@@ -46,15 +47,11 @@ constexpr int kMinPegSamples = 3;
 // Small text helpers.
 
 std::string Num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
+  return io::FormatG(v, 10);
 }
 
 std::string Num4(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.4g", v);
-  return buf;
+  return io::FormatG(v, 4);
 }
 
 std::string Fixed(double v, int digits) {

@@ -1,5 +1,6 @@
 // Model files: JSON loading with strict validation, --set overrides, and the inverse mapping.
 // SPDX-License-Identifier: MIT
+#include "io/text.h"
 #include "io/model_json.h"
 
 #include <algorithm>
@@ -109,16 +110,12 @@ std::vector<std::string> Ancestors(const std::string& pointer) {
 
 /// Shortest %g-style text of a double.
 std::string Num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
+  return io::FormatG(v, 10);
 }
 
 /// Derived quantities in messages: 6 significant digits.
 std::string Num6(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
+  return io::FormatG(v, 6);
 }
 
 /// Compact JSON text of a value for messages (never throws on bad UTF-8; long values truncated).

@@ -9,6 +9,7 @@
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "io/text.h"
 
 namespace idisim::io {
 namespace {
@@ -18,7 +19,7 @@ using Pointer = Json::json_pointer;
 
 struct Field {
   const char* pointer;
-  double lo, hi;       ///< inclusive range in file units
+  double lo, hi;  ///< inclusive range in file units
   bool integer;
   const char* doc;
 };
@@ -29,7 +30,8 @@ constexpr Field kFields[] = {
     {"/load/initial_fraction", 0, 2, false, "load before the change, fraction of full-load torque"},
     {"/load/final_fraction", 0, 2, false, "load after the change, fraction of full-load torque"},
     {"/load/schedule_s", 0, 100, false, "ramp time of the load change (0 = step) [s]"},
-    {"/inertia_kg_m2", 1e-3, 1e3, false, "total inertia G_tot of engine, flywheel and load [kg m²]"},
+    {"/inertia_kg_m2", 1e-3, 1e3, false,
+     "total inertia G_tot of engine, flywheel and load [kg m²]"},
     {"/transient/c_fr", 0, 100, false, "transient friction constant c_fr of (8)"},
     {"/transient/c_comb", 0, 100, false, "transient combustion constant c_comb of (5)"},
     {"/max_time_s", 0.01, 1000, false, "simulated-time limit after the load change [s]"},
@@ -37,16 +39,13 @@ constexpr Field kFields[] = {
     {"/stop/speed_tolerance", 0, 0.1, false, "cycle-to-cycle tolerance of mean speed and torques"},
     {"/stop/governor_tolerance", 0, 0.1, false, "cycle-to-cycle tolerance of governor positions"},
     {"/stop/converged_cycles", 1, 100, true, "consecutive cycles within the tolerances"},
-    {"/settle/thermo_cycles_max", 1, 1000, true, "cycle limit of the initial thermodynamic equilibrium"},
+    {"/settle/thermo_cycles_max", 1, 1000, true,
+     "cycle limit of the initial thermodynamic equilibrium"},
     {"/settle/dynamic_cycles", 0, 100, true, "cycles with dynamics on before the load change"},
 };
 constexpr const char* kStrings[] = {"/name", "/model", "/load/type"};
 
-std::string Num(double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.10g", v);
-  return b;
-}
+std::string Num(double v) { return FormatG(v, 10); }
 
 void CollectLeaves(const Json& j, const std::string& path, std::vector<std::string>* out) {
   if (j.is_object()) {
@@ -100,9 +99,10 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
     }
     const double x = v.get<double>();
     if (!std::isfinite(x) || x < f.lo || x > f.hi) {
-      problems.push_back(path + ": " + f.pointer + " = " + v.dump() + ": violated constraint " +
-                         Num(f.lo) + " <= " + std::string(f.pointer).substr(std::string(f.pointer).rfind('/') + 1) +
-                         " <= " + Num(f.hi));
+      problems.push_back(
+          path + ": " + f.pointer + " = " + v.dump() + ": violated constraint " + Num(f.lo) +
+          " <= " + std::string(f.pointer).substr(std::string(f.pointer).rfind('/') + 1) +
+          " <= " + Num(f.hi));
     }
     return x;
   };
@@ -113,7 +113,8 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
       return "";
     }
     if (!j.at(p).is_string()) {
-      problems.push_back(path + ": " + std::string(ptr) + ": expected a string, got " + j.at(p).dump());
+      problems.push_back(path + ": " + std::string(ptr) + ": expected a string, got " +
+                         j.at(p).dump());
       return "";
     }
     return j.at(p).get<std::string>();
