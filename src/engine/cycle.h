@@ -8,7 +8,8 @@
 //   M_i fuel delivered (net) [kg], M_u unprepared [kg], M_p prepared, unburnt [kg]
 // with the first law for an open system (sensible energies, explicit LHV source):
 //   dU/dφ = −p dV/dφ + Q̇_w/ω + Σ h_up ṁ/ω (signed) + LHV R
-// Flows: intake and exhaust valves (main chamber, constant-state reservoirs) and the throat
+// Flows: intake and exhaust valves (main chamber, against reservoirs whose state is held over a
+// step: the ambient of a single cylinder, or a manifold) and the throat
 // (both directions); fuel pools and burned products travel with the throat flow in proportion
 // to the upstream mass. Whitehouse–Way P, R in each chamber with its own p_O2, T (eqs. 2–3).
 // Integrated with ROS2 (numerics/ros2.h) at a fixed step in crank angle; the stiff rates
@@ -54,7 +55,9 @@ enum : int {
   kMassEx = 19,        ///< net mass through the exhaust valve out of the cylinder [kg]
   kEnthEx = 20,        ///< net enthalpy out through the exhaust valve [J]
   kFuelInjected = 21,  ///< fuel injected [kg]
-  kStateSize = 22,
+  kBurnedIn = 22,  ///< net burned-equivalent mass through the intake valve into the cylinder [kg]
+  kBurnedEx = 23,  ///< net burned-equivalent mass out through the exhaust valve [kg]
+  kStateSize = 24,
 };
 
 /// Maximum number of rank-one terms: intake, exhaust, throat, two preparations, two reactions.
@@ -63,12 +66,24 @@ constexpr int kMaxJacobianTerms = 7;
 template <typename T>
 using CycleState = std::array<T, kStateSize>;
 
-/// Conditions that are fixed over one cycle.
+/// State of the gas on the far side of a valve (an ambient reservoir or a manifold), held
+/// constant over a step. r, gamma and h are derived from (p, T, Y) by CycleModel::Prepare.
+struct ReservoirState {
+  double p_pa = 1.013e5;
+  double t_k = 298.0;
+  double y = 0.0;                  ///< products mass fraction [-]
+  double r = 0, gamma = 0, h = 0;  ///< R [J/(kg K)], c_p/c_v, sensible h [J/kg]
+  bool prepared = false;
+};
+
+/// Conditions that are fixed over one cycle (the transient and the multi-cylinder engine change
+/// ω and the reservoirs between steps).
 struct CycleConditions {
-  double omega_rad_s = 157.08;           ///< crank speed ω [rad/s]
-  double fuel_kg = 0;                    ///< M_tot this cycle [kg]
-  double previous_fuel_kg = 0;           ///< M'_tot for the transient K1 correction [kg]
-  double exhaust_products_fraction = 0;  ///< Y of the exhaust reservoir (back-flow) [-]
+  double omega_rad_s = 157.08;  ///< crank speed ω [rad/s]
+  double fuel_kg = 0;           ///< M_tot this cycle [kg]
+  double previous_fuel_kg = 0;  ///< M'_tot for the transient K1 correction [kg]
+  ReservoirState intake;        ///< gas behind the intake valve
+  ReservoirState exhaust;       ///< gas behind the exhaust valve
   combustion::InjectionEvent injection;
   bool gas_exchange = true;   ///< false: valves closed (closed-system tests)
   bool heat_transfer = true;  ///< false: adiabatic
@@ -103,6 +118,21 @@ class CycleModel {
 
   const EngineParams<T>& params() const { return p_; }
   const thermo::GasModel& gas() const { return gas_; }
+
+  /// Fills the derived properties (R, γ, h) of a reservoir from its p, T, Y.
+  void Prepare(ReservoirState* r) const {
+    double u, cv, duy;
+    r->r = gas_.GasConstant(r->y);
+    gas_.Energy(r->t_k, r->y, &u, &cv, &duy);
+    r->gamma = (cv + r->r) / cv;
+    r->h = u + r->r * r->t_k;
+    r->prepared = true;
+  }
+  /// Both reservoirs of a set of conditions.
+  void Prepare(CycleConditions* c) const {
+    Prepare(&c->intake);
+    Prepare(&c->exhaust);
+  }
 
   /// Properties of a chamber from the state.
   ChamberProps<T> Props(const CycleState<T>& s, int base, const T& vol) const {
@@ -246,18 +276,15 @@ class CycleModel {
     }
 
     // Valves (main chamber). Reservoir side: accumulators only.
-    auto valve_flow = [&](const gas_exchange::Valve& v, bool is_intake, double p_res, double t_res,
-                          double y_res) {
+    auto valve_flow = [&](const gas_exchange::Valve& v, bool is_intake,
+                          const ReservoirState& res_in) {
       double a_fwd, a_bwd;
       if (!gas_exchange::EffectiveAreas(v, phi, &a_fwd, &a_bwd)) return;
-      // Reservoir properties are fixed data (double).
-      const double y_r = y_res;
-      const double r_r = gas_.GasConstant(y_r);
-      double u_r, cv_r, duy_r;
-      gas_.Energy(t_res, y_r, &u_r, &cv_r, &duy_r);
-      const double g_r = (cv_r + r_r) / cv_r;
-      const double h_r = u_r + r_r * t_res;
-      gas_exchange::PortState<T> res{T(p_res), T(t_res), T(r_r), T(g_r)};
+      // Reservoir properties are fixed data (double) over the step.
+      ReservoirState rs = res_in;
+      if (!rs.prepared) Prepare(&rs);
+      const double y_r = rs.y, h_r = rs.h;
+      gas_exchange::PortState<T> res{T(rs.p_pa), T(rs.t_k), T(rs.r), T(rs.gamma)};
       gas_exchange::PortState<T> cyl{cm.p, cm.temp, cm.r, cm.gamma};
       // ṁ > 0 into the cylinder (reservoir upstream: forward coefficient).
       const auto f =
@@ -266,6 +293,7 @@ class CycleModel {
       unit.fill(T(0.0));
       const int acc_m = is_intake ? kMassIn : kMassEx;
       const int acc_h = is_intake ? kEnthIn : kEnthEx;
+      const int acc_b = is_intake ? kBurnedIn : kBurnedEx;
       const double acc_sgn = is_intake ? 1.0 : -1.0;  // exhaust accumulators count outflow
       if (f.a_upstream) {
         unit[kMain + kMass] = T(1.0);
@@ -273,6 +301,7 @@ class CycleModel {
         unit[kMain + kBurned] = T(y_r / afr1_);
         unit[acc_m] = T(acc_sgn);
         unit[acc_h] = T(acc_sgn * h_r);
+        unit[acc_b] = T(acc_sgn * y_r / afr1_);
       } else {
         const T inv_m = 1.0 / cm.m;
         unit[kMain + kMass] = T(1.0);
@@ -283,6 +312,7 @@ class CycleModel {
         unit[kMain + kFuelPrep] = s[kMain + kFuelPrep] * inv_m;
         unit[acc_m] = T(acc_sgn);
         unit[acc_h] = acc_sgn * cm.h;
+        unit[acc_b] = acc_sgn * s[kMain + kBurned] * inv_m;
       }
       add_term(q, unit);
       if (jac) {
@@ -294,9 +324,8 @@ class CycleModel {
       if (diag) (is_intake ? diag->mdot_intake : diag->mdot_exhaust) = acc_sgn * Value(f.mdot);
     };
     if (cond.gas_exchange) {
-      valve_flow(p_.intake, true, p_.boundary.p_intake_pa, p_.boundary.t_intake_k, 0.0);
-      valve_flow(p_.exhaust, false, p_.boundary.p_exhaust_pa, p_.boundary.t_exhaust_k,
-                 cond.exhaust_products_fraction);
+      valve_flow(p_.intake, true, cond.intake);
+      valve_flow(p_.exhaust, false, cond.exhaust);
     }
 
     // Whitehouse–Way in each chamber.

@@ -80,7 +80,8 @@ CycleConditions MakeConditions(const EngineParams<T>& p, double omega, double fu
   c.omega_rad_s = omega;
   c.fuel_kg = fuel_kg;
   c.previous_fuel_kg = previous_fuel_kg;
-  c.exhaust_products_fraction = exhaust_y;
+  c.intake = ReservoirState{p.boundary.p_intake_pa, p.boundary.t_intake_k, 0.0};
+  c.exhaust = ReservoirState{p.boundary.p_exhaust_pa, p.boundary.t_exhaust_k, exhaust_y};
   const auto& inj = p.injection;
   const double start = inj.static_timing_rad + omega * inj.delay_s;
   double frac = inj.full_load_fuel_kg > 0 ? fuel_kg / inj.full_load_fuel_kg : 1.0;
@@ -107,11 +108,22 @@ class CycleStepper {
   /// factor from the fuel unless the start of injection has already been sampled.
   void SetConditions(const CycleConditions& cond) {
     cond_ = cond;
+    model_.Prepare(&cond_);
     if (!sampled_) k1_ = T(TransientFactor());
+  }
+  /// Sets ω only (the reservoirs and fuel stay): the per-step update of a transient.
+  void SetSpeed(double omega_rad_s) { cond_.omega_rad_s = omega_rad_s; }
+  /// Sets the reservoir states (a manifold's state at the start of a step).
+  void SetReservoirs(const ReservoirState& intake, const ReservoirState& exhaust) {
+    cond_.intake = intake;
+    cond_.exhaust = exhaust;
+    if (!cond_.intake.prepared) model_.Prepare(&cond_.intake);
+    if (!cond_.exhaust.prepared) model_.Prepare(&cond_.exhaust);
   }
   /// Starts a new cycle.
   void Restart(const CycleConditions& cond) {
     cond_ = cond;
+    model_.Prepare(&cond_);
     sampled_ = false;
     k1_ = T(TransientFactor());
   }

@@ -122,8 +122,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   double m0 = m_full * sc.initial_fraction;
   double t_b = SteadyBrakeTorque(p, w0, m0, &init, &full);
   for (int it = 0; it < 20 && std::fabs(t_b - t_init) > 1e-4 * t_full; ++it) {
-    const double m_new = std::clamp(m0 + (t_init - t_b) * (m0 - m_a) / (t_b - t_a), 0.0,
-                                    2.0 * m_full);
+    const double m_new =
+        std::clamp(m0 + (t_init - t_b) * (m0 - m_a) / (t_b - t_a), 0.0, 2.0 * m_full);
     m_a = m0;
     t_a = t_b;
     m0 = m_new;
@@ -143,7 +143,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   gov.preload_m = governor::PreloadForRack(gov, w0, h0);
   governor::GovernorState<double> gs = governor::SteadyState(gov, w0).state;
   if (!governor::SteadyState(gov, w0).stable)
-    res.warnings.push_back("governor sleeve is statically unstable at the initial speed (k <= b i^2 w^2)");
+    res.warnings.push_back(
+        "governor sleeve is statically unstable at the initial speed (k <= b i^2 w^2)");
 
   dynamics::LoadParams<double> load{};
   load.type = sc.load == LoadKind::kRigid    ? dynamics::LoadType::kRigid
@@ -223,9 +224,9 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
         }
         fuel = governor::PumpFuel(p.pump, omega, rack);
         cond = engine::MakeConditions(p, omega, fuel, prev_fuel, y_ex);
+        stepper.SetConditions(cond);
       }
-      cond.omega_rad_s = omega;
-      stepper.SetConditions(cond);
+      stepper.SetSpeed(omega);
       stepper.Step(phi, h, &y);
       const double tg_1 = gas_torque(phi + h, y);
       // Crankshaft (Heun in φ).
@@ -269,13 +270,19 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
       if (p.HasPrechamber())
         pmax_p = std::max(pmax_p, cm.Props(y, engine::kPre, g.prechamber_volume_m3).p);
       if (std::isnan(y_evo) && phi + h >= evo)
-        y_evo = y[engine::kMain + engine::kBurned] * cm.AfrPlusOne() / y[engine::kMain + engine::kMass];
+        y_evo =
+            y[engine::kMain + engine::kBurned] * cm.AfrPlusOne() / y[engine::kMain + engine::kMass];
       if (opt.record_per_degree && !settling) {
-        TransientResult::Sample smp{tt, phi + h, omega, cm.Props(y, engine::kMain, vm).p,
+        TransientResult::Sample smp{tt,
+                                    phi + h,
+                                    omega,
+                                    cm.Props(y, engine::kMain, vm).p,
                                     p.HasPrechamber()
                                         ? cm.Props(y, engine::kPre, g.prechamber_volume_m3).p
                                         : cm.Props(y, engine::kMain, vm).p,
-                                    tg_1, tin_1, tl_1,
+                                    tg_1,
+                                    tin_1,
+                                    tl_1,
                                     fuel * combustion::InjectionRateShape(cond.injection, phi + h)};
         res.samples.push_back(smp);
       }
