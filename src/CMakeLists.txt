@@ -21,7 +21,8 @@ target_link_libraries(idisim_engine PUBLIC idisim_physics PRIVATE idisim_warning
 file(GLOB IDISIM_TRANSIENT_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/dynamics/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/governor/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/transient/*.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/transient/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/multicyl/*.cpp)
 add_library(idisim_transient STATIC ${IDISIM_TRANSIENT_SOURCES} transient/transient_lib.cpp)
 add_library(idisim::transient ALIAS idisim_transient)
 target_link_libraries(idisim_transient PUBLIC idisim_engine PRIVATE idisim_warnings)

@@ -1,5 +1,7 @@
 // `idisim transient`: load-acceptance transient from a scenario file.
 // SPDX-License-Identifier: MIT
+#include "transient/transient.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,7 +17,7 @@
 #include "io/model_json.h"
 #include "io/outputs.h"
 #include "io/scenario_json.h"
-#include "transient/transient.h"
+#include "multicyl/multi_transient.h"
 
 namespace idisim::cli {
 namespace {
@@ -26,20 +28,105 @@ Json NumberOrNull(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr);
 
 std::string CyclesCsv(const transient::TransientResult& r) {
   using namespace units;
-  io::CsvTable t({"cycle", "time_s", "speed_rpm", "speed_end_rpm", "fuel_mg", "engine_torque_Nm",
-                  "indicated_torque_Nm", "load_torque_Nm", "bmep_bar", "sleeve_z_mm", "servo_y_mm",
-                  "rack_mm", "mean_accel_rad_s2", "bsfc_g_kWh", "pmax_main_bar", "pmax_pre_bar",
-                  "k1_factor", "fmep_bar"});
+  std::vector<std::string> head{"cycle",
+                                "time_s",
+                                "speed_rpm",
+                                "speed_end_rpm",
+                                "fuel_mg",
+                                "engine_torque_Nm",
+                                "indicated_torque_Nm",
+                                "load_torque_Nm",
+                                "bmep_bar",
+                                "sleeve_z_mm",
+                                "servo_y_mm",
+                                "rack_mm",
+                                "mean_accel_rad_s2",
+                                "bsfc_g_kWh",
+                                "pmax_main_bar",
+                                "pmax_pre_bar",
+                                "k1_factor",
+                                "fmep_bar"};
+  // Multi-cylinder: total fuel, manifolds and per-cylinder columns (cylinder numbers 1-based).
+  const std::size_t n_cyl = r.cycles.empty() ? 0 : r.cycles.front().cylinders.size();
+  if (n_cyl > 0) {
+    head.insert(head.end(), {"total_fuel_mg", "p_intake_manifold_bar", "p_exhaust_manifold_bar"});
+    for (std::size_t i = 0; i < n_cyl; ++i) {
+      const std::string c = "cyl" + std::to_string(i + 1) + "_";
+      head.insert(head.end(), {c + "fuel_mg", c + "bmep_bar", c + "brake_efficiency",
+                               c + "pmax_main_bar", c + "pmax_pre_bar"});
+    }
+  }
+  io::CsvTable t(head);
   auto add = [&](const transient::CycleRecord& c) {
-    t.AddRow({double(c.cycle), c.t_end_s, RadSToRpm(c.speed_rad_s), RadSToRpm(c.speed_end_rad_s),
-              c.fuel_kg / kKgPerMg, c.engine_torque_nm, c.indicated_torque_nm, c.load_torque_nm,
-              PaToBar(c.bmep_pa), c.sleeve_m / kMPerMm, c.servo_m / kMPerMm, c.rack_m / kMPerMm,
-              c.mean_accel_rad_s2, c.bsfc_kg_j * 1e3 * 3.6e6, PaToBar(c.pmax_main_pa),
-              PaToBar(c.pmax_pre_pa), c.k1_factor, PaToBar(c.fmep_pa)});
+    std::vector<double> row{double(c.cycle),
+                            c.t_end_s,
+                            RadSToRpm(c.speed_rad_s),
+                            RadSToRpm(c.speed_end_rad_s),
+                            c.fuel_kg / kKgPerMg,
+                            c.engine_torque_nm,
+                            c.indicated_torque_nm,
+                            c.load_torque_nm,
+                            PaToBar(c.bmep_pa),
+                            c.sleeve_m / kMPerMm,
+                            c.servo_m / kMPerMm,
+                            c.rack_m / kMPerMm,
+                            c.mean_accel_rad_s2,
+                            c.bsfc_kg_j * 1e3 * 3.6e6,
+                            PaToBar(c.pmax_main_pa),
+                            PaToBar(c.pmax_pre_pa),
+                            c.k1_factor,
+                            PaToBar(c.fmep_pa)};
+    if (n_cyl > 0) {
+      row.insert(row.end(), {c.total_fuel_kg / kKgPerMg, PaToBar(c.intake_manifold_pa),
+                             PaToBar(c.exhaust_manifold_pa)});
+      for (const auto& k : c.cylinders)
+        row.insert(row.end(), {k.fuel_kg / kKgPerMg, PaToBar(k.bmep_pa), k.brake_efficiency,
+                               PaToBar(k.pmax_main_pa), PaToBar(k.pmax_pre_pa)});
+    }
+    t.AddRow(row);
   };
   for (const auto& c : r.settle_cycles) add(c);
   for (const auto& c : r.cycles) add(c);
   return t.ToString();
+}
+
+// Multi-cylinder plot: engine panels and one line per cylinder; cylinders whose fuel system
+// differs from the model's base values are drawn thick and named in the key.
+std::string MultiPlot(const std::string& title, const std::vector<std::string>& names) {
+  const int n = static_cast<int>(names.size());
+  const int base = 22;  // first per-cylinder column (1-based) in cycles.csv
+  std::string s =
+      "# gnuplot script written by idisim transient; data: cycles.csv\n"
+      "set datafile separator ','\nset terminal pngcairo size 1200,1400 noenhanced\n"
+      "set output 'transient.png'\nset multiplot layout 4,2 title '" +
+      title +
+      "'\n"
+      "set grid\nset key top right\nset xlabel 'cycle (0 = load change)'\n"
+      "set ylabel 'speed [rpm]'\nplot 'cycles.csv' using 1:3 with linespoints pt 7 ps 0.4 "
+      "title 'mean speed'\n"
+      "set ylabel 'torque [N m]'\nplot 'cycles.csv' using 1:6 with lines lw 2 title 'engine "
+      "(brake)', 'cycles.csv' using 1:8 with lines lw 2 dt 2 title 'load'\n"
+      "set ylabel 'fuel, all cylinders [mg/cycle]'\nplot 'cycles.csv' using 1:19 with lines lw 2 "
+      "title 'total fuel'\n"
+      "set ylabel 'governor [mm]'\nplot 'cycles.csv' using 1:10 with lines lw 2 title 'sleeve z', "
+      "'cycles.csv' using 1:11 with lines lw 2 title 'servo y', 'cycles.csv' using 1:12 with "
+      "lines lw 2 title 'rack h'\n";
+  const char* panels[][2] = {{"0", "fuel per cylinder [mg]"},
+                             {"1", "bmep per cylinder [bar]"},
+                             {"2", "brake efficiency per cylinder [-]"},
+                             {"3", "p_max main chamber per cylinder [bar]"}};
+  for (const auto& pn : panels) {
+    s += std::string("set ylabel '") + pn[1] + "'\nplot ";
+    for (int i = 0; i < n; ++i) {
+      const int col = base + 5 * i + std::stoi(pn[0]);
+      const bool odd = names[i].find('*') != std::string::npos;
+      s += (i ? ", " : "") + std::string("'cycles.csv' using 1:") + std::to_string(col) +
+           " with lines lw " + (odd ? "3" : "1") + " title '" + names[i] + "'";
+    }
+    s += "\n";
+  }
+  s += "unset multiplot\n";
+  return s;
 }
 
 std::string SamplesCsv(const transient::TransientResult& r) {
@@ -47,9 +134,8 @@ std::string SamplesCsv(const transient::TransientResult& r) {
   io::CsvTable t({"time_s", "theta_deg", "speed_rpm", "p_main_bar", "p_pre_bar", "gas_torque_Nm",
                   "inertia_torque_Nm", "load_torque_Nm", "injection_rate_mg_deg"});
   for (const auto& s : r.samples)
-    t.AddRow({s.t_s, RadToDeg(s.theta_rad), RadSToRpm(s.omega), PaToBar(s.p_main),
-              PaToBar(s.p_pre), s.gas_torque, s.inertia_torque, s.load_torque,
-              s.fuel_rate * kRadPerDeg / kKgPerMg});
+    t.AddRow({s.t_s, RadToDeg(s.theta_rad), RadSToRpm(s.omega), PaToBar(s.p_main), PaToBar(s.p_pre),
+              s.gas_torque, s.inertia_torque, s.load_torque, s.fuel_rate * kRadPerDeg / kKgPerMg});
   return t.ToString();
 }
 
@@ -108,8 +194,14 @@ Runner RegisterTransient(CLI::App& app) {
     transient::TransientOptions opt;
     opt.record_per_degree = o->per_degree;
     const auto t0 = std::chrono::steady_clock::now();
-    const transient::TransientResult r = transient::RunTransient(p, ls.scenario, opt);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (ls.multi_cylinder && o->per_degree)
+      throw ConfigError("--per-degree is not available for multi-cylinder models (" +
+                        ls.scenario.model_path + ")");
+    const transient::TransientResult r =
+        ls.multi_cylinder ? multicyl::RunMultiTransient(p, ls.multi, ls.scenario, opt)
+                          : transient::RunTransient(p, ls.scenario, opt);
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     using namespace units;
     Json j;
     j["scenario"] = ls.scenario.name;
@@ -121,7 +213,8 @@ Runner RegisterTransient(CLI::App& app) {
     j["recovery_period_definition"] =
         "time from the start of the load change to the first instant after the speed minimum at "
         "which the speed has made up 98 % of the difference between its minimum and its final "
-        "value (cycle-end speeds, linear interpolation); without undershoot, the time at which 98 % "
+        "value (cycle-end speeds, linear interpolation); without undershoot, the time at which 98 "
+        "% "
         "of the total speed change is complete";
     j["min_speed_rpm"] = NumberOrNull(RadSToRpm(r.min_speed_rad_s));
     j["min_speed_cycle"] = r.min_speed_cycle;
@@ -130,6 +223,43 @@ Runner RegisterTransient(CLI::App& app) {
     j["initial_fuel_mg"] = r.initial_fuel_kg / kKgPerMg;
     j["final_fuel_mg"] = NumberOrNull(r.final_fuel_kg / kKgPerMg);
     j["final_load_pct"] = NumberOrNull(100.0 * r.final_load_fraction);
+    std::vector<std::string> cyl_names;
+    if (ls.multi_cylinder) {
+      const auto& mc = ls.multi;
+      const double base_soi = p.injection.static_timing_rad;
+      j["cylinder_count"] = mc.CylinderCount();
+      j["firing_order"] = mc.firing_order;
+      j["single_cylinder_philosophy"] = mc.single_cylinder_philosophy;
+      j["final_total_fuel_mg"] = NumberOrNull(r.final_total_fuel_kg / kKgPerMg);
+      j["fuel_mg_definition"] = "fuel per cylinder and cycle, mean over the cylinders";
+      Json cyls = Json::array();
+      for (int i = 0; i < mc.CylinderCount(); ++i) {
+        const auto& ov = mc.cylinders[i];
+        const double soi_deg = -ov.static_timing_rad / kRadPerDeg;
+        const bool odd = std::fabs(ov.static_timing_rad - base_soi) > 1e-12 ||
+                         std::fabs(ov.delay_s - p.injection.delay_s) > 1e-15 ||
+                         ov.fuel_delivery_factor != 1.0;
+        char name[96];
+        std::snprintf(name, sizeof name, "cyl %d (SOI %g deg BTDC)%s", i + 1, soi_deg,
+                      odd ? " *" : "");
+        cyl_names.push_back(name);
+        Json c;
+        c["cylinder"] = i + 1;
+        c["static_injection_deg_btdc"] = soi_deg;
+        c["differs_from_base"] = odd;
+        if (!r.cycles.empty()) {
+          const auto& k = r.cycles.back().cylinders[i];
+          c["final_fuel_mg"] = k.fuel_kg / kKgPerMg;
+          c["final_imep_bar"] = PaToBar(k.imep_pa);
+          c["final_bmep_bar"] = PaToBar(k.bmep_pa);
+          c["final_brake_efficiency"] = NumberOrNull(k.brake_efficiency);
+          c["final_pmax_main_bar"] = PaToBar(k.pmax_main_pa);
+          c["final_pmax_pre_bar"] = PaToBar(k.pmax_pre_pa);
+        }
+        cyls.push_back(c);
+      }
+      j["cylinders"] = cyls;
+    }
     j["full_load_torque_Nm"] = r.full_load_torque_nm;
     j["cycles"] = static_cast<int>(r.cycles.size());
     j["thermo_settle_cycles"] = r.thermo_cycles;
@@ -148,13 +278,15 @@ Runner RegisterTransient(CLI::App& app) {
         f_lo = std::min(f_lo, c.fuel_kg / kKgPerMg);
         f_hi = std::max(f_hi, c.fuel_kg / kKgPerMg);
       }
-      const double cs_lo = rg["speed_rpm"][0].get<double>(), cs_hi = rg["speed_rpm"][1].get<double>();
+      const double cs_lo = rg["speed_rpm"][0].get<double>(),
+                   cs_hi = rg["speed_rpm"][1].get<double>();
       const double cf_lo = rg["fuel_mg"][0].get<double>(), cf_hi = rg["fuel_mg"][1].get<double>();
       char buf[300];
       if (!r.cycles.empty() && (s_lo < cs_lo - 1e-6 || s_hi > cs_hi + 1e-6)) {
-        std::snprintf(buf, sizeof buf,
-                      "speed %.0f-%.0f rpm leaves the calibrated range %.0f-%.0f rpm (extrapolation)",
-                      s_lo, s_hi, cs_lo, cs_hi);
+        std::snprintf(
+            buf, sizeof buf,
+            "speed %.0f-%.0f rpm leaves the calibrated range %.0f-%.0f rpm (extrapolation)", s_lo,
+            s_hi, cs_lo, cs_hi);
         warnings.push_back(buf);
       }
       if (!r.cycles.empty() && (f_lo < cf_lo - 1e-6 || f_hi > cf_hi + 1e-6)) {
@@ -171,6 +303,7 @@ Runner RegisterTransient(CLI::App& app) {
     prov["model_file"] = ls.scenario.model_path;
     prov["model_sha256"] = io::Sha256File(ls.scenario.model_path);
     prov["overrides"] = o->sets;
+    prov["model_overrides_applied"] = ls.model_sets;
     if (!ls.model.provenance.is_null()) prov["model_provenance"] = ls.model.provenance;
     prov["idisim_version"] = IDISIM_VERSION;
     prov["git_revision"] = IDISIM_GIT_REVISION;
@@ -185,11 +318,14 @@ Runner RegisterTransient(CLI::App& app) {
     if (!o->no_plot) {
       std::string script = kPlot;
       script.replace(script.find("%TITLE%"), 7, ls.scenario.name);
+      if (ls.multi_cylinder) script = MultiPlot(ls.scenario.name, cyl_names);
       io::WriteFileAtomic(dir + "transient.gp", script);
       const std::string warn = io::RunGnuplot(dir + "transient.gp");
-      if (!warn.empty()) std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
+      if (!warn.empty())
+        std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
     }
-    for (const auto& w : warnings) std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
+    for (const auto& w : warnings)
+      std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
     std::fprintf(stderr,
                  "idisim transient: %s after %zu cycles: droop %.2f %%, min %.1f rpm at cycle %d, "
                  "final %.1f rpm, %.2f mg; real-time factor %.1f\n",

@@ -9,6 +9,7 @@
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "io/multi_model_json.h"
 #include "io/text.h"
 
 namespace idisim::io {
@@ -48,6 +49,7 @@ constexpr const char* kStrings[] = {"/name", "/model", "/load/type"};
 std::string Num(double v) { return FormatG(v, 10); }
 
 void CollectLeaves(const Json& j, const std::string& path, std::vector<std::string>* out) {
+  if (path == "/model_overrides") return;  // checked on its own
   if (j.is_object()) {
     for (auto it = j.begin(); it != j.end(); ++it) CollectLeaves(*it, path + "/" + it.key(), out);
   } else {
@@ -164,7 +166,32 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
     model = (fs::path(path).parent_path() / model).lexically_normal().string();
   }
   s.model_path = model;
-  out.model = LoadModel(model, model_sets);
+  // The scenario's own model overrides first, then the command line's.
+  std::vector<std::string> all_sets;
+  if (j.contains("model_overrides")) {
+    const Json& mo = j.at("model_overrides");
+    if (!mo.is_object())
+      throw ConfigError(path + ": /model_overrides: expects an object {\"/pointer\": value}");
+    for (auto it = mo.begin(); it != mo.end(); ++it) {
+      if (it.key().empty() || it.key()[0] != '/')
+        throw ConfigError(path + ": /model_overrides: key \"" + it.key() +
+                          "\" is not a JSON pointer (it must start with '/')");
+      all_sets.push_back(it.key() + "=" + it.value().dump());
+    }
+  }
+  all_sets.insert(all_sets.end(), model_sets.begin(), model_sets.end());
+  Json mj = LoadJsonFile(model);
+  if (IsMultiCylinderDocument(mj)) {
+    ApplyOverrides(mj, all_sets, model);
+    LoadedMultiModel mm = MultiModelFromJson(mj, model);
+    mm.base.path = model;
+    out.model = std::move(mm.base);
+    out.multi = std::move(mm.config);
+    out.multi_cylinder = true;
+  } else {
+    out.model = LoadModel(model, all_sets);
+  }
+  out.model_sets = all_sets;
   out.scenario_json = j;
   return out;
 }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "io/model_json.h"
+#include "multicyl/config.h"
 #include "transient/scenario.h"
 
 namespace idisim::io {
@@ -13,13 +14,19 @@ namespace idisim::io {
 /// A scenario with its engine model, both after the overrides.
 struct LoadedScenario {
   transient::Scenario scenario;
-  LoadedModel model;
-  Json scenario_json;  ///< the scenario document after overrides (for provenance)
+  LoadedModel model;  ///< the engine model (for a multi-cylinder model: its shared values)
+  bool multi_cylinder = false;          ///< the model file is a multi-cylinder engine
+  multicyl::EngineConfig multi;         ///< its arrangement, manifolds and per-cylinder values
+  Json scenario_json;                   ///< the scenario document after overrides (for provenance)
+  std::vector<std::string> model_sets;  ///< overrides applied to the model, in order
 };
 
 /// Loads SCENARIO.json. `model_override` (if not empty) replaces the scenario's /model. Each
 /// `--set /pointer=value` goes to the scenario when the pointer exists there, otherwise to the
-/// engine model (where it must exist). Errors name the file, the pointer and the rule.
+/// engine model (where it must exist). The optional scenario object "model_overrides"
+/// ({"/pointer": value, ...}) is applied to the model first, so a scenario can carry e.g. a faulty
+/// injector (/cylinders/2/static_injection_deg_btdc); --set items come after it and win. The model
+/// may be a single- or a multi-cylinder file. Errors name the file, the pointer and the rule.
 LoadedScenario LoadScenario(const std::string& path, const std::string& model_override,
                             const std::vector<std::string>& sets);
 

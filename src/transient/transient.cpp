@@ -24,6 +24,7 @@
 #include "engine/steady.h"
 #include "friction/millington_hartless.h"
 #include "governor/governor.h"
+#include "transient/common.h"
 
 namespace idisim::transient {
 namespace {
@@ -49,17 +50,6 @@ double SteadyBrakeTorque(const engine::EngineParams<double>& base, double omega,
   const double torque = r.summary.bmep_pa * p.cal.geometry.SweptVolume() / (4.0 * kPi);
   if (out) *out = std::move(r);
   return torque;
-}
-
-/// Rack h at which the pump delivers `fuel` at ω (bisection; the map rises with h).
-double RackForFuel(const governor::PumpMap& map, const governor::GovernorParams<double>& g,
-                   double omega, double fuel) {
-  double lo = g.rack_min_m, hi = g.rack_max_m;
-  for (int i = 0; i < 100; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (governor::PumpFuel(map, omega, mid) < fuel ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
 }
 
 }  // namespace
@@ -115,21 +105,12 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   const double t_full = SteadyBrakeTorque(p, w0, m_full, &full);
   res.full_load_torque_nm = t_full;
   const double t_init = sc.initial_fraction * t_full;
-  // Fuel for the initial torque: secant iteration from the full-load point and a linear first
-  // guess (brake torque is close to linear in fuel); the last steady run is the initial state.
-  engine::SteadyResult init;
-  double m_a = m_full, t_a = t_full;
-  double m0 = m_full * sc.initial_fraction;
-  double t_b = SteadyBrakeTorque(p, w0, m0, &init, &full);
-  for (int it = 0; it < 20 && std::fabs(t_b - t_init) > 1e-4 * t_full; ++it) {
-    const double m_new =
-        std::clamp(m0 + (t_init - t_b) * (m0 - m_a) / (t_b - t_a), 0.0, 2.0 * m_full);
-    m_a = m0;
-    t_a = t_b;
-    m0 = m_new;
+  // Fuel for the initial torque; the last steady run is the initial state.
+  engine::SteadyResult init = full;
+  const double m0 = FuelForTorque(m_full, t_full, t_init, [&](double m) {
     const engine::SteadyResult seed = init;
-    t_b = SteadyBrakeTorque(p, w0, m0, &init, &seed);
-  }
+    return SteadyBrakeTorque(p, w0, m, &init, &seed);
+  });
   res.thermo_cycles = init.summary.cycles_simulated;
   if (!init.summary.converged)
     res.warnings.push_back("the initial thermodynamic equilibrium did not converge within " +
@@ -146,16 +127,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     res.warnings.push_back(
         "governor sleeve is statically unstable at the initial speed (k <= b i^2 w^2)");
 
-  dynamics::LoadParams<double> load{};
-  load.type = sc.load == LoadKind::kRigid    ? dynamics::LoadType::kRigid
-              : sc.load == LoadKind::kLinear ? dynamics::LoadType::kLinear
-                                             : dynamics::LoadType::kQuadratic;
-  load.full_load_torque_nm = t_full;
-  load.reference_speed_rad_s = w0;
-  load.initial_fraction = sc.initial_fraction;
-  load.final_fraction = sc.final_fraction;
-  load.schedule_s = sc.schedule_s;
-  load.ramp = dynamics::RampShape::kLinear;
+  const dynamics::LoadParams<double> load = ScenarioLoad(sc, t_full, w0);
 
   thermo::GasModel gas(p.gas);
   engine::CycleModel<double> cm(p, gas);
@@ -300,6 +272,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     rec.speed_rad_s = sum_dt > 0 ? sum_wdt / sum_dt : omega;
     rec.speed_end_rad_s = omega;
     rec.fuel_kg = fuel;
+    rec.total_fuel_kg = fuel;
     rec.indicated_torque_nm = w_gas / (4.0 * kPi);
     const double t_fr = dynamics::FrictionTorque(fmep, g);
     rec.engine_torque_nm = (w_gas + w_in) / (4.0 * kPi) - t_fr;
@@ -332,14 +305,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     prev_fuel = fuel;
     if (!settling) {
       if (have_last && t > t_change_end) {
-        auto rel = [](double a, double b, double scale) { return std::fabs(a - b) / scale; };
-        const bool ok =
-            rel(rec.speed_rad_s, last.speed_rad_s, last.speed_rad_s) < sc.speed_tolerance &&
-            rel(rec.engine_torque_nm, last.engine_torque_nm, t_full) < sc.speed_tolerance &&
-            rel(rec.load_torque_nm, last.load_torque_nm, t_full) < sc.speed_tolerance &&
-            rel(rec.sleeve_m, last.sleeve_m, gov.sleeve_ref_m) < sc.governor_tolerance &&
-            rel(rec.servo_m, last.servo_m, gov.servo_ref_m) < sc.governor_tolerance;
-        converged_run = ok ? converged_run + 1 : 0;
+        converged_run = CycleConverged(rec, last, sc, t_full, gov) ? converged_run + 1 : 0;
         if (converged_run >= sc.converged_cycles) {
           res.converged = true;
           res.stop_reason = "converged";
@@ -353,31 +319,13 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
       }
       last = rec;
       have_last = true;
-      if (opt.progress && cycle % 10 == 0)
-        std::fprintf(stderr, "transient: cycle %d, t = %.2f s, speed %.1f rpm, fuel %.2f mg\n",
-                     cycle, t, units::RadSToRpm(rec.speed_rad_s), fuel / units::kKgPerMg);
+      if (opt.progress) ReportProgress(rec, t);
     }
   }
 
   // Results (spec §7).
-  const double ref = res.settle_cycles.empty() ? w0 : res.settle_cycles.back().speed_rad_s;
-  res.initial_speed_rad_s = ref;
   res.simulated_time_s = t;
-  if (!res.cycles.empty()) {
-    std::size_t imin = 0;
-    double droop = 0;
-    for (std::size_t i = 0; i < res.cycles.size(); ++i) {
-      droop = std::max(droop, std::fabs(res.cycles[i].speed_rad_s - ref) / ref);
-      if (res.cycles[i].speed_rad_s < res.cycles[imin].speed_rad_s) imin = i;
-    }
-    res.speed_droop = droop;
-    res.min_speed_rad_s = res.cycles[imin].speed_rad_s;
-    res.min_speed_cycle = res.cycles[imin].cycle;
-    res.final_speed_rad_s = res.cycles.back().speed_rad_s;
-    res.final_fuel_kg = res.cycles.back().fuel_kg;
-    res.final_load_fraction = res.cycles.back().load_torque_nm / t_full;
-    res.recovery_period_s = res.stalled ? kNaN : RecoveryPeriod(res.cycles, ref);
-  }
+  FinishResult(res.settle_cycles.empty() ? w0 : res.settle_cycles.back().speed_rad_s, &res);
   return res;
 }
 

@@ -18,43 +18,54 @@ struct CycleRecord {
   double t_end_s = 0;           ///< time at the end of the cycle, from the load change
   double speed_rad_s = 0;       ///< time-mean speed over the cycle
   double speed_end_rad_s = 0;   ///< speed at the end of the cycle
-  double fuel_kg = 0;           ///< fuel injected this cycle
+  double fuel_kg = 0;           ///< fuel per cylinder this cycle (mean over the cylinders)
+  double total_fuel_kg = 0;     ///< fuel of all cylinders this cycle
   double engine_torque_nm = 0;  ///< mean brake torque of the engine (gas + inertia − friction)
   double indicated_torque_nm = 0;
-  double load_torque_nm = 0;    ///< mean load torque
+  double load_torque_nm = 0;  ///< mean load torque
   double bmep_pa = 0;
   double fmep_pa = 0;
-  double sleeve_m = 0;          ///< governor sleeve z at the end of the cycle
-  double servo_m = 0;           ///< servo-piston travel y at the end of the cycle
-  double rack_m = 0;            ///< rack position h at the end of the cycle
-  double mean_accel_rad_s2 = 0; ///< (ω_end − ω_start)/cycle time
-  double bsfc_kg_j = 0;         ///< fuel per brake work (NaN if brake work ≤ 0)
+  double sleeve_m = 0;           ///< governor sleeve z at the end of the cycle
+  double servo_m = 0;            ///< servo-piston travel y at the end of the cycle
+  double rack_m = 0;             ///< rack position h at the end of the cycle
+  double mean_accel_rad_s2 = 0;  ///< (ω_end − ω_start)/cycle time
+  double bsfc_kg_j = 0;          ///< fuel per brake work (NaN if brake work ≤ 0)
   double pmax_main_pa = 0, pmax_pre_pa = 0;
-  double k1_factor = 1;         ///< K1 correction applied this cycle (SMD and eq. 5)
+  double k1_factor = 1;  ///< K1 correction applied this cycle (SMD and eq. 5)
+  /// Multi-cylinder engine: per-cylinder values of the cycle (by cylinder index), and the
+  /// cycle-mean manifold pressures.
+  struct Cylinder {
+    double fuel_kg = 0, imep_pa = 0, bmep_pa = 0;
+    double brake_efficiency = 0;  ///< bmep V_s/(M_f LHV); negative when motored; NaN without fuel
+    double pmax_main_pa = 0, pmax_pre_pa = 0;
+  };
+  std::vector<Cylinder> cylinders;
+  double intake_manifold_pa = 0, exhaust_manifold_pa = 0;
 };
 
 /// Summary of a transient run.
 struct TransientResult {
-  std::vector<CycleRecord> cycles;           ///< after the load change started
-  std::vector<CycleRecord> settle_cycles;    ///< dynamic-equilibrium cycles before it
+  std::vector<CycleRecord> cycles;         ///< after the load change started
+  std::vector<CycleRecord> settle_cycles;  ///< dynamic-equilibrium cycles before it
   double initial_speed_rad_s = 0;
-  double full_load_torque_nm = 0;            ///< reference of the load fractions
+  double full_load_torque_nm = 0;  ///< reference of the load fractions
   double initial_fuel_kg = 0;
   double initial_rack_m = 0;
-  double speed_droop = 0;                    ///< max |ω − ω0|/ω0 over the run
-  double recovery_period_s = 0;              ///< NaN if not recovered
+  double speed_droop = 0;        ///< max |ω − ω0|/ω0 over the run
+  double recovery_period_s = 0;  ///< NaN if not recovered
   double min_speed_rad_s = 0;
   int min_speed_cycle = 0;
   double final_speed_rad_s = 0;
-  double final_fuel_kg = 0;
-  double final_load_fraction = 0;            ///< final load torque / full-load torque
+  double final_fuel_kg = 0;        ///< per cylinder (mean) in the last cycle
+  double final_total_fuel_kg = 0;  ///< all cylinders in the last cycle
+  double final_load_fraction = 0;  ///< final load torque / full-load torque
   bool converged = false;
   bool stalled = false;
   bool time_limit = false;
   std::string stop_reason;
-  double simulated_time_s = 0;               ///< from the load change to the end
-  int thermo_cycles = 0;                     ///< cycles of the initial thermodynamic equilibrium
-  std::vector<std::string> warnings;         ///< e.g. leaving the pump-map range
+  double simulated_time_s = 0;        ///< from the load change to the end
+  int thermo_cycles = 0;              ///< cycles of the initial thermodynamic equilibrium
+  std::vector<std::string> warnings;  ///< e.g. leaving the pump-map range
   /// Per-crank-angle record (only with record_per_degree): t, θ, ω, p_main, p_pre, torques.
   struct Sample {
     double t_s, theta_rad, omega, p_main, p_pre, gas_torque, inertia_torque, load_torque, fuel_rate;
@@ -74,7 +85,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
 /// Recovery period (spec §7): from the start of the load change to the first instant after the
 /// speed minimum at which the speed has made up 98 % of the difference between its minimum and
 /// its final value; without undershoot, the time at which 98 % of the total change is complete.
-/// Uses cycle-mean speeds at the cycle mid-times, linearly interpolated. Returns NaN when never reached.
+/// Uses cycle-mean speeds at the cycle mid-times, linearly interpolated. Returns NaN when never
+/// reached.
 double RecoveryPeriod(const std::vector<CycleRecord>& cycles, double initial_speed);
 
 }  // namespace idisim::transient

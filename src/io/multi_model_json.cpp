@@ -1,0 +1,271 @@
+// Multi-cylinder model files (see multi_model_json.h).
+// SPDX-License-Identifier: MIT
+#include "io/multi_model_json.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "core/errors.h"
+#include "core/units.h"
+#include "io/key_suggest.h"
+#include "io/text.h"
+
+namespace idisim::io {
+namespace {
+
+using Pointer = Json::json_pointer;
+
+/// A numeric key of the multi-cylinder sections: file value × scale = SI.
+struct Key {
+  const char* name;
+  double lo, hi;  ///< inclusive, file units
+  bool lo_open;   ///< lo is exclusive
+  double scale;
+  const char* doc;
+};
+
+constexpr Key kManifoldKeys[] = {
+    {"volume_L", 0.0, 1000.0, true, 1e-3, "V, manifold volume [L]"},
+    {"restriction_diameter_mm", 0.0, 1000.0, true, units::kMPerMm,
+     "d, diameter of the restriction to the ambient (air cleaner, tail pipe) [mm]"},
+    {"restriction_cd", 0.0, 1.0, true, 1.0, "C_d of that restriction [-]"},
+    {"wall_K", 200.0, 1500.0, false, 1.0, "T_w, wall temperature [K]"},
+    {"heat_transfer_W_K", 0.0, 1e4, false, 1.0, "(h A), wall heat-transfer conductance [W/K]"},
+};
+
+constexpr Key kCylinderKeys[] = {
+    {"static_injection_deg_btdc", -60.0, 120.0, false, -units::kRadPerDeg,
+     "static injection timing of this cylinder, degrees before firing TDC (negative: after) [deg]"},
+    {"injection_delay_ms", 0.0, 20.0, false, 1e-3, "injection delay of this cylinder [ms]"},
+    {"fuel_delivery_factor", 0.0, 2.0, false, 1.0,
+     "multiplies the pump-map delivery of this cylinder (worn element, partly blocked nozzle) [-]"},
+};
+
+struct Problems {
+  std::string label;
+  std::vector<std::string> list;
+  void Add(const std::string& ptr, const std::string& what) {
+    list.push_back(label + ": " + ptr + (what.empty() ? "" : ": " + what));
+  }
+};
+
+void CheckObjectKeys(const Json& obj, const std::string& ptr, const std::vector<std::string>& keys,
+                     Problems& pr) {
+  for (auto it = obj.begin(); it != obj.end(); ++it)
+    if (std::find(keys.begin(), keys.end(), it.key()) == keys.end()) {
+      const std::string hint = Suggest(it.key(), keys);
+      pr.list.push_back(pr.label + ": unknown key " + ptr + "/" + it.key() +
+                        (hint.empty() ? "" : " (did you mean " + ptr + "/" + hint + "?)"));
+    }
+  for (const auto& k : keys)
+    if (!obj.contains(k)) pr.list.push_back(pr.label + ": missing key " + ptr + "/" + k);
+}
+
+double ReadNumber(const Json& obj, const std::string& ptr, const Key& k, Problems& pr) {
+  if (!obj.contains(k.name)) return 0.0;  // reported by CheckObjectKeys
+  const Json& v = obj.at(k.name);
+  const std::string p = ptr + "/" + k.name;
+  if (!v.is_number()) {
+    pr.Add(p, std::string("expects a number, got ") + v.type_name() + " " + v.dump());
+    return 0.0;
+  }
+  const double x = v.get<double>();
+  const bool lo_ok = k.lo_open ? x > k.lo : x >= k.lo;
+  if (!std::isfinite(x) || !lo_ok || x > k.hi) {
+    pr.list.push_back(pr.label + ": " + p + " = " + v.dump() + ": violated constraint " +
+                      FormatG(k.lo, 10) + (k.lo_open ? " < " : " <= ") + k.name +
+                      " <= " + FormatG(k.hi, 10));
+  }
+  return x;
+}
+
+std::vector<std::string> Names(const Key* keys, std::size_t n) {
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < n; ++i) out.push_back(keys[i].name);
+  return out;
+}
+
+const Json* Object(const Json& j, const std::string& key, const std::string& ptr, Problems& pr) {
+  if (!j.contains(key)) {
+    pr.list.push_back(pr.label + ": missing key " + ptr);
+    return nullptr;
+  }
+  if (!j.at(key).is_object()) {
+    pr.Add(ptr, std::string("expects an object, got ") + j.at(key).type_name());
+    return nullptr;
+  }
+  return &j.at(key);
+}
+
+}  // namespace
+
+bool IsMultiCylinderDocument(const Json& j) { return j.is_object() && j.contains("cylinders"); }
+
+LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& label) {
+  if (!IsMultiCylinderDocument(j))
+    throw ConfigError(label + ": not a multi-cylinder model (no top-level \"cylinders\" array)");
+  Problems pr{label, {}};
+  LoadedMultiModel out;
+  multicyl::EngineConfig& c = out.config;
+
+  // Cylinders.
+  const Json& cyl = j.at("cylinders");
+  if (!cyl.is_array() || cyl.empty() || cyl.size() > 16) {
+    pr.Add("/cylinders", "expects an array of 1 to 16 cylinder objects");
+  } else {
+    const auto names = Names(kCylinderKeys, std::size(kCylinderKeys));
+    for (std::size_t i = 0; i < cyl.size(); ++i) {
+      const std::string ptr = "/cylinders/" + std::to_string(i);
+      if (!cyl[i].is_object()) {
+        pr.Add(ptr, std::string("expects an object, got ") + cyl[i].type_name());
+        continue;
+      }
+      CheckObjectKeys(cyl[i], ptr, names, pr);
+      multicyl::CylinderOverrides o;
+      o.static_timing_rad = ReadNumber(cyl[i], ptr, kCylinderKeys[0], pr) * kCylinderKeys[0].scale;
+      o.delay_s = ReadNumber(cyl[i], ptr, kCylinderKeys[1], pr) * kCylinderKeys[1].scale;
+      o.fuel_delivery_factor = ReadNumber(cyl[i], ptr, kCylinderKeys[2], pr);
+      c.cylinders.push_back(o);
+    }
+  }
+
+  // Arrangement.
+  if (const Json* mc = Object(j, "multi_cylinder", "/multi_cylinder", pr)) {
+    CheckObjectKeys(*mc, "/multi_cylinder", {"firing_order", "single_cylinder_philosophy"}, pr);
+    if (mc->contains("firing_order")) {
+      const Json& fo = mc->at("firing_order");
+      std::vector<int> order;
+      bool ok = fo.is_array();
+      if (ok)
+        for (const auto& v : fo) {
+          if (!v.is_number_integer()) {
+            ok = false;
+            break;
+          }
+          order.push_back(v.get<int>());
+        }
+      std::vector<int> sorted = order;
+      std::sort(sorted.begin(), sorted.end());
+      bool perm = ok && order.size() == c.cylinders.size();
+      for (std::size_t i = 0; perm && i < sorted.size(); ++i) perm = sorted[i] == int(i) + 1;
+      if (!perm)
+        pr.Add("/multi_cylinder/firing_order",
+               fo.dump() + ": violated constraint: a permutation of the cylinder numbers 1.." +
+                   std::to_string(c.cylinders.size()) + " (one per entry of /cylinders)");
+      else
+        c.firing_order = order;
+    }
+    if (mc->contains("single_cylinder_philosophy")) {
+      const Json& v = mc->at("single_cylinder_philosophy");
+      if (!v.is_boolean())
+        pr.Add("/multi_cylinder/single_cylinder_philosophy",
+               std::string("expects a boolean, got ") + v.type_name() + " " + v.dump());
+      else
+        c.single_cylinder_philosophy = v.get<bool>();
+    }
+  }
+
+  // Manifolds.
+  if (const Json* mf = Object(j, "manifolds", "/manifolds", pr)) {
+    CheckObjectKeys(*mf, "/manifolds", {"intake", "exhaust"}, pr);
+    const auto names = Names(kManifoldKeys, std::size(kManifoldKeys));
+    for (const char* which : {"intake", "exhaust"}) {
+      const std::string ptr = std::string("/manifolds/") + which;
+      const Json* m = mf->contains(which) ? Object(*mf, which, ptr, pr) : nullptr;
+      if (!m) continue;
+      CheckObjectKeys(*m, ptr, names, pr);
+      multicyl::ManifoldParams& mp = std::string(which) == "intake" ? c.intake : c.exhaust;
+      mp.volume_m3 = ReadNumber(*m, ptr, kManifoldKeys[0], pr) * kManifoldKeys[0].scale;
+      mp.restriction_diameter_m =
+          ReadNumber(*m, ptr, kManifoldKeys[1], pr) * kManifoldKeys[1].scale;
+      mp.restriction_cd = ReadNumber(*m, ptr, kManifoldKeys[2], pr);
+      mp.wall_k = ReadNumber(*m, ptr, kManifoldKeys[3], pr);
+      mp.heat_transfer_w_k = ReadNumber(*m, ptr, kManifoldKeys[4], pr);
+    }
+  }
+
+  // The shared single-cylinder values: everything else, strictly.
+  Json rest = j;
+  for (const char* k : {"cylinders", "multi_cylinder", "manifolds"}) rest.erase(k);
+  try {
+    out.base = ModelFromJson(rest, label);
+  } catch (const ConfigError& e) {
+    pr.list.push_back(e.what());
+  }
+  if (!pr.list.empty()) {
+    std::string msg;
+    for (const auto& p : pr.list) msg += (msg.empty() ? "" : "\n") + p;
+    throw ConfigError(msg);
+  }
+  return out;
+}
+
+LoadedMultiModel LoadMultiModel(const std::string& path, const std::vector<std::string>& sets) {
+  Json j = LoadJsonFile(path);
+  ApplyOverrides(j, sets, path);
+  LoadedMultiModel m = MultiModelFromJson(j, path);
+  m.base.path = path;
+  return m;
+}
+
+namespace {
+Json FileNumber(double si, double scale) {
+  // Shortest decimal that maps back to the same SI value.
+  const double v = si / scale;
+  for (int prec = 1; prec <= 17; ++prec) {
+    const double r = std::stod(FormatG(v, prec));
+    if (r * scale == si) return Json(r);
+  }
+  return Json(v);
+}
+}  // namespace
+
+Json MultiModelToJson(const LoadedMultiModel& m) {
+  Json out = ModelToJson(m.base.params);
+  const auto& c = m.config;
+  out["multi_cylinder"]["firing_order"] = c.firing_order;
+  out["multi_cylinder"]["single_cylinder_philosophy"] = c.single_cylinder_philosophy;
+  for (const char* which : {"intake", "exhaust"}) {
+    const auto& mp = std::string(which) == "intake" ? c.intake : c.exhaust;
+    Json& o = out["manifolds"][which];
+    o["volume_L"] = FileNumber(mp.volume_m3, kManifoldKeys[0].scale);
+    o["restriction_diameter_mm"] = FileNumber(mp.restriction_diameter_m, kManifoldKeys[1].scale);
+    o["restriction_cd"] = mp.restriction_cd;
+    o["wall_K"] = mp.wall_k;
+    o["heat_transfer_W_K"] = mp.heat_transfer_w_k;
+  }
+  out["cylinders"] = Json::array();
+  for (const auto& o : c.cylinders) {
+    Json e;
+    e["static_injection_deg_btdc"] = FileNumber(o.static_timing_rad, kCylinderKeys[0].scale);
+    e["injection_delay_ms"] = FileNumber(o.delay_s, kCylinderKeys[1].scale);
+    e["fuel_delivery_factor"] = o.fuel_delivery_factor;
+    out["cylinders"].push_back(e);
+  }
+  if (!m.base.provenance.is_null()) out["provenance"] = m.base.provenance;
+  if (!m.base.uncertainty.is_null()) out["uncertainty"] = m.base.uncertainty;
+  return out;
+}
+
+std::string MultiModelFieldsMarkdown() {
+  std::string s =
+      "| key | meaning | SI = file value × | valid range |\n|---|---|---|---|\n"
+      "| `/multi_cylinder/firing_order` | cylinder numbers (1-based) in firing sequence, even "
+      "firing every 720°/n | — | a permutation of 1..n, n = entries of `/cylinders` |\n"
+      "| `/multi_cylinder/single_cylinder_philosophy` | solve only the first cylinder of the "
+      "firing order and repeat it phase-shifted for the others | — | boolean |\n";
+  auto range = [](const Key& k) {
+    return FormatG(k.lo, 10) + (k.lo_open ? " < x ≤ " : " ≤ x ≤ ") + FormatG(k.hi, 10);
+  };
+  for (const char* which : {"intake", "exhaust"})
+    for (const Key& k : kManifoldKeys)
+      s += std::string("| `/manifolds/") + which + "/" + k.name + "` | " + k.doc + " | " +
+           FormatG(k.scale, 6) + " | " + range(k) + " |\n";
+  for (const Key& k : kCylinderKeys)
+    s += std::string("| `/cylinders/<i>/") + k.name + "` | " + k.doc + " | " + FormatG(k.scale, 6) +
+         " | " + range(k) + " |\n";
+  return s;
+}
+
+}  // namespace idisim::io

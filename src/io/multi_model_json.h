@@ -1,0 +1,35 @@
+// Multi-cylinder model files: a single-cylinder model document (every key of docs/model_file.md,
+// the values every cylinder shares) plus the objects "multi_cylinder", "manifolds" and
+// "cylinders" (per-cylinder values). Strict like the single-cylinder loader.
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "io/model_json.h"
+#include "multicyl/config.h"
+
+namespace idisim::io {
+
+struct LoadedMultiModel {
+  LoadedModel base;  ///< the shared (per-cylinder base) values
+  multicyl::EngineConfig config;
+};
+
+/// True when the document is a multi-cylinder model (it has a top-level "cylinders").
+bool IsMultiCylinderDocument(const Json& j);
+
+/// Strict conversion; errors name `file_label`, the JSON pointer and the rule.
+LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& file_label);
+
+/// LoadJsonFile + ApplyOverrides (e.g. /cylinders/2/static_injection_deg_btdc=10) + the above.
+LoadedMultiModel LoadMultiModel(const std::string& path, const std::vector<std::string>& sets = {});
+
+/// Inverse mapping (canonical file form).
+Json MultiModelToJson(const LoadedMultiModel& m);
+
+/// Markdown table of the multi-cylinder keys for docs/model_file.md.
+std::string MultiModelFieldsMarkdown();
+
+}  // namespace idisim::io

@@ -1,0 +1,292 @@
+// Multi-cylinder load-acceptance transient (spec §5, §6 steps 1–4).
+// SPDX-License-Identifier: MIT
+//
+// Per base step of the engine grid (MultiCylinderEngine): the cylinders' thermodynamics and the
+// manifolds at the current ω, then, over the step's substeps, the crankshaft (Heun in φ, the
+// angular acceleration solved exactly through the summed variable inertia of all cylinders) and the
+// governor (Heun in time), as in the single-cylinder transient. Each cylinder reads the pump at its
+// own static injection event with the ω and rack of that moment.
+#include "multicyl/multi_transient.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "dynamics/crank_train.h"
+#include "dynamics/load.h"
+#include "friction/millington_hartless.h"
+#include "governor/governor.h"
+#include "transient/common.h"
+
+namespace idisim::multicyl {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double RelChange(double a, double b, double scale) { return std::fabs(a - b) / scale; }
+
+}  // namespace
+
+FixedSpeedResult RunFixedSpeed(MultiCylinderEngine* e, double omega, double fuel_kg, int max_cycles,
+                               double tolerance) {
+  const auto& p = e->base_params();
+  const auto& g = p.cal.geometry;
+  const int n = e->cylinders();
+  const double dt = e->base_step_rad() / omega;
+  const auto fuel = [&](int, double) { return fuel_kg; };
+  // Work scale: 1 bar of IMEP (keeps the test meaningful for motored cylinders).
+  const double w_scale = 1e5 * e->SweptVolume();
+  FixedSpeedResult r;
+  std::vector<CylinderTotals> prev;
+  double prev_in = 0, prev_ex = 0;
+  for (int cycle = 1; cycle <= max_cycles; ++cycle) {
+    e->BeginCycle();
+    do {
+      e->ThermoStep(omega, dt, fuel);
+    } while (!e->FinishStep());
+    r.cycles = cycle;
+    r.cylinders = e->cylinder_totals();
+    r.intake = e->intake_totals();
+    r.exhaust = e->exhaust_totals();
+    bool ok = cycle >= 3 && !prev.empty();
+    for (int i = 0; ok && i < n; ++i) {
+      const auto& a = r.cylinders[i];
+      const auto& b = prev[i];
+      ok = RelChange(a.work_j, b.work_j, std::max(std::fabs(b.work_j), w_scale)) < tolerance &&
+           RelChange(a.trapped_mass_kg, b.trapped_mass_kg, b.trapped_mass_kg) < tolerance;
+    }
+    ok = ok && RelChange(r.intake.mass_end_kg, prev_in, prev_in) < tolerance &&
+         RelChange(r.exhaust.mass_end_kg, prev_ex, prev_ex) < tolerance;
+    prev = r.cylinders;
+    prev_in = r.intake.mass_end_kg;
+    prev_ex = r.exhaust.mass_end_kg;
+    if (ok) {
+      r.converged = true;
+      break;
+    }
+  }
+  double work = 0;
+  for (const auto& c : r.cylinders) work += c.work_j;
+  r.fmep_pa = friction::SteadyFmep(p.cal.friction, g.compression_ratio, omega);
+  r.indicated_torque_nm = work / (4.0 * kPi);
+  r.brake_torque_nm = r.indicated_torque_nm - dynamics::FrictionTorque(r.fmep_pa, g, n);
+  return r;
+}
+
+transient::TransientResult RunMultiTransient(const engine::EngineParams<double>& model,
+                                             const EngineConfig& cfg, const transient::Scenario& sc,
+                                             const transient::TransientOptions& opt) {
+  using transient::CycleRecord;
+  engine::EngineParams<double> p = model;
+  p.injection.c_comb = sc.c_comb;
+  p.cal.friction.c_fr = sc.c_fr;
+  const auto& g = p.cal.geometry;
+  const double w0 = sc.speed_rad_s;
+  const double g_tot = sc.inertia_kg_m2;
+  const double tol = p.numerics.steady_tolerance;
+  const int n_cyl = cfg.CylinderCount();
+  transient::TransientResult res;
+  res.initial_speed_rad_s = w0;
+
+  // Reference torque: the healthy engine at full-load fuel (spec §6 step 1 for the load scale).
+  const double m_full = p.injection.full_load_fuel_kg;
+  double t_full;
+  {
+    EngineConfig healthy = cfg;
+    healthy.single_cylinder_philosophy = false;
+    MultiCylinderEngine ref(p, healthy, /*apply_overrides=*/false);
+    ref.Initialize(w0);
+    t_full = RunFixedSpeed(&ref, w0, m_full, sc.thermo_cycles_max, tol).brake_torque_nm;
+  }
+  res.full_load_torque_nm = t_full;
+
+  // The engine as configured, full model for the initial equilibrium; fuel for the initial torque.
+  EngineConfig full_cfg = cfg;
+  full_cfg.single_cylinder_philosophy = false;
+  MultiCylinderEngine eng(p, full_cfg);
+  eng.Initialize(w0);
+  FixedSpeedResult init;
+  const double m0 =
+      transient::FuelForTorque(m_full, t_full, sc.initial_fraction * t_full, [&](double m) {
+        init = RunFixedSpeed(&eng, w0, m, sc.thermo_cycles_max, tol);
+        return init.brake_torque_nm;
+      });
+  res.thermo_cycles = init.cycles;
+  if (!init.converged)
+    res.warnings.push_back("the initial thermodynamic equilibrium did not converge within " +
+                           std::to_string(sc.thermo_cycles_max) + " cycles");
+  res.initial_fuel_kg = m0;
+  eng.SetSingleCylinderPhilosophy(cfg.single_cylinder_philosophy);
+
+  // Governor at the initial point.
+  governor::GovernorParams<double> gov = p.governor;
+  const double h0 = transient::RackForFuel(p.pump, gov, w0, m0);
+  res.initial_rack_m = h0;
+  gov.preload_m = governor::PreloadForRack(gov, w0, h0);
+  governor::GovernorState<double> gs = governor::SteadyState(gov, w0).state;
+  if (!governor::SteadyState(gov, w0).stable)
+    res.warnings.push_back(
+        "governor sleeve is statically unstable at the initial speed (k <= b i^2 w^2)");
+  const dynamics::LoadParams<double> load = transient::ScenarioLoad(sc, t_full, w0);
+
+  const int n_sub = eng.substeps();
+  const double hs = eng.base_step_rad() / n_sub;
+  const double eps_max = t_full / g_tot;
+  const double vs = eng.SweptVolume();
+  const double lhv = p.cal.lhv_j_kg;
+  double omega = w0;
+  double fmep = friction::SteadyFmep(p.cal.friction, g.compression_ratio, w0);
+  double t = 0.0;
+  bool pump_warned = false;
+  const auto pump = [&](int, double w) {
+    const double rack = governor::RackPosition(gov, gs.y);
+    if (!pump_warned && !governor::InRange(p.pump, w, rack)) {
+      res.warnings.push_back("speed or rack left the fuel-pump map range (the map is clamped)");
+      pump_warned = true;
+    }
+    return governor::PumpFuel(p.pump, w, rack);
+  };
+
+  int converged_run = 0;
+  CycleRecord last{};
+  bool have_last = false;
+  for (int cycle = -sc.dynamic_cycles + 1;; ++cycle) {
+    const bool settling = cycle <= 0;
+    const double t_cycle_start = t;
+    double tt = settling ? -1.0 : t;  // load time: the initial level while settling
+    eng.BeginCycle();
+    double w_start = omega, sum_dt = 0, sum_wdt = 0, w_gas = 0, w_in = 0, w_load = 0;
+    double t_fr = dynamics::FrictionTorque(fmep, g, n_cyl);
+    auto accel = [&](int j, double w, double tg, double time, double* t_in, double* t_l) {
+      const auto in = eng.Inertia(j, w);
+      const double tl = dynamics::LoadTorque(load, w, time);
+      const double e = dynamics::AngularAcceleration(g_tot, in, tg, tl, t_fr);
+      *t_in = in.At(e);
+      *t_l = tl;
+      return e;
+    };
+    bool stop = false;
+    do {
+      eng.ThermoStep(omega, eng.base_step_rad() / omega, pump);
+      double tg_n = eng.GasTorque(0);
+      for (int j = 0; j < n_sub && !stop; ++j) {
+        const double tg_1 = eng.GasTorque(j + 1);
+        double tin_n, tl_n, tin_1, tl_1;
+        const double e_n = accel(j, omega, tg_n, tt, &tin_n, &tl_n);
+        const double f_n = e_n / omega;
+        const double w_star = omega + hs * f_n;
+        if (!(w_star > 0)) {
+          omega = 0;
+          stop = true;
+          break;
+        }
+        const double e_1 = accel(j + 1, w_star, tg_1, tt + hs / omega, &tin_1, &tl_1);
+        const double w_new = omega + 0.5 * hs * (f_n + e_1 / w_star);
+        if (!(w_new > 0) || !std::isfinite(w_new)) {
+          omega = 0;
+          stop = true;
+          break;
+        }
+        const double dt = 0.5 * hs * (1.0 / omega + 1.0 / w_new);
+        const auto r1 = governor::GovernorDerivative(gov, gs, omega);
+        governor::GovernorState<double> s2{gs.z + dt * r1.dz_dt, gs.zdot + dt * r1.dzdot_dt,
+                                           gs.y + dt * r1.dy_dt};
+        const auto r2 = governor::GovernorDerivative(gov, s2, w_new);
+        gs.z += 0.5 * dt * (r1.dz_dt + r2.dz_dt);
+        gs.zdot += 0.5 * dt * (r1.dzdot_dt + r2.dzdot_dt);
+        gs.y += 0.5 * dt * (r1.dy_dt + r2.dy_dt);
+        gs = governor::ClampGovernorState(gov, gs);
+        sum_dt += dt;
+        sum_wdt += 0.5 * (omega + w_new) * dt;
+        w_gas += 0.5 * hs * (tg_n + tg_1);
+        w_in += 0.5 * hs * (tin_n + tin_1);
+        w_load += 0.5 * hs * (tl_n + tl_1);
+        omega = w_new;
+        if (!settling) tt += dt;
+        tg_n = tg_1;
+        if (omega < sc.stall_speed_rad_s) stop = true;
+      }
+      if (stop) break;
+    } while (!eng.FinishStep());
+    if (!settling) t = tt;
+
+    CycleRecord rec;
+    rec.cycle = cycle;
+    rec.t_start_s = settling ? 0.0 : t_cycle_start;
+    rec.t_end_s = settling ? 0.0 : t;
+    rec.speed_rad_s = sum_dt > 0 ? sum_wdt / sum_dt : omega;
+    rec.speed_end_rad_s = omega;
+    const auto& tot = eng.cylinder_totals();
+    double pmax_m = 0, pmax_p = 0;
+    for (int i = 0; i < n_cyl; ++i) {
+      CycleRecord::Cylinder c;
+      c.fuel_kg = tot[i].fuel_kg;
+      c.imep_pa = tot[i].work_j / vs;
+      c.bmep_pa = c.imep_pa - fmep;
+      c.brake_efficiency = c.fuel_kg > 0 ? c.bmep_pa * vs / (c.fuel_kg * lhv) : kNaN;
+      c.pmax_main_pa = tot[i].pmax_main_pa;
+      c.pmax_pre_pa = tot[i].pmax_pre_pa;
+      rec.total_fuel_kg += c.fuel_kg;
+      pmax_m = std::max(pmax_m, c.pmax_main_pa);
+      pmax_p = std::max(pmax_p, c.pmax_pre_pa);
+      rec.cylinders.push_back(c);
+    }
+    rec.fuel_kg = rec.total_fuel_kg / n_cyl;
+    rec.indicated_torque_nm = w_gas / (4.0 * kPi);
+    rec.engine_torque_nm = (w_gas + w_in) / (4.0 * kPi) - t_fr;
+    rec.load_torque_nm = w_load / (4.0 * kPi);
+    rec.fmep_pa = fmep;
+    rec.bmep_pa = w_gas / (n_cyl * vs) - fmep;
+    rec.sleeve_m = gs.z;
+    rec.servo_m = gs.y;
+    rec.rack_m = governor::RackPosition(gov, gs.y);
+    rec.mean_accel_rad_s2 = sum_dt > 0 ? (omega - w_start) / sum_dt : 0.0;
+    const double wb = rec.bmep_pa * vs * n_cyl;
+    rec.bsfc_kg_j = (rec.total_fuel_kg > 0 && wb > 0) ? rec.total_fuel_kg / wb : kNaN;
+    rec.pmax_main_pa = pmax_m;
+    rec.pmax_pre_pa = pmax_p;
+    rec.k1_factor = tot[cfg.ReferenceCylinder()].k1_factor;
+    rec.intake_manifold_pa = eng.intake_totals().mean_pressure_pa;
+    rec.exhaust_manifold_pa = eng.exhaust_totals().mean_pressure_pa;
+    const bool finite = std::isfinite(omega) && std::isfinite(rec.engine_torque_nm);
+    (settling ? res.settle_cycles : res.cycles).push_back(rec);
+
+    if (!finite) {
+      res.stop_reason = "diverged (non-finite state)";
+      break;
+    }
+    if (omega < sc.stall_speed_rad_s) {
+      res.stalled = true;
+      res.stop_reason = "stalled (speed below the stall floor)";
+      break;
+    }
+    fmep = friction::TransientFmep(p.cal.friction, g.compression_ratio, rec.speed_rad_s,
+                                   rec.mean_accel_rad_s2 / eps_max);
+    if (!settling) {
+      if (have_last && t > sc.schedule_s) {
+        converged_run =
+            transient::CycleConverged(rec, last, sc, t_full, gov) ? converged_run + 1 : 0;
+        if (converged_run >= sc.converged_cycles) {
+          res.converged = true;
+          res.stop_reason = "converged";
+          break;
+        }
+      }
+      if (t >= sc.max_time_s) {
+        res.time_limit = true;
+        res.stop_reason = "time limit";
+        break;
+      }
+      last = rec;
+      have_last = true;
+      if (opt.progress) transient::ReportProgress(rec, t);
+    }
+  }
+  res.simulated_time_s = t;
+  transient::FinishResult(res.settle_cycles.empty() ? w0 : res.settle_cycles.back().speed_rad_s,
+                          &res);
+  return res;
+}
+
+}  // namespace idisim::multicyl

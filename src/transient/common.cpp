@@ -1,0 +1,90 @@
+// Shared pieces of the load-acceptance procedure (see common.h).
+// SPDX-License-Identifier: MIT
+#include "transient/common.h"
+
+#include <cstdio>
+#include <limits>
+
+#include "core/units.h"
+
+namespace idisim::transient {
+
+double RackForFuel(const governor::PumpMap& map, const governor::GovernorParams<double>& g,
+                   double omega, double fuel) {
+  double lo = g.rack_min_m, hi = g.rack_max_m;
+  for (int i = 0; i < 100; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (governor::PumpFuel(map, omega, mid) < fuel ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+double FuelForTorque(double m_full, double t_full, double target_nm,
+                     const std::function<double(double)>& torque) {
+  const double frac = t_full != 0 ? target_nm / t_full : 0.0;
+  double m_a = m_full, t_a = t_full;
+  double m0 = m_full * frac;
+  double t_b = torque(m0);
+  for (int it = 0; it < 20 && std::fabs(t_b - target_nm) > 1e-4 * std::fabs(t_full); ++it) {
+    const double m_new =
+        std::clamp(m0 + (target_nm - t_b) * (m0 - m_a) / (t_b - t_a), 0.0, 2.0 * m_full);
+    m_a = m0;
+    t_a = t_b;
+    m0 = m_new;
+    t_b = torque(m0);
+  }
+  return m0;
+}
+
+dynamics::LoadParams<double> ScenarioLoad(const Scenario& sc, double t_full, double w0) {
+  dynamics::LoadParams<double> load{};
+  load.type = sc.load == LoadKind::kRigid    ? dynamics::LoadType::kRigid
+              : sc.load == LoadKind::kLinear ? dynamics::LoadType::kLinear
+                                             : dynamics::LoadType::kQuadratic;
+  load.full_load_torque_nm = t_full;
+  load.reference_speed_rad_s = w0;
+  load.initial_fraction = sc.initial_fraction;
+  load.final_fraction = sc.final_fraction;
+  load.schedule_s = sc.schedule_s;
+  load.ramp = dynamics::RampShape::kLinear;
+  return load;
+}
+
+bool CycleConverged(const CycleRecord& rec, const CycleRecord& last, const Scenario& sc,
+                    double t_full, const governor::GovernorParams<double>& gov) {
+  auto rel = [](double a, double b, double scale) { return std::fabs(a - b) / scale; };
+  return rel(rec.speed_rad_s, last.speed_rad_s, last.speed_rad_s) < sc.speed_tolerance &&
+         rel(rec.engine_torque_nm, last.engine_torque_nm, t_full) < sc.speed_tolerance &&
+         rel(rec.load_torque_nm, last.load_torque_nm, t_full) < sc.speed_tolerance &&
+         rel(rec.sleeve_m, last.sleeve_m, gov.sleeve_ref_m) < sc.governor_tolerance &&
+         rel(rec.servo_m, last.servo_m, gov.servo_ref_m) < sc.governor_tolerance;
+}
+
+void FinishResult(double ref, TransientResult* res) {
+  res->initial_speed_rad_s = ref;
+  if (res->cycles.empty()) return;
+  std::size_t imin = 0;
+  double droop = 0;
+  for (std::size_t i = 0; i < res->cycles.size(); ++i) {
+    droop = std::max(droop, std::fabs(res->cycles[i].speed_rad_s - ref) / ref);
+    if (res->cycles[i].speed_rad_s < res->cycles[imin].speed_rad_s) imin = i;
+  }
+  const CycleRecord& last = res->cycles.back();
+  res->speed_droop = droop;
+  res->min_speed_rad_s = res->cycles[imin].speed_rad_s;
+  res->min_speed_cycle = res->cycles[imin].cycle;
+  res->final_speed_rad_s = last.speed_rad_s;
+  res->final_fuel_kg = last.fuel_kg;
+  res->final_total_fuel_kg = last.total_fuel_kg;
+  res->final_load_fraction = last.load_torque_nm / res->full_load_torque_nm;
+  res->recovery_period_s =
+      res->stalled ? std::numeric_limits<double>::quiet_NaN() : RecoveryPeriod(res->cycles, ref);
+}
+
+void ReportProgress(const CycleRecord& rec, double t_s) {
+  if (rec.cycle % 10 != 0) return;
+  std::fprintf(stderr, "transient: cycle %d, t = %.2f s, speed %.1f rpm, fuel %.2f mg\n", rec.cycle,
+               t_s, units::RadSToRpm(rec.speed_rad_s), rec.fuel_kg / units::kKgPerMg);
+}
+
+}  // namespace idisim::transient
