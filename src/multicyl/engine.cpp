@@ -221,7 +221,12 @@ void MultiCylinderEngine::ApplyRecord(const StepRecord& rec, int i) {
 void MultiCylinderEngine::ThermoStep(double omega, double dt_s, const FuelAtEvent& fuel) {
   const int n = cylinders();
   StepRecord rec;
-  for (int i = 0; i < n; ++i) {
+  // Processing order: the firing order, rotated by the current firing interval, so that every
+  // cylinder stands in the same place of the sequence at the same phase of its own cycle (a fixed
+  // order would favour one cylinder at the manifolds and break the symmetry of identical ones).
+  const int q = k_ / (n_steps_ / n);
+  for (int pos = 0; pos < n; ++pos) {
+    const int i = cfg_.firing_order[(q + pos) % n] - 1;
     if (scp_ && i != ref_) {
       ApplyRecord(replay_[LocalStep(i)], i);
       continue;
