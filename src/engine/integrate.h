@@ -104,6 +104,11 @@ class CycleStepper {
     Restart(cond);
   }
 
+  /// A stepper of `model` in the state of `other` (same cycle position, conditions and sampled
+  /// K1 factor): hands a running cycle over to another model of the same engine.
+  CycleStepper(const CycleModel<T>& model, const CycleStepper& other)
+      : model_(model), cond_(other.cond_), k1_(other.k1_), sampled_(other.sampled_) {}
+
   /// Sets new conditions for the following steps (e.g. a new ω); recomputes the transient K1
   /// factor from the fuel unless the start of injection has already been sampled.
   void SetConditions(const CycleConditions& cond) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/errors.h"
 #include "dynamics/crank_train.h"
 
 namespace idisim::multicyl {
@@ -125,6 +126,27 @@ void MultiCylinderEngine::Initialize(double omega) {
   BeginCycle();
 }
 
+void MultiCylinderEngine::CopyStateFrom(const MultiCylinderEngine& o) {
+  IDISIM_DEMAND(o.cylinders() == cylinders() && o.n_steps_ == n_steps_ && o.n_sub_ == n_sub_);
+  for (int i = 0; i < cylinders(); ++i) {
+    Cylinder& c = *cyl_[i];
+    const Cylinder& d = *o.cyl_[i];
+    c.y = d.y;
+    c.fuel = d.fuel;
+    c.prev_fuel = d.prev_fuel;
+    c.p_sub = d.p_sub;
+    c.stepper = std::make_unique<engine::CycleStepper<double>>(*c.model, *d.stepper);
+  }
+  replay_ = o.replay_;
+  man_in_ = o.man_in_;
+  man_ex_ = o.man_ex_;
+  res_in_ = o.res_in_;
+  res_ex_ = o.res_ex_;
+  amb_ex_ = o.amb_ex_;
+  k_ = o.k_;
+  BeginCycle();
+}
+
 void MultiCylinderEngine::BeginCycle() {
   totals_.assign(cylinders(), CylinderTotals{});
   tot_in_ = ManifoldTotals{};
@@ -193,18 +215,17 @@ void MultiCylinderEngine::AdvanceCylinder(int i, double omega, const FuelAtEvent
 
 void MultiCylinderEngine::ApplyRecord(const StepRecord& rec, int i) {
   Cylinder& c = *cyl_[i];
-  bool changed = false;
+  const auto& m0 = *cyl_[0]->model;
   if (rec.dm_in != 0.0 || rec.dh_in != 0.0) {
     ExchangeWithCylinder(gas_, rec.dm_in, rec.dh_in, rec.dmb_in, &man_in_);
     tot_in_.from_cylinders_kg -= rec.dm_in;
-    changed = true;
+    res_in_ = ReservoirOf(m0, man_in_, cfg_.intake.volume_m3);
   }
   if (rec.dm_ex != 0.0 || rec.dh_ex != 0.0) {
     ExchangeWithCylinder(gas_, -rec.dm_ex, -rec.dh_ex, -rec.dmb_ex, &man_ex_);
     tot_ex_.from_cylinders_kg += rec.dm_ex;
-    changed = true;
+    res_ex_ = ReservoirOf(m0, man_ex_, cfg_.exhaust.volume_m3);
   }
-  if (changed) RefreshReservoirs();
   c.p_sub = rec.p_sub;
   CylinderTotals& t = totals_[i];
   t.work_j += rec.dwork;

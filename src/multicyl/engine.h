@@ -81,6 +81,10 @@ class MultiCylinderEngine {
   /// Every cylinder at IVC-like conditions for speed ω and the manifolds at ambient state.
   void Initialize(double omega);
 
+  /// Takes over the state of another engine of the same arrangement and grid (cylinder states,
+  /// manifolds, position in the cycle): a warm start, e.g. of a faulty engine from the healthy
+  /// one's equilibrium. Each cylinder keeps its own fuel-system values.
+  void CopyStateFrom(const MultiCylinderEngine& other);
   /// Starts an engine cycle: clears the per-cycle totals.
   void BeginCycle();
   /// Advances the thermodynamics of every cylinder and the manifolds over base step k (the

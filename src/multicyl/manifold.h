@@ -47,7 +47,9 @@ inline double ProductsFraction(const thermo::GasModel& gas, const ManifoldState&
   return std::clamp(s.mb * (1.0 + gas.StoichiometricAfr()) / s.m, 0.0, 1.0);
 }
 
-/// Solves u_s(T, Y) = U/m for T (Newton from the stored T; u_s is monotone in T).
+/// Solves u_s(T, Y) = U/m for T by Newton's method from the stored T (u_s is monotone in T).
+/// Per step T moves by a fraction of a kelvin, so one iteration usually meets the tolerance:
+/// Newton's error after a correction dT is O(dT² c_v'/c_v) ≈ 1e-4 dT² [K].
 inline void UpdateTemperature(const thermo::GasModel& gas, ManifoldState* s) {
   const double y = ProductsFraction(gas, *s);
   const double target = s->u / s->m;
@@ -57,7 +59,7 @@ inline void UpdateTemperature(const thermo::GasModel& gas, ManifoldState* s) {
     gas.Energy(t, y, &u, &cv, &duy);
     const double dt = (target - u) / cv;
     t += dt;
-    if (std::fabs(dt) < 1e-9 * t) break;
+    if (std::fabs(dt) < 1e-2) break;
   }
   s->t = t;
 }
@@ -104,15 +106,13 @@ inline double ExchangeWithAmbient(const engine::CycleModel<double>& model, const
   s->m += dm;
   s->u += dm * h_up;
   s->mb += dm * y_up / (1.0 + gas.StoichiometricAfr());
-  UpdateTemperature(gas, s);
+  // Wall heat, implicit in T with c_v of the start of the step: Q = dt hA (T_w − T_new).
   if (mp.heat_transfer_w_k > 0) {
-    double u, cv, duy;
-    gas.Energy(s->t, in.y, &u, &cv, &duy);
-    const double q = dt * mp.heat_transfer_w_k * (mp.wall_k - s->t) /
-                     (1.0 + dt * mp.heat_transfer_w_k / (s->m * cv));
-    s->u += q;
-    UpdateTemperature(gas, s);
+    const double cv = in.r / (in.gamma - 1.0);
+    s->u += dt * mp.heat_transfer_w_k * (mp.wall_k - in.t_k) /
+            (1.0 + dt * mp.heat_transfer_w_k / (s->m * cv));
   }
+  UpdateTemperature(gas, s);
   return dm;
 }
 

@@ -49,7 +49,7 @@ FixedSpeedResult RunFixedSpeed(MultiCylinderEngine* e, double omega, double fuel
     r.cylinders = e->cylinder_totals();
     r.intake = e->intake_totals();
     r.exhaust = e->exhaust_totals();
-    bool ok = cycle >= 3 && !prev.empty();
+    bool ok = !prev.empty();
     for (int i = 0; ok && i < n; ++i) {
       const auto& a = r.cylinders[i];
       const auto& b = prev[i];
@@ -91,21 +91,17 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
 
   // Reference torque: the healthy engine at full-load fuel (spec §6 step 1 for the load scale).
   const double m_full = p.injection.full_load_fuel_kg;
-  double t_full;
-  {
-    EngineConfig healthy = cfg;
-    healthy.single_cylinder_philosophy = false;
-    MultiCylinderEngine ref(p, healthy, /*apply_overrides=*/false);
-    ref.Initialize(w0);
-    t_full = RunFixedSpeed(&ref, w0, m_full, sc.thermo_cycles_max, tol).brake_torque_nm;
-  }
+  EngineConfig healthy = cfg;
+  healthy.single_cylinder_philosophy = false;
+  MultiCylinderEngine ref(p, healthy, /*apply_overrides=*/false);
+  ref.Initialize(w0);
+  const double t_full = RunFixedSpeed(&ref, w0, m_full, sc.thermo_cycles_max, tol).brake_torque_nm;
   res.full_load_torque_nm = t_full;
 
-  // The engine as configured, full model for the initial equilibrium; fuel for the initial torque.
-  EngineConfig full_cfg = cfg;
-  full_cfg.single_cylinder_philosophy = false;
-  MultiCylinderEngine eng(p, full_cfg);
-  eng.Initialize(w0);
+  // The engine as configured (full model for the initial equilibrium), started from the reference
+  // engine's full-load state; fuel for the initial torque.
+  MultiCylinderEngine eng(p, healthy);
+  eng.CopyStateFrom(ref);
   FixedSpeedResult init;
   const double m0 =
       transient::FuelForTorque(m_full, t_full, sc.initial_fraction * t_full, [&](double m) {
