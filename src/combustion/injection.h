@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 
 namespace idisim::combustion {
 
@@ -96,7 +97,18 @@ inline InjectionEvent MakeInjectionEvent(double start_rad, double duration_rad, 
 inline double InjectionRateShape(const InjectionEvent& e, double phi) {
   const double t = (phi - e.start_rad) / e.scale_rad;
   if (t <= 0) return 0.0;
-  return std::exp((e.shape_n - 1.0) * std::log(t) - t - e.log_gamma_n) / e.scale_rad;
+  // The last value of this thread is remembered (a ROS2 step evaluates at φ and φ + h, the next
+  // step again at φ + h); the key is everything the value depends on.
+  struct Entry {
+    double t, shape_n, log_gamma_n, scale_rad, rate;
+  };
+  thread_local Entry last{std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0, 0.0, 0.0};
+  if (t != last.t || e.shape_n != last.shape_n || e.log_gamma_n != last.log_gamma_n ||
+      e.scale_rad != last.scale_rad) {
+    last = Entry{t, e.shape_n, e.log_gamma_n, e.scale_rad,
+                 std::exp((e.shape_n - 1.0) * std::log(t) - t - e.log_gamma_n) / e.scale_rad};
+  }
+  return last.rate;
 }
 
 /// Fraction of M_tot injected by φ [-].

@@ -54,14 +54,14 @@ T PreparationRate(const WhitehouseWayParams<T>& w, const T& k1_factor, const T& 
     if (dp_dmu) *dp_dmu = T(0.0) * m_i;
     return T(0.0) * m_i;
   }
-  const T r = m_u / m_i;
+  const T r = m_u * (1.0 / m_i);
   const double d2 = kPreparationSmoothing * kPreparationSmoothing;
   const T q = r * r + d2;
-  const T p_bar = p_o2_pa / units::kPaPerBar;
+  const T p_bar = p_o2_pa * (1.0 / units::kPaPerBar);
   // K (r² + δ²)^((x−1)/2) p^y, through log/exp for smooth Jets.
   const T base = w.k1_per_deg * units::kDegPerRad * k1_factor *
                  exp(0.5 * (w.x - 1.0) * log(q) + w.y * log(p_bar));
-  if (dp_dmu) *dp_dmu = base * (1.0 + (w.x - 1.0) * r * r / q);
+  if (dp_dmu) *dp_dmu = base * (1.0 + (w.x - 1.0) * r * r * (1.0 / q));
   return base * m_u;
 }
 
@@ -71,8 +71,10 @@ T ReactionRateConstant(const WhitehouseWayParams<T>& w, const T& p_o2_pa, const 
                        double speed_rpm) {
   using std::exp;
   using std::sqrt;
-  const T p_bar = p_o2_pa / units::kPaPerBar;
-  return w.k2_per_deg * units::kDegPerRad * p_bar / (speed_rpm * sqrt(temp)) * exp(-w.act_k / temp);
+  // One division: 1/√T = √(1/T) and exp(−act/T) share 1/T.
+  const T inv_t = 1.0 / temp;
+  const double scale = units::kDegPerRad / (units::kPaPerBar * speed_rpm);
+  return w.k2_per_deg * scale * p_o2_pa * sqrt(inv_t) * exp(-w.act_k * inv_t);
 }
 
 /// Hiroyasu–Kadota Sauter mean diameter [µm] (4).

@@ -139,12 +139,12 @@ class CycleModel {
     ChamberProps<T> c;
     c.m = s[base + kMass];
     c.temp = s[base + kTemp];
-    c.y = s[base + kBurned] * afr1_ / c.m;
+    c.y = s[base + kBurned] * afr1_ * (1.0 / c.m);
     c.r = gas_.GasConstant(c.y);
     c.vol = vol;
-    c.p = c.m * c.r * c.temp / vol;
+    c.p = c.m * c.r * c.temp * (1.0 / vol);
     gas_.Energy(c.temp, c.y, &c.u, &c.cv, &c.du_dy);
-    c.gamma = (c.cv + c.r) / c.cv;
+    c.gamma = (c.cv + c.r) * (1.0 / c.cv);
     c.h = c.u + c.r * c.temp;
     return c;
   }
@@ -165,13 +165,18 @@ class CycleModel {
     const T& vm = kin.volume;
     const T& dvm = kin.volume_rate;
     const ChamberProps<T> cm = Props(s, kMain, vm);
-    ChamberProps<T> cp = cm;
-    if (idi) cp = Props(s, kPre, g.prechamber_volume_m3);
+    const ChamberProps<T> cp = idi ? Props(s, kPre, g.prechamber_volume_m3) : cm;
+    const TransformCoefs tf_main = Coefs(cm);
+    const TransformCoefs tf_pre = idi ? Coefs(cp) : tf_main;
 
-    CycleState<T> raw;
+    // raw is accumulated in place in *dy (in a local copy if dy aliases s).
+    CycleState<T> local;
+    CycleState<T>& raw = dy == &s ? local : *dy;
     raw.fill(T(0.0));
     // Explicit φ-dependence of the main-chamber pressure at fixed state: ∂p/∂φ = −p/V dV/dφ.
-    const T dp_main_dphi = -cm.p / vm * dvm;
+    const T inv_vm = 1.0 / vm;
+    const T inv_vp = idi ? T(1.0 / cp.vol) : inv_vm;
+    const T dp_main_dphi = -cm.p * inv_vm * dvm;
 
     // Compression/expansion work and work accumulator.
     raw[kMain + kTemp] -= cm.p * dvm;  // kTemp row holds dE until Transform
@@ -191,7 +196,7 @@ class CycleModel {
     }
     if (cond.heat_transfer) {
       const T head = g.PistonArea(), piston = g.PistonArea(), liner = kin.liner_area;
-      const T rho = cm.m / vm;
+      const T rho = cm.m * inv_vm;
       const T hc = heat_transfer::AnnandCoefficient(cal.annand_main, rho, cm.temp, cbar, g.bore_m);
       auto surf = [&](const T& area, const T& tw) {
         const T tw2 = tw * tw, tg2 = cm.temp * cm.temp;
@@ -200,8 +205,8 @@ class CycleModel {
       qw_main = surf(head, cal.wall_head_k) + surf(piston, cal.wall_piston_k) +
                 surf(liner, cal.wall_liner_k);
       if (idi) {
-        const T rho_p = cp.m / cp.vol;
-        const T v_throat = throat.mdot / (rho_p * cal.throat_area_m2);
+        const T rho_p = cp.m * inv_vp;
+        const T v_throat = throat.mdot * (1.0 / (rho_p * cal.throat_area_m2));
         const T vel =
             sqrt(cal.swirl_velocity_ratio * cal.swirl_velocity_ratio * v_throat * v_throat +
                  cbar * cbar);
@@ -228,49 +233,51 @@ class CycleModel {
     raw[inj_base + kFuelUnprep] += inj;
     raw[kFuelInjected] += inj;
 
-    // Rank-one terms: rate_k · raw_k.
-    CycleState<T> unit;
-    auto add_term = [&](const T& rate, const CycleState<T>& r) {
-      for (int i = 0; i < kStateSize; ++i) raw[i] += rate * r[i];
+    // Rank-one terms: rate_k · u_k with a sparse u_k (ClearU/SetU). With a Jacobian each term is
+    // built in place in it, and its chamber rows are transformed like those of raw once it is
+    // complete; without one, in a scratch term.
+    using Term = numerics::RankOneTerm<T, kStateSize>;
+    Term scratch;
+    auto new_term = [&]() -> Term& {
+      if (!jac) {
+        scratch.StartSparseU();
+        return scratch;
+      }
+      Term& t = jac->Add();
+      t.ClearU();
+      return t;
     };
     // dp/dm = R T/V, dp/dT = m R/V for the Jacobian rows of a pressure.
-    auto add_dp = [&](numerics::RankOneTerm<T, kStateSize>& term, int base,
-                      const ChamberProps<T>& c, const T& coef) {
-      term.AddV(base + kMass, coef * c.r * c.temp / c.vol);
-      term.AddV(base + kTemp, coef * c.m * c.r / c.vol);
-    };
-
-    // Flow between two chambers / reservoirs; q > 0 from "from" to "to". Fills unit contributions.
-    auto chamber_flow_unit = [&](int from, int to, const ChamberProps<T>& up, CycleState<T>* r) {
-      r->fill(T(0.0));
-      const T inv_m = 1.0 / up.m;
-      for (int side = 0; side < 2; ++side) {
-        const int base = side == 0 ? from : to;
-        const double sgn = side == 0 ? -1.0 : 1.0;
-        (*r)[base + kMass] += sgn;
-        (*r)[base + kTemp] += sgn * up.h;
-        (*r)[base + kBurned] += sgn * s[from + kBurned] * inv_m;
-        (*r)[base + kFuelIn] += sgn * s[from + kFuelUnprep] * inv_m;
-        (*r)[base + kFuelUnprep] += sgn * s[from + kFuelUnprep] * inv_m;
-        (*r)[base + kFuelPrep] += sgn * s[from + kFuelPrep] * inv_m;
-      }
+    auto add_dp = [&](Term& term, int base, const ChamberProps<T>& c, const T& coef) {
+      const T& inv_vol = base == kMain ? inv_vm : inv_vp;
+      term.AddV(base + kMass, coef * c.r * c.temp * inv_vol);
+      term.AddV(base + kTemp, coef * c.m * c.r * inv_vol);
     };
 
     if (idi) {
       const T q = throat.mdot * inv_w;
-      if (throat.a_upstream)
-        chamber_flow_unit(kMain, kPre, cm, &unit);
-      else {
-        chamber_flow_unit(kPre, kMain, cp, &unit);
-        for (auto& x : unit) x = -x;  // unit is per positive main→pre rate
+      // u per positive main → prechamber rate; the pools travel with the upstream composition.
+      const int from = throat.a_upstream ? kMain : kPre;
+      const ChamberProps<T>& up = throat.a_upstream ? cm : cp;
+      const T inv_m = 1.0 / up.m;
+      Term& t = new_term();
+      for (int side = 0; side < 2; ++side) {
+        const int base = side == 0 ? kMain : kPre;
+        const double sgn = side == 0 ? -1.0 : 1.0;
+        t.SetU(base + kMass, T(sgn));
+        t.SetU(base + kTemp, sgn * up.h);
+        t.SetU(base + kBurned, sgn * s[from + kBurned] * inv_m);
+        t.SetU(base + kFuelIn, sgn * s[from + kFuelUnprep] * inv_m);
+        t.SetU(base + kFuelUnprep, sgn * s[from + kFuelUnprep] * inv_m);
+        t.SetU(base + kFuelPrep, sgn * s[from + kFuelPrep] * inv_m);
       }
-      add_term(q, unit);
+      t.AddScaledU(q, &raw);
       if (jac) {
-        auto& t = jac->Add();
-        t.u = unit;
         add_dp(t, kMain, cm, throat.dmdot_dpa * inv_w);
         add_dp(t, kPre, cp, throat.dmdot_dpb * inv_w);
         t.rate_dphi = throat.dmdot_dpa * inv_w * dp_main_dphi;
+        Transform(tf_main, kMain, &t.u);
+        Transform(tf_pre, kPre, &t.u);
       }
       if (diag) diag->mdot_throat = Value(throat.mdot);
     }
@@ -290,36 +297,35 @@ class CycleModel {
       const auto f =
           gas_exchange::RestrictionFlow(res, cyl, T(a_fwd), T(a_bwd), p_.numerics.flow_band);
       const T q = f.mdot * inv_w;
-      unit.fill(T(0.0));
       const int acc_m = is_intake ? kMassIn : kMassEx;
       const int acc_h = is_intake ? kEnthIn : kEnthEx;
       const int acc_b = is_intake ? kBurnedIn : kBurnedEx;
       const double acc_sgn = is_intake ? 1.0 : -1.0;  // exhaust accumulators count outflow
+      Term& t = new_term();
       if (f.a_upstream) {
-        unit[kMain + kMass] = T(1.0);
-        unit[kMain + kTemp] = T(h_r);
-        unit[kMain + kBurned] = T(y_r / afr1_);
-        unit[acc_m] = T(acc_sgn);
-        unit[acc_h] = T(acc_sgn * h_r);
-        unit[acc_b] = T(acc_sgn * y_r / afr1_);
+        t.SetU(kMain + kMass, T(1.0));
+        t.SetU(kMain + kTemp, T(h_r));
+        t.SetU(kMain + kBurned, T(y_r / afr1_));
+        t.SetU(acc_m, T(acc_sgn));
+        t.SetU(acc_h, T(acc_sgn * h_r));
+        t.SetU(acc_b, T(acc_sgn * y_r / afr1_));
       } else {
         const T inv_m = 1.0 / cm.m;
-        unit[kMain + kMass] = T(1.0);
-        unit[kMain + kTemp] = cm.h;
-        unit[kMain + kBurned] = s[kMain + kBurned] * inv_m;
-        unit[kMain + kFuelIn] = s[kMain + kFuelUnprep] * inv_m;
-        unit[kMain + kFuelUnprep] = s[kMain + kFuelUnprep] * inv_m;
-        unit[kMain + kFuelPrep] = s[kMain + kFuelPrep] * inv_m;
-        unit[acc_m] = T(acc_sgn);
-        unit[acc_h] = acc_sgn * cm.h;
-        unit[acc_b] = acc_sgn * s[kMain + kBurned] * inv_m;
+        t.SetU(kMain + kMass, T(1.0));
+        t.SetU(kMain + kTemp, cm.h);
+        t.SetU(kMain + kBurned, s[kMain + kBurned] * inv_m);
+        t.SetU(kMain + kFuelIn, s[kMain + kFuelUnprep] * inv_m);
+        t.SetU(kMain + kFuelUnprep, s[kMain + kFuelUnprep] * inv_m);
+        t.SetU(kMain + kFuelPrep, s[kMain + kFuelPrep] * inv_m);
+        t.SetU(acc_m, T(acc_sgn));
+        t.SetU(acc_h, acc_sgn * cm.h);
+        t.SetU(acc_b, acc_sgn * s[kMain + kBurned] * inv_m);
       }
-      add_term(q, unit);
+      t.AddScaledU(q, &raw);
       if (jac) {
-        auto& t = jac->Add();
-        t.u = unit;
         add_dp(t, kMain, cm, f.dmdot_dpb * inv_w);
         t.rate_dphi = f.dmdot_dpb * inv_w * dp_main_dphi;
+        Transform(tf_main, kMain, &t.u);
       }
       if (diag) (is_intake ? diag->mdot_intake : diag->mdot_exhaust) = acc_sgn * Value(f.mdot);
     };
@@ -330,7 +336,7 @@ class CycleModel {
 
     // Whitehouse–Way in each chamber.
     const double n_rpm = w * 30.0 / kPi;
-    auto combustion = [&](int base, const ChamberProps<T>& c,
+    auto combustion = [&](int base, const ChamberProps<T>& c, const TransformCoefs& tf,
                           const combustion::WhitehouseWayParams<T>& ww, int acc, double* dp,
                           double* dr) {
       if (Value(s[base + kFuelIn]) <= 0) return;
@@ -339,58 +345,45 @@ class CycleModel {
       T dprep;
       const T prep = combustion::PreparationRate(ww, k1_factor, s[base + kFuelIn],
                                                  s[base + kFuelUnprep], po2, &dprep);
-      unit.fill(T(0.0));
-      unit[base + kFuelUnprep] = T(-1.0);
-      unit[base + kFuelPrep] = T(1.0);
-      add_term(prep, unit);
-      if (jac) {
-        auto& t = jac->Add();
-        t.u = unit;
-        t.AddV(base + kFuelUnprep, dprep);
-      }
+      // Preparation moves fuel between two pools only: no chamber rows to transform.
+      Term& tp = new_term();
+      tp.SetU(base + kFuelUnprep, T(-1.0));
+      tp.SetU(base + kFuelPrep, T(1.0));
+      tp.AddScaledU(prep, &raw);
+      if (jac) tp.AddV(base + kFuelUnprep, dprep);
       if (dp) *dp = Value(prep);
       if (Value(po2) <= 0) return;
       const T k = combustion::ReactionRateConstant(ww, po2, c.temp, n_rpm);
       const T rate = k * s[base + kFuelPrep];
-      unit.fill(T(0.0));
-      unit[base + kFuelPrep] = T(-1.0);
-      unit[base + kMass] = T(1.0);
-      unit[base + kBurned] = T(1.0);
-      unit[base + kTemp] = cal.lhv_j_kg;
-      unit[acc] = cal.lhv_j_kg;
-      add_term(rate, unit);
+      Term& tr = new_term();
+      tr.SetU(base + kFuelPrep, T(-1.0));
+      tr.SetU(base + kMass, T(1.0));
+      tr.SetU(base + kBurned, T(1.0));
+      tr.SetU(base + kTemp, cal.lhv_j_kg);
+      tr.SetU(acc, cal.lhv_j_kg);
+      tr.AddScaledU(rate, &raw);
       if (jac) {
-        auto& t = jac->Add();
-        t.u = unit;
-        t.AddV(base + kFuelPrep, k);
+        tr.AddV(base + kFuelPrep, k);
         // ∂R/∂T (thermal runaway) is left out on purpose: it is a growing mode, and putting a
         // positive eigenvalue into W = I − γhJ makes W near-singular when γhλ ≈ 1 (tried: the
         // full-load cycle then loses 30 % of its IMEP at the default step).
+        Transform(tf, base, &tr.u);
       }
       if (dr) *dr = Value(rate);
     };
-    combustion(kMain, cm, cal.ww_main, kCombMain, diag ? &diag->prep_main : nullptr,
+    combustion(kMain, cm, tf_main, cal.ww_main, kCombMain, diag ? &diag->prep_main : nullptr,
                diag ? &diag->react_main : nullptr);
     if (idi)
-      combustion(kPre, cp, cal.ww_pre, kCombPre, diag ? &diag->prep_pre : nullptr,
+      combustion(kPre, cp, tf_pre, cal.ww_pre, kCombPre, diag ? &diag->prep_pre : nullptr,
                  diag ? &diag->react_pre : nullptr);
 
-    // Transform raw (dm, dE, ...) to state derivatives, and the Jacobian columns likewise.
-    Transform(cm, kMain, &raw);
+    // Transform raw (dm, dE, ...) to state derivatives (the Jacobian columns are done above).
+    Transform(tf_main, kMain, &raw);
     if (idi)
-      Transform(cp, kPre, &raw);
+      Transform(tf_pre, kPre, &raw);
     else
       for (int i = kPre; i < kPre + kChamberStride; ++i) raw[i] = T(0.0);
-    *dy = raw;
-    if (jac) {
-      for (int k = 0; k < jac->count; ++k) {
-        Transform(cm, kMain, &jac->terms[k].u);
-        if (idi)
-          Transform(cp, kPre, &jac->terms[k].u);
-        else
-          for (int i = kPre; i < kPre + kChamberStride; ++i) jac->terms[k].u[i] = T(0.0);
-      }
-    }
+    if (&raw != dy) *dy = raw;
     if (diag) {
       diag->p_main = Value(cm.p);
       diag->p_pre = idi ? Value(cp.p) : Value(cm.p);
@@ -421,14 +414,24 @@ class CycleModel {
   double AfrPlusOne() const { return afr1_; }
 
  private:
-  void Transform(const ChamberProps<T>& c, int base, CycleState<T>* r) const {
-    const T dm = (*r)[base + kMass];
-    const T de = (*r)[base + kTemp];
-    const T dmb = (*r)[base + kBurned];
-    const T dyv = afr1_ * (dmb * c.m - s_burned(c) * dm) / (c.m * c.m);
-    (*r)[base + kTemp] = (de - c.u * dm - c.m * c.du_dy * dyv) / (c.m * c.cv);
+  /// Coefficients of the linear map (dm, dE, dm_b) → dT/dφ of one chamber:
+  ///   m c_v dT = dE − u dm − m ∂u/∂Y dY,  m dY = (1 + AFR_st) dm_b − Y dm,
+  /// so dT = e dE + m_coef dm + b dm_b (computed once per chamber and evaluation).
+  struct TransformCoefs {
+    T e, m_coef, b;
+  };
+  TransformCoefs Coefs(const ChamberProps<T>& c) const {
+    TransformCoefs k;
+    k.e = 1.0 / (c.m * c.cv);
+    k.m_coef = (c.du_dy * c.y - c.u) * k.e;
+    k.b = -afr1_ * c.du_dy * k.e;
+    return k;
   }
-  T s_burned(const ChamberProps<T>& c) const { return c.y * c.m / afr1_; }
+  /// Replaces the dE row of a chamber by dT/dφ.
+  static void Transform(const TransformCoefs& k, int base, CycleState<T>* r) {
+    T& row = (*r)[base + kTemp];
+    row = k.e * row + k.m_coef * (*r)[base + kMass] + k.b * (*r)[base + kBurned];
+  }
 
   const EngineParams<T>& p_;
   const thermo::GasModel& gas_;

@@ -175,7 +175,7 @@ class CycleStepper {
     const int base = p.HasPrechamber() ? kPre : kMain;
     const T vol = p.HasPrechamber() ? p.cal.geometry.prechamber_volume_m3
                                     : geometry::MainVolume(p.cal.geometry, phi);
-    return s[base + kMass] / vol;
+    return s[base + kMass] * (1.0 / vol);
   }
 
   const CycleModel<T>& model_;
@@ -227,14 +227,14 @@ CycleState<T> InitialState(const CycleModel<T>& model, double phi, const T& p_pa
   s.fill(T(0.0));
   const T r = model.gas().GasConstant(y_res);
   const T vm = geometry::MainVolume(p.cal.geometry, phi);
-  s[kMain + kMass] = p_pa * vm / (r * t_k);
+  s[kMain + kMass] = p_pa * vm * (1.0 / (r * t_k));
   s[kMain + kTemp] = t_k;
-  s[kMain + kBurned] = y_res * s[kMain + kMass] / model.AfrPlusOne();
+  s[kMain + kBurned] = y_res * s[kMain + kMass] * (1.0 / model.AfrPlusOne());
   if (p.HasPrechamber()) {
     const T vp = p.cal.geometry.prechamber_volume_m3;
-    s[kPre + kMass] = p_pa * vp / (r * t_k);
+    s[kPre + kMass] = p_pa * vp * (1.0 / (r * t_k));
     s[kPre + kTemp] = t_k;
-    s[kPre + kBurned] = y_res * s[kPre + kMass] / model.AfrPlusOne();
+    s[kPre + kBurned] = y_res * s[kPre + kMass] * (1.0 / model.AfrPlusOne());
   } else {
     s[kPre + kMass] = T(1.0);
     s[kPre + kTemp] = t_k;

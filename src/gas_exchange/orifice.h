@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 
 #include "core/scalar.h"
 
@@ -38,6 +39,16 @@ struct OrificeFlow {
   bool a_upstream;  ///< true if side a is upstream (ṁ ≥ 0)
 };
 
+/// ln(1 − x), with the last x of this thread remembered (the band is fixed for a model).
+inline double LogOneMinus(double x) {
+  thread_local double last_x = std::numeric_limits<double>::quiet_NaN(), last_log = 0;
+  if (x != last_x) {
+    last_x = x;
+    last_log = std::log(1.0 - x);
+  }
+  return last_log;
+}
+
 /// Ψ(π) and dΨ/dπ for 0 < π ≤ 1 with the low-Δp regularization.
 template <typename T>
 void FlowFunction(const T& pr, const T& gamma, double band, T* psi, T* dpsi) {
@@ -46,41 +57,43 @@ void FlowFunction(const T& pr, const T& gamma, double band, T* psi, T* dpsi) {
   using std::sqrt;
   const T g1 = gamma - 1.0;
   const T inv_g = 1.0 / gamma;
-  const T c = 2.0 * gamma / g1;
+  const T inv_g1 = 1.0 / g1;
+  const T c = 2.0 * gamma * inv_g1;
   // Branches compare value parts only. Inside the low-Δp band (π > 1 − band > π*, since the
-  // band is below 0.2 and π* ≈ 0.53) no critical-ratio test is needed; elsewhere it is done in
-  // log space, reusing ln π, which saves a pow per call.
+  // band is below 0.2 and π* ≈ 0.53) no critical-ratio test is needed; elsewhere it is done on
+  // π^{(γ−1)/γ} ≤ 2/(γ+1), which the subsonic law needs anyway.
   const double prv = Value(pr);
-  // Ψ² = c π^{2/γ} (1 − π^{(γ−1)/γ}); x^a evaluated as exp(a ln x) with one log per call.
-  auto subsonic = [&](const T& x, const T& lnx, T* f, T* df) {
-    const T a = exp(2.0 * inv_g * lnx);
-    const T q = exp(g1 * inv_g * lnx);
+  // Ψ² = c π^{2/γ} (1 − π^{(γ−1)/γ}); with s = π^{1/γ} = exp(ln π/γ) (one exp and one log per
+  // call): π^{2/γ} = s², π^{(γ−1)/γ} = π/s.
+  auto subsonic = [&](const T& x, const T& s, const T& q, T* f, T* df) {
+    const T a = s * s;
     const T inner = c * a * (1.0 - q);
     *f = sqrt(inner);
     // d/dx [a − a q] = (2/γ) a/x − ((γ+1)/γ) a q/x
-    const T dinner = c * a / x * (2.0 * inv_g - (gamma + 1.0) * inv_g * q);
-    *df = 0.5 * dinner / *f;
+    const T dinner = c * a * (1.0 / x) * (2.0 * inv_g - (gamma + 1.0) * inv_g * q);
+    *df = 0.5 * dinner * (1.0 / *f);
   };
   const T e = 1.0 - pr;
   if (1.0 - prv >= band) {
-    const double gv = Value(gamma);
-    const T lnpr = log(pr);
-    const double ln_crit = gv / (gv - 1.0) * std::log(2.0 / (gv + 1.0));
-    if (Value(lnpr) <= ln_crit) {
-      *psi = sqrt(gamma * exp((gamma + 1.0) / g1 * log(2.0 / (gamma + 1.0))));
+    const T s = exp(inv_g * log(pr));
+    const T q = pr * (1.0 / s);
+    if (Value(q) <= 2.0 / (Value(gamma) + 1.0)) {  // π ≤ π* = (2/(γ+1))^{γ/(γ−1)}: choked
+      *psi = sqrt(gamma * exp((gamma + 1.0) * inv_g1 * log(2.0 / (gamma + 1.0))));
       *dpsi = 0.0 * pr;
       return;
     }
-    subsonic(pr, lnpr, psi, dpsi);
+    subsonic(pr, s, q, psi, dpsi);
     return;
   }
   // Quadratic in e matched at e = band: f(e) = a e + b e², f(band) = f0, f'(band) = −dΨ/dπ.
   T f0, df0;
   const T xb = T(1.0 - band) + 0.0 * pr;
-  subsonic(xb, T(std::log(1.0 - band)) + 0.0 * pr, &f0, &df0);
+  const T sb = exp(inv_g * LogOneMinus(band));
+  subsonic(xb, sb, xb * (1.0 / sb), &f0, &df0);
   const T s0 = -df0;
-  const T b = (s0 * band - f0) / (band * band);
-  const T a = (f0 - b * band * band) / band;
+  const double inv_band = 1.0 / band;
+  const T b = (s0 * band - f0) * (inv_band * inv_band);
+  const T a = 2.0 * f0 * inv_band - s0;  // (f0 − b band²)/band
   *psi = e * (a + b * e);
   *dpsi = -(a + 2.0 * b * e);
 }
@@ -97,10 +110,10 @@ OrificeFlow<T> RestrictionFlow(const PortState<T>& a, const PortState<T>& b, con
   const PortState<T>& u = a_up ? a : b;
   const PortState<T>& d = a_up ? b : a;
   const T cda = a_up ? cda_ab : cda_ba;
-  const T pr = d.p / u.p;
+  const T pr = d.p * (1.0 / u.p);
   T psi, dpsi;
   FlowFunction(pr, u.gamma, band, &psi, &dpsi);
-  const T k = cda / sqrt(u.r * u.temp);
+  const T k = cda * (1.0 / sqrt(u.r * u.temp));
   const T m = k * u.p * psi;
   // ∂ṁ/∂p_u = k (Ψ − π dΨ/dπ), ∂ṁ/∂p_d = k dΨ/dπ
   const T dm_du = k * (psi - pr * dpsi);

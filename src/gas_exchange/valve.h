@@ -31,7 +31,9 @@ struct Valve {
 /// Wraps a crank angle into [open, open + 4π).
 inline double PhaseFromOpening(const Valve& v, double phi) {
   const double period = 4.0 * kPi;
-  double d = std::fmod(phi - v.open_rad, period);
+  const double d0 = phi - v.open_rad;
+  if (d0 >= 0 && d0 < period) return d0;  // what fmod returns here (it is exact), without it
+  double d = std::fmod(d0, period);
   if (d < 0) d += period;
   return d;
 }

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 
 #include "core/units.h"
 
@@ -26,10 +27,10 @@ struct CylinderGeometry {
   T prechamber_volume_m3;  ///< V_pc [m³], ≥ 0 and < V_c. E-6: 11.5e-6.
 
   T CrankRadius() const { return 0.5 * stroke_m; }
-  T Lambda() const { return CrankRadius() / con_rod_m; }
+  T Lambda() const { return CrankRadius() * (1.0 / con_rod_m); }
   T PistonArea() const { return 0.25 * kPi * bore_m * bore_m; }
   T SweptVolume() const { return PistonArea() * stroke_m; }
-  T ClearanceVolume() const { return SweptVolume() / (compression_ratio - 1.0); }
+  T ClearanceVolume() const { return SweptVolume() * (1.0 / (compression_ratio - 1.0)); }
   /// Main-chamber volume at TDC, V_c − V_pc [m³].
   T MainDeadVolume() const { return ClearanceVolume() - prechamber_volume_m3; }
 
@@ -105,10 +106,23 @@ struct KinematicState {
   T liner_area;   ///< exposed liner area π D (x + h_dead) [m²]
 };
 
+/// sin φ and cos φ, with the last angle of this thread remembered: a ROS2 step evaluates the
+/// right-hand side at φ and φ + h, and the next step again at φ + h.
+inline void SinCosCached(double phi, double* s, double* c) {
+  struct Entry {
+    double phi, s, c;
+  };
+  thread_local Entry last{std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0};
+  if (phi != last.phi) last = Entry{phi, std::sin(phi), std::cos(phi)};
+  *s = last.s;
+  *c = last.c;
+}
+
 template <typename T>
 KinematicState<T> Kinematics(const CylinderGeometry<T>& g, double phi) {
   using std::sqrt;
-  const double s = std::sin(phi), c = std::cos(phi);
+  double s, c;
+  SinCosCached(phi, &s, &c);
   const T r = g.CrankRadius();
   const T lam = g.Lambda();
   const T root = sqrt(1.0 - lam * lam * s * s);
@@ -117,15 +131,15 @@ KinematicState<T> Kinematics(const CylinderGeometry<T>& g, double phi) {
   const T ap = g.PistonArea();
   const T vdead = g.MainDeadVolume();
   k.volume = vdead + ap * k.travel;
-  k.volume_rate = ap * r * s * (1.0 + lam * c / root);
-  k.liner_area = kPi * g.bore_m * (k.travel + vdead / ap);
+  k.volume_rate = ap * r * s * (1.0 + lam * c * (1.0 / root));
+  k.liner_area = kPi * g.bore_m * (k.travel + vdead * (1.0 / ap));
   return k;
 }
 
 /// Mean piston speed c̄ = 2 S N/60 = S ω/π [m/s].
 template <typename T, typename W>
 auto MeanPistonSpeed(const CylinderGeometry<T>& g, const W& omega_rad_s) {
-  return g.stroke_m * omega_rad_s / kPi;
+  return g.stroke_m * (omega_rad_s / kPi);
 }
 
 }  // namespace idisim::geometry

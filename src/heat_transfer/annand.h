@@ -44,9 +44,10 @@ T Conductivity(const T& temp) {
 template <typename T>
 T AnnandFlux(const AnnandParams<T>& p, const T& rho, const T& temp, const T& velocity,
              const T& length, const T& wall_temp) {
-  using std::pow;
-  const T re = rho * velocity * length / Viscosity(temp);
-  const T hc = p.a * Conductivity(temp) / length * pow(re, p.b);
+  using std::exp;
+  using std::log;
+  const T re = rho * velocity * length * (1.0 / Viscosity(temp));
+  const T hc = p.a * Conductivity(temp) * (1.0 / length) * exp(p.b * log(re));  // Re^b, Re > 0
   const T tw2 = wall_temp * wall_temp;
   const T tg2 = temp * temp;
   return hc * (wall_temp - temp) + p.c_w_m2k4 * (tw2 * tw2 - tg2 * tg2);
@@ -56,9 +57,10 @@ T AnnandFlux(const AnnandParams<T>& p, const T& rho, const T& temp, const T& vel
 template <typename T>
 T AnnandCoefficient(const AnnandParams<T>& p, const T& rho, const T& temp, const T& velocity,
                     const T& length) {
-  using std::pow;
-  const T re = rho * velocity * length / Viscosity(temp);
-  return p.a * Conductivity(temp) / length * pow(re, p.b);
+  using std::exp;
+  using std::log;
+  const T re = rho * velocity * length * (1.0 / Viscosity(temp));
+  return p.a * Conductivity(temp) * (1.0 / length) * exp(p.b * log(re));  // Re^b, Re > 0
 }
 
 }  // namespace idisim::heat_transfer

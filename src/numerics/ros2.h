@@ -18,12 +18,16 @@
 
 #include <array>
 #include <cmath>
+#include <type_traits>
+#include <utility>
 
 #include "core/scalar.h"
 
 namespace idisim::numerics {
 
-/// A rank-one Jacobian term u vᵀ; v is sparse with at most kMaxNz entries.
+/// A rank-one Jacobian term u vᵀ; v is sparse with at most kMaxNz entries. u is a full vector;
+/// optionally (ClearU/SetU) it also lists its nonzero entries, so that the solver visits only
+/// those. A u written directly (u_nz = −1) is treated as dense.
 template <typename T, int N>
 struct RankOneTerm {
   std::array<T, N> u;
@@ -32,6 +36,8 @@ struct RankOneTerm {
   int nz = 0;
   std::array<int, kMaxNz> idx{};
   std::array<T, kMaxNz> val{};
+  int u_nz = -1;             ///< number of listed nonzero entries of u; −1: u is dense
+  std::array<int, N> u_idx;  ///< indices of the nonzero entries of u (first u_nz)
   void AddV(int i, const T& x) {
     idx[nz] = i;
     val[nz] = x;
@@ -41,6 +47,31 @@ struct RankOneTerm {
     T s = T(0.0);
     for (int k = 0; k < nz; ++k) s += val[k] * b[idx[k]];
     return s;
+  }
+  /// Sets u to zero and starts the list of its nonzero entries.
+  void ClearU() {
+    u.fill(T(0.0));
+    u_nz = 0;
+  }
+  /// Starts the list of nonzero entries without zeroing u: the entries not set afterwards are
+  /// unspecified, so such a term may only be used through AddScaledU (a scratch term that is not
+  /// part of a Jacobian).
+  void StartSparseU() { u_nz = 0; }
+  /// Sets the entry i of u (after ClearU; each i at most once).
+  void SetU(int i, const T& x) {
+    u[i] = x;
+    u_idx[u_nz++] = i;
+  }
+  /// b += c u, over the nonzero entries of u.
+  void AddScaledU(const T& c, std::array<T, N>* b) const {
+    if (u_nz < 0) {
+      for (int i = 0; i < N; ++i) (*b)[i] += c * u[i];
+      return;
+    }
+    for (int k = 0; k < u_nz; ++k) {
+      const int i = u_idx[k];
+      (*b)[i] += c * u[i];
+    }
   }
 };
 
@@ -53,7 +84,8 @@ struct LowRankJacobian {
 };
 
 /// Solver for W = I − γh Σ u_k v_kᵀ: the k×k capacitance matrix M = I − Vᵀ U is LU-factored
-/// once per step (partial pivoting on value parts) and reused for both stages.
+/// once per step (partial pivoting on value parts) and reused for both stages. The loops run
+/// over a compile-time size (dispatched on k), so that they unroll.
 template <typename T, int N, int K>
 class WoodburySolver {
  public:
@@ -61,48 +93,105 @@ class WoodburySolver {
     k_ = jac.count;
     jac_ = &jac;
     gh_ = gamma_h;
-    for (int i = 0; i < k_; ++i)
-      for (int j = 0; j < k_; ++j)
-        lu_[i][j] = (i == j ? T(1.0) : T(0.0)) - gamma_h * jac.terms[i].DotV(jac.terms[j].u);
-    for (int i = 0; i < k_; ++i) perm_[i] = i;
-    for (int c = 0; c < k_; ++c) {
+    if (k_ > 0) ForSize<1>([this](auto m) { FactorFixed<decltype(m)::value>(); });
+  }
+
+  /// Solves W x = b in place.
+  void Solve(std::array<T, N>* b) const {
+    if (k_ > 0) ForSize<1>([this, b](auto m) { SolveFixed<decltype(m)::value>(b, nullptr, 0.0); });
+  }
+
+  /// Solves W x = b + sign·U M d in place for coefficients d of the terms: since W U = U M,
+  /// x = W⁻¹ b + sign·U d.
+  void Solve(std::array<T, N>* b, const std::array<T, K>& d, double sign) const {
+    if (k_ > 0)
+      ForSize<1>([this, b, &d, sign](auto m) { SolveFixed<decltype(m)::value>(b, &d, sign); });
+  }
+
+  /// c ← M⁻¹ c for coefficients c of the terms (the first k entries).
+  void SolveCapacitance(std::array<T, K>* c) const {
+    if (k_ > 0)
+      ForSize<1>([this, c](auto m) {
+        constexpr int kM = decltype(m)::value;
+        std::array<T, kM> z;
+        for (int i = 0; i < kM; ++i) z[i] = (*c)[perm_[i]];
+        LuSolve<kM>(&z);
+        for (int i = 0; i < kM; ++i) (*c)[i] = z[i];
+      });
+  }
+
+ private:
+  // Calls f(std::integral_constant<int, k_>) for the current 1 ≤ k_ ≤ K.
+  template <int M, typename F>
+  void ForSize(const F& f) const {
+    if constexpr (M < K) {
+      if (k_ != M) {
+        ForSize<M + 1>(f);
+        return;
+      }
+    }
+    f(std::integral_constant<int, M>());
+  }
+
+  template <int M>
+  void FactorFixed() {
+    const auto& t = jac_->terms;
+    for (int i = 0; i < M; ++i) {
+      // (Vᵀ U)_ij = v_i · u_j for all j at once, over the sparse v_i.
+      std::array<T, M> d;
+      d.fill(T(0.0));
+      for (int q = 0; q < t[i].nz; ++q) {
+        const int iq = t[i].idx[q];
+        const T& vq = t[i].val[q];
+        for (int j = 0; j < M; ++j) d[j] += vq * t[j].u[iq];
+      }
+      for (int j = 0; j < M; ++j) lu_[i][j] = (i == j ? T(1.0) : T(0.0)) - gh_ * d[j];
+    }
+    for (int i = 0; i < M; ++i) perm_[i] = i;
+    for (int c = 0; c < M; ++c) {
       int piv = c;
-      for (int r = c + 1; r < k_; ++r)
+      for (int r = c + 1; r < M; ++r)
         if (std::fabs(Value(lu_[r][c])) > std::fabs(Value(lu_[piv][c]))) piv = r;
       if (piv != c) {
         std::swap(lu_[piv], lu_[c]);
         std::swap(perm_[piv], perm_[c]);
       }
-      for (int r = c + 1; r < k_; ++r) {
-        lu_[r][c] /= lu_[c][c];
-        for (int j = c + 1; j < k_; ++j) lu_[r][j] -= lu_[r][c] * lu_[c][j];
+      inv_diag_[c] = 1.0 / lu_[c][c];
+      for (int r = c + 1; r < M; ++r) {
+        lu_[r][c] *= inv_diag_[c];
+        for (int j = c + 1; j < M; ++j) lu_[r][j] -= lu_[r][c] * lu_[c][j];
       }
     }
   }
 
-  /// Solves W x = b in place.
-  void Solve(std::array<T, N>* b) const {
-    if (k_ == 0) return;
-    std::array<T, K> z;
-    for (int i = 0; i < k_; ++i) z[i] = jac_->terms[perm_[i]].DotV(*b);
-    for (int i = 0; i < k_; ++i)
-      for (int j = 0; j < i; ++j) z[i] -= lu_[i][j] * z[j];
-    for (int i = k_ - 1; i >= 0; --i) {
-      for (int j = i + 1; j < k_; ++j) z[i] -= lu_[i][j] * z[j];
-      z[i] /= lu_[i][i];
-    }
-    for (int j = 0; j < k_; ++j) {
-      const T c = gh_ * z[j];
-      const auto& u = jac_->terms[j].u;
-      for (int i = 0; i < N; ++i) (*b)[i] += c * u[i];
+  // z ← U⁻¹ L⁻¹ z for a right-hand side already in pivot order.
+  template <int M>
+  void LuSolve(std::array<T, M>* z) const {
+    for (int i = 0; i < M; ++i)
+      for (int j = 0; j < i; ++j) (*z)[i] -= lu_[i][j] * (*z)[j];
+    for (int i = M - 1; i >= 0; --i) {
+      for (int j = i + 1; j < M; ++j) (*z)[i] -= lu_[i][j] * (*z)[j];
+      (*z)[i] *= inv_diag_[i];
     }
   }
 
- private:
+  // W⁻¹ b = b + γh U M⁻¹ Vᵀ b, plus sign·U d if d is given.
+  template <int M>
+  void SolveFixed(std::array<T, N>* b, const std::array<T, K>* d, double sign) const {
+    std::array<T, M> z;
+    for (int i = 0; i < M; ++i) z[i] = jac_->terms[perm_[i]].DotV(*b);
+    LuSolve<M>(&z);
+    for (int j = 0; j < M; ++j) {
+      const T c = d ? gh_ * z[j] + sign * (*d)[j] : gh_ * z[j];
+      jac_->terms[j].AddScaledU(c, b);
+    }
+  }
+
   int k_ = 0;
   double gh_ = 0;
   const LowRankJacobian<T, N, K>* jac_ = nullptr;
   std::array<std::array<T, K>, K> lu_;
+  std::array<T, K> inv_diag_;  ///< reciprocals of the pivots (U's diagonal)
   std::array<int, K> perm_;
 };
 
@@ -119,18 +208,16 @@ void Ros2Step(Rhs& rhs, double phi, double h, std::array<T, N>* y) {
   WoodburySolver<T, N, K> w;
   const double gh = kRos2Gamma * h;
   w.Factor(jac, gh);
-  std::array<T, N> ft;
-  ft.fill(T(0.0));
-  for (int k = 0; k < jac.count; ++k) {
-    const T c = gh * jac.terms[k].rate_dphi;
-    for (int i = 0; i < N; ++i) ft[i] += c * jac.terms[k].u[i];
-  }
-  for (int i = 0; i < N; ++i) k1[i] += ft[i];
-  w.Solve(&k1);
+  // The forcing γh f_φ = U c, c_k = γh ∂r_k/∂φ, enters both stages as W⁻¹ U c = U M⁻¹ c = U d
+  // (W U = U M), so it is carried as the k coefficients d and never formed as a vector.
+  std::array<T, K> d;
+  for (int k = 0; k < jac.count; ++k) d[k] = gh * jac.terms[k].rate_dphi;
+  w.SolveCapacitance(&d);
+  w.Solve(&k1, d, 1.0);
   for (int i = 0; i < N; ++i) y1[i] = (*y)[i] + h * k1[i];
   rhs(phi + h, y1, &k2, static_cast<LowRankJacobian<T, N, K>*>(nullptr));
-  for (int i = 0; i < N; ++i) k2[i] -= 2.0 * k1[i] + ft[i];
-  w.Solve(&k2);
+  for (int i = 0; i < N; ++i) k2[i] -= 2.0 * k1[i];
+  w.Solve(&k2, d, -1.0);
   for (int i = 0; i < N; ++i) (*y)[i] += h * (1.5 * k1[i] + 0.5 * k2[i]);
 }
 

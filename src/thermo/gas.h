@@ -69,8 +69,8 @@ class GasModel {
   T O2MoleFraction(const T& y) const {
     const T r = GasConstant(y);
     // n_O2 per kg = (1−Y) w_O2,air / M_O2; n_total per kg = R/R_u.
-    return (1.0 - y) * (w_o2_air_ / Nasa7Table()[kO2].molar_mass_kg_mol) * kUniversalGasConstant /
-           r;
+    return (1.0 - y) * (w_o2_air_ / Nasa7Table()[kO2].molar_mass_kg_mol) * kUniversalGasConstant *
+           (1.0 / r);
   }
 
   /// Sensible internal energy u_s(T, Y) [J/kg] and c_v(T, Y) [J/(kg K)] and ∂u/∂Y [J/kg].
@@ -125,7 +125,7 @@ class GasModel {
     const T u_r =
         temp *
         ((a[0] - 1.0) +
-         temp * (a[1] / 2.0 + temp * (a[2] / 3.0 + temp * (a[3] / 4.0 + temp * a[4] / 5.0))));
+         temp * (a[1] / 2.0 + temp * (a[2] / 3.0 + temp * (a[3] / 4.0 + temp * (a[4] / 5.0)))));
     *u = r * u_r + (lo ? m.u_offset_low : m.u_offset_high);
   }
 
