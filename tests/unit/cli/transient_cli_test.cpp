@@ -1,0 +1,84 @@
+// End-to-end checks of `idisim transient` on the four-cylinder engine: per-cylinder outputs, the
+// faulty-injector pointer, and bad input that leaves no output.
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string Scenario(const std::string& name) {
+  return std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6-4cyl/scenarios/" + name;
+}
+
+fs::path FreshDir(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("idisim_tcli_" + name);
+  fs::remove_all(d);
+  return d;
+}
+
+int Run(const std::string& args, std::string* err) {
+  const fs::path log = fs::temp_directory_path() / "idisim_tcli_stderr.txt";
+  const std::string cmd =
+      std::string(IDISIM_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(log);
+  err->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+}  // namespace
+
+TEST_CASE("four-cylinder transient writes per-cylinder columns and final values", "[cli][multicyl]") {
+  const fs::path out = FreshDir("faulty");
+  std::string err;
+  REQUIRE(Run("transient " + Scenario("healthy_80_linear.json") +
+                  " --set /cylinders/2/static_injection_deg_btdc=10 --set /max_time_s=0.6"
+                  " --no-plot --out " + out.string(),
+              &err) == 0);
+  std::ifstream csv(out / "cycles.csv");
+  std::string header;
+  std::getline(csv, header);
+  for (const char* col : {"total_fuel_mg", "p_intake_manifold_bar", "p_exhaust_manifold_bar",
+                          "cyl1_fuel_mg", "cyl3_bmep_bar", "cyl3_brake_efficiency",
+                          "cyl4_pmax_main_bar", "cyl4_pmax_pre_bar"}) {
+    INFO(col);
+    CHECK(header.find(col) != std::string::npos);
+  }
+  std::ifstream f(out / "summary.json");
+  const auto j = nlohmann::json::parse(f);
+  REQUIRE(j["cylinders"].size() == 4);
+  CHECK(j["cylinder_count"] == 4);
+  CHECK(j["cylinders"][2]["static_injection_deg_btdc"].get<double>() == Approx(10.0));
+  CHECK(j["cylinders"][2]["differs_from_base"] == true);
+  CHECK(j["cylinders"][0]["differs_from_base"] == false);
+  // The faulty cylinder does less work than the healthy ones.
+  CHECK(j["cylinders"][2]["final_bmep_bar"].get<double>() <
+        j["cylinders"][0]["final_bmep_bar"].get<double>());
+  CHECK(j["final_total_fuel_mg"].get<double>() ==
+        Approx(4 * j["final_fuel_mg"].get<double>()).epsilon(1e-9));
+  CHECK(j["provenance"]["model_overrides_applied"].size() == 1);
+}
+
+TEST_CASE("bad four-cylinder input stops with an error and writes nothing", "[cli][multicyl]") {
+  std::string err;
+  const fs::path out = FreshDir("bad");
+  CHECK(Run("transient " + Scenario("nominal.json") +
+                " --set /cylinders/4/static_injection_deg_btdc=10 --out " + out.string(),
+            &err) == 2);
+  CHECK(err.find("/cylinders/4") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+  CHECK(Run("transient " + Scenario("nominal.json") +
+                " --set /manifolds/exhaust/restriction_cd=1.5 --out " + out.string(),
+            &err) == 2);
+  CHECK(err.find("/manifolds/exhaust/restriction_cd = 1.5") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+  CHECK(Run("transient " + Scenario("nominal.json") + " --per-degree --out " + out.string(),
+            &err) == 2);
+  CHECK(err.find("per-degree") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+}
