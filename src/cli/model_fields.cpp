@@ -1,5 +1,5 @@
-// `idisim model-fields MODEL.json`: prints the Markdown table of every model-file key (the table
-// of docs/model_file.md is generated with it).
+// `idisim model-fields MODEL.json`: prints the Markdown table of every model-file key (the tables
+// of docs/model_file.md are generated with it); for a multi-cylinder model also its own keys.
 // SPDX-License-Identifier: MIT
 #include <cstdio>
 #include <memory>
@@ -7,6 +7,7 @@
 
 #include "cli/commands.h"
 #include "io/model_json.h"
+#include "io/multi_model_json.h"
 
 namespace idisim::cli {
 
@@ -15,6 +16,13 @@ Runner RegisterModelFields(CLI::App& app) {
   auto* cmd = app.add_subcommand("model-fields", "print the table of model-file keys (Markdown)");
   cmd->add_option("model", *model, "model file whose values fill the table")->required();
   return [model]() -> int {
+    if (io::IsMultiCylinderDocument(io::LoadJsonFile(*model))) {
+      const io::LoadedMultiModel m = io::LoadMultiModel(*model);
+      std::fputs(io::ModelFieldsMarkdown(m.base.params).c_str(), stdout);
+      std::fputs("\nMulti-cylinder keys:\n\n", stdout);
+      std::fputs(io::MultiModelFieldsMarkdown().c_str(), stdout);
+      return 0;
+    }
     const io::LoadedModel m = io::LoadModel(*model);
     std::fputs(io::ModelFieldsMarkdown(m.params).c_str(), stdout);
     return 0;

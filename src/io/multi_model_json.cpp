@@ -193,6 +193,21 @@ LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& label) {
   } catch (const ConfigError& e) {
     pr.list.push_back(e.what());
   }
+  // Cross-field rule: the cylinder–manifold exchange is sequential (each cylinder sees the
+  // manifold frozen over its step), which is stable when the manifold's capacity exceeds the
+  // cylinder's: V_manifold >= V_max of one cylinder (docs/multicylinder.md).
+  if (pr.list.empty()) {
+    const auto& g = out.base.params.cal.geometry;
+    const double v_max = g.SweptVolume() * g.compression_ratio / (g.compression_ratio - 1.0);
+    for (const char* which : {"intake", "exhaust"}) {
+      const auto& mp = std::string(which) == "intake" ? c.intake : c.exhaust;
+      if (mp.volume_m3 < v_max)
+        pr.list.push_back(
+            label + ": /manifolds/" + which + "/volume_L = " + FormatG(mp.volume_m3 * 1e3, 6) +
+            ": violated constraint volume_L >= V_max of one cylinder = " + FormatG(v_max * 1e3, 4) +
+            " L (stability of the sequential exchange)");
+    }
+  }
   if (!pr.list.empty()) {
     std::string msg;
     for (const auto& p : pr.list) msg += (msg.empty() ? "" : "\n") + p;

@@ -33,19 +33,21 @@ int Run(const std::string& args, std::string* err) {
 
 }  // namespace
 
-TEST_CASE("four-cylinder transient writes per-cylinder columns and final values", "[cli][multicyl]") {
+TEST_CASE("four-cylinder transient writes per-cylinder columns and final values",
+          "[cli][multicyl]") {
   const fs::path out = FreshDir("faulty");
   std::string err;
   REQUIRE(Run("transient " + Scenario("healthy_80_linear.json") +
                   " --set /cylinders/2/static_injection_deg_btdc=10 --set /max_time_s=0.6"
-                  " --no-plot --out " + out.string(),
+                  " --no-plot --out " +
+                  out.string(),
               &err) == 0);
   std::ifstream csv(out / "cycles.csv");
   std::string header;
   std::getline(csv, header);
-  for (const char* col : {"total_fuel_mg", "p_intake_manifold_bar", "p_exhaust_manifold_bar",
-                          "cyl1_fuel_mg", "cyl3_bmep_bar", "cyl3_brake_efficiency",
-                          "cyl4_pmax_main_bar", "cyl4_pmax_pre_bar"}) {
+  for (const char* col :
+       {"total_fuel_mg", "p_intake_manifold_bar", "p_exhaust_manifold_bar", "cyl1_fuel_mg",
+        "cyl3_bmep_bar", "cyl3_brake_efficiency", "cyl4_pmax_main_bar", "cyl4_pmax_pre_bar"}) {
     INFO(col);
     CHECK(header.find(col) != std::string::npos);
   }

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "io/files.h"
 #include "io/multi_model_json.h"
 #include "io/scenario_json.h"
 #include "multicyl/engine.h"
@@ -213,6 +214,12 @@ TEST_CASE("the shipped four-cylinder model is canonical and its scenarios load",
   CHECK(f.multi.cylinders[1].static_timing_rad == Approx(-38.0 * idisim::kPi / 180.0));
 }
 
+TEST_CASE("docs/model_file.md lists the multi-cylinder keys", "[multicyl][io]") {
+  const std::string docs =
+      idisim::io::ReadFileToString(std::string(IDISIM_SOURCE_DIR) + "/docs/model_file.md");
+  CHECK_THAT(docs, Catch::Matchers::Contains(idisim::io::MultiModelFieldsMarkdown()));
+}
+
 TEST_CASE("per-cylinder overrides reach one cylinder", "[multicyl][io]") {
   const auto m =
       idisim::io::LoadMultiModel(ModelPath(), {"/cylinders/2/static_injection_deg_btdc=10"});
@@ -239,6 +246,8 @@ TEST_CASE("bad four-cylinder model input gets a clear error", "[multicyl][io]") 
                     Contains("/multi_cylinder/firing_order") && Contains("permutation"));
   CHECK_THROWS_WITH(load({"/manifolds/intake/volume_L=0"}),
                     Contains("/manifolds/intake/volume_L = 0"));
+  CHECK_THROWS_WITH(load({"/manifolds/exhaust/volume_L=0.3"}),
+                    Contains("/manifolds/exhaust/volume_L = 0.3") && Contains("V_max"));
   CHECK_THROWS_WITH(load({"/multi_cylinder/single_cylinder_philosophy=\"yes\""}),
                     Contains("single_cylinder_philosophy"));
   // Unknown and missing keys, through the document.
