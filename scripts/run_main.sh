@@ -19,6 +19,8 @@ for point in "motored 0" "load15 4.5" "load100 30"; do
   set -- $point
   "$BIN" simulate "$MODEL" --speed-rpm 1500 --fuel-mg "$2" --out "$OUT/e6-$1"
 done
+echo "main job: four-cylinder faulty-injector study" >&2
+scripts/four_cylinder_study.sh "$OUT/four-cylinder"
 python3 - "$OUT" <<'PY'
 import json, os, sys
 out = sys.argv[1]
@@ -42,6 +44,19 @@ for d in sorted(os.listdir(out)):
     if d.startswith("e6-") and os.path.exists(f):
         s = json.load(open(f))
         lines.append(f"| {d} | {s['fuel_mg']:.1f} | {s['imep_net_bar']:.2f} | {s['pmax_main_bar']:.1f} | {s['cycles_to_converge']} |")
-open(os.path.join(out, "SUMMARY.md"), "w").write("\n".join(lines) + "\n")
+import csv
+fc = os.path.join(out, "four-cylinder", "four_cylinder.csv")
+if os.path.exists(fc):
+    lines += ["", "## Four-cylinder engine: faulty injector on cylinder 3 (models/ricardo-e6-4cyl)", "",
+              "| run | cyl 3 SOI [deg BTDC] | load | droop [%] | final speed [rpm] | total fuel [mg] | cyl 3 bmep [bar] | result |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in csv.DictReader(open(fc)):
+        lines.append(f"| {r['run']} | {r['cyl3_soi_deg_btdc']} | {r['load_type']} {float(r['final_load_target_pct']):.0f} % | "
+                     f"{float(r['speed_droop_pct']):.2f} | {float(r['final_speed_rpm']):.0f} | {float(r['final_total_fuel_mg']):.1f} | "
+                     f"{float(r['cyl3_final_bmep_bar']):.2f} | {r['stop_reason']} |")
+    lines += ["", "Plots: four-cylinder/faulty_injector.png and four-cylinder/<run>/transient.png."]
+tmp = os.path.join(out, "SUMMARY.md.tmp")
+open(tmp, "w").write("\n".join(lines) + "\n")
+os.replace(tmp, os.path.join(out, "SUMMARY.md"))
 PY
 echo "main job: done; see $OUT/SUMMARY.md, $OUT/transient/transient.png" >&2

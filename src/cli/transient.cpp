@@ -115,6 +115,7 @@ std::string MultiPlot(const std::string& title, const std::vector<std::string>& 
                              {"1", "bmep per cylinder [bar]"},
                              {"2", "brake efficiency per cylinder [-]"},
                              {"3", "p_max main chamber per cylinder [bar]"}};
+  s += "set key bottom right font ',9' spacing 0.9\n";
   for (const auto& pn : panels) {
     s += std::string("set ylabel '") + pn[1] + "'\nplot ";
     for (int i = 0; i < n; ++i) {
