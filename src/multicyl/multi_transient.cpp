@@ -103,11 +103,14 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
   MultiCylinderEngine eng(p, healthy);
   eng.CopyStateFrom(ref);
   FixedSpeedResult init;
-  const double m0 =
-      transient::FuelForTorque(m_full, t_full, sc.initial_fraction * t_full, [&](double m) {
+  const double m0 = transient::FuelForTorque(
+      m_full, t_full, sc.initial_fraction * t_full,
+      [&](double m) {
         init = RunFixedSpeed(&eng, w0, m, sc.thermo_cycles_max, tol);
         return init.brake_torque_nm;
-      });
+      },
+      -dynamics::FrictionTorque(friction::SteadyFmep(p.cal.friction, g.compression_ratio, w0), g,
+                                n_cyl));
   res.thermo_cycles = init.cycles;
   if (!init.converged)
     res.warnings.push_back("the initial thermodynamic equilibrium did not converge within " +

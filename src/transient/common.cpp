@@ -20,10 +20,13 @@ double RackForFuel(const governor::PumpMap& map, const governor::GovernorParams<
 }
 
 double FuelForTorque(double m_full, double t_full, double target_nm,
-                     const std::function<double(double)>& torque) {
-  const double frac = t_full != 0 ? target_nm / t_full : 0.0;
+                     const std::function<double(double)>& torque, double t_zero_fuel) {
+  const double frac = std::isfinite(t_zero_fuel) && t_full != t_zero_fuel
+                          ? (target_nm - t_zero_fuel) / (t_full - t_zero_fuel)
+                      : t_full != 0 ? target_nm / t_full
+                                    : 0.0;
   double m_a = m_full, t_a = t_full;
-  double m0 = m_full * frac;
+  double m0 = m_full * std::clamp(frac, 0.0, 2.0);
   double t_b = torque(m0);
   for (int it = 0; it < 20 && std::fabs(t_b - target_nm) > 1e-4 * std::fabs(t_full); ++it) {
     const double m_new =

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <string>
 
 #include "dynamics/load.h"
@@ -22,8 +23,12 @@ double RackForFuel(const governor::PumpMap& map, const governor::GovernorParams<
 /// Fuel per cylinder [kg] at which the steady brake torque equals `target_nm`: secant iteration
 /// from the full-load point (m_full, t_full) and a linear first guess. `torque(m)` runs the steady
 /// point at fuel m and returns its brake torque (it keeps its own last run as the initial state).
+/// `t_zero_fuel`, if finite, is an estimate of the torque without fuel (minus the friction
+/// torque); the first guess is then the line through it and the full-load point instead of
+/// m_full · target/t_full.
 double FuelForTorque(double m_full, double t_full, double target_nm,
-                     const std::function<double(double)>& torque);
+                     const std::function<double(double)>& torque,
+                     double t_zero_fuel = std::numeric_limits<double>::quiet_NaN());
 
 /// The load law of the scenario, fractions of `t_full` at the reference speed `w0`.
 dynamics::LoadParams<double> ScenarioLoad(const Scenario& sc, double t_full, double w0);
