@@ -80,6 +80,35 @@ TEST_CASE("four identical cylinders at steady state are identical and phased by 
   }
 }
 
+TEST_CASE("the firing order sets the firing offsets", "[multicyl]") {
+  auto m = idisim::io::LoadMultiModel(ModelPath(), {"/multi_cylinder/firing_order=[1,2,4,3]"});
+  const double deg = idisim::kPi / 180.0;
+  CHECK(m.config.TdcOffset(0) == Approx(0.0).margin(1e-12));
+  CHECK(m.config.TdcOffset(1) == Approx(180.0 * deg));
+  CHECK(m.config.TdcOffset(3) == Approx(360.0 * deg));
+  CHECK(m.config.TdcOffset(2) == Approx(540.0 * deg));
+  // Cylinder 2 now follows cylinder 1 by 180°: its trace is cylinder 1's shifted by 180°.
+  MultiCylinderEngine e(m.base.params, m.config);
+  e.Initialize(kW);
+  REQUIRE(idisim::multicyl::RunFixedSpeed(&e, kW, 20e-6, 40, 1e-7).converged);
+  const int n = e.steps_per_cycle();
+  std::vector<double> p1(n), p2(n);
+  e.BeginCycle();
+  do {
+    const int k = e.step();
+    e.ThermoStep(kW, e.base_step_rad() / kW, [](int, double) { return 20e-6; });
+    p1[k] = e.Pressure(0, 0);
+    p2[k] = e.Pressure(1, 0);
+  } while (!e.FinishStep());
+  const int shift = static_cast<int>(std::lround(180.0 * deg / e.base_step_rad()));
+  double worst = 0, peak = 0;
+  for (int k = 0; k < n; ++k) {
+    worst = std::max(worst, std::fabs(p2[(k + shift) % n] - p1[k]));
+    peak = std::max(peak, p1[k]);
+  }
+  CHECK(worst < 1e-4 * peak);
+}
+
 TEST_CASE("manifold mass is conserved over a cycle", "[multicyl]") {
   const auto m = idisim::io::LoadMultiModel(ModelPath());
   MultiCylinderEngine e(m.base.params, m.config);
