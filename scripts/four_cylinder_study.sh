@@ -3,7 +3,9 @@
 # 38° (nominal) / 10° BTDC / 5° ATDC, load 15 -> 80 % linear and 15 -> 100 % rigid and linear,
 # plus the single-cylinder philosophy for comparison. Runs the shipped scenarios of
 # models/ricardo-e6-4cyl/scenarios/ and the remaining combinations with --set.
-# Usage: scripts/four_cylinder_study.sh [OUT]     (default results/four-cylinder)
+# Usage: scripts/four_cylinder_study.sh [OUT] [CYLINDER_MODEL.json]
+#   OUT defaults to results/four-cylinder; CYLINDER_MODEL (e.g. a calibrated single-cylinder file)
+#   supplies the cylinder constants through `idisim transient --cylinder-model`.
 # Writes OUT/<run>/ (summary.json, cycles.csv, transient.png), OUT/four_cylinder.csv and
 # OUT/faulty_injector.png.
 set -euo pipefail
@@ -11,11 +13,13 @@ cd "$(dirname "$0")/.."
 BIN=build/src/idisim
 OUT=${1:-results/four-cylinder}
 SC=models/ricardo-e6-4cyl/scenarios
+CYL=()
+if [ -n "${2:-}" ]; then CYL=(--cylinder-model "$2"); fi
 mkdir -p "$OUT"
 run() {  # name scenario --set args...
   local name=$1 scenario=$2; shift 2
   echo "four-cylinder study: $name" >&2
-  "$BIN" transient "$SC/$scenario" "$@" --out "$OUT/$name" 2>"$OUT/$name.log" ||
+  "$BIN" transient "$SC/$scenario" ${CYL[@]+"${CYL[@]}"} "$@" --out "$OUT/$name" 2>"$OUT/$name.log" ||
     { cat "$OUT/$name.log" >&2; exit 1; }
 }
 run nominal nominal.json

@@ -19,8 +19,8 @@ for point in "motored 0" "load15 4.5" "load100 30"; do
   set -- $point
   "$BIN" simulate "$MODEL" --speed-rpm 1500 --fuel-mg "$2" --out "$OUT/e6-$1"
 done
-echo "main job: four-cylinder faulty-injector study" >&2
-scripts/four_cylinder_study.sh "$OUT/four-cylinder"
+echo "main job: four-cylinder faulty-injector study, cylinder constants from $MODEL" >&2
+scripts/four_cylinder_study.sh "$OUT/four-cylinder" "$MODEL"
 python3 - "$OUT" <<'PY'
 import json, os, sys
 out = sys.argv[1]
@@ -47,7 +47,7 @@ for d in sorted(os.listdir(out)):
 import csv
 fc = os.path.join(out, "four-cylinder", "four_cylinder.csv")
 if os.path.exists(fc):
-    lines += ["", "## Four-cylinder engine: faulty injector on cylinder 3 (models/ricardo-e6-4cyl)", "",
+    lines += ["", "## Four-cylinder engine: faulty injector on cylinder 3 (models/ricardo-e6-4cyl, cylinder constants from the main job's model)", "",
               "| run | cyl 3 SOI [deg BTDC] | load | droop [%] | final speed [rpm] | total fuel [mg] | cyl 3 bmep [bar] | result |",
               "|---|---|---|---|---|---|---|---|"]
     for r in csv.DictReader(open(fc)):

@@ -174,7 +174,7 @@ unset multiplot
 
 Runner RegisterTransient(CLI::App& app) {
   struct Opts {
-    std::string scenario, model, out;
+    std::string scenario, model, cylinder_model, out;
     std::vector<std::string> sets;
     bool per_degree = false, no_plot = false;
   };
@@ -182,13 +182,31 @@ Runner RegisterTransient(CLI::App& app) {
   auto* cmd = app.add_subcommand("transient", "load-acceptance transient from a scenario file");
   cmd->add_option("scenario", o->scenario, "scenario file (JSON)")->required();
   cmd->add_option("--model", o->model, "engine model file (replaces the scenario's /model)");
+  cmd->add_option("--cylinder-model", o->cylinder_model,
+                  "multi-cylinder models: take the calibratable cylinder constants (geometry, "
+                  "throat, walls, Annand, Whitehouse-Way, LHV, friction) from this single-cylinder "
+                  "model file, e.g. a calibrated one");
   cmd->add_option("--set", o->sets,
                   "override: /pointer=value, in the scenario if it has the key, else in the model");
   cmd->add_option("--out", o->out, "output directory")->required();
   cmd->add_flag("--per-degree", o->per_degree, "also write per-crank-angle samples");
   cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot");
   return [o]() -> int {
-    const io::LoadedScenario ls = io::LoadScenario(o->scenario, o->model, o->sets);
+    io::LoadedScenario ls = io::LoadScenario(o->scenario, o->model, o->sets);
+    io::Json cylinder_provenance;
+    if (!o->cylinder_model.empty()) {
+      if (!ls.multi_cylinder)
+        throw ConfigError("--cylinder-model " + o->cylinder_model + ": the model " +
+                          ls.scenario.model_path + " is not a multi-cylinder model");
+      const io::LoadedModel cyl = io::LoadModel(o->cylinder_model);
+      if (cyl.params.HasPrechamber() != ls.model.params.HasPrechamber())
+        throw ConfigError("--cylinder-model " + o->cylinder_model +
+                          ": combustion_system differs from " + ls.scenario.model_path);
+      ls.model.params.cal = cyl.params.cal;
+      cylinder_provenance["file"] = o->cylinder_model;
+      cylinder_provenance["sha256"] = io::Sha256File(o->cylinder_model);
+      if (!cyl.provenance.is_null()) cylinder_provenance["provenance"] = cyl.provenance;
+    }
     const auto& p = ls.model.params;
     std::fprintf(stderr, "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
                  ls.scenario.model_path.c_str());
@@ -269,7 +287,9 @@ Runner RegisterTransient(CLI::App& app) {
     j["real_time_factor"] = wall > 0 ? r.simulated_time_s / wall : 0.0;
     // Extrapolation check against the calibrated operating range (if the model has one).
     std::vector<std::string> warnings = r.warnings;
-    const auto& mp = ls.model.provenance;
+    const io::Json& mp = cylinder_provenance.contains("provenance")
+                             ? cylinder_provenance["provenance"]
+                             : ls.model.provenance;
     if (mp.is_object() && mp.contains("operating_range")) {
       const auto& rg = mp["operating_range"];
       double s_lo = 1e300, s_hi = 0, f_lo = 1e300, f_hi = 0;
@@ -305,6 +325,7 @@ Runner RegisterTransient(CLI::App& app) {
     prov["model_sha256"] = io::Sha256File(ls.scenario.model_path);
     prov["overrides"] = o->sets;
     prov["model_overrides_applied"] = ls.model_sets;
+    if (!cylinder_provenance.is_null()) prov["cylinder_model"] = cylinder_provenance;
     if (!ls.model.provenance.is_null()) prov["model_provenance"] = ls.model.provenance;
     prov["idisim_version"] = IDISIM_VERSION;
     prov["git_revision"] = IDISIM_GIT_REVISION;

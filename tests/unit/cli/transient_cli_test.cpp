@@ -84,3 +84,26 @@ TEST_CASE("bad four-cylinder input stops with an error and writes nothing", "[cl
   CHECK(err.find("per-degree") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
 }
+
+TEST_CASE(
+    "transient with a cylinder model takes the cylinder constants from a single-cylinder file",
+    "[cli][multicyl]") {
+  const std::string e6 = std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json";
+  const fs::path out = FreshDir("cylmodel");
+  std::string err;
+  REQUIRE(Run("transient " + Scenario("nominal.json") + " --cylinder-model " + e6 +
+                  " --set /max_time_s=0.2 --no-plot --out " + out.string(),
+              &err) == 0);
+  std::ifstream f(out / "summary.json");
+  const auto j = nlohmann::json::parse(f);
+  CHECK(j["provenance"]["cylinder_model"]["file"] == e6);
+  CHECK(j["provenance"]["cylinder_model"]["sha256"].get<std::string>().size() == 64);
+  // Only for multi-cylinder models.
+  const fs::path bad = FreshDir("cylmodel_bad");
+  CHECK(Run("transient " + std::string(IDISIM_SOURCE_DIR) +
+                "/models/ricardo-e6/scenarios/nominal.json --cylinder-model " + e6 + " --out " +
+                bad.string(),
+            &err) == 2);
+  CHECK(err.find("not a multi-cylinder model") != std::string::npos);
+  CHECK_FALSE(fs::exists(bad));
+}
