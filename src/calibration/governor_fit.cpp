@@ -2,6 +2,7 @@
 // SPDX-License-Identifier: MIT
 #include "calibration/governor_fit.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include <ceres/ceres.h>
 
 #include "core/errors.h"
+#include "transient/common.h"
 
 namespace idisim::calibration {
 namespace {
@@ -20,7 +22,7 @@ namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const std::set<std::string> kTargetNames = {"speed_droop_pct", "min_speed_time_s",
                                             "recovery_period_s", "settling_time_s",
-                                            "final_fuel_mg"};
+                                            "equilibrium_cycle", "final_fuel_mg"};
 
 /// Sets the model value at `pointer` (file units) through the field registry.
 void SetModelValue(engine::EngineParams<double>* m, const std::string& pointer, double file_value) {
@@ -47,14 +49,25 @@ struct Problem {
   io::LoadedScenario base;
   int* simulations;
 
-  transient::TransientResult Run(const double* theta) const {
+  engine::EngineParams<double> Params(const double* theta) const {
     engine::EngineParams<double> p = base.model.params;
     for (std::size_t i = 0; i < recipe.free.size(); ++i)
       SetModelValue(&p, recipe.free[i].pointer, theta[i]);
+    return p;
+  }
+
+  /// The recipe's target quantities of one transient at θ.
+  std::vector<double> Outputs(const double* theta, transient::TransientResult* run = nullptr) const {
+    const engine::EngineParams<double> p = Params(theta);
     transient::TransientOptions opt;
     opt.progress = false;
     ++*simulations;
-    return transient::RunTransient(p, base.scenario, opt);
+    const transient::TransientResult r = transient::RunTransient(p, base.scenario, opt);
+    std::vector<double> y;
+    for (const auto& t : recipe.targets)
+      y.push_back(TargetQuantity(r, t.name, &base.scenario, &p.governor));
+    if (run) *run = r;
+    return y;
   }
 };
 
@@ -63,12 +76,10 @@ struct Problem {
 struct TargetsCost {
   const Problem* problem;
   bool operator()(double const* const* params, double* residuals) const {
-    const auto r = problem->Run(params[0]);
+    const std::vector<double> y = problem->Outputs(params[0]);
     const auto& t = problem->recipe.targets;
-    for (std::size_t k = 0; k < t.size(); ++k) {
-      const double y = TargetQuantity(r, t[k].name);
-      residuals[k] = std::isfinite(y) ? (y - t[k].value) / t[k].tolerance : 1e3;
-    }
+    for (std::size_t k = 0; k < t.size(); ++k)
+      residuals[k] = std::isfinite(y[k]) ? (y[k] - t[k].value) / t[k].tolerance : 1e3;
     return true;
   }
 };
@@ -84,8 +95,39 @@ class Progress : public ceres::IterationCallback {
 
 }  // namespace
 
-double TargetQuantity(const transient::TransientResult& r, const std::string& name) {
+double StopCriterionRatio(const transient::CycleRecord& rec, const transient::CycleRecord& last,
+                          const transient::Scenario& sc, double t_full,
+                          const governor::GovernorParams<double>& gov) {
+  auto rel = [](double a, double b, double scale) { return std::fabs(a - b) / scale; };
+  return std::max({rel(rec.speed_rad_s, last.speed_rad_s, last.speed_rad_s) / sc.speed_tolerance,
+                   rel(rec.engine_torque_nm, last.engine_torque_nm, t_full) / sc.speed_tolerance,
+                   rel(rec.load_torque_nm, last.load_torque_nm, t_full) / sc.speed_tolerance,
+                   rel(rec.sleeve_m, last.sleeve_m, gov.sleeve_ref_m) / sc.governor_tolerance,
+                   rel(rec.servo_m, last.servo_m, gov.servo_ref_m) / sc.governor_tolerance});
+}
+
+double EquilibriumCycle(const transient::TransientResult& r, const transient::Scenario& sc,
+                        const governor::GovernorParams<double>& gov) {
+  const auto& c = r.cycles;
+  if (r.stalled || c.size() < 2) return kNaN;
+  auto ratio = [&](std::size_t k) {
+    return StopCriterionRatio(c[k], c[k - 1], sc, r.full_load_torque_nm, gov);
+  };
+  // Walk back from the end to the last cycle that fails the test (or is not tested).
+  std::size_t k = c.size() - 1;
+  while (k >= 1 && c[k].t_end_s > sc.schedule_s && ratio(k) < 1.0) --k;
+  double frac = 0;
+  if (k >= 1 && k + 1 < c.size() && c[k].t_end_s > sc.schedule_s) {
+    const double l0 = std::log(ratio(k)), l1 = std::log(std::max(ratio(k + 1), 1e-300));
+    frac = std::clamp(l0 / (l0 - l1), 0.0, 1.0);
+  }
+  return c[k].cycle + frac + sc.converged_cycles;
+}
+
+double TargetQuantity(const transient::TransientResult& r, const std::string& name,
+                      const transient::Scenario* sc, const governor::GovernorParams<double>* gov) {
   if (r.stalled || r.cycles.size() < 3) return kNaN;
+  if (name == "equilibrium_cycle") return sc && gov ? EquilibriumCycle(r, *sc, *gov) : kNaN;
   if (name == "speed_droop_pct") return 100.0 * r.speed_droop;
   if (name == "final_fuel_mg") return r.final_fuel_kg * 1e6;
   if (name == "recovery_period_s") return r.recovery_period_s;
@@ -167,7 +209,7 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
     if (!kTargetNames.count(it.key()))
       fail("/targets/" + it.key() +
            ": unknown target (speed_droop_pct, min_speed_time_s, recovery_period_s, settling_time_s, "
-           "final_fuel_mg)");
+           "equilibrium_cycle, final_fuel_mg)");
     GovernorTarget t;
     t.name = it.key();
     if (!it->contains("value") || !it->contains("tolerance"))
@@ -208,10 +250,7 @@ GovernorFitResult FitGovernor(const GovernorRecipe& recipe) {
                         std::to_string(init) + " outside [lower, upper]");
     theta[i] = init;
   }
-  {
-    const auto r = prob.Run(theta.data());
-    for (const auto& t : recipe.targets) out.initial_outputs.push_back(TargetQuantity(r, t.name));
-  }
+  out.initial_outputs = prob.Outputs(theta.data());
   ceres::Problem problem;
   ceres::NumericDiffOptions nd;
   nd.relative_step_size = recipe.relative_step;
@@ -243,8 +282,7 @@ GovernorFitResult FitGovernor(const GovernorRecipe& recipe) {
   out.full_report = summary.BriefReport();
   out.model = prob.base.model;
   for (std::size_t i = 0; i < n; ++i) SetModelValue(&out.model.params, recipe.free[i].pointer, theta[i]);
-  out.final_run = prob.Run(theta.data());
-  for (const auto& t : recipe.targets) out.outputs.push_back(TargetQuantity(out.final_run, t.name));
+  out.outputs = prob.Outputs(theta.data(), &out.final_run);
   out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }

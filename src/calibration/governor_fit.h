@@ -3,8 +3,8 @@
 //
 // The governor and fuel-pump constants of the E-6 are not published. They are found by
 // least squares: residual_k = (y_k(θ) − target_k)/tolerance_k, where y_k are outputs of the full
-// transient simulation (speed droop, time of the speed minimum, recovery period, final fuel) and
-// θ are model-file values named by JSON pointer. The simulation is double-only and its outputs
+// transient simulation (speed droop, time of the speed minimum, recovery period, settling time,
+// equilibrium cycle, final fuel) and θ are model-file values named by JSON pointer. The simulation is double-only and its outputs
 // are only piecewise smooth (cycle-discrete events, interpolated), so derivatives are central
 // numeric differences with a relative step, and bounds keep θ physical.
 #pragma once
@@ -19,7 +19,8 @@
 namespace idisim::calibration {
 
 struct GovernorTarget {
-  std::string name;  ///< speed_droop_pct, min_speed_time_s, recovery_period_s, final_fuel_mg
+  std::string name;  ///< speed_droop_pct, min_speed_time_s, recovery_period_s, settling_time_s,
+                     ///< equilibrium_cycle, final_fuel_mg
   double value = 0;
   double tolerance = 1;
 };
@@ -58,8 +59,30 @@ struct GovernorFitResult {
 /// Strict recipe loading (errors name the file and pointer).
 GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std::string>& sets);
 
+/// Largest cycle-to-cycle change of the spec §6 step 4 stop test between cycle records `rec` and
+/// `last`, each change divided by its tolerance (the same quantities and scales as
+/// transient::CycleConverged: mean speed relative to the previous speed, engine and load torque
+/// relative to `t_full`, sleeve z and servo y relative to z0 and y0). CycleConverged holds exactly
+/// when this ratio is < 1.
+double StopCriterionRatio(const transient::CycleRecord& rec, const transient::CycleRecord& last,
+                          const transient::Scenario& sc, double t_full,
+                          const governor::GovernorParams<double>& gov);
+
+/// Continuous stand-in for the cycle at which the stop criteria are met for good (the "converged
+/// after N cycles" of the transient): with ρ_k = StopCriterionRatio(cycle k, cycle k−1), k_v the
+/// last cycle with ρ ≥ 1 and f ∈ [0, 1) the log-linear position of ρ = 1 between k_v and k_v + 1,
+/// N = k_v + f + converged_cycles. N equals the discrete count when ρ_{k_v} → 1⁺ and moves to the
+/// next count as ρ_{k_v+1} → 1⁻, so it is continuous in the parameters as long as the last crossing
+/// of ρ = 1 does not jump to another extremum. Only cycles ending after the load ramp are tested
+/// (as in the transient). NaN after a stall.
+double EquilibriumCycle(const transient::TransientResult& r, const transient::Scenario& sc,
+                        const governor::GovernorParams<double>& gov);
+
 /// The target quantity `name` of a transient result (NaN if undefined, e.g. after a stall).
-double TargetQuantity(const transient::TransientResult& r, const std::string& name);
+/// equilibrium_cycle needs the scenario and the governor constants of the run (NaN without them).
+double TargetQuantity(const transient::TransientResult& r, const std::string& name,
+                      const transient::Scenario* sc = nullptr,
+                      const governor::GovernorParams<double>* gov = nullptr);
 
 /// Runs the fit. Progress on stderr.
 GovernorFitResult FitGovernor(const GovernorRecipe& recipe);
