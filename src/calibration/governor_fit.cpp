@@ -2,6 +2,8 @@
 // SPDX-License-Identifier: MIT
 #include "calibration/governor_fit.h"
 
+#include <ceres/ceres.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -9,8 +11,6 @@
 #include <filesystem>
 #include <limits>
 #include <set>
-
-#include <ceres/ceres.h>
 
 #include "core/errors.h"
 #include "transient/common.h"
@@ -20,7 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-const std::set<std::string> kTargetNames = {"speed_droop_pct", "min_speed_time_s",
+const std::set<std::string> kTargetNames = {"speed_droop_pct",   "min_speed_time_s",
                                             "recovery_period_s", "settling_time_s",
                                             "equilibrium_cycle", "final_fuel_mg"};
 
@@ -57,7 +57,8 @@ struct Problem {
   }
 
   /// The recipe's target quantities of one transient at θ.
-  std::vector<double> Outputs(const double* theta, transient::TransientResult* run = nullptr) const {
+  std::vector<double> Outputs(const double* theta,
+                              transient::TransientResult* run = nullptr) const {
     const engine::EngineParams<double> p = Params(theta);
     transient::TransientOptions opt;
     opt.progress = false;
@@ -170,8 +171,8 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
   io::ApplyOverrides(j, sets, path);
   rec.document = j;
   auto fail = [&](const std::string& what) { throw ConfigError(path + ": " + what); };
-  const std::set<std::string> keys = {"scenario", "scenario_set", "free", "targets", "solver",
-                                      "description"};
+  const std::set<std::string> keys = {"scenario", "scenario_set", "free",
+                                      "targets",  "solver",       "description"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key())) fail("unknown key /" + it.key());
   for (const char* k : {"scenario", "free", "targets"})
@@ -195,7 +196,8 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
     GovernorFree g;
     if (!f.contains("pointer") || !f["pointer"].is_string()) fail(where + "/pointer: missing");
     g.pointer = f["pointer"].get<std::string>();
-    if (!io::FindField(g.pointer)) fail(where + "/pointer = \"" + g.pointer + "\": no such model value");
+    if (!io::FindField(g.pointer))
+      fail(where + "/pointer = \"" + g.pointer + "\": no such model value");
     for (const char* k : {"lower", "upper"})
       if (!f.contains(k) || !f[k].is_number()) fail(where + "/" + k + ": expected a number");
     g.lower = f["lower"].get<double>();
@@ -208,7 +210,8 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
   for (auto it = j["targets"].begin(); it != j["targets"].end(); ++it) {
     if (!kTargetNames.count(it.key()))
       fail("/targets/" + it.key() +
-           ": unknown target (speed_droop_pct, min_speed_time_s, recovery_period_s, settling_time_s, "
+           ": unknown target (speed_droop_pct, min_speed_time_s, recovery_period_s, "
+           "settling_time_s, "
            "equilibrium_cycle, final_fuel_mg)");
     GovernorTarget t;
     t.name = it.key();
@@ -281,7 +284,8 @@ GovernorFitResult FitGovernor(const GovernorRecipe& recipe) {
   out.termination = ceres::TerminationTypeToString(summary.termination_type);
   out.full_report = summary.BriefReport();
   out.model = prob.base.model;
-  for (std::size_t i = 0; i < n; ++i) SetModelValue(&out.model.params, recipe.free[i].pointer, theta[i]);
+  for (std::size_t i = 0; i < n; ++i)
+    SetModelValue(&out.model.params, recipe.free[i].pointer, theta[i]);
   out.outputs = prob.Outputs(theta.data(), &out.final_run);
   out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -4,9 +4,9 @@
 // The governor and fuel-pump constants of the E-6 are not published. They are found by
 // least squares: residual_k = (y_k(θ) − target_k)/tolerance_k, where y_k are outputs of the full
 // transient simulation (speed droop, time of the speed minimum, recovery period, settling time,
-// equilibrium cycle, final fuel) and θ are model-file values named by JSON pointer. The simulation is double-only and its outputs
-// are only piecewise smooth (cycle-discrete events, interpolated), so derivatives are central
-// numeric differences with a relative step, and bounds keep θ physical.
+// equilibrium cycle, final fuel) and θ are model-file values named by JSON pointer. The simulation
+// is double-only and its outputs are only piecewise smooth (cycle-discrete events, interpolated),
+// so derivatives are central numeric differences with a relative step, and bounds keep θ physical.
 #pragma once
 
 #include <string>
@@ -26,8 +26,8 @@ struct GovernorTarget {
 };
 
 struct GovernorFree {
-  std::string pointer;   ///< model-file pointer, e.g. /governor/servo_B
-  double initial = 0;    ///< file units
+  std::string pointer;  ///< model-file pointer, e.g. /governor/servo_B
+  double initial = 0;   ///< file units
   double lower = 0, upper = 0;
 };
 
@@ -43,8 +43,8 @@ struct GovernorRecipe {
 };
 
 struct GovernorFitResult {
-  std::vector<double> values;        ///< fitted, file units (order of recipe.free)
-  std::vector<double> outputs;       ///< achieved target quantities (order of recipe.targets)
+  std::vector<double> values;   ///< fitted, file units (order of recipe.free)
+  std::vector<double> outputs;  ///< achieved target quantities (order of recipe.targets)
   std::vector<double> initial_outputs;
   double initial_cost = 0, final_cost = 0;
   int iterations = 0;
@@ -52,7 +52,7 @@ struct GovernorFitResult {
   std::string full_report;
   int simulations = 0;
   double wall_time_s = 0;
-  io::LoadedModel model;             ///< the model with the fitted values
+  io::LoadedModel model;  ///< the model with the fitted values
   transient::TransientResult final_run;
 };
 
