@@ -240,7 +240,7 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
 GovernorFitResult FitGovernor(const GovernorRecipe& recipe) {
   const auto t0 = std::chrono::steady_clock::now();
   GovernorFitResult out;
-  Problem prob{recipe, io::LoadScenario(recipe.scenario, "", recipe.scenario_sets),
+  Problem prob{recipe, io::LoadScenario(recipe.scenario, recipe.model_override, recipe.scenario_sets),
                &out.simulations};
   const std::size_t n = recipe.free.size();
   std::vector<double> theta(n);

@@ -35,6 +35,7 @@ struct GovernorRecipe {
   std::string path;
   std::string scenario;  ///< resolved path
   std::vector<std::string> scenario_sets;
+  std::string model_override;  ///< engine model replacing the scenario's /model ("" = keep)
   std::vector<GovernorFree> free;
   std::vector<GovernorTarget> targets;
   int max_iterations = 30;

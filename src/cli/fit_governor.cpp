@@ -13,7 +13,7 @@ namespace idisim::cli {
 
 Runner RegisterFitGovernor(CLI::App& app) {
   struct Opts {
-    std::string recipe, out;
+    std::string recipe, model, out;
     std::vector<std::string> sets;
   };
   auto o = std::make_shared<Opts>();
@@ -21,9 +21,13 @@ Runner RegisterFitGovernor(CLI::App& app) {
       "fit-governor", "fit governor/pump constants so the transient meets published targets");
   cmd->add_option("recipe", o->recipe, "governor-fit recipe (JSON)")->required();
   cmd->add_option("--set", o->sets, "override a recipe value: /pointer=value (repeatable)");
+  cmd->add_option("--model", o->model,
+                  "engine model to fit the governor on (replaces the scenario's /model), e.g. a "
+                  "calibrated one; its provenance is carried into the output");
   cmd->add_option("--out", o->out, "output directory")->required();
   return [o]() -> int {
-    const auto rec = calibration::LoadGovernorRecipe(o->recipe, o->sets);
+    auto rec = calibration::LoadGovernorRecipe(o->recipe, o->sets);
+    rec.model_override = o->model;
     const auto r = calibration::FitGovernor(rec);
     io::Json j;
     j["recipe"] = rec.document;
@@ -42,12 +46,21 @@ Runner RegisterFitGovernor(CLI::App& app) {
       io::Json t;
       t["target"] = rec.targets[k].value;
       t["tolerance"] = rec.targets[k].tolerance;
-      t["initial"] = std::isfinite(r.initial_outputs[k]) ? io::Json(r.initial_outputs[k]) : io::Json();
+      t["initial"] =
+          std::isfinite(r.initial_outputs[k]) ? io::Json(r.initial_outputs[k]) : io::Json();
       t["achieved"] = std::isfinite(r.outputs[k]) ? io::Json(r.outputs[k]) : io::Json();
       j["targets"][rec.targets[k].name] = t;
     }
     io::EnsureDirectory(o->out);
-    io::Json model = io::ModelToJson(r.model);
+    // The fitted model keeps the provenance and uncertainty of the file it started from (e.g. a
+    // calibration) and records the governor fit in its provenance.
+    io::LoadedModel start = r.model;
+    if (!start.provenance.is_object()) start.provenance = io::Json::object();
+    start.provenance["governor_fit"] = {{"recipe_file", o->recipe},
+                                        {"recipe_sha256", io::Sha256File(o->recipe)},
+                                        {"fitted", j["fitted"]},
+                                        {"targets", j["targets"]}};
+    io::Json model = io::ModelToJson(start);
     io::WriteFileAtomic(o->out + "/engine.json", model.dump(2) + "\n");
     io::WriteFileAtomic(o->out + "/governor_fit.json", j.dump(2) + "\n");
     std::fprintf(stderr, "fit-governor: %s after %d iterations (%d simulations, %.1f s)\n",
