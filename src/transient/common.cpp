@@ -80,8 +80,14 @@ void FinishResult(double ref, TransientResult* res) {
   res->final_fuel_kg = last.fuel_kg;
   res->final_total_fuel_kg = last.total_fuel_kg;
   res->final_load_fraction = last.load_torque_nm / res->full_load_torque_nm;
+  // The recovery period refers to the final speed, which a run that stalled or ended on the time
+  // limit before equilibrium does not know.
+  const bool settled = !res->stalled && !(res->time_limit && !res->converged);
   res->recovery_period_s =
-      res->stalled ? std::numeric_limits<double>::quiet_NaN() : RecoveryPeriod(res->cycles, ref);
+      settled ? RecoveryPeriod(res->cycles, ref) : std::numeric_limits<double>::quiet_NaN();
+  if (!settled && !res->stalled)
+    res->warnings.push_back(
+        "no recovery period: the run ended on the time limit before the equilibrium");
 }
 
 void ReportProgress(const CycleRecord& rec, double t_s) {

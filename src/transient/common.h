@@ -39,7 +39,8 @@ bool CycleConverged(const CycleRecord& rec, const CycleRecord& last, const Scena
                     double t_full, const governor::GovernorParams<double>& gov);
 
 /// Fills droop, minimum, finals and the recovery period from the cycle records (spec §7); `ref`
-/// is the speed before the load change.
+/// is the speed before the load change. The recovery period is NaN (null in summary.json) for a
+/// stalled run and for one that ended on the time limit before the stop criteria were met.
 void FinishResult(double ref, TransientResult* res);
 
 /// Progress line on stderr every tenth cycle.

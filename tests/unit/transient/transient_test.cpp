@@ -1,12 +1,11 @@
 // Transient simulator: load acceptance, stall, recovery-period definition, scenario errors.
 #include "transient/transient.h"
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
-
-#include <catch2/catch.hpp>
 
 #include "core/errors.h"
 #include "io/scenario_json.h"
@@ -96,7 +95,23 @@ TEST_CASE("bad scenario input gets a clear error", "[transient][io]") {
                       Contains("/geometry/bore_mm"));
   REQUIRE_NOTHROW(idisim::io::LoadScenario(Nominal(), "", {"/geometry/compression_ratio=18"}));
   const fs::path f = fs::temp_directory_path() / "idisim_bad_scenario.json";
-  std::ofstream(f) << R"({"name": "x", "model": "../engine.json", "speed_rpm": 1500, "load": {"type": "linear", "initial_fraction": 0.15, "final_fraction": 1, "schedule_s": 0.2}, "inertia_kg_m2": 1.5, "transient": {"c_fr": 0, "c_comb": 0}, "max_time_s": 8, "stop": {"stall_speed_rpm": 300, "speed_tolerance": 0.0002, "governor_tolerance": 0.001, "converged_cycles": 3}, "settle": {"thermo_cycles_max": 30, "dynamic_cycles": 2}, "extra": 1})";
+  std::ofstream(f)
+      << R"({"name": "x", "model": "../engine.json", "speed_rpm": 1500, "load": {"type": "linear", "initial_fraction": 0.15, "final_fraction": 1, "schedule_s": 0.2}, "inertia_kg_m2": 1.5, "transient": {"c_fr": 0, "c_comb": 0}, "max_time_s": 8, "stop": {"stall_speed_rpm": 300, "speed_tolerance": 0.0002, "governor_tolerance": 0.001, "converged_cycles": 3}, "settle": {"thermo_cycles_max": 30, "dynamic_cycles": 2}, "extra": 1})";
   REQUIRE_THROWS_WITH(idisim::io::LoadScenario(f.string(), "", {}), Contains("unknown key /extra"));
   REQUIRE_THROWS_WITH(idisim::io::LoadScenario(f.string(), "", {}), Contains(f.string()));
+}
+
+TEST_CASE("a run that ends on the time limit reports no recovery period", "[transient]") {
+  const auto r = Run({"/max_time_s=2"});
+  REQUIRE(r.time_limit);
+  REQUIRE_FALSE(r.converged);
+  CHECK(std::isnan(r.recovery_period_s));
+  bool warned = false;
+  for (const auto& w : r.warnings)
+    warned = warned || w.find("no recovery period") != std::string::npos;
+  CHECK(warned);
+  // The converged nominal run has one.
+  const auto full = Run({});
+  REQUIRE(full.converged);
+  CHECK(std::isfinite(full.recovery_period_s));
 }
