@@ -36,7 +36,8 @@ if os.path.exists(cal):
 t = json.load(open(os.path.join(out, "transient", "summary.json")))
 lines += ["## Nominal transient", "",
           f"- speed droop {t['speed_droop_pct']:.2f} %, minimum {t['min_speed_rpm']:.1f} rpm at cycle {t['min_speed_cycle']}",
-          f"- recovery period {t['recovery_period_s']:.2f} s, final speed {t['final_speed_rpm']:.1f} rpm, final fuel {t['final_fuel_mg']:.2f} mg",
+          ("- recovery period " + (f"{t['recovery_period_s']:.2f} s" if t['recovery_period_s'] is not None else "n/a (no equilibrium)") +
+           f", final speed {t['final_speed_rpm']:.1f} rpm, final fuel {t['final_fuel_mg']:.2f} mg"),
           f"- {t['cycles']} cycles, {t['stop_reason']}, real-time factor {t['real_time_factor']:.1f}", "",
           "## Steady points", "", "| run | fuel mg | IMEP net bar | p_max bar | cycles |", "|---|---|---|---|---|"]
 for d in sorted(os.listdir(out)):
