@@ -1,6 +1,5 @@
 // Model files: JSON loading with strict validation, --set overrides, and the inverse mapping.
 // SPDX-License-Identifier: MIT
-#include "io/text.h"
 #include "io/model_json.h"
 
 #include <algorithm>
@@ -19,8 +18,9 @@
 #include <utility>
 
 #include "core/errors.h"
-#include "io/key_suggest.h"
 #include "core/units.h"
+#include "io/key_suggest.h"
+#include "io/text.h"
 
 namespace idisim::io {
 namespace {
@@ -109,14 +109,10 @@ std::vector<std::string> Ancestors(const std::string& pointer) {
 }
 
 /// Shortest %g-style text of a double.
-std::string Num(double v) {
-  return io::FormatG(v, 10);
-}
+std::string Num(double v) { return io::FormatG(v, 10); }
 
 /// Derived quantities in messages: 6 significant digits.
-std::string Num6(double v) {
-  return io::FormatG(v, 6);
-}
+std::string Num6(double v) { return io::FormatG(v, 6); }
 
 /// Compact JSON text of a value for messages (never throws on bad UTF-8; long values truncated).
 std::string Dump(const Json& v) {
@@ -152,7 +148,6 @@ std::string JsonRule(const std::string& what) {
   }
   return s;
 }
-
 
 /// The set of keys a model file may hold.
 struct Schema {
@@ -788,6 +783,11 @@ void ApplyOverrides(Json& j, const std::vector<std::string>& sets, const std::st
 }
 
 LoadedModel ModelFromJson(const Json& j, const std::string& file_label) {
+  if (j.is_object() && j.contains("cylinders") && j.contains("multi_cylinder"))
+    throw ConfigError(
+        file_label +
+        ": a multi-cylinder model (top-level \"cylinders\"); `idisim transient` runs "
+        "it, this command needs a single-cylinder model file (docs/multicylinder.md)");
   return ParseModel(j, file_label, nullptr);
 }
 
@@ -796,6 +796,8 @@ LoadedModel LoadModel(const std::string& path, const std::vector<std::string>& s
   ApplyOverrides(j, sets, path);
   std::map<std::string, std::string> origins;
   for (const std::string& item : sets) origins[item.substr(0, item.find('='))] = item;
+  if (j.is_object() && j.contains("cylinders") && j.contains("multi_cylinder"))
+    return ModelFromJson(j, path);  // throws the multi-cylinder message
   LoadedModel m = ParseModel(j, path, &origins);
   m.path = path;
   return m;
@@ -873,8 +875,9 @@ std::string ModelFieldsMarkdown(const engine::EngineParams<double>& example) {
     std::string parent = p;
     auto numeric_last = [](const std::string& q) {
       const std::string t = q.substr(q.rfind('/') + 1);
-      return !t.empty() && std::all_of(t.begin(), t.end(),
-                                       [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+      return !t.empty() && std::all_of(t.begin(), t.end(), [](char c) {
+        return std::isdigit(static_cast<unsigned char>(c));
+      });
     };
     while (!parent.empty() && numeric_last(parent)) parent = parent.substr(0, parent.rfind('/'));
     if (parent != p) {

@@ -296,5 +296,6 @@ TEST_CASE("bad four-cylinder model input gets a clear error", "[multicyl][io]") 
   j["cylinders"].erase(3);  // three cylinders, order still names four
   CHECK_THROWS_WITH(idisim::io::MultiModelFromJson(j, "x.json"), Contains("permutation"));
   // A single-cylinder loader refuses a multi-cylinder file by naming its keys.
-  CHECK_THROWS_AS(idisim::io::LoadModel(p), ConfigError);
+  CHECK_THROWS_WITH(idisim::io::LoadModel(p),
+                    Contains("a multi-cylinder model") && Contains("idisim transient"));
 }
