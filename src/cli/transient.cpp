@@ -15,6 +15,7 @@
 #include "core/units.h"
 #include "io/files.h"
 #include "io/model_json.h"
+#include "io/multi_model_json.h"
 #include "io/outputs.h"
 #include "io/scenario_json.h"
 #include "multicyl/multi_transient.h"
@@ -203,6 +204,15 @@ Runner RegisterTransient(CLI::App& app) {
         throw ConfigError("--cylinder-model " + o->cylinder_model +
                           ": combustion_system differs from " + ls.scenario.model_path);
       ls.model.params.cal = cyl.params.cal;
+      std::vector<std::string> problems;
+      io::CheckMultiModel(ls.model.params, ls.multi,
+                          ls.scenario.model_path + " with --cylinder-model " + o->cylinder_model,
+                          &problems);
+      if (!problems.empty()) {
+        std::string msg;
+        for (const auto& m : problems) msg += (msg.empty() ? "" : "\n") + m;
+        throw ConfigError(msg);
+      }
       cylinder_provenance["file"] = o->cylinder_model;
       cylinder_provenance["sha256"] = io::Sha256File(o->cylinder_model);
       if (!cyl.provenance.is_null()) cylinder_provenance["provenance"] = cyl.provenance;

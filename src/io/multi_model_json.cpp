@@ -8,6 +8,7 @@
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "engine/integrate.h"
 #include "io/key_suggest.h"
 #include "io/text.h"
 
@@ -193,27 +194,55 @@ LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& label) {
   } catch (const ConfigError& e) {
     pr.list.push_back(e.what());
   }
-  // Cross-field rule: the cylinder–manifold exchange is sequential (each cylinder sees the
-  // manifold frozen over its step), which is stable when the manifold's capacity exceeds the
-  // cylinder's: V_manifold >= V_max of one cylinder (docs/multicylinder.md).
-  if (pr.list.empty()) {
-    const auto& g = out.base.params.cal.geometry;
-    const double v_max = g.SweptVolume() * g.compression_ratio / (g.compression_ratio - 1.0);
-    for (const char* which : {"intake", "exhaust"}) {
-      const auto& mp = std::string(which) == "intake" ? c.intake : c.exhaust;
-      if (mp.volume_m3 < v_max)
-        pr.list.push_back(
-            label + ": /manifolds/" + which + "/volume_L = " + FormatG(mp.volume_m3 * 1e3, 6) +
-            ": violated constraint volume_L >= V_max of one cylinder = " + FormatG(v_max * 1e3, 4) +
-            " L (stability of the sequential exchange)");
-    }
-  }
+  if (pr.list.empty()) CheckMultiModel(out.base.params, c, label, &pr.list);
   if (!pr.list.empty()) {
     std::string msg;
     for (const auto& p : pr.list) msg += (msg.empty() ? "" : "\n") + p;
     throw ConfigError(msg);
   }
   return out;
+}
+
+void CheckMultiModel(const engine::EngineParams<double>& base, const multicyl::EngineConfig& c,
+                     const std::string& label, std::vector<std::string>* problems) {
+  // The cylinder–manifold exchange is sequential (each cylinder sees the manifold frozen over its
+  // step), which is stable when the manifold's capacity exceeds the cylinder's:
+  // V_manifold >= V_max of one cylinder (docs/multicylinder.md).
+  const auto& g = base.cal.geometry;
+  const double v_max = g.SweptVolume() * g.compression_ratio / (g.compression_ratio - 1.0);
+  for (const char* which : {"intake", "exhaust"}) {
+    const auto& mp = std::string(which) == "intake" ? c.intake : c.exhaust;
+    if (mp.volume_m3 < v_max)
+      problems->push_back(
+          label + ": /manifolds/" + which + "/volume_L = " + FormatG(mp.volume_m3 * 1e3, 6) +
+          ": violated constraint volume_L >= V_max of one cylinder = " + FormatG(v_max * 1e3, 4) +
+          " L (stability of the sequential exchange)");
+  }
+  // Every static injection lies in the cycle after IVC (an earlier event would be lost at the
+  // restart of the cycle).
+  const double ivc = engine::IvcAngle(base);
+  for (int i = 0; i < c.CylinderCount(); ++i)
+    if (!(c.cylinders[i].static_timing_rad > ivc))
+      problems->push_back(label + ": /cylinders/" + std::to_string(i) +
+                          "/static_injection_deg_btdc = " +
+                          FormatG(-c.cylinders[i].static_timing_rad / units::kRadPerDeg, 6) +
+                          ": violated constraint: injection after IVC (" +
+                          FormatG(-ivc / units::kRadPerDeg, 6) + " deg BTDC)");
+  // The shared injection values define the healthy reference engine (the load scale); at least
+  // one cylinder must have them, or the reference is an engine that is not there.
+  bool any_healthy = false;
+  for (const auto& o : c.cylinders)
+    any_healthy =
+        any_healthy || (o.static_timing_rad == base.injection.static_timing_rad &&
+                        o.delay_s == base.injection.delay_s && o.fuel_delivery_factor == 1.0);
+  if (!any_healthy && !c.cylinders.empty())
+    problems->push_back(
+        label + ": /injection/static_timing_deg_btdc = " +
+        FormatG(-base.injection.static_timing_rad / units::kRadPerDeg, 6) +
+        ", /injection/delay_ms = " + FormatG(base.injection.delay_s * 1e3, 6) +
+        ": violated constraint: at least one entry of /cylinders has these values and "
+        "fuel_delivery_factor 1 (the healthy reference of the load scale); change the "
+        "per-cylinder values under /cylinders/<i>/ instead");
 }
 
 LoadedMultiModel LoadMultiModel(const std::string& path, const std::vector<std::string>& sets) {

@@ -26,6 +26,13 @@ LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& file_label
 /// LoadJsonFile + ApplyOverrides (e.g. /cylinders/2/static_injection_deg_btdc=10) + the above.
 LoadedMultiModel LoadMultiModel(const std::string& path, const std::vector<std::string>& sets = {});
 
+/// The cross-field rules that involve the cylinder's values (each manifold at least one
+/// cylinder's maximum volume; every static injection after IVC; at least one cylinder equal to the
+/// shared injection values, the healthy reference). Problems are appended as messages prefixed by
+/// `label`. Run again when the cylinder values are replaced (`transient --cylinder-model`).
+void CheckMultiModel(const engine::EngineParams<double>& base, const multicyl::EngineConfig& c,
+                     const std::string& label, std::vector<std::string>* problems);
+
 /// Inverse mapping (canonical file form).
 Json MultiModelToJson(const LoadedMultiModel& m);
 

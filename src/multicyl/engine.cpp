@@ -233,9 +233,12 @@ void MultiCylinderEngine::ApplyRecord(const StepRecord& rec, int i) {
   t.pmax_pre_pa = std::max(t.pmax_pre_pa, base_.HasPrechamber() ? rec.pmax_pre : t.pmax_main_pa);
   if (rec.fuel >= 0) {
     t.fuel_kg = rec.fuel;
-    t.k1_factor = rec.k1;
     c.fuel = rec.fuel;
+    t.injected = true;
   }
+  // The K1 factor of the cycle that injected in the window, followed to the end of the window so
+  // that it includes the SMD ratio sampled at the dynamic start of injection (after the event).
+  if (t.injected) t.k1_factor = rec.k1;
   if (rec.ivc_mass >= 0) t.trapped_mass_kg = rec.ivc_mass;
 }
 

@@ -41,6 +41,7 @@ struct CylinderTotals {
   double pmax_pre_pa = 0;
   double k1_factor = 1;        ///< K1 factor of the cycle that injected in the window
   double trapped_mass_kg = 0;  ///< gas mass at its IVC in the window
+  bool injected = false;       ///< its injection event lay in the window
 };
 
 /// Mass bookkeeping of one manifold over one engine cycle [kg].

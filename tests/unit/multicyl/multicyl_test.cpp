@@ -277,6 +277,16 @@ TEST_CASE("bad four-cylinder model input gets a clear error", "[multicyl][io]") 
                     Contains("/manifolds/intake/volume_L = 0"));
   CHECK_THROWS_WITH(load({"/manifolds/exhaust/volume_L=0.3"}),
                     Contains("/manifolds/exhaust/volume_L = 0.3") && Contains("V_max"));
+  // The shared timing defines the healthy reference: it must be one cylinder's.
+  CHECK_THROWS_WITH(
+      load({"/injection/static_timing_deg_btdc=30"}),
+      Contains("/injection/static_timing_deg_btdc = 30") && Contains("healthy reference"));
+  CHECK_NOTHROW(
+      load({"/injection/static_timing_deg_btdc=30", "/cylinders/0/static_injection_deg_btdc=30"}));
+  // An injection before IVC would be lost.
+  CHECK_THROWS_WITH(
+      load({"/valves/intake/closes_deg_abdc=80", "/cylinders/1/static_injection_deg_btdc=110"}),
+      Contains("/cylinders/1/static_injection_deg_btdc = 110") && Contains("after IVC"));
   CHECK_THROWS_WITH(load({"/multi_cylinder/single_cylinder_philosophy=\"yes\""}),
                     Contains("single_cylinder_philosophy"));
   // Unknown and missing keys, through the document.
