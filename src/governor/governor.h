@@ -31,7 +31,8 @@
 
 namespace idisim::governor {
 
-/// Governor constants (SI). Defaults: DefaultGovernorParams(); provenance in docs/models/governor.md.
+/// Governor constants (SI). Defaults: DefaultGovernorParams(); provenance in
+/// docs/models/governor.md.
 template <typename T>
 struct GovernorParams {
   // Sensing element (15)
@@ -46,26 +47,38 @@ struct GovernorParams {
   T sleeve_min_m;        ///< z_min [m]: inner stop. 0 [E]
   T sleeve_max_m;        ///< z_max [m], > z_min: outer stop (r0 + κ z_max = 45 mm). 0.015 [E]
   // Servomechanism (16)
-  T sleeve_ref_m;        ///< z0 [m], > 0: reference sleeve position of (16). 0.005 [E]
-  T servo_ref_m;         ///< y0 [m], in (y_min, y_max]: servo position at z = z0. 0.0075 [E]
-  T servo_d_s;           ///< D [s], > 0. 0.0296 [D] (D/B = 0.08 s, physics.md §6.2 [S])
-  T servo_b;             ///< B [-], > 0: inverse static gain, sets the droop. 0.37 [D]
-  T servo_min_m;         ///< y_min [m]: servo end stop. 0 [B]
-  T servo_max_m;         ///< y_max [m], > y_min: servo end stop. 0.015 [B] (spec: 0–15 mm)
+  T sleeve_ref_m;  ///< z0 [m], > 0: reference sleeve position of (16). 0.005 [E]
+  T servo_ref_m;   ///< y0 [m], in (y_min, y_max]: servo position at z = z0. 0.0075 [E]
+  T servo_d_s;     ///< D [s], > 0. 0.0296 [D] (D/B = 0.08 s, physics.md §6.2 [S])
+  T servo_b;       ///< B [-], > 0: inverse static gain, sets the droop. 0.37 [D]
+  T servo_min_m;   ///< y_min [m]: servo end stop. 0 [B]
+  T servo_max_m;   ///< y_max [m], > y_min: servo end stop. 0.015 [B] (spec: 0–15 mm)
   // Linkage to the rack
-  T rack_at_servo_min_m; ///< h(y_min) [m]: rack at y_min (full fuel). 0.012 [E]
-  T rack_at_servo_max_m; ///< h(y_max) [m], < h(y_min): rack at y_max (no fuel). 0 [E]
-  T rack_min_m;          ///< h_min [m]: rack stop (stop/no-fuel side). 0 [E]
-  T rack_max_m;          ///< h_max [m], > h_min: full-load (smoke) stop. 0.012 [E]
+  T rack_at_servo_min_m;  ///< h(y_min) [m]: rack at y_min (full fuel). 0.012 [E]
+  T rack_at_servo_max_m;  ///< h(y_max) [m], < h(y_min): rack at y_max (no fuel). 0 [E]
+  T rack_min_m;           ///< h_min [m]: rack stop (stop/no-fuel side). 0 [E]
+  T rack_max_m;           ///< h_max [m], > h_min: full-load (smoke) stop. 0.012 [E]
 
   template <typename U>
   GovernorParams<U> Cast() const {
-    return {U(sleeve_mass_kg),      U(damping_n_s_m),       U(spring_rate_n_m),
-            U(centrifugal_a_kg_m),  U(centrifugal_b_kg),    U(drive_ratio),
-            U(preload_m),           U(sleeve_min_m),        U(sleeve_max_m),
-            U(sleeve_ref_m),        U(servo_ref_m),         U(servo_d_s),
-            U(servo_b),             U(servo_min_m),         U(servo_max_m),
-            U(rack_at_servo_min_m), U(rack_at_servo_max_m), U(rack_min_m),
+    return {U(sleeve_mass_kg),
+            U(damping_n_s_m),
+            U(spring_rate_n_m),
+            U(centrifugal_a_kg_m),
+            U(centrifugal_b_kg),
+            U(drive_ratio),
+            U(preload_m),
+            U(sleeve_min_m),
+            U(sleeve_max_m),
+            U(sleeve_ref_m),
+            U(servo_ref_m),
+            U(servo_d_s),
+            U(servo_b),
+            U(servo_min_m),
+            U(servo_max_m),
+            U(rack_at_servo_min_m),
+            U(rack_at_servo_max_m),
+            U(rack_min_m),
             U(rack_max_m)};
   }
 };
@@ -233,6 +246,21 @@ GovernorState<T> ClampGovernorState(const GovernorParams<T>& p, const GovernorSt
   return c;
 }
 
+/// One step of (15)–(16) over dt by Heun's method, ω linear from omega0 to omega1 over the step,
+/// stops applied at the end.
+template <typename T>
+GovernorState<T> GovernorHeunStep(const GovernorParams<T>& p, const GovernorState<T>& s,
+                                  const T& omega0, const T& omega1, const T& dt) {
+  const auto r1 = GovernorDerivative(p, s, omega0);
+  const GovernorState<T> s2{s.z + dt * r1.dz_dt, s.zdot + dt * r1.dzdot_dt, s.y + dt * r1.dy_dt};
+  const auto r2 = GovernorDerivative(p, s2, omega1);
+  GovernorState<T> out = s;
+  out.z += 0.5 * dt * (r1.dz_dt + r2.dz_dt);
+  out.zdot += 0.5 * dt * (r1.dzdot_dt + r2.dzdot_dt);
+  out.y += 0.5 * dt * (r1.dy_dt + r2.dy_dt);
+  return ClampGovernorState(p, out);
+}
+
 /// Steady state of the whole governor at constant ω, with stops.
 template <typename T>
 struct GovernorSteadyState {
@@ -328,7 +356,8 @@ inline std::optional<std::string> Validate(const GovernorParams<double>& p) {
        bad("servo_max_m", p.servo_max_m, "servo_max_m > servo_min_m")) ||
       (!(fin(p.servo_ref_m) && p.servo_ref_m > 0 && p.servo_ref_m > p.servo_min_m &&
          p.servo_ref_m <= p.servo_max_m) &&
-       bad("servo_ref_m", p.servo_ref_m, "0 < servo_ref_m, servo_min_m < servo_ref_m <= servo_max_m")) ||
+       bad("servo_ref_m", p.servo_ref_m,
+           "0 < servo_ref_m, servo_min_m < servo_ref_m <= servo_max_m")) ||
       (!(fin(p.rack_at_servo_min_m) && fin(p.rack_at_servo_max_m) &&
          p.rack_at_servo_min_m > p.rack_at_servo_max_m) &&
        bad("rack_at_servo_max_m", p.rack_at_servo_max_m,

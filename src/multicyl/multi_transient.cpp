@@ -147,16 +147,15 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
     return governor::PumpFuel(p.pump, w, rack);
   };
 
-  int converged_run = 0;
-  CycleRecord last{};
-  bool have_last = false;
+  transient::StopRules stop_rules(sc, t_full, gov, opt.progress);
   for (int cycle = -sc.dynamic_cycles + 1;; ++cycle) {
     const bool settling = cycle <= 0;
     const double t_cycle_start = t;
     double tt = settling ? -1.0 : t;  // load time: the initial level while settling
     eng.BeginCycle();
-    double w_start = omega, sum_dt = 0, sum_wdt = 0, w_gas = 0, w_in = 0, w_load = 0;
-    double t_fr = dynamics::FrictionTorque(fmep, g, n_cyl);
+    transient::CycleIntegrals sums;
+    sums.w_start = omega;
+    const double t_fr = dynamics::FrictionTorque(fmep, g, n_cyl);
     auto accel = [&](int j, double w, double tg, double time, double* t_in, double* t_l) {
       const auto in = eng.Inertia(j, w);
       const double tl = dynamics::LoadTorque(load, w, time);
@@ -171,38 +170,15 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
       double tg_n = eng.GasTorque(0);
       for (int j = 0; j < n_sub && !stop; ++j) {
         const double tg_1 = eng.GasTorque(j + 1);
-        double tin_n, tl_n, tin_1, tl_1;
-        const double e_n = accel(j, omega, tg_n, tt, &tin_n, &tl_n);
-        const double f_n = e_n / omega;
-        const double w_star = omega + hs * f_n;
-        if (!(w_star > 0)) {
-          omega = 0;
+        const auto accel_at = [&](int end, double w, double tg, double time, double* t_in,
+                                  double* t_l) { return accel(j + end, w, tg, time, t_in, t_l); };
+        transient::CrankStep cs;
+        if (!transient::AdvanceCrankAndGovernor(hs, tg_n, tg_1, tt, gov, accel_at, &omega, &gs,
+                                                &sums, &cs)) {
           stop = true;
           break;
         }
-        const double e_1 = accel(j + 1, w_star, tg_1, tt + hs / omega, &tin_1, &tl_1);
-        const double w_new = omega + 0.5 * hs * (f_n + e_1 / w_star);
-        if (!(w_new > 0) || !std::isfinite(w_new)) {
-          omega = 0;
-          stop = true;
-          break;
-        }
-        const double dt = 0.5 * hs * (1.0 / omega + 1.0 / w_new);
-        const auto r1 = governor::GovernorDerivative(gov, gs, omega);
-        governor::GovernorState<double> s2{gs.z + dt * r1.dz_dt, gs.zdot + dt * r1.dzdot_dt,
-                                           gs.y + dt * r1.dy_dt};
-        const auto r2 = governor::GovernorDerivative(gov, s2, w_new);
-        gs.z += 0.5 * dt * (r1.dz_dt + r2.dz_dt);
-        gs.zdot += 0.5 * dt * (r1.dzdot_dt + r2.dzdot_dt);
-        gs.y += 0.5 * dt * (r1.dy_dt + r2.dy_dt);
-        gs = governor::ClampGovernorState(gov, gs);
-        sum_dt += dt;
-        sum_wdt += 0.5 * (omega + w_new) * dt;
-        w_gas += 0.5 * hs * (tg_n + tg_1);
-        w_in += 0.5 * hs * (tin_n + tin_1);
-        w_load += 0.5 * hs * (tl_n + tl_1);
-        omega = w_new;
-        if (!settling) tt += dt;
+        if (!settling) tt += cs.dt;
         tg_n = tg_1;
         if (omega < sc.stall_speed_rad_s) stop = true;
       }
@@ -214,8 +190,7 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
     rec.cycle = cycle;
     rec.t_start_s = settling ? 0.0 : t_cycle_start;
     rec.t_end_s = settling ? 0.0 : t;
-    rec.speed_rad_s = sum_dt > 0 ? sum_wdt / sum_dt : omega;
-    rec.speed_end_rad_s = omega;
+    transient::FillCycleMeans(sums, omega, fmep, t_fr, n_cyl * vs, gov, gs, &rec);
     const auto& tot = eng.cylinder_totals();
     double pmax_m = 0, pmax_p = 0;
     for (int i = 0; i < n_cyl; ++i) {
@@ -232,15 +207,6 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
       rec.cylinders.push_back(c);
     }
     rec.fuel_kg = rec.total_fuel_kg / n_cyl;
-    rec.indicated_torque_nm = w_gas / (4.0 * kPi);
-    rec.engine_torque_nm = (w_gas + w_in) / (4.0 * kPi) - t_fr;
-    rec.load_torque_nm = w_load / (4.0 * kPi);
-    rec.fmep_pa = fmep;
-    rec.bmep_pa = w_gas / (n_cyl * vs) - fmep;
-    rec.sleeve_m = gs.z;
-    rec.servo_m = gs.y;
-    rec.rack_m = governor::RackPosition(gov, gs.y);
-    rec.mean_accel_rad_s2 = sum_dt > 0 ? (omega - w_start) / sum_dt : 0.0;
     const double wb = rec.bmep_pa * vs * n_cyl;
     rec.bsfc_kg_j = (rec.total_fuel_kg > 0 && wb > 0) ? rec.total_fuel_kg / wb : kNaN;
     rec.pmax_main_pa = pmax_m;
@@ -251,36 +217,10 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
     const bool finite = std::isfinite(omega) && std::isfinite(rec.engine_torque_nm);
     (settling ? res.settle_cycles : res.cycles).push_back(rec);
 
-    if (!finite) {
-      res.stop_reason = "diverged (non-finite state)";
-      break;
-    }
-    if (omega < sc.stall_speed_rad_s) {
-      res.stalled = true;
-      res.stop_reason = "stalled (speed below the stall floor)";
-      break;
-    }
+    if (stop_rules.Failed(finite, omega, &res)) break;
     fmep = friction::TransientFmep(p.cal.friction, g.compression_ratio, rec.speed_rad_s,
                                    rec.mean_accel_rad_s2 / eps_max);
-    if (!settling) {
-      if (have_last && t > sc.schedule_s) {
-        converged_run =
-            transient::CycleConverged(rec, last, sc, t_full, gov) ? converged_run + 1 : 0;
-        if (converged_run >= sc.converged_cycles) {
-          res.converged = true;
-          res.stop_reason = "converged";
-          break;
-        }
-      }
-      if (t >= sc.max_time_s) {
-        res.time_limit = true;
-        res.stop_reason = "time limit";
-        break;
-      }
-      last = rec;
-      have_last = true;
-      if (opt.progress) transient::ReportProgress(rec, t);
-    }
+    if (!settling && stop_rules.Finished(rec, t, &res)) break;
   }
   res.simulated_time_s = t;
   transient::FinishResult(res.settle_cycles.empty() ? w0 : res.settle_cycles.back().speed_rad_s,

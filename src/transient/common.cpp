@@ -63,6 +63,56 @@ bool CycleConverged(const CycleRecord& rec, const CycleRecord& last, const Scena
          rel(rec.servo_m, last.servo_m, gov.servo_ref_m) < sc.governor_tolerance;
 }
 
+void FillCycleMeans(const CycleIntegrals& s, double omega_end, double fmep_pa,
+                    double friction_torque_nm, double swept_total_m3,
+                    const governor::GovernorParams<double>& gov,
+                    const governor::GovernorState<double>& gs, CycleRecord* rec) {
+  rec->speed_rad_s = s.sum_dt > 0 ? s.sum_wdt / s.sum_dt : omega_end;
+  rec->speed_end_rad_s = omega_end;
+  rec->indicated_torque_nm = s.w_gas / (4.0 * kPi);
+  rec->engine_torque_nm = (s.w_gas + s.w_in) / (4.0 * kPi) - friction_torque_nm;
+  rec->load_torque_nm = s.w_load / (4.0 * kPi);
+  rec->fmep_pa = fmep_pa;
+  rec->bmep_pa = s.w_gas / swept_total_m3 - fmep_pa;
+  rec->sleeve_m = gs.z;
+  rec->servo_m = gs.y;
+  rec->rack_m = governor::RackPosition(gov, gs.y);
+  rec->mean_accel_rad_s2 = s.sum_dt > 0 ? (omega_end - s.w_start) / s.sum_dt : 0.0;
+}
+
+bool StopRules::Failed(bool finite, double omega, TransientResult* res) const {
+  if (!finite) {
+    res->stop_reason = "diverged (non-finite state)";
+    return true;
+  }
+  if (omega < sc_.stall_speed_rad_s) {
+    res->stalled = true;
+    res->stop_reason = "stalled (speed below the stall floor)";
+    return true;
+  }
+  return false;
+}
+
+bool StopRules::Finished(const CycleRecord& rec, double t, TransientResult* res) {
+  if (have_last_ && t > sc_.schedule_s) {
+    converged_run_ = CycleConverged(rec, last_, sc_, t_full_, gov_) ? converged_run_ + 1 : 0;
+    if (converged_run_ >= sc_.converged_cycles) {
+      res->converged = true;
+      res->stop_reason = "converged";
+      return true;
+    }
+  }
+  if (t >= sc_.max_time_s) {
+    res->time_limit = true;
+    res->stop_reason = "time limit";
+    return true;
+  }
+  last_ = rec;
+  have_last_ = true;
+  if (progress_) ReportProgress(rec, t);
+  return false;
+}
+
 void FinishResult(double ref, TransientResult* res) {
   res->initial_speed_rad_s = ref;
   if (res->cycles.empty()) return;

@@ -16,6 +16,83 @@
 
 namespace idisim::transient {
 
+/// Integrals of one engine cycle over its crank-angle steps (trapezoidal in φ).
+struct CycleIntegrals {
+  double w_start = 0;                      ///< ω at the start of the cycle
+  double sum_dt = 0, sum_wdt = 0;          ///< ∫dt, ∫ω dt
+  double w_gas = 0, w_in = 0, w_load = 0;  ///< ∫T dφ of gas, inertia and load torque
+};
+
+/// What one crank step returns besides the new ω.
+struct CrankStep {
+  double dt = 0;        ///< duration of the step [s]
+  double t_in_end = 0;  ///< inertia torque at the end of the step
+  double t_l_end = 0;   ///< load torque at the end of the step
+};
+
+/// One crank-angle step h of the crankshaft and the governor (spec §6 step 3): ω by Heun's method
+/// in φ with dω/dφ = ε/ω, ε solved exactly at both ends by accel(end, ω, T_gas, t, &T_in, &T_l)
+/// (end 0: start of the step, 1: its end); then the governor over the step's dt with ω linear.
+/// Adds the step to `sums`. Returns false (and sets ω = 0) when ω leaves (0, ∞).
+template <typename Accel>
+bool AdvanceCrankAndGovernor(double h, double tg0, double tg1, double load_time,
+                             const governor::GovernorParams<double>& gov, Accel&& accel,
+                             double* omega, governor::GovernorState<double>* gs,
+                             CycleIntegrals* sums, CrankStep* out) {
+  double tin_n, tl_n, tin_1, tl_1;
+  const double w = *omega;
+  const double f_n = accel(0, w, tg0, load_time, &tin_n, &tl_n) / w;
+  const double w_star = w + h * f_n;
+  if (!(w_star > 0)) {
+    *omega = 0;
+    return false;
+  }
+  const double e_1 = accel(1, w_star, tg1, load_time + h / w, &tin_1, &tl_1);
+  const double w_new = w + 0.5 * h * (f_n + e_1 / w_star);
+  if (!(w_new > 0) || !std::isfinite(w_new)) {
+    *omega = 0;
+    return false;
+  }
+  const double dt = 0.5 * h * (1.0 / w + 1.0 / w_new);
+  *gs = governor::GovernorHeunStep(gov, *gs, w, w_new, dt);
+  sums->sum_dt += dt;
+  sums->sum_wdt += 0.5 * (w + w_new) * dt;
+  sums->w_gas += 0.5 * h * (tg0 + tg1);
+  sums->w_in += 0.5 * h * (tin_n + tin_1);
+  sums->w_load += 0.5 * h * (tl_n + tl_1);
+  *omega = w_new;
+  *out = CrankStep{dt, tin_1, tl_1};
+  return true;
+}
+
+/// The cycle means of a record that follow from the integrals, the friction and the governor:
+/// speeds, torques, bmep (over `swept_total`, all cylinders), fmep, z, y, rack, mean ε.
+void FillCycleMeans(const CycleIntegrals& s, double omega_end, double fmep_pa,
+                    double friction_torque_nm, double swept_total_m3,
+                    const governor::GovernorParams<double>& gov,
+                    const governor::GovernorState<double>& gs, CycleRecord* rec);
+
+/// The stop rules of spec §6 step 4 with their bookkeeping across cycles.
+class StopRules {
+ public:
+  StopRules(const Scenario& sc, double t_full, const governor::GovernorParams<double>& gov,
+            bool progress)
+      : sc_(sc), t_full_(t_full), gov_(gov), progress_(progress) {}
+  /// Every cycle: a non-finite state or a stall ends the run (sets the reason in `res`).
+  bool Failed(bool finite, double omega, TransientResult* res) const;
+  /// Cycles after the load change started: convergence or the time limit ends the run.
+  bool Finished(const CycleRecord& rec, double t, TransientResult* res);
+
+ private:
+  const Scenario& sc_;
+  double t_full_;
+  const governor::GovernorParams<double>& gov_;
+  bool progress_;
+  int converged_run_ = 0;
+  CycleRecord last_{};
+  bool have_last_ = false;
+};
+
 /// Rack h at which the pump delivers `fuel` at ω (bisection; the map rises with h).
 double RackForFuel(const governor::PumpMap& map, const governor::GovernorParams<double>& g,
                    double omega, double fuel);

@@ -165,10 +165,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   };
 
   const int total_settle = sc.dynamic_cycles;
-  int converged_run = 0;
-  CycleRecord last{};
-  bool have_last = false;
-  const double t_change_end = sc.schedule_s;
+  StopRules stop(sc, t_full, gov, opt.progress);
   // Load change starts at t = 0 = the start of the first transient cycle. Settle cycles run
   // before it with the load held at the initial level (time clamped below 0).
   double t_settle = -1e9;
@@ -181,7 +178,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     engine::CycleConditions cond = engine::MakeConditions(p, omega, 0.0, prev_fuel, y_ex);
     engine::CycleStepper<double> stepper(cm, cond);
     double fuel = 0.0;
-    double w_start = omega, sum_dt = 0, sum_wdt = 0, w_gas = 0, w_in = 0, w_load = 0;
+    CycleIntegrals sums;
+    sums.w_start = omega;
     double pmax_m = 0, pmax_p = 0, y_evo = kNaN;
     const double evo = std::fmod(p.exhaust.open_rad - grid[0] + 8 * kPi, 4 * kPi) + grid[0];
     double tg_n = gas_torque(grid[0], y);
@@ -201,41 +199,16 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
       stepper.SetSpeed(omega);
       stepper.Step(phi, h, &y);
       const double tg_1 = gas_torque(phi + h, y);
-      // Crankshaft (Heun in φ).
-      double tin_n, tl_n, tin_1, tl_1;
-      const double e_n = accel(phi, omega, tg_n, tt, &tin_n, &tl_n);
-      const double f_n = e_n / omega;
-      const double w_star = omega + h * f_n;
-      const double t_star = tt + h / omega;
-      if (!(w_star > 0)) {
-        omega = 0;
+      // Crankshaft and governor over the step.
+      CrankStep cs;
+      const auto accel_at = [&](int end, double w, double tg, double time, double* t_in,
+                                double* t_l) {
+        return accel(end == 0 ? phi : phi + h, w, tg, time, t_in, t_l);
+      };
+      if (!AdvanceCrankAndGovernor(h, tg_n, tg_1, tt, gov, accel_at, &omega, &gs, &sums, &cs))
         break;
-      }
-      const double e_1 = accel(phi + h, w_star, tg_1, t_star, &tin_1, &tl_1);
-      const double w_new = omega + 0.5 * h * (f_n + e_1 / w_star);
-      if (!(w_new > 0) || !std::isfinite(w_new)) {
-        omega = 0;
-        break;
-      }
-      const double dt = 0.5 * h * (1.0 / omega + 1.0 / w_new);
-      // Governor (Heun in time, ω linear over the step).
-      {
-        const auto r1 = governor::GovernorDerivative(gov, gs, omega);
-        governor::GovernorState<double> s2{gs.z + dt * r1.dz_dt, gs.zdot + dt * r1.dzdot_dt,
-                                           gs.y + dt * r1.dy_dt};
-        const auto r2 = governor::GovernorDerivative(gov, s2, w_new);
-        gs.z += 0.5 * dt * (r1.dz_dt + r2.dz_dt);
-        gs.zdot += 0.5 * dt * (r1.dzdot_dt + r2.dzdot_dt);
-        gs.y += 0.5 * dt * (r1.dy_dt + r2.dy_dt);
-        gs = governor::ClampGovernorState(gov, gs);
-      }
-      sum_dt += dt;
-      sum_wdt += 0.5 * (omega + w_new) * dt;
-      w_gas += 0.5 * h * (tg_n + tg_1);
-      w_in += 0.5 * h * (tin_n + tin_1);
-      w_load += 0.5 * h * (tl_n + tl_1);
-      omega = w_new;
-      if (!settling) tt += dt;
+      const double tin_1 = cs.t_in_end, tl_1 = cs.t_l_end;
+      if (!settling) tt += cs.dt;
       tg_n = tg_1;
       const double vm = geometry::MainVolume(g, phi + h);
       pmax_m = std::max(pmax_m, cm.Props(y, engine::kMain, vm).p);
@@ -269,20 +242,10 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     rec.cycle = cycle;
     rec.t_start_s = settling ? 0.0 : t_cycle_start;
     rec.t_end_s = settling ? 0.0 : t;
-    rec.speed_rad_s = sum_dt > 0 ? sum_wdt / sum_dt : omega;
-    rec.speed_end_rad_s = omega;
+    FillCycleMeans(sums, omega, fmep, dynamics::FrictionTorque(fmep, g), g.SweptVolume(), gov, gs,
+                   &rec);
     rec.fuel_kg = fuel;
     rec.total_fuel_kg = fuel;
-    rec.indicated_torque_nm = w_gas / (4.0 * kPi);
-    const double t_fr = dynamics::FrictionTorque(fmep, g);
-    rec.engine_torque_nm = (w_gas + w_in) / (4.0 * kPi) - t_fr;
-    rec.load_torque_nm = w_load / (4.0 * kPi);
-    rec.fmep_pa = fmep;
-    rec.bmep_pa = w_gas / g.SweptVolume() - fmep;
-    rec.sleeve_m = gs.z;
-    rec.servo_m = gs.y;
-    rec.rack_m = governor::RackPosition(gov, gs.y);
-    rec.mean_accel_rad_s2 = sum_dt > 0 ? (omega - w_start) / sum_dt : 0.0;
     const double wb = rec.bmep_pa * g.SweptVolume();
     rec.bsfc_kg_j = (fuel > 0 && wb > 0) ? fuel / wb : kNaN;
     rec.pmax_main_pa = pmax_m;
@@ -290,37 +253,12 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     rec.k1_factor = stepper.k1_factor();
     (settling ? res.settle_cycles : res.cycles).push_back(rec);
 
-    if (!finite) {
-      res.stop_reason = "diverged (non-finite state)";
-      break;
-    }
-    if (omega < sc.stall_speed_rad_s) {
-      res.stalled = true;
-      res.stop_reason = "stalled (speed below the stall floor)";
-      break;
-    }
+    if (stop.Failed(finite, omega, &res)) break;
     // Next cycle: friction with the transient term (8), previous fuel for (5).
     fmep = friction::TransientFmep(p.cal.friction, g.compression_ratio, rec.speed_rad_s,
                                    rec.mean_accel_rad_s2 / eps_max);
     prev_fuel = fuel;
-    if (!settling) {
-      if (have_last && t > t_change_end) {
-        converged_run = CycleConverged(rec, last, sc, t_full, gov) ? converged_run + 1 : 0;
-        if (converged_run >= sc.converged_cycles) {
-          res.converged = true;
-          res.stop_reason = "converged";
-          break;
-        }
-      }
-      if (t >= sc.max_time_s) {
-        res.time_limit = true;
-        res.stop_reason = "time limit";
-        break;
-      }
-      last = rec;
-      have_last = true;
-      if (opt.progress) ReportProgress(rec, t);
-    }
+    if (!settling && stop.Finished(rec, t, &res)) break;
   }
 
   // Results (spec §7).
