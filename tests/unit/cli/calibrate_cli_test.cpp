@@ -9,38 +9,23 @@
 
 #include "engine/steady.h"
 #include "io/model_json.h"
+#include "support/cli.h"
 
 namespace fs = std::filesystem;
+using idisim::test::FreshDir;
+using idisim::test::RunCli;
 
 namespace {
 
 const std::string kRoot = IDISIM_SOURCE_DIR;
 
-fs::path FreshDir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("idisim_calibrate_cli_" + name);
-  fs::remove_all(d);
-  return d;
-}
-
-// Runs the CLI from the source root; `tag` names the stderr log (tests run in parallel).
-int Run(const std::string& tag, const std::string& args, std::string* err) {
-  const fs::path log = fs::temp_directory_path() / ("idisim_calibrate_cli_" + tag + ".stderr");
-  const std::string cmd = "cd " + kRoot + " && " + std::string(IDISIM_BINARY) + " " + args +
-                          " 2> " + log.string() + " > /dev/null";
-  const int rc = std::system(cmd.c_str());
-  std::ifstream in(log);
-  err->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
-
 }  // namespace
 
 TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plots",
           "[cli][calibration]") {
-  const fs::path out = FreshDir("e6");
+  const fs::path out = FreshDir("calibrate_e6");
   std::string err;
-  REQUIRE(Run("e6", "calibrate calibration/ricardo-e6/steady.json --out " + out.string(), &err) ==
-          0);
+  REQUIRE(RunCli("calibrate calibration/ricardo-e6/steady.json --out " + out.string(), &err) == 0);
   INFO(err);
   // Progress on stderr.
   CHECK(err.find("iter   1  cost") != std::string::npos);
@@ -83,26 +68,25 @@ TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plo
     CHECK(rep.at("identifiability").contains(k));
 
   // idisim simulate takes the file unchanged.
-  const fs::path sim = FreshDir("e6_sim");
-  REQUIRE(Run("e6_sim",
-              "simulate " + (out / "calibrated.json").string() + " --no-plot --out " + sim.string(),
-              &err) == 0);
+  const fs::path sim = FreshDir("calibrate_e6_sim");
+  REQUIRE(
+      RunCli("simulate " + (out / "calibrated.json").string() + " --no-plot --out " + sim.string(),
+             &err) == 0);
   CHECK(fs::exists(sim / "summary.json"));
 }
 
 TEST_CASE("calibrate: bad input is an error and writes nothing", "[cli][calibration]") {
-  const fs::path out = FreshDir("bad");
+  const fs::path out = FreshDir("calibrate_bad");
   std::string err;
-  CHECK(Run("bad1",
-            "calibrate calibration/ricardo-e6/steady.json --set /solvr/x=1 --out " + out.string(),
-            &err) == 2);
+  CHECK(
+      RunCli("calibrate calibration/ricardo-e6/steady.json --set /solvr/x=1 --out " + out.string(),
+             &err) == 2);
   CHECK(err.find("no such key") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
-  CHECK(Run("bad2",
-            "calibrate calibration/ricardo-e6/steady.json --set "
-            "/free/0/pointer='\"/combustion/prechamber/K3\"' --out " +
-                out.string(),
-            &err) == 2);
+  CHECK(RunCli("calibrate calibration/ricardo-e6/steady.json --set "
+               "/free/0/pointer='\"/combustion/prechamber/K3\"' --out " +
+                   out.string(),
+               &err) == 2);
   CHECK(err.find("/free/0/pointer") != std::string::npos);
   CHECK(err.find("calibration/ricardo-e6/steady.json") != std::string::npos);
   CHECK_FALSE(fs::exists(out));

@@ -6,35 +6,22 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "support/cli.h"
+
 namespace fs = std::filesystem;
+using idisim::test::FreshDir;
+using idisim::test::RunCli;
 
 namespace {
 
 std::string Model() { return std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json"; }
 
-fs::path FreshDir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("idisim_cli_" + name);
-  fs::remove_all(d);
-  return d;
-}
-
-// Runs the CLI; returns the exit status and captures stderr into *err.
-int Run(const std::string& args, std::string* err) {
-  const fs::path log = fs::temp_directory_path() / "idisim_cli_stderr.txt";
-  const std::string cmd =
-      std::string(IDISIM_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
-  const int rc = std::system(cmd.c_str());
-  std::ifstream in(log);
-  err->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
-
 }  // namespace
 
 TEST_CASE("simulate writes summary, trace and plot script", "[cli]") {
-  const fs::path out = FreshDir("ok");
+  const fs::path out = FreshDir("simulate_ok");
   std::string err;
-  REQUIRE(Run("simulate " + Model() + " --no-plot --out " + out.string(), &err) == 0);
+  REQUIRE(RunCli("simulate " + Model() + " --no-plot --out " + out.string(), &err) == 0);
   REQUIRE(fs::exists(out / "summary.json"));
   REQUIRE(fs::exists(out / "trace.csv"));
   std::ifstream f(out / "summary.json");
@@ -60,9 +47,10 @@ TEST_CASE("simulate writes summary, trace and plot script", "[cli]") {
 }
 
 TEST_CASE("simulate motored with --fuel-mg 0 has no CA50", "[cli]") {
-  const fs::path out = FreshDir("motored");
+  const fs::path out = FreshDir("simulate_motored");
   std::string err;
-  REQUIRE(Run("simulate " + Model() + " --fuel-mg 0 --no-plot --out " + out.string(), &err) == 0);
+  REQUIRE(RunCli("simulate " + Model() + " --fuel-mg 0 --no-plot --out " + out.string(), &err) ==
+          0);
   std::ifstream f(out / "summary.json");
   const auto j = nlohmann::json::parse(f);
   CHECK(j["ca50_deg"].is_null());
@@ -89,10 +77,10 @@ TEST_CASE("bad input gives a clear error and writes no output", "[cli]") {
   };
   int i = 0;
   for (const auto& c : cases) {
-    const fs::path out = FreshDir("bad" + std::to_string(i++));
+    const fs::path out = FreshDir("simulate_bad" + std::to_string(i++));
     std::string err;
     INFO(c.args);
-    const int rc = Run(c.args + " --out " + out.string(), &err);
+    const int rc = RunCli(c.args + " --out " + out.string(), &err);
     CHECK(rc == 2);
     CHECK_THAT(err, Catch::Contains(c.must_contain));
     CHECK_FALSE(fs::exists(out));

@@ -7,7 +7,11 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "support/cli.h"
+
 namespace fs = std::filesystem;
+using idisim::test::FreshDir;
+using idisim::test::RunCli;
 
 namespace {
 
@@ -15,33 +19,17 @@ std::string Scenario(const std::string& name) {
   return std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6-4cyl/scenarios/" + name;
 }
 
-fs::path FreshDir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("idisim_tcli_" + name);
-  fs::remove_all(d);
-  return d;
-}
-
-int Run(const std::string& args, std::string* err) {
-  const fs::path log = fs::temp_directory_path() / "idisim_tcli_stderr.txt";
-  const std::string cmd =
-      std::string(IDISIM_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
-  const int rc = std::system(cmd.c_str());
-  std::ifstream in(log);
-  err->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
-
 }  // namespace
 
 TEST_CASE("four-cylinder transient writes per-cylinder columns and final values",
           "[cli][multicyl]") {
-  const fs::path out = FreshDir("faulty");
+  const fs::path out = FreshDir("transient_faulty");
   std::string err;
-  REQUIRE(Run("transient " + Scenario("healthy_80_linear.json") +
-                  " --set /cylinders/2/static_injection_deg_btdc=10 --set /max_time_s=0.6"
-                  " --no-plot --out " +
-                  out.string(),
-              &err) == 0);
+  REQUIRE(RunCli("transient " + Scenario("healthy_80_linear.json") +
+                     " --set /cylinders/2/static_injection_deg_btdc=10 --set /max_time_s=0.6"
+                     " --no-plot --out " +
+                     out.string(),
+                 &err) == 0);
   std::ifstream csv(out / "cycles.csv");
   std::string header;
   std::getline(csv, header);
@@ -68,19 +56,19 @@ TEST_CASE("four-cylinder transient writes per-cylinder columns and final values"
 
 TEST_CASE("bad four-cylinder input stops with an error and writes nothing", "[cli][multicyl]") {
   std::string err;
-  const fs::path out = FreshDir("bad");
-  CHECK(Run("transient " + Scenario("nominal.json") +
-                " --set /cylinders/4/static_injection_deg_btdc=10 --out " + out.string(),
-            &err) == 2);
+  const fs::path out = FreshDir("transient_bad");
+  CHECK(RunCli("transient " + Scenario("nominal.json") +
+                   " --set /cylinders/4/static_injection_deg_btdc=10 --out " + out.string(),
+               &err) == 2);
   CHECK(err.find("/cylinders/4") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
-  CHECK(Run("transient " + Scenario("nominal.json") +
-                " --set /manifolds/exhaust/restriction_cd=1.5 --out " + out.string(),
-            &err) == 2);
+  CHECK(RunCli("transient " + Scenario("nominal.json") +
+                   " --set /manifolds/exhaust/restriction_cd=1.5 --out " + out.string(),
+               &err) == 2);
   CHECK(err.find("/manifolds/exhaust/restriction_cd = 1.5") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
-  CHECK(Run("transient " + Scenario("nominal.json") + " --per-degree --out " + out.string(),
-            &err) == 2);
+  CHECK(RunCli("transient " + Scenario("nominal.json") + " --per-degree --out " + out.string(),
+               &err) == 2);
   CHECK(err.find("per-degree") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
 }
@@ -89,21 +77,21 @@ TEST_CASE(
     "transient with a cylinder model takes the cylinder constants from a single-cylinder file",
     "[cli][multicyl]") {
   const std::string e6 = std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json";
-  const fs::path out = FreshDir("cylmodel");
+  const fs::path out = FreshDir("transient_cylmodel");
   std::string err;
-  REQUIRE(Run("transient " + Scenario("nominal.json") + " --cylinder-model " + e6 +
-                  " --set /max_time_s=0.2 --no-plot --out " + out.string(),
-              &err) == 0);
+  REQUIRE(RunCli("transient " + Scenario("nominal.json") + " --cylinder-model " + e6 +
+                     " --set /max_time_s=0.2 --no-plot --out " + out.string(),
+                 &err) == 0);
   std::ifstream f(out / "summary.json");
   const auto j = nlohmann::json::parse(f);
   CHECK(j["provenance"]["cylinder_model"]["file"] == e6);
   CHECK(j["provenance"]["cylinder_model"]["sha256"].get<std::string>().size() == 64);
   // Only for multi-cylinder models.
-  const fs::path bad = FreshDir("cylmodel_bad");
-  CHECK(Run("transient " + std::string(IDISIM_SOURCE_DIR) +
-                "/models/ricardo-e6/scenarios/nominal.json --cylinder-model " + e6 + " --out " +
-                bad.string(),
-            &err) == 2);
+  const fs::path bad = FreshDir("transient_cylmodel_bad");
+  CHECK(RunCli("transient " + std::string(IDISIM_SOURCE_DIR) +
+                   "/models/ricardo-e6/scenarios/nominal.json --cylinder-model " + e6 + " --out " +
+                   bad.string(),
+               &err) == 2);
   CHECK(err.find("not a multi-cylinder model") != std::string::npos);
   CHECK_FALSE(fs::exists(bad));
 }
