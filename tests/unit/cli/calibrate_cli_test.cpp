@@ -15,12 +15,6 @@ namespace fs = std::filesystem;
 using idisim::test::FreshDir;
 using idisim::test::RunCli;
 
-namespace {
-
-const std::string kRoot = IDISIM_SOURCE_DIR;
-
-}  // namespace
-
 TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plots",
           "[cli][calibration]") {
   const fs::path out = FreshDir("calibrate_e6");
