@@ -796,26 +796,9 @@ PointMetrics Calibrator::Metrics(const PointRun& pr) const {
   pm.motored = pr.motored;
   pm.num_samples = static_cast<int>(d.sample_phi.size());
   std::vector<double> v(d.inputs.size());
-  double peg = 0, peg_pre = 0, tdc = 0;
-  bool own_pre = false;
-  for (size_t k = 0; k < d.inputs.size(); ++k) {
-    v[k] = blocks_[pr.input_blocks[k]].File();
-    switch (d.inputs[k].role) {
-      case InputRole::kPeg:
-        peg = v[k] * units::kPaPerBar;
-        break;
-      case InputRole::kPegPre:
-        peg_pre = v[k] * units::kPaPerBar;
-        own_pre = true;
-        break;
-      case InputRole::kTdc:
-        tdc = v[k] * units::kRadPerDeg;
-        break;
-      default:
-        break;
-    }
-  }
-  if (!own_pre) peg_pre = peg;
+  for (size_t k = 0; k < d.inputs.size(); ++k) v[k] = blocks_[pr.input_blocks[k]].File();
+  const Nuisances<double> nu = NuisancesOf(d, v);
+  const double peg = nu.peg, peg_pre = nu.peg_pre, tdc = nu.tdc;
   std::vector<double> p_model, p_pre_model;
   pm.feasible = pr.functor->Model(v, &p_model, &p_pre_model);
   const size_t n = d.sample_phi.size();

@@ -87,28 +87,10 @@ bool PointCostFunction::Evaluate(double const* const* parameters, double* residu
     }
   }
 
-  double peg = d_->peg_fixed_pa, peg_pre = d_->peg_pre_fixed_pa, tdc = d_->tdc_fixed_rad;
-  int k_peg = -1, k_peg_pre = -1, k_tdc = -1;
-  for (int k = 0; k < n_in; ++k) {
-    switch (d_->inputs[k].role) {
-      case InputRole::kPeg:
-        peg = v[k] * units::kPaPerBar;
-        k_peg = k;
-        break;
-      case InputRole::kPegPre:
-        peg_pre = v[k] * units::kPaPerBar;
-        k_peg_pre = k;
-        break;
-      case InputRole::kTdc:
-        tdc = v[k] * units::kRadPerDeg;
-        k_tdc = k;
-        break;
-      default:
-        break;
-    }
-  }
+  const Nuisances<double> nu = NuisancesOf(*d_, v);
+  const double peg = nu.peg, peg_pre = nu.peg_pre, tdc = nu.tdc;
+  const int k_peg = nu.k_peg, k_peg_pre = nu.k_peg_pre, k_tdc = nu.k_tdc;
   const bool shares = k_peg_pre < 0 && d_->peg_pre_shares_main;
-  if (shares) peg_pre = peg;
   const size_t n = d_->sample_phi.size();
   const bool use_pre = !d_->w_pre.empty();
   auto jac = [&](int k) -> double* { return (jacobians && k >= 0) ? jacobians[k] : nullptr; };

@@ -146,6 +146,41 @@ struct PointResidualData {
   }
 };
 
+/// The measured-side nuisances of a point: the pegging offsets of both traces [Pa] and the TDC
+/// offset [rad], from the inputs `v` (file units) where they are free, else the fixed values; the
+/// prechamber trace shares the main peg unless it has its own. `k_*` (optional) receive the
+/// input index of each, −1 when fixed.
+template <typename T>
+struct Nuisances {
+  T peg, peg_pre, tdc;
+  int k_peg = -1, k_peg_pre = -1, k_tdc = -1;
+};
+
+template <typename T>
+Nuisances<T> NuisancesOf(const PointResidualData& d, const std::vector<T>& v) {
+  Nuisances<T> n{T(d.peg_fixed_pa), T(d.peg_pre_fixed_pa), T(d.tdc_fixed_rad)};
+  for (int k = 0; k < static_cast<int>(d.inputs.size()); ++k) {
+    switch (d.inputs[k].role) {
+      case InputRole::kPeg:
+        n.peg = v[k] * units::kPaPerBar;
+        n.k_peg = k;
+        break;
+      case InputRole::kPegPre:
+        n.peg_pre = v[k] * units::kPaPerBar;
+        n.k_peg_pre = k;
+        break;
+      case InputRole::kTdc:
+        n.tdc = v[k] * units::kRadPerDeg;
+        n.k_tdc = k;
+        break;
+      default:
+        break;
+    }
+  }
+  if (n.k_peg_pre < 0 && d.peg_pre_shares_main) n.peg_pre = n.peg;
+  return n;
+}
+
 /// The functor: templated operator() over the whole closed cycle (DynamicAutoDiff / NumericDiff).
 class PointResidual {
  public:
@@ -190,25 +225,8 @@ class PointResidual {
     for (int k = 0; k < n_in; ++k) v[k] = InputValue(k, params[k][0]);
     std::vector<T> pm, pp;
     if (!Model(v, &pm, &pp)) return false;
-    T peg = T(d_->peg_fixed_pa), peg_pre = T(d_->peg_pre_fixed_pa), tdc = T(d_->tdc_fixed_rad);
-    bool own_pre = false;
-    for (int k = 0; k < n_in; ++k) {
-      switch (d_->inputs[k].role) {
-        case InputRole::kPeg:
-          peg = v[k] * units::kPaPerBar;
-          break;
-        case InputRole::kPegPre:
-          peg_pre = v[k] * units::kPaPerBar;
-          own_pre = true;
-          break;
-        case InputRole::kTdc:
-          tdc = v[k] * units::kRadPerDeg;
-          break;
-        default:
-          break;
-      }
-    }
-    if (!own_pre && d_->peg_pre_shares_main) peg_pre = peg;
+    const Nuisances<T> nu = NuisancesOf(*d_, v);
+    const T &peg = nu.peg, &peg_pre = nu.peg_pre, &tdc = nu.tdc;
     const size_t n = d_->sample_phi.size();
     for (size_t i = 0; i < n; ++i) {
       const T meas = d_->main.At(T(d_->sample_phi[i]) + tdc) + peg;
