@@ -120,13 +120,7 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
 
   // Governor at the initial point.
   governor::GovernorParams<double> gov = p.governor;
-  const double h0 = transient::RackForFuel(p.pump, gov, w0, m0);
-  res.initial_rack_m = h0;
-  gov.preload_m = governor::PreloadForRack(gov, w0, h0);
-  governor::GovernorState<double> gs = governor::SteadyState(gov, w0).state;
-  if (!governor::SteadyState(gov, w0).stable)
-    res.warnings.push_back(
-        "governor sleeve is statically unstable at the initial speed (k <= b i^2 w^2)");
+  governor::GovernorState<double> gs = transient::InitialGovernor(p.pump, w0, m0, &gov, &res);
   const dynamics::LoadParams<double> load = transient::ScenarioLoad(sc, t_full, w0);
 
   const int n_sub = eng.substeps();

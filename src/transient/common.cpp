@@ -19,6 +19,19 @@ double RackForFuel(const governor::PumpMap& map, const governor::GovernorParams<
   return 0.5 * (lo + hi);
 }
 
+governor::GovernorState<double> InitialGovernor(const governor::PumpMap& pump, double omega0,
+                                                double fuel, governor::GovernorParams<double>* gov,
+                                                TransientResult* res) {
+  const double h0 = RackForFuel(pump, *gov, omega0, fuel);
+  res->initial_rack_m = h0;
+  gov->preload_m = governor::PreloadForRack(*gov, omega0, h0);
+  const auto steady = governor::SteadyState(*gov, omega0);
+  if (!steady.stable)
+    res->warnings.push_back(
+        "governor sleeve is statically unstable at the initial speed (k <= b i^2 w^2)");
+  return steady.state;
+}
+
 double FuelForTorque(double m_full, double t_full, double target_nm,
                      const std::function<double(double)>& torque, double t_zero_fuel) {
   const double frac = std::isfinite(t_zero_fuel) && t_full != t_zero_fuel

@@ -93,6 +93,13 @@ class StopRules {
   bool have_last_ = false;
 };
 
+/// The governor at the initial point: sets the speed setting (spring preload) of `gov` so that at
+/// ω0 it holds the rack at which the pump delivers `fuel`, and returns its steady state there.
+/// Records the rack in res->initial_rack_m and warns when the sleeve is statically unstable.
+governor::GovernorState<double> InitialGovernor(const governor::PumpMap& pump, double omega0,
+                                                double fuel, governor::GovernorParams<double>* gov,
+                                                TransientResult* res);
+
 /// Rack h at which the pump delivers `fuel` at ω (bisection; the map rises with h).
 double RackForFuel(const governor::PumpMap& map, const governor::GovernorParams<double>& g,
                    double omega, double fuel);

@@ -119,13 +119,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
 
   // Governor at the initial point: the speed setting ψ0 gives the initial rack at ω0.
   governor::GovernorParams<double> gov = p.governor;
-  const double h0 = RackForFuel(p.pump, gov, w0, m0);
-  res.initial_rack_m = h0;
-  gov.preload_m = governor::PreloadForRack(gov, w0, h0);
-  governor::GovernorState<double> gs = governor::SteadyState(gov, w0).state;
-  if (!governor::SteadyState(gov, w0).stable)
-    res.warnings.push_back(
-        "governor sleeve is statically unstable at the initial speed (k <= b i^2 w^2)");
+  governor::GovernorState<double> gs = InitialGovernor(p.pump, w0, m0, &gov, &res);
 
   const dynamics::LoadParams<double> load = ScenarioLoad(sc, t_full, w0);
 
