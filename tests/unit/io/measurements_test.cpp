@@ -19,6 +19,7 @@
 #include "engine/steady.h"
 #include "io/files.h"
 #include "io/model_json.h"
+#include "support/temp_dir.h"
 
 namespace fs = std::filesystem;
 using idisim::ConfigError;
@@ -30,27 +31,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-/// A fresh temporary directory, unique per process (other test runs may share /tmp), removed at
-/// the end of the scope.
-class TempDir {
- public:
-  explicit TempDir(const std::string& name)
-      : path_(fs::temp_directory_path() /
-              ("idisim_meas_" + name + "_" + std::to_string(::getpid()))) {
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using idisim::test::TempDir;
 
 void WriteText(const fs::path& p, const std::string& text) {
   std::ofstream f(p, std::ios::binary);

@@ -2,8 +2,6 @@
 #include <cctype>
 // Tests of io/model_json: strict model loading, --set overrides, round trip, docs generator.
 // SPDX-License-Identifier: MIT
-#include "io/model_json.h"
-
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
@@ -16,6 +14,8 @@
 #include "core/errors.h"
 #include "core/units.h"
 #include "io/files.h"
+#include "io/model_json.h"
+#include "support/temp_dir.h"
 
 namespace {
 
@@ -29,31 +29,7 @@ using idisim::io::LoadedModel;
 const std::string kE6Path = std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json";
 const std::string kDiPath = std::string(IDISIM_SOURCE_DIR) + "/models/di-example/engine.json";
 
-/// A fresh directory under the system temp dir, removed at scope exit.
-class TempDir {
- public:
-  TempDir() {
-    static int counter = 0;
-    path_ = fs::temp_directory_path() / ("idisim_model_json_test_" + std::to_string(::getpid()) +
-                                         "_" + std::to_string(counter++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-
-  std::string Write(const std::string& name, const std::string& text) const {
-    const std::string p = (path_ / name).string();
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
-
- private:
-  fs::path path_;
-};
+using idisim::test::TempDir;
 
 Json E6() { return idisim::io::LoadJsonFile(kE6Path); }
 Json Di() { return idisim::io::LoadJsonFile(kDiPath); }
