@@ -42,7 +42,7 @@ names = ["nominal", "healthy_80_linear", "faulty_10btdc_80_linear", "faulty_5atd
          "faulty_10btdc_80_linear_scp"]
 cols = ["run", "cyl3_soi_deg_btdc", "load_type", "final_load_target_pct", "single_cylinder_philosophy",
         "speed_droop_pct", "recovery_period_s", "min_speed_rpm", "final_speed_rpm", "final_load_pct",
-        "final_total_fuel_mg", "stop_reason", "stalled", "cycles", "real_time_factor"] + \
+        "final_total_fuel_mg", "stop_reason", "stalled", "cycles", "equilibrium_cycle", "real_time_factor"] + \
        [f"cyl{i}_final_bmep_bar" for i in range(1, 5)] + ["cyl3_final_brake_efficiency"]
 rows = [",".join(cols)]
 g = lambda v: "" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v).lower() if isinstance(v, bool) else str(v))
@@ -53,7 +53,8 @@ for n in names:
     rows.append(",".join(g(x) for x in [n, c[2]["static_injection_deg_btdc"], d["load"]["type"],
         100 * d["load"]["final_fraction"], s["single_cylinder_philosophy"], s["speed_droop_pct"],
         s["recovery_period_s"], s["min_speed_rpm"], s["final_speed_rpm"], s["final_load_pct"],
-        s["final_total_fuel_mg"], s["stop_reason"], s["stalled"], s["cycles"], s["real_time_factor"]] +
+        s["final_total_fuel_mg"], s["stop_reason"], s["stalled"], s["cycles"], s["equilibrium_cycle"],
+        s["real_time_factor"]] +
         [k.get("final_bmep_bar") for k in c] + [c[2].get("final_brake_efficiency")]))
 tmp = os.path.join(out, "four_cylinder.csv.tmp")
 open(tmp, "w").write("\n".join(rows) + "\n")

@@ -38,7 +38,9 @@ lines += ["## Nominal transient", "",
           f"- speed droop {t['speed_droop_pct']:.2f} %, minimum {t['min_speed_rpm']:.1f} rpm at cycle {t['min_speed_cycle']}",
           ("- recovery period " + (f"{t['recovery_period_s']:.2f} s" if t['recovery_period_s'] is not None else "n/a (no equilibrium)") +
            f", final speed {t['final_speed_rpm']:.1f} rpm, final fuel {t['final_fuel_mg']:.2f} mg"),
-          f"- {t['cycles']} cycles, {t['stop_reason']}, real-time factor {t['real_time_factor']:.1f}", "",
+          (f"- equilibrium (spec section 6 stop test met for good) at cycle {t['equilibrium_cycle']}, {t['equilibrium_time_s']:.2f} s"
+           if t['equilibrium_cycle'] is not None else "- no equilibrium"),
+          f"- {t['cycles']} cycles simulated, {t['stop_reason']}, real-time factor {t['real_time_factor']:.1f}", "",
           "## Steady points", "", "| run | fuel mg | IMEP net bar | p_max bar | cycles |", "|---|---|---|---|---|"]
 for d in sorted(os.listdir(out)):
     f = os.path.join(out, d, "summary.json")

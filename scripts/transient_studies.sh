@@ -9,7 +9,7 @@ MODEL=${1:-models/ricardo-e6/engine.json}
 OUT=${2:-results/studies}
 SC=models/ricardo-e6/scenarios/nominal.json
 mkdir -p "$OUT"
-echo "study,value,speed_droop_pct,recovery_period_s,min_speed_rpm,min_speed_cycle,final_speed_rpm,final_fuel_mg,cycles,stalled" > "$OUT/studies.csv.tmp"
+echo "study,value,speed_droop_pct,recovery_period_s,min_speed_rpm,min_speed_cycle,final_speed_rpm,final_fuel_mg,cycles,equilibrium_cycle,stalled" > "$OUT/studies.csv.tmp"
 run() {  # study value --set args...
   local study=$1 value=$2; shift 2
   local dir="$OUT/$study/$value"
@@ -19,7 +19,8 @@ import json, sys
 s = json.load(open(sys.argv[1]))
 f = lambda k: "" if s[k] is None else f"{s[k]:.6g}"
 print(",".join([sys.argv[2], sys.argv[3], f("speed_droop_pct"), f("recovery_period_s"), f("min_speed_rpm"),
-                str(s["min_speed_cycle"]), f("final_speed_rpm"), f("final_fuel_mg"), str(s["cycles"]), str(s["stalled"]).lower()]))
+                str(s["min_speed_cycle"]), f("final_speed_rpm"), f("final_fuel_mg"), str(s["cycles"]),
+                "" if s["equilibrium_cycle"] is None else str(s["equilibrium_cycle"]), str(s["stalled"]).lower()]))
 PY
 }
 for v in 0.45 0.8 1.0; do run final_load "$v" --set /load/final_fraction=$v; done

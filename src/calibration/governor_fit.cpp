@@ -122,7 +122,7 @@ double EquilibriumCycle(const transient::TransientResult& r, const transient::Sc
     const double l0 = std::log(ratio(k)), l1 = std::log(std::max(ratio(k + 1), 1e-300));
     frac = std::clamp(l0 / (l0 - l1), 0.0, 1.0);
   }
-  return c[k].cycle + frac + sc.converged_cycles;
+  return c[k].cycle + frac + 1.0;
 }
 
 double TargetQuantity(const transient::TransientResult& r, const std::string& name,
@@ -240,7 +240,8 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
 GovernorFitResult FitGovernor(const GovernorRecipe& recipe) {
   const auto t0 = std::chrono::steady_clock::now();
   GovernorFitResult out;
-  Problem prob{recipe, io::LoadScenario(recipe.scenario, recipe.model_override, recipe.scenario_sets),
+  Problem prob{recipe,
+               io::LoadScenario(recipe.scenario, recipe.model_override, recipe.scenario_sets),
                &out.simulations};
   const std::size_t n = recipe.free.size();
   std::vector<double> theta(n);

@@ -69,13 +69,14 @@ double StopCriterionRatio(const transient::CycleRecord& rec, const transient::Cy
                           const transient::Scenario& sc, double t_full,
                           const governor::GovernorParams<double>& gov);
 
-/// Continuous stand-in for the cycle at which the stop criteria are met for good (the "converged
-/// after N cycles" of the transient): with ρ_k = StopCriterionRatio(cycle k, cycle k−1), k_v the
-/// last cycle with ρ ≥ 1 and f ∈ [0, 1) the log-linear position of ρ = 1 between k_v and k_v + 1,
-/// N = k_v + f + converged_cycles. N equals the discrete count when ρ_{k_v} → 1⁺ and moves to the
-/// next count as ρ_{k_v+1} → 1⁻, so it is continuous in the parameters as long as the last crossing
-/// of ρ = 1 does not jump to another extremum. Only cycles ending after the load ramp are tested
-/// (as in the transient). NaN after a stall.
+/// Continuous stand-in for the equilibrium cycle of the transient (TransientResult::
+/// equilibrium_cycle, the first cycle from which the stop criteria hold for good): with ρ_k =
+/// StopCriterionRatio(cycle k, cycle k−1), k_v the last cycle with ρ ≥ 1 and f ∈ [0, 1) the
+/// log-linear position of ρ = 1 between k_v and k_v + 1, N = k_v + 1 + f. N equals the discrete
+/// cycle k_v + 1 when ρ_{k_v} → 1⁺ and moves to the next cycle as ρ_{k_v+1} → 1⁻, so it is
+/// continuous in the parameters as long as the last crossing of ρ = 1 does not jump to another
+/// extremum. Only cycles ending after the load ramp are tested (as in the transient). NaN after a
+/// stall.
 double EquilibriumCycle(const transient::TransientResult& r, const transient::Scenario& sc,
                         const governor::GovernorParams<double>& gov);
 

@@ -291,6 +291,18 @@ Runner RegisterTransient(CLI::App& app) {
     }
     j["full_load_torque_Nm"] = r.full_load_torque_nm;
     j["cycles"] = static_cast<int>(r.cycles.size());
+    if (r.converged) {
+      j["equilibrium_cycle"] = r.equilibrium_cycle;
+      j["equilibrium_time_s"] = r.equilibrium_time_s;
+    } else {
+      j["equilibrium_cycle"] = nullptr;
+      j["equilibrium_time_s"] = nullptr;
+    }
+    j["equilibrium_definition"] =
+        "first cycle from which every cycle-to-cycle change of the spec section 6 stop test "
+        "(mean speed and torques, governor positions) stays within its tolerance; the run stops "
+        "after /stop/converged_cycles such cycles (cycles = equilibrium_cycle + "
+        "converged_cycles - 1); time at the end of that cycle, from the start of the load change";
     j["thermo_settle_cycles"] = r.thermo_cycles;
     j["simulated_time_s"] = r.simulated_time_s;
     j["wall_time_s"] = wall;
@@ -358,10 +370,14 @@ Runner RegisterTransient(CLI::App& app) {
     }
     for (const auto& w : warnings)
       std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
+    char eq[64] = "";
+    if (r.converged)
+      std::snprintf(eq, sizeof eq, " (equilibrium at cycle %d, %.2f s)", r.equilibrium_cycle,
+                    r.equilibrium_time_s);
     std::fprintf(stderr,
-                 "idisim transient: %s after %zu cycles: droop %.2f %%, min %.1f rpm at cycle %d, "
-                 "final %.1f rpm, %.2f mg; real-time factor %.1f\n",
-                 r.stop_reason.c_str(), r.cycles.size(), 100 * r.speed_droop,
+                 "idisim transient: %s after %zu cycles%s: droop %.2f %%, min %.1f rpm at cycle "
+                 "%d, final %.1f rpm, %.2f mg; real-time factor %.1f\n",
+                 r.stop_reason.c_str(), r.cycles.size(), eq, 100 * r.speed_droop,
                  RadSToRpm(r.min_speed_rad_s), r.min_speed_cycle, RadSToRpm(r.final_speed_rad_s),
                  r.final_fuel_kg / kKgPerMg, j["real_time_factor"].get<double>());
     return 0;

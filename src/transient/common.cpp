@@ -111,6 +111,10 @@ bool StopRules::Finished(const CycleRecord& rec, double t, TransientResult* res)
     converged_run_ = CycleConverged(rec, last_, sc_, t_full_, gov_) ? converged_run_ + 1 : 0;
     if (converged_run_ >= sc_.converged_cycles) {
       res->converged = true;
+      // `rec` is the last entry of res->cycles; the run started converged_cycles − 1 cycles ago.
+      const CycleRecord& first = res->cycles[res->cycles.size() - sc_.converged_cycles];
+      res->equilibrium_cycle = first.cycle;
+      res->equilibrium_time_s = first.t_end_s;
       res->stop_reason = "converged";
       return true;
     }

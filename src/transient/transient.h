@@ -60,6 +60,11 @@ struct TransientResult {
   double final_total_fuel_kg = 0;  ///< all cylinders in the last cycle
   double final_load_fraction = 0;  ///< final load torque / full-load torque
   bool converged = false;
+  /// The equilibrium of a converged run (spec §6 step 4): the first cycle of the final run of
+  /// /stop/converged_cycles cycles that pass the stop test, i.e. the cycle from which on every
+  /// cycle-to-cycle change is within the tolerances (0 if not converged), and its end time.
+  int equilibrium_cycle = 0;
+  double equilibrium_time_s = 0;
   bool stalled = false;
   bool time_limit = false;
   std::string stop_reason;

@@ -78,8 +78,8 @@ TEST_CASE("the equilibrium cycle interpolates the last crossing of the stop test
     te += steps[k] * dt;
     r.cycles.push_back(Rec(k + 1, 145.0, te, 24.0, 0.004, 0.006));
   }
-  CHECK(EquilibriumCycle(r, sc, gov) == Approx(6 + 0.5 + sc.converged_cycles));
-  CHECK(TargetQuantity(r, "equilibrium_cycle", &sc, &gov) == Approx(9.5));
+  CHECK(EquilibriumCycle(r, sc, gov) == Approx(6 + 0.5 + 1));
+  CHECK(TargetQuantity(r, "equilibrium_cycle", &sc, &gov) == Approx(7.5));
   CHECK(std::isnan(TargetQuantity(r, "equilibrium_cycle")));
   r.stalled = true;
   CHECK(std::isnan(EquilibriumCycle(r, sc, gov)));
@@ -93,9 +93,11 @@ TEST_CASE("the equilibrium cycle of the nominal case matches the transient's cou
   const auto r = idisim::transient::RunTransient(ls.model.params, ls.scenario, opt);
   REQUIRE(r.converged);
   const double n = EquilibriumCycle(r, ls.scenario, ls.model.params.governor);
-  // The discrete count is the first integer at or above the continuous value's integer part.
-  CHECK(n >= r.cycles.back().cycle);
-  CHECK(n < r.cycles.back().cycle + 1);
+  // The discrete equilibrium cycle is the continuous value's integer part, and the run stopped
+  // converged_cycles − 1 cycles after it.
+  CHECK(n >= r.equilibrium_cycle);
+  CHECK(n < r.equilibrium_cycle + 1);
+  CHECK(r.cycles.back().cycle == r.equilibrium_cycle + ls.scenario.converged_cycles - 1);
 }
 
 TEST_CASE("the shipped governor recipe loads", "[calibration][governor]") {

@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Maps the governor space of the nominal load acceptance: runs the nominal case over a grid of the
+# servo constant B, the servo time D, the sleeve damping f and the flyweight coefficient b_gov, and
+# counts the points inside all four published windows (spec section 7 / issue 4): droop 7.8-9.2 %,
+# speed minimum at cycle 21-27, equilibrium at cycle 40-60, final fuel 25.5-28.5 mg.
+# Usage: scripts/governor_grid.sh [MODEL.json] [OUT] [GRID.json]   (default: the shipped E-6 model)
+# GRID.json (optional, a file or an inline JSON object) replaces the default grid: model pointers
+# to lists of values, e.g. '{"/governor/servo_B": [0.43, 0.44], "/governor/servo_D_s": [0.1]}'.
+# Writes OUT/grid.csv (one row per point, with the window check) and prints the best points.
+# About 720 runs, 1.5 min on one core. See docs/transient.md ("the published windows").
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BIN=build/src/idisim
+MODEL=${1:-models/ricardo-e6/engine.json}
+OUT=${2:-results/governor-grid}
+GRID=${3:-}
+SC=models/ricardo-e6/scenarios/nominal.json
+mkdir -p "$OUT"
+python3 - "$BIN" "$SC" "$MODEL" "$OUT" "$GRID" <<'PY'
+import csv, itertools, json, os, shutil, subprocess, sys
+bin_, sc, model, out, grid_arg = sys.argv[1:6]
+grid = {
+    "/governor/servo_B": [0.38, 0.40, 0.42, 0.44, 0.46, 0.48, 0.50, 0.52],
+    "/governor/servo_D_s": [0.06, 0.08, 0.10, 0.12, 0.14, 0.16],
+    "/governor/damping_N_s_m": [300, 450, 600, 700, 800],
+    "/governor/centrifugal_b_kg": [0.05, 0.10, 0.20],
+}
+if grid_arg:
+    grid = json.load(open(grid_arg)) if os.path.isfile(grid_arg) else json.loads(grid_arg)
+windows = {"speed_droop_pct": (7.8, 9.2), "min_speed_cycle": (21, 27),
+           "equilibrium_cycle": (40, 60), "final_fuel_mg": (25.5, 28.5)}
+keys = list(grid)
+run_dir = os.path.join(out, "run")
+rows, inside = [], []
+points = list(itertools.product(*grid.values()))
+for n, vals in enumerate(points, 1):
+    args = [bin_, "transient", sc, "--model", model, "--out", run_dir, "--no-plot"]
+    for k, v in zip(keys, vals):
+        args += ["--set", f"{k}={v}"]
+    subprocess.run(args, capture_output=True, check=True)
+    s = json.load(open(os.path.join(run_dir, "summary.json")))
+    shutil.rmtree(run_dir)
+    got = {k: s[k] for k in windows}
+    ok = s["converged"] and all(got[k] is not None and lo <= got[k] <= hi
+                                for k, (lo, hi) in windows.items())
+    # Worst window violation in units of the window's half-width (<= 1 inside).
+    worst = max(abs(got[k] - 0.5 * (lo + hi)) / (0.5 * (hi - lo)) if got[k] is not None else 99
+                for k, (lo, hi) in windows.items()) if s["converged"] else 99
+    rows.append(list(vals) + [got[k] for k in windows] + [s["stop_reason"], round(worst, 4), int(ok)])
+    if ok:
+        inside.append(rows[-1])
+    if n % 50 == 0:
+        print(f"governor grid: {n}/{len(points)}, {len(inside)} inside", file=sys.stderr)
+cols = [k.rsplit("/", 1)[-1] for k in keys] + list(windows) + \
+       ["stop_reason", "worst_window_ratio", "inside_all_windows"]
+tmp = os.path.join(out, "grid.csv.tmp")
+with open(tmp, "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(cols)
+    w.writerows(rows)
+os.replace(tmp, os.path.join(out, "grid.csv"))
+print(f"governor grid: {len(inside)} of {len(points)} points inside all four windows "
+      f"({os.path.join(out, 'grid.csv')})")
+best = sorted(rows, key=lambda r: r[-2])[:max(5, len(inside))]
+print("closest points (worst window ratio; <= 1 is inside):")
+for r in best:
+    print("  " + ", ".join(f"{c} {v:.4g}" if isinstance(v, float) else f"{c} {v}"
+                           for c, v in zip(cols, r[:len(keys) + 4])) + f"; ratio {r[-2]}")
+PY

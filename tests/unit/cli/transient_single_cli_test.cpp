@@ -1,0 +1,128 @@
+// End-to-end checks of `idisim transient` on the single-cylinder E-6: the summary keys and the
+// cycles.csv columns that the transient issue names, the equilibrium definition, --model and
+// --per-degree, a stall as a result, and bad input that leaves no output.
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "support/cli.h"
+
+namespace fs = std::filesystem;
+using idisim::test::FreshDir;
+using idisim::test::RunCli;
+
+namespace {
+
+const std::string kScenario =
+    std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/scenarios/nominal.json";
+
+nlohmann::json Summary(const fs::path& out) {
+  std::ifstream f(out / "summary.json");
+  return nlohmann::json::parse(f);
+}
+
+std::vector<std::string> CsvHeader(const fs::path& file, int* rows) {
+  std::ifstream f(file);
+  std::string line;
+  std::getline(f, line);
+  std::vector<std::string> cols;
+  std::stringstream ss(line);
+  for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
+  *rows = 0;
+  while (std::getline(f, line))
+    if (!line.empty()) ++*rows;
+  return cols;
+}
+
+}  // namespace
+
+TEST_CASE("the nominal transient writes the documented summary and per-cycle columns",
+          "[cli][transient]") {
+  const fs::path out = FreshDir("transient_single_nominal");
+  std::string err;
+  REQUIRE(RunCli("transient " + kScenario + " --no-plot --per-degree --out " + out.string(),
+                 &err) == 0);
+  const auto j = Summary(out);
+  for (const char* key :
+       {"speed_droop_pct", "recovery_period_s", "recovery_period_definition", "min_speed_rpm",
+        "min_speed_cycle", "final_speed_rpm", "final_fuel_mg", "final_load_pct", "cycles",
+        "equilibrium_cycle", "equilibrium_time_s", "equilibrium_definition", "converged", "stalled",
+        "wall_time_s", "simulated_time_s", "real_time_factor", "provenance"}) {
+    INFO(key);
+    CHECK(j.contains(key));
+  }
+  REQUIRE(j["converged"] == true);
+  CHECK(j["stalled"] == false);
+  const int cycles = j["cycles"].get<int>();
+  const int cc = j["scenario_document"]["stop"]["converged_cycles"].get<int>();
+  // The equilibrium is the first cycle of the converged run that stopped the simulation.
+  CHECK(j["equilibrium_cycle"].get<int>() == cycles - cc + 1);
+  CHECK(j["equilibrium_time_s"].get<double>() < j["simulated_time_s"].get<double>());
+  CHECK(j["provenance"]["model_sha256"].get<std::string>().size() == 64);
+  CHECK(err.find("equilibrium at cycle " + std::to_string(cycles - cc + 1)) != std::string::npos);
+
+  int rows = 0;
+  const auto cols = CsvHeader(out / "cycles.csv", &rows);
+  for (const char* col :
+       {"cycle", "time_s", "speed_rpm", "fuel_mg", "engine_torque_Nm", "load_torque_Nm", "bmep_bar",
+        "sleeve_z_mm", "servo_y_mm", "rack_mm", "mean_accel_rad_s2", "bsfc_g_kWh", "pmax_main_bar",
+        "pmax_pre_bar", "k1_factor", "fmep_bar"}) {
+    INFO(col);
+    CHECK(std::find(cols.begin(), cols.end(), col) != cols.end());
+  }
+  // One row per transient cycle plus the dynamic-equilibrium cycles before the load change.
+  const int settle = j["scenario_document"]["settle"]["dynamic_cycles"].get<int>();
+  CHECK(rows == cycles + settle);
+  int deg_rows = 0;
+  CsvHeader(out / "per_degree.csv", &deg_rows);
+  CHECK(deg_rows > 720 * cycles / 2);
+}
+
+TEST_CASE("transient --model swaps the engine file and --set reaches its values",
+          "[cli][transient]") {
+  const std::string model = std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json";
+  const fs::path a = FreshDir("transient_single_model_a");
+  const fs::path b = FreshDir("transient_single_model_b");
+  std::string err;
+  REQUIRE(RunCli("transient " + kScenario + " --model " + model +
+                     " --set /max_time_s=1 --no-plot --out " + a.string(),
+                 &err) == 0);
+  REQUIRE(RunCli("transient " + kScenario + " --model " + model +
+                     " --set /max_time_s=1 --set /governor/servo_B=0.6 --no-plot --out " +
+                     b.string(),
+                 &err) == 0);
+  const auto ja = Summary(a), jb = Summary(b);
+  CHECK(ja["provenance"]["model_file"] == model);
+  CHECK(ja["converged"] == false);
+  CHECK(ja["equilibrium_cycle"].is_null());
+  // More servo gain constant B = less rack per speed error: a deeper speed dip.
+  CHECK(jb["speed_droop_pct"].get<double>() > ja["speed_droop_pct"].get<double>());
+}
+
+TEST_CASE("a stalled transient is a result and bad input writes nothing", "[cli][transient]") {
+  const fs::path stall = FreshDir("transient_single_stall");
+  std::string err;
+  REQUIRE(RunCli("transient " + kScenario +
+                     " --set /load/type=\"rigid\" --set /load/final_fraction=1.8 "
+                     "--set /max_time_s=20 --no-plot --out " +
+                     stall.string(),
+                 &err) == 0);
+  const auto j = Summary(stall);
+  CHECK(j["stalled"] == true);
+  CHECK(j["converged"] == false);
+  CHECK(j["recovery_period_s"].is_null());
+
+  const fs::path bad = FreshDir("transient_single_bad");
+  CHECK(RunCli("transient " + kScenario + " --set /load/type=\"bogus\" --out " + bad.string(),
+               &err) == 2);
+  CHECK(err.find("/load/type") != std::string::npos);
+  CHECK_FALSE(fs::exists(bad));
+  CHECK(RunCli("transient " + kScenario + " --set /inertia_kg_m2=-1 --out " + bad.string(), &err) ==
+        2);
+  CHECK(err.find("/inertia_kg_m2") != std::string::npos);
+  CHECK_FALSE(fs::exists(bad));
+}
