@@ -40,7 +40,22 @@ lines += ["## Nominal transient", "",
            f", final speed {t['final_speed_rpm']:.1f} rpm, final fuel {t['final_fuel_mg']:.2f} mg"),
           (f"- equilibrium (spec section 6 stop test met for good) at cycle {t['equilibrium_cycle']}, {t['equilibrium_time_s']:.2f} s"
            if t['equilibrium_cycle'] is not None else "- no equilibrium"),
-          f"- {t['cycles']} cycles simulated, {t['stop_reason']}, real-time factor {t['real_time_factor']:.1f}", "",
+          f"- {t['cycles']} cycles simulated, {t['stop_reason']}, real-time factor {t['real_time_factor']:.1f}", ""]
+# Against the published behaviour of the nominal case (spec section 7, windows of issue 4).
+import csv
+rows = [r for r in csv.DictReader(open(os.path.join(out, "transient", "cycles.csv"))) if int(r["cycle"]) >= 1]
+fuel_peak = max(rows, key=lambda r: float(r["fuel_mg"]))["cycle"] if rows else "-"
+lags = rows and int(fuel_peak) > t["min_speed_cycle"]
+def row(name, published, lo, hi, v, fmt):
+    ok = v is not None and lo <= v <= hi
+    return f"| {name} | {published} | {'-' if v is None else format(v, fmt)} | {'inside' if ok else '**outside**'} |"
+lines += ["| figure | published (window) | idisim | |", "|---|---|---|---|",
+          row("speed droop [%]", "8.5 ± 0.7", 7.8, 9.2, t["speed_droop_pct"], ".2f"),
+          row("cycle of the speed minimum", "23-25 ± 2", 21, 27, t["min_speed_cycle"], "d"),
+          row("equilibrium cycle", "≈ 50 ± 10", 40, 60, t["equilibrium_cycle"], "d"),
+          row("final fuel [mg]", "27 ± 1.5", 25.5, 28.5, t["final_fuel_mg"], ".2f"),
+          f"| fuel lags speed | yes | fuel peak at cycle {fuel_peak}, speed minimum at cycle {t['min_speed_cycle']} | {'inside' if lags else '**outside**'} |",
+          "", "Why the calibrated engine sits at the edge of these windows: docs/transient.md.", "",
           "## Steady points", "", "| run | fuel mg | IMEP net bar | p_max bar | cycles |", "|---|---|---|---|---|"]
 for d in sorted(os.listdir(out)):
     f = os.path.join(out, d, "summary.json")
