@@ -95,10 +95,10 @@ inline std::optional<std::string> Validate(const CrankTrainParams<double>& p,
 /// ω_rod = β' ω (A5), ε_rod = β' ε + β'' ω² (A6).
 template <typename T>
 struct RodAngle {
-  T sin_beta;   ///< sin β [-]
-  T cos_beta;   ///< cos β = (1 − λ² sin² φ)^½ [-]
-  T dbeta;      ///< β' = λ cos φ / cos β [-]
-  T d2beta;     ///< β'' = λ sin φ (λ² − 1) / cos³ β [-]
+  T sin_beta;  ///< sin β [-]
+  T cos_beta;  ///< cos β = (1 − λ² sin² φ)^½ [-]
+  T dbeta;     ///< β' = λ cos φ / cos β [-]
+  T d2beta;    ///< β'' = λ sin φ (λ² − 1) / cos³ β [-]
 };
 
 template <typename T>
@@ -117,10 +117,10 @@ RodAngle<T> RodAngleOf(const geometry::CylinderGeometry<T>& g, double phi) {
 /// Exact slider-crank kinematics at one angle, as φ-derivatives (multiply by ω, ω² + ε).
 template <typename T>
 struct CrankKinematics {
-  T r1, r2;              ///< R1 = (dx/dφ)/r, R2 = (d²x/dφ²)/r [-] (A2, A3 without ε)
-  RodAngle<T> beta;      ///< rod angle and derivatives
-  T vg_x, vg_y;          ///< dr_G/dφ [m/rad], rod CG
-  T ag_x, ag_y;          ///< d²r_G/dφ² [m/rad²]
+  T r1, r2;          ///< R1 = (dx/dφ)/r, R2 = (d²x/dφ²)/r [-] (A2, A3 without ε)
+  RodAngle<T> beta;  ///< rod angle and derivatives
+  T vg_x, vg_y;      ///< dr_G/dφ [m/rad], rod CG
+  T ag_x, ag_y;      ///< d²r_G/dφ² [m/rad²]
 };
 
 template <typename T>
@@ -164,8 +164,7 @@ VariableInertia<T> ReciprocatingInertia(const CrankTrainParams<T>& p,
   const T r = g.CrankRadius();
   const T dx = r * k.r1;
   VariableInertia<T> out;
-  out.j = p.piston_mass_kg * dx * dx +
-          p.rod_mass_kg * (k.vg_x * k.vg_x + k.vg_y * k.vg_y) +
+  out.j = p.piston_mass_kg * dx * dx + p.rod_mass_kg * (k.vg_x * k.vg_x + k.vg_y * k.vg_y) +
           p.rod_inertia_kg_m2 * k.beta.dbeta * k.beta.dbeta;
   out.dj_dphi = 2.0 * (p.piston_mass_kg * r * r * k.r1 * k.r2 +
                        p.rod_mass_kg * (k.vg_x * k.ag_x + k.vg_y * k.ag_y) +
@@ -188,13 +187,19 @@ struct InertiaTorqueTerms {
   }
 };
 
+/// T_in = −(J ε + ½ J' ω²) as {t0, t_eps} from J(φ), J'(φ) at speed ω [rad/s] (J depends on φ
+/// only, so a caller that visits the same angle at two speeds evaluates it once).
+template <typename T>
+InertiaTorqueTerms<T> InertiaTorque(const VariableInertia<T>& vi, const T& omega) {
+  return {-0.5 * vi.dj_dphi * omega * omega, -vi.j};
+}
+
 /// T_in = −(J ε + ½ J' ω²) as {t0, t_eps} at angle φ [rad] and speed ω [rad/s].
 template <typename T>
 InertiaTorqueTerms<T> InertiaTorque(const CrankTrainParams<T>& p,
                                     const geometry::CylinderGeometry<T>& g, double phi,
                                     const T& omega) {
-  const VariableInertia<T> vi = ReciprocatingInertia(p, g, phi);
-  return {-0.5 * vi.dj_dphi * omega * omega, -vi.j};
+  return InertiaTorque(ReciprocatingInertia(p, g, phi), omega);
 }
 
 /// Exact solution of the crankshaft balance (9)+(10) for ε [rad/s²]:
@@ -225,17 +230,17 @@ T CycleMeanInertia(const CrankTrainParams<T>& p, const geometry::CylinderGeometr
 /// motion).
 template <typename T>
 struct RodForces {
-  T pin_across_n;   ///< F_P·n [N]: force of the piston on the rod at the piston pin, across rod
-  T pin_along_n;    ///< F_P·e [N]: same, along the rod (negative = rod in compression)
-  T side_force_n;   ///< N_w [N]: force of the liner on the piston along +X (> 0 for φ ∈ (0, π)
-                    ///< under gas load: the piston then bears on the −X side of the liner)
-  T crankpin_x_n;   ///< force of the rod on the crankpin, X component [N]
-  T crankpin_y_n;   ///< force of the rod on the crankpin, Y component [N]
-  T n5_n;           ///< N5 [N]: force of the rod on the crankpin across the rod (along n)
-  T n6_n;           ///< N6 [N]: same, along the rod, positive towards the crank (along −e)
-  T radial_n;       ///< same, along the crank radius, positive outwards (from O to C) [N]
-  T tangential_n;   ///< N_T = N5 cos(φ + β) + N6 sin(φ + β) [N] (A10)
-  T torque_nm;      ///< N_T r [N m], positive in the direction of rotation
+  T pin_across_n;  ///< F_P·n [N]: force of the piston on the rod at the piston pin, across rod
+  T pin_along_n;   ///< F_P·e [N]: same, along the rod (negative = rod in compression)
+  T side_force_n;  ///< N_w [N]: force of the liner on the piston along +X (> 0 for φ ∈ (0, π)
+                   ///< under gas load: the piston then bears on the −X side of the liner)
+  T crankpin_x_n;  ///< force of the rod on the crankpin, X component [N]
+  T crankpin_y_n;  ///< force of the rod on the crankpin, Y component [N]
+  T n5_n;          ///< N5 [N]: force of the rod on the crankpin across the rod (along n)
+  T n6_n;          ///< N6 [N]: same, along the rod, positive towards the crank (along −e)
+  T radial_n;      ///< same, along the crank radius, positive outwards (from O to C) [N]
+  T tangential_n;  ///< N_T = N5 cos(φ + β) + N6 sin(φ + β) [N] (A10)
+  T torque_nm;     ///< N_T r [N m], positive in the direction of rotation
 };
 
 /// Newton–Euler pin forces at angle φ [rad], ω [rad/s], ε [rad/s²], with the gas force on the

@@ -144,12 +144,16 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   double t = 0.0;
   bool pump_warned = false;
 
-  auto gas_torque = [&](double phi, const CycleState<double>& s) {
-    const double pm = cm.Props(s, engine::kMain, geometry::MainVolume(g, phi)).p;
-    return dynamics::GasTorque(pm - p_cc, g, phi);
+  auto main_pressure = [&](double phi, const CycleState<double>& s) {
+    return cm.Props(s, engine::kMain, geometry::MainVolume(g, phi)).p;
   };
-  auto accel = [&](double phi, double w, double tg, double tt, double* t_in, double* t_l) {
-    const auto in = dynamics::InertiaTorque(p.mechanics.crank, g, phi, w);
+  // J(φ) at the start and the end of the current step (the end is the next step's start).
+  dynamics::VariableInertia<double> vi_n = dynamics::ReciprocatingInertia(p.mechanics.crank, g,
+                                                                          grid[0]),
+                                    vi_1 = vi_n;
+  auto accel = [&](const dynamics::VariableInertia<double>& vi, double w, double tg, double tt,
+                   double* t_in, double* t_l) {
+    const auto in = dynamics::InertiaTorque(vi, w);
     const double tl = dynamics::LoadTorque(load, w, tt);
     const double tfr = dynamics::FrictionTorque(fmep, g);
     const double e = dynamics::AngularAcceleration(g_tot, in, tg, tl, tfr);
@@ -176,7 +180,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     sums.w_start = omega;
     double pmax_m = 0, pmax_p = 0, y_evo = kNaN;
     const double evo = std::fmod(p.exhaust.open_rad - grid[0] + 8 * kPi, 4 * kPi) + grid[0];
-    double tg_n = gas_torque(grid[0], y);
+    double tg_n = dynamics::GasTorque(main_pressure(grid[0], y) - p_cc, g, grid[0]);
+    vi_n = dynamics::ReciprocatingInertia(p.mechanics.crank, g, grid[0]);
     double tt = settling ? -1.0 : t;  // load time: the initial level while settling
     for (int i = 0; i < n; ++i) {
       const double phi = grid[i], h = grid[i + 1] - phi;
@@ -192,37 +197,33 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
       }
       stepper.SetSpeed(omega);
       stepper.Step(phi, h, &y);
-      const double tg_1 = gas_torque(phi + h, y);
+      const double pm_1 = main_pressure(phi + h, y);
+      const double tg_1 = dynamics::GasTorque(pm_1 - p_cc, g, phi + h);
+      vi_1 = dynamics::ReciprocatingInertia(p.mechanics.crank, g, phi + h);
       // Crankshaft and governor over the step.
       CrankStep cs;
       const auto accel_at = [&](int end, double w, double tg, double time, double* t_in,
                                 double* t_l) {
-        return accel(end == 0 ? phi : phi + h, w, tg, time, t_in, t_l);
+        return accel(end == 0 ? vi_n : vi_1, w, tg, time, t_in, t_l);
       };
       if (!AdvanceCrankAndGovernor(h, tg_n, tg_1, tt, gov, accel_at, &omega, &gs, &sums, &cs))
         break;
       const double tin_1 = cs.t_in_end, tl_1 = cs.t_l_end;
       if (!settling) tt += cs.dt;
       tg_n = tg_1;
-      const double vm = geometry::MainVolume(g, phi + h);
-      pmax_m = std::max(pmax_m, cm.Props(y, engine::kMain, vm).p);
-      if (p.HasPrechamber())
-        pmax_p = std::max(pmax_p, cm.Props(y, engine::kPre, g.prechamber_volume_m3).p);
+      vi_n = vi_1;
+      pmax_m = std::max(pmax_m, pm_1);
+      const double pp_1 =
+          p.HasPrechamber() ? cm.Props(y, engine::kPre, g.prechamber_volume_m3).p : pm_1;
+      pmax_p = std::max(pmax_p, pp_1);
       if (std::isnan(y_evo) && phi + h >= evo)
         y_evo =
             y[engine::kMain + engine::kBurned] * cm.AfrPlusOne() / y[engine::kMain + engine::kMass];
       if (opt.record_per_degree && !settling) {
-        TransientResult::Sample smp{tt,
-                                    phi + h,
-                                    omega,
-                                    cm.Props(y, engine::kMain, vm).p,
-                                    p.HasPrechamber()
-                                        ? cm.Props(y, engine::kPre, g.prechamber_volume_m3).p
-                                        : cm.Props(y, engine::kMain, vm).p,
-                                    tg_1,
-                                    tin_1,
-                                    tl_1,
-                                    fuel * combustion::InjectionRateShape(cond.injection, phi + h)};
+        TransientResult::Sample smp{
+            tt,    phi + h, omega,
+            pm_1,  pp_1,    tg_1,
+            tin_1, tl_1,    fuel * combustion::InjectionRateShape(cond.injection, phi + h)};
         res.samples.push_back(smp);
       }
       if (omega < sc.stall_speed_rad_s) break;
