@@ -3,7 +3,8 @@
 # servo constant B, the servo time D, the sleeve damping f and the flyweight coefficient b_gov, and
 # counts the points inside all four published windows (spec section 7 / issue 4): droop 7.8-9.2 %,
 # speed minimum at cycle 21-27, equilibrium at cycle 40-60, final fuel 25.5-28.5 mg.
-# Usage: scripts/governor_grid.sh [MODEL.json] [OUT] [GRID.json]   (default: the shipped E-6 model)
+# Usage: scripts/governor_grid.sh [MODEL.json] [OUT] [GRID.json]   (default: the shipped E-6 model;
+# relative paths are taken from the repository root, like the other scripts)
 # GRID.json (optional, a file or an inline JSON object) replaces the default grid: model pointers
 # to lists of values, e.g. '{"/governor/servo_B": [0.43, 0.44], "/governor/servo_D_s": [0.1]}'.
 # Writes OUT/grid.csv (one row per point, with the window check) and prints the best points.
@@ -37,7 +38,12 @@ for n, vals in enumerate(points, 1):
     args = [bin_, "transient", sc, "--model", model, "--out", run_dir, "--no-plot"]
     for k, v in zip(keys, vals):
         args += ["--set", f"{k}={v}"]
-    subprocess.run(args, capture_output=True, check=True)
+    done = subprocess.run(args, capture_output=True, text=True)
+    if done.returncode != 0:  # e.g. a value out of range: report it, keep the grid going
+        print(f"governor grid: point {dict(zip(keys, vals))} failed: {done.stderr.strip()}",
+              file=sys.stderr)
+        rows.append(list(vals) + [None] * len(windows) + ["error", 99, 0])
+        continue
     s = json.load(open(os.path.join(run_dir, "summary.json")))
     shutil.rmtree(run_dir)
     got = {k: s[k] for k in windows}
@@ -61,7 +67,7 @@ with open(tmp, "w", newline="") as f:
 os.replace(tmp, os.path.join(out, "grid.csv"))
 print(f"governor grid: {len(inside)} of {len(points)} points inside all four windows "
       f"({os.path.join(out, 'grid.csv')})")
-best = sorted(rows, key=lambda r: r[-2])[:max(5, len(inside))]
+best = sorted(rows, key=lambda r: r[-2])[:5]
 print("closest points (worst window ratio; <= 1 is inside):")
 for r in best:
     print("  " + ", ".join(f"{c} {v:.4g}" if isinstance(v, float) else f"{c} {v}"

@@ -22,7 +22,7 @@ done
 echo "main job: four-cylinder faulty-injector study, cylinder constants from $MODEL" >&2
 scripts/four_cylinder_study.sh "$OUT/four-cylinder" "$MODEL"
 python3 - "$OUT" <<'PY'
-import json, os, sys
+import csv, json, os, sys
 out = sys.argv[1]
 lines = ["# idisim main job", ""]
 cal = os.path.join(out, "calibration", "report.json")
@@ -34,15 +34,16 @@ if os.path.exists(cal):
         lines.append(f"| {p['name']} | {p['rms_bar']:.3f} | {p['imep_error_pct']:.2f} | {p['pmax_error_bar']:.2f} |")
     lines.append("")
 t = json.load(open(os.path.join(out, "transient", "summary.json")))
+num = lambda v, fmt: "n/a" if v is None else format(v, fmt)
 lines += ["## Nominal transient", "",
-          f"- speed droop {t['speed_droop_pct']:.2f} %, minimum {t['min_speed_rpm']:.1f} rpm at cycle {t['min_speed_cycle']}",
+          f"- model: {t['provenance']['model_file']}",
+          f"- speed droop {num(t['speed_droop_pct'], '.2f')} %, minimum {num(t['min_speed_rpm'], '.1f')} rpm at cycle {t['min_speed_cycle']}",
           ("- recovery period " + (f"{t['recovery_period_s']:.2f} s" if t['recovery_period_s'] is not None else "n/a (no equilibrium)") +
-           f", final speed {t['final_speed_rpm']:.1f} rpm, final fuel {t['final_fuel_mg']:.2f} mg"),
+           f", final speed {num(t['final_speed_rpm'], '.1f')} rpm, final fuel {num(t['final_fuel_mg'], '.2f')} mg"),
           (f"- equilibrium (spec section 6 stop test met for good) at cycle {t['equilibrium_cycle']}, {t['equilibrium_time_s']:.2f} s"
            if t['equilibrium_cycle'] is not None else "- no equilibrium"),
           f"- {t['cycles']} cycles simulated, {t['stop_reason']}, real-time factor {t['real_time_factor']:.1f}", ""]
 # Against the published behaviour of the nominal case (spec section 7, windows of issue 4).
-import csv
 rows = [r for r in csv.DictReader(open(os.path.join(out, "transient", "cycles.csv"))) if int(r["cycle"]) >= 1]
 fuel_peak = max(rows, key=lambda r: float(r["fuel_mg"]))["cycle"] if rows else "-"
 lags = rows and int(fuel_peak) > t["min_speed_cycle"]
@@ -55,14 +56,13 @@ lines += ["| figure | published (window) | idisim | |", "|---|---|---|---|",
           row("equilibrium cycle", "≈ 50 ± 10", 40, 60, t["equilibrium_cycle"], "d"),
           row("final fuel [mg]", "27 ± 1.5", 25.5, 28.5, t["final_fuel_mg"], ".2f"),
           f"| fuel lags speed | yes | fuel peak at cycle {fuel_peak}, speed minimum at cycle {t['min_speed_cycle']} | {'inside' if lags else '**outside**'} |",
-          "", "Why the calibrated engine sits at the edge of these windows: docs/transient.md.", "",
+          "", "Why the engine sits at the edge of these windows (Millington-Hartless friction): docs/transient.md.", "",
           "## Steady points", "", "| run | fuel mg | IMEP net bar | p_max bar | cycles |", "|---|---|---|---|---|"]
 for d in sorted(os.listdir(out)):
     f = os.path.join(out, d, "summary.json")
     if d.startswith("e6-") and os.path.exists(f):
         s = json.load(open(f))
         lines.append(f"| {d} | {s['fuel_mg']:.1f} | {s['imep_net_bar']:.2f} | {s['pmax_main_bar']:.1f} | {s['cycles_to_converge']} |")
-import csv
 fc = os.path.join(out, "four-cylinder", "four_cylinder.csv")
 if os.path.exists(fc):
     lines += ["", "## Four-cylinder engine: faulty injector on cylinder 3 (models/ricardo-e6-4cyl, cylinder constants from the main job's model)", "",

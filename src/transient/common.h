@@ -8,6 +8,7 @@
 #include <limits>
 #include <string>
 
+#include "core/errors.h"
 #include "dynamics/load.h"
 #include "governor/governor.h"
 #include "governor/pump_map.h"
@@ -77,7 +78,9 @@ class StopRules {
  public:
   StopRules(const Scenario& sc, double t_full, const governor::GovernorParams<double>& gov,
             bool progress)
-      : sc_(sc), t_full_(t_full), gov_(gov), progress_(progress) {}
+      : sc_(sc), t_full_(t_full), gov_(gov), progress_(progress) {
+    IDISIM_DEMAND(sc.converged_cycles >= 1);
+  }
   /// Every cycle: a non-finite state or a stall ends the run (sets the reason in `res`).
   bool Failed(bool finite, double omega, TransientResult* res) const;
   /// Cycles after the load change started: convergence or the time limit ends the run.

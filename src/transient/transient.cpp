@@ -147,10 +147,9 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   auto main_pressure = [&](double phi, const CycleState<double>& s) {
     return cm.Props(s, engine::kMain, geometry::MainVolume(g, phi)).p;
   };
-  // J(φ) at the start and the end of the current step (the end is the next step's start).
-  dynamics::VariableInertia<double> vi_n = dynamics::ReciprocatingInertia(p.mechanics.crank, g,
-                                                                          grid[0]),
-                                    vi_1 = vi_n;
+  // J(φ) at the start and the end of the current step; the end of one step is the start of the
+  // next, so J is evaluated once per angle.
+  dynamics::VariableInertia<double> vi_n{}, vi_1{};
   auto accel = [&](const dynamics::VariableInertia<double>& vi, double w, double tg, double tt,
                    double* t_in, double* t_l) {
     const auto in = dynamics::InertiaTorque(vi, w);
@@ -244,7 +243,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     const double wb = rec.bmep_pa * g.SweptVolume();
     rec.bsfc_kg_j = (fuel > 0 && wb > 0) ? fuel / wb : kNaN;
     rec.pmax_main_pa = pmax_m;
-    rec.pmax_pre_pa = p.HasPrechamber() ? pmax_p : pmax_m;
+    rec.pmax_pre_pa = pmax_p;  // = pmax_m without a prechamber
     rec.k1_factor = stepper.k1_factor();
     (settling ? res.settle_cycles : res.cycles).push_back(rec);
 

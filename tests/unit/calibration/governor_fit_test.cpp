@@ -69,8 +69,9 @@ TEST_CASE("the equilibrium cycle interpolates the last crossing of the stop test
   const auto& gov = ls.model.params.governor;
   idisim::transient::TransientResult r;
   r.full_load_torque_nm = 26.0;
-  // Engine-torque changes decaying by a factor 2 per cycle: 8, 4, 2, 1/2... times the tolerance
-  // after cycle 4; the ratio is 2 at cycle 5 and 0.5 at cycle 6 → crossing half-way (log scale).
+  // Engine-torque changes of 8, 2, 0.5, 0.25, 0.125 times the tolerance at cycles 5–9: the last
+  // failing cycle is 6 (ratio 2), cycle 7 passes (0.5) → crossing half-way on a log scale, and the
+  // equilibrium is cycle 6 + 1 + 0.5.
   const double dt = sc.speed_tolerance * r.full_load_torque_nm;
   double te = 20.0;
   const double steps[] = {0, 40, 30, 16, 8, 2, 0.5, 0.25, 0.125};

@@ -1,6 +1,7 @@
 // End-to-end checks of `idisim transient` on the single-cylinder E-6: the summary keys and the
 // cycles.csv columns that the transient issue names, the equilibrium definition, --model and
 // --per-degree, a stall as a result, and bad input that leaves no output.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "engine/integrate.h"
+#include "io/model_json.h"
 #include "support/cli.h"
 
 namespace fs = std::filesystem;
@@ -77,9 +80,13 @@ TEST_CASE("the nominal transient writes the documented summary and per-cycle col
   // One row per transient cycle plus the dynamic-equilibrium cycles before the load change.
   const int settle = j["scenario_document"]["settle"]["dynamic_cycles"].get<int>();
   CHECK(rows == cycles + settle);
+  // One per-degree row per integration step of every transient cycle (none for the settle cycles).
+  const auto model =
+      idisim::io::LoadModel(std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json");
+  const int steps = static_cast<int>(idisim::engine::CycleGrid(model.params).size()) - 1;
   int deg_rows = 0;
   CsvHeader(out / "per_degree.csv", &deg_rows);
-  CHECK(deg_rows > 720 * cycles / 2);
+  CHECK(deg_rows == cycles * steps);
 }
 
 TEST_CASE("transient --model swaps the engine file and --set reaches its values",
