@@ -1,5 +1,6 @@
 // `idisim fit-governor`: fit governor/pump constants to transient targets (Ceres).
 // SPDX-License-Identifier: MIT
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -10,6 +11,14 @@
 #include "io/files.h"
 
 namespace idisim::cli {
+namespace {
+
+/// Whether an achieved target quantity lies within the recipe's value ± tolerance.
+bool Within(const calibration::GovernorTarget& t, double achieved) {
+  return std::isfinite(achieved) && std::fabs(achieved - t.value) <= t.tolerance;
+}
+
+}  // namespace
 
 Runner RegisterFitGovernor(CLI::App& app) {
   struct Opts {
@@ -49,6 +58,7 @@ Runner RegisterFitGovernor(CLI::App& app) {
       t["initial"] =
           std::isfinite(r.initial_outputs[k]) ? io::Json(r.initial_outputs[k]) : io::Json();
       t["achieved"] = std::isfinite(r.outputs[k]) ? io::Json(r.outputs[k]) : io::Json();
+      t["within_tolerance"] = Within(rec.targets[k], r.outputs[k]);
       j["targets"][rec.targets[k].name] = t;
     }
     io::EnsureDirectory(o->out);
@@ -66,9 +76,9 @@ Runner RegisterFitGovernor(CLI::App& app) {
     std::fprintf(stderr, "fit-governor: %s after %d iterations (%d simulations, %.1f s)\n",
                  r.termination.c_str(), r.iterations, r.simulations, r.wall_time_s);
     for (std::size_t k = 0; k < rec.targets.size(); ++k)
-      std::fprintf(stderr, "  %-18s target %8.3f ± %.3f   achieved %8.3f\n",
+      std::fprintf(stderr, "  %-18s target %8.3f ± %.3f   achieved %8.3f   %s\n",
                    rec.targets[k].name.c_str(), rec.targets[k].value, rec.targets[k].tolerance,
-                   r.outputs[k]);
+                   r.outputs[k], Within(rec.targets[k], r.outputs[k]) ? "within" : "OUTSIDE");
     return 0;
   };
 }

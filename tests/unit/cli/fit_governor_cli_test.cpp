@@ -1,9 +1,11 @@
 // End-to-end check of `idisim fit-governor --model`: the fit runs on the given model and the
 // fitted model keeps that model's provenance plus a record of the fit.
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -38,4 +40,15 @@ TEST_CASE("fit-governor on a given model writes a fitted model with provenance",
   nlohmann::json report;
   std::ifstream(out / "governor_fit.json") >> report;
   CHECK(report["iterations"].get<int>() <= 2);  // Ceres counts the initial evaluation
+  // Each target says whether it is within value ± tolerance, on stderr too.
+  std::ifstream err_in(dir / "err.txt");
+  const std::string err((std::istreambuf_iterator<char>(err_in)), std::istreambuf_iterator<char>());
+  for (const auto& [name, t] : report["targets"].items()) {
+    INFO(name);
+    const double v = t["achieved"].get<double>(), c = t["target"].get<double>(),
+                 tol = t["tolerance"].get<double>();
+    CHECK(t["within_tolerance"].get<bool>() == (std::fabs(v - c) <= tol));
+    CHECK(err.find(name) != std::string::npos);
+  }
+  CHECK((err.find("within") != std::string::npos || err.find("OUTSIDE") != std::string::npos));
 }
