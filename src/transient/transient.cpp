@@ -144,12 +144,18 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   double t = 0.0;
   bool pump_warned = false;
 
-  auto main_pressure = [&](double phi, const CycleState<double>& s) {
-    return cm.Props(s, engine::kMain, geometry::MainVolume(g, phi)).p;
+  // The crank-angle functions at the grid nodes, the same in every cycle: main-chamber volume,
+  // J(φ) and J'(φ) of the crank train, and the gas-torque lever dV/dφ = A_p r R1(φ) (10).
+  std::vector<double> node_volume(grid.size()), node_lever(grid.size());
+  std::vector<dynamics::VariableInertia<double>> node_inertia(grid.size());
+  for (std::size_t i = 0; i < grid.size(); ++i) {
+    node_volume[i] = geometry::MainVolume(g, grid[i]);
+    node_lever[i] = dynamics::GasTorque(1.0, g, grid[i]);
+    node_inertia[i] = dynamics::ReciprocatingInertia(p.mechanics.crank, g, grid[i]);
+  }
+  auto main_pressure = [&](std::size_t node, const CycleState<double>& s) {
+    return cm.Props(s, engine::kMain, node_volume[node]).p;
   };
-  // J(φ) at the start and the end of the current step; the end of one step is the start of the
-  // next, so J is evaluated once per angle.
-  dynamics::VariableInertia<double> vi_n{}, vi_1{};
   auto accel = [&](const dynamics::VariableInertia<double>& vi, double w, double tg, double tt,
                    double* t_in, double* t_l) {
     const auto in = dynamics::InertiaTorque(vi, w);
@@ -179,8 +185,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     sums.w_start = omega;
     double pmax_m = 0, pmax_p = 0, y_evo = kNaN;
     const double evo = std::fmod(p.exhaust.open_rad - grid[0] + 8 * kPi, 4 * kPi) + grid[0];
-    double tg_n = dynamics::GasTorque(main_pressure(grid[0], y) - p_cc, g, grid[0]);
-    vi_n = dynamics::ReciprocatingInertia(p.mechanics.crank, g, grid[0]);
+    double tg_n = (main_pressure(0, y) - p_cc) * node_lever[0];
     double tt = settling ? -1.0 : t;  // load time: the initial level while settling
     for (int i = 0; i < n; ++i) {
       const double phi = grid[i], h = grid[i + 1] - phi;
@@ -196,21 +201,19 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
       }
       stepper.SetSpeed(omega);
       stepper.Step(phi, h, &y);
-      const double pm_1 = main_pressure(phi + h, y);
-      const double tg_1 = dynamics::GasTorque(pm_1 - p_cc, g, phi + h);
-      vi_1 = dynamics::ReciprocatingInertia(p.mechanics.crank, g, phi + h);
+      const double pm_1 = main_pressure(i + 1, y);
+      const double tg_1 = (pm_1 - p_cc) * node_lever[i + 1];
       // Crankshaft and governor over the step.
       CrankStep cs;
       const auto accel_at = [&](int end, double w, double tg, double time, double* t_in,
                                 double* t_l) {
-        return accel(end == 0 ? vi_n : vi_1, w, tg, time, t_in, t_l);
+        return accel(node_inertia[end == 0 ? i : i + 1], w, tg, time, t_in, t_l);
       };
       if (!AdvanceCrankAndGovernor(h, tg_n, tg_1, tt, gov, accel_at, &omega, &gs, &sums, &cs))
         break;
       const double tin_1 = cs.t_in_end, tl_1 = cs.t_l_end;
       if (!settling) tt += cs.dt;
       tg_n = tg_1;
-      vi_n = vi_1;
       pmax_m = std::max(pmax_m, pm_1);
       const double pp_1 =
           p.HasPrechamber() ? cm.Props(y, engine::kPre, g.prechamber_volume_m3).p : pm_1;
