@@ -152,12 +152,14 @@ set key top right
 set xlabel 'cycle (0 = load change)'
 set ylabel 'speed [rpm]'
 plot 'cycles.csv' using 1:3 with linespoints pt 7 ps 0.4 title 'mean speed'
+set key bottom right
 set ylabel 'fuel [mg/cycle]'
 plot 'cycles.csv' using 1:5 with linespoints pt 7 ps 0.4 title 'fuel'
 set ylabel 'torque [N m]'
 plot 'cycles.csv' using 1:6 with lines lw 2 title 'engine (brake)', 'cycles.csv' using 1:8 with lines lw 2 dt 2 title 'load'
 set ylabel 'bmep [bar]'
 plot 'cycles.csv' using 1:9 with lines lw 2 title 'bmep'
+set key top right
 set ylabel 'governor [mm]'
 plot 'cycles.csv' using 1:10 with lines lw 2 title 'sleeve z', 'cycles.csv' using 1:11 with lines lw 2 title 'servo y', 'cycles.csv' using 1:12 with lines lw 2 title 'rack h'
 set ylabel 'mean angular acceleration [rad/s^2]'
@@ -166,6 +168,7 @@ set ylabel 'bsfc [g/kWh]'
 set yrange [0:1000]
 plot 'cycles.csv' using 1:14 with lines lw 2 title 'bsfc'
 set autoscale y
+set key bottom right
 set ylabel 'p_max [bar]'
 plot 'cycles.csv' using 1:15 with lines lw 2 title 'main', 'cycles.csv' using 1:16 with lines lw 2 dt 2 title 'prechamber'
 unset multiplot
