@@ -29,5 +29,11 @@ for v in 0 0.2 1.5; do run schedule_s "$v" --set /load/schedule_s=$v; done
 for v in 0 0.5 1.0; do run c_fr "$v" --set /transient/c_fr=$v; done
 for v in 0 4 8; do run c_comb "$v" --set /transient/c_fr=1 --set /transient/c_comb=$v; done
 for v in 18 21.29 23; do run compression_ratio "$v" --set /geometry/compression_ratio=$v; done
+# Not in the publication: the Millington-Hartless coefficients (spec eq. 7) scaled, which moves the
+# final fuel (docs/transient.md, "the published windows").
+for v in 1 0.75 0.5; do
+  run friction_scale "$v" --set /friction/cr_coefficient_bar=$(python3 -c "print(0.123 * $v)") \
+    --set /friction/speed_coefficient_bar_per_rpm=$(python3 -c "print(4.774e-4 * $v)")
+done
 mv "$OUT/studies.csv.tmp" "$OUT/studies.csv"
 echo "studies: $OUT/studies.csv" >&2
