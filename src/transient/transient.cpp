@@ -145,16 +145,20 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   bool pump_warned = false;
 
   // The crank-angle functions at the grid nodes, the same in every cycle: main-chamber volume,
-  // J(φ) and J'(φ) of the crank train, and the gas-torque lever dV/dφ = A_p r R1(φ) (10).
-  std::vector<double> node_volume(grid.size()), node_lever(grid.size());
+  // J(φ) and J'(φ) of the crank train, and R1(φ) of the gas torque (10), evaluated in the same
+  // order as dynamics::GasTorque so that the results do not change by a rounding.
+  std::vector<double> node_volume(grid.size()), node_r1(grid.size());
   std::vector<dynamics::VariableInertia<double>> node_inertia(grid.size());
   for (std::size_t i = 0; i < grid.size(); ++i) {
     node_volume[i] = geometry::MainVolume(g, grid[i]);
-    node_lever[i] = dynamics::GasTorque(1.0, g, grid[i]);
+    node_r1[i] = geometry::KinematicR1(g, grid[i]);
     node_inertia[i] = dynamics::ReciprocatingInertia(p.mechanics.crank, g, grid[i]);
   }
   auto main_pressure = [&](std::size_t node, const CycleState<double>& s) {
     return cm.Props(s, engine::kMain, node_volume[node]).p;
+  };
+  auto gas_torque = [&](std::size_t node, double pm) {  // = dynamics::GasTorque(pm − p_cc, g, φ)
+    return (pm - p_cc) * g.PistonArea() * g.CrankRadius() * node_r1[node];
   };
   auto accel = [&](const dynamics::VariableInertia<double>& vi, double w, double tg, double tt,
                    double* t_in, double* t_l) {
@@ -185,7 +189,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     sums.w_start = omega;
     double pmax_m = 0, pmax_p = 0, y_evo = kNaN;
     const double evo = std::fmod(p.exhaust.open_rad - grid[0] + 8 * kPi, 4 * kPi) + grid[0];
-    double tg_n = (main_pressure(0, y) - p_cc) * node_lever[0];
+    double tg_n = gas_torque(0, main_pressure(0, y));
     double tt = settling ? -1.0 : t;  // load time: the initial level while settling
     for (int i = 0; i < n; ++i) {
       const double phi = grid[i], h = grid[i + 1] - phi;
@@ -202,7 +206,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
       stepper.SetSpeed(omega);
       stepper.Step(phi, h, &y);
       const double pm_1 = main_pressure(i + 1, y);
-      const double tg_1 = (pm_1 - p_cc) * node_lever[i + 1];
+      const double tg_1 = gas_torque(i + 1, pm_1);
       // Crankshaft and governor over the step.
       CrankStep cs;
       const auto accel_at = [&](int end, double w, double tg, double time, double* t_in,
