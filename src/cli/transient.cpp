@@ -245,9 +245,8 @@ Runner RegisterTransient(CLI::App& app) {
     j["recovery_period_definition"] =
         "time from the start of the load change to the first instant after the speed minimum at "
         "which the speed has made up 98 % of the difference between its minimum and its final "
-        "value (cycle-mean speeds at the cycle mid-times, linear interpolation); without undershoot, the time at which 98 "
-        "% "
-        "of the total speed change is complete";
+        "value (cycle-mean speeds at the cycle mid-times, linear interpolation); without "
+        "undershoot, the time at which 98 % of the total speed change is complete";
     j["min_speed_rpm"] = NumberOrNull(RadSToRpm(r.min_speed_rad_s));
     j["min_speed_cycle"] = r.min_speed_cycle;
     j["initial_speed_rpm"] = RadSToRpm(r.initial_speed_rad_s);

@@ -325,11 +325,17 @@ T ClassicalTwoMassInertiaTorque(const T& m_rec_kg, const geometry::CylinderGeome
 // ---------------------------------------------------------------------------------------------
 // Gas and friction torques
 
+/// Gas torque (10) [N m] with R1(φ) given (e.g. tabulated at the grid nodes): (p − p_cc) A_p r R1.
+template <typename T>
+T GasTorqueFromR1(const T& dp_pa, const geometry::CylinderGeometry<T>& g, const T& r1) {
+  return dp_pa * g.PistonArea() * g.CrankRadius() * r1;
+}
+
 /// Gas torque (10) [N m]: (p − p_cc) A_p r R1(φ); dp_pa = p_gas − p_crankcase [Pa].
 /// Equals (p − p_cc) dV/dφ, so ∫ T_gas dφ = ∫ (p − p_cc) dV.
 template <typename T>
 T GasTorque(const T& dp_pa, const geometry::CylinderGeometry<T>& g, double phi) {
-  return dp_pa * g.PistonArea() * g.CrankRadius() * geometry::KinematicR1(g, phi);
+  return GasTorqueFromR1(dp_pa, g, T(geometry::KinematicR1(g, phi)));
 }
 
 /// Friction torque (12) [N m], constant over the cycle: fmep V_s n_cyl / (4π) for a four-stroke

@@ -289,7 +289,7 @@ dynamics::InertiaTorqueTerms<double> MultiCylinderEngine::Inertia(int j, double 
     jt += tab_.j[LocalStep(i) * w + j];
     djt += tab_.dj[LocalStep(i) * w + j];
   }
-  return {-0.5 * djt * omega * omega, -jt};
+  return dynamics::InertiaTorque(dynamics::VariableInertia<double>{jt, djt}, omega);
 }
 
 bool MultiCylinderEngine::FinishStep() {

@@ -145,8 +145,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   bool pump_warned = false;
 
   // The crank-angle functions at the grid nodes, the same in every cycle: main-chamber volume,
-  // J(φ) and J'(φ) of the crank train, and R1(φ) of the gas torque (10), evaluated in the same
-  // order as dynamics::GasTorque so that the results do not change by a rounding.
+  // J(φ) and J'(φ) of the crank train, and R1(φ) of the gas torque (10).
   std::vector<double> node_volume(grid.size()), node_r1(grid.size());
   std::vector<dynamics::VariableInertia<double>> node_inertia(grid.size());
   for (std::size_t i = 0; i < grid.size(); ++i) {
@@ -157,8 +156,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   auto main_pressure = [&](std::size_t node, const CycleState<double>& s) {
     return cm.Props(s, engine::kMain, node_volume[node]).p;
   };
-  auto gas_torque = [&](std::size_t node, double pm) {  // = dynamics::GasTorque(pm − p_cc, g, φ)
-    return (pm - p_cc) * g.PistonArea() * g.CrankRadius() * node_r1[node];
+  auto gas_torque = [&](std::size_t node, double pm) {
+    return dynamics::GasTorqueFromR1(pm - p_cc, g, node_r1[node]);
   };
   auto accel = [&](const dynamics::VariableInertia<double>& vi, double w, double tg, double tt,
                    double* t_in, double* t_l) {
