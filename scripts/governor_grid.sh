@@ -7,11 +7,17 @@
 # relative paths are taken from the repository root, like the other scripts)
 # GRID.json (optional, a file or an inline JSON object) replaces the default grid: model pointers
 # to lists of values, e.g. '{"/governor/servo_B": [0.43, 0.44], "/governor/servo_D_s": [0.1]}'.
+# Two further keys vary the fuel-pump constants: "pump/a_N" (speed coefficient) and "pump/h0_mm"
+# (no-delivery rack). With either, each point's pump table is rebuilt from the jerk-pump form of
+# physics.md 6.3 on the model's own table axes, m_f = m_max (h - h0)/(h_max - h0) [1 + a_N (N -
+# 1500)/1500] clipped at 0, with m_max = /injection/full_load_fuel_mg and h_max the last rack
+# (a missing one of the two keys takes the shipped table's value: a_N 0.1, h0 1 mm).
 # Writes OUT/grid.csv (one row per point, with the window check) and prints the best points.
 # About 720 runs, 1.5 min on one core. See docs/transient.md ("the published windows").
+# IDISIM_BIN (environment) names another idisim binary (default build/src/idisim).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BIN=build/src/idisim
+BIN=${IDISIM_BIN:-build/src/idisim}
 MODEL=${1:-models/ricardo-e6/engine.json}
 OUT=${2:-results/governor-grid}
 GRID=${3:-}
@@ -32,12 +38,36 @@ windows = {"speed_droop_pct": (7.8, 9.2), "min_speed_cycle": (21, 27),
            "equilibrium_cycle": (40, 60), "final_fuel_mg": (25.5, 28.5)}
 keys = list(grid)
 run_dir = os.path.join(out, "run")
+pump_keys = [k for k in keys if k.startswith("pump/")]
+for k in pump_keys:
+    if k not in ("pump/a_N", "pump/h0_mm"):
+        sys.exit(f"governor grid: unknown pump key {k} (pump/a_N, pump/h0_mm)")
+base_model = json.load(open(model)) if pump_keys else None
+
+def pump_model(a_n, h0_mm):
+    # The model file with its pump table rebuilt from the jerk form (see the header).
+    m = json.loads(json.dumps(base_model))
+    fp, m_max = m["fuel_pump"], m["injection"]["full_load_fuel_mg"]
+    h_max = fp["rack_mm"][-1]
+    fp["fuel_mg"] = [[max(0.0, m_max * (h - h0_mm) / (h_max - h0_mm) *
+                          (1 + a_n * (n - 1500.0) / 1500.0)) for h in fp["rack_mm"]]
+                     for n in fp["speed_rpm"]]
+    path = os.path.join(out, "pump_model.json")
+    with open(path, "w") as f:
+        json.dump(m, f)
+    return path
+
 rows, inside = [], []
 points = list(itertools.product(*grid.values()))
 for n, vals in enumerate(points, 1):
-    args = [bin_, "transient", sc, "--model", model, "--out", run_dir, "--no-plot"]
-    for k, v in zip(keys, vals):
-        args += ["--set", f"{k}={v}"]
+    point = dict(zip(keys, vals))
+    run_model = model
+    if pump_keys:
+        run_model = pump_model(point.get("pump/a_N", 0.1), point.get("pump/h0_mm", 1.0))
+    args = [bin_, "transient", sc, "--model", run_model, "--out", run_dir, "--no-plot"]
+    for k, v in point.items():
+        if not k.startswith("pump/"):
+            args += ["--set", f"{k}={v}"]
     done = subprocess.run(args, capture_output=True, text=True)
     if done.returncode != 0:  # e.g. a value out of range: report it, keep the grid going
         print(f"governor grid: point {dict(zip(keys, vals))} failed: {done.stderr.strip()}",
@@ -65,6 +95,8 @@ with open(tmp, "w", newline="") as f:
     w.writerow(cols)
     w.writerows(rows)
 os.replace(tmp, os.path.join(out, "grid.csv"))
+if pump_keys:
+    os.remove(os.path.join(out, "pump_model.json"))
 print(f"governor grid: {len(inside)} of {len(points)} points inside all four windows "
       f"({os.path.join(out, 'grid.csv')})")
 best = sorted(rows, key=lambda r: r[-2])[:5]
