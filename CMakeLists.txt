@@ -24,13 +24,14 @@ if(IDISIM_ENABLE_SANITIZERS)
   target_link_options(idisim_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
-# Git revision for provenance blocks.
-execute_process(COMMAND git rev-parse --short=12 HEAD
-  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE IDISIM_GIT_REVISION
-  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT IDISIM_GIT_REVISION)
-  set(IDISIM_GIT_REVISION "unknown")
-endif()
+# Git revision for provenance blocks: regenerated at every build (not only at configure time),
+# with "-dirty" for uncommitted changes to tracked files.
+set(IDISIM_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
+add_custom_target(idisim_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR}
+    -DOUT=${IDISIM_GENERATED_DIR}/idisim_git_revision.h -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${IDISIM_GENERATED_DIR}/idisim_git_revision.h
+  COMMENT "git revision for provenance")
 
 add_subdirectory(src)
 

@@ -7,12 +7,9 @@ scripts/setup.sh
 BIN=build/src/idisim
 OUT=${1:-results}
 mkdir -p "$OUT"
-MODEL=models/ricardo-e6/engine.json
-if [ -f calibration/ricardo-e6/steady.json ] && "$BIN" calibrate --help >/dev/null 2>&1; then
-  echo "main job: calibrating the E-6 (calibration/ricardo-e6/steady.json)" >&2
-  "$BIN" calibrate calibration/ricardo-e6/steady.json --out "$OUT/calibration"
-  MODEL="$OUT/calibration/calibrated.json"
-fi
+echo "main job: calibrating the E-6 (calibration/ricardo-e6/steady.json)" >&2
+"$BIN" calibrate calibration/ricardo-e6/steady.json --out "$OUT/calibration"
+MODEL="$OUT/calibration/calibrated.json"
 echo "main job: nominal transient with $MODEL" >&2
 "$BIN" transient models/ricardo-e6/scenarios/nominal.json --model "$MODEL" --out "$OUT/transient"
 for point in "motored 0" "load15 4.5" "load100 30"; do

@@ -32,19 +32,18 @@ add_library(idisim_io STATIC ${IDISIM_IO_SOURCES})
 add_library(idisim::io ALIAS idisim_io)
 target_link_libraries(idisim_io PUBLIC idisim_transient nlohmann_json::nlohmann_json
   PRIVATE idisim_warnings OpenSSL::Crypto)
-target_compile_definitions(idisim_io PRIVATE IDISIM_VERSION="${PROJECT_VERSION}"
-  IDISIM_GIT_REVISION="${IDISIM_GIT_REVISION}")
+target_compile_definitions(idisim_io PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")
+target_include_directories(idisim_io PRIVATE ${IDISIM_GENERATED_DIR})
+add_dependencies(idisim_io idisim_git_revision)
 
 # Calibration: Ceres problem assembly, residuals, covariance, reports.
 file(GLOB IDISIM_CALIBRATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/calibration/*.cpp)
 add_library(idisim_calibration STATIC ${IDISIM_CALIBRATION_SOURCES} calibration/calibration_lib.cpp)
 add_library(idisim::calibration ALIAS idisim_calibration)
 target_link_libraries(idisim_calibration PUBLIC idisim_io Ceres::ceres PRIVATE idisim_warnings)
-target_compile_definitions(idisim_calibration PRIVATE IDISIM_VERSION="${PROJECT_VERSION}"
-  IDISIM_GIT_REVISION="${IDISIM_GIT_REVISION}")
+target_compile_definitions(idisim_calibration PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")
 
 file(GLOB IDISIM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(idisim ${IDISIM_CLI_SOURCES})
 target_link_libraries(idisim PRIVATE idisim_calibration CLI11::CLI11 idisim_warnings)
-target_compile_definitions(idisim PRIVATE IDISIM_VERSION="${PROJECT_VERSION}"
-  IDISIM_GIT_REVISION="${IDISIM_GIT_REVISION}")
+target_compile_definitions(idisim PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")

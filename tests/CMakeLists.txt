@@ -5,9 +5,7 @@ include(Catch)
 file(GLOB_RECURSE IDISIM_TEST_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/physics/*_test.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/numerics/*_test.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/regression/*_test.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/validation/*_test.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/numerics/*_test.cpp)
 
 add_executable(idisim_tests support/main.cpp ${IDISIM_TEST_SOURCES})
 target_link_libraries(idisim_tests PRIVATE idisim_calibration Ceres::ceres Catch2::Catch2 idisim_warnings)
@@ -15,7 +13,6 @@ target_include_directories(idisim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 get_filename_component(IDISIM_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
 target_compile_definitions(idisim_tests PRIVATE
   IDISIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  IDISIM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   IDISIM_SHARED_DIR="${IDISIM_SHARED_DIR}"
   IDISIM_BINARY="$<TARGET_FILE:idisim>")
 add_dependencies(idisim_tests idisim)

@@ -13,6 +13,7 @@
 #include <set>
 
 #include "core/errors.h"
+#include "io/text.h"
 #include "transient/common.h"
 
 namespace idisim::calibration {
@@ -127,7 +128,7 @@ double EquilibriumCycle(const transient::TransientResult& r, const transient::Sc
 
 double TargetQuantity(const transient::TransientResult& r, const std::string& name,
                       const transient::Scenario* sc, const governor::GovernorParams<double>* gov) {
-  if (r.stalled || r.cycles.size() < 3) return kNaN;
+  if (r.stalled || r.diverged || r.cycles.size() < 3) return kNaN;
   if (name == "equilibrium_cycle") return sc && gov ? EquilibriumCycle(r, *sc, *gov) : kNaN;
   if (name == "speed_droop_pct") return 100.0 * r.speed_droop;
   if (name == "final_fuel_mg") return r.final_fuel_kg * 1e6;
@@ -171,6 +172,13 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
   io::ApplyOverrides(j, sets, path);
   rec.document = j;
   auto fail = [&](const std::string& what) { throw ConfigError(path + ": " + what); };
+  // Checked reads: a wrong type names the pointer and the expected kind.
+  auto number = [&](const io::Json& v, const std::string& where) {
+    if (!v.is_number()) fail(where + " = " + v.dump() + ": expected a number");
+    const double x = v.get<double>();
+    if (!std::isfinite(x)) fail(where + ": violated constraint finite");
+    return x;
+  };
   const std::set<std::string> keys = {"scenario", "scenario_set", "free",
                                       "targets",  "solver",       "description"};
   for (auto it = j.begin(); it != j.end(); ++it)
@@ -183,12 +191,19 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
   rec.scenario = sc.lexically_normal().string();
   if (j.contains("scenario_set")) {
     if (!j["scenario_set"].is_array()) fail("/scenario_set: expected an array of \"/ptr=value\"");
-    for (const auto& s : j["scenario_set"]) rec.scenario_sets.push_back(s.get<std::string>());
+    for (std::size_t i = 0; i < j["scenario_set"].size(); ++i) {
+      const auto& s = j["scenario_set"][i];
+      if (!s.is_string())
+        fail("/scenario_set/" + std::to_string(i) + " = " + s.dump() +
+             ": expected a string \"/ptr=value\"");
+      rec.scenario_sets.push_back(s.get<std::string>());
+    }
   }
   if (!j["free"].is_array() || j["free"].empty()) fail("/free: expected a non-empty array");
   for (std::size_t i = 0; i < j["free"].size(); ++i) {
     const auto& f = j["free"][i];
     const std::string where = "/free/" + std::to_string(i);
+    if (!f.is_object()) fail(where + ": expected an object {pointer, initial, lower, upper}");
     for (auto it = f.begin(); it != f.end(); ++it)
       if (it.key() != "pointer" && it.key() != "initial" && it.key() != "lower" &&
           it.key() != "upper")
@@ -196,14 +211,26 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
     GovernorFree g;
     if (!f.contains("pointer") || !f["pointer"].is_string()) fail(where + "/pointer: missing");
     g.pointer = f["pointer"].get<std::string>();
-    if (!io::FindField(g.pointer))
-      fail(where + "/pointer = \"" + g.pointer + "\": no such model value");
+    const auto field = io::FindField(g.pointer);
+    if (!field) fail(where + "/pointer = \"" + g.pointer + "\": no such model value");
+    for (const auto& other : rec.free)
+      if (other.pointer == g.pointer)
+        fail(where + "/pointer = \"" + g.pointer + "\": violated constraint each value free once");
     for (const char* k : {"lower", "upper"})
-      if (!f.contains(k) || !f[k].is_number()) fail(where + "/" + k + ": expected a number");
-    g.lower = f["lower"].get<double>();
-    g.upper = f["upper"].get<double>();
-    g.initial = f.contains("initial") ? f["initial"].get<double>() : kNaN;
+      if (!f.contains(k)) fail(where + "/" + k + ": missing (expected a number)");
+    g.lower = number(f["lower"], where + "/lower");
+    g.upper = number(f["upper"], where + "/upper");
+    g.initial = f.contains("initial") ? number(f["initial"], where + "/initial") : kNaN;
     if (!(g.lower < g.upper)) fail(where + ": violated constraint lower < upper");
+    // The bounds must lie in the model file's own range of the value, so that every point the
+    // fit can reach (and the fitted model it writes) is a valid model.
+    const bool lo_ok = field->min_inclusive ? g.lower >= field->min : g.lower > field->min;
+    const bool hi_ok = field->max_inclusive ? g.upper <= field->max : g.upper < field->max;
+    if (!lo_ok || !hi_ok)
+      fail(where + ": bounds [" + io::FormatG(g.lower, 12) + ", " + io::FormatG(g.upper, 12) +
+           "]: violated constraint within the model range of " + g.pointer + " " +
+           (field->min_inclusive ? "[" : "(") + io::FormatG(field->min, 12) + ", " +
+           io::FormatG(field->max, 12) + (field->max_inclusive ? "]" : ")"));
     rec.free.push_back(g);
   }
   if (!j["targets"].is_object() || j["targets"].empty()) fail("/targets: expected an object");
@@ -213,22 +240,33 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
            ": unknown target (speed_droop_pct, min_speed_time_s, recovery_period_s, "
            "settling_time_s, "
            "equilibrium_cycle, final_fuel_mg)");
+    if (!it->is_object()) fail("/targets/" + it.key() + ": expected an object {value, tolerance}");
     GovernorTarget t;
     t.name = it.key();
     if (!it->contains("value") || !it->contains("tolerance"))
       fail("/targets/" + it.key() + ": needs value and tolerance");
-    t.value = (*it)["value"].get<double>();
-    t.tolerance = (*it)["tolerance"].get<double>();
+    for (auto k = it->begin(); k != it->end(); ++k)
+      if (k.key() != "value" && k.key() != "tolerance")
+        fail("unknown key /targets/" + it.key() + "/" + k.key());
+    t.value = number((*it)["value"], "/targets/" + it.key() + "/value");
+    t.tolerance = number((*it)["tolerance"], "/targets/" + it.key() + "/tolerance");
     if (!(t.tolerance > 0)) fail("/targets/" + it.key() + "/tolerance: violated constraint > 0");
     rec.targets.push_back(t);
   }
   if (j.contains("solver")) {
     const auto& s = j["solver"];
+    if (!s.is_object()) fail("/solver: expected an object");
     for (auto it = s.begin(); it != s.end(); ++it) {
       if (it.key() == "max_iterations") {
-        rec.max_iterations = it->get<int>();
+        const double m = number(*it, "/solver/max_iterations");
+        if (!(m >= 0 && m <= 10000 && m == std::floor(m)))
+          fail("/solver/max_iterations = " + it->dump() +
+               ": violated constraint integer in [0, 10000]");
+        rec.max_iterations = static_cast<int>(m);
       } else if (it.key() == "relative_step") {
-        rec.relative_step = it->get<double>();
+        rec.relative_step = number(*it, "/solver/relative_step");
+        if (!(rec.relative_step > 0 && rec.relative_step <= 0.5))
+          fail("/solver/relative_step = " + it->dump() + ": violated constraint 0 < value <= 0.5");
       } else {
         fail("unknown key /solver/" + it.key());
       }
@@ -288,6 +326,18 @@ GovernorFitResult FitGovernor(const GovernorRecipe& recipe) {
   for (std::size_t i = 0; i < n; ++i)
     SetModelValue(&out.model.params, recipe.free[i].pointer, theta[i]);
   out.outputs = prob.Outputs(theta.data(), &out.final_run);
+  if (summary.termination_type == ceres::FAILURE) {
+    out.failure = "the solver failed: " + summary.message;
+  } else {
+    for (std::size_t k = 0; k < recipe.targets.size(); ++k)
+      if (!std::isfinite(out.outputs[k])) {
+        out.failure = "target " + recipe.targets[k].name + " is undefined at the end point (" +
+                      (out.final_run.stop_reason.empty() ? std::string("no run")
+                                                         : out.final_run.stop_reason) +
+                      ")";
+        break;
+      }
+  }
   out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }

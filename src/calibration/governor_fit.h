@@ -55,6 +55,9 @@ struct GovernorFitResult {
   double wall_time_s = 0;
   io::LoadedModel model;  ///< the model with the fitted values
   transient::TransientResult final_run;
+  /// Why the fit has no usable result ("" if it has one): the solver failed, or a target is
+  /// undefined at the end point (e.g. the engine stalls or diverges there).
+  std::string failure;
 };
 
 /// Strict recipe loading (errors name the file and pointer).

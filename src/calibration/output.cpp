@@ -2,16 +2,15 @@
 // SPDX-License-Identifier: MIT
 #include "calibration/output.h"
 
-#include <algorithm>
-
-#include "core/units.h"
-
 #include <ceres/version.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
+#include "core/units.h"
 #include "io/outputs.h"
+#include "io/version.h"
 
 namespace idisim::calibration {
 namespace {
@@ -91,7 +90,7 @@ Json CalibratedModelJson(const CalibrationResult& r, const Recipe& recipe,
   Json prov;
   prov["tool"] = "idisim calibrate";
   prov["idisim_version"] = IDISIM_VERSION;
-  prov["git_revision"] = IDISIM_GIT_REVISION;
+  prov["git_revision"] = io::GitRevision();
   prov["ceres_version"] = CERES_VERSION_STRING;
   prov["date_utc"] = date_utc;
   prov["recipe_file"] = recipe.path;
@@ -279,13 +278,11 @@ std::string PointPlotScript(const PointMetrics& p, const std::string& csv_name,
   char rms[64];
   std::snprintf(rms, sizeof rms, "RMS %.3f bar", p.rms_bar);
   std::string title = p.name + (p.predicted ? " (held out)" : "") + ": " + rms;
-  for (char& c : title)
-    if (c == '\'') c = ' ';
   std::string s = "# gnuplot script written by idisim calibrate\n";
   s += "set datafile separator ','\n";
   s += "set terminal pngcairo size 1000,800 noenhanced\n";
   s += "set output '" + png_name + "'\n";
-  s += "set multiplot layout 2,1 title '" + title + "'\n";
+  s += "set multiplot layout 2,1 title " + io::GnuplotQuoted(title) + "\n";
   s += "set grid\nset key top right\nset ylabel 'pressure [bar]'\n";
   s += "plot '" + csv_name +
        "' using 1:2 with lines lw 2 title 'measured (pegged, TDC-corrected)', \\\n";

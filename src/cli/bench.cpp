@@ -54,7 +54,8 @@ Runner RegisterBench(CLI::App& app) {
   auto* cmd = app.add_subcommand("bench", "benchmark the cycle model (double and Jet)");
   cmd->add_option("model", o->model, "engine model file (JSON)")->required();
   cmd->add_option("--set", o->sets, "override a model value: /json/pointer=value (repeatable)");
-  cmd->add_option("--cycles", o->cycles, "cycles to time (double, in 5 repetitions; Jets run a tenth)")
+  cmd->add_option("--cycles", o->cycles,
+                  "cycles to time (double, in 5 repetitions; Jets run a tenth)")
       ->check(CLI::Range(1, 1000000));
   return [o]() -> int {
     const io::LoadedModel m = io::LoadModel(o->model, o->sets);
@@ -64,6 +65,13 @@ Runner RegisterBench(CLI::App& app) {
     const auto t0 = Clock::now();
     const engine::SteadyResult ref = engine::RunSteady(p, opt);
     const double steady_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (ref.summary.diverged) {
+      std::fprintf(stderr,
+                   "idisim bench: the steady run of %s diverged (non-finite state) in cycle %d; "
+                   "nothing to time\n",
+                   o->model.c_str(), ref.summary.cycles_simulated);
+      return 3;
+    }
     // Periodic state at IVC of the default step.
     thermo::GasModel gas(p.gas);
     engine::CycleModel<double> model(p, gas);
@@ -88,8 +96,7 @@ Runner RegisterBench(CLI::App& app) {
       return t;
     };
     const int reps_cycles = std::max(1, o->cycles / 5);
-    const double t_double =
-        best([&](int c) { return TimeCycles<double>(p, y0, c); }, reps_cycles);
+    const double t_double = best([&](int c) { return TimeCycles<double>(p, y0, c); }, reps_cycles);
     const int jet_cycles = std::max(1, o->cycles / 50);
     const double t_jet =
         best([&](int c) { return TimeCycles<ceres::Jet<double, 8>>(p, y0, c); }, jet_cycles);
@@ -110,11 +117,13 @@ Runner RegisterBench(CLI::App& app) {
     j["steady_run_wall_s"] = steady_s;
     j["steady_cycles"] = ref.summary.cycles_simulated;
     j["pmax_bar"] = units::PaToBar(ref.summary.pmax_main_pa);
-    j["pmax_bar_fine"] = units::PaToBar(rf.summary.pmax_main_pa);
+    j["pmax_bar_fine"] = io::NumberOrNull(units::PaToBar(rf.summary.pmax_main_pa));
     j["imep_bar"] = units::PaToBar(ref.summary.imep_net_pa);
-    j["imep_bar_fine"] = units::PaToBar(rf.summary.imep_net_pa);
-    j["pmax_rel_error_vs_fine"] = rel(ref.summary.pmax_main_pa, rf.summary.pmax_main_pa);
-    j["imep_rel_error_vs_fine"] = rel(ref.summary.imep_net_pa, rf.summary.imep_net_pa);
+    j["imep_bar_fine"] = io::NumberOrNull(units::PaToBar(rf.summary.imep_net_pa));
+    j["pmax_rel_error_vs_fine"] =
+        io::NumberOrNull(rel(ref.summary.pmax_main_pa, rf.summary.pmax_main_pa));
+    j["imep_rel_error_vs_fine"] =
+        io::NumberOrNull(rel(ref.summary.imep_net_pa, rf.summary.imep_net_pa));
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   };

@@ -66,11 +66,12 @@ Runner RegisterCalibrate(CLI::App& app) {
       for (const auto& f : p.source_files)
         if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
 
+    io::EnsureDirectory(o->out);  // fails now, not after the fit, if it cannot be made
     const calibration::CalibrationResult r = calibration::Calibrate(recipe, model, set);
+    const calibration::StageResult* failed = nullptr;
+    for (const auto& s : r.stages)
+      if (!s.usable && !failed) failed = &s;
 
-    // Documents (validated: the calibrated model must load back).
-    const io::Json calibrated = calibration::CalibratedModelJson(r, recipe, set, inputs, UtcNow());
-    io::ModelFromJson(calibrated, o->out + "/calibrated.json");
     const bool plots = recipe.plots && !o->no_plot;
     std::vector<std::string> pngs, bases;
     std::map<std::string, int> used;
@@ -82,8 +83,20 @@ Runner RegisterCalibrate(CLI::App& app) {
     }
     const io::Json report = calibration::ReportJson(r, recipe, pngs);
 
-    io::EnsureDirectory(o->out);
     const std::string dir = o->out + "/";
+    if (failed) {
+      // The report says what happened; no calibrated model is written (nor left from before).
+      io::RemoveStale(o->out, {"calibrated.json"});
+      io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
+      std::fprintf(stderr,
+                   "idisim calibrate: stage \"%s\" failed: %s; wrote %sreport.json only (no "
+                   "calibrated.json)\n",
+                   failed->name.c_str(), failed->message.c_str(), dir.c_str());
+      return 3;
+    }
+    // The calibrated model, validated: it must load back.
+    const io::Json calibrated = calibration::CalibratedModelJson(r, recipe, set, inputs, UtcNow());
+    io::ModelFromJson(calibrated, o->out + "/calibrated.json");
     io::WriteFileAtomic(dir + "calibrated.json", calibrated.dump(2) + "\n");
     io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
     if (plots) {
@@ -92,9 +105,10 @@ Runner RegisterCalibrate(CLI::App& app) {
       for (size_t i = 0; i < r.points.size(); ++i) {
         const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp";
         io::WriteFileAtomic(dir + "plots/" + csv, calibration::PointCsv(r.points[i]));
-        io::WriteFileAtomic(dir + "plots/" + gp,
-                            calibration::PointPlotScript(r.points[i], csv, bases[i] + ".png"));
-        if (warn.empty()) warn = io::RunGnuplot(dir + "plots/" + gp);
+        const std::string w = io::WritePlot(
+            dir + "plots", gp, calibration::PointPlotScript(r.points[i], csv, bases[i] + ".png"),
+            bases[i] + ".png");
+        if (warn.empty()) warn = w;
       }
       if (!warn.empty())
         std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", warn.c_str());
@@ -118,12 +132,6 @@ Runner RegisterCalibrate(CLI::App& app) {
         stderr,
         "idisim calibrate: final cost %.6e, %.2f s; wrote %scalibrated.json, %sreport.json\n",
         r.final_cost, r.wall_s, dir.c_str(), dir.c_str());
-    for (const auto& s : r.stages)
-      if (!s.usable) {
-        std::fprintf(stderr, "idisim calibrate: stage \"%s\" failed: %s\n", s.name.c_str(),
-                     s.message.c_str());
-        return 3;
-      }
     return 0;
   };
 }

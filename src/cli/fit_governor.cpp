@@ -37,11 +37,17 @@ Runner RegisterFitGovernor(CLI::App& app) {
   return [o]() -> int {
     auto rec = calibration::LoadGovernorRecipe(o->recipe, o->sets);
     rec.model_override = o->model;
+    // Everything is read and checked before the (long) fit: the scenario, its model, and that the
+    // output directory can be made.
+    (void)io::LoadScenario(rec.scenario, rec.model_override, rec.scenario_sets);
+    io::EnsureDirectory(o->out);
     const auto r = calibration::FitGovernor(rec);
     io::Json j;
     j["recipe"] = rec.document;
     j["recipe_file"] = o->recipe;
     j["recipe_sha256"] = io::Sha256File(o->recipe);
+    j["status"] = r.failure.empty() ? "ok" : "failed";
+    if (!r.failure.empty()) j["failure"] = r.failure;
     j["termination"] = r.termination;
     j["solver_report"] = r.full_report;
     j["initial_cost"] = r.initial_cost;
@@ -61,7 +67,13 @@ Runner RegisterFitGovernor(CLI::App& app) {
       t["within_tolerance"] = Within(rec.targets[k], r.outputs[k]);
       j["targets"][rec.targets[k].name] = t;
     }
-    io::EnsureDirectory(o->out);
+    if (!r.failure.empty()) {
+      // A report of what happened, but no model file.
+      io::WriteFileAtomic(o->out + "/governor_fit.json", j.dump(2) + "\n");
+      std::fprintf(stderr, "idisim fit-governor: failed: %s; wrote %s/governor_fit.json only\n",
+                   r.failure.c_str(), o->out.c_str());
+      return 3;
+    }
     // The fitted model keeps the provenance and uncertainty of the file it started from (e.g. a
     // calibration) and records the governor fit in its provenance.
     io::LoadedModel start = r.model;
@@ -71,6 +83,8 @@ Runner RegisterFitGovernor(CLI::App& app) {
                                         {"fitted", j["fitted"]},
                                         {"targets", j["targets"]}};
     io::Json model = io::ModelToJson(start);
+    // The written model must load: check it with the model loader before writing it.
+    (void)io::ModelFromJson(model, o->out + "/engine.json");
     io::WriteFileAtomic(o->out + "/engine.json", model.dump(2) + "\n");
     io::WriteFileAtomic(o->out + "/governor_fit.json", j.dump(2) + "\n");
     std::fprintf(stderr, "fit-governor: %s after %d iterations (%d simulations, %.1f s)\n",

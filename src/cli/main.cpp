@@ -7,10 +7,12 @@
 
 #include "cli/commands.h"
 #include "core/errors.h"
+#include "io/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"idisim: IDI diesel cycle model, calibration and transient toolkit"};
-  app.set_version_flag("--version", std::string(IDISIM_VERSION) + " (" IDISIM_GIT_REVISION ")");
+  app.set_version_flag("--version",
+                       std::string(IDISIM_VERSION) + " (" + idisim::io::GitRevision() + ")");
   app.require_subcommand(1);
   std::map<std::string, idisim::cli::Runner> runners;
   runners["simulate"] = idisim::cli::RegisterSimulate(app);
@@ -20,10 +22,19 @@ int main(int argc, char** argv) {
   runners["transient"] = idisim::cli::RegisterTransient(app);
   runners["fit-governor"] = idisim::cli::RegisterFitGovernor(app);
   runners["model-fields"] = idisim::cli::RegisterModelFields(app);
+  if (argc >= 2 && argv[1][0] != '-' && !runners.count(argv[1])) {
+    std::string names;
+    for (const auto& r : runners) names += (names.empty() ? "" : ", ") + r.first;
+    std::fprintf(stderr, "idisim: error: unknown command \"%s\" (commands: %s; see --help)\n",
+                 argv[1], names.c_str());
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // CLI11 prints the message (or the help); a command-line error is an input error (exit 2).
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
   }
   try {
     for (auto* sub : app.get_subcommands()) return runners.at(sub->get_name())();

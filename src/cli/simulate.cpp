@@ -6,7 +6,6 @@
 #include <string>
 #include <vector>
 
-#include "io/text.h"
 #include "cli/commands.h"
 #include "core/errors.h"
 #include "core/units.h"
@@ -14,13 +13,14 @@
 #include "io/files.h"
 #include "io/model_json.h"
 #include "io/outputs.h"
+#include "io/text.h"
+#include "io/version.h"
 
 namespace idisim::cli {
 namespace {
 
 using io::Json;
-
-Json NumberOrNull(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
+using io::NumberOrNull;
 
 bool TraceFinite(const engine::SteadyResult& r) {
   for (const auto& row : r.trace)
@@ -71,7 +71,7 @@ const char* kPlotScript = R"(# gnuplot script written by idisim simulate; data: 
 set datafile separator ','
 set terminal pngcairo size 1000,800 noenhanced
 set output 'cycle.png'
-set multiplot layout 2,1 title '%TITLE%'
+set multiplot layout 2,1 title %TITLE%
 set key top right
 set grid
 set xrange [-90:120]
@@ -108,12 +108,11 @@ Runner RegisterSimulate(CLI::App& app) {
   return [o]() -> int {
     std::vector<std::string> sets = o->sets;
     // The flags are overrides of the operating point, validated like any other value.
-    auto num = [](double x) {
-      return io::FormatG(x, 17);
-    };
+    auto num = [](double x) { return io::FormatG(x, 17); };
     if (o->speed_opt->count()) sets.push_back("/operating_point/speed_rpm=" + num(o->speed_rpm));
     if (o->fuel_opt->count()) sets.push_back("/operating_point/fuel_mg=" + num(o->fuel_mg));
     const io::LoadedModel m = io::LoadModel(o->model, sets);  // validates everything first
+    io::EnsureDirectory(o->out);  // fails now, not after the run, if it cannot be made
     const auto& p = m.params;
     std::fprintf(stderr, "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
                  units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
@@ -122,7 +121,7 @@ Runner RegisterSimulate(CLI::App& app) {
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const auto& s = r.summary;
-    const bool finite = TraceFinite(r) && std::isfinite(s.imep_net_pa);
+    const bool finite = !s.diverged && TraceFinite(r) && std::isfinite(s.imep_net_pa);
     using namespace units;
     Json j;
     j["status"] = !finite ? "diverged" : (s.converged ? "converged" : "not_converged");
@@ -147,7 +146,7 @@ Runner RegisterSimulate(CLI::App& app) {
     j["heat_loss_J"] = NumberOrNull(s.heat_loss_j);
     j["energy_closure_rel"] = NumberOrNull(s.energy_closure_rel);
     j["mass_closure_rel"] = NumberOrNull(s.mass_closure_rel);
-    j["cycles_to_converge"] = s.cycles_to_converge;
+    j["cycles_to_converge"] = s.converged ? Json(s.cycles_to_converge) : Json(nullptr);
     j["cycles_simulated"] = s.cycles_simulated;
     j["steady_tolerance"] = p.numerics.steady_tolerance;
     j["step_deg"] = RadToDeg(s.step_rad);
@@ -160,34 +159,39 @@ Runner RegisterSimulate(CLI::App& app) {
     inputs["model"] = io::ModelToJson(m);
     j["inputs"] = inputs;
     j["idisim_version"] = IDISIM_VERSION;
-    j["git_revision"] = IDISIM_GIT_REVISION;
+    j["git_revision"] = io::GitRevision();
 
-    io::EnsureDirectory(o->out);
     const std::string dir = o->out + "/";
-    if (finite) io::WriteFileAtomic(dir + "trace.csv", TraceCsv(r));
+    if (finite)
+      io::WriteFileAtomic(dir + "trace.csv", TraceCsv(r));
+    else
+      io::RemoveStale(o->out, {"trace.csv"});
     io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
+    if (!finite || o->no_plot) io::RemoveStale(o->out, {"cycle.gp", "cycle.png"});
     if (finite && !o->no_plot) {
       std::string script = kPlotScript;
       const std::string title =
           p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) +
           " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
-      script.replace(script.find("%TITLE%"), 7, title);
-      io::WriteFileAtomic(dir + "cycle.gp", script);
-      const std::string warn = io::RunGnuplot(dir + "cycle.gp");
+      script.replace(script.find("%TITLE%"), 7, io::GnuplotQuoted(title));
+      const std::string warn = io::WritePlot(o->out, "cycle.gp", script, "cycle.png");
       if (!warn.empty())
         std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
     }
-    std::fprintf(
-        stderr,
-        "idisim simulate: %s after %d cycles (%d simulated): IMEP %.3f bar, p_max %.1f bar, "
-        "%.3f s\n",
-        j["status"].get<std::string>().c_str(), s.cycles_to_converge, s.cycles_simulated,
-        PaToBar(s.imep_net_pa), PaToBar(s.pmax_main_pa), wall);
     if (!finite) {
       std::fprintf(stderr,
-                   "idisim simulate: the cycle diverged (non-finite state); see summary.json\n");
+                   "idisim simulate: the cycle diverged (non-finite state) in cycle %d; no trace "
+                   "written, see summary.json\n",
+                   s.cycles_simulated);
       return 3;
     }
+    if (s.converged)
+      std::fprintf(stderr, "idisim simulate: converged after %d cycles", s.cycles_to_converge);
+    else
+      std::fprintf(stderr, "idisim simulate: not converged within %d cycles (see summary.json)",
+                   s.cycles_simulated);
+    std::fprintf(stderr, ": IMEP %.3f bar, p_max %.1f bar, %.3f s\n", PaToBar(s.imep_net_pa),
+                 PaToBar(s.pmax_main_pa), wall);
     return 0;
   };
 }

@@ -21,13 +21,13 @@
 #include <string>
 #include <vector>
 
-#include "io/text.h"
 #include "cli/commands.h"
 #include "core/errors.h"
 #include "core/units.h"
 #include "engine/steady.h"
 #include "io/files.h"
 #include "io/model_json.h"
+#include "io/text.h"
 
 namespace idisim::cli {
 namespace {
@@ -99,14 +99,10 @@ bool Finite(const engine::SteadyResult& r) {
   return true;
 }
 
-std::string NumText(double x) {
-  return io::FormatG(x, 17);
-}
+std::string NumText(double x) { return io::FormatG(x, 17); }
 
 /// Short text of a number for descriptions.
-std::string ShortText(double x) {
-  return io::FormatG(x, 10);
-}
+std::string ShortText(double x) { return io::FormatG(x, 10); }
 
 /// Decimals needed to print multiples of `res` exactly (at most 6).
 int DecimalsFor(double res) {
@@ -241,7 +237,9 @@ Runner RegisterSynthesize(CLI::App& app) {
     BoxMuller normal(o->seed);
     const int adec = DecimalsFor(o->res_deg);
     const double noise_pa = BarToPa(o->noise_bar), peg_pa = BarToPa(o->peg_bar);
-    std::string csv;
+    // One header line with the units (the set's header_lines skips it).
+    std::string csv =
+        idi ? "crank_angle_deg,p_main_bar,p_pre_bar\n" : "crank_angle_deg,p_main_bar\n";
     csv.reserve(static_cast<std::size_t>(o->cycles) * m * 28);
     char line[128];
     std::vector<double> factors;
@@ -266,7 +264,7 @@ Runner RegisterSynthesize(CLI::App& app) {
     const double floor_bar = o->noise_bar > 0.0 ? 0.5 * o->noise_bar : 0.05;
     Json fmt;
     fmt["delimiter"] = ",";
-    fmt["header_lines"] = 0;
+    fmt["header_lines"] = 1;
     fmt["columns"] = idi ? Json{{"crank_angle", 1}, {"p_main", 2}, {"p_pre", 3}}
                          : Json{{"crank_angle", 1}, {"p_main", 2}};
     fmt["pressure_unit"] = "bar";

@@ -18,14 +18,14 @@
 #include "io/multi_model_json.h"
 #include "io/outputs.h"
 #include "io/scenario_json.h"
+#include "io/version.h"
 #include "multicyl/multi_transient.h"
 
 namespace idisim::cli {
 namespace {
 
 using io::Json;
-
-Json NumberOrNull(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
+using io::NumberOrNull;
 
 std::string CyclesCsv(const transient::TransientResult& r) {
   using namespace units;
@@ -99,9 +99,9 @@ std::string MultiPlot(const std::string& title, const std::vector<std::string>& 
   std::string s =
       "# gnuplot script written by idisim transient; data: cycles.csv\n"
       "set datafile separator ','\nset terminal pngcairo size 1200,1400 noenhanced\n"
-      "set output 'transient.png'\nset multiplot layout 4,2 title '" +
-      title +
-      "'\n"
+      "set output 'transient.png'\nset multiplot layout 4,2 title " +
+      io::GnuplotQuoted(title) +
+      "\n"
       "set grid\nset key top right\nset xlabel 'cycle (0 = load change)'\n"
       "set ylabel 'speed [rpm]'\nplot 'cycles.csv' using 1:3 with linespoints pt 7 ps 0.4 "
       "title 'mean speed'\n"
@@ -146,7 +146,7 @@ const char* kPlot = R"(# gnuplot script written by idisim transient; data: cycle
 set datafile separator ','
 set terminal pngcairo size 1200,1400 noenhanced
 set output 'transient.png'
-set multiplot layout 4,2 title '%TITLE%'
+set multiplot layout 4,2 title %TITLE%
 set grid
 set key top right
 set xlabel 'cycle (0 = load change)'
@@ -229,6 +229,7 @@ Runner RegisterTransient(CLI::App& app) {
     if (ls.multi_cylinder && o->per_degree)
       throw ConfigError("--per-degree is not available for multi-cylinder models (" +
                         ls.scenario.model_path + ")");
+    io::EnsureDirectory(o->out);  // fails now, not after the run, if it cannot be made
     const transient::TransientResult r =
         ls.multi_cylinder ? multicyl::RunMultiTransient(p, ls.multi, ls.scenario, opt)
                           : transient::RunTransient(p, ls.scenario, opt);
@@ -240,6 +241,7 @@ Runner RegisterTransient(CLI::App& app) {
     j["stop_reason"] = r.stop_reason;
     j["converged"] = r.converged;
     j["stalled"] = r.stalled;
+    j["diverged"] = r.diverged;
     j["speed_droop_pct"] = NumberOrNull(100.0 * r.speed_droop);
     j["recovery_period_s"] = NumberOrNull(r.recovery_period_s);
     j["recovery_period_definition"] =
@@ -248,10 +250,10 @@ Runner RegisterTransient(CLI::App& app) {
         "value (cycle-mean speeds at the cycle mid-times, linear interpolation); without "
         "undershoot, the time at which 98 % of the total speed change is complete";
     j["min_speed_rpm"] = NumberOrNull(RadSToRpm(r.min_speed_rad_s));
-    j["min_speed_cycle"] = r.min_speed_cycle;
+    j["min_speed_cycle"] = r.cycles.empty() ? Json(nullptr) : Json(r.min_speed_cycle);
     j["initial_speed_rpm"] = RadSToRpm(r.initial_speed_rad_s);
     j["final_speed_rpm"] = NumberOrNull(RadSToRpm(r.final_speed_rad_s));
-    j["initial_fuel_mg"] = r.initial_fuel_kg / kKgPerMg;
+    j["initial_fuel_mg"] = NumberOrNull(r.initial_fuel_kg / kKgPerMg);
     j["final_fuel_mg"] = NumberOrNull(r.final_fuel_kg / kKgPerMg);
     j["final_load_pct"] = NumberOrNull(100.0 * r.final_load_fraction);
     std::vector<std::string> cyl_names;
@@ -291,7 +293,7 @@ Runner RegisterTransient(CLI::App& app) {
       }
       j["cylinders"] = cyls;
     }
-    j["full_load_torque_Nm"] = r.full_load_torque_nm;
+    j["full_load_torque_Nm"] = NumberOrNull(r.full_load_torque_nm);
     j["cycles"] = static_cast<int>(r.cycles.size());
     if (r.converged) {
       j["equilibrium_cycle"] = r.equilibrium_cycle;
@@ -352,26 +354,35 @@ Runner RegisterTransient(CLI::App& app) {
     if (!cylinder_provenance.is_null()) prov["cylinder_model"] = cylinder_provenance;
     if (!ls.model.provenance.is_null()) prov["model_provenance"] = ls.model.provenance;
     prov["idisim_version"] = IDISIM_VERSION;
-    prov["git_revision"] = IDISIM_GIT_REVISION;
+    prov["git_revision"] = io::GitRevision();
     j["provenance"] = prov;
     j["scenario_document"] = ls.scenario_json;
 
-    io::EnsureDirectory(o->out);
     const std::string dir = o->out + "/";
     io::WriteFileAtomic(dir + "cycles.csv", CyclesCsv(r));
-    if (o->per_degree) io::WriteFileAtomic(dir + "per_degree.csv", SamplesCsv(r));
+    if (o->per_degree)
+      io::WriteFileAtomic(dir + "per_degree.csv", SamplesCsv(r));
+    else
+      io::RemoveStale(o->out, {"per_degree.csv"});
     io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
-    if (!o->no_plot) {
+    if (o->no_plot || r.cycles.empty()) io::RemoveStale(o->out, {"transient.gp", "transient.png"});
+    if (!o->no_plot && !r.cycles.empty()) {
       std::string script = kPlot;
-      script.replace(script.find("%TITLE%"), 7, ls.scenario.name);
+      script.replace(script.find("%TITLE%"), 7, io::GnuplotQuoted(ls.scenario.name));
       if (ls.multi_cylinder) script = MultiPlot(ls.scenario.name, cyl_names);
-      io::WriteFileAtomic(dir + "transient.gp", script);
-      const std::string warn = io::RunGnuplot(dir + "transient.gp");
+      const std::string warn = io::WritePlot(o->out, "transient.gp", script, "transient.png");
       if (!warn.empty())
         std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
     }
     for (const auto& w : warnings)
       std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
+    if (r.diverged) {
+      std::fprintf(stderr,
+                   "idisim transient: %s after %zu cycles; outputs written up to the last finite "
+                   "cycle, see summary.json\n",
+                   r.stop_reason.c_str(), r.cycles.size());
+      return 3;
+    }
     char eq[64] = "";
     if (r.converged)
       std::snprintf(eq, sizeof eq, " (equilibrium at cycle %d, %.2f s)", r.equilibrium_cycle,

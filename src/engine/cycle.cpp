@@ -17,6 +17,35 @@ double Interp(double x0, double y0, double x1, double y1, double x) {
   return y0 + (y1 - y0) * (x - x0) / (x1 - x0);
 }
 
+/// A diverged run: every figure is NaN (written as null), nothing converged.
+void MarkDiverged(int cycle, SteadySummary* s) {
+  for (double* v : {&s->imep_gross_pa,
+                    &s->imep_net_pa,
+                    &s->fmep_pa,
+                    &s->bmep_pa,
+                    &s->pmax_main_pa,
+                    &s->pmax_main_rad,
+                    &s->pmax_pre_pa,
+                    &s->pmax_pre_rad,
+                    &s->ca50_rad,
+                    &s->indicated_efficiency,
+                    &s->bsfc_kg_j,
+                    &s->volumetric_efficiency,
+                    &s->trapped_mass_kg,
+                    &s->residual_fraction,
+                    &s->combustion_efficiency,
+                    &s->heat_loss_j,
+                    &s->work_net_j,
+                    &s->fuel_energy_j,
+                    &s->energy_closure_rel,
+                    &s->mass_closure_rel})
+    *v = kNaN;
+  s->diverged = true;
+  s->converged = false;
+  s->cycles_to_converge = -1;
+  s->cycles_simulated = cycle;
+}
+
 }  // namespace
 
 SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) {
@@ -30,10 +59,10 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
   const auto& g = p.cal.geometry;
 
   double y_ex = opt.initial_state ? opt.initial_exhaust_products_fraction : 0.0;
-  CycleState<double> y =
-      opt.initial_state ? *opt.initial_state
-                        : InitialState<double>(model, phi0, p.boundary.p_intake_pa,
-                                               p.boundary.t_intake_k + 40.0, 0.0);
+  CycleState<double> y = opt.initial_state
+                             ? *opt.initial_state
+                             : InitialState<double>(model, phi0, p.boundary.p_intake_pa,
+                                                    p.boundary.t_intake_k + 40.0, 0.0);
   SteadyResult res;
   SteadySummary& s = res.summary;
   s.step_rad = p.numerics.step_rad;
@@ -93,9 +122,8 @@ SteadyResult RunSteady(const EngineParams<double>& p, const SteadyOptions& opt) 
     const double imep = y[kWork] / vs;
     bool finite = std::isfinite(imep);
     for (double v : y) finite = finite && std::isfinite(v);
-    if (!finite) {  // diverged: reported by the caller (non-finite summary), no more cycles
-      s.cycles_simulated = cycle;
-      s.imep_net_pa = kNaN;
+    if (!finite) {  // diverged: no more cycles, and no figure from an earlier cycle survives
+      MarkDiverged(cycle, &s);
       res.trace.clear();
       return res;
     }

@@ -33,17 +33,18 @@ struct SteadySummary {
       0;  ///< |ΔE − (−W + Q + H_in − H_ex + Q_comb)| / scale of the last cycle
   double mass_closure_rel = 0;
   int cycles_to_converge = 0;  ///< cycles until the tolerance was met (−1 if not)
-  int cycles_simulated = 0;
+  int cycles_simulated = 0;    ///< including the one that diverged
   bool converged = false;
+  bool diverged = false;  ///< a non-finite state: every figure above is NaN
   double step_rad = 0;
   int steps_per_cycle = 0;
 };
 
 struct SteadyResult {
   SteadySummary summary;
-  CycleState<double> end_state{};       ///< state at the end of the last cycle (= next IVC)
-  double exhaust_products_fraction = 0; ///< Y of the exhaust reservoir for the next cycle
-  std::vector<TraceRow> trace;  ///< last cycle, sorted by θ in [−π·2, 2π)
+  CycleState<double> end_state{};        ///< state at the end of the last cycle (= next IVC)
+  double exhaust_products_fraction = 0;  ///< Y of the exhaust reservoir for the next cycle
+  std::vector<TraceRow> trace;           ///< last cycle, sorted by θ in [−π·2, 2π)
   /// State at IVC at the start of the last simulated cycle (fuel pools and accumulators reset);
   /// the calibration starts its closed-cycle runs from it.
   CycleState<double> ivc_state{};

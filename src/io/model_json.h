@@ -10,6 +10,7 @@
 // the calibration writes and which are carried through unchanged. See docs/model_file.md.
 #pragma once
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -21,6 +22,9 @@ namespace idisim::io {
 
 /// The JSON type of all idisim files: keeps the key order of the file (stable output, diffs).
 using Json = nlohmann::ordered_json;
+
+/// A finite number as itself, anything else (NaN for "not computed", ±inf) as JSON null.
+inline Json NumberOrNull(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
 
 /// A model as loaded from a file.
 struct LoadedModel {

@@ -4,6 +4,7 @@
 
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include <utility>
 
 #include "core/errors.h"
+#include "io/files.h"
 
 namespace idisim::io {
 namespace {
@@ -62,8 +64,12 @@ std::string CsvTable::ToString() const {
   out.push_back('\n');
   char buf[32];
   for (std::size_t i = 0; i < values_.size(); ++i) {
-    std::snprintf(buf, sizeof buf, "%.9g", values_[i]);
-    out += buf;
+    // An undefined value (NaN, e.g. bsfc without brake work) is an empty cell: pandas and gnuplot
+    // read it as missing, Excel as blank.
+    if (std::isfinite(values_[i])) {
+      std::snprintf(buf, sizeof buf, "%.9g", values_[i]);
+      out += buf;
+    }
     out.push_back((i + 1) % columns_.size() == 0 ? '\n' : ',');
   }
   return out;
@@ -95,6 +101,51 @@ std::string RunGnuplot(const std::string& script_path) {
     return "gnuplot was killed by signal " + std::to_string(WTERMSIG(rc)) + " on " + script_path;
   }
   return "gnuplot failed on " + script_path;
+}
+
+std::string WritePlot(const std::string& dir, const std::string& script_name,
+                      const std::string& script, const std::string& png_name) {
+  namespace fs = std::filesystem;
+  const std::string out_line = "set output '" + png_name + "'";
+  const std::size_t at = script.find(out_line);
+  IDISIM_DEMAND(at != std::string::npos);
+  const std::string part = png_name + ".part";
+  std::string run = script;
+  run.replace(at, out_line.size(), "set output '" + part + "'");
+  WriteFileAtomic(dir + "/" + script_name, script);
+  const std::string run_name = "." + script_name + ".run";
+  WriteFileAtomic(dir + "/" + run_name, run);
+  const std::string warn = RunGnuplot(dir + "/" + run_name);
+  std::error_code ec;
+  fs::remove(dir + "/" + run_name, ec);
+  if (warn.empty() && fs::is_regular_file(dir + "/" + part, ec) &&
+      fs::file_size(dir + "/" + part, ec) > 0) {
+    fs::rename(dir + "/" + part, dir + "/" + png_name, ec);
+    if (!ec) return "";
+    return "could not rename " + part + " to " + png_name + ": " + ec.message();
+  }
+  fs::remove(dir + "/" + part, ec);
+  fs::remove(dir + "/" + png_name, ec);
+  return warn.empty() ? "gnuplot wrote no picture for " + script_name : warn;
+}
+
+std::string GnuplotQuoted(const std::string& text) {
+  std::string s = "'";
+  for (char c : text) {
+    if (c == '\'') {
+      s += "''";
+    } else if (c == '\n' || c == '\r') {
+      s += ' ';
+    } else {
+      s += c;
+    }
+  }
+  return s + "'";
+}
+
+void RemoveStale(const std::string& dir, const std::vector<std::string>& names) {
+  std::error_code ec;
+  for (const auto& n : names) std::filesystem::remove(dir + "/" + n, ec);
 }
 
 }  // namespace idisim::io

@@ -37,4 +37,18 @@ class CsvTable {
 /// output: callers print the message and carry on.
 std::string RunGnuplot(const std::string& script_path);
 
+/// Writes the gnuplot script `dir/script_name` (it sets `set output 'png_name'`, relative to dir)
+/// and runs it so that the picture appears atomically: gnuplot draws into a temporary file that
+/// is renamed to `dir/png_name` on success. On failure neither a partial nor an older picture is
+/// left. Returns "" or the warning of RunGnuplot.
+std::string WritePlot(const std::string& dir, const std::string& script_name,
+                      const std::string& script, const std::string& png_name);
+
+/// A gnuplot single-quoted string literal of `text` (quotes doubled, line breaks as spaces).
+std::string GnuplotQuoted(const std::string& text);
+
+/// Removes `dir/name` for each name that exists (files an earlier run wrote into the same
+/// directory and this run does not produce, so that the directory never mixes two runs).
+void RemoveStale(const std::string& dir, const std::vector<std::string>& names);
+
 }  // namespace idisim::io

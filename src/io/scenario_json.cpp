@@ -139,6 +139,9 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
     problems.push_back(path + ": /load/type = \"" + type +
                        "\": violated constraint type in {\"rigid\", \"linear\", \"quadratic\"}");
   }
+  if (problems.empty() && !(v[8] < v[0]))  // cross-field: the floor must lie below the start
+    problems.push_back(path + ": /stop/stall_speed_rpm = " + FormatG(v[8], 12) +
+                       ": violated constraint stall_speed_rpm < /speed_rpm = " + FormatG(v[0], 12));
   if (!problems.empty()) {
     std::string msg;
     for (const auto& p : problems) msg += (msg.empty() ? "" : "\n") + p;

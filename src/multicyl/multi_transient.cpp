@@ -97,6 +97,8 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
   ref.Initialize(w0);
   const double t_full = RunFixedSpeed(&ref, w0, m_full, sc.thermo_cycles_max, tol).brake_torque_nm;
   res.full_load_torque_nm = t_full;
+  if (!std::isfinite(t_full))
+    return transient::DivergedStart("the steady full-load cycle at the initial speed", w0, &res);
 
   // The engine as configured (full model for the initial equilibrium), started from the reference
   // engine's full-load state; fuel for the initial torque.
@@ -112,6 +114,8 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
       -dynamics::FrictionTorque(friction::SteadyFmep(p.cal.friction, g.compression_ratio, w0), g,
                                 n_cyl));
   res.thermo_cycles = init.cycles;
+  if (!std::isfinite(m0) || !std::isfinite(init.brake_torque_nm))
+    return transient::DivergedStart("the initial thermodynamic equilibrium", w0, &res);
   if (!init.converged)
     res.warnings.push_back("the initial thermodynamic equilibrium did not converge within " +
                            std::to_string(sc.thermo_cycles_max) + " cycles");
@@ -209,7 +213,7 @@ transient::TransientResult RunMultiTransient(const engine::EngineParams<double>&
     rec.intake_manifold_pa = eng.intake_totals().mean_pressure_pa;
     rec.exhaust_manifold_pa = eng.exhaust_totals().mean_pressure_pa;
     const bool finite = std::isfinite(omega) && std::isfinite(rec.engine_torque_nm);
-    (settling ? res.settle_cycles : res.cycles).push_back(rec);
+    if (finite) (settling ? res.settle_cycles : res.cycles).push_back(rec);  // not a NaN row
 
     if (stop_rules.Failed(finite, omega, &res)) break;
     fmep = friction::TransientFmep(p.cal.friction, g.compression_ratio, rec.speed_rad_s,

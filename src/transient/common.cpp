@@ -95,6 +95,7 @@ void FillCycleMeans(const CycleIntegrals& s, double omega_end, double fmep_pa,
 
 bool StopRules::Failed(bool finite, double omega, TransientResult* res) const {
   if (!finite) {
+    res->diverged = true;
     res->stop_reason = "diverged (non-finite state)";
     return true;
   }
@@ -132,7 +133,12 @@ bool StopRules::Finished(const CycleRecord& rec, double t, TransientResult* res)
 
 void FinishResult(double ref, TransientResult* res) {
   res->initial_speed_rad_s = ref;
-  if (res->cycles.empty()) return;
+  if (res->cycles.empty()) {  // nothing ran after the load change (e.g. a diverged start)
+    res->speed_droop = res->min_speed_rad_s = res->final_speed_rad_s = res->final_fuel_kg =
+        res->final_total_fuel_kg = res->final_load_fraction = res->recovery_period_s =
+            std::numeric_limits<double>::quiet_NaN();
+    return;
+  }
   std::size_t imin = 0;
   double droop = 0;
   for (std::size_t i = 0; i < res->cycles.size(); ++i) {
@@ -149,12 +155,20 @@ void FinishResult(double ref, TransientResult* res) {
   res->final_load_fraction = last.load_torque_nm / res->full_load_torque_nm;
   // The recovery period refers to the final speed, which a run that stalled or ended on the time
   // limit before equilibrium does not know.
-  const bool settled = !res->stalled && !(res->time_limit && !res->converged);
+  const bool settled = !res->stalled && !res->diverged && !(res->time_limit && !res->converged);
   res->recovery_period_s =
       settled ? RecoveryPeriod(res->cycles, ref) : std::numeric_limits<double>::quiet_NaN();
-  if (!settled && !res->stalled)
+  if (res->time_limit && !res->converged)
     res->warnings.push_back(
         "no recovery period: the run ended on the time limit before the equilibrium");
+}
+
+TransientResult DivergedStart(const std::string& where, double initial_speed,
+                              TransientResult* res) {
+  res->diverged = true;
+  res->stop_reason = "diverged (non-finite state) in " + where + ", before the load change";
+  FinishResult(initial_speed, res);
+  return std::move(*res);
 }
 
 void ReportProgress(const CycleRecord& rec, double t_s) {

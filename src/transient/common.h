@@ -127,8 +127,13 @@ bool CycleConverged(const CycleRecord& rec, const CycleRecord& last, const Scena
 
 /// Fills droop, minimum, finals and the recovery period from the cycle records (spec §7); `ref`
 /// is the speed before the load change. The recovery period is NaN (null in summary.json) for a
-/// stalled run and for one that ended on the time limit before the stop criteria were met.
+/// stalled or diverged run and for one that ended on the time limit before the stop criteria were
+/// met; without any cycle after the load change every figure is NaN.
 void FinishResult(double ref, TransientResult* res);
+
+/// The result of a run whose steady start (`where`) diverged: diverged, no cycles, every figure
+/// NaN. Returns *res (moved).
+TransientResult DivergedStart(const std::string& where, double initial_speed, TransientResult* res);
 
 /// Progress line on stderr every tenth cycle.
 void ReportProgress(const CycleRecord& rec, double t_s);

@@ -104,6 +104,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   engine::SteadyResult full;
   const double t_full = SteadyBrakeTorque(p, w0, m_full, &full);
   res.full_load_torque_nm = t_full;
+  if (full.summary.diverged || !std::isfinite(t_full))
+    return DivergedStart("the steady full-load cycle at the initial speed", w0, &res);
   const double t_init = sc.initial_fraction * t_full;
   // Fuel for the initial torque; the last steady run is the initial state.
   engine::SteadyResult init = full;
@@ -112,6 +114,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     return SteadyBrakeTorque(p, w0, m, &init, &seed);
   });
   res.thermo_cycles = init.summary.cycles_simulated;
+  if (init.summary.diverged || !std::isfinite(m0))
+    return DivergedStart("the initial thermodynamic equilibrium", w0, &res);
   if (!init.summary.converged)
     res.warnings.push_back("the initial thermodynamic equilibrium did not converge within " +
                            std::to_string(sc.thermo_cycles_max) + " cycles");
@@ -251,7 +255,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     rec.pmax_main_pa = pmax_m;
     rec.pmax_pre_pa = pmax_p;  // = pmax_m without a prechamber
     rec.k1_factor = stepper.k1_factor();
-    (settling ? res.settle_cycles : res.cycles).push_back(rec);
+    if (finite) (settling ? res.settle_cycles : res.cycles).push_back(rec);  // not a NaN row
 
     if (stop.Failed(finite, omega, &res)) break;
     // Next cycle: friction with the transient term (8), previous fuel for (5).

@@ -66,6 +66,8 @@ struct TransientResult {
   int equilibrium_cycle = 0;
   double equilibrium_time_s = 0;
   bool stalled = false;
+  bool diverged =
+      false;  ///< a non-finite state (in the steady start or a cycle); stop_reason says where
   bool time_limit = false;
   std::string stop_reason;
   double simulated_time_s = 0;        ///< from the load change to the end

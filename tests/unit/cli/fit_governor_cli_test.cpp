@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "support/cli.h"
+
 namespace fs = std::filesystem;
 
 TEST_CASE("fit-governor on a given model writes a fitted model with provenance",
@@ -40,15 +42,74 @@ TEST_CASE("fit-governor on a given model writes a fitted model with provenance",
   nlohmann::json report;
   std::ifstream(out / "governor_fit.json") >> report;
   CHECK(report["iterations"].get<int>() <= 2);  // Ceres counts the initial evaluation
-  // Each target says whether it is within value ± tolerance, on stderr too.
+  // Each target says whether it is within value ± tolerance, on stderr too. The shipped
+  // constants are documented (docs/transient.md) to give droop 7.98 % (inside 8.5 ± 0.7) and the
+  // equilibrium at 56.4 (outside the recipe's 50 ± 5 weight band).
   std::ifstream err_in(dir / "err.txt");
   const std::string err((std::istreambuf_iterator<char>(err_in)), std::istreambuf_iterator<char>());
+  CHECK(report["status"] == "ok");
+  CHECK(report["targets"]["speed_droop_pct"]["achieved"].get<double>() ==
+        Approx(7.975).margin(0.01));
+  CHECK(report["targets"]["speed_droop_pct"]["within_tolerance"] == true);
+  CHECK(report["targets"]["equilibrium_cycle"]["achieved"].get<double>() ==
+        Approx(56.4).margin(0.1));
+  CHECK(report["targets"]["equilibrium_cycle"]["within_tolerance"] == false);
   for (const auto& [name, t] : report["targets"].items()) {
     INFO(name);
-    const double v = t["achieved"].get<double>(), c = t["target"].get<double>(),
-                 tol = t["tolerance"].get<double>();
-    CHECK(t["within_tolerance"].get<bool>() == (std::fabs(v - c) <= tol));
     CHECK(err.find(name) != std::string::npos);
   }
-  CHECK((err.find("within") != std::string::npos || err.find("OUTSIDE") != std::string::npos));
+  CHECK(err.find("OUTSIDE") != std::string::npos);
+  // The achieved figures are those of an ordinary transient run with the written model.
+  std::string run_err;
+  const fs::path run = dir / "run";
+  REQUIRE(
+      idisim::test::RunCli("transient models/ricardo-e6/scenarios/nominal.json --no-plot --model " +
+                               (out / "engine.json").string() + " --out " + run.string(),
+                           &run_err) == 0);
+  nlohmann::json s;
+  std::ifstream(run / "summary.json") >> s;
+  CHECK(s["speed_droop_pct"].get<double>() ==
+        Approx(report["targets"]["speed_droop_pct"]["achieved"].get<double>()).epsilon(1e-12));
+  CHECK(s["final_fuel_mg"].get<double>() ==
+        Approx(report["targets"]["final_fuel_mg"]["achieved"].get<double>()).epsilon(1e-12));
+}
+
+TEST_CASE("fit-governor: bad recipes are named errors, a failed fit exits 3 without a model",
+          "[cli][governor]") {
+  const std::string recipe =
+      std::string(IDISIM_SOURCE_DIR) + "/calibration/ricardo-e6/governor.json";
+  struct Case {
+    std::string set, must_contain;
+  };
+  const Case cases[] = {
+      {"/targets/final_fuel_mg/value=\\\"27\\\"", "/targets/final_fuel_mg/value"},
+      {"/solver/max_iterations=-1", "/solver/max_iterations = -1: violated constraint integer"},
+      {"/solver/relative_step=0", "/solver/relative_step = 0: violated constraint"},
+      {"/free/1/pointer=\\\"/governor/servo_B\\\"", "violated constraint each value free once"},
+      {"/free/0/lower=-1", "violated constraint within the model range of /governor/servo_B"},
+  };
+  int i = 0;
+  for (const auto& c : cases) {
+    INFO(c.set);
+    const fs::path out = idisim::test::FreshDir("fitgov_bad" + std::to_string(i++));
+    std::string err;
+    CHECK(idisim::test::RunCli(
+              "fit-governor " + recipe + " --set " + c.set + " --out " + out.string(), &err) == 2);
+    CHECK(err.find(c.must_contain) != std::string::npos);
+    CHECK_FALSE(fs::exists(out));
+  }
+  // Every simulation diverges (a bore of at most 5 mm): the fit has no result.
+  const fs::path out = idisim::test::FreshDir("fitgov_failed");
+  std::string err;
+  CHECK(idisim::test::RunCli("fit-governor " + recipe +
+                                 " --set /free/0/pointer=/geometry/bore_mm"
+                                 " --set /solver/max_iterations=1 --out " +
+                                 out.string(),
+                             &err) == 3);
+  CHECK(err.find("failed") != std::string::npos);
+  CHECK_FALSE(fs::exists(out / "engine.json"));
+  nlohmann::json report;
+  std::ifstream(out / "governor_fit.json") >> report;
+  CHECK(report["status"] == "failed");
+  CHECK(report["failure"].get<std::string>().find("undefined") != std::string::npos);
 }

@@ -86,3 +86,62 @@ TEST_CASE("bad input gives a clear error and writes no output", "[cli]") {
     CHECK_FALSE(fs::exists(out));
   }
 }
+
+TEST_CASE("command-line errors exit 2 and an unknown command is named", "[cli]") {
+  std::string err;
+  CHECK(RunCli("nosuchcmd", &err) == 2);
+  CHECK_THAT(err, Catch::Contains("unknown command \"nosuchcmd\""));
+  CHECK_THAT(err, Catch::Contains("simulate"));
+  CHECK(RunCli("simulate " + Model(), &err) == 2);  // --out missing
+  CHECK_THAT(err, Catch::Contains("--out is required"));
+  CHECK(RunCli("simulate " + Model() + " --speed-rpm abc --out /tmp/x", &err) == 2);
+  CHECK(RunCli("bench " + Model() + " --cycles 0", &err) == 2);
+  CHECK(RunCli("simulate --help", &err) == 0);
+}
+
+TEST_CASE("a diverged cycle exits 3: summary of nulls, no trace or plot (nor old ones)", "[cli]") {
+  const fs::path out = FreshDir("simulate_diverged");
+  fs::create_directories(out);
+  for (const char* f : {"trace.csv", "cycle.png", "cycle.gp"}) std::ofstream(out / f) << "old";
+  std::string err;
+  REQUIRE(RunCli("simulate " + Model() +
+                     " --set /numerics/step_deg=5 --set /numerics/coarse_step_deg=5 --out " +
+                     out.string(),
+                 &err) == 3);
+  CHECK_THAT(err, Catch::Contains("diverged"));
+  nlohmann::json j;
+  std::ifstream(out / "summary.json") >> j;
+  CHECK(j["status"] == "diverged");
+  for (const char* k :
+       {"imep_net_bar", "imep_gross_bar", "bmep_bar", "pmax_main_bar", "pmax_pre_bar",
+        "indicated_efficiency", "trapped_mass_mg", "volumetric_efficiency", "cycles_to_converge"}) {
+    INFO(k);
+    CHECK(j[k].is_null());
+  }
+  for (const char* f : {"trace.csv", "cycle.png", "cycle.gp"}) {
+    INFO(f);
+    CHECK_FALSE(fs::exists(out / f));
+  }
+  CHECK(RunCli("bench " + Model() +
+                   " --set /numerics/step_deg=5 --set /numerics/coarse_step_deg=5 --cycles 5",
+               &err) == 3);
+  CHECK_THAT(err, Catch::Contains("nothing to time"));
+}
+
+TEST_CASE("the version flag names the git revision of the build", "[cli]") {
+  const std::string src = IDISIM_SOURCE_DIR;
+  const fs::path log = fs::temp_directory_path() / "idisim_test_git_rev.txt";
+  const std::string git =
+      "cd " + src + " && git rev-parse --short=12 HEAD > " + log.string() + " 2>/dev/null";
+  if (std::system(git.c_str()) != 0) {
+    WARN("not a git checkout: skipped");
+    return;
+  }
+  std::string rev;
+  std::ifstream(log) >> rev;
+  const std::string ver = "cd " + src + " && " + IDISIM_BINARY + " --version > " + log.string();
+  REQUIRE(std::system(ver.c_str()) == 0);
+  std::string line;
+  std::getline(std::ifstream(log) >> std::ws, line);
+  CHECK_THAT(line, Catch::Contains("(" + rev));  // "-dirty" may follow
+}

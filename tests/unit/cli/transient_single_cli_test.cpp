@@ -133,3 +133,67 @@ TEST_CASE("a stalled transient is a result and bad input writes nothing", "[cli]
   CHECK(err.find("/inertia_kg_m2") != std::string::npos);
   CHECK_FALSE(fs::exists(bad));
 }
+
+TEST_CASE("a stall floor at or above the start speed is refused", "[cli][transient]") {
+  const fs::path bad = FreshDir("transient_single_floor");
+  std::string err;
+  CHECK(RunCli("transient " + kScenario + " --set /stop/stall_speed_rpm=1500 --out " + bad.string(),
+               &err) == 2);
+  CHECK(err.find("/stop/stall_speed_rpm = 1500: violated constraint stall_speed_rpm < "
+                 "/speed_rpm = 1500") != std::string::npos);
+  CHECK_FALSE(fs::exists(bad));
+}
+
+TEST_CASE("a diverged transient exits 3 with a summary of nulls and no NaN row",
+          "[cli][transient]") {
+  // A 5-degree step is far too coarse for the combustion: the steady start diverges.
+  const fs::path out = FreshDir("transient_single_diverged");
+  std::string err;
+  REQUIRE(RunCli("transient " + kScenario +
+                     " --set /numerics/step_deg=5 --set /numerics/coarse_step_deg=5 --out " +
+                     out.string(),
+                 &err) == 3);
+  CHECK(err.find("diverged") != std::string::npos);
+  const auto j = Summary(out);
+  CHECK(j["diverged"] == true);
+  CHECK(j["converged"] == false);
+  CHECK(j["stalled"] == false);
+  CHECK(j["cycles"] == 0);
+  for (const char* k : {"speed_droop_pct", "recovery_period_s", "min_speed_rpm", "min_speed_cycle",
+                        "final_speed_rpm", "final_fuel_mg", "final_load_pct", "full_load_torque_Nm",
+                        "equilibrium_cycle"}) {
+    INFO(k);
+    CHECK(j[k].is_null());
+  }
+  int rows = -1;
+  CsvHeader(out / "cycles.csv", &rows);
+  CHECK(rows == 0);
+  CHECK_FALSE(fs::exists(out / "transient.png"));
+}
+
+TEST_CASE("a re-run into the same directory leaves no file of the earlier run",
+          "[cli][transient]") {
+  const fs::path out = FreshDir("transient_single_rerun");
+  std::string err;
+  REQUIRE(RunCli("transient " + kScenario + " --per-degree --no-plot --out " + out.string(),
+                 &err) == 0);
+  REQUIRE(fs::exists(out / "per_degree.csv"));
+  // Stand-ins for the plot of an earlier run with plots on.
+  std::ofstream(out / "transient.png") << "old";
+  std::ofstream(out / "transient.gp") << "old";
+  REQUIRE(RunCli("transient " + kScenario + " --no-plot --out " + out.string(), &err) == 0);
+  CHECK_FALSE(fs::exists(out / "per_degree.csv"));
+  CHECK_FALSE(fs::exists(out / "transient.png"));
+  CHECK_FALSE(fs::exists(out / "transient.gp"));
+  CHECK(fs::exists(out / "cycles.csv"));
+}
+
+TEST_CASE("transient checks the output directory before it runs", "[cli][transient]") {
+  const fs::path dir = FreshDir("transient_single_outfile");
+  fs::create_directories(dir);
+  std::ofstream(dir / "a_file") << "x";
+  std::string err;
+  CHECK(RunCli("transient " + kScenario + " --out " + (dir / "a_file").string(), &err) == 2);
+  CHECK(err.find("a_file: exists and is not a directory") != std::string::npos);
+  CHECK(err.find("real-time factor") == std::string::npos);  // no run happened
+}

@@ -768,7 +768,8 @@ TEST_CASE("synthesize is deterministic for a seed and differs between seeds", "[
   std::string sb = ReadFileToString((d / "b.set.json").string());
   sb.replace(sb.find("\"b.csv\""), 7, "\"a.csv\"");
   CHECK(sa == sb);
-  CHECK(std::count(a.begin(), a.end(), '\n') == 4 * 720);
+  CHECK(std::count(a.begin(), a.end(), '\n') == 1 + 4 * 720);  // the header line, 4 cycles
+  CHECK(a.rfind("crank_angle_deg,p_main_bar,p_pre_bar\n", 0) == 0);
 }
 
 TEST_CASE("synthesize rejects bad options and writes nothing", "[io][cli]") {

@@ -17,7 +17,7 @@ namespace fs = std::filesystem;
 using Catch::Contains;
 }  // namespace
 
-TEST_CASE("CsvTable formats deterministically with %.9g", "[io][outputs]") {
+TEST_CASE("CsvTable formats deterministically with %.9g, NaN as an empty cell", "[io][outputs]") {
   idisim::io::CsvTable t({"theta_deg", "p_main_bar", "T_main_K"});
   t.AddRow({-180.0, 1.013, 298.15});
   t.AddRow({0.25, 1.0 / 3.0, 1e-12});
@@ -28,7 +28,7 @@ TEST_CASE("CsvTable formats deterministically with %.9g", "[io][outputs]") {
           "theta_deg,p_main_bar,T_main_K\n"
           "-180,1.013,298.15\n"
           "0.25,0.333333333,1e-12\n"
-          "-0,1.23456789e+11,nan\n");
+          "-0,1.23456789e+11,\n");
   idisim::io::CsvTable empty({"x_m"});
   REQUIRE(empty.ToString() == "x_m\n");
 }
@@ -58,6 +58,41 @@ TEST_CASE("RunGnuplot returns a warning instead of throwing", "[io][outputs]") {
     idisim::io::WriteFileAtomic(bad, "set print '/dev/null'\nthis_is_not_a_command\n");
     REQUIRE_THAT(idisim::io::RunGnuplot(bad), Contains("gnuplot failed on " + bad));
   }
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
+TEST_CASE("GnuplotQuoted doubles quotes and flattens line breaks", "[io][outputs]") {
+  using idisim::io::GnuplotQuoted;
+  CHECK(GnuplotQuoted("E6 'quoted'") == "'E6 ''quoted'''");
+  CHECK(GnuplotQuoted("a\nb\r") == "'a b '");
+  CHECK(GnuplotQuoted("") == "''");
+}
+
+TEST_CASE("WritePlot renames a finished picture and leaves nothing after a failure",
+          "[io][outputs]") {
+  const fs::path dir =
+      fs::temp_directory_path() / ("idisim_writeplot_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string d = dir.string();
+  idisim::io::WriteFileAtomic(d + "/probe.gp", "a = 1\n");
+  if (idisim::io::RunGnuplot(d + "/probe.gp").find("gnuplot not found") != std::string::npos) {
+    WARN("gnuplot not installed: skipped");
+    return;
+  }
+  const std::string good = "set terminal pngcairo size 200,100\nset output 'p.png'\nset title " +
+                           idisim::io::GnuplotQuoted("it's quoted") + "\nplot x\n";
+  REQUIRE(idisim::io::WritePlot(d, "p.gp", good, "p.png").empty());
+  CHECK(fs::file_size(dir / "p.png") > 0);
+  CHECK(fs::exists(dir / "p.gp"));  // the script stays, writing p.png itself
+  CHECK_FALSE(fs::exists(dir / "p.png.part"));
+  CHECK_FALSE(fs::exists(dir / ".p.gp.run"));
+  // A failing script: the earlier picture goes too (it would belong to another run).
+  const std::string bad = "set terminal pngcairo\nset output 'p.png'\nplot this_is_undefined\n";
+  CHECK_THAT(idisim::io::WritePlot(d, "p.gp", bad, "p.png"), Contains("gnuplot failed"));
+  CHECK_FALSE(fs::exists(dir / "p.png"));
+  CHECK_FALSE(fs::exists(dir / "p.png.part"));
   std::error_code ec;
   fs::remove_all(dir, ec);
 }
