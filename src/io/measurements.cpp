@@ -36,6 +36,10 @@ constexpr double kCycleDeg = 720.0;
 constexpr double kAngleMatchTolDeg = 1e-3;  ///< stacked cycles must repeat the angles this well
 constexpr double kPeakMinBar = 2.0;         ///< plausible peak cylinder pressure [bar] …
 constexpr double kPeakMaxBar = 400.0;       ///< … for the unit check
+/// Smallest plausible rise of a compression-ignition cylinder pressure above its gas-exchange
+/// level, in units of the intake pressure: compression alone gives p_in (CR^n − 1) ≈ 24 at CR 12,
+/// n = 1.3, and 60 at the E-6's CR 21. Independent of a pegging offset.
+constexpr double kMinRiseOverIntake = 15.0;
 constexpr double kRangeSlackDeg = 30.0;     ///< tolerance of the convention's angle range
 constexpr double kMaxTdcOffsetDeg = 30.0;
 constexpr double kDefaultPolytropicExponent = 1.35;
@@ -780,7 +784,30 @@ void CheckUnit(const Columns& c, std::size_t idx, int column, const PointSpec& p
   const auto& v = c.v[idx];
   const auto [mn, mx] = std::minmax_element(v.begin(), v.end());
   const double peak_bar = *mx * pt.fmt.pa_per_unit / units::kPaPerBar;
-  if (peak_bar >= kPeakMinBar && peak_bar <= kPeakMaxBar) return;
+  if (peak_bar >= kPeakMinBar && peak_bar <= kPeakMaxBar) {
+    // The rise above the gas-exchange level (5th percentile), which an offset does not change.
+    std::vector<double> sorted(v);
+    const std::size_t k = sorted.size() / 20;
+    std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
+    const double rise_units = *mx - sorted[k];
+    const double rise_bar = rise_units * pt.fmt.pa_per_unit / units::kPaPerBar;
+    if (rise_bar >= kMinRiseOverIntake * pt.p_intake_bar) return;
+    std::string hint;
+    for (const char* u : {"bar", "kPa", "Pa", "MPa", "psi"}) {
+      const double r = rise_units * PaPerUnit(u) / units::kPaPerBar;
+      const double pk = *mx * PaPerUnit(u) / units::kPaPerBar;
+      if (u != pt.fmt.unit && r >= kMinRiseOverIntake * pt.p_intake_bar && pk <= kPeakMaxBar) {
+        hint = "; as " + std::string(u) + " it would rise " + Num4(r) + " bar";
+        break;
+      }
+    }
+    throw DataError(c.file + ": pressure values (column " + std::to_string(column) + ") as " +
+                    pt.fmt.unit + " rise only " + Num4(rise_bar) +
+                    " bar above their gas-exchange level, " + Num4(rise_bar / pt.p_intake_bar) +
+                    " times p_intake_bar = " + Num(pt.p_intake_bar) +
+                    "; compression alone gives a diesel at least " + Num(kMinRiseOverIntake) +
+                    " times: check " + pt.fmt.ptr_unit + hint + suffix);
+  }
   std::string best;
   double best_score = std::numeric_limits<double>::infinity();
   for (const char* u : {"bar", "kPa", "Pa", "MPa", "psi"}) {

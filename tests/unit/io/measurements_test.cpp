@@ -513,6 +513,21 @@ TEST_CASE("bad trace content gives a DataError naming file and line", "[io]") {
     expect(BaseSet(), t, "look like kPa, not bar");
   }
   {
+    // MPa declared as bar: the peak (6.1) is plausible on its own, but the rise above the
+    // gas-exchange level is 6 bar, 6 × p_intake, where compression alone gives ≥ 15×.
+    std::string t;
+    for (int j = 0; j < 1440; ++j)
+      t += Fmt("%.1f,%.5f\n", -360 + 0.5 * j, 0.1 * TestPressureBar(-360 + 0.5 * j));
+    expect(BaseSet(), t, "as bar rise only 6 bar above their gas-exchange level, 6 times p_intake_bar = 1");
+    expect(BaseSet(), t, "check /points/0/format/pressure_unit; as MPa it would rise 60 bar");
+  }
+  {
+    // bar declared as psi: 61 psi peaks at 4.2 bar and rises 4.1 bar.
+    Json s = BaseSet();
+    s["points"][0]["format"]["pressure_unit"] = "psi";
+    expect(s, good, "as psi rise only");
+  }
+  {
     Json s = BaseSet();
     s["points"][0]["format"]["samples_per_cycle"] = 3600;
     expect(s, good,
