@@ -134,8 +134,9 @@ Runner RegisterSimulate(CLI::App& app) {
     j["fmep_bar"] = NumberOrNull(PaToBar(s.fmep_pa));
     j["pmax_main_bar"] = NumberOrNull(PaToBar(s.pmax_main_pa));
     j["pmax_main_deg"] = NumberOrNull(RadToDeg(s.pmax_main_rad));
-    j["pmax_pre_bar"] = NumberOrNull(PaToBar(s.pmax_pre_pa));
-    j["pmax_pre_deg"] = NumberOrNull(RadToDeg(s.pmax_pre_rad));
+    // A DI engine has no prechamber: null, not a copy of the main chamber.
+    j["pmax_pre_bar"] = p.HasPrechamber() ? NumberOrNull(PaToBar(s.pmax_pre_pa)) : Json(nullptr);
+    j["pmax_pre_deg"] = p.HasPrechamber() ? NumberOrNull(RadToDeg(s.pmax_pre_rad)) : Json(nullptr);
     j["ca50_deg"] = NumberOrNull(RadToDeg(s.ca50_rad));
     j["indicated_efficiency"] = NumberOrNull(s.indicated_efficiency);
     j["bsfc_g_kwh"] = NumberOrNull(s.bsfc_kg_j * 1e3 * 3.6e6);

@@ -153,7 +153,14 @@ Runner RegisterSynthesize(CLI::App& app) {
                   "subtracted from every pressure: the value a user must add back (default 0)");
   cmd->add_option("--tdc-offset-deg", o->tdc_deg,
                   "file angles are late by this: true θ = file angle − D (default 0)");
-  cmd->add_option("--seed", o->seed, "seed of std::mt19937_64 (default 1)");
+  cmd->add_option("--seed", o->seed, "seed of std::mt19937_64 (default 1)")
+      ->check(CLI::Validator(
+          [](std::string& v) {
+            return v.find_first_not_of("0123456789") == std::string::npos && !v.empty()
+                       ? std::string()
+                       : "violated constraint integer >= 0 (got " + v + ")";
+          },
+          "INTEGER >= 0"));
   cmd->add_option("--set", o->sets, "override a model value: /json/pointer=value (repeatable)");
   cmd->add_option("--name", o->name, "operating-point and set name (default: the file stem)");
   cmd->add_option("--resolution-deg", o->res_deg,

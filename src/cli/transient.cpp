@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,7 +28,8 @@ namespace {
 using io::Json;
 using io::NumberOrNull;
 
-std::string CyclesCsv(const transient::TransientResult& r) {
+std::string CyclesCsv(const transient::TransientResult& r, bool prechamber) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();  // DI: no prechamber (empty cell)
   using namespace units;
   std::vector<std::string> head{"cycle",
                                 "time_s",
@@ -74,7 +76,7 @@ std::string CyclesCsv(const transient::TransientResult& r) {
                             c.mean_accel_rad_s2,
                             c.bsfc_kg_j * 1e3 * 3.6e6,
                             PaToBar(c.pmax_main_pa),
-                            PaToBar(c.pmax_pre_pa),
+                            prechamber ? PaToBar(c.pmax_pre_pa) : nan,
                             c.k1_factor,
                             PaToBar(c.fmep_pa)};
     if (n_cyl > 0) {
@@ -82,7 +84,7 @@ std::string CyclesCsv(const transient::TransientResult& r) {
                              PaToBar(c.exhaust_manifold_pa)});
       for (const auto& k : c.cylinders)
         row.insert(row.end(), {k.fuel_kg / kKgPerMg, PaToBar(k.bmep_pa), k.brake_efficiency,
-                               PaToBar(k.pmax_main_pa), PaToBar(k.pmax_pre_pa)});
+                               PaToBar(k.pmax_main_pa), prechamber ? PaToBar(k.pmax_pre_pa) : nan});
     }
     t.AddRow(row);
   };
@@ -287,7 +289,8 @@ Runner RegisterTransient(CLI::App& app) {
           c["final_bmep_bar"] = PaToBar(k.bmep_pa);
           c["final_brake_efficiency"] = NumberOrNull(k.brake_efficiency);
           c["final_pmax_main_bar"] = PaToBar(k.pmax_main_pa);
-          c["final_pmax_pre_bar"] = PaToBar(k.pmax_pre_pa);
+          c["final_pmax_pre_bar"] =
+              p.HasPrechamber() ? Json(PaToBar(k.pmax_pre_pa)) : Json(nullptr);
         }
         cyls.push_back(c);
       }
@@ -359,7 +362,7 @@ Runner RegisterTransient(CLI::App& app) {
     j["scenario_document"] = ls.scenario_json;
 
     const std::string dir = o->out + "/";
-    io::WriteFileAtomic(dir + "cycles.csv", CyclesCsv(r));
+    io::WriteFileAtomic(dir + "cycles.csv", CyclesCsv(r, p.HasPrechamber()));
     if (o->per_degree)
       io::WriteFileAtomic(dir + "per_degree.csv", SamplesCsv(r));
     else

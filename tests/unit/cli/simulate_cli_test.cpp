@@ -145,3 +145,15 @@ TEST_CASE("the version flag names the git revision of the build", "[cli]") {
   std::getline(std::ifstream(log) >> std::ws, line);
   CHECK_THAT(line, Catch::Contains("(" + rev));  // "-dirty" may follow
 }
+
+TEST_CASE("a DI engine reports no prechamber pressure", "[cli]") {
+  const std::string di = std::string(IDISIM_SOURCE_DIR) + "/models/di-example/engine.json";
+  const fs::path out = FreshDir("simulate_di");
+  std::string err;
+  REQUIRE(RunCli("simulate " + di + " --no-plot --out " + out.string(), &err) == 0);
+  nlohmann::json j;
+  std::ifstream(out / "summary.json") >> j;
+  CHECK(j["pmax_main_bar"].get<double>() > 50);
+  CHECK(j["pmax_pre_bar"].is_null());
+  CHECK(j["pmax_pre_deg"].is_null());
+}

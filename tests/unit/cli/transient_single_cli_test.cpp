@@ -197,3 +197,30 @@ TEST_CASE("transient checks the output directory before it runs", "[cli][transie
   CHECK(err.find("a_file: exists and is not a directory") != std::string::npos);
   CHECK(err.find("real-time factor") == std::string::npos);  // no run happened
 }
+
+TEST_CASE("a DI engine's transient leaves the prechamber column empty", "[cli][transient]") {
+  const fs::path out = FreshDir("transient_single_di");
+  std::string err;
+  REQUIRE(RunCli("transient " + kScenario + " --model " + IDISIM_SOURCE_DIR +
+                     "/models/di-example/engine.json --no-plot --set /max_time_s=0.5 --out " +
+                     out.string(),
+                 &err) == 0);
+  std::ifstream f(out / "cycles.csv");
+  std::string head, row;
+  REQUIRE(std::getline(f, head));
+  REQUIRE(std::getline(f, row));
+  auto split = [](const std::string& line) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    if (!line.empty() && line.back() == ',') cells.emplace_back();
+    return cells;
+  };
+  const auto cols = split(head), cells = split(row);
+  REQUIRE(cols.size() == cells.size());
+  const auto at = [&](const std::string& name) {
+    return cells[std::find(cols.begin(), cols.end(), name) - cols.begin()];
+  };
+  CHECK(std::stod(at("pmax_main_bar")) > 20);
+  CHECK(at("pmax_pre_bar").empty());
+}
