@@ -1,6 +1,5 @@
 // Measurement sets: reads bench pressure traces as they are and pre-processes them for calibration.
 // SPDX-License-Identifier: MIT
-#include "io/text.h"
 #include "io/measurements.h"
 
 #include <algorithm>
@@ -17,9 +16,10 @@
 #include <utility>
 
 #include "core/errors.h"
-#include "io/key_suggest.h"
 #include "core/units.h"
 #include "geometry/slider_crank.h"
+#include "io/key_suggest.h"
+#include "io/text.h"
 
 namespace idisim::io {
 namespace {
@@ -40,7 +40,7 @@ constexpr double kPeakMaxBar = 400.0;       ///< … for the unit check
 /// level, in units of the intake pressure: compression alone gives p_in (CR^n − 1) ≈ 24 at CR 12,
 /// n = 1.3, and 60 at the E-6's CR 21. Independent of a pegging offset.
 constexpr double kMinRiseOverIntake = 15.0;
-constexpr double kRangeSlackDeg = 30.0;     ///< tolerance of the convention's angle range
+constexpr double kRangeSlackDeg = 30.0;  ///< tolerance of the convention's angle range
 constexpr double kMaxTdcOffsetDeg = 30.0;
 constexpr double kDefaultPolytropicExponent = 1.35;
 constexpr double kPaPerPsi =
@@ -50,13 +50,9 @@ constexpr int kMinPegSamples = 3;
 // ------------------------------------------------------------------------------------------------
 // Small text helpers.
 
-std::string Num(double v) {
-  return io::FormatG(v, 10);
-}
+std::string Num(double v) { return io::FormatG(v, 10); }
 
-std::string Num4(double v) {
-  return io::FormatG(v, 4);
-}
+std::string Num4(double v) { return io::FormatG(v, 4); }
 
 std::string Fixed(double v, int digits) {
   char buf[64];
@@ -80,7 +76,6 @@ std::string KindText(const Json& v) {
   if (v.is_object() || v.is_array()) return v.type_name();
   return std::string(v.is_number() ? "number" : v.type_name()) + " " + Dump(v);
 }
-
 
 std::string Join(const std::vector<std::string>& v) {
   std::string s;
@@ -906,29 +901,58 @@ CycleSplit SplitCycles(const Columns& c, const PointSpec& pt, const std::string&
   out.shift_deg.push_back(shift);
   if (out.rows.size() == 1) local = cur_local;
 
-  // Every cycle must repeat the angle sequence of cycle 1.
-  const std::size_t n = out.rows[0].size();
-  for (std::size_t k = 1; k < out.rows.size(); ++k) {
+  // Every cycle must repeat one angle sequence. The reference is a cycle with the most common
+  // sample count (the longer one on a tie), so that a row missing from cycle 1 is blamed on
+  // cycle 1 and not on every other cycle.
+  std::size_t ref = 0;
+  {
+    std::map<std::size_t, int> count;
+    for (const auto& r : out.rows) ++count[r.size()];
+    std::size_t best_n = 0;
+    int best_c = 0;
+    for (const auto& [size, cnt] : count)
+      if (cnt > best_c || (cnt == best_c && size > best_n)) best_n = size, best_c = cnt;
+    while (out.rows[ref].size() != best_n) ++ref;
+  }
+  const auto local_of = [&](std::size_t k, std::size_t j) {
+    return a[out.rows[k][j]] - out.shift_deg[k];
+  };
+  local.clear();
+  for (std::size_t j = 0; j < out.rows[ref].size(); ++j) local.push_back(local_of(ref, j));
+  const std::size_t n = local.size();
+  const std::string ref_name = "cycle " + std::to_string(ref + 1);
+  for (std::size_t k = 0; k < out.rows.size(); ++k) {
+    if (k == ref) continue;
     const auto& rk = out.rows[k];
-    for (std::size_t j = 0; j < rk.size() && j < n; ++j) {
-      const double lk = a[rk[j]] - out.shift_deg[k];
-      if (std::fabs(lk - local[j]) > kAngleMatchTolDeg + 1e-9 * std::fabs(local[j])) {
-        throw DataError(where(rk[j]) + "cycle " + std::to_string(k + 1) + " sample " +
-                        std::to_string(j + 1) + " is at crank angle " + Num(a[rk[j]]) +
-                        ", cycle 1 has " + Num(a[out.rows[0][j]]) +
-                        " there; stacked cycles must share one angle sequence" + suffix);
-      }
-    }
+    const std::string name = "cycle " + std::to_string(k + 1);
+    std::size_t j = 0;  // first sample that differs from the reference
+    while (j < rk.size() && j < n &&
+           std::fabs(local_of(k, j) - local[j]) <= kAngleMatchTolDeg + 1e-9 * std::fabs(local[j]))
+      ++j;
     if (rk.size() < n) {
       const bool last = k + 1 == out.rows.size();
-      throw DataError(where(rk.back()) + "cycle " + std::to_string(k + 1) + " ends after " +
-                      std::to_string(rk.size()) + " of the " + std::to_string(n) +
-                      " samples of cycle 1" +
-                      (last ? " (too short: truncated file?)" : std::string()) + suffix);
+      if (j == rk.size()) {  // the first rk.size() samples agree: the end is missing
+        throw DataError(where(rk.back()) + name + " ends after " + std::to_string(rk.size()) +
+                        " of the " + std::to_string(n) + " samples of " + ref_name +
+                        (last ? " (too short: truncated file?)" : " (rows missing at its end?)") +
+                        suffix);
+      }
+      throw DataError(where(rk[j]) + name + " has " + std::to_string(rk.size()) + " samples, " +
+                      ref_name + " has " + std::to_string(n) + ": the sample at crank angle " +
+                      Num(a[out.rows[ref][j]] - out.shift_deg[ref] + out.shift_deg[k]) +
+                      " is missing before this line (it has " + Num(a[rk[j]]) + ")" + suffix);
     }
     if (rk.size() > n) {
-      throw DataError(where(rk[n]) + "cycle " + std::to_string(k + 1) + " has more samples than " +
-                      "cycle 1 (" + std::to_string(n) + ")" + suffix);
+      throw DataError(where(rk[std::min(j, n)]) + name + " has " + std::to_string(rk.size()) +
+                      " samples, " + ref_name + " has " + std::to_string(n) +
+                      ": an extra row here (crank angle " + Num(a[rk[std::min(j, n)]]) + ")?" +
+                      suffix);
+    }
+    if (j < n) {
+      throw DataError(where(rk[j]) + name + " sample " + std::to_string(j + 1) +
+                      " is at crank angle " + Num(a[rk[j]]) + ", " + ref_name + " has " +
+                      Num(a[out.rows[ref][j]]) +
+                      " there; stacked cycles must share one angle sequence" + suffix);
     }
   }
   if (static_cast<int>(out.rows.size()) < f.cycles) {

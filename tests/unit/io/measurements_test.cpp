@@ -551,6 +551,17 @@ TEST_CASE("bad trace content gives a DataError naming file and line", "[io]") {
     std::string shifted;
     for (int j = 0; j < 1440; ++j) shifted += Fmt("%.2f,%.3f\n", -359.9 + 0.5 * j, 2.0);
     expect(s, good + shifted + good, trace + ":1441: cycle 2 sample 1 is at crank angle -359.9");
+    // A row missing from cycle 1 is blamed on cycle 1, at the line where the gap is.
+    auto gap = lines();
+    gap.erase(gap.begin() + 100);  // the sample at -310
+    expect(s, join(gap) + good + good,
+           trace + ":101: cycle 1 has 1439 samples, cycle 2 has 1440: the sample at crank angle "
+                   "-310 is missing before this line (it has -309.5)");
+    // An extra row in cycle 2.
+    auto extra = lines();
+    extra.insert(extra.begin() + 50, "-335.25,1.0");
+    expect(s, good + join(extra) + good,
+           trace + ":1491: cycle 2 has 1441 samples, cycle 1 has 1440: an extra row here");
   }
   {
     std::string t;
