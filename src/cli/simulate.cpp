@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -15,12 +16,14 @@
 #include "io/outputs.h"
 #include "io/text.h"
 #include "io/version.h"
+#include "thermo/gas.h"
 
 namespace idisim::cli {
 namespace {
 
 using io::Json;
 using io::NumberOrNull;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 bool TraceFinite(const engine::SteadyResult& r) {
   for (const auto& row : r.trace)
@@ -147,6 +150,22 @@ Runner RegisterSimulate(CLI::App& app) {
     j["heat_loss_J"] = NumberOrNull(s.heat_loss_j);
     j["energy_closure_rel"] = NumberOrNull(s.energy_closure_rel);
     j["mass_closure_rel"] = NumberOrNull(s.mass_closure_rel);
+    // Overall fuel-air equivalence ratio on the fresh charge (trapped mass less residual).
+    const double afr_st = thermo::GasModel(p.gas).StoichiometricAfr();
+    const double air_kg = s.trapped_mass_kg * (1.0 - s.residual_fraction);
+    const double phi = air_kg > 0 ? p.operating.fuel_kg * afr_st / air_kg : kNaN;
+    j["equivalence_ratio"] = NumberOrNull(phi);
+    std::vector<std::string> warnings;
+    if (std::isfinite(phi) && phi > 1.0) {
+      char w[240];
+      std::snprintf(w, sizeof w,
+                    "fuel-air equivalence ratio %.2f > 1 (%.1f mg fuel for %.1f mg fresh air): "
+                    "richer than stoichiometric, far outside a diesel's operating range; the "
+                    "combustion burns only what the oxygen allows",
+                    phi, p.operating.fuel_kg / kKgPerMg, air_kg / kKgPerMg);
+      warnings.push_back(w);
+    }
+    j["warnings"] = warnings;
     j["cycles_to_converge"] = s.converged ? Json(s.cycles_to_converge) : Json(nullptr);
     j["cycles_simulated"] = s.cycles_simulated;
     j["steady_tolerance"] = p.numerics.steady_tolerance;
@@ -186,6 +205,8 @@ Runner RegisterSimulate(CLI::App& app) {
                    s.cycles_simulated);
       return 3;
     }
+    for (const auto& w : warnings)
+      std::fprintf(stderr, "idisim simulate: warning: %s\n", w.c_str());
     if (s.converged)
       std::fprintf(stderr, "idisim simulate: converged after %d cycles", s.cycles_to_converge);
     else

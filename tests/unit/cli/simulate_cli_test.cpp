@@ -157,3 +157,24 @@ TEST_CASE("a DI engine reports no prechamber pressure", "[cli]") {
   CHECK(j["pmax_pre_bar"].is_null());
   CHECK(j["pmax_pre_deg"].is_null());
 }
+
+TEST_CASE("simulate warns when the fuel exceeds what the air can burn", "[cli]") {
+  const fs::path out = FreshDir("simulate_rich");
+  std::string err;
+  REQUIRE(RunCli("simulate " + Model() + " --fuel-mg 1000 --no-plot --out " + out.string(),
+                 &err) == 0);
+  nlohmann::json j;
+  std::ifstream(out / "summary.json") >> j;
+  CHECK(j["equivalence_ratio"].get<double>() > 10);
+  REQUIRE(j["warnings"].size() == 1);
+  CHECK_THAT(j["warnings"][0].get<std::string>(), Catch::Contains("richer than stoichiometric"));
+  CHECK_THAT(err, Catch::Contains("warning: fuel-air equivalence ratio"));
+  // Full load is lean (IDI smoke limit) and warns about nothing.
+  const fs::path full = FreshDir("simulate_full");
+  REQUIRE(RunCli("simulate " + Model() + " --fuel-mg 30 --no-plot --out " + full.string(), &err) ==
+          0);
+  nlohmann::json f;
+  std::ifstream(full / "summary.json") >> f;
+  CHECK(f["equivalence_ratio"].get<double>() == Approx(0.78).margin(0.05));
+  CHECK(f["warnings"].empty());
+}
