@@ -1,5 +1,6 @@
 // `idisim simulate`: steady-state cycle of one cylinder at one operating point.
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -114,7 +115,25 @@ Runner RegisterSimulate(CLI::App& app) {
     auto num = [](double x) { return io::FormatG(x, 17); };
     if (o->speed_opt->count()) sets.push_back("/operating_point/speed_rpm=" + num(o->speed_rpm));
     if (o->fuel_opt->count()) sets.push_back("/operating_point/fuel_mg=" + num(o->fuel_mg));
-    const io::LoadedModel m = io::LoadModel(o->model, sets);  // validates everything first
+    // Validates everything first; an error about a flag names the flag, not its --set form.
+    const io::LoadedModel m = [&] {
+      try {
+        return io::LoadModel(o->model, sets);
+      } catch (const ConfigError& e) {
+        std::string msg = e.what();
+        for (const auto& [from, to] : {std::pair<std::string, std::string>{
+                                           "--set /operating_point/speed_rpm=", "--speed-rpm "},
+                                       {"--set /operating_point/fuel_mg=", "--fuel-mg "}}) {
+          if (o->sets.end() !=
+              std::find_if(o->sets.begin(), o->sets.end(),
+                           [&](const std::string& s) { return s.rfind(from.substr(6), 0) == 0; }))
+            continue;  // the user did type the --set
+          for (auto at = msg.find(from); at != std::string::npos; at = msg.find(from, at))
+            msg.replace(at, from.size(), to);
+        }
+        throw ConfigError(msg);
+      }
+    }();
     io::EnsureDirectory(o->out);  // fails now, not after the run, if it cannot be made
     const auto& p = m.params;
     std::fprintf(stderr, "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
@@ -129,8 +148,9 @@ Runner RegisterSimulate(CLI::App& app) {
     Json j;
     j["status"] = !finite ? "diverged" : (s.converged ? "converged" : "not_converged");
     j["model"] = p.name;
-    j["speed_rpm"] = RadSToRpm(p.operating.speed_rad_s);
-    j["fuel_mg"] = p.operating.fuel_kg / kKgPerMg;
+    // Echoes of the inputs in file units, without the round-off of the SI round trip.
+    j["speed_rpm"] = io::RoundSignificant(RadSToRpm(p.operating.speed_rad_s), 12);
+    j["fuel_mg"] = io::RoundSignificant(p.operating.fuel_kg / kKgPerMg, 12);
     j["imep_gross_bar"] = NumberOrNull(PaToBar(s.imep_gross_pa));
     j["imep_net_bar"] = NumberOrNull(PaToBar(s.imep_net_pa));
     j["bmep_bar"] = NumberOrNull(PaToBar(s.bmep_pa));

@@ -762,7 +762,7 @@ void ApplyOverrides(Json& j, const std::vector<std::string>& sets, const std::st
         hint.clear();
       }
       throw ConfigError(where + ": no such key in " + file_label + hint +
-                        "; --set can only change keys the file already has");
+                        "; --set can only change keys a file already has");
     }
     Json value;
     try {

@@ -184,15 +184,26 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
   }
   all_sets.insert(all_sets.end(), model_sets.begin(), model_sets.end());
   Json mj = LoadJsonFile(model);
-  if (IsMultiCylinderDocument(mj)) {
-    ApplyOverrides(mj, all_sets, model);
-    LoadedMultiModel mm = MultiModelFromJson(mj, model);
-    mm.base.path = model;
-    out.model = std::move(mm.base);
-    out.multi = std::move(mm.config);
-    out.multi_cylinder = true;
-  } else {
-    out.model = LoadModel(model, all_sets);
+  try {
+    if (IsMultiCylinderDocument(mj)) {
+      ApplyOverrides(mj, all_sets, model);
+      LoadedMultiModel mm = MultiModelFromJson(mj, model);
+      mm.base.path = model;
+      out.model = std::move(mm.base);
+      out.multi = std::move(mm.config);
+      out.multi_cylinder = true;
+    } else {
+      out.model = LoadModel(model, all_sets);
+    }
+  } catch (const ConfigError& e) {
+    // A --set key that neither file has: say that both were searched.
+    std::string msg = e.what();
+    const std::string missing = ": no such key in " + model;
+    const auto at = msg.find(missing);
+    if (at == std::string::npos) throw;
+    msg.replace(at, missing.size(),
+                ": no such key in the scenario " + path + " nor in its model " + model);
+    throw ConfigError(msg);
   }
   out.model_sets = all_sets;
   out.scenario_json = j;

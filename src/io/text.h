@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 namespace idisim::io {
@@ -12,6 +13,12 @@ inline std::string FormatG(double v, int digits) {
   char buf[48];
   std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   return buf;
+}
+
+/// v rounded to `digits` significant digits (e.g. 1500.0000000000002 → 1500 for an echo of an
+/// input that went through a unit conversion).
+inline double RoundSignificant(double v, int digits) {
+  return std::strtod(FormatG(v, digits).c_str(), nullptr);
 }
 
 }  // namespace idisim::io

@@ -72,7 +72,7 @@ TEST_CASE("bad input gives a clear error and writes no output", "[cli]") {
       {"simulate " + Model() + " --set /geometry/bore_cm=7", "/geometry/bore_cm"},
       {"simulate " + Model() + " --set /geometry/bore_mm=nan", "/geometry/bore_mm"},
       {"simulate " + Model() + " --set /geometry/bore_mm=\"abc\"", "/geometry/bore_mm"},
-      {"simulate " + Model() + " --speed-rpm -5", "speed_rpm"},
+      {"simulate " + Model() + " --speed-rpm -5", "speed_rpm > 0 (value from --speed-rpm -5)"},
       {"simulate " + Model() + " --set geometry/bore_mm=70", "geometry/bore_mm"},
   };
   int i = 0;
@@ -161,8 +161,8 @@ TEST_CASE("a DI engine reports no prechamber pressure", "[cli]") {
 TEST_CASE("simulate warns when the fuel exceeds what the air can burn", "[cli]") {
   const fs::path out = FreshDir("simulate_rich");
   std::string err;
-  REQUIRE(RunCli("simulate " + Model() + " --fuel-mg 1000 --no-plot --out " + out.string(),
-                 &err) == 0);
+  REQUIRE(RunCli("simulate " + Model() + " --fuel-mg 1000 --no-plot --out " + out.string(), &err) ==
+          0);
   nlohmann::json j;
   std::ifstream(out / "summary.json") >> j;
   CHECK(j["equivalence_ratio"].get<double>() > 10);

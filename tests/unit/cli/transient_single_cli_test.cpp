@@ -132,6 +132,13 @@ TEST_CASE("a stalled transient is a result and bad input writes nothing", "[cli]
         2);
   CHECK(err.find("/inertia_kg_m2") != std::string::npos);
   CHECK_FALSE(fs::exists(bad));
+  // A key in neither file: both are named, with a suggestion.
+  CHECK(RunCli("transient " + kScenario + " --set /governor/servo_b=1 --out " + bad.string(),
+               &err) == 2);
+  CHECK(err.find("no such key in the scenario") != std::string::npos);
+  CHECK(err.find("nor in its model") != std::string::npos);
+  CHECK(err.find("did you mean /governor/servo_B?") != std::string::npos);
+  CHECK_FALSE(fs::exists(bad));
 }
 
 TEST_CASE("a stall floor at or above the start speed is refused", "[cli][transient]") {
