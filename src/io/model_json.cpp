@@ -771,7 +771,10 @@ void ApplyOverrides(Json& j, const std::vector<std::string>& sets, const std::st
       value = value_text;
     }
     Json& target = j.at(ptr);
-    if (KindName(target) != KindName(value)) {
+    // A number may replace a string: some keys take either (a window start "ivc" or an angle);
+    // the file's own loader then checks the value as if the file held it.
+    const bool number_for_string = target.is_string() && value.is_number();
+    if (KindName(target) != KindName(value) && !number_for_string) {
       std::string msg = where + ": " + ptr_text + " expects " +
                         (target.is_object() || target.is_array() ? "an " : "a ") +
                         KindName(target) + ", got " + GotText(value);

@@ -385,6 +385,7 @@ TEST_CASE("cross-field constraints", "[io][model_json]") {
 
 TEST_CASE("set overrides (--set)", "[io][model_json]") {
   using idisim::io::ApplyOverrides;
+  using idisim::io::ModelFromJson;
   SECTION("numbers, strings and booleans") {
     Json j = E6();
     ApplyOverrides(
@@ -404,8 +405,12 @@ TEST_CASE("set overrides (--set)", "[io][model_json]") {
                         Contains("--set /geometry/bore_mm=nan") &&
                             Contains("/geometry/bore_mm expects a number, got string \"nan\""));
     REQUIRE_THROWS_WITH(ApplyOverrides(j, {"/geometry/bore_mm="}), Contains("/geometry/bore_mm"));
-    REQUIRE_THROWS_WITH(ApplyOverrides(j, {"/name=42"}),
-                        Contains("expects a string, got number 42") && Contains("quote it"));
+    // A number may stand for a string at --set (keys such as a window start take either); the
+    // loader then refuses it where only a string is valid.
+    Json named = E6();
+    REQUIRE_NOTHROW(ApplyOverrides(named, {"/name=42"}));
+    REQUIRE_THROWS_WITH(ModelFromJson(named, "models/x.json"),
+                        Contains("/name: expected a string, got number 42"));
     REQUIRE_THROWS_WITH(ApplyOverrides(j, {"/injection/smd_scaling=1"}),
                         Contains("expects a boolean, got number 1"));
     REQUIRE_THROWS_WITH(ApplyOverrides(j, {"/geometry=3"}), Contains("expects an object"));
