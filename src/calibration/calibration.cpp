@@ -437,7 +437,7 @@ void Calibrator::SetUpPoint(PointRun* pr) {
   };
   if (!r_.sigma_constant && m.sigma_pa.size() != n)
     Warn("\"" + m.name + "\": no per-sample sigma; using sigma/constant_bar = " +
-         Num(r_.sigma_constant_pa / 1e5) + " bar");
+         Num(units::PaToBar(r_.sigma_constant_pa)) + " bar");
   d.w_main.clear();
   d.w_pre.clear();
   for (double phi : d.sample_phi) {
