@@ -37,9 +37,11 @@ constexpr double kAngleMatchTolDeg = 1e-3;  ///< stacked cycles must repeat the 
 constexpr double kPeakMinBar = 2.0;         ///< plausible peak cylinder pressure [bar] …
 constexpr double kPeakMaxBar = 400.0;       ///< … for the unit check
 /// Smallest plausible rise of a compression-ignition cylinder pressure above its gas-exchange
-/// level, in units of the intake pressure: compression alone gives p_in (CR^n − 1) ≈ 24 at CR 12,
-/// n = 1.3, and 60 at the E-6's CR 21. Independent of a pegging offset.
-constexpr double kMinRiseOverIntake = 15.0;
+/// level, in units of the intake pressure. The model's motored compression gives p_in (CR^n − 1)
+/// ≈ 23 at CR 10 and 60 at the E-6's CR 21; measured motored traces reach about 0.65 of that (the
+/// TU/e engine at CR 21.5: 39), so 10 keeps real motored traces down to CR ≈ 10. Independent of a
+/// pegging offset; format/check_pressure_rise = false switches it off.
+constexpr double kMinRiseOverIntake = 10.0;
 constexpr double kRangeSlackDeg = 30.0;  ///< tolerance of the convention's angle range
 constexpr double kMaxTdcOffsetDeg = 30.0;
 constexpr double kDefaultPolytropicExponent = 1.35;
@@ -198,6 +200,7 @@ struct Format {
   std::string unit = "bar";
   std::string ptr_unit;
   double pa_per_unit = units::kPaPerBar;
+  bool check_rise = true;  ///< the rise check of CheckUnit (format/check_pressure_rise)
   Reference reference = Reference::kAbsolute;
   std::string reference_text;
   double ambient_pa = 0;
@@ -250,8 +253,8 @@ const std::vector<std::string> kSectionKeys = {"format", "operating", "processin
 const std::vector<std::string> kPointKeys = {
     "name", "description", "file", "prechamber_file", "format", "operating", "processing"};
 const std::vector<std::string> kFormatKeys = {
-    "delimiter",   "header_lines", "columns",      "pressure_unit",    "pressure_reference",
-    "ambient_bar", "crank_angle",  "cycle_layout", "samples_per_cycle"};
+    "delimiter",   "header_lines", "columns",      "pressure_unit",     "pressure_reference",
+    "ambient_bar", "crank_angle",  "cycle_layout", "samples_per_cycle", "check_pressure_rise"};
 const std::vector<std::string> kColumnKeys = {"crank_angle", "p_main", "p_pre"};
 const std::vector<std::string> kOperatingKeys = {"speed_rpm",
                                                  "fuel_mg",
@@ -320,6 +323,10 @@ Format ParseFormat(const Section& s, bool has_pre_file) {
     f.unit = r.OneOf(v, p, {"bar", "kPa", "Pa", "MPa", "psi"});
     f.ptr_unit = p;
     f.pa_per_unit = PaPerUnit(f.unit);
+  }
+  if (const Json* v = s.Find("check_pressure_rise", &p)) {
+    if (!v->is_boolean()) r.Fail(p, "expected true or false, got " + v->dump());
+    f.check_rise = v->get<bool>();
   }
   {
     const Json& v = s.Require("pressure_reference", &p);
@@ -786,7 +793,7 @@ void CheckUnit(const Columns& c, std::size_t idx, int column, const PointSpec& p
     std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
     const double rise_units = *mx - sorted[k];
     const double rise_bar = rise_units * pt.fmt.pa_per_unit / units::kPaPerBar;
-    if (rise_bar >= kMinRiseOverIntake * pt.p_intake_bar) return;
+    if (!pt.fmt.check_rise || rise_bar >= kMinRiseOverIntake * pt.p_intake_bar) return;
     std::string hint;
     for (const char* u : {"bar", "kPa", "Pa", "MPa", "psi"}) {
       const double r = rise_units * PaPerUnit(u) / units::kPaPerBar;
@@ -796,12 +803,13 @@ void CheckUnit(const Columns& c, std::size_t idx, int column, const PointSpec& p
         break;
       }
     }
-    throw DataError(c.file + ": pressure values (column " + std::to_string(column) + ") as " +
-                    pt.fmt.unit + " rise only " + Num4(rise_bar) +
-                    " bar above their gas-exchange level, " + Num4(rise_bar / pt.p_intake_bar) +
-                    " times p_intake_bar = " + Num(pt.p_intake_bar) +
-                    "; compression alone gives a diesel at least " + Num(kMinRiseOverIntake) +
-                    " times: check " + pt.fmt.ptr_unit + hint + suffix);
+    throw DataError(
+        c.file + ": pressure values (column " + std::to_string(column) + ") as " + pt.fmt.unit +
+        " rise only " + Num4(rise_bar) + " bar above their gas-exchange level, " +
+        Num4(rise_bar / pt.p_intake_bar) + " times p_intake_bar = " + Num(pt.p_intake_bar) +
+        "; compression alone gives a diesel at least " + Num(kMinRiseOverIntake) +
+        " times: check " + pt.fmt.ptr_unit + hint +
+        " (a genuine low-compression trace: set format/check_pressure_rise to false)" + suffix);
   }
   std::string best;
   double best_score = std::numeric_limits<double>::infinity();
@@ -901,18 +909,40 @@ CycleSplit SplitCycles(const Columns& c, const PointSpec& pt, const std::string&
   out.shift_deg.push_back(shift);
   if (out.rows.size() == 1) local = cur_local;
 
-  // Every cycle must repeat one angle sequence. The reference is a cycle with the most common
-  // sample count (the longer one on a tie), so that a row missing from cycle 1 is blamed on
-  // cycle 1 and not on every other cycle.
+  // Every cycle must repeat one angle sequence. The reference is chosen so that a missing or
+  // extra row is blamed on the cycle that has it: among the cycles with the declared
+  // samples_per_cycle (else with the most common sample count, all counts that tie), the one
+  // with the most even steps (smallest largest/smallest step: a missing row doubles a step, an
+  // extra one splits it).
   std::size_t ref = 0;
   {
     std::map<std::size_t, int> count;
     for (const auto& r : out.rows) ++count[r.size()];
-    std::size_t best_n = 0;
     int best_c = 0;
-    for (const auto& [size, cnt] : count)
-      if (cnt > best_c || (cnt == best_c && size > best_n)) best_n = size, best_c = cnt;
-    while (out.rows[ref].size() != best_n) ++ref;
+    for (const auto& [size, cnt] : count) best_c = std::max(best_c, cnt);
+    auto candidate = [&](std::size_t k) {
+      const std::size_t sz = out.rows[k].size();
+      if (f.samples_per_cycle > 0 && count.count(static_cast<std::size_t>(f.samples_per_cycle)))
+        return static_cast<int>(sz) == f.samples_per_cycle;
+      return count[sz] == best_c;
+    };
+    auto unevenness = [&](std::size_t k) {
+      const auto& r = out.rows[k];
+      double st_min = std::numeric_limits<double>::infinity(), st_max = 0;
+      for (std::size_t j = 1; j < r.size(); ++j) {
+        const double st = a[r[j]] - a[r[j - 1]];
+        st_min = std::min(st_min, st);
+        st_max = std::max(st_max, st);
+      }
+      return r.size() > 1 && st_min > 0 ? st_max / st_min : std::numeric_limits<double>::infinity();
+    };
+    double best_u = std::numeric_limits<double>::infinity();
+    bool found = false;
+    for (std::size_t k = 0; k < out.rows.size(); ++k) {
+      if (!candidate(k)) continue;
+      const double u = unevenness(k);
+      if (!found || u < best_u - 1e-12) ref = k, best_u = u, found = true;
+    }
   }
   const auto local_of = [&](std::size_t k, std::size_t j) {
     return a[out.rows[k][j]] - out.shift_deg[k];

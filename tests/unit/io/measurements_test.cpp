@@ -520,6 +520,13 @@ TEST_CASE("bad trace content gives a DataError naming file and line", "[io]") {
       t += Fmt("%.1f,%.5f\n", -360 + 0.5 * j, 0.1 * TestPressureBar(-360 + 0.5 * j));
     expect(BaseSet(), t, "as bar rise only 6 bar above their gas-exchange level, 6 times p_intake_bar = 1");
     expect(BaseSet(), t, "check /points/0/format/pressure_unit; as MPa it would rise 60 bar");
+    // A genuine trace that rises little (here 6 x p_intake) passes when the check is switched off.
+    Json off = BaseSet();
+    off["points"][0]["format"]["check_pressure_rise"] = false;
+    REQUIRE_NOTHROW(LoadFixture(d, off, t));
+    off["points"][0]["format"]["check_pressure_rise"] = 1;
+    REQUIRE_THROWS_WITH(LoadFixture(d, off, t),
+                        Catch::Contains("check_pressure_rise: expected true or false, got 1"));
   }
   {
     // bar declared as psi: 61 psi peaks at 4.2 bar and rises 4.1 bar.
@@ -562,6 +569,15 @@ TEST_CASE("bad trace content gives a DataError naming file and line", "[io]") {
     extra.insert(extra.begin() + 50, "-335.25,1.0");
     expect(s, good + join(extra) + good,
            trace + ":1491: cycle 2 has 1441 samples, cycle 1 has 1440: an extra row here");
+    // Two cycles whose counts tie: the cycle with the uneven step is the faulty one.
+    Json s2 = BaseSet();
+    s2["points"][0]["format"]["cycle_layout"] = {{"type", "stacked"}, {"cycles", 2}};
+    expect(s2, good + join(extra),
+           trace + ":1491: cycle 2 has 1441 samples, cycle 1 has 1440: an extra row here");
+    expect(s2, join(extra) + good,
+           trace + ":51: cycle 1 has 1441 samples, cycle 2 has 1440: an extra row here");
+    expect(s2, join(gap) + good, trace + ":101: cycle 1 has 1439 samples, cycle 2 has 1440");
+    expect(s2, good + join(gap), trace + ":1541: cycle 2 has 1439 samples, cycle 1 has 1440");
   }
   {
     std::string t;
