@@ -27,8 +27,9 @@ endif()
 # Git revision for provenance blocks: regenerated at every build (not only at configure time),
 # with "-dirty" for uncommitted changes to tracked files.
 set(IDISIM_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
+set(IDISIM_GIT_REVISION "" CACHE STRING "revision for provenance (empty: from git at build time)")
 add_custom_target(idisim_git_revision
-  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR}
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DREV=${IDISIM_GIT_REVISION}
     -DOUT=${IDISIM_GENERATED_DIR}/idisim_git_revision.h -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake
   BYPRODUCTS ${IDISIM_GENERATED_DIR}/idisim_git_revision.h
   COMMENT "git revision for provenance")

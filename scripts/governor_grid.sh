@@ -43,6 +43,11 @@ for k in pump_keys:
     if k not in ("pump/a_N", "pump/h0_mm"):
         sys.exit(f"governor grid: unknown pump key {k} (pump/a_N, pump/h0_mm)")
 base_model = json.load(open(model)) if pump_keys else None
+for h0 in grid.get("pump/h0_mm", []):  # checked before any run
+    h_last = base_model["fuel_pump"]["rack_mm"][-1]
+    if not 0 <= h0 < h_last:
+        sys.exit(f"governor grid: pump/h0_mm = {h0}: violated constraint 0 <= h0_mm < {h_last} "
+                 "(the last rack of the pump table)")
 
 def pump_model(a_n, h0_mm):
     # The model file with its pump table rebuilt from the jerk form (see the header).
@@ -69,6 +74,11 @@ for n, vals in enumerate(points, 1):
         if not k.startswith("pump/"):
             args += ["--set", f"{k}={v}"]
     done = subprocess.run(args, capture_output=True, text=True)
+    if done.returncode == 3:  # diverged: a result without figures
+        print(f"governor grid: point {point} diverged", file=sys.stderr)
+        rows.append(list(vals) + [None] * len(windows) + ["diverged", 99, 0])
+        shutil.rmtree(run_dir, ignore_errors=True)
+        continue
     if done.returncode != 0:  # e.g. a value out of range: report it, keep the grid going
         print(f"governor grid: point {dict(zip(keys, vals))} failed: {done.stderr.strip()}",
               file=sys.stderr)

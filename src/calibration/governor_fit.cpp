@@ -186,6 +186,8 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
   for (const char* k : {"scenario", "free", "targets"})
     if (!j.contains(k)) fail(std::string("missing key /") + k);
   if (!j["scenario"].is_string()) fail("/scenario: expected a string");
+  if (j.contains("description") && !j["description"].is_string())
+    fail("/description: expected a string, got " + j["description"].dump());
   fs::path sc = j["scenario"].get<std::string>();
   if (!sc.is_absolute()) sc = fs::path(path).parent_path() / sc;
   rec.scenario = sc.lexically_normal().string();
@@ -209,7 +211,10 @@ GovernorRecipe LoadGovernorRecipe(const std::string& path, const std::vector<std
           it.key() != "upper")
         fail("unknown key " + where + "/" + it.key());
     GovernorFree g;
-    if (!f.contains("pointer") || !f["pointer"].is_string()) fail(where + "/pointer: missing");
+    if (!f.contains("pointer"))
+      fail(where + "/pointer: missing (a model pointer, e.g. /governor/servo_B)");
+    if (!f["pointer"].is_string())
+      fail(where + "/pointer = " + f["pointer"].dump() + ": expected a string (a model pointer)");
     g.pointer = f["pointer"].get<std::string>();
     const auto field = io::FindField(g.pointer);
     if (!field) fail(where + "/pointer = \"" + g.pointer + "\": no such model value");
@@ -289,7 +294,10 @@ GovernorFitResult FitGovernor(const GovernorRecipe& recipe) {
                             : recipe.free[i].initial;
     if (!(init >= recipe.free[i].lower && init <= recipe.free[i].upper))
       throw ConfigError(recipe.path + ": /free/" + std::to_string(i) + ": initial value " +
-                        std::to_string(init) + " outside [lower, upper]");
+                        io::FormatG(init, 12) +
+                        ": violated constraint lower <= initial <= upper (" +
+                        io::FormatG(recipe.free[i].lower, 12) + ", " +
+                        io::FormatG(recipe.free[i].upper, 12) + ")");
     theta[i] = init;
   }
   out.initial_outputs = prob.Outputs(theta.data());

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <set>
@@ -66,24 +67,46 @@ Runner RegisterCalibrate(CLI::App& app) {
       for (const auto& f : p.source_files)
         if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
 
-    io::EnsureDirectory(o->out);  // fails now, not after the fit, if it cannot be made
+    io::CheckOutputDirectory(o->out);  // fails now, not after the work; creates nothing
     const calibration::CalibrationResult r = calibration::Calibrate(recipe, model, set);
     const calibration::StageResult* failed = nullptr;
     for (const auto& s : r.stages)
       if (!s.usable && !failed) failed = &s;
 
-    const bool plots = recipe.plots && !o->no_plot;
+    // Plots only for a usable calibration; files of an earlier run that this one does not
+    // produce are removed, and the report names only the pictures that exist.
+    const bool plots = recipe.plots && !o->no_plot && !failed;
     std::vector<std::string> pngs, bases;
     std::map<std::string, int> used;
     for (const auto& p : r.points) {
       std::string base = calibration::SafeFileName(p.name);
       if (used[base]++) base += "_" + std::to_string(used[base]);
       bases.push_back(base);
-      pngs.push_back(plots ? "plots/" + base + ".png" : "");
     }
-    const io::Json report = calibration::ReportJson(r, recipe, pngs);
-
+    io::EnsureDirectory(o->out);
     const std::string dir = o->out + "/";
+    std::string plot_warning;
+    for (std::size_t i = 0; i < r.points.size(); ++i) {
+      const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp", png = bases[i] + ".png";
+      if (!plots) {
+        io::RemoveStale(dir + "plots", {csv, gp, png});
+        pngs.push_back("");
+        continue;
+      }
+      io::EnsureDirectory(dir + "plots");
+      io::WriteFileAtomic(dir + "plots/" + csv, calibration::PointCsv(r.points[i]));
+      const std::string w = io::WritePlot(dir + "plots", gp,
+                                          calibration::PointPlotScript(r.points[i], csv, png), png);
+      if (plot_warning.empty()) plot_warning = w;
+      pngs.push_back(w.empty() ? "plots/" + png : "");
+    }
+    if (!plots) {
+      std::error_code ec;
+      std::filesystem::remove(dir + "plots", ec);  // only if it is now empty
+    }
+    if (!plot_warning.empty())
+      std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", plot_warning.c_str());
+    const io::Json report = calibration::ReportJson(r, recipe, pngs);
     if (failed) {
       // The report says what happened; no calibrated model is written (nor left from before).
       io::RemoveStale(o->out, {"calibrated.json"});
@@ -99,20 +122,6 @@ Runner RegisterCalibrate(CLI::App& app) {
     io::ModelFromJson(calibrated, o->out + "/calibrated.json");
     io::WriteFileAtomic(dir + "calibrated.json", calibrated.dump(2) + "\n");
     io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
-    if (plots) {
-      io::EnsureDirectory(dir + "plots");
-      std::string warn;
-      for (size_t i = 0; i < r.points.size(); ++i) {
-        const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp";
-        io::WriteFileAtomic(dir + "plots/" + csv, calibration::PointCsv(r.points[i]));
-        const std::string w = io::WritePlot(
-            dir + "plots", gp, calibration::PointPlotScript(r.points[i], csv, bases[i] + ".png"),
-            bases[i] + ".png");
-        if (warn.empty()) warn = w;
-      }
-      if (!warn.empty())
-        std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", warn.c_str());
-    }
     for (const auto& p : r.points) {
       char ca50[32] = "n/a";
       if (std::isfinite(p.ca50_error_deg))

@@ -9,6 +9,7 @@
 #include "calibration/governor_fit.h"
 #include "cli/commands.h"
 #include "io/files.h"
+#include "io/outputs.h"
 
 namespace idisim::cli {
 namespace {
@@ -38,10 +39,11 @@ Runner RegisterFitGovernor(CLI::App& app) {
     auto rec = calibration::LoadGovernorRecipe(o->recipe, o->sets);
     rec.model_override = o->model;
     // Everything is read and checked before the (long) fit: the scenario, its model, and that the
-    // output directory can be made.
+    // output directory can be made (it is made only when there is something to write).
     (void)io::LoadScenario(rec.scenario, rec.model_override, rec.scenario_sets);
-    io::EnsureDirectory(o->out);
+    io::CheckOutputDirectory(o->out);
     const auto r = calibration::FitGovernor(rec);
+    io::EnsureDirectory(o->out);
     io::Json j;
     j["recipe"] = rec.document;
     j["recipe_file"] = o->recipe;
@@ -68,7 +70,8 @@ Runner RegisterFitGovernor(CLI::App& app) {
       j["targets"][rec.targets[k].name] = t;
     }
     if (!r.failure.empty()) {
-      // A report of what happened, but no model file.
+      // A report of what happened, but no model file (nor one left from an earlier run).
+      io::RemoveStale(o->out, {"engine.json"});
       io::WriteFileAtomic(o->out + "/governor_fit.json", j.dump(2) + "\n");
       std::fprintf(stderr, "idisim fit-governor: failed: %s; wrote %s/governor_fit.json only\n",
                    r.failure.c_str(), o->out.c_str());

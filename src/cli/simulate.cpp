@@ -34,8 +34,10 @@ bool TraceFinite(const engine::SteadyResult& r) {
   return !r.trace.empty();
 }
 
-std::string TraceCsv(const engine::SteadyResult& r) {
+/// The trace of the last cycle; without a prechamber (DI) its columns are empty cells.
+std::string TraceCsv(const engine::SteadyResult& r, bool prechamber) {
   using namespace units;
+  const auto pre = [&](double v) { return prechamber ? v : kNaN; };
   io::CsvTable t(
       {"theta_deg",         "v_main_cm3",      "p_main_bar",           "p_pre_bar",
        "T_main_K",          "T_pre_K",         "mdot_throat_g_s",      "mdot_intake_g_s",
@@ -49,23 +51,23 @@ std::string TraceCsv(const engine::SteadyResult& r) {
     t.AddRow({RadToDeg(row.theta_rad),
               d.v_main / kM3PerCm3,
               PaToBar(d.p_main),
-              PaToBar(d.p_pre),
+              pre(PaToBar(d.p_pre)),
               d.t_main,
-              d.t_pre,
-              d.mdot_throat / kKgPerG,
+              pre(d.t_pre),
+              pre(d.mdot_throat / kKgPerG),
               d.mdot_intake / kKgPerG,
               d.mdot_exhaust / kKgPerG,
               d.lift_intake / kMPerMm,
               d.lift_exhaust / kMPerMm,
               d.injection_rate * per_deg / kKgPerMg,
               d.prep_main * per_deg / kKgPerMg,
-              d.prep_pre * per_deg / kKgPerMg,
+              pre(d.prep_pre * per_deg / kKgPerMg),
               d.react_main * per_deg / kKgPerMg,
-              d.react_pre * per_deg / kKgPerMg,
+              pre(d.react_pre * per_deg / kKgPerMg),
               d.hrr_main * per_deg,
-              d.hrr_pre * per_deg,
+              pre(d.hrr_pre * per_deg),
               -d.qw_main * per_deg,
-              -d.qw_pre * per_deg,
+              pre(-d.qw_pre * per_deg),
               row.heat_release_cum_j});
   }
   return t.ToString();
@@ -134,7 +136,7 @@ Runner RegisterSimulate(CLI::App& app) {
         throw ConfigError(msg);
       }
     }();
-    io::EnsureDirectory(o->out);  // fails now, not after the run, if it cannot be made
+    io::CheckOutputDirectory(o->out);  // fails now, not after the work; creates nothing
     const auto& p = m.params;
     std::fprintf(stderr, "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
                  units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
@@ -201,9 +203,10 @@ Runner RegisterSimulate(CLI::App& app) {
     j["idisim_version"] = IDISIM_VERSION;
     j["git_revision"] = io::GitRevision();
 
+    io::EnsureDirectory(o->out);
     const std::string dir = o->out + "/";
     if (finite)
-      io::WriteFileAtomic(dir + "trace.csv", TraceCsv(r));
+      io::WriteFileAtomic(dir + "trace.csv", TraceCsv(r, p.HasPrechamber()));
     else
       io::RemoveStale(o->out, {"trace.csv"});
     io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
@@ -214,6 +217,14 @@ Runner RegisterSimulate(CLI::App& app) {
           p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) +
           " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
       script.replace(script.find("%TITLE%"), 7, io::GnuplotQuoted(title));
+      if (!p.HasPrechamber())  // DI: no prechamber curves (their columns are empty)
+        for (const char* col : {"4", "18"}) {
+          const std::string curve = std::string(", \\\n     'trace.csv' using 1:") + col +
+                                    " with lines lw 2 dt 2 title 'prechamber'";
+          const auto at = script.find(curve);
+          IDISIM_DEMAND(at != std::string::npos);
+          script.erase(at, curve.size());
+        }
       const std::string warn = io::WritePlot(o->out, "cycle.gp", script, "cycle.png");
       if (!warn.empty())
         std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());

@@ -19,6 +19,7 @@
 #include "io/multi_model_json.h"
 #include "io/outputs.h"
 #include "io/scenario_json.h"
+#include "io/text.h"
 #include "io/version.h"
 #include "multicyl/multi_transient.h"
 
@@ -231,7 +232,7 @@ Runner RegisterTransient(CLI::App& app) {
     if (ls.multi_cylinder && o->per_degree)
       throw ConfigError("--per-degree is not available for multi-cylinder models (" +
                         ls.scenario.model_path + ")");
-    io::EnsureDirectory(o->out);  // fails now, not after the run, if it cannot be made
+    io::CheckOutputDirectory(o->out);  // fails now, not after the work; creates nothing
     const transient::TransientResult r =
         ls.multi_cylinder ? multicyl::RunMultiTransient(p, ls.multi, ls.scenario, opt)
                           : transient::RunTransient(p, ls.scenario, opt);
@@ -253,7 +254,7 @@ Runner RegisterTransient(CLI::App& app) {
         "undershoot, the time at which 98 % of the total speed change is complete";
     j["min_speed_rpm"] = NumberOrNull(RadSToRpm(r.min_speed_rad_s));
     j["min_speed_cycle"] = r.cycles.empty() ? Json(nullptr) : Json(r.min_speed_cycle);
-    j["initial_speed_rpm"] = RadSToRpm(r.initial_speed_rad_s);
+    j["initial_speed_rpm"] = io::RoundSignificant(RadSToRpm(r.initial_speed_rad_s), 12);
     j["final_speed_rpm"] = NumberOrNull(RadSToRpm(r.final_speed_rad_s));
     j["initial_fuel_mg"] = NumberOrNull(r.initial_fuel_kg / kKgPerMg);
     j["final_fuel_mg"] = NumberOrNull(r.final_fuel_kg / kKgPerMg);
@@ -361,6 +362,7 @@ Runner RegisterTransient(CLI::App& app) {
     j["provenance"] = prov;
     j["scenario_document"] = ls.scenario_json;
 
+    io::EnsureDirectory(o->out);
     const std::string dir = o->out + "/";
     io::WriteFileAtomic(dir + "cycles.csv", CyclesCsv(r, p.HasPrechamber()));
     if (o->per_degree)
@@ -372,6 +374,13 @@ Runner RegisterTransient(CLI::App& app) {
     if (!o->no_plot && !r.cycles.empty()) {
       std::string script = kPlot;
       script.replace(script.find("%TITLE%"), 7, io::GnuplotQuoted(ls.scenario.name));
+      if (!p.HasPrechamber()) {  // DI: no prechamber p_max (an empty column)
+        const std::string curve =
+            ", 'cycles.csv' using 1:16 with lines lw 2 dt 2 title 'prechamber'";
+        const auto at = script.find(curve);
+        IDISIM_DEMAND(at != std::string::npos);
+        script.erase(at, curve.size());
+      }
       if (ls.multi_cylinder) script = MultiPlot(ls.scenario.name, cyl_names);
       const std::string warn = io::WritePlot(o->out, "transient.gp", script, "transient.png");
       if (!warn.empty())
@@ -380,10 +389,14 @@ Runner RegisterTransient(CLI::App& app) {
     for (const auto& w : warnings)
       std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
     if (r.diverged) {
-      std::fprintf(stderr,
-                   "idisim transient: %s after %zu cycles; outputs written up to the last finite "
-                   "cycle, see summary.json\n",
-                   r.stop_reason.c_str(), r.cycles.size());
+      if (r.cycles.empty())
+        std::fprintf(stderr, "idisim transient: %s; no cycle to report, see summary.json\n",
+                     r.stop_reason.c_str());
+      else
+        std::fprintf(stderr,
+                     "idisim transient: %s after %zu cycles; outputs written up to the last finite "
+                     "cycle, see summary.json\n",
+                     r.stop_reason.c_str(), r.cycles.size());
       return 3;
     }
     char eq[64] = "";

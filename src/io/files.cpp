@@ -131,6 +131,23 @@ std::string Sha256Hex(const std::string& data) {
   return FinishSha256(ctx.get(), "Sha256Hex");
 }
 
+void CheckOutputDirectory(const std::string& dir) {
+  std::error_code ec;
+  fs::path p = fs::absolute(dir, ec);
+  if (ec) throw Error(dir + ": not a usable path: " + ec.message());
+  const fs::file_status st = fs::status(p, ec);
+  if (fs::exists(st)) {
+    if (!fs::is_directory(st)) throw Error(dir + ": exists and is not a directory");
+  } else {
+    // The nearest existing ancestor must be a directory we may create entries in.
+    while (p.has_parent_path() && p != p.parent_path() && !fs::exists(p, ec)) p = p.parent_path();
+    if (!fs::is_directory(p, ec))
+      throw Error(dir + ": cannot create directory: " + p.string() + " is not a directory");
+  }
+  if (::access((fs::exists(st) ? fs::path(dir) : p).c_str(), W_OK | X_OK) != 0)
+    throw Error(dir + ": cannot write there (permission denied)");
+}
+
 void EnsureDirectory(const std::string& dir) {
   std::error_code ec;
   const fs::file_status st = fs::status(dir, ec);

@@ -24,4 +24,10 @@ std::string Sha256Hex(const std::string& data);
 /// or cannot be created.
 void EnsureDirectory(const std::string& dir);
 
+/// Checks, without creating anything, that `dir` is an existing writable directory or can be
+/// created (its nearest existing ancestor is a writable directory). Throws Error otherwise.
+/// Commands call it before their work and EnsureDirectory only when they write, so that an input
+/// error found during the work leaves nothing behind.
+void CheckOutputDirectory(const std::string& dir);
+
 }  // namespace idisim::io

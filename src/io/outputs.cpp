@@ -108,14 +108,17 @@ std::string WritePlot(const std::string& dir, const std::string& script_name,
   namespace fs = std::filesystem;
   const std::string out_line = "set output '" + png_name + "'";
   const std::size_t at = script.find(out_line);
-  IDISIM_DEMAND(at != std::string::npos);
+  if (at == std::string::npos)
+    return "plot script " + script_name + " has no line \"" + out_line + "\"; plot skipped";
   const std::string part = png_name + ".part";
   std::string run = script;
   run.replace(at, out_line.size(), "set output '" + part + "'");
   WriteFileAtomic(dir + "/" + script_name, script);
   const std::string run_name = "." + script_name + ".run";
   WriteFileAtomic(dir + "/" + run_name, run);
-  const std::string warn = RunGnuplot(dir + "/" + run_name);
+  std::string warn = RunGnuplot(dir + "/" + run_name);
+  for (auto k = warn.find(run_name); k != std::string::npos; k = warn.find(run_name, k))
+    warn.replace(k, run_name.size(), script_name);  // name the script the user has
   std::error_code ec;
   fs::remove(dir + "/" + run_name, ec);
   if (warn.empty() && fs::is_regular_file(dir + "/" + part, ec) &&

@@ -167,6 +167,7 @@ TransientResult DivergedStart(const std::string& where, double initial_speed,
                               TransientResult* res) {
   res->diverged = true;
   res->stop_reason = "diverged (non-finite state) in " + where + ", before the load change";
+  res->initial_fuel_kg = std::numeric_limits<double>::quiet_NaN();  // never found
   FinishResult(initial_speed, res);
   return std::move(*res);
 }

@@ -181,6 +181,7 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
   double t_settle = -1e9;
   for (int cycle = -total_settle + 1;; ++cycle) {
     const bool settling = cycle <= 0;
+    const std::size_t samples_before = res.samples.size();
     const double t_cycle_start = settling ? t_settle : t;
     engine::CycleState<double> start = y;
     engine::ResetForNewCycle(&start);
@@ -229,10 +230,15 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
         y_evo =
             y[engine::kMain + engine::kBurned] * cm.AfrPlusOne() / y[engine::kMain + engine::kMass];
       if (opt.record_per_degree && !settling) {
-        TransientResult::Sample smp{
-            tt,    phi + h, omega,
-            pm_1,  pp_1,    tg_1,
-            tin_1, tl_1,    fuel * combustion::InjectionRateShape(cond.injection, phi + h)};
+        TransientResult::Sample smp{tt,
+                                    phi + h,
+                                    omega,
+                                    pm_1,
+                                    p.HasPrechamber() ? pp_1 : kNaN,
+                                    tg_1,
+                                    tin_1,
+                                    tl_1,
+                                    fuel * combustion::InjectionRateShape(cond.injection, phi + h)};
         res.samples.push_back(smp);
       }
       if (omega < sc.stall_speed_rad_s) break;
@@ -241,6 +247,8 @@ TransientResult RunTransient(const engine::EngineParams<double>& model, const Sc
     if (!std::isnan(y_evo)) y_ex = std::clamp(y_evo, 0.0, 1.0);
     bool finite = std::isfinite(omega);
     for (double v : y) finite = finite && std::isfinite(v);
+    if (!finite)
+      res.samples.resize(samples_before);  // per degree, too: up to the last finite cycle
 
     CycleRecord rec;
     rec.cycle = cycle;

@@ -67,6 +67,15 @@ TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plo
       RunCli("simulate " + (out / "calibrated.json").string() + " --no-plot --out " + sim.string(),
              &err) == 0);
   CHECK(fs::exists(sim / "summary.json"));
+
+  // A re-run with --no-plot into the same directory removes the earlier run's plots, and the
+  // report names none.
+  REQUIRE(RunCli("calibrate calibration/ricardo-e6/steady.json --no-plot --out " + out.string(),
+                 &err) == 0);
+  CHECK_FALSE(fs::exists(out / "plots"));
+  std::ifstream f2(out / "report.json");
+  const auto rep2 = nlohmann::json::parse(f2);
+  for (const auto& op : rep2.at("operating_points")) CHECK(op.at("plot").is_null());
 }
 
 TEST_CASE("calibrate: bad input is an error and writes nothing", "[cli][calibration]") {

@@ -98,8 +98,24 @@ TEST_CASE("fit-governor: bad recipes are named errors, a failed fit exits 3 with
     CHECK(err.find(c.must_contain) != std::string::npos);
     CHECK_FALSE(fs::exists(out));
   }
-  // Every simulation diverges (a bore of at most 5 mm): the fit has no result.
+  // An initial value outside its bounds is found before anything is made.
+  {
+    const fs::path out = idisim::test::FreshDir("fitgov_bad_initial");
+    std::string err;
+    CHECK(idisim::test::RunCli(
+              "fit-governor " + recipe + " --set /free/0/initial=1e9 --out " + out.string(),
+              &err) == 2);
+    CHECK(
+        err.find(
+            "initial value 1000000000: violated constraint lower <= initial <= upper (0.02, 5)") !=
+        std::string::npos);
+    CHECK_FALSE(fs::exists(out));
+  }
+  // Every simulation diverges (a bore of at most 5 mm): the fit has no result, and a model file
+  // of an earlier run in the same directory does not survive.
   const fs::path out = idisim::test::FreshDir("fitgov_failed");
+  fs::create_directories(out);
+  std::ofstream(out / "engine.json") << "{\"old\": 1}";
   std::string err;
   CHECK(idisim::test::RunCli("fit-governor " + recipe +
                                  " --set /free/0/pointer=/geometry/bore_mm"

@@ -131,8 +131,10 @@ TEST_CASE("a diverged cycle exits 3: summary of nulls, no trace or plot (nor old
 TEST_CASE("the version flag names the git revision of the build", "[cli]") {
   const std::string src = IDISIM_SOURCE_DIR;
   const fs::path log = fs::temp_directory_path() / "idisim_test_git_rev.txt";
-  const std::string git =
-      "cd " + src + " && git rev-parse --short=12 HEAD > " + log.string() + " 2>/dev/null";
+  // Only in a checkout whose top level is the source tree (as cmake/git_revision.cmake requires).
+  const std::string git = "cd " + src + " && p=$(git rev-parse --show-prefix 2>/dev/null) && " +
+                          "[ -z \"$p\" ] && git rev-parse --short=12 HEAD > " + log.string() +
+                          " 2>/dev/null";
   if (std::system(git.c_str()) != 0) {
     WARN("not a git checkout: skipped");
     return;
