@@ -245,10 +245,45 @@ void CheckMultiModel(const engine::EngineParams<double>& base, const multicyl::E
         "per-cylinder values under /cylinders/<i>/ instead");
 }
 
+std::string AnnotateSetOrigins(const std::string& message, const std::string& label,
+                               const std::vector<std::string>& sets) {
+  std::string out;
+  std::size_t start = 0;
+  while (start <= message.size()) {
+    const std::size_t end = std::min(message.find('\n', start), message.size());
+    std::string line = message.substr(start, end - start);
+    const std::string head = label + ": /";
+    if (line.rfind(head, 0) == 0 && line.find("(value from --set") == std::string::npos) {
+      const std::size_t p0 = label.size() + 2;
+      const std::string ptr = line.substr(p0, line.find_first_of(" :", p0) - p0);
+      for (const auto& item : sets) {
+        const std::string p = item.substr(0, item.find('='));
+        if (ptr == p || ptr.compare(0, p.size() + 1, p + "/") == 0) {
+          line += " (value from --set " + item + ")";
+          break;
+        }
+      }
+    }
+    out += line;
+    if (end < message.size()) out += '\n';
+    start = end + 1;
+  }
+  return out;
+}
+
+LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& label,
+                                    const std::vector<std::string>& sets) {
+  try {
+    return MultiModelFromJson(j, label);
+  } catch (const ConfigError& e) {
+    throw ConfigError(AnnotateSetOrigins(e.what(), label, sets));
+  }
+}
+
 LoadedMultiModel LoadMultiModel(const std::string& path, const std::vector<std::string>& sets) {
   Json j = LoadJsonFile(path);
   ApplyOverrides(j, sets, path);
-  LoadedMultiModel m = MultiModelFromJson(j, path);
+  LoadedMultiModel m = MultiModelFromJson(j, path, sets);
   m.base.path = path;
   return m;
 }

@@ -187,7 +187,7 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
   try {
     if (IsMultiCylinderDocument(mj)) {
       ApplyOverrides(mj, all_sets, model);
-      LoadedMultiModel mm = MultiModelFromJson(mj, model);
+      LoadedMultiModel mm = MultiModelFromJson(mj, model, all_sets);
       mm.base.path = model;
       out.model = std::move(mm.base);
       out.multi = std::move(mm.config);

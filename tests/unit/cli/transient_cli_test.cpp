@@ -66,6 +66,16 @@ TEST_CASE("bad four-cylinder input stops with an error and writes nothing", "[cl
                    " --set /manifolds/exhaust/restriction_cd=1.5 --out " + out.string(),
                &err) == 2);
   CHECK(err.find("/manifolds/exhaust/restriction_cd = 1.5") != std::string::npos);
+  CHECK(err.find("(value from --set /manifolds/exhaust/restriction_cd=1.5)") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+  CHECK(RunCli("transient " + Scenario("nominal.json") +
+                   " --set /cylinders/2/static_injection_deg_btdc=500 --set /geometry/bore_mm=-5 "
+                   "--out " +
+                   out.string(),
+               &err) == 2);
+  CHECK(err.find("(value from --set /cylinders/2/static_injection_deg_btdc=500)") !=
+        std::string::npos);
+  CHECK(err.find("bore_mm > 0 (value from --set /geometry/bore_mm=-5)") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
   CHECK(RunCli("transient " + Scenario("nominal.json") + " --per-degree --out " + out.string(),
                &err) == 2);
