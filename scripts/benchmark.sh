@@ -4,13 +4,16 @@
 # wall time of the E-6 calibration and of the warm governor fit. Each timed run is repeated REPS
 # times (default 3); the table gives the best and the worst (wall-clock time on a shared machine is
 # noisy upwards only). Benchmarks, not tests: nothing here passes or fails on a time.
-# Usage: scripts/benchmark.sh [OUT] [REPS]   (OUT default results/benchmark, from the repository
-# root). Writes OUT/benchmark.json and prints a Markdown table. Needs the built CLI
+# Usage: scripts/benchmark.sh [OUT] [REPS]   (OUT default results/benchmark in the repository; a
+# relative OUT is taken from the current directory). Writes OUT/benchmark.json and prints a Markdown table. Needs the built CLI
 # (scripts/setup.sh). About 1 min with REPS = 3.
 set -euo pipefail
+CALLER=$PWD  # relative paths given on the command line are taken from the caller's directory
+from_caller() { case "$1" in /*) printf '%s' "$1" ;; *) printf '%s' "$CALLER/$1" ;; esac; }
 cd "$(dirname "$0")/.."
 BIN=${IDISIM_BIN:-build/src/idisim}
-OUT=${1:-results/benchmark}
+OUT=results/benchmark
+if [ -n "${1:-}" ]; then OUT=$(from_caller "$1"); fi
 REPS=${2:-3}
 mkdir -p "$OUT"
 python3 - "$BIN" "$OUT" "$REPS" <<'PY'

@@ -9,12 +9,15 @@
 # Writes OUT/<run>/ (summary.json, cycles.csv, transient.png), OUT/four_cylinder.csv and
 # OUT/faulty_injector.png.
 set -euo pipefail
+CALLER=$PWD  # relative paths given on the command line are taken from the caller's directory
+from_caller() { case "$1" in /*) printf '%s' "$1" ;; *) printf '%s' "$CALLER/$1" ;; esac; }
 cd "$(dirname "$0")/.."
 BIN=build/src/idisim
-OUT=${1:-results/four-cylinder}
+OUT=results/four-cylinder
+if [ -n "${1:-}" ]; then OUT=$(from_caller "$1"); fi
 SC=models/ricardo-e6-4cyl/scenarios
 CYL=()
-if [ -n "${2:-}" ]; then CYL=(--cylinder-model "$2"); fi
+if [ -n "${2:-}" ]; then CYL=(--cylinder-model "$(from_caller "$2")"); fi
 mkdir -p "$OUT"
 run() {  # name scenario --set args...
   local name=$1 scenario=$2; shift 2

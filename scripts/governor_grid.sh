@@ -4,7 +4,7 @@
 # counts the points inside all four published windows (spec section 7 / issue 4): droop 7.8-9.2 %,
 # speed minimum at cycle 21-27, equilibrium at cycle 40-60, final fuel 25.5-28.5 mg.
 # Usage: scripts/governor_grid.sh [MODEL.json] [OUT] [GRID.json]   (default: the shipped E-6 model;
-# relative paths are taken from the repository root, like the other scripts)
+# relative paths are taken from the current directory, like the other scripts)
 # GRID.json (optional, a file or an inline JSON object) replaces the default grid: model pointers
 # to lists of values, e.g. '{"/governor/servo_B": [0.43, 0.44], "/governor/servo_D_s": [0.1]}'.
 # Two further keys vary the fuel-pump constants: "pump/a_N" (speed coefficient) and "pump/h0_mm"
@@ -16,11 +16,16 @@
 # About 720 runs, 1.5 min on one core. See docs/transient.md ("the published windows").
 # IDISIM_BIN (environment) names another idisim binary (default build/src/idisim).
 set -euo pipefail
+CALLER=$PWD  # relative paths given on the command line are taken from the caller's directory
+from_caller() { case "$1" in /*) printf '%s' "$1" ;; *) printf '%s' "$CALLER/$1" ;; esac; }
 cd "$(dirname "$0")/.."
 BIN=${IDISIM_BIN:-build/src/idisim}
-MODEL=${1:-models/ricardo-e6/engine.json}
-OUT=${2:-results/governor-grid}
+MODEL=models/ricardo-e6/engine.json
+if [ -n "${1:-}" ]; then MODEL=$(from_caller "$1"); fi
+OUT=results/governor-grid
+if [ -n "${2:-}" ]; then OUT=$(from_caller "$2"); fi
 GRID=${3:-}
+if [ -n "$GRID" ] && [ -f "$CALLER/$GRID" ]; then GRID=$(from_caller "$GRID"); fi
 SC=models/ricardo-e6/scenarios/nominal.json
 mkdir -p "$OUT"
 python3 - "$BIN" "$SC" "$MODEL" "$OUT" "$GRID" <<'PY'

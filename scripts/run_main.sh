@@ -2,10 +2,13 @@
 # The main job: set-up, calibrate the E-6 on the shipped traces, export the parameter file, run
 # the nominal transient with it, and simulate the nominal steady points. Results in results/.
 set -euo pipefail
+CALLER=$PWD  # relative paths given on the command line are taken from the caller's directory
+from_caller() { case "$1" in /*) printf '%s' "$1" ;; *) printf '%s' "$CALLER/$1" ;; esac; }
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 BIN=build/src/idisim
-OUT=${1:-results}
+OUT=results
+if [ -n "${1:-}" ]; then OUT=$(from_caller "$1"); fi
 mkdir -p "$OUT"
 echo "main job: calibrating the E-6 (calibration/ricardo-e6/steady.json)" >&2
 "$BIN" calibrate calibration/ricardo-e6/steady.json --out "$OUT/calibration"

@@ -3,24 +3,35 @@
 # Usage: scripts/transient_studies.sh [MODEL.json] [OUT]   (default: the shipped E-6 model)
 # Writes OUT/<study>/<value>/ (summary.json, cycles.csv, transient.png) and OUT/studies.csv.
 set -euo pipefail
+CALLER=$PWD  # relative paths given on the command line are taken from the caller's directory
+from_caller() { case "$1" in /*) printf '%s' "$1" ;; *) printf '%s' "$CALLER/$1" ;; esac; }
 cd "$(dirname "$0")/.."
 BIN=build/src/idisim
-MODEL=${1:-models/ricardo-e6/engine.json}
-OUT=${2:-results/studies}
+MODEL=models/ricardo-e6/engine.json
+if [ -n "${1:-}" ]; then MODEL=$(from_caller "$1"); fi
+OUT=results/studies
+if [ -n "${2:-}" ]; then OUT=$(from_caller "$2"); fi
 SC=models/ricardo-e6/scenarios/nominal.json
 mkdir -p "$OUT"
-echo "study,value,speed_droop_pct,recovery_period_s,min_speed_rpm,min_speed_cycle,final_speed_rpm,final_fuel_mg,cycles,equilibrium_cycle,stalled" > "$OUT/studies.csv.tmp"
+echo "study,value,speed_droop_pct,recovery_period_s,min_speed_rpm,min_speed_cycle,final_speed_rpm,final_fuel_mg,cycles,equilibrium_cycle,stalled,diverged" > "$OUT/studies.csv.tmp"
 run() {  # study value --set args...
   local study=$1 value=$2; shift 2
   local dir="$OUT/$study/$value"
-  "$BIN" transient "$SC" --model "$MODEL" "$@" --out "$dir" 2>/dev/null
+  local rc=0
+  mkdir -p "$OUT/$study"
+  "$BIN" transient "$SC" --model "$MODEL" "$@" --out "$dir" 2>"$dir.log" || rc=$?
+  # 3 = diverged: its summary is written (figures null) and the row says so; anything else stops.
+  if [ "$rc" -ne 0 ] && [ "$rc" -ne 3 ]; then cat "$dir.log" >&2; exit "$rc"; fi
+  rm -f "$dir.log"
   python3 - "$dir/summary.json" "$study" "$value" >> "$OUT/studies.csv.tmp" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))
 f = lambda k: "" if s[k] is None else f"{s[k]:.6g}"
 print(",".join([sys.argv[2], sys.argv[3], f("speed_droop_pct"), f("recovery_period_s"), f("min_speed_rpm"),
-                str(s["min_speed_cycle"]), f("final_speed_rpm"), f("final_fuel_mg"), str(s["cycles"]),
-                "" if s["equilibrium_cycle"] is None else str(s["equilibrium_cycle"]), str(s["stalled"]).lower()]))
+                "" if s["min_speed_cycle"] is None else str(s["min_speed_cycle"]), f("final_speed_rpm"),
+                f("final_fuel_mg"), str(s["cycles"]),
+                "" if s["equilibrium_cycle"] is None else str(s["equilibrium_cycle"]), str(s["stalled"]).lower(),
+                str(s["diverged"]).lower()]))
 PY
 }
 for v in 0.45 0.8 1.0; do run final_load "$v" --set /load/final_fraction=$v; done

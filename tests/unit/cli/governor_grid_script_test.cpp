@@ -26,9 +26,9 @@ std::vector<std::string> SplitCsv(const std::string& line) {
 
 int RunGrid(const fs::path& out, const std::string& grid, const fs::path& log) {
   const std::string cmd = std::string("IDISIM_BIN=") + IDISIM_BINARY + " bash " +
-                          IDISIM_SOURCE_DIR +
-                          "/scripts/governor_grid.sh models/ricardo-e6/engine.json " +
-                          out.string() + " '" + grid + "' > " + log.string() + " 2>&1";
+                          IDISIM_SOURCE_DIR + "/scripts/governor_grid.sh " + IDISIM_SOURCE_DIR +
+                          "/models/ricardo-e6/engine.json " + out.string() + " '" + grid + "' > " +
+                          log.string() + " 2>&1";
   const int rc = std::system(cmd.c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
