@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PKGS=(build-essential cmake pkg-config git libceres-dev libeigen3-dev catch2 nlohmann-json3-dev
-      libcli11-dev libssl-dev gnuplot-nox)
+      libcli11-dev libssl-dev gnuplot-nox clang-format)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -17,3 +17,7 @@ target_compile_definitions(idisim_tests PRIVATE
   IDISIM_BINARY="$<TARGET_FILE:idisim>")
 add_dependencies(idisim_tests idisim)
 catch_discover_tests(idisim_tests)
+
+# Source formatting (.clang-format); skipped where clang-format is not installed.
+add_test(NAME "sources are clang-format clean" COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_format.sh)
+set_tests_properties("sources are clang-format clean" PROPERTIES SKIP_RETURN_CODE 77)

@@ -1,6 +1,5 @@
 // Calibration recipes: strict loading.
 // SPDX-License-Identifier: MIT
-#include "io/text.h"
 #include "calibration/recipe.h"
 
 #include <cmath>
@@ -12,6 +11,7 @@
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "io/text.h"
 
 namespace idisim::calibration {
 namespace {
@@ -20,9 +20,7 @@ namespace fs = std::filesystem;
 using io::Json;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-std::string Num(double v) {
-  return io::FormatG(v, 10);
-}
+std::string Num(double v) { return io::FormatG(v, 10); }
 
 std::string Dump(const Json& v) {
   std::string s = v.dump(-1, ' ', false, Json::error_handler_t::replace);

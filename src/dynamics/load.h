@@ -38,29 +38,35 @@ enum class RampShape {
 /// Load torque with a scheduled change of level. Time t is the transient's time [s].
 template <typename T>
 struct LoadParams {
-  LoadType type;             ///< load law. Default kRigid [E].
-  T full_load_torque_nm;     ///< T_full [N m], ≥ 0: full-load brake torque at ω0 (all cylinders).
-                             ///< Default 24 N m [D] (physics.md §6.4, E-6 single cylinder).
-  T reference_speed_rad_s;   ///< ω0 [rad/s], > 0: speed at which the level is defined.
-                             ///< Default 157.08 rad/s = 1500 rpm [B].
-  T initial_fraction;        ///< f0 [-], ≥ 0: level before the change. Default 0.15 [B] (spec §6).
-  T final_fraction;          ///< f1 [-], ≥ 0: level after the change. Default 0.75 [E].
-  T change_start_s;          ///< t_c [s]: time the change begins. Default 0.
-  T schedule_s;              ///< Δt [s], ≥ 0: duration of the change; 0 = step. Default 0 [B].
-  RampShape ramp;            ///< ramp shape for Δt > 0. Default kLinear.
+  LoadType type;            ///< load law. Default kRigid [E].
+  T full_load_torque_nm;    ///< T_full [N m], ≥ 0: full-load brake torque at ω0 (all cylinders).
+                            ///< Default 24 N m [D] (physics.md §6.4, E-6 single cylinder).
+  T reference_speed_rad_s;  ///< ω0 [rad/s], > 0: speed at which the level is defined.
+                            ///< Default 157.08 rad/s = 1500 rpm [B].
+  T initial_fraction;  ///< f0 [-], ≥ 0: level before the change. Default 0.15 [B] (spec §6).
+  T final_fraction;    ///< f1 [-], ≥ 0: level after the change. Default 0.75 [E].
+  T change_start_s;    ///< t_c [s]: time the change begins. Default 0.
+  T schedule_s;        ///< Δt [s], ≥ 0: duration of the change; 0 = step. Default 0 [B].
+  RampShape ramp;      ///< ramp shape for Δt > 0. Default kLinear.
 
   template <typename U>
   LoadParams<U> Cast() const {
-    return {type, U(full_load_torque_nm), U(reference_speed_rad_s), U(initial_fraction),
-            U(final_fraction), U(change_start_s), U(schedule_s), ramp};
+    return {type,
+            U(full_load_torque_nm),
+            U(reference_speed_rad_s),
+            U(initial_fraction),
+            U(final_fraction),
+            U(change_start_s),
+            U(schedule_s),
+            ramp};
   }
 };
 
 /// Defaults: rigid load, 24 N m full load at 1500 rpm, step 15 % → 75 % at t = 0.
 template <typename T>
 LoadParams<T> DefaultLoadParams() {
-  return {LoadType::kRigid, T(24.0), T(units::RpmToRadS(1500.0)), T(0.15), T(0.75), T(0.0),
-          T(0.0), RampShape::kLinear};
+  return {LoadType::kRigid, T(24.0), T(units::RpmToRadS(1500.0)), T(0.15), T(0.75),
+          T(0.0),           T(0.0),  RampShape::kLinear};
 }
 
 inline std::optional<std::string> Validate(const LoadParams<double>& l) {
@@ -73,7 +79,8 @@ inline std::optional<std::string> Validate(const LoadParams<double>& l) {
     m << "reference_speed_rad_s = " << l.reference_speed_rad_s
       << ": violated constraint reference_speed_rad_s > 0";
   } else if (!nonneg(l.initial_fraction)) {
-    m << "initial_fraction = " << l.initial_fraction << ": violated constraint initial_fraction >= 0";
+    m << "initial_fraction = " << l.initial_fraction
+      << ": violated constraint initial_fraction >= 0";
   } else if (!nonneg(l.final_fraction)) {
     m << "final_fraction = " << l.final_fraction << ": violated constraint final_fraction >= 0";
   } else if (!std::isfinite(l.change_start_s)) {

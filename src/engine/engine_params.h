@@ -12,12 +12,12 @@
 #include <string>
 
 #include "combustion/whitehouse_way.h"
-#include "dynamics/crank_train.h"
-#include "governor/governor.h"
 #include "core/units.h"
+#include "dynamics/crank_train.h"
 #include "friction/millington_hartless.h"
 #include "gas_exchange/valve.h"
 #include "geometry/slider_crank.h"
+#include "governor/governor.h"
 #include "heat_transfer/annand.h"
 #include "thermo/gas.h"
 
@@ -103,7 +103,7 @@ struct NumericsConfig {
 /// Crank-train masses and inertia (transient runs). Geometry comes from CylinderGeometry.
 struct MechanicsConfig {
   dynamics::CrankTrainParams<double> crank = dynamics::DefaultCrankTrainParams<double>();
-  double total_inertia_kg_m2 = 1.5;    ///< G_tot of engine + flywheel + load [kg m²] [B]
+  double total_inertia_kg_m2 = 1.5;        ///< G_tot of engine + flywheel + load [kg m²] [B]
   double crankcase_pressure_pa = 1.013e5;  ///< p_cc of the gas torque (10) [Pa]
 };
 
@@ -344,32 +344,64 @@ void VisitFields(P& m, F&& f) {
                                     false, "low-Δp regularization band of the orifice law [-]"});
   // mechanics (transient)
   auto& mc = m.mechanics;
-  f(mc.total_inertia_kg_m2, FieldInfo{"/mechanics/total_inertia_kg_m2", 1, 0, 0, 1000, false, true, false, false, "G_tot, engine + flywheel + load [kg m²] (a scenario's /inertia_kg_m2 overrides it)"});
-  f(mc.crank.piston_mass_kg, FieldInfo{"/mechanics/piston_mass_kg", 1, 0, 0, 100, true, true, false, false, "m_p, piston + rings + pin [kg]"});
-  f(mc.crank.rod_mass_kg, FieldInfo{"/mechanics/rod_mass_kg", 1, 0, 0, 100, true, true, false, false, "m_rod, con-rod mass [kg]"});
-  f(mc.crank.rod_cg_from_crankpin_m, FieldInfo{"/mechanics/rod_cg_from_crankpin_mm", kMPerMm, 0, 0, 5000, true, true, false, false, "x_rod, rod centre of gravity from the crankpin centre [mm]; <= con_rod_mm"});
-  f(mc.crank.rod_inertia_kg_m2, FieldInfo{"/mechanics/rod_inertia_kg_m2", 1, 0, 0, 10, true, true, false, false, "G_rod, rod moment of inertia about its CG [kg m²]"});
-  f(mc.crankcase_pressure_pa, FieldInfo{"/mechanics/crankcase_pressure_bar", kPaPerBar, 0, 0, 10, true, true, false, false, "crankcase pressure p_cc of the gas torque [bar abs]"});
+  f(mc.total_inertia_kg_m2,
+    FieldInfo{
+        "/mechanics/total_inertia_kg_m2", 1, 0, 0, 1000, false, true, false, false,
+        "G_tot, engine + flywheel + load [kg m²] (a scenario's /inertia_kg_m2 overrides it)"});
+  f(mc.crank.piston_mass_kg, FieldInfo{"/mechanics/piston_mass_kg", 1, 0, 0, 100, true, true, false,
+                                       false, "m_p, piston + rings + pin [kg]"});
+  f(mc.crank.rod_mass_kg, FieldInfo{"/mechanics/rod_mass_kg", 1, 0, 0, 100, true, true, false,
+                                    false, "m_rod, con-rod mass [kg]"});
+  f(mc.crank.rod_cg_from_crankpin_m,
+    FieldInfo{"/mechanics/rod_cg_from_crankpin_mm", kMPerMm, 0, 0, 5000, true, true, false, false,
+              "x_rod, rod centre of gravity from the crankpin centre [mm]; <= con_rod_mm"});
+  f(mc.crank.rod_inertia_kg_m2,
+    FieldInfo{"/mechanics/rod_inertia_kg_m2", 1, 0, 0, 10, true, true, false, false,
+              "G_rod, rod moment of inertia about its CG [kg m²]"});
+  f(mc.crankcase_pressure_pa,
+    FieldInfo{"/mechanics/crankcase_pressure_bar", kPaPerBar, 0, 0, 10, true, true, false, false,
+              "crankcase pressure p_cc of the gas torque [bar abs]"});
   // governor (15)-(16) and linkage
   auto& gv = m.governor;
-  f(gv.sleeve_mass_kg, FieldInfo{"/governor/sleeve_mass_kg", 1, 0, 0, 100, false, true, false, false, "m_gov, sleeve + flyweights referred to the sleeve [kg]"});
-  f(gv.damping_n_s_m, FieldInfo{"/governor/damping_N_s_m", 1, 0, 0, 1e6, true, true, false, false, "f, sleeve damping [N s/m]"});
-  f(gv.spring_rate_n_m, FieldInfo{"/governor/spring_rate_N_m", 1, 0, 0, 1e7, false, true, false, false, "k, speeder-spring rate [N/m]"});
-  f(gv.centrifugal_a_kg_m, FieldInfo{"/governor/centrifugal_a_kg_m", 1, 0, 0, 10, true, true, false, false, "a_gov, centrifugal force constant [kg m] (N per (rad/s)²)"});
-  f(gv.centrifugal_b_kg, FieldInfo{"/governor/centrifugal_b_kg", 1, 0, 0, 100, true, true, false, false, "b_gov, centrifugal force slope [kg] (N per m per (rad/s)²)"});
-  f(gv.drive_ratio, FieldInfo{"/governor/drive_ratio", 1, 0, 0, 10, false, true, false, false, "i, governor shaft / crankshaft speed [-]"});
-  f(gv.sleeve_min_m, FieldInfo{"/governor/sleeve_min_mm", kMPerMm, 0, -100, 100, true, true, false, false, "z_min, inner sleeve stop [mm]"});
-  f(gv.sleeve_max_m, FieldInfo{"/governor/sleeve_max_mm", kMPerMm, 0, -100, 100, true, true, false, false, "z_max, outer sleeve stop [mm]"});
-  f(gv.sleeve_ref_m, FieldInfo{"/governor/sleeve_ref_mm", kMPerMm, 0, 0, 100, false, true, false, false, "z0, reference sleeve position of (16) [mm]"});
-  f(gv.servo_ref_m, FieldInfo{"/governor/servo_ref_mm", kMPerMm, 0, 0, 100, false, true, false, false, "y0, reference servo travel of (16) [mm]"});
-  f(gv.servo_d_s, FieldInfo{"/governor/servo_D_s", 1, 0, 0, 100, false, true, false, false, "D of (16) [s]"});
-  f(gv.servo_b, FieldInfo{"/governor/servo_B", 1, 0, 0, 100, false, true, false, false, "B of (16) [-] (sets the droop)"});
-  f(gv.servo_min_m, FieldInfo{"/governor/servo_min_mm", kMPerMm, 0, -100, 100, true, true, false, false, "y_min, servo end stop [mm]"});
-  f(gv.servo_max_m, FieldInfo{"/governor/servo_max_mm", kMPerMm, 0, -100, 100, true, true, false, false, "y_max, servo end stop [mm]"});
-  f(gv.rack_at_servo_min_m, FieldInfo{"/governor/rack_at_servo_min_mm", kMPerMm, 0, -100, 100, true, true, false, false, "rack h at y_min (full-fuel end of the linkage) [mm]"});
-  f(gv.rack_at_servo_max_m, FieldInfo{"/governor/rack_at_servo_max_mm", kMPerMm, 0, -100, 100, true, true, false, false, "rack h at y_max (no-fuel end) [mm]"});
-  f(gv.rack_min_m, FieldInfo{"/governor/rack_min_mm", kMPerMm, 0, -100, 100, true, true, false, false, "h_min, rack stop [mm]"});
-  f(gv.rack_max_m, FieldInfo{"/governor/rack_max_mm", kMPerMm, 0, -100, 100, true, true, false, false, "h_max, full-load (smoke) stop [mm]"});
+  f(gv.sleeve_mass_kg, FieldInfo{"/governor/sleeve_mass_kg", 1, 0, 0, 100, false, true, false,
+                                 false, "m_gov, sleeve + flyweights referred to the sleeve [kg]"});
+  f(gv.damping_n_s_m, FieldInfo{"/governor/damping_N_s_m", 1, 0, 0, 1e6, true, true, false, false,
+                                "f, sleeve damping [N s/m]"});
+  f(gv.spring_rate_n_m, FieldInfo{"/governor/spring_rate_N_m", 1, 0, 0, 1e7, false, true, false,
+                                  false, "k, speeder-spring rate [N/m]"});
+  f(gv.centrifugal_a_kg_m,
+    FieldInfo{"/governor/centrifugal_a_kg_m", 1, 0, 0, 10, true, true, false, false,
+              "a_gov, centrifugal force constant [kg m] (N per (rad/s)²)"});
+  f(gv.centrifugal_b_kg,
+    FieldInfo{"/governor/centrifugal_b_kg", 1, 0, 0, 100, true, true, false, false,
+              "b_gov, centrifugal force slope [kg] (N per m per (rad/s)²)"});
+  f(gv.drive_ratio, FieldInfo{"/governor/drive_ratio", 1, 0, 0, 10, false, true, false, false,
+                              "i, governor shaft / crankshaft speed [-]"});
+  f(gv.sleeve_min_m, FieldInfo{"/governor/sleeve_min_mm", kMPerMm, 0, -100, 100, true, true, false,
+                               false, "z_min, inner sleeve stop [mm]"});
+  f(gv.sleeve_max_m, FieldInfo{"/governor/sleeve_max_mm", kMPerMm, 0, -100, 100, true, true, false,
+                               false, "z_max, outer sleeve stop [mm]"});
+  f(gv.sleeve_ref_m, FieldInfo{"/governor/sleeve_ref_mm", kMPerMm, 0, 0, 100, false, true, false,
+                               false, "z0, reference sleeve position of (16) [mm]"});
+  f(gv.servo_ref_m, FieldInfo{"/governor/servo_ref_mm", kMPerMm, 0, 0, 100, false, true, false,
+                              false, "y0, reference servo travel of (16) [mm]"});
+  f(gv.servo_d_s,
+    FieldInfo{"/governor/servo_D_s", 1, 0, 0, 100, false, true, false, false, "D of (16) [s]"});
+  f(gv.servo_b, FieldInfo{"/governor/servo_B", 1, 0, 0, 100, false, true, false, false,
+                          "B of (16) [-] (sets the droop)"});
+  f(gv.servo_min_m, FieldInfo{"/governor/servo_min_mm", kMPerMm, 0, -100, 100, true, true, false,
+                              false, "y_min, servo end stop [mm]"});
+  f(gv.servo_max_m, FieldInfo{"/governor/servo_max_mm", kMPerMm, 0, -100, 100, true, true, false,
+                              false, "y_max, servo end stop [mm]"});
+  f(gv.rack_at_servo_min_m,
+    FieldInfo{"/governor/rack_at_servo_min_mm", kMPerMm, 0, -100, 100, true, true, false, false,
+              "rack h at y_min (full-fuel end of the linkage) [mm]"});
+  f(gv.rack_at_servo_max_m, FieldInfo{"/governor/rack_at_servo_max_mm", kMPerMm, 0, -100, 100, true,
+                                      true, false, false, "rack h at y_max (no-fuel end) [mm]"});
+  f(gv.rack_min_m, FieldInfo{"/governor/rack_min_mm", kMPerMm, 0, -100, 100, true, true, false,
+                             false, "h_min, rack stop [mm]"});
+  f(gv.rack_max_m, FieldInfo{"/governor/rack_max_mm", kMPerMm, 0, -100, 100, true, true, false,
+                             false, "h_max, full-load (smoke) stop [mm]"});
 }
 
 }  // namespace idisim::engine

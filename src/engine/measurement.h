@@ -13,17 +13,17 @@ namespace idisim::engine {
 
 /// One pre-processing step that was applied, for the provenance record.
 struct ProcessingStep {
-  std::string name;     ///< "average", "smooth_savitzky_golay", "peg", "tdc_shift", ...
-  std::string detail;   ///< human-readable parameters and result (e.g. "offset −0.312 bar")
+  std::string name;    ///< "average", "smooth_savitzky_golay", "peg", "tdc_shift", ...
+  std::string detail;  ///< human-readable parameters and result (e.g. "offset −0.312 bar")
 };
 
 /// One operating point: a (cycle-averaged) pressure trace and its operating data.
 struct MeasuredPoint {
-  std::string name;                  ///< unique within the set
-  double speed_rad_s = 0;            ///< engine speed
-  double fuel_kg = 0;                ///< fuel per cycle (0 = motored)
-  double p_intake_pa = 1.013e5;      ///< intake pressure
-  double t_intake_k = 298.0;         ///< intake temperature
+  std::string name;              ///< unique within the set
+  double speed_rad_s = 0;        ///< engine speed
+  double fuel_kg = 0;            ///< fuel per cycle (0 = motored)
+  double p_intake_pa = 1.013e5;  ///< intake pressure
+  double t_intake_k = 298.0;     ///< intake temperature
   bool has_injection_timing = false;
   double static_injection_rad = 0;   ///< static (or measured start of) injection, 0 = firing TDC
   std::vector<double> theta_rad;     ///< crank angle of each sample, strictly increasing
@@ -40,7 +40,7 @@ struct MeasuredPoint {
 struct MeasurementSet {
   std::string name;
   std::string description;
-  std::string path;                  ///< the measurement-set file
+  std::string path;  ///< the measurement-set file
   std::vector<MeasuredPoint> points;
 };
 

@@ -49,8 +49,8 @@ inline std::optional<std::string> CheckAxis(const std::vector<double>& a, const 
       return m.str();
     }
     if (i > 0 && !(a[i] > a[i - 1])) {
-      m << name << "[" << i << "] = " << a[i] << " <= " << name << "[" << i - 1 << "] = " << a[i - 1]
-        << ": violated constraint strictly increasing";
+      m << name << "[" << i << "] = " << a[i] << " <= " << name << "[" << i - 1
+        << "] = " << a[i - 1] << ": violated constraint strictly increasing";
       return m.str();
     }
   }
@@ -72,8 +72,9 @@ inline std::optional<std::string> Validate(const PumpMap& map) {
   std::ostringstream m;
   const std::size_t n = map.speed_rad_s.size() * map.rack_m.size();
   if (map.fuel_kg.size() != n) {
-    m << "fuel_kg has " << map.fuel_kg.size() << " values: violated constraint size == "
-      << map.speed_rad_s.size() << " speeds x " << map.rack_m.size() << " racks = " << n;
+    m << "fuel_kg has " << map.fuel_kg.size()
+      << " values: violated constraint size == " << map.speed_rad_s.size() << " speeds x "
+      << map.rack_m.size() << " racks = " << n;
     return m.str();
   }
   for (std::size_t k = 0; k < n; ++k) {

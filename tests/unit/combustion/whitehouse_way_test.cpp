@@ -50,8 +50,9 @@ TEST_CASE("Preparation rate scales as Mi^(1-x) Mu^x pO2^y", "[combustion][whiteh
     double dp = 0;
     PreparationRate(kWw, 1.0, mi, m, po2, &dp);
     const double e = 1e-6 * m;
-    const double fd = (PreparationRate(kWw, 1.0, mi, m + e, po2) -
-                       PreparationRate(kWw, 1.0, mi, m - e, po2)) / (2 * e);
+    const double fd =
+        (PreparationRate(kWw, 1.0, mi, m + e, po2) - PreparationRate(kWw, 1.0, mi, m - e, po2)) /
+        (2 * e);
     CHECK(dp == Approx(fd).epsilon(1e-6));
   }
   // Zero without fuel (injected or unprepared) or without oxygen.

@@ -159,9 +159,9 @@ TEST_CASE("Rod with the two-mass-equivalent G_rod equals the classical two-mass 
     const double r1 = idisim::geometry::KinematicR1(kE6, phi);
     const double j2 = tm.rotating_kg * r * r + tm.reciprocating_kg * r * r * r1 * r1;
     CHECK(dyn::ReciprocatingInertia(p, kE6, phi).j == Approx(j2).epsilon(1e-12));
-    const double classical = dyn::ClassicalTwoMassInertiaTorque(tm.reciprocating_kg, kE6, phi, w,
-                                                                eps) -
-                             tm.rotating_kg * r * r * eps;
+    const double classical =
+        dyn::ClassicalTwoMassInertiaTorque(tm.reciprocating_kg, kE6, phi, w, eps) -
+        tm.rotating_kg * r * r * eps;
     const double scale = 1e-12 * (std::abs(j2 * eps) + 0.02 * w * w + 1e-12);
     CHECK(dyn::InertiaTorque(p, kE6, phi, w).At(eps) == Approx(classical).margin(scale));
     CHECK(dyn::RodForcesNewtonEuler(p, kE6, phi, w, eps, 0.0).torque_nm ==
@@ -218,7 +218,7 @@ TEST_CASE("Newton-Euler pin forces: statics and gas-force superposition", "[dyna
     INFO("phi = " << deg << " deg");
     const auto b = dyn::RodAngleOf(kE6, phi);
     const auto s = dyn::RodForcesNewtonEuler(massless, kE6, phi, 300.0, 1000.0, f);
-    CHECK(s.n6_n == Approx(f / b.cos_beta).epsilon(1e-14));     // rod force, compression
+    CHECK(s.n6_n == Approx(f / b.cos_beta).epsilon(1e-14));  // rod force, compression
     CHECK(s.n5_n == Approx(0.0).margin(1e-10));
     CHECK(s.pin_along_n == Approx(-f / b.cos_beta).epsilon(1e-14));
     CHECK(s.side_force_n == Approx(f * b.sin_beta / b.cos_beta).epsilon(1e-13).margin(1e-10));
@@ -253,7 +253,8 @@ TEST_CASE("Gas torque is (p - p_cc) dV/dphi and friction torque carries fmep V_s
   }
   const double fmep = 3.33e5;
   // Friction work over one four-stroke cycle (4π) equals fmep V_s n_cyl.
-  CHECK(dyn::FrictionTorque(fmep, kE6) * 4 * kPi == Approx(fmep * kE6.SweptVolume()).epsilon(1e-14));
+  CHECK(dyn::FrictionTorque(fmep, kE6) * 4 * kPi ==
+        Approx(fmep * kE6.SweptVolume()).epsilon(1e-14));
   CHECK(dyn::FrictionTorque(fmep, kE6, 4) * 4 * kPi ==
         Approx(4 * fmep * kE6.SweptVolume()).epsilon(1e-14));
   // Same as the spec's fmep F_p r/(2π).
@@ -287,8 +288,9 @@ TEST_CASE("Cycle-mean J", "[dynamics]") {
   // Leading terms: m_rot r² + m_rec r² (1/2 + λ²/8) + ΔG λ²/2, error O(λ⁴).
   const auto tm = dyn::TwoMassEquivalent(kMasses, kE6);
   const double r = kE6.CrankRadius(), lam = kE6.Lambda();
-  const double approx = tm.rotating_kg * r * r + tm.reciprocating_kg * r * r * (0.5 + lam * lam / 8) +
-                        (kMasses.rod_inertia_kg_m2 - tm.equivalent_rod_inertia_kg_m2) * lam * lam / 2;
+  const double approx =
+      tm.rotating_kg * r * r + tm.reciprocating_kg * r * r * (0.5 + lam * lam / 8) +
+      (kMasses.rod_inertia_kg_m2 - tm.equivalent_rod_inertia_kg_m2) * lam * lam / 2;
   CHECK(dyn::CycleMeanInertia(kMasses, kE6) == Approx(approx).epsilon(2 * lam * lam * lam * lam));
 }
 

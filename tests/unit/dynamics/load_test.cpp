@@ -54,7 +54,8 @@ TEST_CASE("Load slope dT/dw matches finite differences", "[dynamics][load]") {
   for (LoadType t : {LoadType::kRigid, LoadType::kLinear, LoadType::kQuadratic}) {
     const auto l = Load(t);
     const double d = 1e-3;
-    const double fd = (dyn::LoadTorque(l, kW0 + d, 2.0) - dyn::LoadTorque(l, kW0 - d, 2.0)) / (2 * d);
+    const double fd =
+        (dyn::LoadTorque(l, kW0 + d, 2.0) - dyn::LoadTorque(l, kW0 - d, 2.0)) / (2 * d);
     CHECK(dyn::LoadTorqueSlope(l, kW0, 2.0) == Approx(fd).epsilon(1e-8).margin(1e-12));
   }
 }

@@ -65,7 +65,8 @@ TEST_CASE("Governor defaults follow physics.md section 6.2", "[governor]") {
   const double keff = gov::StaticStabilityMargin(kGov, kW0);
   const double wn = std::sqrt(keff / kGov.sleeve_mass_kg);
   CHECK(wn / (2 * idisim::kPi) == Approx(12.2).margin(0.1));
-  CHECK(kGov.damping_n_s_m / (2 * std::sqrt(keff * kGov.sleeve_mass_kg)) == Approx(0.5).margin(0.01));
+  CHECK(kGov.damping_n_s_m / (2 * std::sqrt(keff * kGov.sleeve_mass_kg)) ==
+        Approx(0.5).margin(0.01));
   // Servo time constant D/B = 0.08 s (physics.md [S] JSBSim).
   CHECK(kGov.servo_d_s / kGov.servo_b == Approx(0.08).epsilon(1e-12));
   // Statically stable far above the operating range.
@@ -77,7 +78,8 @@ TEST_CASE("Default droop: full rack travel over about 7.5 % speed, 5 % no load t
   // Rack h → servo y → sleeve z = z0 (1 + B y_s) → speed.
   auto speed_for_rack = [](double h) {
     const double y = gov::ServoForRack(kGov, h);
-    const double z = kGov.sleeve_ref_m * (1 + kGov.servo_b * (y - kGov.servo_ref_m) / kGov.servo_ref_m);
+    const double z =
+        kGov.sleeve_ref_m * (1 + kGov.servo_b * (y - kGov.servo_ref_m) / kGov.servo_ref_m);
     return SpeedForSleeve(kGov, z);
   };
   const double w_full = speed_for_rack(0.012);  // full rack
@@ -113,8 +115,9 @@ TEST_CASE("Sleeve ODE (15) at constant speed settles on the analytic equilibrium
     const auto ss = gov::SteadyState(kGov, w);
     CHECK(ss.stable);
     CHECK(s.y == Approx(ss.state.y).epsilon(1e-8));
-    CHECK(ss.state.y == Approx(kGov.servo_ref_m * (1 + (z_eq / kGov.sleeve_ref_m - 1) / kGov.servo_b))
-                            .epsilon(1e-12));
+    CHECK(ss.state.y ==
+          Approx(kGov.servo_ref_m * (1 + (z_eq / kGov.sleeve_ref_m - 1) / kGov.servo_b))
+              .epsilon(1e-12));
   }
 }
 
@@ -282,7 +285,7 @@ TEST_CASE("Mean-value closed loop with the defaults: load step 15 -> 75 % settle
   INFO("final drop " << drop << ", max dip " << (kW0 - w_min) / kW0);
   CHECK(drop > 0.015);
   CHECK(drop < 0.045);
-  CHECK((kW0 - w_min) / kW0 < 0.08);        // no stall, moderate dip
+  CHECK((kW0 - w_min) / kW0 < 0.08);         // no stall, moderate dip
   CHECK(std::abs(w - w_at_4) / kW0 < 1e-3);  // settled (no limit cycle)
   CHECK(gov::RackPosition(p, s.y) > h0);
 }

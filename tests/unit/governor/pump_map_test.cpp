@@ -125,7 +125,8 @@ TEST_CASE("Default jerk-pump map reproduces physics.md 6.3", "[governor][pump]")
     }
   }
   // Custom axes.
-  const PumpMap c = gov::MakeJerkPumpMap(20e-6, w0, 0.05, 0.1, 0.015, {100, 200}, {0, 0.0015, 0.015});
+  const PumpMap c =
+      gov::MakeJerkPumpMap(20e-6, w0, 0.05, 0.1, 0.015, {100, 200}, {0, 0.0015, 0.015});
   CHECK(c.fuel_kg.size() == 6);
   CHECK(c.At(1, 2) == Approx(20e-6 * (1 + 0.05 * (200 - w0) / w0)).epsilon(1e-14));
   CHECK(c.At(0, 1) == Approx(0.0).margin(1e-20));

@@ -518,7 +518,8 @@ TEST_CASE("bad trace content gives a DataError naming file and line", "[io]") {
     std::string t;
     for (int j = 0; j < 1440; ++j)
       t += Fmt("%.1f,%.5f\n", -360 + 0.5 * j, 0.1 * TestPressureBar(-360 + 0.5 * j));
-    expect(BaseSet(), t, "as bar rise only 6 bar above their gas-exchange level, 6 times p_intake_bar = 1");
+    expect(BaseSet(), t,
+           "as bar rise only 6 bar above their gas-exchange level, 6 times p_intake_bar = 1");
     expect(BaseSet(), t, "check /points/0/format/pressure_unit; as MPa it would rise 60 bar");
     // A genuine trace that rises little (here 6 x p_intake) passes when the check is switched off.
     Json off = BaseSet();
@@ -562,8 +563,9 @@ TEST_CASE("bad trace content gives a DataError naming file and line", "[io]") {
     auto gap = lines();
     gap.erase(gap.begin() + 100);  // the sample at -310
     expect(s, join(gap) + good + good,
-           trace + ":101: cycle 1 has 1439 samples, cycle 2 has 1440: the sample at crank angle "
-                   "-310 is missing before this line (it has -309.5)");
+           trace +
+               ":101: cycle 1 has 1439 samples, cycle 2 has 1440: the sample at crank angle "
+               "-310 is missing before this line (it has -309.5)");
     // An extra row in cycle 2.
     auto extra = lines();
     extra.insert(extra.begin() + 50, "-335.25,1.0");
