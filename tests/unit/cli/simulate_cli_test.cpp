@@ -145,7 +145,21 @@ TEST_CASE("the version flag names the git revision of the build", "[cli]") {
   REQUIRE(std::system(ver.c_str()) == 0);
   std::string line;
   std::getline(std::ifstream(log) >> std::ws, line);
-  CHECK_THAT(line, Catch::Contains("(" + rev));  // "-dirty" may follow
+  // "idisim 0.1.0 (<12 hex>[-dirty])": a real commit of this checkout, not "unknown".
+  const auto open = line.find('('), close = line.find_first_of("-)", open);
+  REQUIRE(open != std::string::npos);
+  const std::string built = line.substr(open + 1, close - open - 1);
+  REQUIRE(built.size() == 12);
+  const std::string is_commit = "cd " + src + " && git cat-file -e " + built + "^{commit}";
+  CHECK(std::system(is_commit.c_str()) == 0);
+  if (built != rev) {
+    // Committed after the last build: the binary is older than HEAD (a fresh build, as in CI,
+    // carries HEAD itself).
+    const std::string ancestor =
+        "cd " + src + " && git merge-base --is-ancestor " + built + " HEAD";
+    CHECK(std::system(ancestor.c_str()) == 0);
+    WARN("the binary was built at " << built << ", HEAD is " << rev << ": rebuild");
+  }
 }
 
 TEST_CASE("a DI engine reports no prechamber pressure", "[cli]") {
