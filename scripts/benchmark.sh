@@ -6,7 +6,7 @@
 # noisy upwards only). Benchmarks, not tests: nothing here passes or fails on a time.
 # Usage: scripts/benchmark.sh [OUT] [REPS]   (OUT default results/benchmark in the repository; a
 # relative OUT is taken from the current directory). Writes OUT/benchmark.json and prints a Markdown table. Needs the built CLI
-# (scripts/setup.sh). About 1 min with REPS = 3.
+# (scripts/setup.sh). About 30 s with REPS = 3.
 set -euo pipefail
 CALLER=$PWD  # relative paths given on the command line are taken from the caller's directory
 from_caller() { case "$1" in /*) printf '%s' "$1" ;; *) printf '%s' "$CALLER/$1" ;; esac; }
@@ -15,11 +15,14 @@ BIN=${IDISIM_BIN:-build/src/idisim}
 OUT=results/benchmark
 if [ -n "${1:-}" ]; then OUT=$(from_caller "$1"); fi
 REPS=${2:-3}
+case "$REPS" in '' | *[!0-9]* | 0) echo "benchmark: REPS = $REPS: violated constraint integer >= 1" >&2; exit 2 ;; esac
+if [ ! -x "$BIN" ]; then echo "benchmark: $BIN not found or not executable (run scripts/setup.sh)" >&2; exit 2; fi
 mkdir -p "$OUT"
 python3 - "$BIN" "$OUT" "$REPS" <<'PY'
-import json, os, platform, shutil, subprocess, sys, time
+import json, os, platform, shutil, subprocess, sys, tempfile, time
 bin_, out, reps = sys.argv[1], sys.argv[2], int(sys.argv[3])
-run_dir = os.path.join(out, "run")
+scratch = tempfile.mkdtemp(prefix=".benchmark-", dir=out)  # ours alone; removed at the end
+run_dir = os.path.join(scratch, "run")
 
 def run(args):
     done = subprocess.run([bin_] + args, capture_output=True, text=True)
@@ -38,6 +41,9 @@ def timed(args, summary=None, key=None):
         vals.append(json.load(open(os.path.join(run_dir, summary)))[key] if summary else wall)
     shutil.rmtree(run_dir, ignore_errors=True)
     return vals
+
+import atexit
+atexit.register(shutil.rmtree, scratch, True)
 
 rows = []
 print(f"benchmark: bench (cycle model), {reps} runs", file=sys.stderr)

@@ -9,6 +9,11 @@ if ! command -v clang-format >/dev/null 2>&1; then
   echo "check_format: clang-format not installed (scripts/setup.sh installs it); skipped" >&2
   exit 77
 fi
+major=$(clang-format --version | sed -n 's/.*version \([0-9]*\).*/\1/p')
+if [ "$major" != 14 ]; then
+  echo "check_format: clang-format $major, but .clang-format is kept with version 14 (Debian 12); skipped" >&2
+  exit 77
+fi
 mapfile -t files < <(find src tests -name '*.cpp' -o -name '*.h' | LC_ALL=C sort)
 if [ "${1:-}" = "--fix" ]; then
   clang-format -i "${files[@]}"

@@ -42,7 +42,10 @@ if grid_arg:
 windows = {"speed_droop_pct": (7.8, 9.2), "min_speed_cycle": (21, 27),
            "equilibrium_cycle": (40, 60), "final_fuel_mg": (25.5, 28.5)}
 keys = list(grid)
-run_dir = os.path.join(out, "run")
+import atexit, tempfile
+scratch = tempfile.mkdtemp(prefix=".grid-", dir=out)  # ours alone (runs, pump models); removed at the end
+atexit.register(shutil.rmtree, scratch, True)
+run_dir = os.path.join(scratch, "run")
 pump_keys = [k for k in keys if k.startswith("pump/")]
 for k in pump_keys:
     if k not in ("pump/a_N", "pump/h0_mm"):
@@ -62,7 +65,7 @@ def pump_model(a_n, h0_mm):
     fp["fuel_mg"] = [[max(0.0, m_max * (h - h0_mm) / (h_max - h0_mm) *
                           (1 + a_n * (n - 1500.0) / 1500.0)) for h in fp["rack_mm"]]
                      for n in fp["speed_rpm"]]
-    path = os.path.join(out, "pump_model.json")
+    path = os.path.join(scratch, "pump_model.json")
     with open(path, "w") as f:
         json.dump(m, f)
     return path
@@ -110,8 +113,6 @@ with open(tmp, "w", newline="") as f:
     w.writerow(cols)
     w.writerows(rows)
 os.replace(tmp, os.path.join(out, "grid.csv"))
-if pump_keys:
-    os.remove(os.path.join(out, "pump_model.json"))
 print(f"governor grid: {len(inside)} of {len(points)} points inside all four windows "
       f"({os.path.join(out, 'grid.csv')})")
 best = sorted(rows, key=lambda r: r[-2])[:5]

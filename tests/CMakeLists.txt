@@ -14,6 +14,7 @@ get_filename_component(IDISIM_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
 target_compile_definitions(idisim_tests PRIVATE
   IDISIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   IDISIM_SHARED_DIR="${IDISIM_SHARED_DIR}"
+  IDISIM_GIT_REVISION_OVERRIDE="${IDISIM_GIT_REVISION}"
   IDISIM_BINARY="$<TARGET_FILE:idisim>")
 add_dependencies(idisim_tests idisim)
 catch_discover_tests(idisim_tests)

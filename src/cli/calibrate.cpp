@@ -68,6 +68,8 @@ Runner RegisterCalibrate(CLI::App& app) {
         if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
 
     io::CheckOutputDirectory(o->out);  // fails now, not after the work; creates nothing
+    io::RefuseOverwritingInput(o->out + "/calibrated.json", recipe.model_path, "model");
+    if (recipe.plots && !o->no_plot) io::CheckOutputDirectory(o->out + "/plots");
     const calibration::CalibrationResult r = calibration::Calibrate(recipe, model, set);
     const calibration::StageResult* failed = nullptr;
     for (const auto& s : r.stages)
@@ -83,13 +85,23 @@ Runner RegisterCalibrate(CLI::App& app) {
       if (used[base]++) base += "_" + std::to_string(used[base]);
       bases.push_back(base);
     }
+    // The calibrated model, built and validated (it must load back) before anything is written.
+    io::Json calibrated;
+    if (!failed) {
+      calibrated = calibration::CalibratedModelJson(r, recipe, set, inputs, UtcNow());
+      io::ModelFromJson(calibrated, o->out + "/calibrated.json");
+    }
     io::EnsureDirectory(o->out);
     const std::string dir = o->out + "/";
+    // Only a real plots directory of ours is cleaned (not a file or a link of that name).
+    std::error_code plots_ec;
+    const bool plots_dir =
+        std::filesystem::is_directory(std::filesystem::symlink_status(dir + "plots", plots_ec));
     std::string plot_warning;
     for (std::size_t i = 0; i < r.points.size(); ++i) {
       const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp", png = bases[i] + ".png";
       if (!plots) {
-        io::RemoveStale(dir + "plots", {csv, gp, png});
+        if (plots_dir) io::RemoveStale(dir + "plots", {csv, gp, png});
         pngs.push_back("");
         continue;
       }
@@ -100,9 +112,9 @@ Runner RegisterCalibrate(CLI::App& app) {
       if (plot_warning.empty()) plot_warning = w;
       pngs.push_back(w.empty() ? "plots/" + png : "");
     }
-    if (!plots) {
+    if (!plots && plots_dir) {
       std::error_code ec;
-      std::filesystem::remove(dir + "plots", ec);  // only if it is now empty
+      std::filesystem::remove(dir + "plots", ec);  // a directory: removed only if now empty
     }
     if (!plot_warning.empty())
       std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", plot_warning.c_str());
@@ -117,9 +129,6 @@ Runner RegisterCalibrate(CLI::App& app) {
                    failed->name.c_str(), failed->message.c_str(), dir.c_str());
       return 3;
     }
-    // The calibrated model, validated: it must load back.
-    const io::Json calibrated = calibration::CalibratedModelJson(r, recipe, set, inputs, UtcNow());
-    io::ModelFromJson(calibrated, o->out + "/calibrated.json");
     io::WriteFileAtomic(dir + "calibrated.json", calibrated.dump(2) + "\n");
     io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
     for (const auto& p : r.points) {

@@ -40,8 +40,12 @@ Runner RegisterFitGovernor(CLI::App& app) {
     rec.model_override = o->model;
     // Everything is read and checked before the (long) fit: the scenario, its model, and that the
     // output directory can be made (it is made only when there is something to write).
-    (void)io::LoadScenario(rec.scenario, rec.model_override, rec.scenario_sets);
     io::CheckOutputDirectory(o->out);
+    {
+      const io::LoadedScenario ls =
+          io::LoadScenario(rec.scenario, rec.model_override, rec.scenario_sets);
+      io::RefuseOverwritingInput(o->out + "/engine.json", ls.scenario.model_path, "model");
+    }
     const auto r = calibration::FitGovernor(rec);
     io::EnsureDirectory(o->out);
     io::Json j;

@@ -148,6 +148,14 @@ void CheckOutputDirectory(const std::string& dir) {
     throw Error(dir + ": cannot write there (permission denied)");
 }
 
+void RefuseOverwritingInput(const std::string& output, const std::string& input,
+                            const std::string& what) {
+  std::error_code ec;
+  if (fs::exists(output, ec) && fs::exists(input, ec) && fs::equivalent(output, input, ec))
+    throw Error(output + ": is the " + what + " " + input +
+                " this run reads; choose another --out (it would be overwritten)");
+}
+
 void EnsureDirectory(const std::string& dir) {
   std::error_code ec;
   const fs::file_status st = fs::status(dir, ec);

@@ -30,4 +30,10 @@ void EnsureDirectory(const std::string& dir);
 /// error found during the work leaves nothing behind.
 void CheckOutputDirectory(const std::string& dir);
 
+/// Throws Error if `output` (a file a command would write or remove) is the same file as `input`
+/// (a file it reads), e.g. --out in the directory of the model being fitted: the input would be
+/// overwritten. `what` names the input in the message.
+void RefuseOverwritingInput(const std::string& output, const std::string& input,
+                            const std::string& what);
+
 }  // namespace idisim::io

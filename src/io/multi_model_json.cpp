@@ -256,7 +256,8 @@ std::string AnnotateSetOrigins(const std::string& message, const std::string& la
     if (line.rfind(head, 0) == 0 && line.find("(value from --set") == std::string::npos) {
       const std::size_t p0 = label.size() + 2;
       const std::string ptr = line.substr(p0, line.find_first_of(" :", p0) - p0);
-      for (const auto& item : sets) {
+      for (auto it = sets.rbegin(); it != sets.rend(); ++it) {  // the last setting applies
+        const std::string& item = *it;
         const std::string p = item.substr(0, item.find('='));
         if (ptr == p || ptr.compare(0, p.size() + 1, p + "/") == 0) {
           line += " (value from --set " + item + ")";

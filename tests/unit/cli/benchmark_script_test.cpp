@@ -30,5 +30,8 @@ TEST_CASE("benchmark script reports cycles per second, real-time factors and wal
   }
   CHECK(j["figures"][2]["figure"].get<std::string>().find("real-time factor") == 0);
   CHECK(j["figures"][4]["figure"].get<std::string>().find("calibration wall time") == 0);
-  CHECK_FALSE(fs::exists(out / "run"));
+  for (const auto& e : fs::directory_iterator(out)) {  // only the report; no scratch left
+    INFO(e.path().string());
+    CHECK(e.path().filename() == "benchmark.json");
+  }
 }

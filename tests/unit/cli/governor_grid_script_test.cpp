@@ -52,7 +52,10 @@ TEST_CASE("governor grid rebuilds the pump table from the jerk form", "[cli][gov
   std::vector<std::vector<std::string>> rows;
   while (std::getline(in, line)) rows.push_back(SplitCsv(line));
   REQUIRE(rows.size() == 2);
-  CHECK_FALSE(fs::exists(dir / "grid" / "pump_model.json"));
+  for (const auto& e : fs::directory_iterator(dir / "grid")) {  // only the table; no scratch left
+    INFO(e.path().string());
+    CHECK(e.path().filename() == "grid.csv");
+  }
   const double droop_1 = std::stod(rows[0][2]), fuel_1 = std::stod(rows[0][5]);
   const double droop_06 = std::stod(rows[1][2]), fuel_06 = std::stod(rows[1][5]);
 

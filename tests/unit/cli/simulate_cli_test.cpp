@@ -130,6 +130,16 @@ TEST_CASE("a diverged cycle exits 3: summary of nulls, no trace or plot (nor old
 
 TEST_CASE("the version flag names the git revision of the build", "[cli]") {
   const std::string src = IDISIM_SOURCE_DIR;
+  const std::string override_rev = IDISIM_GIT_REVISION_OVERRIDE;  // -DIDISIM_GIT_REVISION=...
+  if (!override_rev.empty()) {
+    std::string out;
+    const fs::path log = fs::temp_directory_path() / "idisim_test_git_rev_override.txt";
+    REQUIRE(std::system((std::string(IDISIM_BINARY) + " --version > " + log.string()).c_str()) ==
+            0);
+    std::getline(std::ifstream(log) >> std::ws, out);
+    CHECK_THAT(out, Catch::Contains("(" + override_rev + ")"));
+    return;
+  }
   const fs::path log = fs::temp_directory_path() / "idisim_test_git_rev.txt";
   // Only in a checkout whose top level is the source tree (as cmake/git_revision.cmake requires).
   const std::string git = "cd " + src + " && p=$(git rev-parse --show-prefix 2>/dev/null) && " +

@@ -76,6 +76,11 @@ TEST_CASE("bad four-cylinder input stops with an error and writes nothing", "[cl
   CHECK(err.find("(value from --set /cylinders/2/static_injection_deg_btdc=500)") !=
         std::string::npos);
   CHECK(err.find("bore_mm > 0 (value from --set /geometry/bore_mm=-5)") != std::string::npos);
+  // Set twice: the message names the setting that applies (the last one).
+  CHECK(RunCli("transient " + Scenario("nominal.json") +
+                   " --set /geometry/bore_mm=100 --set /geometry/bore_mm=-5 --out " + out.string(),
+               &err) == 2);
+  CHECK(err.find("(value from --set /geometry/bore_mm=-5)") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
   CHECK(RunCli("transient " + Scenario("nominal.json") + " --per-degree --out " + out.string(),
                &err) == 2);
