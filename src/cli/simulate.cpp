@@ -82,12 +82,10 @@ set key top right
 set grid
 set xrange [-90:120]
 set ylabel 'pressure [bar]'
-plot 'trace.csv' using 1:3 with lines lw 2 title 'main chamber', \
-     'trace.csv' using 1:4 with lines lw 2 dt 2 title 'prechamber'
+plot 'trace.csv' using 1:3 with lines lw 2 title 'main chamber'%PRE_P%
 set xlabel 'crank angle [deg], 0 = firing TDC'
 set ylabel 'heat-release rate [J/deg]'
-plot 'trace.csv' using 1:17 with lines lw 2 title 'main chamber', \
-     'trace.csv' using 1:18 with lines lw 2 dt 2 title 'prechamber'
+plot 'trace.csv' using 1:17 with lines lw 2 title 'main chamber'%PRE_HRR%
 unset multiplot
 )";
 
@@ -212,19 +210,19 @@ Runner RegisterSimulate(CLI::App& app) {
     io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
     if (!finite || o->no_plot) io::RemoveStale(o->out, {"cycle.gp", "cycle.png"});
     if (finite && !o->no_plot) {
-      std::string script = kPlotScript;
+      // A DI engine has no prechamber curves (their columns are empty).
+      const auto pre_curve = [&](const char* col) {
+        return p.HasPrechamber() ? std::string(", 'trace.csv' using 1:") + col +
+                                       " with lines lw 2 dt 2 title 'prechamber'"
+                                 : std::string();
+      };
       const std::string title =
           p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) +
           " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
-      script.replace(script.find("%TITLE%"), 7, io::GnuplotQuoted(title));
-      if (!p.HasPrechamber())  // DI: no prechamber curves (their columns are empty)
-        for (const char* col : {"4", "18"}) {
-          const std::string curve = std::string(", \\\n     'trace.csv' using 1:") + col +
-                                    " with lines lw 2 dt 2 title 'prechamber'";
-          const auto at = script.find(curve);
-          IDISIM_DEMAND(at != std::string::npos);
-          script.erase(at, curve.size());
-        }
+      const std::string script =
+          io::FillTemplate(kPlotScript, {{"%TITLE%", io::GnuplotQuoted(title)},
+                                         {"%PRE_P%", pre_curve("4")},
+                                         {"%PRE_HRR%", pre_curve("18")}});
       const std::string warn = io::WritePlot(o->out, "cycle.gp", script, "cycle.png");
       if (!warn.empty())
         std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());

@@ -173,7 +173,7 @@ plot 'cycles.csv' using 1:14 with lines lw 2 title 'bsfc'
 set autoscale y
 set key bottom right
 set ylabel 'p_max [bar]'
-plot 'cycles.csv' using 1:15 with lines lw 2 title 'main', 'cycles.csv' using 1:16 with lines lw 2 dt 2 title 'prechamber'
+plot 'cycles.csv' using 1:15 with lines lw 2 title 'main'%PRE_PMAX%
 unset multiplot
 )";
 
@@ -372,16 +372,15 @@ Runner RegisterTransient(CLI::App& app) {
     io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
     if (o->no_plot || r.cycles.empty()) io::RemoveStale(o->out, {"transient.gp", "transient.png"});
     if (!o->no_plot && !r.cycles.empty()) {
-      std::string script = kPlot;
-      script.replace(script.find("%TITLE%"), 7, io::GnuplotQuoted(ls.scenario.name));
-      if (!p.HasPrechamber()) {  // DI: no prechamber p_max (an empty column)
-        const std::string curve =
-            ", 'cycles.csv' using 1:16 with lines lw 2 dt 2 title 'prechamber'";
-        const auto at = script.find(curve);
-        IDISIM_DEMAND(at != std::string::npos);
-        script.erase(at, curve.size());
-      }
-      if (ls.multi_cylinder) script = MultiPlot(ls.scenario.name, cyl_names);
+      // A DI engine has no prechamber p_max (an empty column).
+      const std::string script =
+          ls.multi_cylinder
+              ? MultiPlot(ls.scenario.name, cyl_names)
+              : io::FillTemplate(
+                    kPlot, {{"%TITLE%", io::GnuplotQuoted(ls.scenario.name)},
+                            {"%PRE_PMAX%", p.HasPrechamber() ? ", 'cycles.csv' using 1:16 with "
+                                                               "lines lw 2 dt 2 title 'prechamber'"
+                                                             : ""}});
       const std::string warn = io::WritePlot(o->out, "transient.gp", script, "transient.png");
       if (!warn.empty())
         std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());

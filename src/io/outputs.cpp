@@ -132,6 +132,16 @@ std::string WritePlot(const std::string& dir, const std::string& script_name,
   return warn.empty() ? "gnuplot wrote no picture for " + script_name : warn;
 }
 
+std::string FillTemplate(std::string text,
+                         const std::vector<std::pair<std::string, std::string>>& fields) {
+  for (const auto& [key, value] : fields) {
+    const std::size_t at = text.find(key);
+    IDISIM_DEMAND(at != std::string::npos && text.find(key, at + 1) == std::string::npos);
+    text.replace(at, key.size(), value);
+  }
+  return text;
+}
+
 std::string GnuplotQuoted(const std::string& text) {
   std::string s = "'";
   for (char c : text) {

@@ -44,6 +44,11 @@ std::string RunGnuplot(const std::string& script_path);
 std::string WritePlot(const std::string& dir, const std::string& script_name,
                       const std::string& script, const std::string& png_name);
 
+/// `text` with each placeholder (e.g. "%TITLE%") replaced by its value; every placeholder must
+/// occur once (the templates are the program's own).
+std::string FillTemplate(std::string text,
+                         const std::vector<std::pair<std::string, std::string>>& fields);
+
 /// A gnuplot single-quoted string literal of `text` (quotes doubled, line breaks as spaces).
 std::string GnuplotQuoted(const std::string& text);
 
