@@ -1,11 +1,11 @@
 // `idisim simulate`: steady-state cycle of one cylinder at one operating point.
 // SPDX-License-Identifier: MIT
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli/commands.h"
@@ -111,26 +111,25 @@ Runner RegisterSimulate(CLI::App& app) {
   cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot");
   return [o]() -> int {
     std::vector<std::string> sets = o->sets;
-    // The flags are overrides of the operating point, validated like any other value.
-    auto num = [](double x) { return io::FormatG(x, 17); };
-    if (o->speed_opt->count()) sets.push_back("/operating_point/speed_rpm=" + num(o->speed_rpm));
-    if (o->fuel_opt->count()) sets.push_back("/operating_point/fuel_mg=" + num(o->fuel_mg));
-    // Validates everything first; an error about a flag names the flag, not its --set form.
+    // The flags are overrides of the operating point, validated like any other value; an error
+    // about one names the flag as typed, not the --set item it became.
+    std::vector<std::pair<std::string, std::string>> flag_items;  // --set item, flag
+    auto flag = [&](const char* ptr, const char* name, double v) {
+      flag_items.push_back({std::string(ptr) + "=" + io::FormatG(v, 17),
+                            std::string(name) + " " + io::FormatG(v, 17)});
+      sets.push_back(flag_items.back().first);
+    };
+    if (o->speed_opt->count()) flag("/operating_point/speed_rpm", "--speed-rpm", o->speed_rpm);
+    if (o->fuel_opt->count()) flag("/operating_point/fuel_mg", "--fuel-mg", o->fuel_mg);
     const io::LoadedModel m = [&] {
       try {
         return io::LoadModel(o->model, sets);
       } catch (const ConfigError& e) {
         std::string msg = e.what();
-        for (const auto& [from, to] : {std::pair<std::string, std::string>{
-                                           "--set /operating_point/speed_rpm=", "--speed-rpm "},
-                                       {"--set /operating_point/fuel_mg=", "--fuel-mg "}}) {
-          if (o->sets.end() !=
-              std::find_if(o->sets.begin(), o->sets.end(),
-                           [&](const std::string& s) { return s.rfind(from.substr(6), 0) == 0; }))
-            continue;  // the user did type the --set
-          for (auto at = msg.find(from); at != std::string::npos; at = msg.find(from, at))
-            msg.replace(at, from.size(), to);
-        }
+        for (const auto& [item, as_typed] : flag_items)
+          for (auto at = msg.find("--set " + item); at != std::string::npos;
+               at = msg.find("--set " + item, at))
+            msg.replace(at, 6 + item.size(), as_typed);
         throw ConfigError(msg);
       }
     }();
