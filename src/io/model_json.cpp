@@ -198,21 +198,12 @@ const Schema& GetSchema() {
 /// Collects the problems of one document, so that a user sees all of them at once.
 class Problems {
  public:
-  Problems(std::string label, const std::map<std::string, std::string>* origins)
+  Problems(std::string label, const SetOrigins* origins)
       : label_(std::move(label)), origins_(origins) {}
 
-  /// A problem about `pointer`: "<file>: <message>[ (from --set ...)]".
+  /// A problem about `pointer`: "<file>: <message>[ (value from --set ...)]".
   void Add(const std::string& pointer, const std::string& message) {
-    std::string line = label_ + ": " + message;
-    if (origins_ != nullptr) {
-      for (const auto& [p, item] : *origins_) {
-        if (pointer == p || pointer.compare(0, p.size() + 1, p + "/") == 0) {
-          line += " (value from --set " + item + ")";
-          break;
-        }
-      }
-    }
-    lines_.push_back(std::move(line));
+    lines_.push_back(label_ + ": " + message + OriginNote(pointer, origins_));
   }
 
   void ThrowIfAny() const {
@@ -230,7 +221,7 @@ class Problems {
 
  private:
   std::string label_;
-  const std::map<std::string, std::string>* origins_;
+  const SetOrigins* origins_;
   std::vector<std::string> lines_;
 };
 
@@ -473,8 +464,7 @@ void CheckCrossFields(const engine::EngineParams<double>& m, Reader& r) {
   }
 }
 
-LoadedModel ParseModel(const Json& j, const std::string& label,
-                       const std::map<std::string, std::string>* origins) {
+LoadedModel ParseModel(const Json& j, const std::string& label, const SetOrigins* origins) {
   Problems pr(label, origins);
   if (!j.is_object()) {
     pr.Add("", "expected a JSON object at the top level, got " + GotText(j));
@@ -785,23 +775,38 @@ void ApplyOverrides(Json& j, const std::vector<std::string>& sets, const std::st
   }
 }
 
+SetOrigins OriginsOf(const std::vector<std::string>& sets) {
+  SetOrigins origins;
+  for (const std::string& item : sets) origins[item.substr(0, item.find('='))] = item;
+  return origins;
+}
+
+std::string OriginNote(const std::string& pointer, const SetOrigins* origins) {
+  if (origins == nullptr) return "";
+  for (const auto& [p, item] : *origins)
+    if (pointer == p || pointer.compare(0, p.size() + 1, p + "/") == 0)
+      return " (value from --set " + item + ")";
+  return "";
+}
+
 LoadedModel ModelFromJson(const Json& j, const std::string& file_label) {
+  return ModelFromJson(j, file_label, nullptr);
+}
+
+LoadedModel ModelFromJson(const Json& j, const std::string& file_label, const SetOrigins* origins) {
   if (j.is_object() && j.contains("cylinders") && j.contains("multi_cylinder"))
     throw ConfigError(
         file_label +
         ": a multi-cylinder model (top-level \"cylinders\"); `idisim transient` runs "
         "it, this command needs a single-cylinder model file (docs/multicylinder.md)");
-  return ParseModel(j, file_label, nullptr);
+  return ParseModel(j, file_label, origins);
 }
 
 LoadedModel LoadModel(const std::string& path, const std::vector<std::string>& sets) {
   Json j = LoadJsonFile(path);
   ApplyOverrides(j, sets, path);
-  std::map<std::string, std::string> origins;
-  for (const std::string& item : sets) origins[item.substr(0, item.find('='))] = item;
-  if (j.is_object() && j.contains("cylinders") && j.contains("multi_cylinder"))
-    return ModelFromJson(j, path);  // throws the multi-cylinder message
-  LoadedModel m = ParseModel(j, path, &origins);
+  const SetOrigins origins = OriginsOf(sets);
+  LoadedModel m = ModelFromJson(j, path, &origins);
   m.path = path;
   return m;
 }

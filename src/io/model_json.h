@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cmath>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -51,6 +52,18 @@ void ApplyOverrides(Json& j, const std::vector<std::string>& sets,
 /// volume is then 0, the prechamber wall temperature, Annand and Whitehouse–Way constants copy the
 /// main-chamber values and the remaining prechamber scalars are 1.0 (unused).
 LoadedModel ModelFromJson(const Json& j, const std::string& file_label);
+
+/// Where --set values came from: pointer → the --set item (the last one per pointer, which is
+/// the value that applies).
+using SetOrigins = std::map<std::string, std::string>;
+SetOrigins OriginsOf(const std::vector<std::string>& sets);
+
+/// " (value from --set ITEM)" when `pointer` is, or lies under, a pointer of `origins`; "" else.
+std::string OriginNote(const std::string& pointer, const SetOrigins* origins);
+
+/// ModelFromJson for a document that --set items were applied to: a problem with one of their
+/// values carries its OriginNote.
+LoadedModel ModelFromJson(const Json& j, const std::string& file_label, const SetOrigins* origins);
 
 /// LoadJsonFile + ApplyOverrides + ModelFromJson; `path` is the label of every message.
 LoadedModel LoadModel(const std::string& path, const std::vector<std::string>& sets = {});

@@ -46,8 +46,14 @@ constexpr Key kCylinderKeys[] = {
 struct Problems {
   std::string label;
   std::vector<std::string> list;
+  const SetOrigins* origins = nullptr;  ///< the --set items applied to the document, if any
+  /// "<label>: <ptr>: <what>[ (value from --set ...)]".
   void Add(const std::string& ptr, const std::string& what) {
-    list.push_back(label + ": " + ptr + (what.empty() ? "" : ": " + what));
+    Line(ptr, ptr + (what.empty() ? "" : ": " + what));
+  }
+  /// "<label>: <text>[ (value from --set ...)]", the note looked up for `ptr`.
+  void Line(const std::string& ptr, const std::string& text) {
+    list.push_back(label + ": " + text + OriginNote(ptr, origins));
   }
 };
 
@@ -74,9 +80,8 @@ double ReadNumber(const Json& obj, const std::string& ptr, const Key& k, Problem
   const double x = v.get<double>();
   const bool lo_ok = k.lo_open ? x > k.lo : x >= k.lo;
   if (!std::isfinite(x) || !lo_ok || x > k.hi) {
-    pr.list.push_back(pr.label + ": " + p + " = " + v.dump() + ": violated constraint " +
-                      FormatG(k.lo, 10) + (k.lo_open ? " < " : " <= ") + k.name +
-                      " <= " + FormatG(k.hi, 10));
+    pr.Line(p, p + " = " + v.dump() + ": violated constraint " + FormatG(k.lo, 10) +
+                   (k.lo_open ? " < " : " <= ") + k.name + " <= " + FormatG(k.hi, 10));
   }
   return x;
 }
@@ -104,9 +109,14 @@ const Json* Object(const Json& j, const std::string& key, const std::string& ptr
 bool IsMultiCylinderDocument(const Json& j) { return j.is_object() && j.contains("cylinders"); }
 
 LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& label) {
+  return MultiModelFromJson(j, label, nullptr);
+}
+
+LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& label,
+                                    const SetOrigins* origins) {
   if (!IsMultiCylinderDocument(j))
     throw ConfigError(label + ": not a multi-cylinder model (no top-level \"cylinders\" array)");
-  Problems pr{label, {}};
+  Problems pr{label, {}, origins};
   LoadedMultiModel out;
   multicyl::EngineConfig& c = out.config;
 
@@ -190,7 +200,7 @@ LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& label) {
   Json rest = j;
   for (const char* k : {"cylinders", "multi_cylinder", "manifolds"}) rest.erase(k);
   try {
-    out.base = ModelFromJson(rest, label);
+    out.base = ModelFromJson(rest, label, origins);
   } catch (const ConfigError& e) {
     pr.list.push_back(e.what());
   }
@@ -245,46 +255,11 @@ void CheckMultiModel(const engine::EngineParams<double>& base, const multicyl::E
         "per-cylinder values under /cylinders/<i>/ instead");
 }
 
-std::string AnnotateSetOrigins(const std::string& message, const std::string& label,
-                               const std::vector<std::string>& sets) {
-  std::string out;
-  std::size_t start = 0;
-  while (start <= message.size()) {
-    const std::size_t end = std::min(message.find('\n', start), message.size());
-    std::string line = message.substr(start, end - start);
-    const std::string head = label + ": /";
-    if (line.rfind(head, 0) == 0 && line.find("(value from --set") == std::string::npos) {
-      const std::size_t p0 = label.size() + 2;
-      const std::string ptr = line.substr(p0, line.find_first_of(" :", p0) - p0);
-      for (auto it = sets.rbegin(); it != sets.rend(); ++it) {  // the last setting applies
-        const std::string& item = *it;
-        const std::string p = item.substr(0, item.find('='));
-        if (ptr == p || ptr.compare(0, p.size() + 1, p + "/") == 0) {
-          line += " (value from --set " + item + ")";
-          break;
-        }
-      }
-    }
-    out += line;
-    if (end < message.size()) out += '\n';
-    start = end + 1;
-  }
-  return out;
-}
-
-LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& label,
-                                    const std::vector<std::string>& sets) {
-  try {
-    return MultiModelFromJson(j, label);
-  } catch (const ConfigError& e) {
-    throw ConfigError(AnnotateSetOrigins(e.what(), label, sets));
-  }
-}
-
 LoadedMultiModel LoadMultiModel(const std::string& path, const std::vector<std::string>& sets) {
   Json j = LoadJsonFile(path);
   ApplyOverrides(j, sets, path);
-  LoadedMultiModel m = MultiModelFromJson(j, path, sets);
+  const SetOrigins origins = OriginsOf(sets);
+  LoadedMultiModel m = MultiModelFromJson(j, path, &origins);
   m.base.path = path;
   return m;
 }

@@ -23,15 +23,10 @@ bool IsMultiCylinderDocument(const Json& j);
 /// Strict conversion; errors name `file_label`, the JSON pointer and the rule.
 LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& file_label);
 
-/// The same for a document that `sets` (--set items) were applied to: a problem about a value that
-/// came from one of them says so, "(value from --set /ptr=value)", as for single-cylinder models.
+/// The same for a document that --set items were applied to: a problem with one of their values
+/// says so, "(value from --set /ptr=value)", as for single-cylinder models.
 LoadedMultiModel MultiModelFromJson(const Json& j, const std::string& file_label,
-                                    const std::vector<std::string>& sets);
-
-/// Appends "(value from --set ITEM)" to each line "<label>: /ptr..." of `message` whose pointer
-/// is (under) the pointer of one of `sets`.
-std::string AnnotateSetOrigins(const std::string& message, const std::string& label,
-                               const std::vector<std::string>& sets);
+                                    const SetOrigins* origins);
 
 /// LoadJsonFile + ApplyOverrides (e.g. /cylinders/2/static_injection_deg_btdc=10) + the above.
 LoadedMultiModel LoadMultiModel(const std::string& path, const std::vector<std::string>& sets = {});

@@ -187,7 +187,8 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
   try {
     if (IsMultiCylinderDocument(mj)) {
       ApplyOverrides(mj, all_sets, model);
-      LoadedMultiModel mm = MultiModelFromJson(mj, model, all_sets);
+      const SetOrigins origins = OriginsOf(all_sets);
+      LoadedMultiModel mm = MultiModelFromJson(mj, model, &origins);
       mm.base.path = model;
       out.model = std::move(mm.base);
       out.multi = std::move(mm.config);
