@@ -9,6 +9,7 @@
 #include <functional>
 #include <iterator>
 #include <string>
+#include <vector>
 
 namespace idisim::test {
 
@@ -17,6 +18,16 @@ inline std::filesystem::path FreshDir(const std::string& name) {
   std::filesystem::path d = std::filesystem::temp_directory_path() / ("idisim_test_" + name);
   std::filesystem::remove_all(d);
   return d;
+}
+
+/// The cells of one CSV line (no quoting in idisim's files); an empty last cell is kept.
+inline std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> cells;
+  std::size_t start = 0;
+  for (std::size_t comma; (comma = line.find(',', start)) != std::string::npos; start = comma + 1)
+    cells.push_back(line.substr(start, comma - start));
+  cells.push_back(line.substr(start));
+  return cells;
 }
 
 /// Runs `idisim ARGS` from the source root and returns its exit status (-1 if it did not exit).

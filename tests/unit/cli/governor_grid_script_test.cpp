@@ -16,14 +16,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string cell;
-  while (std::getline(ss, cell, ',')) out.push_back(cell);
-  return out;
-}
-
 int RunGrid(const fs::path& out, const std::string& grid, const fs::path& log) {
   const std::string cmd = std::string("IDISIM_BIN=") + IDISIM_BINARY + " bash " +
                           IDISIM_SOURCE_DIR + "/scripts/governor_grid.sh " + IDISIM_SOURCE_DIR +
@@ -43,14 +35,14 @@ TEST_CASE("governor grid rebuilds the pump table from the jerk form", "[cli][gov
   std::ifstream in(dir / "grid" / "grid.csv");
   std::string line;
   REQUIRE(std::getline(in, line));
-  const auto head = SplitCsv(line);
+  const auto head = idisim::test::SplitCsvLine(line);
   REQUIRE(head.size() >= 6);
   CHECK(head[0] == "a_N");
   CHECK(head[1] == "h0_mm");
   CHECK(head[2] == "speed_droop_pct");
   CHECK(head[5] == "final_fuel_mg");
   std::vector<std::vector<std::string>> rows;
-  while (std::getline(in, line)) rows.push_back(SplitCsv(line));
+  while (std::getline(in, line)) rows.push_back(idisim::test::SplitCsvLine(line));
   REQUIRE(rows.size() == 2);
   for (const auto& e : fs::directory_iterator(dir / "grid")) {  // only the table; no scratch left
     INFO(e.path().string());

@@ -216,14 +216,8 @@ TEST_CASE("a DI engine's transient leaves the prechamber column empty", "[cli][t
   std::string head, row;
   REQUIRE(std::getline(f, head));
   REQUIRE(std::getline(f, row));
-  auto split = [](const std::string& line) {
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
-    if (!line.empty() && line.back() == ',') cells.emplace_back();
-    return cells;
-  };
-  const auto cols = split(head), cells = split(row);
+
+  const auto cols = idisim::test::SplitCsvLine(head), cells = idisim::test::SplitCsvLine(row);
   REQUIRE(cols.size() == cells.size());
   const auto at = [&](const std::string& name) {
     return cells[std::find(cols.begin(), cols.end(), name) - cols.begin()];
