@@ -20,6 +20,7 @@
 // @tparam T double or ceres::Jet.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <sstream>
@@ -259,6 +260,41 @@ GovernorState<T> GovernorHeunStep(const GovernorParams<T>& p, const GovernorStat
   out.zdot += 0.5 * dt * (r1.dzdot_dt + r2.dzdot_dt);
   out.y += 0.5 * dt * (r1.dy_dt + r2.dy_dt);
   return ClampGovernorState(p, out);
+}
+
+/// Upper bound of the fastest rate [1/s] of (15)–(16) at ω: the sleeve's eigenvalues satisfy
+/// |λ| ≤ f/m + √(|k − b_gov i² ω²|/m); the servo's is B/D.
+template <typename T>
+double GovernorFastestRate(const GovernorParams<T>& p, double omega) {
+  const double m = Value(p.sleeve_mass_kg);
+  const double sleeve = Value(p.damping_n_s_m) / m +
+                        std::sqrt(std::abs(Value(StaticStabilityMargin(p, T(omega)))) / m);
+  return sleeve + Value(p.servo_b) / Value(p.servo_d_s);
+}
+
+/// Largest rate × step of one Heun substep in GovernorStep. Heun is stable on the negative real
+/// axis up to 2 (an overdamped sleeve's fast root is about −f/m) and to about 1.7 near the
+/// imaginary axis; 1 keeps both inside with a margin.
+inline constexpr double kGovernorMaxRateStep = 1.0;
+
+/// (15)–(16) over dt, ω linear from omega0 to omega1: Heun substeps, as many as keep rate × substep
+/// ≤ kGovernorMaxRateStep (one for the shipped governors at every speed, so their results are
+/// those of a single GovernorHeunStep; a stiff sleeve, heavy damping or a light sleeve, gets more
+/// instead of diverging). At most `max_substeps` (beyond, the step diverges and the run says so).
+template <typename T>
+GovernorState<T> GovernorStep(const GovernorParams<T>& p, const GovernorState<T>& s, double omega0,
+                              double omega1, double dt, int max_substeps = 1000) {
+  const double rate = GovernorFastestRate(p, std::max(omega0, omega1));
+  const double want = std::ceil(dt * rate / kGovernorMaxRateStep);
+  const int n = !(want > 1.0) ? 1 : (want >= max_substeps ? max_substeps : static_cast<int>(want));
+  if (n == 1) return GovernorHeunStep(p, s, T(omega0), T(omega1), T(dt));
+  GovernorState<T> out = s;
+  for (int k = 0; k < n; ++k) {
+    const double a = omega0 + (omega1 - omega0) * k / n;
+    const double b = omega0 + (omega1 - omega0) * (k + 1) / n;
+    out = GovernorHeunStep(p, out, T(a), T(b), T(dt / n));
+  }
+  return out;
 }
 
 /// Steady state of the whole governor at constant ω, with stops.

@@ -9,6 +9,7 @@
 #include "multicyl/multi_transient.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -217,10 +218,12 @@ transient::TransientResult RunMultiTransient(const engine::EngineModel& model,
     rec.k1_factor = tot[cfg.ReferenceCylinder()].k1_factor;
     rec.intake_manifold_pa = eng.intake_totals().mean_pressure_pa;
     rec.exhaust_manifold_pa = eng.exhaust_totals().mean_pressure_pa;
-    const bool finite = std::isfinite(omega) && std::isfinite(rec.engine_torque_nm);
+    const std::array<double, 1> torque{rec.engine_torque_nm};  // the cylinders' sum
+    const char* nonfinite = transient::NonFinitePart(omega, torque, gs, rec.total_fuel_kg);
+    const bool finite = nonfinite == nullptr;
     if (finite) (settling ? res.settle_cycles : res.cycles).push_back(rec);  // not a NaN row
 
-    if (stop_rules.Failed(finite, omega, &res)) break;
+    if (stop_rules.Failed(nonfinite, omega, &res)) break;
     fmep = engine::TransientFmep(p.cylinder.friction, g.compression_ratio, rec.speed_rad_s,
                                  rec.mean_accel_rad_s2 / eps_max);
     if (!settling && stop_rules.Finished(rec, t, &res)) break;

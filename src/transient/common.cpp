@@ -93,10 +93,10 @@ void FillCycleMeans(const CycleIntegrals& s, double omega_end, double fmep_pa,
   rec->mean_accel_rad_s2 = s.sum_dt > 0 ? (omega_end - s.w_start) / s.sum_dt : 0.0;
 }
 
-bool StopRules::Failed(bool finite, double omega, TransientResult* res) const {
-  if (!finite) {
+bool StopRules::Failed(const char* nonfinite, double omega, TransientResult* res) const {
+  if (nonfinite != nullptr) {
     res->diverged = true;
-    res->stop_reason = "diverged (non-finite state)";
+    res->stop_reason = std::string("diverged (non-finite ") + nonfinite + ")";
     return true;
   }
   if (omega < sc_.stall_speed_rad_s) {

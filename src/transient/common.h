@@ -55,7 +55,7 @@ bool AdvanceCrankAndGovernor(double h, double tg0, double tg1, double load_time,
     return false;
   }
   const double dt = 0.5 * h * (1.0 / w + 1.0 / w_new);
-  *gs = governor::GovernorHeunStep(gov, *gs, w, w_new, dt);
+  *gs = governor::GovernorStep(gov, *gs, w, w_new, dt);
   sums->sum_dt += dt;
   sums->sum_wdt += 0.5 * (w + w_new) * dt;
   sums->w_gas += 0.5 * h * (tg0 + tg1);
@@ -64,6 +64,20 @@ bool AdvanceCrankAndGovernor(double h, double tg0, double tg1, double load_time,
   *omega = w_new;
   *out = CrankStep{dt, tin_1, tl_1};
   return true;
+}
+
+/// The part of a cycle's end state that is not finite ("crank speed", "cylinder state", "governor
+/// state", "fuel"), or nullptr if all is finite.
+template <typename State>
+const char* NonFinitePart(double omega, const State& cylinder,
+                          const governor::GovernorState<double>& gs, double fuel_kg) {
+  if (!std::isfinite(omega)) return "crank speed";
+  for (double v : cylinder)
+    if (!std::isfinite(v)) return "cylinder state";
+  if (!std::isfinite(gs.z) || !std::isfinite(gs.zdot) || !std::isfinite(gs.y))
+    return "governor state";
+  if (!std::isfinite(fuel_kg)) return "fuel";
+  return nullptr;
 }
 
 /// The cycle means of a record that follow from the integrals, the friction and the governor:
@@ -81,8 +95,9 @@ class StopRules {
       : sc_(sc), t_full_(t_full), gov_(gov), progress_(progress) {
     IDISIM_DEMAND(sc.converged_cycles >= 1);
   }
-  /// Every cycle: a non-finite state or a stall ends the run (sets the reason in `res`).
-  bool Failed(bool finite, double omega, TransientResult* res) const;
+  /// Every cycle: a non-finite state (`nonfinite` names its part, nullptr if all is finite) or a
+  /// stall ends the run (sets the reason in `res`).
+  bool Failed(const char* nonfinite, double omega, TransientResult* res) const;
   /// Cycles after the load change started: convergence or the time limit ends the run.
   bool Finished(const CycleRecord& rec, double t, TransientResult* res);
 

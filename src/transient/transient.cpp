@@ -244,8 +244,8 @@ TransientResult RunTransient(const engine::EngineModel& model, const Hardware& h
     }
     if (!settling) t = tt;
     if (!std::isnan(y_evo)) y_ex = std::clamp(y_evo, 0.0, 1.0);
-    bool finite = std::isfinite(omega);
-    for (double v : y) finite = finite && std::isfinite(v);
+    const char* nonfinite = NonFinitePart(omega, y, gs, fuel);
+    const bool finite = nonfinite == nullptr;
     if (!finite)
       res.samples.resize(samples_before);  // per degree, too: up to the last finite cycle
 
@@ -265,7 +265,7 @@ TransientResult RunTransient(const engine::EngineModel& model, const Hardware& h
     rec.combustion_efficiency_evo = fuel > 0 ? q_evo / (fuel * cyl.lhv_j_kg) : kNaN;
     if (finite) (settling ? res.settle_cycles : res.cycles).push_back(rec);  // not a NaN row
 
-    if (stop.Failed(finite, omega, &res)) break;
+    if (stop.Failed(nonfinite, omega, &res)) break;
     // Next cycle: friction with the transient term (8), previous fuel for (5).
     fmep = engine::TransientFmep(cyl.friction, g.compression_ratio, rec.speed_rad_s,
                                  rec.mean_accel_rad_s2 / eps_max);

@@ -225,3 +225,39 @@ TEST_CASE("a DI engine's transient leaves the prechamber column empty", "[cli][t
   CHECK(std::stod(at("pmax_main_bar")) > 20);
   CHECK(at("pmax_pre_bar").empty());
 }
+
+TEST_CASE("a governor that cannot be integrated is a diverged run with exit 3",
+          "[cli][transient]") {
+  // A 1 mg sleeve: its fastest rate f/m = 6e8 1/s needs more governor substeps than allowed, the
+  // governor state becomes non-finite; the run names the part and reports divergence (issue 17:
+  // this used to run on with NaN fuel and end as a stall with exit 0).
+  const fs::path out = FreshDir("transient_governor_diverged");
+  std::string err;
+  CHECK(RunCli("transient " + kScenario + " --no-plot --set /governor/sleeve_mass_kg=1e-6 --out " +
+                   out.string(),
+               &err) == 3);
+  INFO(err);
+  CHECK(err.find("diverged (non-finite governor state)") != std::string::npos);
+  const auto s = Summary(out);
+  CHECK(s["diverged"] == true);
+  CHECK(s["stalled"] == false);
+  CHECK(s["stop_reason"] == "diverged (non-finite governor state)");
+}
+
+TEST_CASE("a heavily damped governor is integrated in substeps and runs without NaN",
+          "[cli][transient]") {
+  // Damping 1e4 N s/m (inside the documented range): f dt/m = 3.7 per coarse crank step.
+  const fs::path out = FreshDir("transient_governor_damped");
+  std::string err;
+  CHECK(RunCli("transient " + kScenario + " --no-plot --set /governor/damping_N_s_m=1e4 --out " +
+                   out.string(),
+               &err) == 0);
+  INFO(err);
+  const auto s = Summary(out);
+  CHECK(s["diverged"] == false);
+  CHECK(s["stalled"] == false);
+  std::ifstream f(out / "cycles.csv");
+  std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  CHECK(all.find("nan") == std::string::npos);
+  CHECK(all.find(",,") == std::string::npos);  // NaN cells are written empty
+}

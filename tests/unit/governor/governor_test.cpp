@@ -289,3 +289,55 @@ TEST_CASE("Mean-value closed loop with the defaults: load step 15 -> 75 % settle
   CHECK(std::abs(w - w_at_4) / kW0 < 1e-3);  // settled (no limit cycle)
   CHECK(gov::RackPosition(p, s.y) > h0);
 }
+
+TEST_CASE("Governor step substeps a stiff sleeve and follows the analytic relaxation of (15)",
+          "[governor]") {
+  // A heavily damped sleeve (f/m = 3.3e4 1/s) over the coarse crank steps of 1 deg at 1500 rpm
+  // (f dt/m = 3.7): a single Heun step per crank step is outside Heun's stability region;
+  // GovernorStep substeps it.
+  GovernorParams<double> p = kGov;
+  p.damping_n_s_m = 1e4;
+  const double w = 1.01 * kW0;
+  const double dt = idisim::units::DegToRad(1.0) / kW0;
+  const double kp = gov::StaticStabilityMargin(p, w);
+  REQUIRE(kp > 0);
+  const double z_eq = gov::EquilibriumSleeve(p, w);
+  const double z0 = p.sleeve_ref_m;
+  // m z'' + f z' + k' z = F, z(0) = z0, z'(0) = 0: two real roots (overdamped).
+  const double m = p.sleeve_mass_kg, f = p.damping_n_s_m;
+  const double disc = std::sqrt(f * f - 4 * m * kp);
+  const double l1 = (-f + disc) / (2 * m), l2 = (-f - disc) / (2 * m);
+  const auto exact = [&](double t) {
+    return z_eq + (z0 - z_eq) * (l1 * std::exp(l2 * t) - l2 * std::exp(l1 * t)) / (l1 - l2);
+  };
+  GovernorState<double> sub{z0, 0.0, p.servo_ref_m}, single = sub;
+  // 0.22 s: the fast mode (m/f = 30 us) has long decayed, the slow one (f/k' ~ 3 s) has begun.
+  const int n = 2000;
+  for (int i = 0; i < n; ++i) {
+    sub = gov::GovernorStep(p, sub, w, w, dt);
+    single = gov::GovernorHeunStep(p, single, w, w, dt);
+  }
+  CHECK(sub.z == Approx(exact(n * dt)).epsilon(1e-6));
+  CHECK(std::isfinite(sub.zdot));
+  // Without the substeps the fast mode grows and ends on a stop (or not finite).
+  CHECK_FALSE(std::abs(single.z - exact(n * dt)) < 1e-3 * z0);
+}
+
+TEST_CASE("Governor step is one Heun step for the default and the shipped E-6 governor",
+          "[governor]") {
+  for (double damping : {kGov.damping_n_s_m, 599.068447866958})  // models/ricardo-e6/engine.json
+    for (double rpm : {500.0, 1500.0, 2500.0}) {
+      INFO("damping " << damping << " N s/m, speed " << rpm << " rpm");
+      GovernorParams<double> g = kGov;
+      g.damping_n_s_m = damping;
+      const double w = idisim::units::RpmToRadS(rpm);
+      const double dt = idisim::units::DegToRad(0.4) / w;
+      REQUIRE(dt * gov::GovernorFastestRate(g, w) <= gov::kGovernorMaxRateStep);
+      const GovernorState<double> s{kGov.sleeve_ref_m * 1.1, 0.01, kGov.servo_ref_m};
+      const auto a = gov::GovernorStep(g, s, w, 1.001 * w, dt);
+      const auto b = gov::GovernorHeunStep(g, s, w, 1.001 * w, dt);
+      CHECK(a.z == b.z);
+      CHECK(a.zdot == b.zdot);
+      CHECK(a.y == b.y);
+    }
+}
