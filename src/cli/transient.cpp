@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "core/errors.h"
 #include "core/units.h"
 #include "engine/combustion_check.h"
+#include "io/calibration_report.h"
 #include "io/files.h"
 #include "io/model_json.h"
 #include "io/multi_model_json.h"
@@ -211,6 +213,11 @@ Runner RegisterTransient(CLI::App& app) {
       if (!ls.cylinder_provenance.is_null())
         cylinder_provenance["provenance"] = ls.cylinder_provenance;
     }
+    // The calibrated operating range (extrapolation warning), checked now, not after the run.
+    const std::optional<io::OperatingRange> range =
+        cylinder_provenance.contains("provenance")
+            ? io::ReadOperatingRange(ls.cylinder_provenance, ls.cylinder_model_path)
+            : io::ReadOperatingRange(ls.model.provenance, ls.scenario.model_path);
     const bool idi = ls.model.model.HasPrechamber();
     std::fprintf(stderr, "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
                  ls.scenario.model_path.c_str());
@@ -316,11 +323,7 @@ Runner RegisterTransient(CLI::App& app) {
     j["real_time_factor"] = wall > 0 ? r.simulated_time_s / wall : 0.0;
     // Extrapolation check against the calibrated operating range (if the model has one).
     std::vector<std::string> warnings = r.warnings;
-    const io::Json& mp = cylinder_provenance.contains("provenance")
-                             ? cylinder_provenance["provenance"]
-                             : ls.model.provenance;
-    if (mp.is_object() && mp.contains("operating_range")) {
-      const auto& rg = mp["operating_range"];
+    if (range) {
       double s_lo = 1e300, s_hi = 0, f_lo = 1e300, f_hi = 0;
       for (const auto& c : r.cycles) {
         s_lo = std::min(s_lo, RadSToRpm(c.speed_rad_s));
@@ -328,9 +331,8 @@ Runner RegisterTransient(CLI::App& app) {
         f_lo = std::min(f_lo, c.fuel_kg / kKgPerMg);
         f_hi = std::max(f_hi, c.fuel_kg / kKgPerMg);
       }
-      const double cs_lo = rg["speed_rpm"][0].get<double>(),
-                   cs_hi = rg["speed_rpm"][1].get<double>();
-      const double cf_lo = rg["fuel_mg"][0].get<double>(), cf_hi = rg["fuel_mg"][1].get<double>();
+      const double cs_lo = range->speed_lo_rpm, cs_hi = range->speed_hi_rpm;
+      const double cf_lo = range->fuel_lo_mg, cf_hi = range->fuel_hi_mg;
       char buf[300];
       if (!r.cycles.empty() && (s_lo < cs_lo - 1e-6 || s_hi > cs_hi + 1e-6)) {
         std::snprintf(

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/errors.h"
 #include "core/units.h"
 #include "io/outputs.h"
 #include "io/version.h"
@@ -82,6 +83,29 @@ const char* kCovarianceMethod =
     "method)";
 
 }  // namespace
+
+std::optional<OperatingRange> ReadOperatingRange(const Json& provenance, const std::string& file) {
+  if (!provenance.is_object() || !provenance.contains("operating_range")) return std::nullopt;
+  const Json& rg = provenance.at("operating_range");
+  const std::string at = file + ": /provenance/operating_range";
+  if (!rg.is_object())
+    throw ConfigError(at + ": expected an object {\"speed_rpm\": [lo, hi], \"fuel_mg\": [lo, hi]}");
+  double v[2][2];
+  const char* keys[2] = {"speed_rpm", "fuel_mg"};
+  for (int k = 0; k < 2; ++k) {
+    const std::string ptr = at + "/" + keys[k];
+    if (!rg.contains(keys[k]))
+      throw ConfigError(ptr + ": missing (an array of two numbers [lo, hi], as calibrate writes)");
+    const Json& a = rg.at(keys[k]);
+    if (!a.is_array() || a.size() != 2 || !a[0].is_number() || !a[1].is_number())
+      throw ConfigError(ptr + ": expected an array of two numbers [lo, hi], got " + a.dump());
+    v[k][0] = a[0].get<double>();
+    v[k][1] = a[1].get<double>();
+    if (!std::isfinite(v[k][0]) || !std::isfinite(v[k][1]) || v[k][0] > v[k][1] || v[k][0] < 0)
+      throw ConfigError(ptr + ": expected 0 <= lo <= hi, got " + a.dump());
+  }
+  return OperatingRange{v[0][0], v[0][1], v[1][0], v[1][1]};
+}
 
 Json CalibratedModelJson(const CalibrationResult& r, const LoadedModel& base, const Recipe& recipe,
                          const engine::MeasurementSet& set, const std::vector<InputFile>& inputs,

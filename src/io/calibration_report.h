@@ -3,6 +3,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,17 @@ struct InputFile {
   std::string path;
   std::string sha256;
 };
+
+/// The operating range a calibrated model was fitted on: /provenance/operating_range as
+/// CalibratedModelJson writes it ({"speed_rpm": [lo, hi], "fuel_mg": [lo, hi]}).
+struct OperatingRange {
+  double speed_lo_rpm, speed_hi_rpm, fuel_lo_mg, fuel_hi_mg;
+};
+
+/// Reads the operating range from a model file's provenance: nullopt if the provenance has none;
+/// ConfigError naming `file`, the pointer and the rule if it is there but malformed (checked when
+/// the model is loaded, not after a run).
+std::optional<OperatingRange> ReadOperatingRange(const Json& provenance, const std::string& file);
 
 /// The model document: ModelToJson of the fitted parameters (with the transient hardware of the
 /// `base` model, carried through) plus "provenance" and "uncertainty". `date_utc` in ISO 8601.
