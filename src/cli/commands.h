@@ -4,6 +4,10 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
+#include <vector>
+
+#include "core/errors.h"
 
 namespace idisim::cli {
 
@@ -18,5 +22,17 @@ Runner RegisterTransient(CLI::App& app);     // cli/transient.cpp
 Runner RegisterFitGovernor(CLI::App& app);   // cli/fit_governor.cpp
 Runner RegisterModelFields(CLI::App& app);   // cli/model_fields.cpp
 Runner RegisterConvertModel(CLI::App& app);  // cli/convert_model.cpp
+
+/// Throws ConfigError if a --set item sets `pointer`, which the flag `flag` (given) also sets: one
+/// would silently win over the other.
+inline void RefuseFlagAndSet(const std::vector<std::string>& sets, const std::string& pointer,
+                             const std::string& flag) {
+  for (const std::string& item : sets) {
+    const std::string ptr = item.substr(0, item.find('='));
+    if (ptr == pointer)
+      throw ConfigError(flag + " and --set " + item + " both set " + pointer +
+                        "; give one of them");
+  }
+}
 
 }  // namespace idisim::cli

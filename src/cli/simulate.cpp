@@ -120,8 +120,14 @@ Runner RegisterSimulate(CLI::App& app) {
                             std::string(name) + " " + io::FormatG(v, 17)});
       sets.push_back(flag_items.back().first);
     };
-    if (o->speed_opt->count()) flag("/operating_point/speed_rpm", "--speed-rpm", o->speed_rpm);
-    if (o->fuel_opt->count()) flag("/operating_point/fuel_mg", "--fuel-mg", o->fuel_mg);
+    if (o->speed_opt->count()) {
+      RefuseFlagAndSet(o->sets, "/operating_point/speed_rpm", "--speed-rpm");
+      flag("/operating_point/speed_rpm", "--speed-rpm", o->speed_rpm);
+    }
+    if (o->fuel_opt->count()) {
+      RefuseFlagAndSet(o->sets, "/operating_point/fuel_mg", "--fuel-mg");
+      flag("/operating_point/fuel_mg", "--fuel-mg", o->fuel_mg);
+    }
     const io::LoadedModel m = [&] {
       try {
         return io::LoadModel(o->model, sets);

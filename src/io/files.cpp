@@ -58,9 +58,24 @@ std::string FinishSha256(EVP_MD_CTX* ctx, const std::string& what) {
 
 }  // namespace
 
+void RequireRegularFile(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);  // follows symbolic links; never blocks
+  if (ec || !fs::exists(st) || fs::is_regular_file(st)) return;  // the open names these
+  const char* kind = fs::is_directory(st)        ? "a directory"
+                     : fs::is_fifo(st)           ? "a FIFO (named pipe)"
+                     : fs::is_character_file(st) ? "a character device"
+                     : fs::is_block_file(st)     ? "a block device"
+                     : fs::is_socket(st)         ? "a socket"
+                                                 : "not a regular file";
+  throw ConfigError(path + ": is " + kind + ", expected a regular " + what +
+                    " (idisim reads its inputs whole; a pipe or device would block or never end)");
+}
+
 std::string ReadFileToString(const std::string& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) throw Error(path + ": is a directory, expected a file");
+  RequireRegularFile(path, "file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open file: " + ErrnoText(errno));
   std::ostringstream ss;
@@ -110,6 +125,7 @@ void WriteFileAtomic(const std::string& path, const std::string& content) {
 std::string Sha256File(const std::string& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) throw Error(path + ": is a directory, cannot compute SHA-256");
+  RequireRegularFile(path, "file");
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (f == nullptr) throw Error(path + ": cannot open file for SHA-256: " + ErrnoText(errno));
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(f, &std::fclose);

@@ -6,7 +6,12 @@
 
 namespace idisim::io {
 
-/// Reads a whole file as bytes. Throws idisim::Error naming the path.
+/// Throws ConfigError if `path` exists but is not a regular file (or a symbolic link to one): a
+/// FIFO would block the read until killed, a device such as /dev/zero would never end. `what`
+/// names the input in the message ("model file", "trace"). Does not open the file.
+void RequireRegularFile(const std::string& path, const std::string& what);
+
+/// Reads a whole regular file as bytes. Throws idisim::Error naming the path.
 std::string ReadFileToString(const std::string& path);
 
 /// Writes `content` to `<path>.tmp.<pid>`, flushes it to disk and renames it over `path`, so that
