@@ -29,6 +29,7 @@
 #include "io/files.h"
 #include "io/model_json.h"
 #include "io/text.h"
+#include "io/utf8.h"
 
 namespace idisim::cli {
 namespace {
@@ -185,6 +186,9 @@ Runner RegisterSynthesize(CLI::App& app) {
     if (std::fabs(static_cast<double>(m_long) * o->res_deg - 720.0) > 1e-9 * 720.0)
       BadOption("--resolution-deg", o->res_deg, "720 / resolution-deg is an integer");
     const std::size_t m = static_cast<std::size_t>(m_long);
+    // Both go into the set file (JSON, UTF-8).
+    io::RequireUtf8(o->name, "--name");
+    io::RequireUtf8(o->out, "--out");
     const fs::path out(o->out);
     if (out.filename().empty() || fs::is_directory(out))
       throw ConfigError("--out " + o->out + ": expected a file name, not a directory");

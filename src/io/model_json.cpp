@@ -22,6 +22,7 @@
 #include "core/units.h"
 #include "io/key_suggest.h"
 #include "io/text.h"
+#include "io/utf8.h"
 
 namespace idisim::io {
 namespace {
@@ -706,7 +707,52 @@ std::string RangeText(const FieldInfo& f) {
          (f.max_inclusive && std::isfinite(f.max) ? "]" : ")");
 }
 
+namespace {
+/// "line L, column C" of the byte at `offset` (1-based, bytes), and the line (bad bytes as \xHH)
+/// with a caret under it when it is short enough to show.
+std::string TextPosition(const std::string& text, std::size_t offset) {
+  offset = std::min(offset, text.size());
+  const std::size_t line =
+      1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + offset, '\n'));
+  const std::size_t nl = offset == 0 ? std::string::npos : text.rfind('\n', offset - 1);
+  const std::size_t line_start = nl == std::string::npos ? 0 : nl + 1;
+  std::string out =
+      "line " + std::to_string(line) + ", column " + std::to_string(offset - line_start + 1);
+  std::string excerpt = text.substr(line_start, text.find('\n', line_start) - line_start);
+  if (!excerpt.empty() && excerpt.back() == '\r') excerpt.pop_back();
+  if (excerpt.size() <= 200) {
+    const std::string before = PrintableUtf8(excerpt.substr(0, offset - line_start));
+    out += "\n  " + PrintableUtf8(excerpt) + "\n  " + std::string(before.size(), ' ') + "^";
+  }
+  return out;
+}
+}  // namespace
+
+void CheckJsonText(const std::string& text, const std::string& label) {
+  const JsonTextProblem p = ScanJsonText(text);
+  if (p.kind == JsonTextProblem::Kind::kNone) return;
+  std::string pos = TextPosition(text, p.offset);
+  const std::size_t nl = pos.find('\n');
+  const std::string where = pos.substr(0, nl),
+                    excerpt = nl == std::string::npos ? "" : pos.substr(nl);
+  if (p.kind == JsonTextProblem::Kind::kInvalidUtf8) {
+    char byte[8];
+    std::snprintf(byte, sizeof byte, "0x%02X", static_cast<unsigned char>(text[p.offset]));
+    throw ConfigError(label + ": " + where + ": invalid UTF-8 (byte " + byte +
+                      "): JSON text must be UTF-8 encoded" + excerpt);
+  }
+  throw ConfigError(label + ": " + where +
+                    ": violated constraint nesting depth <= " + std::to_string(kMaxJsonDepth) +
+                    " (objects and arrays nested deeper than idisim reads; its own files nest at "
+                    "most 6 levels)");
+}
+
 Json LoadJsonFile(const std::string& path) {
+  if (const std::size_t bad = InvalidUtf8Offset(path); bad != std::string::npos)
+    throw ConfigError(PrintableUtf8(path) + ": the file name is not valid UTF-8 (" +
+                      InvalidByteText(path, bad) +
+                      "); idisim records input file names in its outputs, which are UTF-8: rename "
+                      "the file");
   std::error_code ec;
   if (fs::is_directory(path, ec))
     throw ConfigError(path + ": is a directory, expected a JSON file");
@@ -720,6 +766,9 @@ Json LoadJsonFile(const std::string& path) {
   ss << in.rdbuf();
   if (in.bad()) throw ConfigError(path + ": read error");
   const std::string text = ss.str();
+  // Invalid UTF-8 and excessive nesting first, with the line: the parser's message for the one
+  // shows the raw bytes, and the other would exhaust the stack of the recursive readers.
+  CheckJsonText(text, path);
 
   // Duplicate keys are legal JSON but nlohmann keeps only the last one: reject them.
   struct Frame {
@@ -799,7 +848,14 @@ Json LoadJsonFile(const std::string& path) {
 void ApplyOverrides(Json& j, const std::vector<std::string>& sets, const std::string& file_label,
                     const std::string& item_prefix) {
   for (const std::string& item : sets) {
-    const std::string where = item_prefix + item;
+    // The item as it is named in messages: an overlong one shortened.
+    const std::string where =
+        item_prefix + (item.size() > 120 ? PrintableUtf8(item.substr(0, 100)) + "..." : item);
+    if (const std::size_t bad = InvalidUtf8Offset(item); bad != std::string::npos) {
+      throw ConfigError(item_prefix + PrintableUtf8(item) + ": not valid UTF-8 (" +
+                        InvalidByteText(item, bad) +
+                        "); override values are text and must be UTF-8, as the files are");
+    }
     if (item.empty() || item[0] != '/') {
       throw ConfigError(where +
                         ": expected /json/pointer=value with the pointer starting with '/', e.g. "
@@ -847,6 +903,10 @@ void ApplyOverrides(Json& j, const std::vector<std::string>& sets, const std::st
       }
       throw ConfigError(where + ": no such key in " + file_label + hint +
                         "; --set can only change keys a file already has");
+    }
+    if (ScanJsonText(value_text).kind == JsonTextProblem::Kind::kTooDeep) {
+      throw ConfigError(where + ": violated constraint nesting depth <= " +
+                        std::to_string(kMaxJsonDepth) + " (objects and arrays in the value)");
     }
     Json value;
     try {

@@ -50,9 +50,14 @@ struct LoadedModel {
   std::string path;  ///< the file it came from ("" if not from a file)
 };
 
-/// Reads and parses a JSON file. Throws ConfigError naming the file (missing/unreadable file;
-/// syntax error with line, column and the offending line; duplicate keys).
+/// Reads and parses a JSON file. Throws ConfigError naming the file (missing/unreadable file; a
+/// file name that is not UTF-8; CheckJsonText; syntax error with line, column and the offending
+/// line; duplicate keys).
 Json LoadJsonFile(const std::string& path);
+
+/// Throws ConfigError "<label>: line L, column C: ..." if JSON text is not UTF-8 or nests objects
+/// and arrays deeper than kMaxJsonDepth (io/utf8.h). LoadJsonFile calls it on every file.
+void CheckJsonText(const std::string& text, const std::string& label);
 
 /// Applies command-line overrides "/json/pointer=value" in order. The value is parsed as a JSON
 /// literal when it parses (numbers, true/false, null, "quoted strings", arrays), else it is taken
