@@ -20,6 +20,20 @@ const std::set<std::string> kTargetNames = {"speed_droop_pct",   "min_speed_time
                                             "recovery_period_s", "settling_time_s",
                                             "equilibrium_cycle", "final_fuel_mg"};
 
+/// Why a model value that exists cannot be a free value of a target fit, or nullptr if it can.
+/// The fit sets each value on a copy of the model and runs it, so any engine constant or piece
+/// of transient hardware qualifies (geometry too: calibrate frees the compression ratio); what
+/// the runs set themselves or what only steers the numerics does not.
+const char* NotAFitParameter(const std::string& pointer) {
+  if (pointer.rfind("/operating_point/", 0) == 0)
+    return "every steady point sets its own speed_rpm and fuel_mg, and the transient starts from "
+           "its scenario, so the fit could not change it";
+  if (pointer.rfind("/numerics/", 0) == 0)
+    return "/numerics holds the integrator's settings, not engine constants (a fit would tune "
+           "the discretisation to the targets)";
+  return nullptr;
+}
+
 }  // namespace
 
 calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
@@ -88,6 +102,9 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
             for (char ch : v.key()) key += ch == '~' ? "~0" : ch == '/' ? "~1" : std::string(1, ch);
             const auto field = FindField(v.key());
             if (!field) fail(where + "/set/" + key + ": no such model value \"" + v.key() + "\"");
+            if (v.key().rfind("/operating_point/", 0) == 0)
+              fail(where + "/set/" + key + ": the point's own speed_rpm and fuel_mg set " +
+                   "the operating point (this value would be overwritten)");
             const double x = number(*v, where + "/set/" + key);
             if (!InRange(x, *field))
               fail(where + "/set/" + key + " = " + v->dump() +
@@ -130,6 +147,8 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
     g.pointer = f["pointer"].get<std::string>();
     const auto field = FindField(g.pointer);
     if (!field) fail(where + "/pointer = \"" + g.pointer + "\": no such model value");
+    if (const char* why = NotAFitParameter(g.pointer))
+      fail(where + "/pointer = \"" + g.pointer + "\": not a fit parameter: " + why);
     for (const auto& other : rec.free)
       if (other.pointer == g.pointer)
         fail(where + "/pointer = \"" + g.pointer + "\": violated constraint each value free once");
@@ -234,9 +253,10 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
     for (auto it = s.begin(); it != s.end(); ++it) {
       if (it.key() == "max_iterations") {
         const double m = number(*it, "/solver/max_iterations");
-        if (!(m >= 0 && m <= 10000 && m == std::floor(m)))
+        if (!(m >= 1 && m <= 10000 && m == std::floor(m)))
           fail("/solver/max_iterations = " + it->dump() +
-               ": violated constraint integer in [0, 10000]");
+               ": violated constraint integer in [1, 10000] (0 would write the starting point "
+               "as the fit)");
         rec.max_iterations = static_cast<int>(m);
       } else if (it.key() == "relative_step") {
         rec.relative_step = number(*it, "/solver/relative_step");

@@ -402,7 +402,7 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
               "linear_solver", "trust_region", "num_threads", "max_time_s", "reference_updates"});
     auto& o = rc.solver;
     if (s.contains("max_iterations"))
-      o.max_iterations = r.Integer(s.at("max_iterations"), "/solver/max_iterations", 0, 100000);
+      o.max_iterations = r.Integer(s.at("max_iterations"), "/solver/max_iterations", 1, 100000);
     if (s.contains("function_tolerance"))
       o.function_tolerance = r.Positive(s.at("function_tolerance"), "/solver/function_tolerance");
     if (s.contains("gradient_tolerance"))
@@ -467,7 +467,7 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
       }
       if (s.contains("points")) st.points = ReadPoints(r, s.at("points"), ptr + "/points");
       if (s.contains("max_iterations"))
-        st.max_iterations = r.Integer(s.at("max_iterations"), ptr + "/max_iterations", 0, 100000);
+        st.max_iterations = r.Integer(s.at("max_iterations"), ptr + "/max_iterations", 1, 100000);
       rc.stages.push_back(std::move(st));
     }
   }
