@@ -158,11 +158,18 @@ Runner RegisterSynthesize(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "seed of std::mt19937_64 (default 1)")
       ->check(CLI::Validator(
           [](std::string& v) {
-            return v.find_first_not_of("0123456789") == std::string::npos && !v.empty()
+            // Decimal digits without a leading zero (CLI11 reads 010 as octal 8), at most
+            // 2^64 - 1 (CLI11 saturates a larger value silently).
+            const std::string max = "18446744073709551615";
+            const bool digits = v.find_first_not_of("0123456789") == std::string::npos &&
+                                !v.empty() && (v[0] != '0' || v.size() == 1);
+            const bool fits = v.size() < max.size() || (v.size() == max.size() && v <= max);
+            return digits && fits
                        ? std::string()
-                       : "violated constraint integer >= 0 (got " + v + ")";
+                       : "violated constraint decimal integer in [0, " + max +
+                             "] without leading zeros (got " + io::PrintableUtf8(v) + ")";
           },
-          "INTEGER >= 0"));
+          "INTEGER in [0, 2^64 - 1]"));
   cmd->add_option("--set", o->sets, "override a model value: /json/pointer=value (repeatable)");
   cmd->add_option("--name", o->name, "operating-point and set name (default: the file stem)");
   cmd->add_option("--resolution-deg", o->res_deg,

@@ -829,7 +829,8 @@ TEST_CASE("synthesize rejects bad options and writes nothing", "[io][cli]") {
   CHECK(RunCli(base + " --set /combustion/main/K9=1", &err) == 2);
   CHECK_THAT(err, Catch::Contains("no such key"));
   CHECK(RunCli(base + " --seed -1", &err) == 2);  // not wrapped to 2^64 - 1
-  CHECK_THAT(err, Catch::Contains("--seed: violated constraint integer >= 0 (got -1)"));
+  CHECK_THAT(err, Catch::Contains("--seed: violated constraint decimal integer in [0, "
+                                  "18446744073709551615] without leading zeros (got -1)"));
   CHECK_FALSE(fs::exists(d / "x.csv"));
   CHECK_FALSE(fs::exists(d / "x.set.json"));
 }
