@@ -444,8 +444,10 @@ class Reader {
   }
 
   /// An array of finite numbers (or, with `rows`, an array of such arrays, flattened row-major).
+  /// An array of numbers, or with `rows` an array of arrays of numbers (flattened into `out`, the
+  /// length of each row in `rows`).
   bool NumberArray(const std::string& p, double scale, std::vector<double>* out,
-                   std::size_t* rows = nullptr) {
+                   std::vector<std::size_t>* rows = nullptr) {
     const Json* v =
         FindOfKind(p, FindExplicit(keys_, p)->doc, rows ? "an array of arrays" : "an array",
                    [](const Json& x) { return x.is_array(); });
@@ -464,13 +466,14 @@ class Reader {
         if (!take((*v)[i], p + "/" + std::to_string(i))) return false;
       return true;
     }
-    *rows = v->size();
+    rows->clear();
     for (std::size_t i = 0; i < v->size(); ++i) {
       const Json& row = (*v)[i];
       if (!row.is_array()) {
         pr_.Add(p, p + "/" + std::to_string(i) + ": expected an array, got " + GotText(row));
         return false;
       }
+      rows->push_back(row.size());
       for (std::size_t k = 0; k < row.size(); ++k)
         if (!take(row[k], p + "/" + std::to_string(i) + "/" + std::to_string(k))) return false;
     }
@@ -622,15 +625,27 @@ LoadedModel ParseModel(const Json& j, const std::string& label, const SetOrigins
   });
   if (out.hardware) {
     std::vector<double> speeds, racks, fuel;
-    std::size_t rows = 0;
+    std::vector<std::size_t> rows;
     const bool ok = r.NumberArray(kPumpSpeeds, units::kRadSPerRpm, &speeds) &&
                     r.NumberArray(kPumpRacks, units::kMPerMm, &racks) &&
                     r.NumberArray(kPumpFuel, units::kKgPerMg, &fuel, &rows);
     if (ok) {
-      if (rows != speeds.size() || (rows > 0 && fuel.size() != rows * racks.size())) {
+      // One row per speed, each with one value per rack: a ragged map whose total still matches
+      // would shift values between rows.
+      std::size_t ragged = rows.size();
+      for (std::size_t i = 0; i < rows.size() && ragged == rows.size(); ++i)
+        if (rows[i] != racks.size()) ragged = i;
+      if (rows.size() != speeds.size()) {
         pr.Add(kPumpFuel, std::string(kPumpFuel) + ": violated constraint " +
                               std::to_string(speeds.size()) + " rows of " +
-                              std::to_string(racks.size()) + " values (speeds x racks)");
+                              std::to_string(racks.size()) + " values (speeds x racks), got " +
+                              std::to_string(rows.size()) + " rows");
+      } else if (ragged < rows.size()) {
+        const std::string row = std::string(kPumpFuel) + "/" + std::to_string(ragged);
+        pr.Add(row, row + ": violated constraint " + std::to_string(racks.size()) +
+                        " values (one per rack of " + kPumpRacks + "), got " +
+                        std::to_string(rows[ragged]) + " (the row of speed " +
+                        Num(speeds[ragged] / units::kRadSPerRpm) + " rpm)");
       } else {
         out.hardware->pump = governor::PumpMap{speeds, racks, fuel};
         if (auto e = governor::Validate(out.hardware->pump))
