@@ -20,6 +20,7 @@
 #include "geometry/slider_crank.h"
 #include "io/key_suggest.h"
 #include "io/text.h"
+#include "io/utf8.h"
 
 namespace idisim::io {
 namespace {
@@ -754,20 +755,31 @@ Columns ReadColumns(const std::string& file, const PointSpec& pt, const std::str
       double x = 0;
       if (!ParseDouble(field, &x)) {
         std::string hint;
+        // A number with one comma for its point is a decimal comma, also on the first line
+        // (a file without a header); anything else there may be a header.
+        bool decimal_comma = false;
+        const std::size_t comma = field.find(',');
+        if (comma != std::string_view::npos &&
+            field.find(',', comma + 1) == std::string_view::npos) {
+          std::string dotted(field);
+          dotted[comma] = '.';
+          double ignored = 0;
+          decimal_comma = ParseDouble(dotted, &ignored);
+        }
         if (field.empty()) {
           hint = " (empty field)";
+        } else if (decimal_comma) {
+          hint = " (decimal comma? only '.' is read as the decimal separator)";
         } else if (li == first) {
           hint = " (a header line? set format.header_lines)";
-        } else if (field.find(',') != std::string_view::npos) {
-          hint = " (decimal comma? only '.' is read as the decimal separator)";
         }
-        std::string shown(field.substr(0, 40));
+        const std::string shown = PrintableUtf8(field.substr(0, 40));
         throw DataError(where + "column " + std::to_string(cols[c]) + " is not a number: \"" +
                         shown + "\"" + hint + suffix);
       }
       if (!std::isfinite(x)) {
         throw DataError(where + "column " + std::to_string(cols[c]) + " is not a finite number (" +
-                        std::string(field.substr(0, 40)) + ")" + suffix);
+                        PrintableUtf8(field.substr(0, 40)) + ")" + suffix);
       }
       out.v[c].push_back(x);
     }
