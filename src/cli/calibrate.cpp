@@ -68,9 +68,14 @@ Runner RegisterCalibrate(CLI::App& app) {
       for (const auto& f : p.source_files)
         if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
 
-    io::CheckOutputDirectory(o->out);  // fails now, not after the work; creates nothing
+    io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
     io::RefuseOverwritingInput(o->out + "/calibrated.json", recipe.model_path, "model");
-    if (recipe.plots && !o->no_plot) io::CheckOutputDirectory(o->out + "/plots");
+    if (recipe.plots && !o->no_plot) {
+      std::error_code ec;  // an existing non-directory "plots" in --out would block the move
+      const auto st = std::filesystem::symlink_status(o->out + "/plots", ec);
+      if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
+        throw ConfigError(o->out + "/plots: exists and is not a directory");
+    }
     const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set);
     const calibration::StageResult* failed = nullptr;
     for (const auto& s : r.stages)
@@ -92,17 +97,12 @@ Runner RegisterCalibrate(CLI::App& app) {
       calibrated = io::CalibratedModelJson(r, model, recipe, set, inputs, UtcNow());
       io::ModelFromJson(calibrated, o->out + "/calibrated.json");
     }
-    io::EnsureDirectory(o->out);
-    const std::string dir = o->out + "/";
-    // Only a real plots directory of ours is cleaned (not a file or a link of that name).
-    std::error_code plots_ec;
-    const bool plots_dir =
-        std::filesystem::is_directory(std::filesystem::symlink_status(dir + "plots", plots_ec));
+    const std::string dir = stage.dir();
     std::string plot_warning;
     for (std::size_t i = 0; i < r.points.size(); ++i) {
       const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp", png = bases[i] + ".png";
       if (!plots) {
-        if (plots_dir) io::RemoveStale(dir + "plots", {csv, gp, png});
+        stage.RemoveAtCommit({"plots/" + csv, "plots/" + gp, "plots/" + png});
         pngs.push_back("");
         continue;
       }
@@ -113,25 +113,23 @@ Runner RegisterCalibrate(CLI::App& app) {
       if (plot_warning.empty()) plot_warning = w;
       pngs.push_back(w.empty() ? "plots/" + png : "");
     }
-    if (!plots && plots_dir) {
-      std::error_code ec;
-      std::filesystem::remove(dir + "plots", ec);  // a directory: removed only if now empty
-    }
     if (!plot_warning.empty())
       std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", plot_warning.c_str());
     const io::Json report = io::ReportJson(r, recipe, pngs);
     if (failed) {
       // The report says what happened; no calibrated model is written (nor left from before).
-      io::RemoveStale(o->out, {"calibrated.json"});
+      stage.RemoveAtCommit({"calibrated.json"});
       io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
+      stage.Commit();
       std::fprintf(stderr,
                    "idisim calibrate: stage \"%s\" failed: %s; wrote %sreport.json only (no "
                    "calibrated.json)\n",
-                   failed->name.c_str(), failed->message.c_str(), dir.c_str());
+                   failed->name.c_str(), failed->message.c_str(), stage.final_dir().c_str());
       return 3;
     }
     io::WriteFileAtomic(dir + "calibrated.json", io::ModelFileText(calibrated));
     io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
+    stage.Commit();
     for (const auto& p : r.points) {
       char ca50[32] = "n/a";
       if (std::isfinite(p.ca50_error_deg))
@@ -150,7 +148,7 @@ Runner RegisterCalibrate(CLI::App& app) {
     std::fprintf(
         stderr,
         "idisim calibrate: final cost %.6e, %.2f s; wrote %scalibrated.json, %sreport.json\n",
-        r.final_cost, r.wall_s, dir.c_str(), dir.c_str());
+        r.final_cost, r.wall_s, stage.final_dir().c_str(), stage.final_dir().c_str());
     return 0;
   };
 }

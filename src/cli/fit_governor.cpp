@@ -46,8 +46,8 @@ Runner RegisterFitGovernor(CLI::App& app) {
     auto rec = io::LoadGovernorRecipe(o->recipe, o->sets);
     rec.model_override = o->model;
     // Everything is read and checked before the (long) fit: the scenario, its model, and that the
-    // output directory can be made (it is made only when there is something to write).
-    io::CheckOutputDirectory(o->out);
+    // output directory can be made and is not in use (outputs appear there at Commit).
+    io::OutputStage stage(o->out);
     calibration::GovernorFitProblem problem;
     io::LoadedModel start;
     std::string model_path;
@@ -84,7 +84,6 @@ Runner RegisterFitGovernor(CLI::App& app) {
     const auto r = calibration::FitGovernor(rec, problem);
     // The report: governor_fit.json for a recipe with a transient, target_fit.json otherwise.
     const std::string report = rec.scenario.empty() ? "target_fit.json" : "governor_fit.json";
-    io::EnsureDirectory(o->out);
     io::Json j;
     j["recipe"] = io::Json::parse(rec.document);
     j["recipe_file"] = o->recipe;
@@ -113,8 +112,9 @@ Runner RegisterFitGovernor(CLI::App& app) {
     }
     if (!r.failure.empty()) {
       // A report of what happened, but no model file (nor one left from an earlier run).
-      io::RemoveStale(o->out, {"engine.json"});
-      io::WriteFileAtomic(o->out + "/" + report, j.dump(2) + "\n");
+      stage.RemoveAtCommit({"engine.json"});
+      io::WriteFileAtomic(stage.dir() + report, j.dump(2) + "\n");
+      stage.Commit();
       std::fprintf(stderr, "idisim fit-targets: failed: %s; wrote %s/%s only\n", r.failure.c_str(),
                    o->out.c_str(), report.c_str());
       return 3;
@@ -132,8 +132,9 @@ Runner RegisterFitGovernor(CLI::App& app) {
     io::Json model = io::ModelToJson(start);
     // The written model must load: check it with the model loader before writing it.
     (void)io::ModelFromJson(model, o->out + "/engine.json");
-    io::WriteFileAtomic(o->out + "/engine.json", io::ModelFileText(model));
-    io::WriteFileAtomic(o->out + "/" + report, j.dump(2) + "\n");
+    io::WriteFileAtomic(stage.dir() + "engine.json", io::ModelFileText(model));
+    io::WriteFileAtomic(stage.dir() + report, j.dump(2) + "\n");
+    stage.Commit();
     std::fprintf(stderr, "fit-targets: %s after %d iterations (%d simulations, %.1f s)\n",
                  r.termination.c_str(), r.iterations, r.simulations, r.wall_time_s);
     for (std::size_t k = 0; k < rec.targets.size(); ++k)

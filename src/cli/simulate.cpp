@@ -140,7 +140,7 @@ Runner RegisterSimulate(CLI::App& app) {
         throw ConfigError(msg);
       }
     }();
-    io::CheckOutputDirectory(o->out);  // fails now, not after the work; creates nothing
+    io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
     // No output may be the model this run reads (a model named summary.json in --out).
     for (const char* f : {"summary.json", "trace.csv", "cycle.gp", "cycle.png"})
       io::RefuseOverwritingInput(o->out + "/" + f, o->model, "model");
@@ -220,14 +220,13 @@ Runner RegisterSimulate(CLI::App& app) {
     j["idisim_version"] = IDISIM_VERSION;
     j["git_revision"] = io::GitRevision();
 
-    io::EnsureDirectory(o->out);
-    const std::string dir = o->out + "/";
+    const std::string dir = stage.dir();
     if (finite)
       io::WriteFileAtomic(dir + "trace.csv", TraceCsv(r, idi));
     else
-      io::RemoveStale(o->out, {"trace.csv"});
+      stage.RemoveAtCommit({"trace.csv"});
     io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
-    if (!finite || o->no_plot) io::RemoveStale(o->out, {"cycle.gp", "cycle.png"});
+    if (!finite || o->no_plot) stage.RemoveAtCommit({"cycle.gp", "cycle.png"});
     if (finite && !o->no_plot) {
       // A DI engine has no prechamber curves (their columns are empty).
       const auto pre_curve = [&](const char* col) {
@@ -242,10 +241,11 @@ Runner RegisterSimulate(CLI::App& app) {
           io::FillTemplate(kPlotScript, {{"%TITLE%", io::GnuplotQuoted(title)},
                                          {"%PRE_P%", pre_curve("4")},
                                          {"%PRE_HRR%", pre_curve("18")}});
-      const std::string warn = io::WritePlot(o->out, "cycle.gp", script, "cycle.png");
+      const std::string warn = io::WritePlot(dir, "cycle.gp", script, "cycle.png");
       if (!warn.empty())
         std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
     }
+    stage.Commit();
     if (!finite) {
       std::fprintf(stderr,
                    "idisim simulate: the cycle diverged (non-finite state) in cycle %d; no trace "

@@ -227,7 +227,7 @@ Runner RegisterTransient(CLI::App& app) {
     if (ls.multi_cylinder && o->per_degree)
       throw ConfigError("--per-degree is not available for multi-cylinder models (" +
                         ls.scenario.model_path + ")");
-    io::CheckOutputDirectory(o->out);  // fails now, not after the work; creates nothing
+    io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
     // No output may be a file this run reads (a scenario or model named summary.json in --out).
     for (const char* f :
          {"summary.json", "cycles.csv", "per_degree.csv", "transient.gp", "transient.png"}) {
@@ -392,15 +392,14 @@ Runner RegisterTransient(CLI::App& app) {
     j["provenance"] = prov;
     j["scenario_document"] = ls.scenario_json;
 
-    io::EnsureDirectory(o->out);
-    const std::string dir = o->out + "/";
+    const std::string dir = stage.dir();
     io::WriteFileAtomic(dir + "cycles.csv", CyclesCsv(r, idi));
     if (o->per_degree)
       io::WriteFileAtomic(dir + "per_degree.csv", SamplesCsv(r));
     else
-      io::RemoveStale(o->out, {"per_degree.csv"});
+      stage.RemoveAtCommit({"per_degree.csv"});
     io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
-    if (o->no_plot || r.cycles.empty()) io::RemoveStale(o->out, {"transient.gp", "transient.png"});
+    if (o->no_plot || r.cycles.empty()) stage.RemoveAtCommit({"transient.gp", "transient.png"});
     if (!o->no_plot && !r.cycles.empty()) {
       // A DI engine has no prechamber p_max (an empty column).
       const std::string script =
@@ -410,10 +409,11 @@ Runner RegisterTransient(CLI::App& app) {
                                          {"%PRE_PMAX%", idi ? ", 'cycles.csv' using 1:16 with "
                                                               "lines lw 2 dt 2 title 'prechamber'"
                                                             : ""}});
-      const std::string warn = io::WritePlot(o->out, "transient.gp", script, "transient.png");
+      const std::string warn = io::WritePlot(dir, "transient.gp", script, "transient.png");
       if (!warn.empty())
         std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
     }
+    stage.Commit();
     for (const auto& w : warnings)
       std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
     if (r.diverged) {

@@ -2,16 +2,22 @@
 // SPDX-License-Identifier: MIT
 #include "io/files.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <openssl/evp.h>
+#include <sys/file.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <system_error>
 #include <vector>
@@ -182,6 +188,208 @@ void EnsureDirectory(const std::string& dir) {
   }
   fs::create_directories(dir, ec);
   if (ec) throw Error(dir + ": cannot create directory: " + ec.message());
+}
+
+// ---------------------------------------------------------------------------------------------
+// OutputStage
+
+namespace {
+
+// The active stage, for the signal handler: fixed buffers, written before the handler is armed.
+char g_stage_path[4096];
+char g_lock_path[4096];
+std::atomic<bool> g_stage_active{false};
+
+// Removes the regular files of a directory and, one level down, of its subdirectories, then the
+// directory itself, with async-signal-safe calls only (open, getdents64, unlinkat, close, rmdir).
+void RemoveTreeSignalSafe(int parent_fd, const char* path, int depth) {
+  const int fd = ::openat(parent_fd, path, O_RDONLY | O_DIRECTORY | O_CLOEXEC | O_NOFOLLOW);
+  if (fd < 0) return;
+  alignas(8) char buf[4096];
+  for (;;) {
+    const long n = ::syscall(SYS_getdents64, fd, buf, sizeof buf);
+    if (n <= 0) break;
+    for (long off = 0; off < n;) {
+      struct Dirent64 {
+        unsigned long long ino;
+        long long off;
+        unsigned short reclen;
+        unsigned char type;
+        char name[1];
+      };
+      const auto* d = reinterpret_cast<const Dirent64*>(buf + off);
+      off += d->reclen;
+      const char* nm = d->name;
+      if (nm[0] == '.' && (nm[1] == '\0' || (nm[1] == '.' && nm[2] == '\0'))) continue;
+      if (d->type == DT_DIR) {
+        if (depth > 0) RemoveTreeSignalSafe(fd, nm, depth - 1);
+      } else {
+        ::unlinkat(fd, nm, 0);
+      }
+    }
+  }
+  ::close(fd);
+  ::unlinkat(parent_fd, path, AT_REMOVEDIR);
+}
+
+extern "C" void RemoveStageOnSignal(int sig) {
+  if (g_stage_active.exchange(false)) {
+    RemoveTreeSignalSafe(AT_FDCWD, g_stage_path, 2);
+    ::unlink(g_lock_path);
+  }
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+void ArmSignalCleanup(const std::string& stage, const std::string& lock) {
+  if (stage.size() >= sizeof g_stage_path || lock.size() >= sizeof g_lock_path) return;
+  std::memcpy(g_stage_path, stage.c_str(), stage.size() + 1);
+  std::memcpy(g_lock_path, lock.c_str(), lock.size() + 1);
+  g_stage_active = true;
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    struct sigaction sa {};
+    sa.sa_handler = RemoveStageOnSignal;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(sig, &sa, nullptr);
+  }
+}
+
+const char kStageInfix[] = ".idisim-stage-";
+
+}  // namespace
+
+OutputStage::OutputStage(const std::string& out) : out_dir_(out + "/") {
+  CheckOutputDirectory(out);
+  std::error_code ec;
+  fs::path p = fs::absolute(out, ec).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();  // "dir/" or "dir/."
+  const fs::path parent = p.parent_path();
+  const std::string name = p.filename().string();
+  if (name.empty() || name == "." || name == ".." || parent == p)
+    throw ConfigError("--out " + out +
+                      ": cannot stage outputs beside this directory; give a "
+                      "directory with a parent, e.g. " +
+                      out + "/run");
+  out_ = p.string();
+  // Lock and staging directory: inside an existing out (it is writable), else beside it, where
+  // out will be created (CheckOutputDirectory checked that the nearest existing ancestor is
+  // writable). The parents of a new out are created now and removed again if the run fails.
+  const bool exists = fs::is_directory(p, ec);
+  const fs::path base = exists ? p : parent;
+  const std::string prefix = (exists ? std::string() : "." + name) + kStageInfix;
+  for (fs::path a = parent; !exists && !a.empty() && !fs::exists(a, ec); a = a.parent_path())
+    created_parents_.push_back(a.string());
+  for (auto it = created_parents_.rbegin(); it != created_parents_.rend(); ++it) {
+    if (!fs::create_directory(*it, ec) && ec)
+      throw Error(out + ": cannot create directory " + *it + ": " + ec.message());
+  }
+  lock_path_ = (base / ((exists ? std::string() : "." + name) + ".idisim-lock")).string();
+  lock_fd_ = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+  if (lock_fd_ < 0) {
+    const int err = errno;
+    Release();
+    throw Error(out + ": cannot create the lock file " + lock_path_ + ": " + ErrnoText(err));
+  }
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(lock_fd_);
+    lock_fd_ = -1;  // the lock file is the other run's
+    Release();
+    throw ConfigError("--out " + out + ": another idisim run is writing into it (lock " +
+                      lock_path_ + "); wait for it to finish or choose another --out");
+  }
+  // Staging directories of runs that were killed (their process is gone).
+  for (const auto& e : fs::directory_iterator(base, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind(prefix, 0) != 0) continue;
+    const std::string pid_text = n.substr(prefix.size());
+    if (pid_text.empty() || pid_text.find_first_not_of("0123456789") != std::string::npos) continue;
+    const long pid = std::strtol(pid_text.c_str(), nullptr, 10);
+    if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) {
+      std::error_code rm;
+      fs::remove_all(e.path(), rm);
+    }
+  }
+  const fs::path stage = base / (prefix + std::to_string(::getpid()));
+  fs::remove_all(stage, ec);  // a leftover of an earlier process with our pid
+  if (!fs::create_directory(stage, ec)) {
+    const std::string msg = ec.message();
+    Release();
+    throw Error(out + ": cannot create the staging directory " + stage.string() + ": " + msg);
+  }
+  stage_dir_ = stage.string() + "/";
+  ArmSignalCleanup(stage.string(), lock_path_);
+}
+
+OutputStage::~OutputStage() { Release(); }
+
+void OutputStage::RemoveAtCommit(const std::vector<std::string>& names) {
+  stale_.insert(stale_.end(), names.begin(), names.end());
+}
+
+void OutputStage::Release() {
+  g_stage_active = false;
+  std::error_code ec;
+  if (!stage_dir_.empty()) fs::remove_all(stage_dir_, ec);
+  stage_dir_.clear();
+  if (lock_fd_ >= 0) {
+    ::unlink(lock_path_.c_str());
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+  }
+  if (!committed_)
+    for (const auto& d : created_parents_) fs::remove(d, ec);  // only if still empty
+  created_parents_.clear();
+}
+
+void OutputStage::Commit() {
+  IDISIM_DEMAND(!stage_dir_.empty() && !committed_);
+  const fs::path stage(stage_dir_.substr(0, stage_dir_.size() - 1));
+  std::error_code ec;
+  std::set<std::string> staged;  // relative names, for the stale list
+  for (auto it = fs::recursive_directory_iterator(stage, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+    staged.insert(fs::relative(it->path(), stage, ec).string());
+  const auto fail = [&](const std::string& what, const std::error_code& e) {
+    throw Error(out_dir_ + ": " + what + ": " + e.message());
+  };
+  if (!fs::exists(out_, ec)) {
+    fs::rename(stage, out_, ec);  // all outputs at once
+    if (ec) fail("cannot move the staged outputs from " + stage.string() + " into place", ec);
+  } else {
+    if (!fs::is_directory(out_, ec)) throw Error(out_dir_ + ": exists and is not a directory");
+    // Each file replaces its namesake atomically; subdirectories (calibrate's plots) file by file.
+    for (const auto& e : fs::directory_iterator(stage)) {
+      const fs::path to = fs::path(out_) / e.path().filename();
+      if (e.is_directory()) {
+        if (!fs::is_directory(to, ec)) {
+          if (fs::exists(fs::symlink_status(to, ec)))
+            throw Error(to.string() + ": exists and is not a directory");
+          fs::rename(e.path(), to, ec);
+          if (ec) fail("cannot move " + e.path().string() + " to " + to.string(), ec);
+          continue;
+        }
+        for (const auto& f : fs::directory_iterator(e.path())) {
+          fs::rename(f.path(), to / f.path().filename(), ec);
+          if (ec) fail("cannot move " + f.path().string() + " into " + to.string(), ec);
+        }
+      } else {
+        fs::rename(e.path(), to, ec);
+        if (ec) fail("cannot move " + e.path().string() + " to " + to.string(), ec);
+      }
+    }
+  }
+  // Outputs of an earlier run that this run did not produce; a directory left empty goes too.
+  for (const auto& n : stale_) {
+    if (staged.count(fs::path(n).lexically_normal().string())) continue;  // this run's
+    const fs::path f = fs::path(out_) / n;
+    if (fs::exists(fs::symlink_status(f, ec)) && !fs::is_directory(fs::symlink_status(f, ec)))
+      fs::remove(f, ec);
+    if (f.parent_path() != fs::path(out_) && fs::is_directory(f.parent_path(), ec) &&
+        fs::is_empty(f.parent_path(), ec))
+      fs::remove(f.parent_path(), ec);
+  }
+  committed_ = true;
+  Release();
 }
 
 }  // namespace idisim::io

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace idisim::io {
 
@@ -40,5 +41,49 @@ void CheckOutputDirectory(const std::string& dir);
 /// overwritten. `what` names the input in the message.
 void RefuseOverwritingInput(const std::string& output, const std::string& input,
                             const std::string& what);
+
+/// The outputs of one run into an output directory (`--out`), which appear there together or not
+/// at all (issue 17):
+///   - the constructor checks `out` (CheckOutputDirectory), takes a lock beside it
+///     (`.<name>.idisim-lock`: a second run into the same `out` is refused at once, not mixed),
+///     removes staging directories that killed runs left beside it, and creates this run's
+///     private staging directory `.<name>.idisim-stage-<pid>` (same file system as `out`);
+///   - the command writes every output into dir() (its plots run there too, so two processes
+///     never share a temporary name);
+///   - Commit() moves the staged files into `out` (created if needed; a new `out` is the staging
+///     directory renamed, one atomic step), removes the stale names given to RemoveAtCommit and
+///     releases the lock;
+///   - without Commit() (an error, an exception) the destructor removes the staging directory
+///     and any parent directory the constructor created, so a failed run leaves nothing behind.
+///     SIGINT, SIGTERM and SIGHUP remove it too; after SIGKILL the next run into `out` does.
+/// One stage per process at a time.
+class OutputStage {
+ public:
+  explicit OutputStage(const std::string& out);
+  ~OutputStage();
+  OutputStage(const OutputStage&) = delete;
+  OutputStage& operator=(const OutputStage&) = delete;
+
+  /// The staging directory, with a trailing '/'.
+  const std::string& dir() const { return stage_dir_; }
+  /// `out` as given (for messages), with a trailing '/'.
+  const std::string& final_dir() const { return out_dir_; }
+  /// Names (relative to `out`, "plots/a.png" allowed) that Commit removes from `out` unless this
+  /// run staged them: outputs of an earlier run that this run does not produce.
+  void RemoveAtCommit(const std::vector<std::string>& names);
+  /// Moves the staged outputs into `out`. Throws Error naming the file if a move fails.
+  void Commit();
+
+ private:
+  void Release();
+  std::string out_;        // normalised absolute path of out
+  std::string out_dir_;    // out as given + '/'
+  std::string stage_dir_;  // staging directory + '/'
+  std::string lock_path_;
+  std::vector<std::string> created_parents_;  // created by the constructor, innermost first
+  std::vector<std::string> stale_;
+  int lock_fd_ = -1;
+  bool committed_ = false;
+};
 
 }  // namespace idisim::io

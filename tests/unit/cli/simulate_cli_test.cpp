@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "io/files.h"
 #include "support/cli.h"
 
 namespace fs = std::filesystem;
@@ -277,4 +278,35 @@ TEST_CASE("simulate transient and synthesize refuse to write over the file they 
   CHECK_FALSE(fs::exists(dir / "o.csv"));
   CHECK(fs::file_size(model) == size);
   CHECK(fs::file_size(as_set) == fs::file_size(Model()));
+}
+
+TEST_CASE("simulate refuses an --out that another run is writing into", "[cli]") {
+  // The lock of io::OutputStage: held here as a running simulate would hold it.
+  const std::filesystem::path out = FreshDir("simulate_busy_out");
+  idisim::io::OutputStage running(out.string());
+  std::string err;
+  CHECK(RunCli("simulate models/ricardo-e6/engine.json --no-plot --out " + out.string(), &err) ==
+        2);
+  CHECK(err.find("another idisim run is writing into it") != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(out));  // the refused run wrote nothing
+}
+
+TEST_CASE("a run refused after its stage was made leaves no stage or lock behind", "[cli]") {
+  // The model is named summary.json inside --out: refused after the output stage was set up
+  // (inside the existing --out), which must then be gone again.
+  const std::filesystem::path out = FreshDir("simulate_refused_stage");
+  std::filesystem::create_directories(out);
+  std::filesystem::copy_file(std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json",
+                             out / "summary.json");
+  std::string err;
+  CHECK(RunCli("simulate " + (out / "summary.json").string() + " --no-plot --out " + out.string(),
+               &err) == 2);
+  CHECK(err.find("this run reads") != std::string::npos);
+  int entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(out)) {
+    INFO(e.path());
+    CHECK(e.path().filename() == "summary.json");
+    ++entries;
+  }
+  CHECK(entries == 1);
 }

@@ -2,9 +2,13 @@
 // SPDX-License-Identifier: MIT
 #include "io/files.h"
 
+#include <sys/stat.h>
+#include <sys/types.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -97,4 +101,105 @@ TEST_CASE("ReadFileToString errors", "[io][files]") {
 TEST_CASE("an empty --out is named as such", "[io][files]") {
   CHECK_THROWS_WITH(idisim::io::CheckOutputDirectory(""),
                     Contains("--out \"\": expected an output directory, got an empty path"));
+}
+
+namespace {
+std::string Slurp(const fs::path& f) {
+  std::ifstream in(f);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+}  // namespace
+
+TEST_CASE("an output stage shows its files in --out only at Commit", "[io][files]") {
+  TempDir tmp("stage_new");
+  const fs::path out = tmp.path() / "a" / "b" / "out";  // parents created for the stage
+  {
+    idisim::io::OutputStage stage(out.string());
+    idisim::io::WriteFileAtomic(stage.dir() + "summary.json", "{}\n");
+    idisim::io::EnsureDirectory(stage.dir() + "plots");
+    idisim::io::WriteFileAtomic(stage.dir() + "plots/p.csv", "x\n");
+    CHECK_FALSE(fs::exists(out));
+    stage.Commit();
+  }
+  CHECK(Slurp(out / "summary.json") == "{}\n");
+  CHECK(Slurp(out / "plots" / "p.csv") == "x\n");
+  CHECK(CountEntries(out) == 2);
+  CHECK(CountEntries(out.parent_path()) == 1);  // no stage or lock left beside it
+}
+
+TEST_CASE("an output stage without Commit leaves nothing behind", "[io][files]") {
+  TempDir tmp("stage_abandoned");
+  const fs::path out = tmp.path() / "a" / "b" / "out";
+  try {
+    idisim::io::OutputStage stage(out.string());
+    idisim::io::WriteFileAtomic(stage.dir() + "summary.json", "{}\n");
+    throw idisim::ConfigError("an input error found during the work");
+  } catch (const idisim::ConfigError&) {
+  }
+  CHECK(CountEntries(tmp.path()) == 0);  // not even the parents it created
+}
+
+TEST_CASE("an output stage into an existing --out replaces its files and removes stale ones",
+          "[io][files]") {
+  TempDir tmp("stage_existing");
+  const fs::path out = tmp.path() / "out";
+  fs::create_directories(out / "plots");
+  idisim::io::WriteFileAtomic((out / "summary.json").string(), "old\n");
+  idisim::io::WriteFileAtomic((out / "per_degree.csv").string(), "old\n");
+  idisim::io::WriteFileAtomic((out / "plots" / "a.png").string(), "old\n");
+  idisim::io::WriteFileAtomic((out / "notes.txt").string(), "the user's\n");
+  {
+    idisim::io::OutputStage stage(out.string());
+    idisim::io::WriteFileAtomic(stage.dir() + "summary.json", "new\n");
+    stage.RemoveAtCommit({"per_degree.csv", "summary.json", "plots/a.png"});
+    CHECK(Slurp(out / "summary.json") == "old\n");
+    stage.Commit();
+  }
+  CHECK(Slurp(out / "summary.json") == "new\n");  // staged: not removed as stale
+  CHECK_FALSE(fs::exists(out / "per_degree.csv"));
+  CHECK_FALSE(fs::exists(out / "plots"));  // emptied, so removed
+  CHECK(Slurp(out / "notes.txt") == "the user's\n");
+  CHECK(CountEntries(out) == 2);  // no stage or lock left inside
+}
+
+TEST_CASE("a second output stage into a busy --out is refused", "[io][files]") {
+  TempDir tmp("stage_busy");
+  for (bool exists : {false, true}) {
+    INFO("--out exists: " << exists);
+    const fs::path out = tmp.path() / (exists ? "old" : "new");
+    if (exists) fs::create_directories(out);
+    idisim::io::OutputStage first(out.string());
+    try {
+      idisim::io::OutputStage second(out.string());
+      FAIL("the second stage was not refused");
+    } catch (const idisim::ConfigError& e) {
+      CHECK_THAT(e.what(), Contains("another idisim run is writing into it"));
+    }
+    idisim::io::WriteFileAtomic(first.dir() + "x", "1\n");
+    first.Commit();  // the refused one did not disturb the first
+    CHECK(Slurp(out / "x") == "1\n");
+  }
+}
+
+TEST_CASE("an output stage removes the stage of a killed run and cleans up on SIGTERM",
+          "[io][files]") {
+  TempDir tmp("stage_signal");
+  const fs::path out = tmp.path() / "out";
+  // A stage left by a process that no longer exists (pid beyond pid_max).
+  fs::create_directories(tmp.path() / ".out.idisim-stage-999999999");
+  const pid_t child = fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    idisim::io::OutputStage stage(out.string());
+    idisim::io::WriteFileAtomic(stage.dir() + "summary.json", "{}\n");
+    idisim::io::EnsureDirectory(stage.dir() + "plots");
+    idisim::io::WriteFileAtomic(stage.dir() + "plots/p.csv", "x\n");
+    std::raise(SIGTERM);
+    _exit(0);  // not reached
+  }
+  int status = 0;
+  REQUIRE(waitpid(child, &status, 0) == child);
+  CHECK(WIFSIGNALED(status));
+  CHECK(WTERMSIG(status) == SIGTERM);
+  CHECK(CountEntries(tmp.path()) == 0);  // the dead run's stage, the child's stage and lock
 }
