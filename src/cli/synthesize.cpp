@@ -214,6 +214,8 @@ Runner RegisterSynthesize(CLI::App& app) {
       throw ConfigError("--out " + o->out + ": directory " + out.parent_path().string() +
                         " does not exist");
 
+    RefuseFlagAndSet(o->sets, "/operating_point/speed_rpm", "--speed-rpm");
+    RefuseFlagAndSet(o->sets, "/operating_point/fuel_mg", "--fuel-mg");
     std::vector<std::string> sets = o->sets;
     sets.push_back("/operating_point/speed_rpm=" + NumText(o->speed_rpm));
     sets.push_back("/operating_point/fuel_mg=" + NumText(o->fuel_mg));

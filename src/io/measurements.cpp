@@ -18,6 +18,7 @@
 #include "core/errors.h"
 #include "core/units.h"
 #include "geometry/slider_crank.h"
+#include "io/files.h"
 #include "io/key_suggest.h"
 #include "io/text.h"
 #include "io/utf8.h"
@@ -685,6 +686,11 @@ Columns ReadColumns(const std::string& file, const PointSpec& pt, const std::str
     throw ConfigError(set_label + ": " + ptr_file + ": no such file " + file);
   if (fs::is_directory(file, ec))
     throw ConfigError(set_label + ": " + ptr_file + ": " + file + " is a directory");
+  try {
+    RequireRegularFile(file, "trace file");  // a FIFO would block here, /dev/zero never end
+  } catch (const ConfigError& e) {
+    throw ConfigError(set_label + ": " + ptr_file + ": " + e.what());
+  }
   std::ifstream in(file, std::ios::binary);
   if (!in) throw DataError(file + ": cannot open file (permission?)" + suffix);
   std::ostringstream ss;

@@ -20,6 +20,7 @@
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "io/files.h"
 #include "io/key_suggest.h"
 #include "io/text.h"
 #include "io/utf8.h"
@@ -771,6 +772,7 @@ Json LoadJsonFile(const std::string& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec))
     throw ConfigError(path + ": is a directory, expected a JSON file");
+  RequireRegularFile(path, "JSON file");  // a FIFO would block here, /dev/zero never end
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     throw ConfigError(
