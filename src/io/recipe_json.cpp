@@ -504,12 +504,15 @@ Recipe LoadRecipe(const std::string& path, const std::vector<std::string>& sets)
   rc.path = path;
   rc.overrides = sets;
   const Reader r(path);
-  std::error_code ec;
-  if (!fs::is_regular_file(rc.model_path, ec))
-    r.Fail("/model", "no such file \"" + rc.model_path + "\" (paths are relative to the recipe)");
-  if (!fs::is_regular_file(rc.measurements_path, ec))
-    r.Fail("/measurements",
-           "no such file \"" + rc.measurements_path + "\" (paths are relative to the recipe)");
+  auto require_file = [&](const char* ptr, const std::string& file) {
+    std::error_code ec;
+    if (fs::is_regular_file(file, ec)) return;
+    r.Fail(ptr, fs::exists(file, ec)
+                    ? "\"" + file + "\" is not a regular file (a directory, FIFO or device)"
+                    : "no such file \"" + file + "\" (paths are relative to the recipe)");
+  };
+  require_file("/model", rc.model_path);
+  require_file("/measurements", rc.measurements_path);
   return rc;
 }
 
