@@ -3,11 +3,42 @@ project(idisim VERSION 0.1.0 LANGUAGES CXX)
 
 option(IDISIM_BUILD_TESTS "Build the test suite" ON)
 option(IDISIM_BUILD_VALIDATION "Build validation tests against ../shared/validation" ON)
-option(IDISIM_ENABLE_SANITIZERS "Build with address and undefined-behaviour sanitizers" OFF)
+set(IDISIM_SANITIZE "" CACHE STRING
+  "Sanitizers for every target, a list such as address,undefined (empty: none; docs/testing.md)")
 option(IDISIM_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Sanitizer build (-DIDISIM_SANITIZE=address,undefined): compile and link flags of every target
+# of the project (libraries, CLI, tests, fuzzer, header checks, layering probes). UB ends the
+# process (-fno-sanitize-recover) so that a test fails on it. Under __SANITIZE_ADDRESS__ Eigen
+# stops trusting glibc's malloc to be 16-byte aligned and switches to its own aligned allocator
+# (a shifted block), while Debian's prebuilt Ceres, built without ASan, uses plain malloc/free;
+# Eigen memory crossing between the two is then freed by the wrong one (ASan: bad free in Ceres'
+# covariance). EIGEN_MALLOC_ALREADY_ALIGNED=1 gives our code the allocator Ceres was built with.
+string(REPLACE "," ";" IDISIM_SANITIZERS "${IDISIM_SANITIZE}")
+if(IDISIM_SANITIZERS)
+  foreach(s ${IDISIM_SANITIZERS})
+    if(NOT s MATCHES "^(address|undefined|leak)$")
+      message(FATAL_ERROR "IDISIM_SANITIZE: unknown sanitizer '${s}' (address, undefined, leak)")
+    endif()
+  endforeach()
+  string(REPLACE ";" "," IDISIM_SANITIZE_FLAG "${IDISIM_SANITIZERS}")
+  add_compile_options(-fsanitize=${IDISIM_SANITIZE_FLAG} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${IDISIM_SANITIZE_FLAG})
+  if("undefined" IN_LIST IDISIM_SANITIZERS)
+    # GCC leaves float-cast-overflow (a NaN or out-of-range double converted to an integer, UB in
+    # C++) out of "undefined"; it is the typical bug of a reader given 1e999 or of a diverged run.
+    add_compile_options(-fsanitize=float-cast-overflow
+      -fno-sanitize-recover=undefined,float-cast-overflow)
+    add_link_options(-fsanitize=float-cast-overflow)
+  endif()
+  if("address" IN_LIST IDISIM_SANITIZERS)
+    add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  endif()
+  message(STATUS "idisim: sanitizers ${IDISIM_SANITIZE_FLAG}")
 endif()
 
 find_package(Eigen3 3.3 NO_MODULE REQUIRED)
@@ -19,10 +50,6 @@ find_package(OpenSSL REQUIRED)
 add_library(idisim_warnings INTERFACE)
 target_compile_options(idisim_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
   $<$<BOOL:${IDISIM_WARNINGS_AS_ERRORS}>:-Werror>)
-if(IDISIM_ENABLE_SANITIZERS)
-  target_compile_options(idisim_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
-  target_link_options(idisim_warnings INTERFACE -fsanitize=address,undefined)
-endif()
 
 # Git revision for provenance blocks: regenerated at every build (not only at configure time),
 # with "-dirty" for uncommitted changes to tracked files.
