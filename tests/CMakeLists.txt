@@ -55,3 +55,11 @@ foreach(probe ${IDISIM_LAYER_PROBES})
       -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_include.cmake)
   set_tests_properties("${name}" PROPERTIES RUN_SERIAL TRUE)
 endforeach()
+
+# Mutation fuzzer over the readers (tests/fuzz, docs/testing.md): a short bounded run in the suite.
+add_executable(idisim_fuzz fuzz/fuzz_readers.cpp)
+target_link_libraries(idisim_fuzz PRIVATE idisim_io idisim_warnings)
+target_compile_definitions(idisim_fuzz PRIVATE IDISIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+set(IDISIM_FUZZ_MUTANTS 2000)
+add_test(NAME "fuzz: readers survive ${IDISIM_FUZZ_MUTANTS} mutants"
+  COMMAND idisim_fuzz --iterations ${IDISIM_FUZZ_MUTANTS} --seed 1)
