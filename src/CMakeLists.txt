@@ -1,6 +1,7 @@
 # One target per module, in the layering of docs/architecture.md:
 #   core → thermo, geometry, gas_exchange, heat_transfer, combustion, friction, numerics → engine
 #   → dynamics, governor → transient → multicyl → calibration → io → cli
+# analysis (pressure-trace analysis) needs only thermo and geometry; io and above see it.
 # A module's headers are reachable only through its own include root, a directory in the build
 # tree that holds one link, <root>/<module> → src/<module>; a target sees them only if it links
 # the module (directly or through a dependency). An include of a module above, or of one not
@@ -71,8 +72,10 @@ idisim_module(multicyl SOURCES ${IDISIM_MULTICYL_SOURCES} DEPS transient)
 file(GLOB IDISIM_CALIBRATION_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/calibration/*.cpp)
 idisim_module(calibration SOURCES ${IDISIM_CALIBRATION_SOURCES} DEPS multicyl LIBS Ceres::ceres)
+file(GLOB IDISIM_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/analysis/*.cpp)
+idisim_module(analysis SOURCES ${IDISIM_ANALYSIS_SOURCES} DEPS thermo geometry)
 file(GLOB IDISIM_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cpp)
-idisim_module(io SOURCES ${IDISIM_IO_SOURCES} DEPS calibration
+idisim_module(io SOURCES ${IDISIM_IO_SOURCES} DEPS calibration analysis
   LIBS nlohmann_json::nlohmann_json OpenSSL::Crypto)
 target_compile_definitions(idisim_io PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")
 target_include_directories(idisim_io PRIVATE ${IDISIM_GENERATED_DIR})

@@ -32,6 +32,10 @@ struct MeasuredPoint {
   std::vector<double> p_pre_pa;      ///< prechamber pressure (empty if none measured)
   std::vector<double> sigma_pre_pa;  ///< its standard deviation (empty if none)
   int cycles_averaged = 1;           ///< number of cycles in the average
+  /// Each cycle after pre-processing (shift, smoothing, peg), in the order of theta_rad: one
+  /// vector per cycle (one for an averaged file); p_main_pa is their mean. For cycle analysis.
+  std::vector<std::vector<double>> cycle_p_main_pa;
+  std::vector<std::vector<double>> cycle_p_pre_pa;  ///< the same for p_pre_pa (empty if none)
   std::vector<ProcessingStep> processing;
   std::vector<std::string> source_files;  ///< the files it was read from (for SHA-256)
 };

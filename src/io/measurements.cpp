@@ -1315,6 +1315,8 @@ engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
   average(pm, &mp.p_main_pa, &mp.sigma_pa, &sd_main);
   if (has_pre) average(pp, &mp.p_pre_pa, &mp.sigma_pre_pa, &sd_pre);
   mp.cycles_averaged = static_cast<int>(ncyc);
+  mp.cycle_p_main_pa = std::move(pm);  // not used below; kept for the cycle analysis
+  mp.cycle_p_pre_pa = std::move(pp);
   {
     auto median = [](std::vector<double> v) {
       std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());

@@ -1,0 +1,217 @@
+// Pressure-trace analysis (src/analysis, docs/analysis.md) against analytic traces and the model.
+#include "analysis/analysis.h"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "core/cycle_angle.h"
+#include "core/units.h"
+#include "engine/steady.h"
+#include "io/analysis_overlay.h"
+#include "io/model_json.h"
+
+namespace an = idisim::analysis;
+using idisim::units::DegToRad;
+
+namespace {
+
+// E-6 bore and stroke as a DI engine (no prechamber), constant γ.
+an::EngineData Engine(double gamma) {
+  an::EngineData e;
+  e.geometry = {0.0762, 0.1112, 0.2405, 21.29, 0.0};
+  e.gas.law = idisim::thermo::GasLaw::kConstantGamma;
+  e.gas.constant_gamma = gamma;
+  e.ivc_deg = -144;
+  e.evo_deg = 137;
+  return e;
+}
+
+std::vector<double> Grid(double step_deg) {
+  std::vector<double> th;
+  const int n = static_cast<int>(std::lround(720.0 / step_deg));
+  for (int j = 0; j < n; ++j) th.push_back(DegToRad(-360.0 + j * step_deg));
+  return th;
+}
+
+double Volume(const an::EngineData& e, double theta_rad) {
+  return idisim::geometry::MainVolume(e.geometry, theta_rad) + e.geometry.prechamber_volume_m3;
+}
+
+// Wiebe burn fraction x(θ) = 1 − exp(−a ((θ − θ0)/Δθ)^(m+1)).
+double Wiebe(double th_deg, double th0, double dur) {
+  if (th_deg <= th0) return 0.0;
+  return 1.0 - std::exp(-6.908 * std::pow((th_deg - th0) / dur, 3.0));
+}
+
+}  // namespace
+
+TEST_CASE("analysis: an analytic polytropic trace gives its exponent exactly and no heat release",
+          "[analysis]") {
+  const double n = 1.33;
+  const an::EngineData e = Engine(n);  // γ = n: a polytrope is adiabatic
+  an::OperatingData op;
+  op.p_intake_pa = 1.0e5;
+  const auto th = Grid(0.2);
+  const double v_ivc = Volume(e, DegToRad(e.ivc_deg));
+  std::vector<double> p;
+  for (double t : th) p.push_back(1.0e5 * std::pow(v_ivc / Volume(e, t), n));
+  const an::Settings s = an::DefaultSettings(e, op);
+  an::CycleTrace tr;
+  const an::CycleResult r = an::AnalyseCycle(th, p, {}, e, op, s, &tr);
+  CHECK(r.n_compression == Approx(n).epsilon(1e-9));
+  CHECK(r.n_expansion == Approx(n).epsilon(1e-9));  // exact to the rounding of the logarithms
+  CHECK(r.r2_compression == Approx(1.0).epsilon(1e-12));
+  // The loop runs along one curve: no work, no heat.
+  CHECK(std::fabs(r.imep_gross_pa) < 1e-6 * r.pmax_pa);
+  CHECK(std::fabs(r.imep_net_pa) < 1e-6 * r.pmax_pa);
+  CHECK_FALSE(r.combustion);
+  CHECK(std::isnan(r.ca50_deg));
+  double qmax = 0;
+  for (std::size_t j = 0; j < th.size(); ++j)
+    if (std::isfinite(tr.q_cum_j[j])) qmax = std::max(qmax, std::fabs(tr.q_cum_j[j]));
+  CHECK(qmax < 1e-4 * r.compression_work_j);  // central differences only
+  // The peak is at TDC, the two-window polytropic peg finds no offset.
+  CHECK(std::fabs(r.compression_peak_deg) < 1e-6);
+  CHECK(r.tdc_check == "motored peak");
+  CHECK(std::fabs(r.peg_poly_offset_pa) < 1.0);
+  CHECK(r.peg_poly_exponent == Approx(n).epsilon(1e-9));
+  // An offset is found by the polytropic peg.
+  std::vector<double> q = p;
+  for (double& x : q) x -= 0.5e5;
+  const an::CycleResult r2 = an::AnalyseCycle(th, q, {}, e, op, s);
+  CHECK(r2.peg_poly_offset_pa == Approx(0.5e5).margin(1.0));
+  CHECK(r2.peg_intake_offset_pa - r.peg_intake_offset_pa == Approx(0.5e5).margin(1e-6));
+  CHECK(r2.n_compression > n + 0.05);  // a trace pegged too low steepens the exponent
+}
+
+TEST_CASE("analysis: the heat release of a constant-gamma Wiebe trace is recovered", "[analysis]") {
+  // dp/dθ = ((γ−1) dQ/dθ − γ p dV/dθ)/V integrated by RK4 with 20 substeps per sample.
+  const double gamma = 1.35, q_total = 1000.0, th0 = -10.0, dur = 50.0;
+  const an::EngineData e = Engine(gamma);
+  an::OperatingData op;
+  const auto th = Grid(0.2);
+  std::vector<double> p(th.size(), 1.0e5);
+  auto rhs = [&](double t_deg, double pp) {
+    const double t = DegToRad(t_deg);
+    const double dv = idisim::geometry::MainVolumeRate(e.geometry, t) * DegToRad(1.0);
+    const double h = 1e-4;
+    const double dq = q_total * (Wiebe(t_deg + h, th0, dur) - Wiebe(t_deg - h, th0, dur)) / (2 * h);
+    return ((gamma - 1.0) * dq - gamma * pp * dv) / Volume(e, t);
+  };
+  // From IVC (exact sample) to the end; before IVC the polytrope backwards is not needed.
+  std::size_t jivc = 0;
+  while (idisim::units::RadToDeg(th[jivc]) < e.ivc_deg - 1e-9) ++jivc;
+  p[jivc] = 1.0e5;
+  for (std::size_t j = jivc; j + 1 < th.size(); ++j) {
+    double t = idisim::units::RadToDeg(th[j]), y = p[j];
+    const double h = 0.2 / 20;
+    for (int k = 0; k < 20; ++k) {
+      const double k1 = rhs(t, y), k2 = rhs(t + h / 2, y + h / 2 * k1),
+                   k3 = rhs(t + h / 2, y + h / 2 * k2), k4 = rhs(t + h, y + h * k3);
+      y += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+      t += h;
+    }
+    p[j + 1] = y;
+  }
+  an::Settings s = an::DefaultSettings(e, op);
+  const an::CycleResult r = an::AnalyseCycle(th, p, {}, e, op, s);
+  REQUIRE(r.combustion);
+  CHECK(r.q_cum_max_j == Approx(q_total).epsilon(2e-3));
+  // Wiebe quantiles: x = 1 − exp(−6.908 u³) → u = (−ln(1 − x)/6.908)^(1/3).
+  auto ca = [&](double x) { return th0 + dur * std::cbrt(-std::log(1.0 - x) / 6.908); };
+  CHECK(r.ca10_deg == Approx(ca(0.1)).margin(0.1));
+  CHECK(r.ca50_deg == Approx(ca(0.5)).margin(0.1));
+  CHECK(r.ca90_deg == Approx(ca(0.9)).margin(0.1));
+  CHECK(r.soc_deg == Approx(th0).margin(2.0));
+  CHECK(r.n_compression == Approx(gamma).epsilon(1e-6));
+}
+
+TEST_CASE("analysis: cycle statistics count misfires and partial burns", "[analysis]") {
+  std::vector<an::CycleResult> c(10);
+  for (int i = 0; i < 10; ++i) {
+    c[i].imep_net_pa = 5e5 + 1e4 * (i % 2 ? 1 : -1);
+    c[i].imep_gross_pa = 5.2e5;
+    c[i].q_cum_max_j = 800;
+    c[i].combustion = true;
+    c[i].ca50_deg = 10;
+  }
+  c[3].q_cum_max_j = 50;  // misfire: < 0.1 × median
+  c[3].imep_net_pa = -0.5e5;
+  c[3].combustion = false;
+  c[7].q_cum_max_j = 400;  // partial burn: < 0.7 × median
+  const an::CycleStatistics st = an::Statistics(c, an::Settings{});
+  CHECK(st.cycles == 10);
+  CHECK(st.fired);
+  CHECK(st.misfires == 1);
+  CHECK(st.partial_burns == 1);
+  CHECK(st.cycle_class[3] == 2);
+  CHECK(st.cycle_class[7] == 1);
+  double mean = 0;
+  for (const auto& x : c) mean += x.imep_net_pa / 10;
+  CHECK(st.imep_net_mean_pa == Approx(mean));
+  CHECK(st.imep_net_lnv == Approx(-0.5e5 / mean));
+  CHECK(st.imep_net_cov > 0.1);
+}
+
+TEST_CASE("analysis: the model's own trace gives its IMEP and its net heat release", "[analysis]") {
+  // The E-6 at full load and motored: the apparent (net) heat release is the model's heat release
+  // less its wall heat, to within the single-zone approximations (docs/analysis.md).
+  for (const double fuel_mg : {30.0, 0.0}) {
+    auto lm =
+        idisim::io::LoadModel(std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json");
+    lm.model.config.operating.fuel_kg = fuel_mg * 1e-6;
+    const auto res = idisim::engine::RunSteady(lm.model);
+    const an::EngineData e = idisim::io::AnalysisEngine(lm.model);
+    std::vector<double> th, pm, pp;
+    double rel_evo = 0, wall_evo = 0, wall = 0, prev_t = 0, prev_q = 0;
+    bool first = true;
+    for (const auto& row : res.trace) {
+      const double t = idisim::units::RadToDeg(row.theta_rad);
+      th.push_back(row.theta_rad);
+      pm.push_back(row.d.p_main);
+      pp.push_back(row.d.p_pre);
+      const double q = -(row.d.qw_main + row.d.qw_pre) * idisim::units::kRadPerDeg;  // J/deg out
+      if (!first && t > e.ivc_deg && t <= e.evo_deg) wall += 0.5 * (q + prev_q) * (t - prev_t);
+      if (t <= e.evo_deg) {
+        rel_evo = row.heat_release_cum_j;
+        wall_evo = wall;
+      }
+      first = false;
+      prev_t = t;
+      prev_q = q;
+    }
+    an::OperatingData op;
+    op.p_intake_pa = lm.model.config.boundary.p_intake_pa;
+    op.t_intake_k = lm.model.config.boundary.t_intake_k;
+    an::Settings s = an::DefaultSettings(e, op);
+    s.t_ivc_k = res.ivc_state[idisim::engine::kMain + idisim::engine::kTemp];
+    const an::CycleResult two = an::AnalyseCycle(th, pm, pp, e, op, s);
+    s.use_prechamber = false;
+    const an::CycleResult one = an::AnalyseCycle(th, pm, pp, e, op, s);
+    const auto& sum = res.summary;
+    INFO("fuel " << fuel_mg << " mg");
+    // The trapezoid of p dV on the model's grid against the work integrated in its ODE.
+    CHECK(two.imep_net_pa == Approx(sum.imep_net_pa).epsilon(5e-3).margin(2e3));
+    CHECK(two.imep_gross_pa == Approx(sum.imep_gross_pa).epsilon(5e-3).margin(2e3));
+    CHECK(two.pmax_pa == Approx(sum.pmax_main_pa).epsilon(1e-9));
+    const double net_model = rel_evo - wall_evo;
+    WARN("fuel " << fuel_mg << " mg: model release " << rel_evo << " J, wall " << wall_evo
+                 << " J, net " << net_model << " J; apparent two-chamber " << two.q_cum_end_j
+                 << " J, main only " << one.q_cum_end_j << " J; CA50 model "
+                 << idisim::units::RadToDeg(sum.ca50_rad) << ", apparent " << two.ca50_deg);
+    if (fuel_mg == 0) {
+      // Motored: only the wall heat (and the mass estimate) remain.
+      CHECK_FALSE(two.combustion);
+      CHECK(two.q_cum_end_j == Approx(net_model).epsilon(0.05));
+    } else {
+      // Fired: the composition term m du/dY dY and the burned fuel's mass, which the single zone
+      // leaves out, take 5-10 % (docs/analysis.md); the wall heat is the bulk of the difference.
+      CHECK(two.q_cum_end_j < net_model);
+      CHECK(two.q_cum_end_j > 0.88 * net_model);
+      CHECK(rel_evo - two.q_cum_end_j > 0.8 * wall_evo);
+      CHECK(std::fabs(two.ca50_deg - idisim::units::RadToDeg(sum.ca50_rad)) < 4.0);
+    }
+  }
+}
