@@ -22,6 +22,7 @@ Runner RegisterTransient(CLI::App& app);     // cli/transient.cpp
 Runner RegisterFitGovernor(CLI::App& app);   // cli/fit_governor.cpp
 Runner RegisterModelFields(CLI::App& app);   // cli/model_fields.cpp
 Runner RegisterConvertModel(CLI::App& app);  // cli/convert_model.cpp
+Runner RegisterAnalyze(CLI::App& app);       // cli/analyze.cpp (issue 14)
 
 /// Throws ConfigError if a --set item sets `pointer`, which the flag `flag` (given) also sets: one
 /// would silently win over the other.

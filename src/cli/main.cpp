@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   runners["fit-targets"] = idisim::cli::RegisterFitGovernor(app);
   runners["model-fields"] = idisim::cli::RegisterModelFields(app);
   runners["convert-model"] = idisim::cli::RegisterConvertModel(app);
+  runners["analyze"] = idisim::cli::RegisterAnalyze(app);
   if (argc >= 2 && argv[1][0] != '-' && !runners.count(argv[1]) &&
       std::string(argv[1]) != "fit-governor") {  // the alias of fit-targets
     std::string names;

@@ -1,0 +1,167 @@
+// End-to-end checks of `idisim analyze` (docs/analysis.md): outputs on the shipped synthetic E-6
+// set, the TU/e raw example (69 cycles) when ../shared is present, and bad input.
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "support/cli.h"
+
+namespace fs = std::filesystem;
+using idisim::test::FreshDir;
+using idisim::test::RunCli;
+
+namespace {
+
+const std::string kSrc = IDISIM_SOURCE_DIR;
+
+nlohmann::json ReadJson(const fs::path& p) {
+  std::ifstream f(p);
+  return nlohmann::json::parse(f);
+}
+
+}  // namespace
+
+TEST_CASE("analyze writes summary and CSVs for the synthetic E-6 set", "[cli]") {
+  const fs::path out = FreshDir("analyze_e6");
+  std::string err;
+  REQUIRE(RunCli("analyze measurements/ricardo-e6/set.json --model models/ricardo-e6/engine.json "
+                 "--no-plot --out " +
+                     out.string(),
+                 &err) == 0);
+  const auto j = ReadJson(out / "summary.json");
+  REQUIRE(j["points"].size() == 5);
+  for (const auto& p : j["points"]) {
+    const std::string name = p["name"];
+    CHECK(fs::exists(out / (name + ".csv")));
+    CHECK(fs::exists(out / (name + "_cycles.csv")));
+    CHECK(p["cycles"] == 10);
+    CHECK(p["chambers"] == "main and prechamber (two-chamber form)");
+    const auto& m = p["mean_cycle"];
+    CHECK(m["polytropic_compression"].get<double>() > 1.25);
+    CHECK(m["polytropic_compression"].get<double>() < 1.40);
+    if (name == "motored") {
+      CHECK_FALSE(m["combustion"].get<bool>());
+      CHECK(m["ca50_deg"].is_null());
+      CHECK(m["tdc_check"] == "motored peak");
+      CHECK_FALSE(p["cycle_statistics"]["fired"].get<bool>());
+    } else {
+      CHECK(m["combustion"].get<bool>());
+      CHECK(p["cycle_statistics"]["misfires"] == 0);
+      CHECK(p["cycle_statistics"]["imep_net_cov_pct"].get<double>() > 0.0);
+      // The README's model IMEPs: 1.07, 4.66, 7.93, 9.57 bar; the files' TDC is off by
+      // -0.30, +0.55, -0.45, +0.35 deg (not corrected by the set), which moves IMEP by up to 8 %.
+      const double imep = m["imep_net_bar"];
+      const double model = name == "load15"   ? 1.07
+                           : name == "load45" ? 4.66
+                           : name == "load80" ? 7.93
+                                              : 9.57;
+      CHECK(imep == Approx(model).epsilon(0.1).margin(0.2));
+    }
+  }
+  std::ifstream csv(out / "load100.csv");
+  std::string header;
+  std::getline(csv, header);
+  CHECK(header ==
+        "theta_deg,v_cm3,p_main_bar,p_pre_bar,dp_dtheta_bar_deg,T_mean_K,gamma,hrr_J_deg,q_cum_J,"
+        "mfb");
+  CHECK_FALSE(fs::exists(out / "plots"));
+}
+
+TEST_CASE("analyze plots one point with its cycle statistics", "[cli]") {
+  const fs::path out = FreshDir("analyze_plots");
+  std::string err;
+  // With the file's TDC offset (+0.35 deg, README) corrected, IMEP is the model's 9.57 bar.
+  REQUIRE(RunCli("analyze measurements/ricardo-e6/load100.set.json --model "
+                 "models/ricardo-e6/engine.json --set /points/0/processing/tdc_offset_deg=0.35 "
+                 "--out " +
+                     out.string(),
+                 &err) == 0);
+  const auto j = ReadJson(out / "summary.json");
+  CHECK(j["points"][0]["mean_cycle"]["imep_net_bar"].get<double>() == Approx(9.57).epsilon(0.01));
+  if (err.find("plots skipped") != std::string::npos) {
+    WARN("gnuplot not usable: " << err);
+    return;
+  }
+  for (const char* suffix :
+       {"_p_theta", "_logp_logv", "_heat_release", "_imep_histogram", "_return_map"}) {
+    CHECK(fs::exists(out / "plots" / (std::string("load100") + suffix + ".png")));
+    CHECK(fs::exists(out / "plots" / (std::string("load100") + suffix + ".gp")));
+  }
+  CHECK(j["points"][0]["plots"].size() == 5);
+}
+
+TEST_CASE("analyze refuses bad input with exit 2 and writes nothing", "[cli]") {
+  const fs::path out = FreshDir("analyze_bad");
+  const std::string set = "measurements/ricardo-e6/load100.set.json";
+  const std::string model = " --model models/ricardo-e6/engine.json";
+  struct Case {
+    std::string args, must_contain;
+  };
+  const Case cases[] = {
+      {"analyze " + set + " --out " + out.string(), "--model"},
+      {"analyze /nonexistent/set.json" + model + " --out " + out.string(), "/nonexistent/set.json"},
+      {"analyze " + set + model + " --compression-window-deg -30 -90 --out " + out.string(),
+       "--compression-window-deg"},
+      {"analyze " + set + model + " --t-ivc-k 5 --out " + out.string(), "--t-ivc-k"},
+      {"analyze " + set + model + " --set /points/0/operating/speed_rpm=-1 --out " + out.string(),
+       "/points/0/operating/speed_rpm"},
+      {"analyze " + set + " --model /nonexistent/model.json --out " + out.string(),
+       "/nonexistent/model.json"},
+  };
+  for (const auto& c : cases) {
+    std::string err;
+    INFO(c.args);
+    CHECK(RunCli(c.args, &err) == 2);
+    CHECK(err.find(c.must_contain) != std::string::npos);
+    CHECK_FALSE(fs::exists(out));
+  }
+}
+
+TEST_CASE("analyze reads the TU/e raw example of 69 cycles as it is", "[cli][real-data]") {
+  const fs::path gz =
+      fs::path(IDISIM_SHARED_DIR) / "validation/tue-1d90-2024-example/ExampleDataSet.txt.gz";
+  if (!fs::exists(gz)) {
+    WARN("skipped: " << gz << " is not present");
+    return;
+  }
+  const fs::path work = FreshDir("analyze_tue_example");
+  fs::create_directories(work);
+  REQUIRE(std::system(
+              ("gzip -dc '" + gz.string() + "' > '" + (work / "ExampleDataSet.txt").string() + "'")
+                  .c_str()) == 0);
+  // The set of docs/measurements.md ("69 raw cycles").
+  std::ofstream(work / "set.json") << R"({
+  "name": "tue-example",
+  "points": [{
+    "name": "ex", "file": "ExampleDataSet.txt",
+    "format": {"delimiter": "whitespace", "columns": {"crank_angle": 1, "p_main": 2},
+               "pressure_unit": "bar", "pressure_reference": "unpegged",
+               "crank_angle": {"convention": "tdc0_pm360"},
+               "cycle_layout": {"type": "stacked", "cycles": 69}, "samples_per_cycle": 3600},
+    "operating": {"speed_rpm": 1500, "fuel_mg": 0, "p_intake_bar": 1.013, "T_intake_K": 293},
+    "processing": {"pegging": {"method": "polytropic", "window_deg": [-100, -65],
+                               "compression_ratio": 21.5, "stroke_mm": 85, "con_rod_mm": 136.5}}
+  }]
+})";
+  const fs::path out = work / "out";
+  std::string err;
+  REQUIRE(RunCli("analyze " + (work / "set.json").string() +
+                     " --model models/tue-1d90/engine.json "
+                     "--no-plot --out " +
+                     out.string(),
+                 &err) == 0);
+  const auto j = ReadJson(out / "summary.json");
+  const auto& p = j["points"][0];
+  const auto& st = p["cycle_statistics"];
+  CHECK(st["cycles"] == 69);
+  // FACTS.md: net IMEP 4.61 bar, COV 1.2 % (TDC at 0, the same geometry; its own peg).
+  CHECK(st["imep_net_mean_bar"].get<double>() == Approx(4.61).margin(0.15));
+  CHECK(st["imep_net_cov_pct"].get<double>() == Approx(1.2).margin(0.6));
+  CHECK(st["fired"].get<bool>());
+  // FACTS.md: the compression peak at +0.6 deg, combustion late.
+  CHECK(p["mean_cycle"]["compression_peak_deg"].get<double>() == Approx(0.6).margin(0.4));
+  CHECK(p["mean_cycle"]["ca50_deg"].get<double>() > 10.0);
+}
