@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "calibration/recipe.h"
 #include "cli/commands.h"
 #include "core/errors.h"
+#include "io/analysis_overlay.h"
 #include "io/calibration_report.h"
 #include "io/files.h"
 #include "io/measurements.h"
@@ -99,10 +101,18 @@ Runner RegisterCalibrate(CLI::App& app) {
     }
     const std::string dir = stage.dir();
     std::string plot_warning;
+    // Apparent heat release and MFB of measured and model by the same analysis (docs/analysis.md).
+    std::vector<std::optional<io::HeatReleaseOverlay>> overlays(r.points.size());
+    for (std::size_t i = 0; i < r.points.size() && !failed; ++i)
+      for (const auto& mp : set.points)
+        if (mp.name == r.points[i].name) overlays[i] = io::OverlayOf(r.points[i], r.fitted, mp);
     for (std::size_t i = 0; i < r.points.size(); ++i) {
       const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp", png = bases[i] + ".png";
+      const std::string hcsv = bases[i] + "_heat_release.csv", hgp = bases[i] + "_heat_release.gp",
+                        hpng = bases[i] + "_heat_release.png";
       if (!plots) {
-        stage.RemoveAtCommit({"plots/" + csv, "plots/" + gp, "plots/" + png});
+        stage.RemoveAtCommit({"plots/" + csv, "plots/" + gp, "plots/" + png, "plots/" + hcsv,
+                              "plots/" + hgp, "plots/" + hpng});
         pngs.push_back("");
         continue;
       }
@@ -112,10 +122,18 @@ Runner RegisterCalibrate(CLI::App& app) {
           io::WritePlot(dir + "plots", gp, io::PointPlotScript(r.points[i], csv, png), png);
       if (plot_warning.empty()) plot_warning = w;
       pngs.push_back(w.empty() ? "plots/" + png : "");
+      if (overlays[i]) {
+        io::WriteFileAtomic(dir + "plots/" + hcsv, io::OverlayCsv(*overlays[i]));
+        io::WritePlot(
+            dir + "plots", hgp,
+            io::OverlayPlotScript(r.points[i].name + ": apparent heat release", hcsv, hpng), hpng);
+      }
     }
     if (!plot_warning.empty())
       std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", plot_warning.c_str());
-    const io::Json report = io::ReportJson(r, recipe, pngs);
+    io::Json report = io::ReportJson(r, recipe, pngs);
+    for (std::size_t i = 0; i < overlays.size() && i < report["operating_points"].size(); ++i)
+      if (overlays[i]) io::AddOverlayToReport(*overlays[i], &report["operating_points"][i]);
     if (failed) {
       // The report says what happened; no calibrated model is written (nor left from before).
       stage.RemoveAtCommit({"calibrated.json"});

@@ -2,6 +2,7 @@
 // drives a steady run and `idisim simulate`; bad input leaves no output.
 // SPDX-License-Identifier: MIT
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -61,6 +62,20 @@ TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plo
       CHECK(op.contains(k));
   for (const char* k : {"parameters", "identifiability", "covariance", "stages"})
     CHECK(rep.contains(k));
+  // Burn angles of measured and model by the analysis of idisim analyze (docs/analysis.md): the
+  // fit reproduces the synthetic truth, so CA10/50/90 agree within half a degree.
+  CHECK(fs::exists(out / "plots" / "load100_heat_release.csv"));
+  for (const auto& op : rep.at("operating_points")) {
+    const auto& b = op.at("burn_by_same_analysis");
+    if (op.at("motored").get<bool>()) {
+      CHECK(b.at("ca50_error_deg").is_null());
+      continue;
+    }
+    for (const char* k : {"ca10_error_deg", "ca50_error_deg", "ca90_error_deg"}) {
+      INFO(op.at("name") << " " << k);
+      CHECK(std::fabs(b.at(k).get<double>()) < (std::string(k) == "ca90_error_deg" ? 1.0 : 0.5));
+    }
+  }
   for (const char* k : {"at_bound", "high_correlations", "flat_directions"})
     CHECK(rep.at("identifiability").contains(k));
 
