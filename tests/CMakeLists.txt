@@ -31,7 +31,8 @@ set(IDISIM_LAYER_PROBES
   "engine:transient/hardware.h:fail" "heat_transfer:engine/model.h:fail"
   "combustion:thermo/gas.h:fail" "transient:multicyl/engine.h:fail"
   "calibration:io/model_json.h:fail" "multicyl:calibration/recipe.h:fail"
-  "io:cli/commands.h:fail" "engine:thermo/gas.h:pass" "io:calibration/recipe.h:pass")
+  "io:cli/commands.h:fail" "analysis:engine/model.h:fail" "engine:thermo/gas.h:pass"
+  "io:calibration/recipe.h:pass" "io:analysis/analysis.h:pass")
 foreach(probe ${IDISIM_LAYER_PROBES})
   string(REPLACE ":" ";" parts "${probe}")
   list(GET parts 0 module)
