@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <set>
@@ -240,6 +241,12 @@ Runner RegisterAnalyze(CLI::App& app) {
     double analysis_s = 0;          // AnalyseCycle and Statistics only (the benchmark's figure)
     io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
     io::RefuseOverwritingInput(o->out + "/summary.json", o->set_path, "measurement set");
+    if (!o->no_plot) {
+      std::error_code ec;  // an existing non-directory "plots" in --out would block the move
+      const auto st = std::filesystem::symlink_status(o->out + "/plots", ec);
+      if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
+        throw ConfigError(o->out + "/plots: exists and is not a directory");
+    }
     const std::string dir = stage.dir();
     std::fprintf(stderr, "idisim analyze: %s: %zu points, model %s\n", o->set_path.c_str(),
                  set.points.size(), o->model.c_str());

@@ -118,6 +118,14 @@ TEST_CASE("analyze refuses bad input with exit 2 and writes nothing", "[cli]") {
     CHECK(err.find(c.must_contain) != std::string::npos);
     CHECK_FALSE(fs::exists(out));
   }
+  // A file named plots in --out would block the plots: refused before anything is written.
+  fs::create_directories(out);
+  std::ofstream(out / "plots") << "x";
+  std::string err;
+  CHECK(RunCli("analyze " + set + model + " --out " + out.string(), &err) == 2);
+  CHECK(err.find("plots: exists and is not a directory") != std::string::npos);
+  CHECK_FALSE(fs::exists(out / "summary.json"));
+  fs::remove_all(out);
 }
 
 TEST_CASE("analyze reads the TU/e raw example of 69 cycles as it is", "[cli][real-data]") {
