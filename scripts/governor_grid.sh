@@ -9,8 +9,9 @@
 # to lists of values, e.g. '{"/governor/servo_B": [0.43, 0.44], "/governor/servo_D_s": [0.1]}'.
 # Two further keys vary the fuel-pump constants: "pump/a_N" (speed coefficient) and "pump/h0_mm"
 # (no-delivery rack). With either, each point's pump table is rebuilt from the jerk-pump form of
-# physics.md 6.3 on the model's own table axes, m_f = m_max (h - h0)/(h_max - h0) [1 + a_N (N -
-# 1500)/1500] clipped at 0, with m_max = /injection/full_load_fuel_mg and h_max the last rack
+# physics.md 6.3 on the model's own table axes, m_f = m_max (h - h0)/(h_full - h0) [1 + a_N (N -
+# 1500)/1500] clipped at 0, with m_max = /injection/full_load_fuel_mg and h_full the rack at which
+# the model's own table delivers m_max at 1500 rpm (12 mm for the E-6; its stop is at 13 mm)
 # (a missing one of the two keys takes the shipped table's value: a_N 0.1, h0 1 mm).
 # Writes OUT/grid.csv (one row per point, with the window check) and prints the best points.
 # About 720 runs, 1.5 min on one core. See docs/transient.md ("the published windows").
@@ -51,18 +52,29 @@ for k in pump_keys:
     if k not in ("pump/a_N", "pump/h0_mm"):
         sys.exit(f"governor grid: unknown pump key {k} (pump/a_N, pump/h0_mm)")
 base_model = json.load(open(model)) if pump_keys else None
+def full_load_rack(model):
+    # The rack at which the table delivers the full-load fuel at 1500 rpm (linear in the row).
+    fp, m_max = model["fuel_pump"], model["injection"]["full_load_fuel_mg"]
+    if 1500 not in fp["speed_rpm"]:
+        sys.exit("governor grid: the pump table has no 1500 rpm row (needed for pump/ keys)")
+    row, racks = fp["fuel_mg"][fp["speed_rpm"].index(1500)], fp["rack_mm"]
+    for k in range(len(racks) - 1):
+        if row[k] <= m_max <= row[k + 1] and row[k + 1] > row[k]:
+            return racks[k] + (m_max - row[k]) / (row[k + 1] - row[k]) * (racks[k + 1] - racks[k])
+    sys.exit(f"governor grid: the pump table never delivers the full-load fuel {m_max} mg at 1500 rpm")
+
 for h0 in grid.get("pump/h0_mm", []):  # checked before any run
-    h_last = base_model["fuel_pump"]["rack_mm"][-1]
-    if not 0 <= h0 < h_last:
-        sys.exit(f"governor grid: pump/h0_mm = {h0}: violated constraint 0 <= h0_mm < {h_last} "
-                 "(the last rack of the pump table)")
+    h_full = full_load_rack(base_model)
+    if not 0 <= h0 < h_full:
+        sys.exit(f"governor grid: pump/h0_mm = {h0}: violated constraint 0 <= h0_mm < {h_full:g} "
+                 "(the full-load rack of the pump table)")
 
 def pump_model(a_n, h0_mm):
     # The model file with its pump table rebuilt from the jerk form (see the header).
     m = json.loads(json.dumps(base_model))
     fp, m_max = m["fuel_pump"], m["injection"]["full_load_fuel_mg"]
-    h_max = fp["rack_mm"][-1]
-    fp["fuel_mg"] = [[max(0.0, m_max * (h - h0_mm) / (h_max - h0_mm) *
+    h_full = full_load_rack(base_model)
+    fp["fuel_mg"] = [[max(0.0, m_max * (h - h0_mm) / (h_full - h0_mm) *
                           (1 + a_n * (n - 1500.0) / 1500.0)) for h in fp["rack_mm"]]
                      for n in fp["speed_rpm"]]
     path = os.path.join(scratch, "pump_model.json")

@@ -55,10 +55,10 @@ struct GovernorParams {
   T servo_min_m;   ///< y_min [m]: servo end stop. 0 [B]
   T servo_max_m;   ///< y_max [m], > y_min: servo end stop. 0.015 [B] (spec: 0–15 mm)
   // Linkage to the rack
-  T rack_at_servo_min_m;  ///< h(y_min) [m]: rack at y_min (full fuel). 0.012 [E]
-  T rack_at_servo_max_m;  ///< h(y_max) [m], < h(y_min): rack at y_max (no fuel). 0 [E]
+  T rack_at_servo_min_m;  ///< h(y_min) [m]: rack at y_min (full fuel). 0.013 [E]
+  T rack_at_servo_max_m;  ///< h(y_max) [m], < h(y_min): rack at y_max (no fuel). 0.001 [E]
   T rack_min_m;           ///< h_min [m]: rack stop (stop/no-fuel side). 0 [E]
-  T rack_max_m;           ///< h_max [m], > h_min: full-load (smoke) stop. 0.012 [E]
+  T rack_max_m;  ///< h_max [m], > h_min: full-load (smoke) stop. 0.013 [E] (32.7 mg at 1500 rpm)
 
   template <typename U>
   GovernorParams<U> Cast() const {
@@ -332,7 +332,8 @@ T PreloadForRack(const GovernorParams<T>& p, const T& omega, const T& h) {
 /// Default constants: two 0.1 kg flyweights at r0 = 30 mm with κ = 1 (physics.md §6.2), i = 0.5,
 /// k = 3 kN/m, m_gov = 0.3 kg, ζ = 0.5 at 1500 rpm, z0 = 5 mm at 1500 rpm, servo 0–15 mm with
 /// y0 = 7.5 mm, D/B = 0.08 s, B = 0.37 (full rack travel over ≈ 7.5 % speed, ≈ 5 % droop
-/// between no load and full load), rack 12 mm → 0 over the servo travel.
+/// between no load and full load), rack 13 mm (the full-load stop, 9 % above the full-load fuel)
+/// → 1 mm (no delivery) over the servo travel: 0.8 mm of rack per mm of servo.
 template <typename T>
 GovernorParams<T> DefaultGovernorParams() {
   GovernorParams<T> p;
@@ -351,10 +352,10 @@ GovernorParams<T> DefaultGovernorParams() {
   p.servo_d_s = T(0.08 * 0.37);
   p.servo_min_m = T(0.0);
   p.servo_max_m = T(0.015);
-  p.rack_at_servo_min_m = T(0.012);
-  p.rack_at_servo_max_m = T(0.0);
+  p.rack_at_servo_min_m = T(0.013);
+  p.rack_at_servo_max_m = T(0.001);
   p.rack_min_m = T(0.0);
-  p.rack_max_m = T(0.012);
+  p.rack_max_m = T(0.013);
   p.preload_m = T(0.0);
   p.preload_m = PreloadForSpeed(p, T(units::RpmToRadS(1500.0)), p.sleeve_ref_m);
   return p;

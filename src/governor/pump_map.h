@@ -114,39 +114,44 @@ T PumpFuel(const PumpMap& map, const T& omega_rad_s, const T& rack_m) {
 }
 
 /// Jerk-pump form of physics.md §6.3 evaluated analytically [kg]:
-/// m_f,max (h − h0)/(h_max − h0) [1 + a_N (ω − ω_ref)/ω_ref], clipped ≥ 0, h0 = h0_frac h_max.
+/// m_f,max (h − h0)/(h_full − h0) [1 + a_N (ω − ω_ref)/ω_ref], clipped ≥ 0, h0 = h0_frac h_full,
+/// where m_f,max is the full-load fuel and h_full the rack that delivers it at ω_ref. The form
+/// holds beyond h_full up to the rack stop, which must deliver more (physics.md §6.3 correction,
+/// spec §4: a stop that delivers exactly the full-load fuel cannot hold a rigid 100 % load at a
+/// lower speed).
 inline double JerkPumpFuel(double full_load_fuel_kg, double ref_speed_rad_s, double a_n,
-                           double h0_frac, double h_max_m, double omega_rad_s, double rack_m) {
-  const double h0 = h0_frac * h_max_m;
-  const double f = full_load_fuel_kg * (rack_m - h0) / (h_max_m - h0) *
+                           double h0_frac, double h_full_m, double omega_rad_s, double rack_m) {
+  const double h0 = h0_frac * h_full_m;
+  const double f = full_load_fuel_kg * (rack_m - h0) / (h_full_m - h0) *
                    (1.0 + a_n * (omega_rad_s - ref_speed_rad_s) / ref_speed_rad_s);
   return std::max(f, 0.0);
 }
 
 /// Table of the jerk-pump form on the given axes (speeds [rad/s], racks [m]). Defaults
-/// (physics.md §6.3 [E]): full_load_fuel_kg = 30e-6 at ref_speed = 1500 rpm and h = h_max,
-/// a_N = 0.1 (range 0.05–0.15), h0_frac = 1/12 (8.3 %, range 5–10 %), h_max = 12 mm.
+/// (physics.md §6.3 [E]): full_load_fuel_kg = 30e-6 at ref_speed = 1500 rpm and h_full = 12 mm,
+/// a_N = 0.1 (range 0.05–0.15), h0_frac = 1/12 (h0 = 1 mm, 8.3 %, range 5–10 %).
 /// Put h0 on the rack axis to make the table reproduce the clipped form exactly.
 inline PumpMap MakeJerkPumpMap(double full_load_fuel_kg, double ref_speed_rad_s, double a_n,
-                               double h0_frac, double h_max_m, const std::vector<double>& speeds,
+                               double h0_frac, double h_full_m, const std::vector<double>& speeds,
                                const std::vector<double>& racks) {
   PumpMap m{speeds, racks, {}};
   m.fuel_kg.reserve(speeds.size() * racks.size());
   for (double w : speeds) {
     for (double h : racks) {
       m.fuel_kg.push_back(
-          JerkPumpFuel(full_load_fuel_kg, ref_speed_rad_s, a_n, h0_frac, h_max_m, w, h));
+          JerkPumpFuel(full_load_fuel_kg, ref_speed_rad_s, a_n, h0_frac, h_full_m, w, h));
     }
   }
   return m;
 }
 
 /// Default pump map: the jerk form with the defaults above on 0–3000 rpm (250 rpm steps) ×
-/// 0–12 mm rack (1 mm steps; h0 = 1 mm is a node, so bilinear interpolation is exact).
+/// 0–13 mm rack (1 mm steps; h0 = 1 mm is a node, so bilinear interpolation is exact). The 13 mm
+/// column is the full-load (smoke) stop: 30 × 12/11 = 32.7 mg at 1500 rpm, 9 % above full load.
 inline PumpMap DefaultPumpMap() {
   std::vector<double> speeds, racks;
   for (int n = 0; n <= 12; ++n) speeds.push_back(units::RpmToRadS(250.0 * n));
-  for (int j = 0; j <= 12; ++j) racks.push_back(1e-3 * j);
+  for (int j = 0; j <= 13; ++j) racks.push_back(1e-3 * j);
   return MakeJerkPumpMap(30e-6, units::RpmToRadS(1500.0), 0.1, 1.0 / 12.0, 0.012, speeds, racks);
 }
 

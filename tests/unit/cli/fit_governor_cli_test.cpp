@@ -43,16 +43,16 @@ TEST_CASE("fit-governor on a given model writes a fitted model with provenance",
   std::ifstream(out / "governor_fit.json") >> report;
   CHECK(report["iterations"].get<int>() <= 2);  // Ceres counts the initial evaluation
   // Each target says whether it is within value ± tolerance, on stderr too. The shipped
-  // constants are documented (docs/transient.md) to give droop 7.98 % (inside 8.5 ± 0.7) and the
-  // equilibrium at 56.4 (outside the recipe's 50 ± 5 weight band).
+  // constants are documented (docs/transient.md) to give droop 7.96 % (inside 8.5 ± 0.7) and the
+  // equilibrium at 56.0 (outside the recipe's 50 ± 5 weight band).
   std::ifstream err_in(dir / "err.txt");
   const std::string err((std::istreambuf_iterator<char>(err_in)), std::istreambuf_iterator<char>());
   CHECK(report["status"] == "ok");
   CHECK(report["targets"]["speed_droop_pct"]["achieved"].get<double>() ==
-        Approx(7.975).margin(0.01));
+        Approx(7.960).margin(0.01));
   CHECK(report["targets"]["speed_droop_pct"]["within_tolerance"] == true);
   CHECK(report["targets"]["equilibrium_cycle"]["achieved"].get<double>() ==
-        Approx(56.4).margin(0.1));
+        Approx(55.97).margin(0.1));
   CHECK(report["targets"]["equilibrium_cycle"]["within_tolerance"] == false);
   for (const auto& [name, t] : report["targets"].items()) {
     INFO(name);

@@ -82,9 +82,9 @@ TEST_CASE("Default droop: full rack travel over about 7.5 % speed, 5 % no load t
         kGov.sleeve_ref_m * (1 + kGov.servo_b * (y - kGov.servo_ref_m) / kGov.servo_ref_m);
     return SpeedForSleeve(kGov, z);
   };
-  const double w_full = speed_for_rack(0.012);  // full rack
-  const double w_zero = speed_for_rack(0.0);    // rack closed
-  const double band = (w_zero - w_full) / kW0;
+  // Full servo travel: the rack from its stop (13 mm) to closed (1 mm, no delivery).
+  const double band = (speed_for_rack(0.001) - speed_for_rack(0.013)) / kW0;
+  const double w_full = speed_for_rack(0.012);  // the full-load rack (30 mg at 1500 rpm)
   CHECK(band > 0.065);
   CHECK(band < 0.085);
   // No load ≈ 1/3 of full-load fuel (friction only) ↔ h ≈ 1 + 11/3 mm on the default pump.
@@ -187,21 +187,21 @@ TEST_CASE("Servo and rack end stops", "[governor]") {
   // Overspeed 8 %: the sleeve moves out, the servo runs into its outer stop, the rack closes.
   auto s = Run(kGov, {kGov.sleeve_ref_m, 0.0, kGov.servo_ref_m}, 1.08 * kW0, 2.0);
   CHECK(s.y == kGov.servo_max_m);
-  CHECK(gov::RackPosition(kGov, s.y) == Approx(0.0).margin(1e-15));
+  CHECK(gov::RackPosition(kGov, s.y) == Approx(0.001).epsilon(1e-14));  // no delivery
   // Underspeed 30 %: the flyweights are on the inner stop (z = 0), full rack.
   s = Run(kGov, {kGov.sleeve_ref_m, 0.0, kGov.servo_ref_m}, 0.7 * kW0, 2.0);
   CHECK(s.z == kGov.sleeve_min_m);
   CHECK(s.zdot == 0.0);
   CHECK(s.y == kGov.servo_min_m);
-  CHECK(gov::RackPosition(kGov, s.y) == Approx(0.012).epsilon(1e-15));
+  CHECK(gov::RackPosition(kGov, s.y) == Approx(0.013).epsilon(1e-15));  // the stop
   CHECK(gov::SteadyState(kGov, 0.7 * kW0).state.z == kGov.sleeve_min_m);
   // Rack stops: a full-load stop below the linkage's range clamps h.
   auto p = kGov;
   p.rack_max_m = 0.010;
   CHECK(gov::RackPosition(p, 0.0) == 0.010);
-  CHECK(gov::RackPosition(p, 0.003) == Approx(0.012 * 0.8).epsilon(1e-14));
+  CHECK(gov::RackPosition(p, 0.005) == Approx(0.013 - 0.8 * 0.005).epsilon(1e-14));
   CHECK(gov::RackPosition(p, -1.0) == 0.010);
-  CHECK(gov::RackPosition(p, 1.0) == 0.0);
+  CHECK(gov::RackPosition(p, 1.0) == Approx(0.001).epsilon(1e-12));  // the servo stop y_max
 }
 
 TEST_CASE("Falling speed raises the rack", "[governor]") {
@@ -235,8 +235,8 @@ TEST_CASE("GovernorParams validation names the field", "[governor]") {
   REQUIRE(gov::Validate(p).has_value());
   CHECK_THAT(*gov::Validate(p), Catch::Contains("sleeve_mass_kg"));
   p = kGov;
-  p.rack_at_servo_max_m = 0.012;
-  p.rack_at_servo_min_m = 0.0;  // reversed linkage: rising speed would raise fuel
+  p.rack_at_servo_max_m = 0.013;
+  p.rack_at_servo_min_m = 0.001;  // reversed linkage: rising speed would raise fuel
   CHECK_THAT(*gov::Validate(p), Catch::Contains("falling speed must raise the rack"));
   p = kGov;
   p.servo_ref_m = 0.02;

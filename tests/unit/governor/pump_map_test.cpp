@@ -108,8 +108,10 @@ TEST_CASE("Default jerk-pump map reproduces physics.md 6.3", "[governor][pump]")
   const PumpMap m = gov::DefaultPumpMap();
   REQUIRE_FALSE(gov::Validate(m).has_value());
   const double w0 = idisim::units::RpmToRadS(1500.0);
-  // 30 mg at full rack and 1500 rpm; nothing below h0 = 1 mm.
+  // 30 mg at the full-load rack and 1500 rpm, 30 x 12/11 mg at the stop; nothing below h0 = 1 mm.
   CHECK(gov::PumpFuel(m, w0, 0.012) == Approx(30e-6).epsilon(1e-12));
+  CHECK(m.rack_m.back() == Approx(0.013).epsilon(1e-15));
+  CHECK(gov::PumpFuel(m, w0, 0.013) == Approx(30e-6 * 12 / 11).epsilon(1e-12));
   CHECK(gov::PumpFuel(m, w0, 0.0005) == 0.0);
   CHECK(gov::PumpFuel(m, w0, 0.001) == Approx(0.0).margin(1e-18));
   // Linear in rack above h0, +a_N per unit relative speed.
@@ -118,7 +120,7 @@ TEST_CASE("Default jerk-pump map reproduces physics.md 6.3", "[governor][pump]")
   // Bilinear interpolation reproduces the analytic form between nodes (linear in ω, piecewise
   // linear in h with the kink on a node).
   for (double rpm = 0; rpm <= 3000; rpm += 137) {
-    for (double h = 0; h <= 0.012; h += 0.00037) {
+    for (double h = 0; h <= 0.013; h += 0.00037) {
       const double w = idisim::units::RpmToRadS(rpm);
       CHECK(gov::PumpFuel(m, w, h) ==
             Approx(gov::JerkPumpFuel(30e-6, w0, 0.1, 1.0 / 12, 0.012, w, h)).margin(1e-15));
