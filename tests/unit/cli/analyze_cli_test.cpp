@@ -6,6 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 
 #include "support/cli.h"
 
@@ -172,4 +173,38 @@ TEST_CASE("analyze reads the TU/e raw example of 69 cycles as it is", "[cli][rea
   // FACTS.md: the compression peak at +0.6 deg, combustion late.
   CHECK(p["mean_cycle"]["compression_peak_deg"].get<double>() == Approx(0.6).margin(0.4));
   CHECK(p["mean_cycle"]["ca50_deg"].get<double>() > 10.0);
+}
+
+TEST_CASE("analyze gives the TU/e averaged sweeps the IMEPs of FACTS.md", "[cli][real-data]") {
+  if (!fs::exists(fs::path(IDISIM_SHARED_DIR) / "validation/tue-1d90-2024-avg")) {
+    WARN("skipped: ../shared/validation/tue-1d90-2024-avg is not present");
+    return;
+  }
+  const fs::path out = FreshDir("analyze_tue_avg");
+  std::string err;
+  REQUIRE(RunCli("analyze measurements/tue-1d90/set.json --model models/tue-1d90/engine.json "
+                 "--no-plot --out " +
+                     out.string(),
+                 &err) == 0);
+  const auto j = ReadJson(out / "summary.json");
+  // FACTS.md "Operating points": net IMEP with TDC = 0 and the same geometry.
+  const std::pair<const char*, double> facts[] = {
+      {"soi15_3.5bar", 3.45},  {"soi16_3.5bar", 3.44},   {"soi17_3.5bar", 3.43},
+      {"soi18_3.5bar", 3.46},  {"soi19_3.5bar", 3.63},   {"soi20_3.5bar", 3.72},
+      {"soi21_3.5bar", 3.37},  {"load2bar_soi14", 2.05}, {"load3.5bar_soi14", 3.49},
+      {"load5bar_soi14", 4.99}};
+  REQUIRE(j["points"].size() == 10);
+  double ca50_prev = 1e9;
+  for (const auto& [name, imep] : facts)
+    for (const auto& p : j["points"])
+      if (p["name"] == name) {
+        INFO(name);
+        CHECK(p["mean_cycle"]["imep_net_bar"].get<double>() == Approx(imep).margin(0.01));
+        CHECK(p["mean_cycle"]["combustion"].get<bool>());
+        // Earlier injection, earlier CA50 along the SOI sweep.
+        if (std::string(name).rfind("soi", 0) == 0) {
+          CHECK(p["mean_cycle"]["ca50_deg"].get<double>() < ca50_prev);
+          ca50_prev = p["mean_cycle"]["ca50_deg"].get<double>();
+        }
+      }
 }
