@@ -173,6 +173,7 @@ TEST_CASE("analyze reads the TU/e raw example of 69 cycles as it is", "[cli][rea
   // FACTS.md: the compression peak at +0.6 deg, combustion late.
   CHECK(p["mean_cycle"]["compression_peak_deg"].get<double>() == Approx(0.6).margin(0.4));
   CHECK(p["mean_cycle"]["ca50_deg"].get<double>() > 10.0);
+  fs::remove_all(work);  // the unlicensed data is not left behind in the temporary directory
 }
 
 TEST_CASE("analyze gives the TU/e averaged sweeps the IMEPs of FACTS.md", "[cli][real-data]") {
