@@ -37,6 +37,9 @@ if(IDISIM_SANITIZERS)
   endif()
   if("address" IN_LIST IDISIM_SANITIZERS)
     add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+    # GCC 12's uninitialised-use analysis misreads ASan's instrumentation: std::regex inside
+    # catch.hpp (tests/support/main.cpp) warns only in this build. The normal build keeps it.
+    add_compile_options(-Wno-maybe-uninitialized)
   endif()
   message(STATUS "idisim: sanitizers ${IDISIM_SANITIZE_FLAG}")
 endif()
