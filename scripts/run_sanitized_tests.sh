@@ -10,6 +10,8 @@ set -euo pipefail
 build=$(realpath -m "${1:-build-asan}")
 cd "$(dirname "$0")/.."
 jobs=${JOBS:-$(nproc)}
+# A UB report with its call stack (it ends the process either way: -fno-sanitize-recover).
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1}
 start=$(date +%s)
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DIDISIM_SANITIZE="${IDISIM_SANITIZE:-address,undefined}" >/dev/null
