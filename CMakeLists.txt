@@ -6,6 +6,7 @@ option(IDISIM_BUILD_VALIDATION "Build validation tests against ../shared/validat
 set(IDISIM_SANITIZE "" CACHE STRING
   "Sanitizers for every target, a list such as address,undefined (empty: none; docs/testing.md)")
 option(IDISIM_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+option(IDISIM_WITH_MPI "idisim study under MPI (CMake's FindMPI, e.g. Debian's libopenmpi-dev)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -49,6 +50,9 @@ find_package(Ceres CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)
+if(IDISIM_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+endif()
 
 add_library(idisim_warnings INTERFACE)
 target_compile_options(idisim_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow

@@ -2,6 +2,7 @@
 #   core → thermo, geometry, gas_exchange, heat_transfer, combustion, friction, numerics → engine
 #   → dynamics, governor → transient → multicyl → calibration → io → cli
 # analysis (pressure-trace analysis) needs only thermo and geometry; io and above see it.
+# study (designs of experiments, ensemble statistics) needs only core; io and above see it.
 # A module's headers are reachable only through its own include root, a directory in the build
 # tree that holds one link, <root>/<module> → src/<module>; a target sees them only if it links
 # the module (directly or through a dependency). An include of a module above, or of one not
@@ -75,7 +76,9 @@ idisim_module(calibration SOURCES ${IDISIM_CALIBRATION_SOURCES} DEPS multicyl LI
 file(GLOB IDISIM_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/analysis/*.cpp)
 idisim_module(analysis SOURCES ${IDISIM_ANALYSIS_SOURCES} DEPS thermo geometry)
 file(GLOB IDISIM_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cpp)
-idisim_module(io SOURCES ${IDISIM_IO_SOURCES} DEPS calibration analysis
+# Designs of experiments and ensemble statistics for `idisim study` (docs/studies.md).
+idisim_module(study SOURCES study/designs.cpp DEPS core LIBS Eigen3::Eigen)
+idisim_module(io SOURCES ${IDISIM_IO_SOURCES} DEPS calibration analysis study
   LIBS nlohmann_json::nlohmann_json OpenSSL::Crypto)
 target_compile_definitions(idisim_io PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")
 target_include_directories(idisim_io PRIVATE ${IDISIM_GENERATED_DIR})
@@ -92,3 +95,7 @@ endif()
 target_include_directories(idisim PRIVATE ${IDISIM_CLI_ROOT})
 target_link_libraries(idisim PRIVATE idisim_io CLI11::CLI11 idisim_warnings)
 target_compile_definitions(idisim PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")
+if(IDISIM_WITH_MPI)  # idisim study: ranks take runs from rank 0 (docs/studies.md)
+  target_link_libraries(idisim PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(idisim PRIVATE IDISIM_WITH_MPI=1)
+endif()

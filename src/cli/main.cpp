@@ -1,4 +1,4 @@
-// idisim command line: simulate, bench, synthesize, calibrate, transient.
+// idisim command line: simulate, bench, synthesize, calibrate, transient, study, ...
 // SPDX-License-Identifier: MIT
 #include <cstdio>
 #include <exception>
@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   runners["model-fields"] = idisim::cli::RegisterModelFields(app);
   runners["convert-model"] = idisim::cli::RegisterConvertModel(app);
   runners["analyze"] = idisim::cli::RegisterAnalyze(app);
+  runners["study"] = idisim::cli::RegisterStudy(app);
   if (argc >= 2 && argv[1][0] != '-' && !runners.count(argv[1]) &&
       std::string(argv[1]) != "fit-governor") {  // the alias of fit-targets
     std::string names;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "core/errors.h"
 #include "core/units.h"
@@ -72,6 +73,39 @@ Json CorrelationJson(const CalibrationResult& r) {
     Json jr = Json::array();
     for (double c : row) jr.push_back(std::round(c * 1e6) / 1e6);
     m.push_back(jr);
+  }
+  j["matrix"] = m;
+  return j;
+}
+
+// The covariance in full (the correlation above is rounded): Σ_ij = ρ_ij σ_i σ_j in file units,
+// the order of corr_names, so that an ensemble (`idisim study`) can draw the parameters.
+Json CovarianceJson(const CalibrationResult& r) {
+  std::vector<double> se;
+  Json pointers = Json::array();
+  for (const auto& n : r.corr_names) {
+    double s = std::numeric_limits<double>::quiet_NaN();
+    Json ptr = nullptr;
+    for (const auto& p : r.parameters)
+      if (p.name == n) {
+        if (p.std_error) s = *p.std_error;
+        if (!p.nuisance) ptr = p.pointers.size() == 1 ? Json(p.pointers[0]) : Json(p.pointers);
+      }
+    se.push_back(s);
+    pointers.push_back(ptr);
+  }
+  Json j;
+  j["names"] = r.corr_names;
+  j["pointers"] = pointers;
+  j["unit"] =
+      "file units of each parameter (log-scale parameters linearised, as their std_error); "
+      "sigma_i = sqrt(matrix[i][i]); nuisances (offsets per point) have no pointer";
+  Json m = Json::array();
+  for (std::size_t i = 0; i < r.corr_names.size(); ++i) {
+    Json row = Json::array();
+    for (std::size_t k = 0; k < r.corr_names.size(); ++k)
+      row.push_back(Num(r.correlation[i][k] * se[i] * se[k]));
+    m.push_back(row);
   }
   j["matrix"] = m;
   return j;
@@ -169,6 +203,7 @@ Json CalibratedModelJson(const CalibrationResult& r, const LoadedModel& base, co
     if (!p.nuisance) params.push_back(ParameterJson(p));
   unc["parameters"] = params;
   unc["correlation"] = CorrelationJson(r);
+  if (r.covariance_ok) unc["covariance"] = CovarianceJson(r);
   lm.uncertainty = unc;
   return ModelToJson(lm);
 }

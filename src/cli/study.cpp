@@ -1,0 +1,1061 @@
+// `idisim study STUDY.json --out DIR [-j N]`: parametric studies, designs and ensembles
+// (docs/studies.md). Every run is an ordinary `idisim transient` (or `simulate`) run of this
+// binary in its own directory; the table, the plots and the ensemble statistics are made from
+// what the runs wrote, so they are the same whatever -j, the MPI ranks or a resume.
+// SPDX-License-Identifier: MIT
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cli/commands.h"
+#include "cli/study_exec.h"
+#include "core/errors.h"
+#include "io/files.h"
+#include "io/model_json.h"
+#include "io/outputs.h"
+#include "io/study_json.h"
+#include "io/text.h"
+#include "io/version.h"
+#include "study/designs.h"
+
+extern char** environ;
+
+namespace idisim::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using io::Json;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// ---------------------------------------------------------------------------------------------
+// Children: spawned runs, and the signals that end them with the study.
+
+constexpr int kMaxChildren = 1024;
+std::atomic<pid_t> g_children[kMaxChildren];
+std::atomic<int> g_next_slot{0};
+struct sigaction g_previous[3];
+const int kSignals[3] = {SIGINT, SIGTERM, SIGHUP};
+
+extern "C" void ForwardSignal(int sig) {
+  for (auto& c : g_children) {
+    const pid_t p = c.load();
+    if (p > 0) ::kill(p, SIGTERM);
+  }
+  for (int k = 0; k < 3; ++k)
+    if (kSignals[k] == sig) {
+      if (g_previous[k].sa_handler != SIG_DFL && g_previous[k].sa_handler != SIG_IGN &&
+          !(g_previous[k].sa_flags & SA_SIGINFO)) {
+        g_previous[k].sa_handler(sig);
+      }
+    }
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);
+}
+
+void ArmForwarding() {
+  for (int k = 0; k < 3; ++k) {
+    struct sigaction sa {};
+    sa.sa_handler = ForwardSignal;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(kSignals[k], &sa, &g_previous[k]);
+  }
+}
+
+std::string SelfExe() {
+  char buf[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) throw Error("cannot find the idisim binary (/proc/self/exe)");
+  buf[n] = '\0';
+  return buf;
+}
+
+// Runs argv with stdin from /dev/null and stdout and stderr into `log`; returns the exit status
+// (128 + signal if killed, -1 if it could not start).
+int Spawn(const std::vector<std::string>& args, const std::string& log) {
+  thread_local int slot = g_next_slot++ % kMaxChildren;
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 2, 1);
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) return -1;
+  g_children[slot] = pid;
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  g_children[slot] = 0;
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return -1;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Small text helpers.
+
+std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> out;
+  std::size_t a = 0;
+  for (;;) {
+    const std::size_t b = line.find(',', a);
+    out.push_back(line.substr(a, b == std::string::npos ? std::string::npos : b - a));
+    if (b == std::string::npos) break;
+    a = b + 1;
+  }
+  return out;
+}
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::size_t a = 0;
+  while (a < text.size()) {
+    std::size_t b = text.find('\n', a);
+    if (b == std::string::npos) b = text.size();
+    out.push_back(text.substr(a, b - a));
+    a = b + 1;
+  }
+  return out;
+}
+
+// Selected columns of one of our CSV files (no quoted cells), as CSV text.
+std::string SelectColumns(const std::string& csv, const std::vector<std::string>& wanted) {
+  const std::vector<std::string> lines = Lines(csv);
+  if (lines.empty()) return "";
+  const std::vector<std::string> head = SplitCsvLine(lines[0]);
+  std::vector<std::size_t> idx;
+  std::string out;
+  for (const auto& w : wanted) {
+    const auto it = std::find(head.begin(), head.end(), w);
+    if (it == head.end()) continue;
+    idx.push_back(static_cast<std::size_t>(it - head.begin()));
+    out += (out.empty() ? "" : ",") + w;
+  }
+  out += "\n";
+  for (std::size_t l = 1; l < lines.size(); ++l) {
+    if (lines[l].empty()) continue;
+    const std::vector<std::string> cells = SplitCsvLine(lines[l]);
+    for (std::size_t k = 0; k < idx.size(); ++k)
+      out += (k ? "," : "") + (idx[k] < cells.size() ? cells[idx[k]] : std::string());
+    out += "\n";
+  }
+  return out;
+}
+
+// A parsed compact trace: header and numeric columns.
+struct Trace {
+  std::vector<std::string> head;
+  std::vector<std::vector<double>> col;  // col[k][row]
+  std::vector<std::vector<std::string>> text;
+};
+Trace ParseTrace(const std::string& csv) {
+  Trace t;
+  const std::vector<std::string> lines = Lines(csv);
+  if (lines.empty()) return t;
+  t.head = SplitCsvLine(lines[0]);
+  t.col.assign(t.head.size(), {});
+  t.text.assign(t.head.size(), {});
+  for (std::size_t l = 1; l < lines.size(); ++l) {
+    if (lines[l].empty()) continue;
+    const std::vector<std::string> cells = SplitCsvLine(lines[l]);
+    for (std::size_t k = 0; k < t.head.size(); ++k) {
+      const std::string c = k < cells.size() ? cells[k] : "";
+      t.text[k].push_back(c);
+      t.col[k].push_back(c.empty() ? kNaN : std::strtod(c.c_str(), nullptr));
+    }
+  }
+  return t;
+}
+
+std::string CsvCell(const Json& v) {
+  if (v.is_null()) return "";
+  if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
+  if (v.is_number()) return v.dump();
+  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+  if (s.find_first_of(",\"\n\r") == std::string::npos &&
+      (s.empty() || (s.front() != ' ' && s.back() != ' ')))
+    return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+// A table of JSON cells: columns in order of first appearance.
+struct Table {
+  std::vector<std::string> columns;
+  std::vector<std::map<std::string, Json>> rows;
+  void Add(std::vector<std::pair<std::string, Json>> row) {
+    std::map<std::string, Json> r;
+    for (auto& [k, v] : row) {
+      if (std::find(columns.begin(), columns.end(), k) == columns.end()) columns.push_back(k);
+      r[k] = std::move(v);
+    }
+    rows.push_back(std::move(r));
+  }
+  const Json* Get(std::size_t row, const std::string& c) const {
+    const auto it = rows[row].find(c);
+    return it == rows[row].end() ? nullptr : &it->second;
+  }
+  std::string Csv() const {
+    std::string s;
+    for (std::size_t k = 0; k < columns.size(); ++k)
+      s += (k ? "," : "") + CsvCell(Json(columns[k]));
+    s += "\n";
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      for (std::size_t k = 0; k < columns.size(); ++k) {
+        const Json* v = Get(r, columns[k]);
+        s += (k ? "," : "") + (v ? CsvCell(*v) : std::string());
+      }
+      s += "\n";
+    }
+    return s;
+  }
+  Json Records() const {
+    Json a = Json::array();
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      Json o = Json::object();
+      for (const auto& c : columns) {
+        const Json* v = Get(r, c);
+        o[c] = v ? *v : Json(nullptr);
+      }
+      a.push_back(o);
+    }
+    return a;
+  }
+};
+
+// The summary figures of a run (every scalar of summary.json, the per-cylinder finals as
+// cyl<N>_<key>, the number of warnings), without the timing fields (which differ from run to
+// run) and the definitions (text).
+std::vector<std::pair<std::string, Json>> SummaryFigures(const Json& s) {
+  static const std::set<std::string> kSkip = {"wall_time_s", "real_time_factor", "idisim_version",
+                                              "git_revision", "integrator"};
+  std::vector<std::pair<std::string, Json>> out;
+  for (auto it = s.begin(); it != s.end(); ++it) {
+    const std::string& k = it.key();
+    const Json& v = it.value();
+    if (kSkip.count(k) || (k.size() > 11 && k.substr(k.size() - 11) == "_definition")) continue;
+    if (k == "warnings" && v.is_array()) {
+      out.emplace_back("warnings_count", Json(v.size()));
+      continue;
+    }
+    if (k == "cylinders" && v.is_array()) {
+      for (std::size_t i = 0; i < v.size(); ++i)
+        for (auto c = v[i].begin(); c != v[i].end(); ++c)
+          if (c.key() != "cylinder" && !c.value().is_structured())
+            out.emplace_back("cyl" + std::to_string(i + 1) + "_" + c.key(), c.value());
+      continue;
+    }
+    if (v.is_structured()) continue;
+    out.emplace_back(k, v);
+  }
+  return out;
+}
+
+std::string Tail(const std::string& text, std::size_t lines) {
+  std::vector<std::string> l = Lines(text);
+  std::string out;
+  for (std::size_t k = l.size() > lines ? l.size() - lines : 0; k < l.size(); ++k)
+    out += (out.empty() ? "" : " | ") + l[k];
+  return out;
+}
+
+std::string SafeColumn(const std::string& s) {
+  std::string o;
+  for (char c : s) o += (c == ',' || c == '"' || c == '\n' || c == '\r') ? '_' : c;
+  return o;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Plots and ensemble outputs (rank 0, into the stage).
+
+struct Outputs {
+  std::string dir;  // stage directory with '/'
+  std::vector<std::string> files;
+  std::vector<std::pair<int, std::string>> owned;  // (design index, file)
+  int current = -1;                                // the design being written
+  bool plots = true;
+  struct PlotJob {
+    std::string sub, gp, script, png;
+    int owner;
+  };
+  std::vector<PlotJob> queued;
+  void Write(const std::string& name, const std::string& content) {
+    io::WriteFileAtomic(dir + name, content);
+    files.push_back(name);
+    owned.emplace_back(current, name);
+  }
+  // The script now; the picture by RunPlots, on several threads.
+  void Plot(const std::string& sub, const std::string& gp, const std::string& script,
+            const std::string& png) {
+    io::WriteFileAtomic(dir + sub + gp, script);
+    files.push_back(sub + gp);
+    owned.emplace_back(current, sub + gp);
+    if (plots) queued.push_back({sub, gp, script, png, current});
+  }
+  void RunPlots(int jobs) {
+    std::vector<std::string> warnings(queued.size());
+    std::atomic<std::size_t> next{0};
+    std::vector<std::thread> threads;
+    for (int k = 0; k < std::max(1, std::min<int>(jobs, static_cast<int>(queued.size()))); ++k)
+      threads.emplace_back([&] {
+        for (std::size_t i = next++; i < queued.size(); i = next++)
+          warnings[i] =
+              io::WritePlot(dir + queued[i].sub, queued[i].gp, queued[i].script, queued[i].png);
+      });
+    for (auto& t : threads) t.join();
+    for (std::size_t i = 0; i < queued.size(); ++i) {
+      if (warnings[i].empty()) {
+        files.push_back(queued[i].sub + queued[i].png);
+        owned.emplace_back(queued[i].owner, queued[i].sub + queued[i].png);
+      } else {
+        std::fprintf(stderr, "idisim study: warning: plot skipped: %s\n", warnings[i].c_str());
+      }
+    }
+    queued.clear();
+  }
+};
+
+const char* kPlotHead =
+    "set datafile separator ','\nset terminal pngcairo size 1200,%H% noenhanced\n"
+    "set output '%PNG%'\n";
+
+std::string PlotHead(const std::string& png, int height) {
+  return io::FillTemplate(kPlotHead, {{"%H%", std::to_string(height)}, {"%PNG%", png}});
+}
+
+// Overlay of the traces and KPI-against-parameter plot of one sweep.
+void SweepOutputs(const io::Study& st, const io::StudyDesign& d, const std::vector<RunRecord>& recs,
+                  const Table& table, const std::vector<std::size_t>& table_row, Outputs* out) {
+  const bool tr = st.kind == io::StudyRunKind::kTransient;
+  // Traces side by side: per run its x and y columns (runs differ in length).
+  std::vector<Trace> traces;
+  std::vector<std::string> labels;
+  std::size_t rows = 0;
+  for (std::size_t k : d.runs) {
+    traces.push_back(recs[k].complete ? ParseTrace(recs[k].trace) : Trace{});
+    labels.push_back(SafeColumn(st.runs[k].label));
+    if (!traces.back().col.empty()) rows = std::max(rows, traces.back().col[0].size());
+  }
+  std::string head;
+  std::vector<std::string> cols = tr ? std::vector<std::string>{"cycle", "speed_rpm", "fuel"}
+                                     : std::vector<std::string>{"theta_deg", "p_main_bar"};
+  std::string fuel_name = "fuel_mg";
+  for (const auto& t : traces)
+    if (t.head.size() == 3) fuel_name = t.head[2];
+  for (std::size_t r = 0; r < traces.size(); ++r)
+    for (std::size_t c = 0; c < cols.size(); ++c)
+      head += std::string(head.empty() ? "" : ",") + labels[r] + "_" +
+              (tr && c == 2 ? fuel_name : cols[c]);
+  std::string csv = head + "\n";
+  for (std::size_t i = 0; i < rows; ++i) {
+    std::string line;
+    for (std::size_t r = 0; r < traces.size(); ++r)
+      for (std::size_t c = 0; c < cols.size(); ++c) {
+        const Trace& t = traces[r];
+        const std::string cell = c < t.text.size() && i < t.text[c].size() ? t.text[c][i] : "";
+        line += std::string((r == 0 && c == 0) ? "" : ",") + cell;
+      }
+    csv += line + "\n";
+  }
+  const std::string base = d.name;
+  out->Write("plots/" + base + "_traces.csv", csv);
+  const std::string title =
+      st.name + ": " + d.name + " (" + d.pointers[0] +
+      (d.pointers.size() > 1
+           ? " and " + std::to_string(d.pointers.size() - 1) + " more moved together"
+           : "") +
+      ")";
+  std::string gp = "# gnuplot script written by idisim study; data: " + base + "_traces.csv\n" +
+                   PlotHead(base + "_overlay.png", tr ? 900 : 600) + "set multiplot layout " +
+                   (tr ? "2" : "1") + ",1 title " + io::GnuplotQuoted(title) +
+                   "\nset grid\nset key outside right\n";
+  const int nc = static_cast<int>(cols.size());
+  auto curves = [&](int ycol) {
+    std::string s = "plot ";
+    for (std::size_t r = 0; r < traces.size(); ++r) {
+      const int x = static_cast<int>(r) * nc + 1;
+      s += std::string(r ? ", " : "") + "'" + base + "_traces.csv' using " + std::to_string(x) +
+           ":" + std::to_string(x + ycol) + " with lines lw 2 title " +
+           io::GnuplotQuoted(st.runs[d.runs[r]].label);
+    }
+    return s + "\n";
+  };
+  if (tr) {
+    gp += "set xlabel 'cycle (0 = load change)'\nset ylabel 'speed [rpm]'\n" + curves(1);
+    gp += std::string("set ylabel '") +
+          (fuel_name == "total_fuel_mg" ? "fuel, all cylinders [mg/cycle]" : "fuel [mg/cycle]") +
+          "'\n" + curves(2);
+  } else {
+    gp +=
+        "set xrange [-90:120]\nset xlabel 'crank angle [deg], 0 = firing TDC'\n"
+        "set ylabel 'main-chamber pressure [bar]'\n" +
+        curves(1);
+  }
+  gp += "unset multiplot\n";
+  out->Plot("plots/", base + "_overlay.gp", gp, base + "_overlay.png");
+
+  // KPI against the (first) parameter.
+  const std::vector<std::string> kpis =
+      tr ? std::vector<std::string>{"speed_droop_pct", "recovery_period_s", "min_speed_rpm",
+                                    "min_speed_cycle", "equilibrium_cycle", "final_fuel_mg"}
+         : std::vector<std::string>{"imep_net_bar", "pmax_main_bar", "ca50_deg", "bsfc_g_kwh"};
+  bool numeric = true;
+  for (std::size_t k : d.runs) numeric = numeric && st.runs[k].parameters[0].second.is_number();
+  Table kt;
+  for (std::size_t r = 0; r < d.runs.size(); ++r) {
+    const io::StudyRun& run = st.runs[d.runs[r]];
+    std::vector<std::pair<std::string, Json>> row;
+    row.emplace_back("run", Json(run.name));
+    row.emplace_back("label", Json(run.label));
+    row.emplace_back(d.pointers[0], numeric ? run.parameters[0].second : Json(r));
+    for (const auto& k : kpis) {
+      const Json* v = table.Get(table_row[d.runs[r]], k);
+      row.emplace_back(k, v ? *v : Json(nullptr));
+    }
+    kt.Add(row);
+  }
+  out->Write("plots/" + base + "_kpi.csv", kt.Csv());
+  const std::string xt = numeric ? "" : ":xtic(2)";
+  std::string kg = "# gnuplot script written by idisim study; data: " + base + "_kpi.csv\n" +
+                   PlotHead(base + "_kpi.png", 500) + "set multiplot layout 1,2 title " +
+                   io::GnuplotQuoted(title) + "\nset grid\nset key off\nset xlabel " +
+                   io::GnuplotQuoted(d.pointers[0]) + "\n";
+  if (!numeric) kg += "set xrange [-0.5:" + std::to_string(d.runs.size()) + "-0.5]\n";
+  const char* ylabels[2][2] = {{"speed droop [%]", "recovery period [s]"},
+                               {"IMEP net [bar]", "p_max main chamber [bar]"}};
+  for (int p = 0; p < 2; ++p)
+    kg += std::string("set ylabel '") + ylabels[tr ? 0 : 1][p] + "'\nplot '" + base +
+          "_kpi.csv' using 3:" + std::to_string(4 + p) + xt +
+          " with linespoints lw 2 pt 7 ps 1.2\n";
+  kg += "unset multiplot\n";
+  out->Plot("plots/", base + "_kpi.gp", kg, base + "_kpi.png");
+}
+
+// Statistics, draws and the band of one ensemble.
+void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
+                     const std::vector<RunRecord>& recs, const Table& table,
+                     const std::vector<std::size_t>& table_row, Outputs* out) {
+  const io::EnsembleSpec& e = d.ensemble;
+  const std::size_t np = e.parameters.size();
+  std::size_t nominal = 0;
+  std::vector<std::size_t> samples;
+  std::vector<std::array<std::size_t, 2>> fd(np, {SIZE_MAX, SIZE_MAX});
+  for (std::size_t k : d.runs) {
+    const io::StudyRun& r = st.runs[k];
+    if (r.role == "nominal") nominal = k;
+    if (r.role == "sample") samples.push_back(k);
+    if (r.role == "fd_plus") fd[r.index][0] = k;
+    if (r.role == "fd_minus") fd[r.index][1] = k;
+  }
+  // Draws.
+  {
+    std::vector<std::string> head{"sample", "run"};
+    for (const auto& p : e.parameters) head.push_back(p.name);
+    Table t;
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      std::vector<std::pair<std::string, Json>> row{{"sample", Json(i + 1)},
+                                                    {"run", Json(st.runs[samples[i]].name)}};
+      for (std::size_t q = 0; q < np; ++q)
+        row.emplace_back(e.parameters[q].name, Json(e.draws[i][q]));
+      t.Add(row);
+    }
+    if (samples.empty()) t.columns = head;
+    out->Write("ensembles/" + d.name + "_draws.csv", t.Csv());
+  }
+  // KPIs: the numeric figures of the nominal run's summary.
+  std::vector<std::string> kpis;
+  for (const auto& c : table.columns) {
+    if (std::find(st.parameter_pointers.begin(), st.parameter_pointers.end(), c) !=
+        st.parameter_pointers.end())
+      continue;
+    if (c == "exit_code" || c == "warnings_count") continue;
+    bool num = false;
+    for (std::size_t k : d.runs) {
+      const Json* v = table.Get(table_row[k], c);
+      if (v && v->is_number() && !v->is_boolean()) num = true;
+      if (v && (v->is_string() || v->is_boolean())) {
+        num = false;
+        break;
+      }
+    }
+    if (num) kpis.push_back(c);
+  }
+  auto value = [&](std::size_t run, const std::string& c) {
+    if (run == SIZE_MAX || !recs[run].complete) return kNaN;
+    const Json* v = table.Get(table_row[run], c);
+    return v && v->is_number() ? v->get<double>() : kNaN;
+  };
+  int failed = 0;
+  for (std::size_t k : d.runs) failed += recs[k].complete ? 0 : 1;
+  Json kj = Json::array();
+  Table kt;
+  const double z95 = study::NormalQuantile(0.95);
+  for (const auto& c : kpis) {
+    std::vector<double> v;
+    for (std::size_t k : samples) v.push_back(value(k, c));
+    const study::SampleStats s = study::Describe(v);
+    Json o;
+    o["kpi"] = c;
+    o["nominal"] = io::NumberOrNull(value(nominal, c));
+    Json mc;
+    mc["n"] = s.n;
+    mc["missing"] = s.missing;
+    mc["mean"] = io::NumberOrNull(s.mean);
+    mc["std"] = io::NumberOrNull(s.std);
+    mc["q05"] = io::NumberOrNull(s.q05);
+    mc["q50"] = io::NumberOrNull(s.q50);
+    mc["q95"] = io::NumberOrNull(s.q95);
+    mc["min"] = io::NumberOrNull(s.min);
+    mc["max"] = io::NumberOrNull(s.max);
+    o["monte_carlo"] = mc;
+    double lin_std = kNaN;
+    if (e.linearised) {
+      std::vector<double> g(np);
+      Json sens = Json::object();
+      bool ok = true;
+      for (std::size_t q = 0; q < np; ++q) {
+        const double h = e.fd_step_sigma * e.parameters[q].sigma;
+        g[q] = h > 0 ? (value(fd[q][0], c) - value(fd[q][1], c)) / (2 * h) : 0.0;
+        ok = ok && std::isfinite(g[q]);
+        sens[e.parameters[q].name] = io::NumberOrNull(g[q]);
+      }
+      if (ok) lin_std = std::sqrt(std::max(0.0, study::LinearisedVariance(g, e.covariance)));
+      Json lj;
+      lj["std"] = io::NumberOrNull(lin_std);
+      lj["q05"] = io::NumberOrNull(value(nominal, c) - z95 * lin_std);
+      lj["q95"] = io::NumberOrNull(value(nominal, c) + z95 * lin_std);
+      lj["sensitivities"] = sens;
+      o["linearised"] = lj;
+    }
+    kj.push_back(o);
+    std::vector<std::pair<std::string, Json>> row{{"kpi", Json(c)},
+                                                  {"nominal", io::NumberOrNull(value(nominal, c))},
+                                                  {"mc_n", Json(s.n)},
+                                                  {"mc_mean", io::NumberOrNull(s.mean)},
+                                                  {"mc_std", io::NumberOrNull(s.std)},
+                                                  {"mc_q05", io::NumberOrNull(s.q05)},
+                                                  {"mc_q50", io::NumberOrNull(s.q50)},
+                                                  {"mc_q95", io::NumberOrNull(s.q95)}};
+    if (e.linearised) {
+      row.emplace_back("lin_std", io::NumberOrNull(lin_std));
+      row.emplace_back("lin_q05", io::NumberOrNull(value(nominal, c) - z95 * lin_std));
+      row.emplace_back("lin_q95", io::NumberOrNull(value(nominal, c) + z95 * lin_std));
+    }
+    kt.Add(row);
+  }
+  out->Write("ensembles/" + d.name + "_kpis.csv", kt.Csv());
+  Json j;
+  j["design"] = d.name;
+  j["from"] = e.from;
+  j["from_sha256"] = io::Sha256File(e.from);
+  j["covariance_source"] = e.covariance_source;
+  j["samples"] = e.samples;
+  j["seed"] = e.seed;
+  j["distribution"] = "multivariate normal N(fitted values, covariance), file units";
+  j["factorization"] = e.factorization;
+  Json ps = Json::array();
+  for (const auto& p : e.parameters)
+    ps.push_back(
+        {{"name", p.name}, {"pointers", p.pointers}, {"value", p.value}, {"sigma", p.sigma}});
+  j["parameters"] = ps;
+  j["covariance"] = e.covariance;
+  j["not_drawn"] = e.notes;
+  j["runs_failed"] = failed;
+  j["quantile_definition"] =
+      "linear interpolation between order statistics at p (n - 1) (numpy's default); statistics "
+      "over the samples whose figure is defined (n), missing = samples without it";
+  if (e.linearised) {
+    j["fd_step_sigma"] = e.fd_step_sigma;
+    j["linearised_definition"] =
+        "central differences g_i = (y(theta + h_i e_i) - y(theta - h_i e_i)) / (2 h_i), h_i = "
+        "fd_step_sigma sigma_i; std = sqrt(g^T Sigma g); q05/q95 = nominal -/+ 1.6449 std (normal)";
+  }
+  j["kpis"] = kj;
+  out->Write("ensembles/" + d.name + ".json", j.dump(2) + "\n");
+
+  // The band of the per-cycle traces (transients).
+  if (st.kind != io::StudyRunKind::kTransient) return;
+  struct Series {
+    std::vector<double> cycle, speed, fuel;
+  };
+  auto series = [&](std::size_t k) {
+    Series s;
+    if (!recs[k].complete) return s;
+    const Trace t = ParseTrace(recs[k].trace);
+    if (t.col.size() < 3) return s;
+    s.cycle = t.col[0];
+    s.speed = t.col[1];
+    s.fuel = t.col[2];
+    return s;
+  };
+  const Series nom = series(nominal);
+  std::vector<Series> ss;
+  for (std::size_t k : samples) {
+    Series s = series(k);
+    if (!s.cycle.empty()) ss.push_back(std::move(s));
+  }
+  double c_lo = 1e300, c_hi = -1e300;
+  for (const Series* s : {&nom}) {
+    if (s->cycle.empty()) continue;
+    c_lo = std::min(c_lo, s->cycle.front());
+    c_hi = std::max(c_hi, s->cycle.back());
+  }
+  for (const auto& s : ss) {
+    c_lo = std::min(c_lo, s.cycle.front());
+    c_hi = std::max(c_hi, s.cycle.back());
+  }
+  if (c_lo > c_hi) return;
+  // A run's value at a cycle; after its last cycle (it has stopped) its last value.
+  auto at = [](const Series& s, const std::vector<double>& y, double c) {
+    if (s.cycle.empty()) return kNaN;
+    if (c <= s.cycle.front()) return y.front();
+    if (c >= s.cycle.back()) return y.back();
+    const std::size_t i = static_cast<std::size_t>(
+        std::lower_bound(s.cycle.begin(), s.cycle.end(), c) - s.cycle.begin());
+    return y[i];
+  };
+  io::CsvTable band({"cycle", "speed_q05_rpm", "speed_q50_rpm", "speed_q95_rpm",
+                     "speed_nominal_rpm", "fuel_q05_mg", "fuel_q50_mg", "fuel_q95_mg",
+                     "fuel_nominal_mg"});
+  for (double c = c_lo; c <= c_hi; c += 1) {
+    std::vector<double> sp, fu;
+    for (const auto& s : ss) {
+      sp.push_back(at(s, s.speed, c));
+      fu.push_back(at(s, s.fuel, c));
+    }
+    const study::SampleStats a = study::Describe(sp), b = study::Describe(fu);
+    band.AddRow(
+        {c, a.q05, a.q50, a.q95, at(nom, nom.speed, c), b.q05, b.q50, b.q95, at(nom, nom.fuel, c)});
+  }
+  out->Write("plots/" + d.name + "_band.csv", band.ToString());
+  const std::string title = st.name + ": " + d.name + ", " + std::to_string(ss.size()) +
+                            " draws of the calibrated parameters (5-95 % band, median, nominal)";
+  std::string gp = "# gnuplot script written by idisim study; data: " + d.name + "_band.csv\n" +
+                   PlotHead(d.name + "_band.png", 900) + "set multiplot layout 2,1 title " +
+                   io::GnuplotQuoted(title) +
+                   "\nset grid\nset key top right\nset xlabel 'cycle (0 = load change)'\n"
+                   "set style fill transparent solid 0.3 noborder\n";
+  const std::string f = "'" + d.name + "_band.csv'";
+  gp += "set ylabel 'speed [rpm]'\nplot " + f +
+        " using 1:2:4 with filledcurves lc rgb '#4477aa' title '5-95 %', " + f +
+        " using 1:3 with lines lw 2 lc rgb '#4477aa' title 'median', " + f +
+        " using 1:5 with lines lw 2 dt 2 lc rgb 'black' title 'nominal'\n";
+  gp += "set ylabel 'fuel [mg/cycle]'\nplot " + f +
+        " using 1:6:8 with filledcurves lc rgb '#cc6677' title '5-95 %', " + f +
+        " using 1:7 with lines lw 2 lc rgb '#cc6677' title 'median', " + f +
+        " using 1:9 with lines lw 2 dt 2 lc rgb 'black' title 'nominal'\n";
+  gp += "unset multiplot\n";
+  out->Plot("plots/", d.name + "_band.gp", gp, d.name + "_band.png");
+}
+
+// ---------------------------------------------------------------------------------------------
+// One run.
+
+struct RunPlan {
+  std::string hash;  // of the inputs
+  Json hash_inputs;  // what went into it
+  Json values;       // the table's parameter values (array by study.parameter_pointers)
+};
+
+bool UnderMpiLauncher() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMI_RANK", "PMIX_RANK"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+
+}  // namespace
+
+Runner RegisterStudy(CLI::App& app) {
+  struct Opts {
+    std::string study, out, model, cylinder_model;
+    int jobs = 0;
+    long max_runs = io::kStudyDefaultMaxRuns;
+    bool quiet = false, force = false, yes = false, no_plot = false;
+  };
+  auto o = std::make_shared<Opts>();
+  auto* cmd = app.add_subcommand(
+      "study", "parametric studies, designs of experiments and ensembles from a study file");
+  cmd->add_option("study", o->study, "study file (JSON, docs/studies.md)")->required();
+  cmd->add_option("--out", o->out, "output directory")->required();
+  cmd->add_option("-j,--jobs", o->jobs,
+                  "runs at a time (default: all cores; under MPI: 1 per rank)")
+      ->check(CLI::Range(1, 1024));
+  cmd->add_option("--model", o->model, "replaces the study's /base/model");
+  cmd->add_option("--cylinder-model", o->cylinder_model,
+                  "replaces the study's /base/cylinder_model (multi-cylinder models)");
+  cmd->add_option("--max-runs", o->max_runs,
+                  "refuse a study with more runs than this (default 2000)")
+      ->check(CLI::Range(1L, 100000000L));
+  cmd->add_flag("--yes", o->yes, "run however many runs the study has");
+  cmd->add_flag("--force", o->force, "rerun runs whose directory already holds their result");
+  cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
+  cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot (the scripts are written)");
+  return [o]() -> int {
+    MpiSession mpi(BuiltWithMpi() && UnderMpiLauncher());
+    const World& w = mpi.world();
+    const bool root = w.rank == 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const int jobs = o->jobs > 0 ? o->jobs : (w.size > 1 ? 1 : cores);
+    const bool run_plots_flag = !o->no_plot;
+    io::StudyLoadOptions lo;
+    lo.model_override = o->model;
+    lo.cylinder_model_override = o->cylinder_model;
+    lo.max_runs = o->yes ? 0 : o->max_runs;
+
+    // Rank 0 loads the study and every run, and takes the output directory; the others wait for
+    // its word, so that bad input stops every rank before anything runs.
+    io::Study st;
+    std::vector<RunPlan> plans;
+    std::unique_ptr<io::OutputStage> stage;
+    std::string error, hashes;
+    if (root) {
+      try {
+        st = io::LoadStudy(o->study, lo);
+        const bool plot = st.run_plots && run_plots_flag;
+        const int n = static_cast<int>(st.runs.size());
+        plans.resize(st.runs.size());
+        std::vector<std::string> errors(st.runs.size());
+        std::mutex sha_mutex;
+        std::map<std::string, std::string> sha;
+        auto sha_of = [&](const std::string& f) -> Json {
+          if (f.empty()) return Json(nullptr);
+          std::lock_guard<std::mutex> lock(sha_mutex);
+          auto it = sha.find(f);
+          if (it == sha.end()) it = sha.emplace(f, io::Sha256File(f)).first;
+          return Json(it->second);
+        };
+        std::atomic<int> next{0};
+        auto validate = [&] {
+          for (int i = next++; i < n; i = next++) {
+            const io::StudyRun& r = st.runs[i];
+            RunPlan& p = plans[i];
+            try {
+              Json h;
+              std::vector<std::optional<Json>> vals;
+              if (st.kind == io::StudyRunKind::kTransient) {
+                const io::LoadedScenario ls =
+                    io::LoadScenario(r.scenario, r.model, r.sets, r.cylinder_model);
+                if (ls.multi_cylinder && st.per_degree)
+                  throw ConfigError(
+                      "/per_degree: per_degree.csv is not available for "
+                      "multi-cylinder models (" +
+                      ls.scenario.model_path + ")");
+                h["command"] = "transient";
+                h["scenario_sha256"] = sha_of(r.scenario);
+                h["model_sha256"] = sha_of(ls.scenario.model_path);
+                h["cylinder_model_sha256"] =
+                    ls.multi_cylinder ? sha_of(ls.cylinder_model_path) : Json(nullptr);
+                vals = io::ResolvedValues(ls, st.parameter_pointers);
+              } else {
+                const io::LoadedModel m = io::LoadModel(r.model, r.sets);
+                h["command"] = "simulate";
+                h["model_sha256"] = sha_of(r.model);
+                vals = io::ResolvedValues(m, st.parameter_pointers);
+              }
+              h["sets"] = r.sets;
+              h["per_degree"] = st.per_degree;
+              h["plot"] = plot;
+              h["idisim_version"] = IDISIM_VERSION;
+              p.hash_inputs = h;
+              p.hash = io::Sha256Hex(h.dump());
+              p.values = Json::array();
+              for (const auto& v : vals) p.values.push_back(v ? *v : Json(nullptr));
+            } catch (const Error& e) {
+              errors[i] = r.where + ", run " + r.design + "/" + r.name + ": " + e.what();
+            }
+          }
+        };
+        std::vector<std::thread> threads;
+        for (int k = 0; k < std::max(1, std::min(jobs * w.size, n)); ++k)
+          threads.emplace_back(validate);
+        for (auto& t : threads) t.join();
+        for (const auto& e : errors)
+          if (!e.empty()) throw ConfigError(e);
+        // Nothing of the study may be a file it reads.
+        for (const char* f : {"results.csv", "results.json", "study.json"})
+          io::RefuseOverwritingInput(o->out + "/" + f, o->study, "study file");
+        io::CheckOutputDirectory(o->out);
+        io::EnsureDirectory(o->out);
+        stage = std::make_unique<io::OutputStage>(o->out);
+        ArmForwarding();
+        // What killed runs left: their private directories (we hold the lock of --out).
+        std::error_code ec;
+        const fs::path runs_dir = fs::path(o->out) / "runs";
+        if (fs::is_directory(runs_dir, ec))
+          for (const auto& d : fs::directory_iterator(runs_dir, ec)) {
+            if (!d.is_directory()) continue;
+            for (const auto& e : fs::directory_iterator(d.path(), ec)) {
+              const std::string nm = e.path().filename().string();
+              if (!nm.empty() && nm[0] == '.' &&
+                  (nm.find(".part-") != std::string::npos || nm.find(".old-") != std::string::npos))
+                fs::remove_all(e.path(), ec);
+            }
+          }
+        Json hl = Json::array();
+        for (const auto& p : plans) hl.push_back(p.hash);
+        hashes = hl.dump();
+      } catch (const Error& e) {
+        error = e.what();
+        if (error.empty()) error = "error";
+      }
+    }
+    mpi.Broadcast(&error);
+    if (!error.empty()) {
+      if (root) throw ConfigError(error);
+      return 2;
+    }
+    mpi.Broadcast(&hashes);
+    if (!root) st = io::LoadStudy(o->study, lo);  // the same study, read by every rank
+    const std::vector<std::string> hash = Json::parse(hashes).get<std::vector<std::string>>();
+    const int n = static_cast<int>(st.runs.size());
+    const bool transient = st.kind == io::StudyRunKind::kTransient;
+    const bool plot = st.run_plots && run_plots_flag;
+    if (root && !o->quiet)
+      std::fprintf(
+          stderr, "idisim study: %s: %d runs in %zu designs, %d thread%s%s\n", st.name.c_str(), n,
+          st.designs.size(), jobs, jobs == 1 ? "" : "s",
+          w.size > 1 ? (" on each of " + std::to_string(w.size) + " MPI ranks").c_str() : "");
+    const std::string exe = SelfExe();
+
+    auto read_result = [&](const fs::path& dir, RunRecord* rec) {
+      std::error_code ec;
+      const fs::path s = dir / "summary.json";
+      if (!fs::is_regular_file(s, ec)) return;
+      rec->summary = io::ReadFileToString(s.string());
+      if (transient) {
+        const fs::path c = dir / "cycles.csv";
+        if (fs::is_regular_file(c, ec)) {
+          const std::string text = io::ReadFileToString(c.string());
+          const bool multi =
+              text.substr(0, text.find('\n')).find(",total_fuel_mg,") != std::string::npos;
+          rec->trace =
+              SelectColumns(text, {"cycle", "speed_rpm", multi ? "total_fuel_mg" : "fuel_mg"});
+        }
+      } else {
+        const fs::path c = dir / "trace.csv";
+        if (fs::is_regular_file(c, ec))
+          rec->trace = SelectColumns(io::ReadFileToString(c.string()), {"theta_deg", "p_main_bar"});
+      }
+    };
+    auto execute = [&](int i) -> RunRecord {
+      const io::StudyRun& r = st.runs[i];
+      RunRecord rec;
+      rec.index = i;
+      rec.rank = w.rank;
+      try {
+        std::error_code ec;
+        const fs::path ddir = fs::path(o->out) / "runs" / r.design;
+        const fs::path final_dir = ddir / r.name;
+        // A complete result of the same inputs: not rerun.
+        if (!o->force && fs::is_regular_file(final_dir / "run.json", ec)) {
+          try {
+            const Json rj = Json::parse(io::ReadFileToString((final_dir / "run.json").string()));
+            if (rj.value("status", "") == "complete" && rj.value("input_hash", "") == hash[i] &&
+                fs::is_regular_file(final_dir / "summary.json", ec)) {
+              rec.resumed = true;
+              rec.complete = true;
+              rec.exit_code = rj.value("exit_code", 0);
+              read_result(final_dir, &rec);
+              return rec;
+            }
+          } catch (const std::exception&) {  // unreadable: run it again
+          }
+        }
+        fs::create_directories(ddir, ec);
+        const std::string tag = std::to_string(w.rank) + "-" + std::to_string(::getpid());
+        const fs::path part = ddir / ("." + r.name + ".part-" + tag);
+        fs::remove_all(part, ec);
+        if (!fs::create_directories(part, ec))
+          throw Error(part.string() + ": cannot create: " + ec.message());
+        std::vector<std::string> args{exe, transient ? "transient" : "simulate"};
+        if (transient) {
+          args.push_back(r.scenario);
+          if (!r.model.empty()) args.insert(args.end(), {"--model", r.model});
+          if (!r.cylinder_model.empty())
+            args.insert(args.end(), {"--cylinder-model", r.cylinder_model});
+        } else {
+          args.push_back(r.model);
+        }
+        for (const auto& s : r.sets) args.insert(args.end(), {"--set", s});
+        const std::size_t out_at = args.size() + 1;
+        args.insert(args.end(), {"--out", part.string()});
+        if (!plot) args.push_back("--no-plot");
+        if (transient && st.per_degree) args.push_back("--per-degree");
+        const int rc = Spawn(args, (part / "run.log").string());
+        rec.exit_code = rc;
+        rec.complete = (rc == 0 || rc == 3) && fs::is_regular_file(part / "summary.json", ec);
+        Json rj;
+        rj["study_file"] = st.path;
+        rj["design"] = r.design;
+        rj["run"] = r.name;
+        rj["status"] = rec.complete ? "complete" : "failed";
+        rj["exit_code"] = rc;
+        rj["input_hash"] = hash[i];
+        args[out_at] = final_dir.string();
+        args[0] = "idisim";
+        rj["command"] = args;
+        io::WriteFileAtomic((part / "run.json").string(), rj.dump(2) + "\n");
+        // Into place: the old directory aside, the new one in, the old one removed.
+        const fs::path old = ddir / ("." + r.name + ".old-" + tag);
+        if (fs::exists(final_dir, ec)) {
+          fs::remove_all(old, ec);
+          fs::rename(final_dir, old, ec);
+          if (ec) throw Error(final_dir.string() + ": cannot move aside: " + ec.message());
+        }
+        fs::rename(part, final_dir, ec);
+        if (ec) throw Error(final_dir.string() + ": cannot move into place: " + ec.message());
+        fs::remove_all(old, ec);
+        if (rec.complete)
+          read_result(final_dir, &rec);
+        else
+          rec.error = Tail(io::ReadFileToString((final_dir / "run.log").string()), 3);
+      } catch (const std::exception& e) {
+        rec.complete = false;
+        rec.error = e.what();
+      }
+      return rec;
+    };
+    std::unique_ptr<Progress> progress;
+    if (root) progress = std::make_unique<Progress>(n, o->quiet);
+    const std::vector<RunRecord> recs = ExecuteRuns(
+        mpi, n, jobs, execute, [&](int i) { return st.runs[i].design + "/" + st.runs[i].name; },
+        progress.get());
+    int rc = 0;
+    if (root) {
+      progress->Final();
+      // The table: one row per run, in the study's order.
+      Table table;
+      std::vector<std::size_t> table_row(st.runs.size());
+      int failed = 0, resumed = 0;
+      Json failures = Json::array();
+      for (int i = 0; i < n; ++i) {
+        const io::StudyRun& r = st.runs[i];
+        const RunRecord& rec = recs[i];
+        std::vector<std::pair<std::string, Json>> row{
+            {"design", Json(r.design)},
+            {"run", Json(r.name)},
+            {"run_status", Json(rec.complete ? "complete" : "failed")},
+            {"exit_code", Json(rec.exit_code)}};
+        for (std::size_t k = 0; k < st.parameter_pointers.size(); ++k)
+          row.emplace_back(st.parameter_pointers[k], plans[i].values[k]);
+        if (rec.complete && !rec.summary.empty()) {
+          const auto figures = SummaryFigures(Json::parse(rec.summary));
+          for (const auto& kv : figures) row.push_back(kv);
+          if (!st.windows.empty()) {
+            bool inside = true;
+            double worst = 0;
+            for (const auto& [k, lohi] : st.windows) {
+              const auto it = std::find_if(figures.begin(), figures.end(),
+                                           [&](const auto& f) { return f.first == k; });
+              const double w_lo = lohi.first, w_hi = lohi.second;
+              if (it == figures.end() || !it->second.is_number()) {
+                inside = false;
+                worst = kNaN;
+                continue;
+              }
+              const double v = it->second.get<double>();
+              inside = inside && w_lo <= v && v <= w_hi;
+              worst = std::max(worst, std::fabs(v - 0.5 * (w_lo + w_hi)) / (0.5 * (w_hi - w_lo)));
+            }
+            row.emplace_back("within_windows", Json(inside));
+            row.emplace_back("worst_window_ratio", io::NumberOrNull(worst));
+          }
+        } else {
+          ++failed;
+          failures.push_back({{"run", r.design + "/" + r.name},
+                              {"exit_code", rec.exit_code},
+                              {"error", rec.error}});
+        }
+        resumed += rec.resumed ? 1 : 0;
+        table_row[i] = table.rows.size();
+        table.Add(row);
+      }
+      Outputs out;
+      out.dir = stage->dir();
+      out.plots = run_plots_flag;
+      io::EnsureDirectory(out.dir + "plots");
+      out.Write("results.csv", table.Csv());
+      out.Write("results.json", table.Records().dump(2) + "\n");
+      Json designs = Json::array();
+      for (const auto& d : st.designs) {
+        out.current = static_cast<int>(designs.size());
+        if (d.kind == "sweep") SweepOutputs(st, d, recs, table, table_row, &out);
+        if (d.kind == "ensemble") {
+          io::EnsureDirectory(out.dir + "ensembles");
+          EnsembleOutputs(st, d, recs, table, table_row, &out);
+        }
+        Json dj;
+        dj["name"] = d.name;
+        dj["kind"] = d.kind;
+        dj["pointers"] = d.pointers;
+        dj["runs"] = d.runs.size();
+        if (d.seed) dj["seed"] = *d.seed;
+        designs.push_back(dj);
+      }
+      out.RunPlots(jobs);
+      for (std::size_t k = 0; k < st.designs.size(); ++k) {
+        std::vector<std::string> files;
+        for (const auto& [owner, name] : out.owned)
+          if (owner == static_cast<int>(k)) files.push_back(name);
+        designs[k]["outputs"] = files;
+      }
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      Json sj;
+      sj["name"] = st.name;
+      sj["description"] = st.description;
+      sj["study_file"] = o->study;
+      sj["study_sha256"] = io::Sha256File(o->study);
+      sj["kind"] = transient ? "transient" : "simulate";
+      sj["runs"] = n;
+      sj["runs_resumed"] = resumed;
+      sj["runs_failed"] = failed;
+      sj["failures"] = failures;
+      sj["jobs"] = jobs;
+      sj["mpi_ranks"] = w.size;
+      sj["wall_time_s"] = wall;
+      sj["designs"] = designs;
+      sj["parameter_columns"] = st.parameter_pointers;
+      sj["table"] =
+          "results.csv and results.json: one row per run (design, run, run_status, "
+          "exit_code, the value of every pointer the study varies, and every summary "
+          "figure of the run but its timing); the run's files are in runs/<design>/<run>/";
+      sj["idisim_version"] = IDISIM_VERSION;
+      sj["git_revision"] = io::GitRevision();
+      io::WriteFileAtomic(out.dir + "study.json", sj.dump(2) + "\n");
+      stage->Commit();
+      std::fprintf(stderr,
+                   "idisim study: %d runs (%d resumed, %d failed) in %.1f s; %sresults.csv\n", n,
+                   resumed, failed, wall, (o->out + "/").c_str());
+      rc = failed > 0 ? 3 : 0;
+    }
+    mpi.Broadcast(&rc);
+    return rc;
+  };
+}
+
+}  // namespace idisim::cli
