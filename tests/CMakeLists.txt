@@ -64,3 +64,10 @@ target_compile_definitions(idisim_fuzz PRIVATE IDISIM_SOURCE_DIR="${CMAKE_SOURCE
 set(IDISIM_FUZZ_MUTANTS 2000)
 add_test(NAME "fuzz: readers survive ${IDISIM_FUZZ_MUTANTS} mutants"
   COMMAND idisim_fuzz --iterations ${IDISIM_FUZZ_MUTANTS} --seed 1)
+
+# The MPI variant of idisim study (-DIDISIM_WITH_MPI=ON, docs/studies.md): two ranks under mpirun.
+if(IDISIM_WITH_MPI)
+  add_test(NAME "study under mpirun with two ranks gives the table of one process"
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/study/mpi_study_test.sh $<TARGET_FILE:idisim>
+      ${CMAKE_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+endif()

@@ -654,19 +654,26 @@ void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
   const std::string title = st.name + ": " + d.name + ", " + std::to_string(ss.size()) +
                             " draws of the calibrated parameters (5-95 % band, median, nominal)";
   std::string gp = "# gnuplot script written by idisim study; data: " + d.name + "_band.csv\n" +
-                   PlotHead(d.name + "_band.png", 900) + "set multiplot layout 2,1 title " +
+                   PlotHead(d.name + "_band.png", 900) + "set multiplot layout 2,2 title " +
                    io::GnuplotQuoted(title) +
                    "\nset grid\nset key top right\nset xlabel 'cycle (0 = load change)'\n"
                    "set style fill transparent solid 0.3 noborder\n";
   const std::string f = "'" + d.name + "_band.csv'";
+  // Left the traces, right their deviation from the nominal run (a narrow band shows there).
   gp += "set ylabel 'speed [rpm]'\nplot " + f +
         " using 1:2:4 with filledcurves lc rgb '#4477aa' title '5-95 %', " + f +
         " using 1:3 with lines lw 2 lc rgb '#4477aa' title 'median', " + f +
         " using 1:5 with lines lw 2 dt 2 lc rgb 'black' title 'nominal'\n";
-  gp += "set ylabel 'fuel [mg/cycle]'\nplot " + f +
+  gp += "set ylabel 'speed - nominal [rpm]'\nplot " + f +
+        " using 1:($2-$5):($4-$5) with filledcurves lc rgb '#4477aa' title '5-95 %', " + f +
+        " using 1:($3-$5) with lines lw 2 lc rgb '#4477aa' title 'median'\n";
+  gp += "set key bottom right\nset ylabel 'fuel [mg/cycle]'\nplot " + f +
         " using 1:6:8 with filledcurves lc rgb '#cc6677' title '5-95 %', " + f +
         " using 1:7 with lines lw 2 lc rgb '#cc6677' title 'median', " + f +
         " using 1:9 with lines lw 2 dt 2 lc rgb 'black' title 'nominal'\n";
+  gp += "set key top right\nset ylabel 'fuel - nominal [mg/cycle]'\nplot " + f +
+        " using 1:($6-$9):($8-$9) with filledcurves lc rgb '#cc6677' title '5-95 %', " + f +
+        " using 1:($7-$9) with lines lw 2 lc rgb '#cc6677' title 'median'\n";
   gp += "unset multiplot\n";
   out->Plot("plots/", d.name + "_band.gp", gp, d.name + "_band.png");
 }
@@ -915,6 +922,7 @@ Runner RegisterStudy(CLI::App& app) {
         rj["status"] = rec.complete ? "complete" : "failed";
         rj["exit_code"] = rc;
         rj["input_hash"] = hash[i];
+        rj["rank"] = w.rank;
         args[out_at] = final_dir.string();
         args[0] = "idisim";
         rj["command"] = args;

@@ -100,11 +100,17 @@ Json CovarianceJson(const CalibrationResult& r) {
   j["unit"] =
       "file units of each parameter (log-scale parameters linearised, as their std_error); "
       "sigma_i = sqrt(matrix[i][i]); nuisances (offsets per point) have no pointer";
+  // Symmetric exactly (Ceres' covariance is symmetric to round-off): the mean of both triangles,
+  // computed once per pair.
+  const std::size_t n = r.corr_names.size();
+  std::vector<std::vector<double>> c(n, std::vector<double>(n));
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t k = i; k < n; ++k)
+      c[i][k] = c[k][i] = 0.5 * (r.correlation[i][k] + r.correlation[k][i]) * se[i] * se[k];
   Json m = Json::array();
-  for (std::size_t i = 0; i < r.corr_names.size(); ++i) {
+  for (std::size_t i = 0; i < n; ++i) {
     Json row = Json::array();
-    for (std::size_t k = 0; k < r.corr_names.size(); ++k)
-      row.push_back(Num(r.correlation[i][k] * se[i] * se[k]));
+    for (std::size_t k = 0; k < n; ++k) row.push_back(Num(c[i][k]));
     m.push_back(row);
   }
   j["matrix"] = m;

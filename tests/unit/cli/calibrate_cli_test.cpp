@@ -1,6 +1,7 @@
 // End-to-end checks of `idisim calibrate`: the E-6 recipe writes a calibrated model that loads and
 // drives a steady run and `idisim simulate`; bad input leaves no output.
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdlib>
@@ -45,6 +46,30 @@ TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plo
   REQUIRE(unc.is_object());
   CHECK(unc.at("parameters").size() == 5);
   CHECK(unc.at("correlation").at("names").size() == unc.at("correlation").at("matrix").size());
+  // The covariance in full (issue 15, for idisim study's ensembles): symmetric, its diagonal the
+  // squared standard errors, its off-diagonal the (rounded) correlation times both sigmas.
+  {
+    const auto& cov = unc.at("covariance");
+    const auto& names = cov.at("names");
+    const auto& mat = cov.at("matrix");
+    const auto& corr = unc.at("correlation").at("matrix");
+    REQUIRE(names == unc.at("correlation").at("names"));
+    REQUIRE(mat.size() == names.size());
+    for (const auto& par : unc.at("parameters")) {
+      const auto at = std::find(names.begin(), names.end(), par.at("name"));
+      REQUIRE(at != names.end());
+      const auto i = static_cast<std::size_t>(at - names.begin());
+      INFO(par.at("name"));
+      CHECK(std::sqrt(mat[i][i].get<double>()) ==
+            Approx(par.at("std_error").get<double>()).epsilon(1e-12));
+      CHECK(cov.at("pointers")[i] == par.at("pointer"));
+      for (std::size_t k = 0; k < names.size(); ++k) {
+        CHECK(mat[i][k].get<double>() == mat[k][i].get<double>());
+        const double s = std::sqrt(mat[i][i].get<double>() * mat[k][k].get<double>());
+        CHECK(mat[i][k].get<double>() / s == Approx(corr[i][k].get<double>()).margin(1e-6));
+      }
+    }
+  }
   auto p = m.model;
   p.config.operating.fuel_kg = 24e-6;
   const auto r = idisim::engine::RunSteady(p);

@@ -1,0 +1,278 @@
+// End-to-end checks of `idisim study` (docs/studies.md): a sweep gives the same table bytes with
+// one and two threads, every summary figure plus stop_reason, diverged and stalled, run
+// directories that are ordinary transient runs, its plots; a rerun resumes, --force reruns, an
+// interrupted study continues where it stopped; an ensemble records its draws and reports the
+// KPIs' statistics and the linearised estimate; bad input exits 2 and writes nothing.
+// SPDX-License-Identifier: MIT
+#include <signal.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "support/cli.h"
+
+namespace fs = std::filesystem;
+using idisim::test::FreshDir;
+using idisim::test::RunCli;
+using Json = nlohmann::ordered_json;
+
+namespace {
+
+const std::string kSrc = IDISIM_SOURCE_DIR;
+
+std::string Read(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+fs::path WriteStudy(const fs::path& dir, const Json& designs, const Json& extra = Json::object()) {
+  fs::create_directories(dir);
+  Json s = {{"format_version", 1},
+            {"name", "test study"},
+            {"base", {{"scenario", kSrc + "/models/ricardo-e6/scenarios/nominal.json"}}},
+            {"designs", designs}};
+  for (auto it = extra.begin(); it != extra.end(); ++it) s[it.key()] = it.value();
+  const fs::path p = dir / "study.json";
+  std::ofstream(p) << s.dump(2);
+  return p;
+}
+
+// A short sweep: the final load of the nominal case (quick runs), and the schedule.
+const Json kSweep =
+    Json::array({{{"name", "final_load"},
+                  {"sweep", {{"pointer", "/load/final_fraction"}, {"values", {0.45, 0.6}}}}},
+                 {{"name", "load_type"},
+                  {"set", {{"/load/final_fraction", 0.45}}},
+                  {"sweep", {{"pointer", "/load/type"}, {"values", {"rigid", "quadratic"}}}}}});
+
+}  // namespace
+
+TEST_CASE("study: a sweep gives the same table with one and two threads and resumes",
+          "[cli][study]") {
+  const fs::path dir = FreshDir("study_sweep");
+  const fs::path study = WriteStudy(dir, kSweep);
+  std::string err1, err2, err;
+  REQUIRE(RunCli("study " + study.string() + " -j 1 --out " + (dir / "a").string(), &err1) == 0);
+  REQUIRE(RunCli("study " + study.string() + " -j 2 --no-plot --out " + (dir / "b").string(),
+                 &err2) == 0);
+  INFO(err1 << err2);
+  // Progress on stderr: runs done/total, elapsed.
+  CHECK(err1.find("4/4 runs done (0 resumed, 0 failed)") != std::string::npos);
+  CHECK(err1.find("elapsed") != std::string::npos);
+  // Identical tables whatever -j.
+  const std::string csv = Read(dir / "a" / "results.csv");
+  CHECK(csv == Read(dir / "b" / "results.csv"));
+  CHECK(Read(dir / "a" / "results.json") == Read(dir / "b" / "results.json"));
+  const auto rows = Json::parse(Read(dir / "a" / "results.json"));
+  REQUIRE(rows.size() == 4);
+  const std::string head = csv.substr(0, csv.find('\n'));
+  for (const char* c :
+       {"design", "run", "run_status", "/load/final_fraction", "/load/type", "stop_reason",
+        "diverged", "stalled", "speed_droop_pct", "recovery_period_s", "min_speed_cycle",
+        "final_fuel_mg", "equilibrium_cycle"})
+    CHECK(head.find(c) != std::string::npos);
+  CHECK(head.find("wall_time_s") == std::string::npos);  // timing differs from run to run
+  // Each row is the run's own summary.json (an ordinary transient run in its directory).
+  const auto s0 = Json::parse(Read(dir / "a" / "runs" / "final_load" / "0.45" / "summary.json"));
+  CHECK(rows[0].at("speed_droop_pct") == s0.at("speed_droop_pct"));
+  CHECK(rows[0].at("/load/final_fraction") == 0.45);
+  CHECK(rows[2].at("/load/type") == "rigid");
+  CHECK(rows[2].at("/load/final_fraction") == 0.45);  // the design's set, in the table
+  CHECK(rows[1].at("/load/type") == "linear");        // the scenario's own value
+  CHECK(rows[0].at("stop_reason") == "converged");
+  // A larger final load deepens the dip; a rigid load more than a quadratic one.
+  CHECK(rows[1].at("speed_droop_pct").get<double>() > rows[0].at("speed_droop_pct").get<double>());
+  CHECK(rows[2].at("speed_droop_pct").get<double>() > rows[3].at("speed_droop_pct").get<double>());
+  // The sweep's plots: overlay of the traces, KPI against the parameter.
+  for (const char* f : {"final_load_overlay.png", "final_load_kpi.png", "final_load_traces.csv",
+                        "final_load_kpi.csv", "load_type_overlay.gp"})
+    CHECK(fs::exists(dir / "a" / "plots" / f));
+  CHECK_FALSE(fs::exists(dir / "b" / "plots" / "final_load_overlay.png"));  // --no-plot
+  CHECK(fs::exists(dir / "b" / "plots" / "final_load_overlay.gp"));
+  const std::string traces = Read(dir / "a" / "plots" / "final_load_traces.csv");
+  CHECK(traces.rfind("0.45_cycle,0.45_speed_rpm,0.45_fuel_mg,0.6_cycle,", 0) == 0);
+  const auto sj = Json::parse(Read(dir / "a" / "study.json"));
+  CHECK(sj.at("runs") == 4);
+  CHECK(sj.at("runs_failed") == 0);
+
+  // A second study into the same directory resumes every run (same input hash) ...
+  const auto t_before =
+      fs::last_write_time(dir / "a" / "runs" / "final_load" / "0.45" / "summary.json");
+  REQUIRE(RunCli("study " + study.string() + " --out " + (dir / "a").string(), &err) == 0);
+  CHECK(err.find("4 runs (4 resumed, 0 failed)") != std::string::npos);
+  CHECK(fs::last_write_time(dir / "a" / "runs" / "final_load" / "0.45" / "summary.json") ==
+        t_before);
+  CHECK(Read(dir / "a" / "results.csv") == csv);
+  // ... --force reruns them, with the same table ...
+  REQUIRE(RunCli("study " + study.string() + " --force --no-plot --out " + (dir / "a").string(),
+                 &err) == 0);
+  CHECK(err.find("4 runs (0 resumed, 0 failed)") != std::string::npos);
+  CHECK(Read(dir / "a" / "results.csv") == csv);
+  // ... and a changed input (the model's values) reruns what it changes.
+  Json changed = kSweep;
+  changed[1]["set"]["/load/final_fraction"] = 0.5;
+  const fs::path study2 = WriteStudy(dir / "changed", changed);
+  REQUIRE(RunCli("study " + study2.string() + " --no-plot --out " + (dir / "a").string(), &err) ==
+          0);
+  CHECK(err.find("4 runs (2 resumed, 0 failed)") != std::string::npos);
+}
+
+TEST_CASE("study: an interrupted study continues where it stopped", "[cli][study]") {
+  const fs::path dir = FreshDir("study_resume");
+  const fs::path study =
+      WriteStudy(dir, Json::array({{{"name", "b"},
+                                    {"sweep",
+                                     {{"pointer", "/governor/servo_B"},
+                                      {"range", {{"from", 0.40}, {"to", 0.47}, {"count", 8}}}}}}}));
+  const fs::path out = dir / "out";
+  const std::string cmd = std::string(IDISIM_BINARY) + " study " + study.string() +
+                          " -j 1 --no-plot --quiet --out " + out.string() + " 2>/dev/null";
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    ::setpgid(0, 0);
+    ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Killed (SIGKILL: no clean-up) once two runs are complete.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  auto done = [&] {
+    int n = 0;
+    std::error_code ec;
+    if (fs::is_directory(out / "runs" / "b", ec))
+      for (const auto& e : fs::directory_iterator(out / "runs" / "b", ec))  // not private dirs
+        n += e.path().filename().string()[0] != '.' && fs::exists(e.path() / "run.json") ? 1 : 0;
+    return n;
+  };
+  while (done() < 2 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ::kill(-pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  const int before = done();
+  REQUIRE(before >= 2);
+  REQUIRE(before < 8);  // interrupted, not finished
+  CHECK_FALSE(fs::exists(out / "results.csv"));
+  std::string err;
+  REQUIRE(RunCli("study " + study.string() + " -j 2 --no-plot --out " + out.string(), &err) == 0);
+  INFO(err);
+  CHECK(err.find("8 runs (" + std::to_string(before) + " resumed, 0 failed)") != std::string::npos);
+  // Nothing of the killed run is left behind (its private directories), and the table is the
+  // one an uninterrupted study gives.
+  for (const auto& e : fs::directory_iterator(out / "runs" / "b"))
+    CHECK(e.path().filename().string()[0] != '.');
+  REQUIRE(RunCli("study " + study.string() + " --no-plot --out " + (dir / "full").string(), &err) ==
+          0);
+  CHECK(Read(out / "results.csv") == Read(dir / "full" / "results.csv"));
+}
+
+TEST_CASE("study: an ensemble records its draws and reports the KPIs' spread", "[cli][study]") {
+  const fs::path dir = FreshDir("study_ensemble");
+  fs::create_directories(dir);
+  // The shipped model with an /uncertainty block as calibrate writes it (servo constants: a
+  // large effect on the transient, so that the spread is well above the cycle discretisation).
+  std::ifstream in(kSrc + "/models/ricardo-e6/engine.json");
+  Json m = Json::parse(in);
+  const double sb = 0.02, sd = 0.005, rho = -0.5;
+  const double b = m["governor"]["servo_B"].get<double>();
+  const double d = m["governor"]["servo_D_s"].get<double>();
+  m["uncertainty"] = {
+      {"available", true},
+      {"parameters",
+       Json::array(
+           {{{"name", "B"}, {"pointer", "/governor/servo_B"}, {"value", b}, {"std_error", sb}},
+            {{"name", "D"}, {"pointer", "/governor/servo_D_s"}, {"value", d}, {"std_error", sd}}})},
+      {"covariance",
+       {{"names", {"B", "D"}},
+        {"matrix", Json::array({Json::array({sb * sb, rho * sb * sd}),
+                                Json::array({rho * sb * sd, sd * sd})})}}}};
+  std::ofstream(dir / "calibrated.json") << m.dump(2);
+  const fs::path study = WriteStudy(
+      dir, Json::array({{{"name", "cal"}, {"ensemble", {{"samples", 6}, {"seed", 2}}}}}));
+  std::string err;
+  REQUIRE(RunCli("study " + study.string() + " --model " + (dir / "calibrated.json").string() +
+                     " --out " + (dir / "out").string(),
+                 &err) == 0);
+  INFO(err);
+  const fs::path out = dir / "out";
+  // 1 nominal + 6 draws + 2 x 2 finite differences.
+  const auto rows = Json::parse(Read(out / "results.json"));
+  REQUIRE(rows.size() == 11);
+  const auto e = Json::parse(Read(out / "ensembles" / "cal.json"));
+  CHECK(e.at("samples") == 6);
+  CHECK(e.at("factorization") == "cholesky");
+  // The draws are recorded, and each run ran with its draw.
+  const std::string draws = Read(out / "ensembles" / "cal_draws.csv");
+  CHECK(draws.rfind("sample,run,B,D\n", 0) == 0);
+  const auto s3 = Json::parse(Read(out / "runs" / "cal" / "s3" / "summary.json"));
+  CHECK(s3.at("provenance").at("overrides").dump().find("/governor/servo_B=") != std::string::npos);
+  CHECK(rows[3].at("/governor/servo_B").get<double>() != b);
+  // Statistics of every KPI: Monte Carlo (n = 6) and linearised; the nominal row is the nominal.
+  bool found = false;
+  for (const auto& k : e.at("kpis")) {
+    if (k.at("kpi") != "speed_droop_pct") continue;
+    found = true;
+    const auto& mc = k.at("monte_carlo");
+    CHECK(mc.at("n") == 6);
+    CHECK(k.at("nominal") == rows[0].at("speed_droop_pct"));
+    CHECK(mc.at("std").get<double>() > 0.01);  // servo B moves the droop by points of a percent
+    CHECK(mc.at("q05").get<double>() <= mc.at("q50").get<double>());
+    CHECK(mc.at("q50").get<double>() <= mc.at("q95").get<double>());
+    const auto& lin = k.at("linearised");
+    CHECK(lin.at("std").get<double>() > 0.01);
+    // The two estimates of the spread agree within a factor of three for six draws.
+    CHECK(lin.at("std").get<double>() < 3 * mc.at("std").get<double>());
+    CHECK(mc.at("std").get<double>() < 3 * lin.at("std").get<double>());
+    CHECK(lin.at("sensitivities").contains("B"));
+  }
+  CHECK(found);
+  CHECK(fs::exists(out / "ensembles" / "cal_kpis.csv"));
+  CHECK(fs::exists(out / "plots" / "cal_band.csv"));
+  CHECK(fs::exists(out / "plots" / "cal_band.png"));
+}
+
+TEST_CASE("study: bad input exits 2, names the file and pointer, and writes nothing",
+          "[cli][study]") {
+  const fs::path dir = FreshDir("study_bad");
+  auto check = [&](const Json& designs, const std::vector<std::string>& parts,
+                   const std::string& flags = "") {
+    const fs::path study = WriteStudy(dir, designs);
+    std::string err;
+    CHECK(RunCli("study " + study.string() + " " + flags + " --out " + (dir / "out").string(),
+                 &err) == 2);
+    for (const auto& p : parts) {
+      INFO(err);
+      CHECK(err.find(p) != std::string::npos);
+    }
+    CHECK_FALSE(fs::exists(dir / "out"));
+  };
+  // An unknown pointer (in neither the scenario nor the model): found before any run.
+  check(Json::array({{{"name", "d"},
+                      {"sweep", {{"pointer", "/geometry/compression_rati"}, {"values", {18}}}}}}),
+        {"study.json: /designs/0/sweep (value 0), run d/18:", "/geometry/compression_rati",
+         "no such key"});
+  // A value outside its range, in the second run of the design.
+  check(Json::array({{{"name", "d"},
+                      {"sweep", {{"pointer", "/load/final_fraction"}, {"values", {0.5, 7}}}}}}),
+        {"/designs/0/sweep (value 1), run d/7:", "/load/final_fraction"});
+  // An empty design.
+  check(
+      Json::array({{{"name", "d"},
+                    {"sweep", {{"pointer", "/load/final_fraction"}, {"values", Json::array()}}}}}),
+      {"/designs/0/sweep: empty design"});
+  // More runs than the limit without --yes.
+  check(Json::array({{{"name", "d"},
+                      {"sweep",
+                       {{"pointer", "/governor/servo_B"},
+                        {"range", {{"from", 0.4}, {"to", 0.5}, {"count", 11}}}}}}}),
+        {"11 runs, more than the limit of 10; give --yes"}, "--max-runs 10");
+}
