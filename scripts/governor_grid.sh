@@ -14,7 +14,9 @@
 # the model's own table delivers m_max at 1500 rpm (12 mm for the E-6; its stop is at 13 mm)
 # (a missing one of the two keys takes the shipped table's value: a_N 0.1, h0 1 mm).
 # Writes OUT/grid.csv (one row per point, with the window check) and prints the best points.
-# About 720 runs, 1.5 min on one core. See docs/transient.md ("the published windows").
+# About 720 runs, 1.5 min on one core. See docs/transient.md ("the published windows"). The default
+# grid (no pump/ keys) is also the study file models/ricardo-e6/studies/governor_grid.json, run by
+# `idisim study` on all cores (docs/studies.md); this script remains for the pump/ keys.
 # IDISIM_BIN (environment) names another idisim binary (default build/src/idisim).
 set -euo pipefail
 CALLER=$PWD  # relative paths given on the command line are taken from the caller's directory

@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # The main job: set-up, calibrate the E-6 on the shipped traces, export the parameter file, run
-# the nominal transient with it, and simulate the nominal steady points. Results in results/.
+# the nominal transient with it, simulate the nominal steady points, and run the studies as study
+# files through `idisim study` (docs/studies.md): the publication's single-cylinder studies, the
+# four-cylinder faulty-injector study with the calibrated cylinder, and the ensemble of the
+# nominal transient over the calibration's covariance. Results in results/.
 set -euo pipefail
 CALLER=$PWD  # relative paths given on the command line are taken from the caller's directory
 from_caller() { case "$1" in /*) printf '%s' "$1" ;; *) printf '%s' "$CALLER/$1" ;; esac; }
@@ -19,8 +22,13 @@ for point in "motored 0" "load15 4.5" "load100 30"; do
   set -- $point
   "$BIN" simulate "$MODEL" --speed-rpm 1500 --fuel-mg "$2" --out "$OUT/e6-$1"
 done
+echo "main job: the publication's studies (models/ricardo-e6/studies/publication.json)" >&2
+"$BIN" study models/ricardo-e6/studies/publication.json --out "$OUT/studies"
 echo "main job: four-cylinder faulty-injector study, cylinder constants from $MODEL" >&2
-scripts/four_cylinder_study.sh "$OUT/four-cylinder" "$MODEL"
+"$BIN" study models/ricardo-e6-4cyl/studies/faulty_injector.json --cylinder-model "$MODEL" \
+  --out "$OUT/four-cylinder"
+echo "main job: the nominal transient over the calibration's covariance (ensemble)" >&2
+"$BIN" study models/ricardo-e6/studies/nominal_ensemble.json --model "$MODEL" --out "$OUT/ensemble"
 python3 - "$OUT" <<'PY'
 import csv, json, os, sys
 out = sys.argv[1]
@@ -63,16 +71,46 @@ for d in sorted(os.listdir(out)):
     if d.startswith("e6-") and os.path.exists(f):
         s = json.load(open(f))
         lines.append(f"| {d} | {s['fuel_mg']:.1f} | {s['imep_net_bar']:.2f} | {s['pmax_main_bar']:.1f} | {s['cycles_to_converge']} |")
-fc = os.path.join(out, "four-cylinder", "four_cylinder.csv")
+f = lambda v, fmt: "-" if v in (None, "") else format(float(v), fmt)
+st = os.path.join(out, "studies", "results.csv")
+if os.path.exists(st):
+    lines += ["", "## Parametric studies (models/ricardo-e6/studies/publication.json, E-6 model as shipped)", "",
+              "| study | value | droop [%] | recovery [s] | min rpm (cycle) | final fuel [mg] | equilibrium cycle | result |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in csv.DictReader(open(st)):
+        lines.append(f"| {r['design']} | {r['run']} | {f(r['speed_droop_pct'], '.2f')} | {f(r['recovery_period_s'], '.2f')} | "
+                     f"{f(r['min_speed_rpm'], '.0f')} ({r['min_speed_cycle'] or '-'}) | {f(r['final_fuel_mg'], '.1f')} | "
+                     f"{r['equilibrium_cycle'] or '-'} | {r['stop_reason'] or r['run_status']} |")
+    lines += ["", "Plots: studies/plots/<study>_overlay.png (speed and fuel per cycle) and studies/plots/<study>_kpi.png (droop and recovery period against the parameter)."]
+fc = os.path.join(out, "four-cylinder", "results.csv")
 if os.path.exists(fc):
     lines += ["", "## Four-cylinder engine: faulty injector on cylinder 3 (models/ricardo-e6-4cyl, cylinder constants from the main job's model)", "",
               "| run | cyl 3 SOI [deg BTDC] | load | droop [%] | final speed [rpm] | total fuel [mg] | cyl 3 bmep [bar] | result |",
               "|---|---|---|---|---|---|---|---|"]
     for r in csv.DictReader(open(fc)):
-        lines.append(f"| {r['run']} | {r['cyl3_soi_deg_btdc']} | {r['load_type']} {float(r['final_load_target_pct']):.0f} % | "
-                     f"{float(r['speed_droop_pct']):.2f} | {float(r['final_speed_rpm']):.0f} | {float(r['final_total_fuel_mg']):.1f} | "
-                     f"{float(r['cyl3_final_bmep_bar']):.2f} | {r['stop_reason']} |")
-    lines += ["", "Plots: four-cylinder/faulty_injector.png and four-cylinder/<run>/transient.png."]
+        scp = " (single-cylinder philosophy)" if r.get("single_cylinder_philosophy") == "true" else ""
+        lines.append(f"| {r['design']}/{r['run']}{scp} | {float(r['/cylinders/2/static_injection_deg_btdc']):g} | "
+                     f"{r['/load/type']} {100 * float(r['/load/final_fraction']):.0f} % | "
+                     f"{f(r['speed_droop_pct'], '.2f')} | {f(r['final_speed_rpm'], '.0f')} | {f(r['final_total_fuel_mg'], '.1f')} | "
+                     f"{f(r['cyl3_final_bmep_bar'], '.2f')} | {r['stop_reason'] or r['run_status']} |")
+    lines += ["", "Plots: four-cylinder/plots/soi_80_linear_overlay.png and four-cylinder/runs/<study>/<run>/transient.png."]
+ens = os.path.join(out, "ensemble", "ensembles", "calibration.json")
+if os.path.exists(ens):
+    e = json.load(open(ens))
+    lines += ["", f"## The nominal transient with the calibration's uncertainty ({e['samples']} draws, seed {e['seed']})", "",
+              "Drawn: " + ", ".join(f"{p['name']} = {p['value']:.6g} ± {p['sigma']:.3g}" for p in e["parameters"]) +
+              f" (multivariate normal with the covariance of {e['from']}).", "",
+              "| figure | nominal | mean ± σ (draws) | 5 / 50 / 95 % (draws) | σ linearised (J Σ Jᵀ) |", "|---|---|---|---|---|"]
+    names = {"speed_droop_pct": "speed droop [%]", "recovery_period_s": "recovery period [s]",
+             "min_speed_cycle": "cycle of the speed minimum", "final_fuel_mg": "final fuel [mg]",
+             "equilibrium_cycle": "equilibrium cycle"}
+    for k in e["kpis"]:
+        if k["kpi"] not in names:
+            continue
+        m, l = k["monte_carlo"], k.get("linearised", {})
+        lines.append(f"| {names[k['kpi']]} | {f(k['nominal'], '.4g')} | {f(m['mean'], '.4g')} ± {f(m['std'], '.2g')} | "
+                     f"{f(m['q05'], '.4g')} / {f(m['q50'], '.4g')} / {f(m['q95'], '.4g')} | {f(l.get('std'), '.2g')} |")
+    lines += ["", "Band: ensemble/plots/calibration_band.png; every KPI: ensemble/ensembles/calibration_kpis.csv."]
 tmp = os.path.join(out, "SUMMARY.md.tmp")
 open(tmp, "w").write("\n".join(lines) + "\n")
 os.replace(tmp, os.path.join(out, "SUMMARY.md"))

@@ -756,6 +756,7 @@ Runner RegisterStudy(CLI::App& app) {
           return Json(it->second);
         };
         std::atomic<int> next{0};
+        const io::JsonFileCache cache;  // every run reads the same few files
         auto validate = [&] {
           for (int i = next++; i < n; i = next++) {
             const io::StudyRun& r = st.runs[i];

@@ -3,6 +3,7 @@
 #include "io/model_json.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
@@ -763,6 +764,21 @@ void CheckJsonText(const std::string& text, const std::string& label) {
                     "most 6 levels)");
 }
 
+namespace {
+std::atomic<int> g_json_cache_users{0};
+std::mutex g_json_cache_mutex;
+std::map<std::string, std::pair<std::string, Json>> g_json_cache;  // path → (text, document)
+}  // namespace
+
+JsonFileCache::JsonFileCache() { ++g_json_cache_users; }
+
+JsonFileCache::~JsonFileCache() {
+  if (--g_json_cache_users == 0) {
+    const std::lock_guard<std::mutex> lock(g_json_cache_mutex);
+    g_json_cache.clear();
+  }
+}
+
 Json LoadJsonFile(const std::string& path) {
   if (const std::size_t bad = InvalidUtf8Offset(path); bad != std::string::npos)
     throw ConfigError(PrintableUtf8(path) + ": the file name is not valid UTF-8 (" +
@@ -783,6 +799,11 @@ Json LoadJsonFile(const std::string& path) {
   ss << in.rdbuf();
   if (in.bad()) throw ConfigError(path + ": read error");
   const std::string text = ss.str();
+  if (g_json_cache_users.load() > 0) {  // JsonFileCache: the same text parsed before
+    const std::lock_guard<std::mutex> lock(g_json_cache_mutex);
+    const auto it = g_json_cache.find(path);
+    if (it != g_json_cache.end() && it->second.first == text) return it->second.second;
+  }
   // Invalid UTF-8 and excessive nesting first, with the line: the parser's message for the one
   // shows the raw bytes, and the other would exhaust the stack of the recursive readers.
   CheckJsonText(text, path);
@@ -835,7 +856,12 @@ Json LoadJsonFile(const std::string& path) {
   };
 
   try {
-    return Json::parse(text, cb, /*allow_exceptions=*/true, /*ignore_comments=*/false);
+    Json doc = Json::parse(text, cb, /*allow_exceptions=*/true, /*ignore_comments=*/false);
+    if (g_json_cache_users.load() > 0) {
+      const std::lock_guard<std::mutex> lock(g_json_cache_mutex);
+      g_json_cache[path] = {text, doc};
+    }
+    return doc;
   } catch (const Json::parse_error& e) {
     // Line and column from the byte position (nlohmann's convention: 1-based, the last byte read).
     // At the end of the input or at a line break, point just after the last character instead.

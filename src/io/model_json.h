@@ -55,6 +55,19 @@ struct LoadedModel {
 /// line; duplicate keys).
 Json LoadJsonFile(const std::string& path);
 
+/// While an instance lives, LoadJsonFile keeps every document it parses and, when the same path
+/// holds the same bytes again, returns a copy instead of parsing again (every check is the same:
+/// the text is identical). For commands that load the same files many times (idisim study loads
+/// every run before the first one starts). Thread-safe; the cache is emptied when the last
+/// instance goes.
+class JsonFileCache {
+ public:
+  JsonFileCache();
+  ~JsonFileCache();
+  JsonFileCache(const JsonFileCache&) = delete;
+  JsonFileCache& operator=(const JsonFileCache&) = delete;
+};
+
 /// Throws ConfigError "<label>: line L, column C: ..." if JSON text is not UTF-8 or nests objects
 /// and arrays deeper than kMaxJsonDepth (io/utf8.h). LoadJsonFile calls it on every file.
 void CheckJsonText(const std::string& text, const std::string& label);

@@ -175,7 +175,8 @@ TEST_CASE("study: an interrupted study continues where it stopped", "[cli][study
   CHECK(Read(out / "results.csv") == Read(dir / "full" / "results.csv"));
 }
 
-TEST_CASE("study: an ensemble records its draws and reports the KPIs' spread", "[cli][study]") {
+TEST_CASE("study: an ensemble records its draws and reports the spread of the KPIs",
+          "[cli][study]") {
   const fs::path dir = FreshDir("study_ensemble");
   fs::create_directories(dir);
   // The shipped model with an /uncertainty block as calibrate writes it (servo constants: a
@@ -240,7 +241,7 @@ TEST_CASE("study: an ensemble records its draws and reports the KPIs' spread", "
   CHECK(fs::exists(out / "plots" / "cal_band.png"));
 }
 
-TEST_CASE("study: bad input exits 2, names the file and pointer, and writes nothing",
+TEST_CASE("study: bad input exits 2 naming the file and pointer and writes nothing",
           "[cli][study]") {
   const fs::path dir = FreshDir("study_bad");
   auto check = [&](const Json& designs, const std::vector<std::string>& parts,

@@ -55,7 +55,7 @@ std::string Error(const Json& doc, long max_runs = 2000) {
 
 }  // namespace
 
-TEST_CASE("study files: sweeps expand values, ranges, scales of the base value and base",
+TEST_CASE("study files: sweeps expand values and ranges and scales of the base value and base",
           "[study]") {
   const Json designs = Json::array(
       {{{"name", "load"},
@@ -100,7 +100,8 @@ TEST_CASE("study files: sweeps expand values, ranges, scales of the base value a
                                  "/friction/speed_coefficient_bar_per_rpm"});
 }
 
-TEST_CASE("study files: grids, Latin hypercubes, Sobol designs and explicit runs", "[study]") {
+TEST_CASE("study files: grids and Latin hypercubes and Sobol designs and explicit runs",
+          "[study]") {
   const Json designs = Json::array(
       {{{"name", "g"},
         {"grid", Json::array({{{"pointer", "/governor/servo_B"}, {"values", {0.4, 0.5}}},
@@ -209,7 +210,7 @@ TEST_CASE("study files: an ensemble draws the fitted parameters from their covar
   CHECK_THAT(Error(doc), Catch::Contains("disagrees with its std_error"));
 }
 
-TEST_CASE("study files: bad input names the file, the pointer and the rule", "[study]") {
+TEST_CASE("study files: bad input names the file and the pointer and the rule", "[study]") {
   auto sweep = [](const Json& spec) {
     return Study(Json::array({{{"name", "d"}, {"sweep", spec}}}));
   };

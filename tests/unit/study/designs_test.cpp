@@ -137,7 +137,7 @@ TEST_CASE("study designs: multivariate normal draws have the given mean and cova
                   std::invalid_argument);
 }
 
-TEST_CASE("study designs: quantiles, sample statistics and the linearised variance", "[study]") {
+TEST_CASE("study designs: quantiles and sample statistics and the linearised variance", "[study]") {
   // numpy.quantile([1, 2, 3, 4, 10], [0.05, 0.5, 0.95]) = 1.2, 3, 8.8
   const SampleStats s = Describe({4, 1, 10, 3, 2, std::nan("")});
   CHECK(s.n == 5);
