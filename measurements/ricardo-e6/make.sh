@@ -10,7 +10,7 @@ out=measurements/ricardo-e6
 
 # "Truth": the model defaults with these five values changed (absolute values, so that a change of
 # the defaults does not move the truth).
-truth="--set /combustion/prechamber/K1=0.0156 --set /combustion/main/K1=0.024"
+truth="--set /combustion/prechamber/K1=0.0155 --set /combustion/main/K1=0.042"
 truth="$truth --set /combustion/prechamber/act_K=12500"
 truth="$truth --set /heat_transfer/main/a=0.42 --set /heat_transfer/prechamber/a=0.30"
 

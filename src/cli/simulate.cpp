@@ -39,13 +39,33 @@ bool TraceFinite(const engine::SteadyResult& r) {
 std::string TraceCsv(const engine::SteadyResult& r, bool prechamber) {
   using namespace units;
   const auto pre = [&](double v) { return prechamber ? v : kNaN; };
-  io::CsvTable t(
-      {"theta_deg",         "v_main_cm3",      "p_main_bar",           "p_pre_bar",
-       "T_main_K",          "T_pre_K",         "mdot_throat_g_s",      "mdot_intake_g_s",
-       "mdot_exhaust_g_s",  "lift_intake_mm",  "lift_exhaust_mm",      "injection_rate_mg_deg",
-       "prep_main_mg_deg",  "prep_pre_mg_deg", "react_main_mg_deg",    "react_pre_mg_deg",
-       "hrr_main_J_deg",    "hrr_pre_J_deg",   "heat_loss_main_J_deg", "heat_loss_pre_J_deg",
-       "heat_release_cum_J"});
+  io::CsvTable t({"theta_deg",
+                  "v_main_cm3",
+                  "p_main_bar",
+                  "p_pre_bar",
+                  "T_main_K",
+                  "T_pre_K",
+                  "mdot_throat_g_s",
+                  "mdot_intake_g_s",
+                  "mdot_exhaust_g_s",
+                  "lift_intake_mm",
+                  "lift_exhaust_mm",
+                  "injection_rate_mg_deg",
+                  "prep_main_mg_deg",
+                  "prep_pre_mg_deg",
+                  "react_main_mg_deg",
+                  "react_pre_mg_deg",
+                  "hrr_main_J_deg",
+                  "hrr_pre_J_deg",
+                  "heat_loss_main_J_deg",
+                  "heat_loss_pre_J_deg",
+                  "heat_release_cum_J",
+                  "fuel_unprepared_main_mg",
+                  "fuel_unprepared_pre_mg",
+                  "fuel_prepared_main_mg",
+                  "fuel_prepared_pre_mg",
+                  "o2_relative_main",
+                  "o2_relative_pre"});
   const double per_deg = kRadPerDeg;  // [x/rad] → [x/deg]
   for (const auto& row : r.trace) {
     const auto& d = row.d;
@@ -69,7 +89,13 @@ std::string TraceCsv(const engine::SteadyResult& r, bool prechamber) {
               pre(d.hrr_pre * per_deg),
               -d.qw_main * per_deg,
               pre(-d.qw_pre * per_deg),
-              row.heat_release_cum_j});
+              row.heat_release_cum_j,
+              d.unprep_main / kKgPerMg,
+              pre(d.unprep_pre / kKgPerMg),
+              d.prepared_main / kKgPerMg,
+              pre(d.prepared_pre / kKgPerMg),
+              d.o2_rel_main,
+              pre(d.o2_rel_pre)});
   }
   return t.ToString();
 }

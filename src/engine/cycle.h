@@ -117,6 +117,9 @@ struct Diagnostics {
   double hrr_main = 0, hrr_pre = 0;                                   ///< heat release [J/rad]
   double qw_main = 0, qw_pre = 0;  ///< wall heat into gas [J/rad]
   double lift_intake = 0, lift_exhaust = 0;
+  double unprep_main = 0, unprep_pre = 0;      ///< unprepared fuel pools M_u [kg]
+  double prepared_main = 0, prepared_pre = 0;  ///< prepared, unburnt fuel pools M_p [kg]
+  double o2_rel_main = 0, o2_rel_pre = 0;      ///< O2 mole fraction relative to air [-]
 };
 
 /// Thermodynamic properties of one chamber at one instant.
@@ -366,6 +369,12 @@ class CycleModel {
       diag->qw_pre = Value(qw_pre) * inv_w;
       diag->lift_intake = gas_exchange::ValveLift(cfg_.intake, phi);
       diag->lift_exhaust = gas_exchange::ValveLift(cfg_.exhaust, phi);
+      diag->unprep_main = Value(s[kMain + kFuelUnprep]);
+      diag->prepared_main = Value(s[kMain + kFuelPrep]);
+      diag->o2_rel_main = Value(gas_.O2MoleFraction(cm.y)) * inv_x_o2_air_;
+      diag->unprep_pre = idi ? Value(s[kPre + kFuelUnprep]) : 0.0;
+      diag->prepared_pre = idi ? Value(s[kPre + kFuelPrep]) : 0.0;
+      diag->o2_rel_pre = idi ? Value(gas_.O2MoleFraction(cp.y)) * inv_x_o2_air_ : 0.0;
     }
   }
 

@@ -99,8 +99,8 @@ std::vector<Reader> Readers() {
   std::vector<Reader> r;
   // simulate, bench, synthesize: LoadModel; the summary and calibrate write the model back.
   r.push_back({"model",
-               {"models/ricardo-e6/engine.json", "models/ricardo-e6/engine-derived.json",
-                "models/di-example/engine.json", "models/tue-1d90/engine.json"},
+               {"models/ricardo-e6/engine.json", "models/di-example/engine.json",
+                "models/tue-1d90/engine.json"},
                [](const std::string& mutant, const std::string&) {
                  const io::LoadedModel m = io::LoadModel(mutant);
                  (void)io::ModelFileText(io::ModelToJson(m));

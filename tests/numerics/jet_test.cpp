@@ -162,13 +162,13 @@ TEST_CASE("Jet derivatives of p_max match central finite differences", "[numeric
 
 TEST_CASE("Jet derivatives through the cycle in the flame law's constants match finite differences",
           "[numerics][jet][combustion]") {
-  // The derived E-6 (whitehouse_way_flame in both chambers): duals on the prechamber's ΔT_f and on
+  // The shipped E-6 (whitehouse_way_flame in both chambers): duals on the prechamber's ΔT_f and on
   // the main chamber's burn time; the main pressure at the peak and 20 steps later.
   using Flame = idisim::combustion::WhitehouseWayFlameParams<double>;
   using FlameJ = idisim::combustion::WhitehouseWayFlameParams<Jet2>;
-  const auto pd = idisim::io::LoadModel(std::string(IDISIM_SOURCE_DIR) +
-                                        "/models/ricardo-e6/engine-derived.json")
-                      .model;
+  const auto pd =
+      idisim::io::LoadModel(std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json")
+          .model;
   auto pj = pd.cylinder.Cast<Jet2>();
   std::get<FlameJ>(pj.prechamber->combustion).flame_dt_k.v[0] = 1.0;
   std::get<FlameJ>(pj.main.combustion).burn_time_s.v[1] = 1.0;

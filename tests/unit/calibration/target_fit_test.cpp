@@ -55,8 +55,8 @@ TEST_CASE("steady quantities are the run's summary figures in file units", "[cal
         Approx((s.ca90_rad - s.ca10_rad) * deg));
   CHECK(cal::SteadyQuantity(r, m, "max_dp_dtheta_bar_deg") ==
         Approx(s.max_dp_dtheta_pa_rad / 1e5 / deg));
-  // Ignition delay: CA5 after the dynamic start of injection, static −38° + ω·1.5 ms = −24.5°.
-  const double soi_deg = -38.0 + 1500.0 * 6.0 * 1.5e-3;
+  // Ignition delay: CA5 after the dynamic start of injection, static −38° + ω·2 ms = −20°.
+  const double soi_deg = -38.0 + 1500.0 * 6.0 * 2.0e-3;
   CHECK(cal::SteadyQuantity(r, m, "ignition_delay_deg") == Approx(s.ca5_rad * deg - soi_deg));
   // Ordered burn angles within the cycle; the pressure rises.
   CHECK(s.ca5_rad < s.ca10_rad);

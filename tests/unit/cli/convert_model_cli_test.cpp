@@ -25,9 +25,10 @@ TEST_CASE("convert-model writes a format-2 file that loads, and refuses a format
           "[cli][convert]") {
   const fs::path dir = idisim::test::FreshDir("convert_model");
   fs::create_directories(dir);
-  // A format-1 E-6: the shipped file without its format-2 keys.
-  const Json v1 =
-      idisim::test::AsFormat1(idisim::io::LoadJsonFile(kRoot + "/models/ricardo-e6/engine.json"));
+  // A format-1 E-6: the shipped file with format 1's combustion law, without its format-2 keys.
+  const Json e6 = idisim::test::WithPublicationCombustion(
+      idisim::io::LoadJsonFile(kRoot + "/models/ricardo-e6/engine.json"));
+  const Json v1 = idisim::test::AsFormat1(e6);
   Write(dir / "old.json", v1);
   std::string err;
   // Loading it directly is refused with the command.
@@ -39,8 +40,7 @@ TEST_CASE("convert-model writes a format-2 file that loads, and refuses a format
                    (dir / "new.json").string(),
                &err) == 0);
   CHECK(err.find("added /heat_transfer/main/model = \"annand\"") != std::string::npos);
-  CHECK(idisim::io::LoadJsonFile((dir / "new.json").string()) ==
-        idisim::io::LoadJsonFile(kRoot + "/models/ricardo-e6/engine.json"));
+  CHECK(idisim::io::LoadJsonFile((dir / "new.json").string()) == e6);
   // A format-2 input, or an output onto the input: exit 2, nothing written.
   CHECK(RunCli("convert-model " + (dir / "new.json").string() + " --out " +
                    (dir / "again.json").string(),
@@ -57,10 +57,11 @@ TEST_CASE("convert-model factors a four-cylinder file into a reference and its o
   const fs::path dir = idisim::test::FreshDir("convert_multi");
   fs::create_directories(dir / "e6");
   fs::create_directories(dir / "four");
-  fs::copy_file(kRoot + "/models/ricardo-e6/engine.json", dir / "e6" / "engine.json");
+  const Json e6 = idisim::test::WithPublicationCombustion(
+      idisim::io::LoadJsonFile(kRoot + "/models/ricardo-e6/engine.json"));
+  Write(dir / "e6" / "engine.json", e6);
   // The format-1 four-cylinder file: the E-6 values with its two differences, and its own objects.
-  Json v1 =
-      idisim::test::AsFormat1(idisim::io::LoadJsonFile(kRoot + "/models/ricardo-e6/engine.json"));
+  Json v1 = idisim::test::AsFormat1(e6);
   v1["boundary"]["p_exhaust_bar"] = 1.013;
   v1["numerics"]["coarse_step_deg"] = 1.2;
   const Json four = idisim::io::LoadJsonFile(kRoot + "/models/ricardo-e6-4cyl/engine.json");

@@ -43,14 +43,15 @@ TEST_CASE("fit-governor on a given model writes a fitted model with provenance",
   std::ifstream(out / "governor_fit.json") >> report;
   CHECK(report["iterations"].get<int>() <= 2);  // Ceres counts the initial evaluation
   // Each target says whether it is within value ± tolerance, on stderr too. The shipped
-  // constants are documented (docs/transient.md) to give droop 7.96 % (inside 8.5 ± 0.7) and the
-  // equilibrium at 56.0 (outside the recipe's 50 ± 5 weight band).
+  // constants are documented (docs/transient.md) to give droop 7.69 % (outside 8.5 ± 0.7 since
+  // the combustion of issue 12) and the equilibrium at 56.0 (outside the recipe's 50 ± 5 weight
+  // band).
   std::ifstream err_in(dir / "err.txt");
   const std::string err((std::istreambuf_iterator<char>(err_in)), std::istreambuf_iterator<char>());
   CHECK(report["status"] == "ok");
   CHECK(report["targets"]["speed_droop_pct"]["achieved"].get<double>() ==
-        Approx(7.960).margin(0.01));
-  CHECK(report["targets"]["speed_droop_pct"]["within_tolerance"] == true);
+        Approx(7.688).margin(0.01));
+  CHECK(report["targets"]["speed_droop_pct"]["within_tolerance"] == false);
   CHECK(report["targets"]["equilibrium_cycle"]["achieved"].get<double>() ==
         Approx(55.97).margin(0.1));
   CHECK(report["targets"]["equilibrium_cycle"]["within_tolerance"] == false);
@@ -179,7 +180,7 @@ TEST_CASE("fit-targets on steady points writes the fitted model and a report wit
 
 TEST_CASE("fit-targets: a pointer that the recipe's model does not have is a named error",
           "[cli][fit]") {
-  // The single-zone E-6 has no flame_dT_K (a key of whitehouse_way_flame): exit 2, nothing written.
+  // The E-6's Annand main chamber has no C2_m_s_K (a key of Woschni): exit 2, nothing written.
   const std::string src = IDISIM_SOURCE_DIR;
   const fs::path out = fs::temp_directory_path() / "idisim_fittargets_badptr";
   fs::remove_all(out);
@@ -187,12 +188,11 @@ TEST_CASE("fit-targets: a pointer that the recipe's model does not have is a nam
   CHECK(idisim::test::RunCli("fit-targets " + src +
                                  "/calibration/ricardo-e6/published.json --model " + src +
                                  "/models/ricardo-e6/engine.json" +
-                                 " --set /free/0/pointer='\"/combustion/prechamber/flame_dT_K\"'" +
-                                 " --set /free/0/initial=1800 --set /free/0/lower=0" +
-                                 " --set /free/0/upper=3000 --out " + out.string(),
+                                 " --set /free/0/pointer='\"/heat_transfer/main/C2_m_s_K\"'" +
+                                 " --set /free/0/initial=0.003 --set /free/0/lower=0.001" +
+                                 " --set /free/0/upper=0.01 --out " + out.string(),
                              &err) == 2);
-  CHECK_THAT(err,
-             Catch::Contains("published.json: /free/0/pointer = "
-                             "\"/combustion/prechamber/flame_dT_K\": not a value of the model"));
+  CHECK_THAT(err, Catch::Contains("published.json: /free/0/pointer = "
+                                  "\"/heat_transfer/main/C2_m_s_K\": not a value of the model"));
   CHECK_FALSE(fs::exists(out));
 }

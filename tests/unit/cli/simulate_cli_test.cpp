@@ -187,12 +187,12 @@ TEST_CASE("a DI engine reports no prechamber pressure", "[cli]") {
 }
 
 TEST_CASE("simulate warns when the cycle does not ignite or burns incompletely by EVO", "[cli]") {
-  // Late injection (static 10 deg BTDC, dynamic start after TDC) with the publication's
-  // single-zone Whitehouse-Way: the charge does not ignite.
+  // Injection far too late (static 40 deg ATDC, dynamic start 58 deg ATDC, in the expansion):
+  // the charge does not ignite.
   const fs::path out = FreshDir("simulate_late");
   std::string err;
   REQUIRE(RunCli("simulate " + Model() +
-                     " --fuel-mg 30 --set /injection/static_timing_deg_btdc=10 --no-plot --out " +
+                     " --fuel-mg 30 --set /injection/static_timing_deg_btdc=-40 --no-plot --out " +
                      out.string(),
                  &err) == 0);
   nlohmann::json j;

@@ -26,7 +26,7 @@ TEST_CASE("four-cylinder transient writes per-cylinder columns and final values"
   const fs::path out = FreshDir("transient_faulty");
   std::string err;
   REQUIRE(RunCli("transient " + Scenario("healthy_80_linear.json") +
-                     " --set /cylinders/2/static_injection_deg_btdc=10 --set /max_time_s=0.6"
+                     " --set /cylinders/2/static_injection_deg_btdc=-5 --set /max_time_s=0.6"
                      " --no-plot --out " +
                      out.string(),
                  &err) == 0);
@@ -44,7 +44,7 @@ TEST_CASE("four-cylinder transient writes per-cylinder columns and final values"
   const auto j = nlohmann::json::parse(f);
   REQUIRE(j["cylinders"].size() == 4);
   CHECK(j["cylinder_count"] == 4);
-  CHECK(j["cylinders"][2]["static_injection_deg_btdc"].get<double>() == Approx(10.0));
+  CHECK(j["cylinders"][2]["static_injection_deg_btdc"].get<double>() == Approx(-5.0));
   CHECK(j["cylinders"][2]["differs_from_base"] == true);
   CHECK(j["cylinders"][0]["differs_from_base"] == false);
   // The faulty cylinder does less work than the healthy ones.
@@ -53,8 +53,8 @@ TEST_CASE("four-cylinder transient writes per-cylinder columns and final values"
   CHECK(j["final_total_fuel_mg"].get<double>() ==
         Approx(4 * j["final_fuel_mg"].get<double>()).epsilon(1e-9));
   CHECK(j["provenance"]["model_overrides_applied"].size() == 1);
-  // A cycle that burns less than 0.97 of its fuel by EVO is reported with its cylinder (with the
-  // publication's single-zone combustion the retarded cylinder does not ignite).
+  // A cycle that burns less than 0.97 of its fuel by EVO is reported with its cylinder (injection
+  // 5 deg after TDC: the retarded cylinder fires late and leaves some 15 % unburned at EVO).
   bool named = false;
   for (const auto& w : j["warnings"])
     named = named || (w.get<std::string>().find("cylinder 3") != std::string::npos &&

@@ -176,8 +176,10 @@ TEST_CASE("a model file chooses whitehouse_way_flame by name, with its defaults"
   bad["combustion"]["prechamber"]["ignition_fraction"] = 0.0;
   CHECK_THROWS_WITH(idisim::io::ModelFromJson(bad, "models/x.json"),
                     Contains("/combustion/prechamber/ignition_fraction"));
-  auto other = j;
-  other["combustion"]["main"]["flame_dT_K"] = 1800;
+  auto other = j;  // the publication's law has no flame keys
+  other["combustion"]["main"] = idisim::io::Json::parse(
+      R"({"model": "whitehouse_way", "K1": 0.03, "K2": 1e8, "act_K": 12000, "x": 0.4, "y": 0.4,
+          "flame_dT_K": 1800})");
   CHECK_THROWS_WITH(idisim::io::ModelFromJson(other, "models/x.json"),
                     Contains("unknown key /combustion/main/flame_dT_K"));
 }

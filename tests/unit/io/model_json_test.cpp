@@ -108,7 +108,9 @@ TEST_CASE("the shipped Ricardo E-6 model loads with the brief's engine data", "[
   REQUIRE(m.injection.static_timing_rad == Approx(-38 * deg));
   REQUIRE(m.injection.full_load_fuel_kg == Approx(30e-6));
   REQUIRE(m.operating.speed_rad_s == Approx(idisim::units::RpmToRadS(1500)));
-  REQUIRE(lm.provenance.is_null());
+  // Its combustion constants come from the published-figure fit (scripts/derive_e6_defaults.sh).
+  REQUIRE(lm.provenance.at("target_fit").at("recipe_file") ==
+          "calibration/ricardo-e6/published.json");
   REQUIRE(lm.uncertainty.is_null());
 }
 
@@ -474,6 +476,8 @@ TEST_CASE("the field table covers every key and docs/model_file.md lists them",
       });
     };
     while (!key.empty() && numeric_last(key)) key = key.substr(0, key.rfind('/'));
+    // The provenance and uncertainty blocks are records of a fit, not fields.
+    if (key.rfind("/provenance/", 0) == 0 || key.rfind("/uncertainty/", 0) == 0) continue;
     INFO(key);
     REQUIRE_THAT(table, Contains("| `" + key + "` |"));
     REQUIRE_THAT(docs, Contains("`" + key + "`"));
@@ -488,8 +492,10 @@ TEST_CASE("docs/model_file.md lists every law and its keys", "[io][model_json]")
 
 namespace {
 
-/// The shipped E-6 file as format 1 had it.
-Json E6Format1() { return idisim::test::AsFormat1(E6(), /*with_total_inertia=*/true); }
+/// The shipped E-6 file with the format-1 combustion law, as format 1 had it, and what it converts
+/// to.
+Json E6Format2() { return idisim::test::WithPublicationCombustion(E6()); }
+Json E6Format1() { return idisim::test::AsFormat1(E6Format2(), /*with_total_inertia=*/true); }
 
 }  // namespace
 
@@ -509,8 +515,9 @@ TEST_CASE("convert-model turns the format-1 E-6 into the shipped format-2 file",
           "[io][model_json]") {
   std::vector<std::string> notes;
   const Json v2 = idisim::io::ConvertModelFormat1(E6Format1(), "old.json", &notes);
-  // Same keys, order and values as the shipped file (which was converted this way).
-  CHECK(v2 == E6());
+  // Same keys, order and values as the shipped file (which was converted this way) but for the
+  // combustion law that format 1 did not have.
+  CHECK(v2 == E6Format2());
   bool dropped = false;
   for (const auto& n : notes) dropped = dropped || n.find("dropped /mechanics/total_inertia") == 0;
   CHECK(dropped);

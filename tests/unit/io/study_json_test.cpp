@@ -41,8 +41,9 @@ Json Study(const Json& designs) {
 }
 
 // The message of the ConfigError that loading `doc` throws ("" if none).
-std::string Error(const Json& doc, long max_runs = 2000) {
-  const std::string f = Write(idisim::test::FreshDir("study_json_bad"), "s.json", doc);
+// Each test case its own directory (ctest runs them in parallel).
+std::string Error(const Json& doc, const std::string& dir, long max_runs = 2000) {
+  const std::string f = Write(idisim::test::FreshDir(dir), "s.json", doc);
   try {
     StudyLoadOptions o;
     o.max_runs = max_runs;
@@ -207,41 +208,41 @@ TEST_CASE("study files: an ensemble draws the fitted parameters from their covar
   m["uncertainty"]["parameters"][0]["std_error"] = 2 * s1;
   Write(dir, "bad.json", m);
   doc["designs"][0]["ensemble"]["from"] = (dir / "bad.json").string();
-  CHECK_THAT(Error(doc), Catch::Contains("disagrees with its std_error"));
+  CHECK_THAT(Error(doc, "study_json_ensemble_bad"), Catch::Contains("disagrees with its std_error"));
 }
 
 TEST_CASE("study files: bad input names the file and the pointer and the rule", "[study]") {
   auto sweep = [](const Json& spec) {
     return Study(Json::array({{{"name", "d"}, {"sweep", spec}}}));
   };
-  CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"values", Json::array()}})),
+  CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"values", Json::array()}}), "study_json_bad"),
              Catch::Contains("s.json: /designs/0/sweep: empty design"));
-  CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"valeus", {1}}})),
+  CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"valeus", {1}}}), "study_json_bad"),
              Catch::Contains("/designs/0/sweep/valeus: unknown key (did you mean \"values\"?)"));
-  CHECK_THAT(Error(sweep({{"pointer", "/geometry/compression_rati"}, {"values", {"base"}}})),
+  CHECK_THAT(Error(sweep({{"pointer", "/geometry/compression_rati"}, {"values", {"base"}}}), "study_json_bad"),
              Catch::Contains("/designs/0/sweep/values/0: /geometry/compression_rati is neither"));
-  CHECK_THAT(Error(sweep({{"pointer", "load/type"}, {"values", {1}}})),
+  CHECK_THAT(Error(sweep({{"pointer", "load/type"}, {"values", {1}}}), "study_json_bad"),
              Catch::Contains("/designs/0/sweep/pointer = \"load/type\": not a JSON pointer"));
   CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"},
-                          {"range", {{"from", 0.1}, {"to", 1}, {"count", 3000}}}})),
+                          {"range", {{"from", 0.1}, {"to", 1}, {"count", 3000}}}}), "study_json_bad"),
              Catch::Contains("3000 runs, more than the limit of 2000; give --yes"));
   CHECK(Error(sweep({{"pointer", "/load/final_fraction"},
                      {"range", {{"from", 0.1}, {"to", 1}, {"count", 3000}}}}),
-              0) == "");
-  CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"values", {1, 1.0}}})),
+              "study_json_bad", 0) == "");
+  CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"values", {1, 1.0}}}), "study_json_bad"),
              Catch::Contains("two runs are named \"1\""));
   CHECK_THAT(
-      Error(sweep({{"pointer", "/load/final_fraction"}, {"values", {1, 2}}, {"labels", {"a"}}})),
+      Error(sweep({{"pointer", "/load/final_fraction"}, {"values", {1, 2}}, {"labels", {"a"}}}), "study_json_bad"),
       Catch::Contains("/designs/0/sweep/labels: expected an array of 2 strings"));
   Json two = Study(Json::array(
       {{{"name", "d"}, {"sweep", {{"pointer", "/x"}, {"values", {1}}}}, {"grid", Json::array()}}}));
-  CHECK_THAT(Error(two), Catch::Contains("/designs/0: give exactly one of sweep"));
+  CHECK_THAT(Error(two, "study_json_bad"), Catch::Contains("/designs/0: give exactly one of sweep"));
   Json v2 = Study(Json::array());
-  CHECK_THAT(Error(v2), Catch::Contains("/designs: expected a non-empty array"));
+  CHECK_THAT(Error(v2, "study_json_bad"), Catch::Contains("/designs: expected a non-empty array"));
   v2["format_version"] = 2;
-  CHECK_THAT(Error(v2), Catch::Contains("/format_version = 2"));
+  CHECK_THAT(Error(v2, "study_json_bad"), Catch::Contains("/format_version = 2"));
   Json bad_base = sweep({{"pointer", "/load/final_fraction"}, {"values", {1}}});
   bad_base["base"]["set"] = {{"/load/final_fraction", 7}};
-  CHECK_THAT(Error(bad_base),
+  CHECK_THAT(Error(bad_base, "study_json_bad"),
              Catch::Contains("/base: the base run:") && Catch::Contains("/load/final_fraction"));
 }
