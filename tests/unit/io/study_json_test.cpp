@@ -203,40 +203,47 @@ TEST_CASE("study files: an ensemble draws the fitted parameters from their covar
 
   // Without an /uncertainty (the shipped model), or with a diagonal that disagrees: refused.
   doc["designs"][0]["ensemble"]["from"] = kModel;
-  CHECK_THAT(Error(doc),
+  CHECK_THAT(Error(doc, "study_json_ensemble_bad"),
              Catch::Contains("/designs/0/ensemble/from") && Catch::Contains("has no /uncertainty"));
   m["uncertainty"]["parameters"][0]["std_error"] = 2 * s1;
   Write(dir, "bad.json", m);
   doc["designs"][0]["ensemble"]["from"] = (dir / "bad.json").string();
-  CHECK_THAT(Error(doc, "study_json_ensemble_bad"), Catch::Contains("disagrees with its std_error"));
+  CHECK_THAT(Error(doc, "study_json_ensemble_bad"),
+             Catch::Contains("disagrees with its std_error"));
 }
 
 TEST_CASE("study files: bad input names the file and the pointer and the rule", "[study]") {
   auto sweep = [](const Json& spec) {
     return Study(Json::array({{{"name", "d"}, {"sweep", spec}}}));
   };
-  CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"values", Json::array()}}), "study_json_bad"),
+  CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"values", Json::array()}}),
+                   "study_json_bad"),
              Catch::Contains("s.json: /designs/0/sweep: empty design"));
   CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"valeus", {1}}}), "study_json_bad"),
              Catch::Contains("/designs/0/sweep/valeus: unknown key (did you mean \"values\"?)"));
-  CHECK_THAT(Error(sweep({{"pointer", "/geometry/compression_rati"}, {"values", {"base"}}}), "study_json_bad"),
+  CHECK_THAT(Error(sweep({{"pointer", "/geometry/compression_rati"}, {"values", {"base"}}}),
+                   "study_json_bad"),
              Catch::Contains("/designs/0/sweep/values/0: /geometry/compression_rati is neither"));
   CHECK_THAT(Error(sweep({{"pointer", "load/type"}, {"values", {1}}}), "study_json_bad"),
              Catch::Contains("/designs/0/sweep/pointer = \"load/type\": not a JSON pointer"));
   CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"},
-                          {"range", {{"from", 0.1}, {"to", 1}, {"count", 3000}}}}), "study_json_bad"),
+                          {"range", {{"from", 0.1}, {"to", 1}, {"count", 3000}}}}),
+                   "study_json_bad"),
              Catch::Contains("3000 runs, more than the limit of 2000; give --yes"));
   CHECK(Error(sweep({{"pointer", "/load/final_fraction"},
                      {"range", {{"from", 0.1}, {"to", 1}, {"count", 3000}}}}),
               "study_json_bad", 0) == "");
-  CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"values", {1, 1.0}}}), "study_json_bad"),
-             Catch::Contains("two runs are named \"1\""));
   CHECK_THAT(
-      Error(sweep({{"pointer", "/load/final_fraction"}, {"values", {1, 2}}, {"labels", {"a"}}}), "study_json_bad"),
+      Error(sweep({{"pointer", "/load/final_fraction"}, {"values", {1, 1.0}}}), "study_json_bad"),
+      Catch::Contains("two runs are named \"1\""));
+  CHECK_THAT(
+      Error(sweep({{"pointer", "/load/final_fraction"}, {"values", {1, 2}}, {"labels", {"a"}}}),
+            "study_json_bad"),
       Catch::Contains("/designs/0/sweep/labels: expected an array of 2 strings"));
   Json two = Study(Json::array(
       {{{"name", "d"}, {"sweep", {{"pointer", "/x"}, {"values", {1}}}}, {"grid", Json::array()}}}));
-  CHECK_THAT(Error(two, "study_json_bad"), Catch::Contains("/designs/0: give exactly one of sweep"));
+  CHECK_THAT(Error(two, "study_json_bad"),
+             Catch::Contains("/designs/0: give exactly one of sweep"));
   Json v2 = Study(Json::array());
   CHECK_THAT(Error(v2, "study_json_bad"), Catch::Contains("/designs: expected a non-empty array"));
   v2["format_version"] = 2;
