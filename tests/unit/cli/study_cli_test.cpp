@@ -241,6 +241,35 @@ TEST_CASE("study: an ensemble records its draws and reports the spread of the KP
   CHECK(fs::exists(out / "plots" / "cal_band.png"));
 }
 
+TEST_CASE("study: a steady base runs simulate for every value", "[cli][study]") {
+  const fs::path dir = FreshDir("study_steady");
+  fs::create_directories(dir);
+  Json s = {{"format_version", 1},
+            {"name", "steady"},
+            {"base", {{"model", kSrc + "/models/ricardo-e6/engine.json"}, {"speed_rpm", 1500}}},
+            {"designs",
+             Json::array(
+                 {{{"name", "fuel"},
+                   {"sweep", {{"pointer", "/operating_point/fuel_mg"}, {"values", {10, 25}}}}}})}};
+  std::ofstream(dir / "study.json") << s.dump(2);
+  std::string err;
+  REQUIRE(RunCli("study " + (dir / "study.json").string() + " --no-plot --out " +
+                     (dir / "out").string(),
+                 &err) == 0);
+  INFO(err);
+  const auto rows = Json::parse(Read(dir / "out" / "results.json"));
+  REQUIRE(rows.size() == 2);
+  // Each run is `idisim simulate` at the value: its summary echoes the fuel, and more fuel gives
+  // more work.
+  CHECK(rows[0].at("fuel_mg") == 10.0);
+  CHECK(rows[1].at("speed_rpm") == 1500.0);
+  CHECK(rows[1].at("imep_net_bar").get<double>() > rows[0].at("imep_net_bar").get<double>());
+  CHECK(fs::exists(dir / "out" / "runs" / "fuel" / "25" / "trace.csv"));
+  const std::string traces = Read(dir / "out" / "plots" / "fuel_traces.csv");
+  CHECK(traces.rfind("10_theta_deg,10_p_main_bar,25_theta_deg,25_p_main_bar\n", 0) == 0);
+  CHECK(fs::exists(dir / "out" / "plots" / "fuel_kpi.csv"));
+}
+
 TEST_CASE("study: bad input exits 2 naming the file and pointer and writes nothing",
           "[cli][study]") {
   const fs::path dir = FreshDir("study_bad");
