@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -954,115 +955,120 @@ Runner RegisterStudy(CLI::App& app) {
         mpi, n, jobs, execute, [&](int i) { return st.runs[i].design + "/" + st.runs[i].name; },
         progress.get());
     int rc = 0;
-    if (root) {
-      progress->Final();
-      // The table: one row per run, in the study's order.
-      Table table;
-      std::vector<std::size_t> table_row(st.runs.size());
-      int failed = 0, resumed = 0;
-      Json failures = Json::array();
-      for (int i = 0; i < n; ++i) {
-        const io::StudyRun& r = st.runs[i];
-        const RunRecord& rec = recs[i];
-        std::vector<std::pair<std::string, Json>> row{
-            {"design", Json(r.design)},
-            {"run", Json(r.name)},
-            {"run_status", Json(rec.complete ? "complete" : "failed")},
-            {"exit_code", Json(rec.exit_code)}};
-        for (std::size_t k = 0; k < st.parameter_pointers.size(); ++k)
-          row.emplace_back(st.parameter_pointers[k], plans[i].values[k]);
-        if (rec.complete && !rec.summary.empty()) {
-          const auto figures = SummaryFigures(Json::parse(rec.summary));
-          for (const auto& kv : figures) row.push_back(kv);
-          if (!st.windows.empty()) {
-            bool inside = true;
-            double worst = 0;
-            for (const auto& [k, lohi] : st.windows) {
-              const auto it = std::find_if(figures.begin(), figures.end(),
-                                           [&](const auto& f) { return f.first == k; });
-              const double w_lo = lohi.first, w_hi = lohi.second;
-              if (it == figures.end() || !it->second.is_number()) {
-                inside = false;
-                worst = kNaN;
-                continue;
+    std::exception_ptr failure;  // rank 0's, after the other ranks have been told (no hang)
+    if (root) try {
+        progress->Final();
+        // The table: one row per run, in the study's order.
+        Table table;
+        std::vector<std::size_t> table_row(st.runs.size());
+        int failed = 0, resumed = 0;
+        Json failures = Json::array();
+        for (int i = 0; i < n; ++i) {
+          const io::StudyRun& r = st.runs[i];
+          const RunRecord& rec = recs[i];
+          std::vector<std::pair<std::string, Json>> row{
+              {"design", Json(r.design)},
+              {"run", Json(r.name)},
+              {"run_status", Json(rec.complete ? "complete" : "failed")},
+              {"exit_code", Json(rec.exit_code)}};
+          for (std::size_t k = 0; k < st.parameter_pointers.size(); ++k)
+            row.emplace_back(st.parameter_pointers[k], plans[i].values[k]);
+          if (rec.complete && !rec.summary.empty()) {
+            const auto figures = SummaryFigures(Json::parse(rec.summary));
+            for (const auto& kv : figures) row.push_back(kv);
+            if (!st.windows.empty()) {
+              bool inside = true;
+              double worst = 0;
+              for (const auto& [k, lohi] : st.windows) {
+                const auto it = std::find_if(figures.begin(), figures.end(),
+                                             [&](const auto& f) { return f.first == k; });
+                const double w_lo = lohi.first, w_hi = lohi.second;
+                if (it == figures.end() || !it->second.is_number()) {
+                  inside = false;
+                  worst = kNaN;
+                  continue;
+                }
+                const double v = it->second.get<double>();
+                inside = inside && w_lo <= v && v <= w_hi;
+                worst = std::max(worst, std::fabs(v - 0.5 * (w_lo + w_hi)) / (0.5 * (w_hi - w_lo)));
               }
-              const double v = it->second.get<double>();
-              inside = inside && w_lo <= v && v <= w_hi;
-              worst = std::max(worst, std::fabs(v - 0.5 * (w_lo + w_hi)) / (0.5 * (w_hi - w_lo)));
+              row.emplace_back("within_windows", Json(inside));
+              row.emplace_back("worst_window_ratio", io::NumberOrNull(worst));
             }
-            row.emplace_back("within_windows", Json(inside));
-            row.emplace_back("worst_window_ratio", io::NumberOrNull(worst));
+          } else {
+            ++failed;
+            failures.push_back({{"run", r.design + "/" + r.name},
+                                {"exit_code", rec.exit_code},
+                                {"error", rec.error}});
           }
-        } else {
-          ++failed;
-          failures.push_back({{"run", r.design + "/" + r.name},
-                              {"exit_code", rec.exit_code},
-                              {"error", rec.error}});
+          resumed += rec.resumed ? 1 : 0;
+          table_row[i] = table.rows.size();
+          table.Add(row);
         }
-        resumed += rec.resumed ? 1 : 0;
-        table_row[i] = table.rows.size();
-        table.Add(row);
-      }
-      Outputs out;
-      out.dir = stage->dir();
-      out.plots = run_plots_flag;
-      io::EnsureDirectory(out.dir + "plots");
-      out.Write("results.csv", table.Csv());
-      out.Write("results.json", table.Records().dump(2) + "\n");
-      Json designs = Json::array();
-      for (const auto& d : st.designs) {
-        out.current = static_cast<int>(designs.size());
-        if (d.kind == "sweep") SweepOutputs(st, d, recs, table, table_row, &out);
-        if (d.kind == "ensemble") {
-          io::EnsureDirectory(out.dir + "ensembles");
-          EnsembleOutputs(st, d, recs, table, table_row, &out);
+        Outputs out;
+        out.dir = stage->dir();
+        out.plots = run_plots_flag;
+        io::EnsureDirectory(out.dir + "plots");
+        out.Write("results.csv", table.Csv());
+        out.Write("results.json", table.Records().dump(2) + "\n");
+        Json designs = Json::array();
+        for (const auto& d : st.designs) {
+          out.current = static_cast<int>(designs.size());
+          if (d.kind == "sweep") SweepOutputs(st, d, recs, table, table_row, &out);
+          if (d.kind == "ensemble") {
+            io::EnsureDirectory(out.dir + "ensembles");
+            EnsembleOutputs(st, d, recs, table, table_row, &out);
+          }
+          Json dj;
+          dj["name"] = d.name;
+          dj["kind"] = d.kind;
+          dj["pointers"] = d.pointers;
+          dj["runs"] = d.runs.size();
+          if (d.seed) dj["seed"] = *d.seed;
+          designs.push_back(dj);
         }
-        Json dj;
-        dj["name"] = d.name;
-        dj["kind"] = d.kind;
-        dj["pointers"] = d.pointers;
-        dj["runs"] = d.runs.size();
-        if (d.seed) dj["seed"] = *d.seed;
-        designs.push_back(dj);
+        out.RunPlots(jobs);
+        for (std::size_t k = 0; k < st.designs.size(); ++k) {
+          std::vector<std::string> files;
+          for (const auto& [owner, name] : out.owned)
+            if (owner == static_cast<int>(k)) files.push_back(name);
+          designs[k]["outputs"] = files;
+        }
+        const double wall =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        Json sj;
+        sj["name"] = st.name;
+        sj["description"] = st.description;
+        sj["study_file"] = o->study;
+        sj["study_sha256"] = io::Sha256File(o->study);
+        sj["kind"] = transient ? "transient" : "simulate";
+        sj["runs"] = n;
+        sj["runs_resumed"] = resumed;
+        sj["runs_failed"] = failed;
+        sj["failures"] = failures;
+        sj["jobs"] = jobs;
+        sj["mpi_ranks"] = w.size;
+        sj["wall_time_s"] = wall;
+        sj["designs"] = designs;
+        sj["parameter_columns"] = st.parameter_pointers;
+        sj["table"] =
+            "results.csv and results.json: one row per run (design, run, run_status, "
+            "exit_code, the value of every pointer the study varies, and every summary "
+            "figure of the run but its timing); the run's files are in runs/<design>/<run>/";
+        sj["idisim_version"] = IDISIM_VERSION;
+        sj["git_revision"] = io::GitRevision();
+        io::WriteFileAtomic(out.dir + "study.json", sj.dump(2) + "\n");
+        stage->Commit();
+        std::fprintf(stderr,
+                     "idisim study: %d runs (%d resumed, %d failed) in %.1f s; %sresults.csv\n", n,
+                     resumed, failed, wall, (o->out + "/").c_str());
+        rc = failed > 0 ? 3 : 0;
+      } catch (...) {
+        failure = std::current_exception();
+        rc = 70;
       }
-      out.RunPlots(jobs);
-      for (std::size_t k = 0; k < st.designs.size(); ++k) {
-        std::vector<std::string> files;
-        for (const auto& [owner, name] : out.owned)
-          if (owner == static_cast<int>(k)) files.push_back(name);
-        designs[k]["outputs"] = files;
-      }
-      const double wall =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      Json sj;
-      sj["name"] = st.name;
-      sj["description"] = st.description;
-      sj["study_file"] = o->study;
-      sj["study_sha256"] = io::Sha256File(o->study);
-      sj["kind"] = transient ? "transient" : "simulate";
-      sj["runs"] = n;
-      sj["runs_resumed"] = resumed;
-      sj["runs_failed"] = failed;
-      sj["failures"] = failures;
-      sj["jobs"] = jobs;
-      sj["mpi_ranks"] = w.size;
-      sj["wall_time_s"] = wall;
-      sj["designs"] = designs;
-      sj["parameter_columns"] = st.parameter_pointers;
-      sj["table"] =
-          "results.csv and results.json: one row per run (design, run, run_status, "
-          "exit_code, the value of every pointer the study varies, and every summary "
-          "figure of the run but its timing); the run's files are in runs/<design>/<run>/";
-      sj["idisim_version"] = IDISIM_VERSION;
-      sj["git_revision"] = io::GitRevision();
-      io::WriteFileAtomic(out.dir + "study.json", sj.dump(2) + "\n");
-      stage->Commit();
-      std::fprintf(stderr,
-                   "idisim study: %d runs (%d resumed, %d failed) in %.1f s; %sresults.csv\n", n,
-                   resumed, failed, wall, (o->out + "/").c_str());
-      rc = failed > 0 ? 3 : 0;
-    }
     mpi.Broadcast(&rc);
+    if (failure) std::rethrow_exception(failure);
     return rc;
   };
 }
