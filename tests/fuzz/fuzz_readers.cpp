@@ -47,6 +47,7 @@
 #include "io/multi_model_json.h"
 #include "io/recipe_json.h"
 #include "io/scenario_json.h"
+#include "io/study_json.h"
 
 namespace fs = std::filesystem;
 
@@ -134,6 +135,22 @@ std::vector<Reader> Readers() {
                    io::LoadScenario(rec.scenario, rec.model, rec.scenario_sets);
                  else
                    io::LoadModel(rec.model);
+               }});
+  // study: the study file, then every run as the command loads it before the first starts.
+  r.push_back({"study",
+               {"models/ricardo-e6/studies/publication.json",
+                "models/ricardo-e6-4cyl/studies/faulty_injector.json"},
+               [](const std::string& mutant, const std::string&) {
+                 const io::Study st = io::LoadStudy(mutant, io::StudyLoadOptions{});
+                 for (const io::StudyRun& run : st.runs) {
+                   if (st.kind == io::StudyRunKind::kTransient)
+                     (void)io::ResolvedValues(
+                         io::LoadScenario(run.scenario, run.model, run.sets, run.cylinder_model),
+                         st.parameter_pointers);
+                   else
+                     (void)io::ResolvedValues(io::LoadModel(run.model, run.sets),
+                                              st.parameter_pointers);
+                 }
                }});
   // calibrate: the measurement set and every trace it names.
   r.push_back(
