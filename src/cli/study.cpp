@@ -661,20 +661,28 @@ void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
                    "set style fill transparent solid 0.3 noborder\n";
   const std::string f = "'" + d.name + "_band.csv'";
   // Left the traces, right their deviation from the nominal run (a narrow band shows there).
-  gp += "set ylabel 'speed [rpm]'\nplot " + f +
-        " using 1:2:4 with filledcurves lc rgb '#4477aa' title '5-95 %', " + f +
-        " using 1:3 with lines lw 2 lc rgb '#4477aa' title 'median', " + f +
-        " using 1:5 with lines lw 2 dt 2 lc rgb 'black' title 'nominal'\n";
-  gp += "set ylabel 'speed - nominal [rpm]'\nplot " + f +
-        " using 1:($2-$5):($4-$5) with filledcurves lc rgb '#4477aa' title '5-95 %', " + f +
-        " using 1:($3-$5) with lines lw 2 lc rgb '#4477aa' title 'median'\n";
-  gp += "set key bottom right\nset ylabel 'fuel [mg/cycle]'\nplot " + f +
-        " using 1:6:8 with filledcurves lc rgb '#cc6677' title '5-95 %', " + f +
-        " using 1:7 with lines lw 2 lc rgb '#cc6677' title 'median', " + f +
-        " using 1:9 with lines lw 2 dt 2 lc rgb 'black' title 'nominal'\n";
-  gp += "set key top right\nset ylabel 'fuel - nominal [mg/cycle]'\nplot " + f +
-        " using 1:($6-$9):($8-$9) with filledcurves lc rgb '#cc6677' title '5-95 %', " + f +
-        " using 1:($7-$9) with lines lw 2 lc rgb '#cc6677' title 'median'\n";
+  // Columns of a quantity: 5 %, median, 95 %, nominal.
+  const auto panels = [&](const std::string& what, int col_lo, int col_med, int col_hi, int col_nom,
+                          const std::string& colour) {
+    const std::string lc = " lc rgb '" + colour + "' title ";
+    return "set ylabel '" + what + "'\nplot " + f + " using 1:" + std::to_string(col_lo) + ":" +
+           std::to_string(col_hi) + " with filledcurves" + lc + "'5-95 %', " + f +
+           " using 1:" + std::to_string(col_med) + " with lines lw 2" + lc + "'median', " + f +
+           " using 1:" + std::to_string(col_nom) +
+           " with lines lw 2 dt 2 lc rgb 'black' title 'nominal'\n";
+  };
+  const auto deviation = [&](const std::string& what, int col_lo, int col_med, int col_hi,
+                             int col_nom, const std::string& colour) {
+    const std::string lc = " lc rgb '" + colour + "' title ",
+                      minus = "-$" + std::to_string(col_nom) + ")";
+    return "set ylabel '" + what + "'\nplot " + f + " using 1:($" + std::to_string(col_lo) + minus +
+           ":($" + std::to_string(col_hi) + minus + " with filledcurves" + lc + "'5-95 %', " + f +
+           " using 1:($" + std::to_string(col_med) + minus + " with lines lw 2" + lc + "'median'\n";
+  };
+  gp += panels("speed [rpm]", 2, 3, 4, 5, "#4477aa");
+  gp += deviation("speed - nominal [rpm]", 2, 3, 4, 5, "#4477aa");
+  gp += "set key bottom right\n" + panels("fuel [mg/cycle]", 6, 7, 8, 9, "#cc6677");
+  gp += "set key top right\n" + deviation("fuel - nominal [mg/cycle]", 6, 7, 8, 9, "#cc6677");
   gp += "unset multiplot\n";
   out->Plot("plots/", d.name + "_band.gp", gp, d.name + "_band.png");
 }

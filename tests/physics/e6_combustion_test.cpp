@@ -11,6 +11,7 @@
 #include "engine/steady.h"
 #include "io/model_json.h"
 #include "support/e6_params.h"
+#include "support/format1.h"
 
 namespace {
 
@@ -22,18 +23,9 @@ const std::string kE6 = std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/eng
 EngineModel Load() { return idisim::io::LoadModel(kE6).model; }
 
 /// The E-6 as shipped before issue 12: the publication's single-zone law with its hand-set
-/// constants (K1 0.03/0.012 per deg, K2 1e8/1e7, act 12000 K) and a 1.5 ms injection delay.
+/// constants (tests/support/format1.h) and a 1.5 ms injection delay.
 EngineModel LoadPublicationForm() {
-  auto j = idisim::io::LoadJsonFile(kE6);
-  const double k1[2] = {0.03, 0.012}, k2[2] = {1e8, 1e7};
-  const char* chambers[2] = {"main", "prechamber"};
-  for (int c = 0; c < 2; ++c)
-    j["combustion"][chambers[c]] = {{"model", "whitehouse_way"},
-                                    {"K1", k1[c]},
-                                    {"K2", k2[c]},
-                                    {"act_K", 12000},
-                                    {"x", 0.4},
-                                    {"y", 0.4}};
+  auto j = idisim::test::WithPublicationCombustion(idisim::io::LoadJsonFile(kE6));
   j["injection"]["delay_ms"] = 1.5;
   return idisim::io::ModelFromJson(j, "publication-form E-6").model;
 }

@@ -206,15 +206,24 @@ TEST_CASE(
   CHECK(c.mean_z2 < 1.6);
 }
 
-TEST_CASE("shipped synthetic E-6 set: calibration/ricardo-e6/steady.json recovers the truth",
-          "[calibration][recovery][slow]") {
+namespace {
+
+/// calibration/ricardo-e6/steady.json on the shipped synthetic set, without progress output.
+CalibrationResult CalibrateShippedE6() {
   const std::string root = IDISIM_SOURCE_DIR;
   const auto rc = idisim::io::LoadRecipe(root + "/calibration/ricardo-e6/steady.json");
   const auto model = idisim::io::LoadModel(rc.model_path);
   const auto set = idisim::io::LoadMeasurementSet(rc.measurements_path);
   CalibrationOptions o;
   o.progress = nullptr;
-  const auto r = Calibrate(rc, model.model, set, o);
+  return Calibrate(rc, model.model, set, o);
+}
+
+}  // namespace
+
+TEST_CASE("shipped synthetic E-6 set: calibration/ricardo-e6/steady.json recovers the truth",
+          "[calibration][recovery][slow]") {
+  const auto r = CalibrateShippedE6();
   for (const auto& s : r.stages) CHECK(s.usable);
   // Truth of measurements/ricardo-e6/make.sh. The traces carry 1.5 % cycle-to-cycle scatter of
   // the combustion rate, which the mean-value model cannot represent exactly: tolerances 3 % on
@@ -246,13 +255,7 @@ TEST_CASE(
   // (truth 0.042) and a_pre 0.3150 ± 0.0021 (truth 0.30): 4.5 and 7 standard errors off, a bias
   // larger than the intervals of the kind the coverage test above records (issue 13); its cause
   // in this set (the 1.5 % cycle scatter, the IVC reference) is not yet examined.
-  const std::string root = IDISIM_SOURCE_DIR;
-  const auto rc = idisim::io::LoadRecipe(root + "/calibration/ricardo-e6/steady.json");
-  const auto model = idisim::io::LoadModel(rc.model_path);
-  const auto set = idisim::io::LoadMeasurementSet(rc.measurements_path);
-  CalibrationOptions o;
-  o.progress = nullptr;
-  const auto r = Calibrate(rc, model.model, set, o);
+  const auto r = CalibrateShippedE6();
   CHECK(Param(r, "/combustion/main/K1").value == Approx(0.042).epsilon(0.03));
   CHECK(Param(r, "/heat_transfer/prechamber/a").value == Approx(0.30).epsilon(0.02));
 }
