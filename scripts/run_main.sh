@@ -13,8 +13,10 @@ BIN=build/src/idisim
 OUT=results
 if [ -n "${1:-}" ]; then OUT=$(from_caller "$1"); fi
 mkdir -p "$OUT"
-echo "main job: calibrating the E-6 (calibration/ricardo-e6/steady.json)" >&2
-"$BIN" calibrate calibration/ricardo-e6/steady.json --out "$OUT/calibration"
+echo "main job: calibrating the E-6 (calibration/ricardo-e6/steady.json, 4-fold cross-validation)" >&2
+# A gate that fails (docs/calibration.md, Verdict) exits 3 and stops the job here: no transient runs
+# on a failed calibration.
+"$BIN" calibrate calibration/ricardo-e6/steady.json --cross-validate 4 --out "$OUT/calibration"
 MODEL="$OUT/calibration/calibrated.json"
 echo "main job: nominal transient with $MODEL" >&2
 "$BIN" transient models/ricardo-e6/scenarios/nominal.json --model "$MODEL" --out "$OUT/transient"
@@ -36,10 +38,22 @@ lines = ["# idisim main job", ""]
 cal = os.path.join(out, "calibration", "report.json")
 if os.path.exists(cal):
     r = json.load(open(cal))
+    tdc = [n for n in r.get("nuisances", []) if n.get("nuisance") == "tdc_offset_deg"]
     lines += ["## Calibration (calibration/ricardo-e6/steady.json)", "",
-              "| point | RMS [bar] | IMEP error [%] | p_max error [bar] |", "|---|---|---|---|"]
+              f"Status **{r['status']}**" + (" (" + "; ".join(r["failures"]) + ")" if r["failures"] else "") +
+              "; " + ", ".join(f"{n['name']} = {n['value']:+.3f} deg" for n in tdc) +
+              " (synthetic truth +0.40 deg, one session).", "",
+              "| point | RMS [bar] | IMEP error at own TDC [%] | IMEP error at the session TDC [%] | p_max error [bar] |",
+              "|---|---|---|---|---|"]
     for p in r.get("operating_points", []):
-        lines.append(f"| {p['name']} | {p['rms_bar']:.3f} | {p['imep_error_pct']:.2f} | {p['pmax_error_bar']:.2f} |")
+        lines.append(f"| {p['name']} | {p['rms_bar']:.3f} | {p['imep_error_own_tdc_pct']:.2f} | {p['imep_error_pct']:.2f} | {p['pmax_error_bar']:.2f} |")
+    cv = r.get("cross_validation")
+    if cv:
+        lines += ["", f"Held out ({cv['folds']}-fold cross-validation: each fired point predicted by a fit without it, nothing of the engine or the session refitted):", "",
+                  "| point | RMS [bar] | IMEP error at own TDC [%] | p_max error [bar] | CA50 error [deg] |", "|---|---|---|---|---|"]
+        f = lambda v, fmt: "n/a" if v is None else format(v, fmt)
+        for p in cv["points"]:
+            lines.append(f"| {p['name']} | {f(p['rms_bar'], '.3f')} | {f(p['imep_error_own_tdc_pct'], '.2f')} | {f(p['pmax_error_bar'], '.2f')} | {f(p['ca50_error_deg'], '+.2f')} |")
     lines.append("")
 t = json.load(open(os.path.join(out, "transient", "summary.json")))
 num = lambda v, fmt: "n/a" if v is None else format(v, fmt)

@@ -70,14 +70,16 @@ file(GLOB IDISIM_TRANSIENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
 idisim_module(transient SOURCES ${IDISIM_TRANSIENT_SOURCES} DEPS engine dynamics governor)
 file(GLOB IDISIM_MULTICYL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/multicyl/*.cpp)
 idisim_module(multicyl SOURCES ${IDISIM_MULTICYL_SOURCES} DEPS transient)
+# Designs of experiments and ensemble statistics for `idisim study` (docs/studies.md).
+idisim_module(study SOURCES study/designs.cpp DEPS core LIBS Eigen3::Eigen)
 file(GLOB IDISIM_CALIBRATION_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/calibration/*.cpp)
-idisim_module(calibration SOURCES ${IDISIM_CALIBRATION_SOURCES} DEPS multicyl LIBS Ceres::ceres)
+# The calibration's multi-start search draws its starts from the study designs (Sobol, LHS).
+idisim_module(calibration SOURCES ${IDISIM_CALIBRATION_SOURCES} DEPS multicyl study
+  LIBS Ceres::ceres Threads::Threads)
 file(GLOB IDISIM_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/analysis/*.cpp)
 idisim_module(analysis SOURCES ${IDISIM_ANALYSIS_SOURCES} DEPS thermo geometry)
 file(GLOB IDISIM_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cpp)
-# Designs of experiments and ensemble statistics for `idisim study` (docs/studies.md).
-idisim_module(study SOURCES study/designs.cpp DEPS core LIBS Eigen3::Eigen)
 idisim_module(io SOURCES ${IDISIM_IO_SOURCES} DEPS calibration analysis study
   LIBS nlohmann_json::nlohmann_json OpenSSL::Crypto)
 target_compile_definitions(idisim_io PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")

@@ -16,14 +16,16 @@ truth="$truth --set /heat_transfer/main/a=0.42 --set /heat_transfer/prechamber/a
 
 common="--speed-rpm 1500 --cycles 10 --noise-bar 0.05 --cycle-scatter-pct 1.5 --resolution-deg 0.5"
 
-# name, fuel [mg/cycle], peg offset [bar], TDC offset [deg], seed
+# name, fuel [mg/cycle], peg offset [bar], TDC offset [deg], seed. The TDC offset is the same for
+# every trace: it belongs to the encoder set-up of the one session (a calibration fits it once per
+# session); the peg offsets differ from trace to trace, as a charge amplifier's drift does.
 gen() {
   # shellcheck disable=SC2086  # word splitting of $truth and $common is intended
   "$bin" synthesize "$model" $truth $common --fuel-mg "$2" --peg-offset-bar "$3" \
     --tdc-offset-deg "$4" --seed "$5" --name "$1" --out "$out/$1.csv"
 }
 gen motored  0    0.30  0.40 1001
-gen load15   4.5  0.45 -0.30 1002
-gen load45   13.5 0.20  0.55 1003
-gen load80   24   0.35 -0.45 1004
-gen load100  30   0.50  0.35 1005
+gen load15   4.5  0.45  0.40 1002
+gen load45   13.5 0.20  0.40 1003
+gen load80   24   0.35  0.40 1004
+gen load100  30   0.50  0.40 1005

@@ -6,13 +6,16 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <set>
+#include <thread>
 
 #include "calibration/residual.h"
 #include "core/cycle_angle.h"
@@ -21,6 +24,7 @@
 #include "engine/combustion_check.h"
 #include "engine/integrate.h"
 #include "engine/steady.h"
+#include "study/designs.h"
 
 namespace idisim::calibration {
 namespace {
@@ -98,14 +102,22 @@ struct Block {
   std::string name, quantity, point;
   bool nuisance = false;
   Nuisance kind = Nuisance::kPegBar;
-  int free_index = -1;   ///< index into recipe.free (model parameters)
-  int point_index = -1;  ///< −1: shared by all points
+  int free_index = -1;       ///< index into recipe.free (model parameters)
+  int point_index = -1;      ///< scope point: its point; else −1
+  std::vector<int> members;  ///< the points it applies to (empty: every point, scope engine)
+  Scope scope = Scope::kEngine;
+  std::string session;  ///< scope session: the label
   Scale scale = Scale::kLinear;
   double lower = -kInf, upper = kInf;  ///< stored space
   double initial_file = 0;
   PriorSpec prior;
-  double prior_mean = 0;  ///< file units
-  bool predicted = false;
+  double prior_mean = 0;          ///< file units
+  bool predicted = false;         ///< every point it applies to is held out
+  bool from_calibration = false;  ///< validation: the calibration's value of a known session
+
+  bool AppliesTo(int k) const {
+    return members.empty() || std::find(members.begin(), members.end(), k) != members.end();
+  }
 
   double File() const { return scale == Scale::kLog ? std::exp(value) : value; }
   double ToStored(double v) const { return scale == Scale::kLog ? std::log(v) : v; }
@@ -203,6 +215,7 @@ class Calibrator {
     if (opt_.progress) std::fprintf(opt_.progress, "idisim calibrate: warning: %s\n", w.c_str());
   }
   void Validate();
+  std::vector<std::vector<int>> Groups(Scope scope) const;
   void SetUpPoint(PointRun* pr);
   void BuildBlocks();
   void BuildResidual(PointRun* pr);
@@ -215,6 +228,9 @@ class Calibrator {
   void Identifiability();
   PointMetrics Metrics(const PointRun& pr) const;
   double FreeValueFile(int free_index, int point_index) const;
+  void PredictHeldOut();
+  void ParameterTable();
+  void Gates();
 
   const Recipe& r_;
   const engine::EngineModel& model_;
@@ -300,7 +316,8 @@ void Calibrator::Validate() {
   }
   int fit = 0;
   for (const auto& p : points_) fit += p.predicted ? 0 : 1;
-  if (fit == 0) RecipeError("/predict/points", "every operating point is held out: nothing to fit");
+  if (fit == 0 && !r_.validate_only)
+    RecipeError("/predict/points", "every operating point is held out: nothing to fit");
   for (const auto& st : r_.stages)
     for (size_t i = 0; i < st.points.names.size(); ++i)
       if (predicted.count(st.points.names[i]))
@@ -333,7 +350,7 @@ double Calibrator::FreeValueFile(int free_index, int point_index) const {
   for (const Block& b : blocks_) {
     if (b.nuisance || b.free_index != free_index) continue;
     if (!per_point) return b.File();
-    if (b.point_index == point_index) return b.File();
+    if (point_index >= 0 && b.AppliesTo(point_index)) return b.File();
     if (!b.predicted) {
       sum += b.File();
       ++count;
@@ -462,17 +479,53 @@ void Calibrator::SetUpPoint(PointRun* pr) {
   d.peg_pre_shares_main = true;
 }
 
+/// The groups of points that share one value of a parameter of this scope, in point order: one
+/// group of every point (engine), one per session label (session), one per point (point).
+std::vector<std::vector<int>> Calibrator::Groups(Scope scope) const {
+  std::vector<std::vector<int>> out;
+  const int n = static_cast<int>(points_.size());
+  if (scope == Scope::kEngine) {
+    out.emplace_back();
+    for (int k = 0; k < n; ++k) out.back().push_back(k);
+  } else if (scope == Scope::kPoint) {
+    for (int k = 0; k < n; ++k) out.push_back({k});
+  } else {
+    std::map<std::string, int> index;
+    for (int k = 0; k < n; ++k) {
+      auto [it, added] = index.emplace(points_[k].m->session, static_cast<int>(out.size()));
+      if (added) out.emplace_back();
+      out[it->second].push_back(k);
+    }
+  }
+  return out;
+}
+
 void Calibrator::BuildBlocks() {
+  // Common part of a block that covers the points `group` with scope `scope`.
+  auto cover = [&](Block* b, Scope scope, const std::vector<int>& group) {
+    b->scope = scope;
+    if (scope != Scope::kEngine) b->members = group;
+    if (scope == Scope::kPoint) {
+      b->point_index = group.front();
+      b->point = points_[group.front()].m->name;
+      b->name = b->quantity + "@" + b->point;
+    } else if (scope == Scope::kSession) {
+      b->session = points_[group.front()].m->session;
+      b->name = b->quantity + "@session:" + b->session;
+    } else {
+      b->name = b->quantity;
+    }
+    b->predicted = true;
+    for (int k : group) b->predicted = b->predicted && points_[k].predicted;
+  };
   // Model parameters.
   for (size_t i = 0; i < r_.free.size(); ++i) {
     const FreeSpec& f = r_.free[i];
-    auto make = [&](int point) {
+    for (const auto& group : Groups(f.scope)) {
       Block b;
       b.free_index = static_cast<int>(i);
-      b.point_index = point;
       b.quantity = f.name;
-      b.point = point >= 0 ? points_[point].m->name : "";
-      b.name = point >= 0 ? f.name + "@" + b.point : f.name;
+      cover(&b, f.scope, group);
       b.scale = f.scale;
       b.initial_file = initial_file_[i];
       b.value = b.ToStored(initial_file_[i]);
@@ -480,41 +533,45 @@ void Calibrator::BuildBlocks() {
       b.upper = std::isfinite(f.upper) ? b.ToStored(f.upper) : kInf;
       b.prior = f.prior;
       b.prior_mean = f.prior.mean ? *f.prior.mean : initial_file_[i];
-      b.predicted = point >= 0 && points_[point].predicted;
       blocks_.push_back(b);
-    };
-    if (f.per_point) {
-      for (size_t k = 0; k < points_.size(); ++k) make(static_cast<int>(k));
-    } else {
-      make(-1);
     }
   }
   // Nuisances.
-  for (size_t k = 0; k < points_.size(); ++k) {
-    PointRun& pr = points_[k];
-    for (int n = 0; n < static_cast<int>(Nuisance::kCount); ++n) {
-      const NuisanceSpec& s = r_.nuisance[n];
-      const Nuisance kind = static_cast<Nuisance>(n);
-      if (!s.enabled) continue;
-      if (kind == Nuisance::kPegPreBar && !pr.use_pre) continue;
+  for (int n = 0; n < static_cast<int>(Nuisance::kCount); ++n) {
+    const NuisanceSpec& s = r_.nuisance[n];
+    const Nuisance kind = static_cast<Nuisance>(n);
+    if (!s.enabled) continue;
+    for (auto group : Groups(s.scope)) {
+      // The prechamber peg exists only at points with a prechamber trace.
+      if (kind == Nuisance::kPegPreBar) {
+        group.erase(
+            std::remove_if(group.begin(), group.end(), [&](int k) { return !points_[k].use_pre; }),
+            group.end());
+        if (group.empty()) continue;
+      }
       Block b;
       b.nuisance = true;
       b.kind = kind;
-      b.point_index = static_cast<int>(k);
       b.quantity = NuisanceName(kind);
-      b.point = pr.m->name;
-      b.name = b.quantity + "@" + b.point;
-      b.predicted = pr.predicted;
+      cover(&b, s.scope, group);
+      const PointRun& first = points_[group.front()];
       double init = 0;
-      if (kind == Nuisance::kIvcTempK) init = pr.data->t_ivc_fixed_k;
-      if (kind == Nuisance::kIvcPressBar) init = pr.data->p_ivc_fixed_pa / units::kPaPerBar;
+      if (kind == Nuisance::kIvcTempK) init = first.data->t_ivc_fixed_k;
+      if (kind == Nuisance::kIvcPressBar) init = first.data->p_ivc_fixed_pa / units::kPaPerBar;
       if (s.initial) init = *s.initial;
+      // Validation: a session (or the engine) the calibration knows keeps the calibration's value.
+      const auto known = r_.session_values.find(
+          {b.quantity, s.scope == Scope::kEngine ? std::string("*") : b.session});
+      if (s.scope != Scope::kPoint && known != r_.session_values.end()) {
+        init = known->second;
+        b.from_calibration = true;
+        b.predicted = false;
+      }
       b.lower = *s.lower;
       b.upper = *s.upper;
       if (init < b.lower || init > b.upper) {
         const double c = std::clamp(init, b.lower, b.upper);
-        Warn("\"" + pr.m->name + "\": initial " + b.quantity + " " + Num(init) +
-             " outside its bounds; starts at " + Num(c));
+        Warn(b.name + ": initial value " + Num(init) + " outside its bounds; starts at " + Num(c));
         init = c;
       }
       b.initial_file = init;
@@ -541,7 +598,7 @@ void Calibrator::BuildResidual(PointRun* pr) {
   pr->input_blocks.clear();
   for (size_t i = 0; i < blocks_.size(); ++i) {
     const Block& b = blocks_[i];
-    if (b.point_index >= 0 && b.point_index != k) continue;
+    if (!b.AppliesTo(k)) continue;
     ResidualInput in;
     if (!b.nuisance) {
       in.role = InputRole::kModel;
@@ -805,6 +862,7 @@ PointMetrics Calibrator::Metrics(const PointRun& pr) const {
   PointMetrics pm;
   const auto& d = *pr.data;
   pm.name = pr.m->name;
+  pm.session = pr.m->session;
   pm.predicted = pr.predicted;
   pm.motored = pr.motored;
   pm.num_samples = static_cast<int>(d.sample_phi.size());
@@ -812,6 +870,7 @@ PointMetrics Calibrator::Metrics(const PointRun& pr) const {
   for (size_t k = 0; k < d.inputs.size(); ++k) v[k] = blocks_[pr.input_blocks[k]].File();
   const Nuisances<double> nu = NuisancesOf(d, v);
   const double peg = nu.peg, peg_pre = nu.peg_pre, tdc = nu.tdc;
+  pm.tdc_offset_deg = units::RadToDeg(tdc);
   std::vector<double> p_model, p_pre_model;
   pm.feasible = pr.functor->Model(v, &p_model, &p_pre_model);
   const size_t n = d.sample_phi.size();
@@ -872,6 +931,9 @@ PointMetrics Calibrator::Metrics(const PointRun& pr) const {
   pm.imep_measured_tdc0_bar = TraceImep(*pr.m, geo, 0.0) / units::kPaPerBar;
   pm.imep_error_bar = pm.imep_model_bar - pm.imep_measured_bar;
   pm.imep_error_pct = 100.0 * pm.imep_error_bar / std::fabs(pm.imep_measured_bar);
+  pm.imep_error_own_tdc_bar = pm.imep_model_bar - pm.imep_measured_tdc0_bar;
+  pm.imep_error_own_tdc_pct =
+      100.0 * pm.imep_error_own_tdc_bar / std::fabs(pm.imep_measured_tdc0_bar);
   for (size_t i = 0; i < n; ++i) {
     pm.theta_deg.push_back(deg(d.sample_phi[i]));
     pm.p_measured_bar.push_back(p_meas[i] / units::kPaPerBar);
@@ -970,8 +1032,10 @@ CalibrationResult Calibrator::Run() {
     std::set<int> in_points(pl.points.begin(), pl.points.end());
     for (size_t b = 0; b < blocks_.size(); ++b) {
       const Block& bl = blocks_[b];
-      if (bl.predicted) continue;
-      if (bl.point_index >= 0 && !in_points.count(bl.point_index)) continue;
+      if (bl.predicted || bl.from_calibration) continue;
+      bool in_stage = bl.members.empty();
+      for (int k : bl.members) in_stage = in_stage || in_points.count(k) > 0;
+      if (!in_stage) continue;
       const bool named = std::find(st.free.begin(), st.free.end(), bl.quantity) != st.free.end();
       if (st.all_free || named) pl.free.insert(static_cast<int>(b));
     }
@@ -991,7 +1055,8 @@ CalibrationResult Calibrator::Run() {
                  : r_.derivatives == Derivatives::kAutomaticDynamic
                      ? "automatic (dynamic, stride 8)"
                      : "automatic (fixed-size jets)");
-  const int updates = r_.solver.reference_updates;
+  const int updates = r_.validate_only ? 0 : r_.solver.reference_updates;
+  if (r_.validate_only) plans.clear();
   for (size_t s = 0; s < plans.size(); ++s) {
     if (s > 0)
       for (int k : plans[s].points) RefreshReference(&points_[k], false);
@@ -1008,70 +1073,12 @@ CalibrationResult Calibrator::Run() {
                                    pl.points, pl.free, pl.max_iterations, u == updates));
   }
 
-  // Parameter table.
-  for (size_t b = 0; b < blocks_.size(); ++b) {
-    const Block& bl = blocks_[b];
-    ParameterResult p;
-    p.name = bl.name;
-    p.quantity = bl.quantity;
-    p.point = bl.point;
-    p.nuisance = bl.nuisance;
-    if (!bl.nuisance) p.pointers = r_.free[bl.free_index].pointers;
-    p.initial = bl.initial_file;
-    p.value = bl.File();
-    p.lower = bl.scale == Scale::kLog ? std::exp(bl.lower) : bl.lower;
-    p.upper = bl.scale == Scale::kLog ? std::exp(bl.upper) : bl.upper;
-    p.free_in_final_stage =
-        std::find(final_free_.begin(), final_free_.end(), static_cast<int>(b)) != final_free_.end();
-    p.predicted_point = bl.predicted;
-    const double tol = 1e-6 * std::max(1.0, std::fabs(bl.upper - bl.lower));
-    p.at_bound = !bl.predicted && ((std::isfinite(bl.lower) && bl.value - bl.lower <= tol) ||
-                                   (std::isfinite(bl.upper) && bl.upper - bl.value <= tol));
-    if (p.at_bound) {
-      result_.at_bound.push_back(p.name);
-      Warn(p.name + " = " + Num(p.value) + " is at a bound [" + Num(p.lower) + ", " + Num(p.upper) +
-           "]");
-    }
-    result_.parameters.push_back(p);
+  ParameterTable();
+  if (!r_.validate_only) {
+    Covariance();
+    Identifiability();
   }
-  Covariance();
-  Identifiability();
-
-  // Held-out points: globals fixed, the listed nuisances refitted.
-  for (size_t k = 0; k < points_.size(); ++k) {
-    PointRun& pr = points_[k];
-    if (!pr.predicted) continue;
-    for (size_t b = 0; b < blocks_.size(); ++b)
-      if (!blocks_[b].nuisance && blocks_[b].point_index == static_cast<int>(k))
-        blocks_[b].value = blocks_[b].ToStored(FreeValueFile(blocks_[b].free_index, -2));
-    RefreshReference(&pr, false);
-    // IVC nuisances that are not refitted take the model's own values (reference steady run with
-    // the fitted constants), as when the nuisance is disabled.
-    for (auto& bl : blocks_) {
-      if (!bl.nuisance || bl.point_index != static_cast<int>(k)) continue;
-      if (std::find(r_.predict.free.begin(), r_.predict.free.end(), bl.kind) !=
-          r_.predict.free.end())
-        continue;
-      double v = bl.value;
-      if (bl.kind == Nuisance::kIvcTempK) v = pr.data->t_ivc_fixed_k;
-      if (bl.kind == Nuisance::kIvcPressBar) v = pr.data->p_ivc_fixed_pa / units::kPaPerBar;
-      bl.value = std::clamp(v, bl.lower, bl.upper);
-    }
-    std::set<int> free;
-    for (size_t b = 0; b < blocks_.size(); ++b) {
-      const Block& bl = blocks_[b];
-      if (bl.nuisance && bl.point_index == static_cast<int>(k) &&
-          std::find(r_.predict.free.begin(), r_.predict.free.end(), bl.kind) !=
-              r_.predict.free.end())
-        free.insert(static_cast<int>(b));
-    }
-    result_.stages.push_back(Solve("predict " + pr.m->name, {static_cast<int>(k)}, free,
-                                   r_.solver.max_iterations, false));
-    for (auto& p : result_.parameters)
-      for (size_t b = 0; b < blocks_.size(); ++b)
-        if (p.name == blocks_[b].name && blocks_[b].point_index == static_cast<int>(k))
-          p.value = blocks_[b].File();
-  }
+  PredictHeldOut();
 
   // Fitted model and figures of merit.
   result_.fitted = model_;
@@ -1083,8 +1090,159 @@ CalibrationResult Calibrator::Run() {
     if (!result_.points.back().combustion_warning.empty())
       Warn(result_.points.back().combustion_warning);
   }
+  if (!r_.validate_only) Gates();
   result_.wall_s = Seconds(t_start);
   return result_;
+}
+
+void Calibrator::ParameterTable() {
+  for (size_t b = 0; b < blocks_.size(); ++b) {
+    const Block& bl = blocks_[b];
+    ParameterResult p;
+    p.name = bl.name;
+    p.quantity = bl.quantity;
+    p.point = bl.point;
+    p.scope = bl.scope;
+    p.session = bl.session;
+    for (size_t k = 0; k < points_.size(); ++k)
+      if (bl.AppliesTo(static_cast<int>(k))) p.points.push_back(points_[k].m->name);
+    p.nuisance = bl.nuisance;
+    if (!bl.nuisance) p.pointers = r_.free[bl.free_index].pointers;
+    p.initial = bl.initial_file;
+    p.value = bl.File();
+    p.lower = bl.scale == Scale::kLog ? std::exp(bl.lower) : bl.lower;
+    p.upper = bl.scale == Scale::kLog ? std::exp(bl.upper) : bl.upper;
+    p.free_in_final_stage =
+        std::find(final_free_.begin(), final_free_.end(), static_cast<int>(b)) != final_free_.end();
+    p.predicted_point = bl.predicted;
+    p.from_calibration = bl.from_calibration;
+    const double tol = 1e-6 * std::max(1.0, std::fabs(bl.upper - bl.lower));
+    p.at_bound = !bl.predicted && !bl.from_calibration &&
+                 ((std::isfinite(bl.lower) && bl.value - bl.lower <= tol) ||
+                  (std::isfinite(bl.upper) && bl.upper - bl.value <= tol));
+    if (p.at_bound) {
+      p.flags.push_back("at_bound");
+      result_.at_bound.push_back(p.name);
+      Warn(p.name + " = " + Num(p.value) + " is at a bound [" + Num(p.lower) + ", " + Num(p.upper) +
+           "]");
+    }
+    if (bl.prior.enabled && !bl.predicted && !bl.from_calibration) {
+      p.prior_z = (p.value - bl.prior_mean) / bl.prior.sigma;
+      if (std::fabs(*p.prior_z) > 3) {
+        p.flags.push_back("prior_3_sigma");
+        Warn(p.name + " = " + Num(p.value) + " is " + Num(*p.prior_z, "%+.1f") +
+             " sigma from its prior " + Num(bl.prior_mean) + " +- " + Num(bl.prior.sigma));
+      }
+    }
+    result_.parameters.push_back(p);
+  }
+}
+
+/// Held-out points, session by session: nothing of the engine is refitted, nor a session that has
+/// fitted points. Only the nuisances of Recipe::predict.free that belong to the held-out points
+/// alone (their own pegging; the TDC of a session with no fitted point) are refitted, on the
+/// samples up to predict.window_end (the compression). Everything else takes its fitted value, or
+/// its default (IVC state: the model's own steady run).
+void Calibrator::PredictHeldOut() {
+  const auto refit = [&](Nuisance kind) {
+    return std::find(r_.predict.free.begin(), r_.predict.free.end(), kind) != r_.predict.free.end();
+  };
+  for (const auto& session : Groups(Scope::kSession)) {
+    std::vector<int> group;
+    for (int k : session)
+      if (points_[k].predicted) group.push_back(k);
+    if (group.empty()) continue;
+    // Model parameters of the held-out points alone take the mean over the fitted points.
+    for (auto& bl : blocks_)
+      if (!bl.nuisance && bl.predicted && bl.AppliesTo(group.front()))
+        bl.value = bl.ToStored(FreeValueFile(bl.free_index, -2));
+    for (int k : group) RefreshReference(&points_[k], false);
+    std::set<int> free;
+    for (size_t b = 0; b < blocks_.size(); ++b) {
+      Block& bl = blocks_[b];
+      if (!bl.nuisance || !bl.predicted) continue;
+      bool here = false;
+      for (int k : group) here = here || bl.AppliesTo(k);
+      if (!here) continue;
+      if (refit(bl.kind)) {
+        free.insert(static_cast<int>(b));
+        continue;
+      }
+      // Not refitted: the IVC state of the model's own steady run, offsets at their start value.
+      const PointRun& first = points_[bl.members.empty() ? group.front() : bl.members.front()];
+      double v = bl.initial_file;
+      if (bl.kind == Nuisance::kIvcTempK) v = first.data->t_ivc_fixed_k;
+      if (bl.kind == Nuisance::kIvcPressBar) v = first.data->p_ivc_fixed_pa / units::kPaPerBar;
+      bl.value = std::clamp(v, bl.lower, bl.upper);
+    }
+    // The refit sees only the samples up to the end of its window.
+    std::vector<std::vector<double>> w_main(group.size()), w_pre(group.size());
+    for (size_t g = 0; g < group.size(); ++g) {
+      auto& d = *points_[group[g]].data;
+      w_main[g] = d.w_main;
+      w_pre[g] = d.w_pre;
+      const double end = WrapToCycle(r_.predict.window_end_rad, d.setup.grid.front(), 1e-9);
+      for (size_t i = 0; i < d.sample_phi.size(); ++i)
+        if (d.sample_phi[i] > end + 1e-9) {
+          d.w_main[i] = 0;
+          if (i < d.w_pre.size()) d.w_pre[i] = 0;
+        }
+    }
+    std::string label = "predict";
+    for (int k : group) label += " " + points_[k].m->name;
+    result_.stages.push_back(Solve(label, group, free, r_.solver.max_iterations, false));
+    for (size_t g = 0; g < group.size(); ++g) {
+      auto& d = *points_[group[g]].data;
+      d.w_main = w_main[g];
+      d.w_pre = w_pre[g];
+    }
+    for (auto& p : result_.parameters)
+      for (const Block& bl : blocks_)
+        if (p.name == bl.name && bl.predicted) p.value = bl.File();
+  }
+}
+
+/// The verdict (Recipe::gates) on the fitted points and parameters.
+void Calibrator::Gates() {
+  const GateSpec& g = r_.gates;
+  auto fail = [&](const std::string& why) {
+    result_.failures.push_back(why);
+    Warn("FAILED: " + why);
+  };
+  for (const auto& s : result_.stages)
+    if (!s.usable) fail("stage \"" + s.name + "\" failed: " + s.message);
+  for (const PointMetrics& pm : result_.points) {
+    if (pm.predicted || pm.motored) continue;
+    const double eta = pm.combustion_efficiency_evo;
+    if (g.ignition && (!std::isfinite(eta) || eta < engine::kIgnitionEfficiencyEvo))
+      fail("fitted point \"" + pm.name + "\" does not ignite (combustion efficiency at EVO " +
+           Num(eta, "%.3f") + ")");
+    else if (g.min_combustion_efficiency > 0 && eta < g.min_combustion_efficiency)
+      fail("fitted point \"" + pm.name + "\": combustion efficiency at EVO " + Num(eta, "%.3f") +
+           " < " + Num(g.min_combustion_efficiency) + " (gates/min_combustion_efficiency)");
+  }
+  for (const PointMetrics& pm : result_.points)
+    if (!pm.predicted && g.max_rms_bar > 0 && !(pm.rms_bar <= g.max_rms_bar))
+      fail("fitted point \"" + pm.name + "\": RMS " + Num(pm.rms_bar, "%.3f") + " bar > " +
+           Num(g.max_rms_bar) + " bar (gates/max_rms_bar)");
+  for (const ParameterResult& p : result_.parameters) {
+    if (g.parameter_at_bound && p.at_bound)
+      fail(p.name + " = " + Num(p.value) + " is at a bound [" + Num(p.lower) + ", " + Num(p.upper) +
+           "] (gates/parameter_at_bound)");
+    if (g.max_prior_sigma > 0 && p.prior_z && std::fabs(*p.prior_z) > g.max_prior_sigma)
+      fail(p.name + " is " + Num(*p.prior_z, "%+.1f") +
+           " sigma from its prior (gates/max_prior_sigma " + Num(g.max_prior_sigma) + ")");
+    const bool cr = std::find(p.pointers.begin(), p.pointers.end(),
+                              "/geometry/compression_ratio") != p.pointers.end();
+    if (cr && g.max_compression_ratio_change > 0) {
+      const double base = GetField(model_, "/geometry/compression_ratio");
+      if (std::fabs(p.value - base) > g.max_compression_ratio_change)
+        fail("compression ratio " + Num(p.value, "%.2f") + " is more than " +
+             Num(g.max_compression_ratio_change) + " from the model's geometric " +
+             Num(base, "%.2f") + " (gates/max_compression_ratio_change)");
+    }
+  }
+  result_.status = result_.failures.empty() ? "ok" : "failed";
 }
 
 }  // namespace
@@ -1098,10 +1256,288 @@ PointJacobian EvaluatePointJacobian(const Recipe& recipe, const engine::EngineMo
   return c.Jacobian(point, repetitions);
 }
 
+namespace {
+
+/// The recipes of the starts of a multi-start search: start 0 is `r` itself; start s ≥ 1 puts the
+/// free parameters at point s − 1 of the design over their bounds (log-scale ones uniform in ln v).
+std::vector<Recipe> StartRecipes(const Recipe& r) {
+  const int n = std::max(1, r.multistart.starts);
+  std::vector<Recipe> out(1, r);
+  const int d = static_cast<int>(r.free.size());
+  if (n == 1 || d == 0) return out;
+  if (r.multistart.design == "sobol" && d > study::kSobolMaxDimension)
+    throw ConfigError(r.label + ": /multistart/design: \"sobol\" supports at most " +
+                      std::to_string(study::kSobolMaxDimension) + " free parameters (" +
+                      std::to_string(d) + " are free); use \"lhs\"");
+  const auto u = r.multistart.design == "sobol"
+                     ? study::Sobol(n - 1, d)
+                     : study::LatinHypercube(n - 1, d, r.multistart.seed);
+  for (int s = 1; s < n; ++s) {
+    Recipe rs = r;
+    for (int i = 0; i < d; ++i) {
+      FreeSpec& f = rs.free[i];
+      if (!std::isfinite(f.lower) || !std::isfinite(f.upper)) continue;  // keeps its initial
+      const double x = u[s - 1][i];
+      f.initial = f.scale == Scale::kLog
+                      ? std::exp(std::log(f.lower) + x * (std::log(f.upper) - std::log(f.lower)))
+                      : f.lower + x * (f.upper - f.lower);
+      f.initial = std::clamp(*f.initial, f.lower, f.upper);
+    }
+    out.push_back(std::move(rs));
+  }
+  return out;
+}
+
+/// Runs every recipe (silently) on `threads` threads; results in the order of `recipes`. The
+/// first exception (in that order) is rethrown after all have stopped.
+std::vector<CalibrationResult> RunAll(const std::vector<Recipe>& recipes,
+                                      const engine::EngineModel& model,
+                                      const engine::MeasurementSet& set, int threads,
+                                      std::FILE* progress, const std::vector<std::string>& labels) {
+  const int n = static_cast<int>(recipes.size());
+  std::vector<CalibrationResult> out(n);
+  std::vector<std::exception_ptr> errors(n);
+  std::atomic<int> next{0};
+  std::atomic<int> done{0};
+  std::mutex print;
+  const auto t0 = Clock::now();
+  auto work = [&]() {
+    for (int i = next++; i < n; i = next++) {
+      try {
+        CalibrationOptions o;
+        o.progress = nullptr;
+        Calibrator c(recipes[i], model, set, o);
+        out[i] = c.Run();
+      } catch (...) {
+        errors[i] = std::current_exception();
+        next = n;  // an input error is the same for every run: stop handing out work
+      }
+      const int k = ++done;
+      if (progress && !errors[i]) {
+        std::lock_guard<std::mutex> lock(print);
+        std::fprintf(progress, "idisim calibrate: %d/%d done (%s): cost %.6e, %s, %.1f s elapsed\n",
+                     k, n, labels[i].c_str(), out[i].final_cost, out[i].status.c_str(),
+                     Seconds(t0));
+        std::fflush(progress);
+      }
+    }
+  };
+  const int nt = std::clamp(threads, 1, std::max(1, n));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < nt; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  return out;
+}
+
+/// Fitted values of the free parameters (file units, order of Recipe::free).
+std::vector<double> FreeValues(const CalibrationResult& r, const Recipe& recipe) {
+  std::vector<double> v;
+  for (const FreeSpec& f : recipe.free) {
+    double x = std::numeric_limits<double>::quiet_NaN();
+    for (const auto& p : r.parameters)
+      if (!p.nuisance && p.quantity == f.name && (p.scope == Scope::kEngine || std::isnan(x)))
+        x = p.value;
+    v.push_back(x);
+  }
+  return v;
+}
+
+bool AllUsable(const CalibrationResult& r) {
+  for (const auto& s : r.stages)
+    if (!s.usable) return false;
+  return true;
+}
+
+/// The best of the starts (lowest final cost of a run whose stages are all usable; ties to the
+/// lower index), with every start's record and the warning about distinct minima.
+CalibrationResult PickBest(std::vector<CalibrationResult> runs, const std::vector<Recipe>& recipes,
+                           std::FILE* progress) {
+  int best = 0;
+  for (int i = 1; i < static_cast<int>(runs.size()); ++i) {
+    const bool ui = AllUsable(runs[i]), ub = AllUsable(runs[best]);
+    if ((ui && !ub) || (ui == ub && runs[i].final_cost < runs[best].final_cost)) best = i;
+  }
+  CalibrationResult out = std::move(runs[best]);
+  if (runs.size() == 1) return out;
+  out.best_start = best;
+  const std::vector<double> vb = FreeValues(out, recipes[best]);
+  // The noise of the data: the mean residual RMS of the best fit over its fitted points.
+  double noise = 0;
+  int nf = 0;
+  for (const auto& p : out.points)
+    if (!p.predicted) {
+      noise += p.rms_bar;
+      ++nf;
+    }
+  noise = nf ? noise / nf : 0;
+  int distinct_close = 0;
+  for (int i = 0; i < static_cast<int>(runs.size()); ++i) {
+    const CalibrationResult& ri = i == best ? out : runs[i];
+    StartResult sr;
+    sr.index = i;
+    for (const FreeSpec& f : recipes[i].free) {
+      double x = std::numeric_limits<double>::quiet_NaN();
+      for (const auto& p : ri.parameters)
+        if (!p.nuisance && p.quantity == f.name) x = p.initial;
+      sr.initial.push_back(x);
+    }
+    sr.values = FreeValues(ri, recipes[i]);
+    sr.final_cost = ri.final_cost;
+    sr.usable = AllUsable(ri);
+    sr.status = !sr.usable ? "unusable" : ri.status;
+    if (i != best && sr.usable) {
+      for (size_t k = 0; k < vb.size(); ++k) {
+        double se = 0;
+        for (const auto& p : out.parameters)
+          if (!p.nuisance && p.quantity == recipes[best].free[k].name && p.std_error)
+            se = *p.std_error;
+        const double tol = std::max(3 * se, 1e-6 * std::max(1.0, std::fabs(vb[k])));
+        sr.distinct = sr.distinct || std::fabs(sr.values[k] - vb[k]) > tol;
+      }
+      double ss = 0;
+      int n = 0;
+      for (size_t q = 0; q < out.points.size() && q < ri.points.size(); ++q) {
+        if (out.points[q].predicted) continue;
+        const auto& a = out.points[q].p_model_bar;
+        const auto& b = ri.points[q].p_model_bar;
+        for (size_t j = 0; j < a.size() && j < b.size(); ++j)
+          if (std::isfinite(a[j]) && std::isfinite(b[j])) {
+            ss += (a[j] - b[j]) * (a[j] - b[j]);
+            ++n;
+          }
+      }
+      sr.prediction_rms_bar = n ? std::sqrt(ss / n) : 0;
+      if (sr.distinct && sr.final_cost <= 1.1 * out.final_cost && sr.prediction_rms_bar > noise)
+        ++distinct_close;
+    }
+    out.starts.push_back(sr);
+  }
+  if (distinct_close > 0) {
+    const std::string w =
+        std::to_string(distinct_close) +
+        " other start(s) reach a distinct minimum within 10 % of the best cost whose pressure "
+        "traces differ from the best's by more than the data's noise (mean residual RMS " +
+        Num(noise, "%.3f") + " bar): the constants are not unique on these data";
+    out.warnings.push_back(w);
+  }
+  if (progress) {
+    std::fprintf(progress, "idisim calibrate: best of %zu starts: start %d, cost %.6e\n",
+                 runs.size(), best, out.final_cost);
+    for (const auto& w : out.warnings)
+      std::fprintf(progress, "idisim calibrate: warning: %s\n", w.c_str());
+  }
+  return out;
+}
+
+/// The recipe of fold `f` of `k`: its points held out as well, stages that would be left without
+/// points dropped.
+Recipe FoldRecipe(const Recipe& r, const std::vector<std::string>& held_out) {
+  Recipe rf = r;
+  rf.cross_validate_folds = 0;
+  rf.plots = false;
+  for (const auto& p : held_out) rf.predict.points.push_back(p);
+  std::vector<StageSpec> stages;
+  for (StageSpec st : rf.stages) {
+    if (st.points.kind == PointSelector::kNames) {
+      auto& nm = st.points.names;
+      nm.erase(std::remove_if(nm.begin(), nm.end(),
+                              [&](const std::string& x) {
+                                return std::find(held_out.begin(), held_out.end(), x) !=
+                                       held_out.end();
+                              }),
+               nm.end());
+      if (nm.empty()) continue;
+    }
+    stages.push_back(std::move(st));
+  }
+  rf.stages = stages;
+  return rf;
+}
+
+}  // namespace
+
 CalibrationResult Calibrate(const Recipe& recipe, const engine::EngineModel& model,
                             const engine::MeasurementSet& set, const CalibrationOptions& options) {
-  Calibrator c(recipe, model, set, options);
-  return c.Run();
+  const auto t0 = Clock::now();
+  const bool multi = recipe.multistart.starts > 1 && !recipe.validate_only;
+  const int folds = recipe.validate_only ? 0 : recipe.cross_validate_folds;
+  if (!multi && folds == 0) {
+    Calibrator c(recipe, model, set, options);
+    return c.Run();
+  }
+  // The fired points of the fit, in recipe order, for the folds (motored points always train).
+  std::vector<std::vector<std::string>> fold_points(folds);
+  if (folds > 0) {
+    std::vector<std::string> used = recipe.points;
+    if (used.empty())
+      for (const auto& p : set.points) used.push_back(p.name);
+    std::vector<std::string> fired;
+    for (const auto& name : used) {
+      if (std::find(recipe.predict.points.begin(), recipe.predict.points.end(), name) !=
+          recipe.predict.points.end())
+        continue;
+      for (const auto& p : set.points)
+        if (p.name == name && p.fuel_kg > 0) fired.push_back(name);
+    }
+    if (static_cast<int>(fired.size()) < folds)
+      throw ConfigError(recipe.label + ": /cross_validate/folds: " + std::to_string(folds) +
+                        " folds need at least as many fired fitted points (there are " +
+                        std::to_string(fired.size()) + ")");
+    for (size_t i = 0; i < fired.size(); ++i) fold_points[i % folds].push_back(fired[i]);
+  }
+  // Every run (start × fold) in one pool.
+  std::vector<Recipe> jobs;
+  std::vector<std::string> labels;
+  std::vector<std::pair<size_t, size_t>> chunks;  // [begin, end) of each fold's starts
+  auto add = [&](const Recipe& base, const std::string& what) {
+    const auto rs = StartRecipes(base);
+    chunks.emplace_back(jobs.size(), jobs.size() + rs.size());
+    for (size_t s = 0; s < rs.size(); ++s) {
+      jobs.push_back(rs[s]);
+      labels.push_back(what + (rs.size() > 1 ? " start " + std::to_string(s) : ""));
+    }
+  };
+  add(recipe, "fit");
+  for (int f = 0; f < folds; ++f)
+    add(FoldRecipe(recipe, fold_points[f]), "fold " + std::to_string(f + 1));
+  const int threads = recipe.multistart.threads > 0
+                          ? recipe.multistart.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (options.progress)
+    std::fprintf(options.progress, "idisim calibrate: %zu runs (%d start(s)%s) on %d thread(s)\n",
+                 jobs.size(), std::max(1, recipe.multistart.starts),
+                 folds ? (", " + std::to_string(folds) + "-fold cross-validation").c_str() : "",
+                 std::min<int>(threads, static_cast<int>(jobs.size())));
+  std::vector<CalibrationResult> all = RunAll(jobs, model, set, threads, options.progress, labels);
+  auto chunk = [&](size_t c) {
+    std::vector<CalibrationResult> rs;
+    std::vector<Recipe> rc;
+    for (size_t i = chunks[c].first; i < chunks[c].second; ++i) {
+      rs.push_back(std::move(all[i]));
+      rc.push_back(jobs[i]);
+    }
+    return std::make_pair(std::move(rs), std::move(rc));
+  };
+  auto [main_runs, main_recipes] = chunk(0);
+  CalibrationResult out = PickBest(std::move(main_runs), main_recipes, options.progress);
+  for (int f = 0; f < folds; ++f) {
+    auto [runs, recipes] = chunk(f + 1);
+    CalibrationResult rf = PickBest(std::move(runs), recipes, nullptr);
+    FoldResult fr;
+    fr.fold = f + 1;
+    fr.held_out = fold_points[f];
+    fr.final_cost = rf.final_cost;
+    fr.status = AllUsable(rf) ? rf.status : "unusable";
+    for (const auto& p : rf.points)
+      if (std::find(fr.held_out.begin(), fr.held_out.end(), p.name) != fr.held_out.end())
+        fr.points.push_back(p);
+    out.folds.push_back(std::move(fr));
+  }
+  out.wall_s = Seconds(t0);
+  return out;
 }
 
 std::vector<double> ApparentHeatRelease(const std::vector<double>& p, const std::vector<double>& v,

@@ -24,16 +24,24 @@ struct CalibrationOptions {
 
 /// One fitted scalar (model parameter or per-point nuisance), file units.
 struct ParameterResult {
-  std::string name;                   ///< free-parameter name, or "<nuisance>@<point>"
+  /// Free-parameter name or nuisance name, with "@<point>" (scope point) or "@session:<session>"
+  /// (scope session) appended.
+  std::string name;
   std::string quantity;               ///< free-parameter name or nuisance name (without the point)
   std::vector<std::string> pointers;  ///< model pointers (empty for nuisances)
-  std::string point;                  ///< operating point ("" for a shared model parameter)
+  std::string point;                  ///< operating point (scope point only, else "")
+  Scope scope = Scope::kEngine;
+  std::string session;              ///< scope session: the session label
+  std::vector<std::string> points;  ///< the operating points this value applies to
   bool nuisance = false;
   double initial = 0, value = 0, lower = 0, upper = 0;
   std::optional<double> std_error;  ///< from the covariance of the final stage
   bool free_in_final_stage = false;
   bool at_bound = false;
-  bool predicted_point = false;  ///< nuisance of a held-out point (refitted with globals fixed)
+  bool predicted_point = false;   ///< of held-out points only (refitted with everything else fixed)
+  bool from_calibration = false;  ///< validation: a session value of the calibration, fixed
+  std::optional<double> prior_z;  ///< (value − prior mean)/σ where a prior is given
+  std::vector<std::string> flags;  ///< "at_bound", "prior_3_sigma"
 };
 
 struct StageResult {
@@ -50,13 +58,17 @@ struct StageResult {
 /// Figures of merit of one operating point (NaN where not defined, e.g. CA50 when motored).
 struct PointMetrics {
   std::string name;
+  std::string session;
   bool predicted = false;  ///< held out of the fit
   bool motored = false;
   bool feasible = true;
   int num_samples = 0;
   double rms_bar = 0, rms_pre_bar = 0;
   double imep_measured_bar = 0, imep_model_bar = 0, imep_error_bar = 0, imep_error_pct = 0;
-  double imep_measured_tdc0_bar = 0;  ///< measured IMEP without the fitted TDC offset
+  double imep_measured_tdc0_bar = 0;  ///< measured IMEP at the trace's own TDC (offset 0)
+  /// Model IMEP against the measured IMEP at the trace's own TDC: the error a user quotes.
+  double imep_error_own_tdc_bar = 0, imep_error_own_tdc_pct = 0;
+  double tdc_offset_deg = 0;  ///< the TDC offset applied (fitted or the session's)
   double pmax_measured_bar = 0, pmax_model_bar = 0, pmax_error_bar = 0;
   double pmax_angle_measured_deg = 0, pmax_angle_model_deg = 0, pmax_angle_error_deg = 0;
   double ca50_measured_deg = 0, ca50_model_deg = 0, ca50_error_deg = 0;
@@ -72,6 +84,27 @@ struct PointMetrics {
 struct FlatDirection {
   double relative_singular_value = 0;  ///< σ_k / σ_max of the column-scaled Jacobian
   std::vector<std::pair<std::string, double>> components;  ///< dominant entries of the vector
+};
+
+/// One start of a multi-start search.
+struct StartResult {
+  int index = 0;
+  std::vector<double> initial;  ///< file units, order of Recipe::free
+  std::vector<double> values;   ///< fitted, file units
+  double final_cost = 0;
+  bool usable = false;
+  std::string status;     ///< "ok", "failed" (a gate) or "unusable" (a stage failed)
+  bool distinct = false;  ///< another minimum: parameters > 3 σ of the best from the best's
+  double prediction_rms_bar = 0;  ///< RMS of its model traces − the best's, fitted points
+};
+
+/// One fold of a cross-validation: the points held out and their figures (predicted).
+struct FoldResult {
+  int fold = 0;
+  std::vector<std::string> held_out;
+  double final_cost = 0;
+  std::string status;
+  std::vector<PointMetrics> points;  ///< the held-out points of this fold
 };
 
 struct CalibrationResult {
@@ -94,11 +127,21 @@ struct CalibrationResult {
   std::vector<FlatDirection> flat_directions;
   std::vector<double> singular_values;  ///< relative, descending
   std::vector<std::string> warnings;    ///< human-readable, also printed on progress
+  /// The verdict: "ok" or "failed" (a gate of Recipe::gates failed, or a stage); the reasons.
+  std::string status = "ok";
+  std::vector<std::string> failures;
+  // Multi-start search (one entry per start; empty for a single start).
+  std::vector<StartResult> starts;
+  int best_start = 0;
+  std::vector<FoldResult> folds;  ///< cross-validation (empty without)
   double wall_s = 0;
 };
 
-/// Runs the calibration. Everything (recipe against model and set) is validated before any
-/// solve; errors are ConfigError (recipe, naming its file and pointer) or DataError (traces).
+/// Runs the calibration: the staged fit (from every start of Recipe::multistart, on threads, the
+/// best kept), the held-out predictions, the gates, and the folds of Recipe::cross_validate_folds.
+/// With Recipe::validate_only, only the predictions. Everything (recipe against model and set) is
+/// validated before any solve; errors are ConfigError (recipe, naming its file and pointer) or
+/// DataError (traces). Same inputs, same result, whatever the number of threads.
 CalibrationResult Calibrate(const Recipe& recipe, const engine::EngineModel& model,
                             const engine::MeasurementSet& set,
                             const CalibrationOptions& options = {});

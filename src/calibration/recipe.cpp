@@ -21,4 +21,15 @@ const char* NuisanceName(Nuisance n) {
   }
 }
 
+const char* ScopeName(Scope s) {
+  switch (s) {
+    case Scope::kPoint:
+      return "point";
+    case Scope::kSession:
+      return "session";
+    default:
+      return "engine";
+  }
+}
+
 }  // namespace idisim::calibration

@@ -22,7 +22,13 @@ struct PriorSpec {
   double sigma = 0;
 };
 
-/// One free model parameter (possibly shared by several pointers, possibly one per point).
+/// What one value of a parameter covers: one operating point, one measurement session (the points
+/// of a set with the same `session` label) or the whole engine (every point).
+enum class Scope { kPoint, kSession, kEngine };
+const char* ScopeName(Scope s);
+
+/// One free model parameter (possibly shared by several pointers, possibly one per point or
+/// session).
 struct FreeSpec {
   std::string name;                   ///< label (defaults to the first pointer)
   std::vector<std::string> pointers;  ///< fields that take this value (file units of the first)
@@ -31,11 +37,12 @@ struct FreeSpec {
   double lower = 0, upper = 0;    ///< file units
   PriorSpec prior;
   Scale scale = Scale::kLinear;
-  bool per_point = false;    ///< one value per operating point
-  std::string json_pointer;  ///< where it is in the recipe, for messages ("/free/3")
+  Scope scope = Scope::kEngine;  ///< engine (default), session or point ("per_point": true)
+  bool per_point = false;        ///< scope != kEngine (kept for the callers that ask)
+  std::string json_pointer;      ///< where it is in the recipe, for messages ("/free/3")
 };
 
-/// Per-point nuisance parameters.
+/// Nuisance parameters (of the measurement, not the model).
 enum class Nuisance : int {
   kPegBar = 0,       ///< peg_offset_bar: added to the measured main-chamber pressure
   kPegPreBar = 1,    ///< peg_offset_pre_bar: added to the measured prechamber pressure
@@ -48,6 +55,7 @@ const char* NuisanceName(Nuisance n);
 
 struct NuisanceSpec {
   bool enabled = false;
+  Scope scope = Scope::kPoint;    ///< TDC offset: kSession by default (one encoder set-up)
   std::optional<double> initial;  ///< default: 0 (offsets) or the reference steady run (IVC)
   std::optional<double> lower, upper;
   PriorSpec prior;
@@ -71,7 +79,32 @@ struct StageSpec {
 
 struct PredictSpec {
   std::vector<std::string> points;
-  std::vector<Nuisance> free;  ///< nuisances refitted on held-out points (globals fixed)
+  /// Nuisances refitted on held-out points (everything else fixed); only those of the point's
+  /// own scope, or of a session without fitted points, are refitted.
+  std::vector<Nuisance> free;
+  /// The refit uses the samples up to this crank angle (default −30°: the compression), so that
+  /// nothing of the combustion the prediction is judged on is fitted.
+  double window_end_rad = -0.5235987755982988;
+};
+
+/// The verdict of a fit: each gate that fails makes the calibration fail (exit 3, no calibrated
+/// file unless --allow-failed).
+struct GateSpec {
+  bool ignition = true;                       ///< every fitted fired point ignites
+  double min_combustion_efficiency = 0.9;     ///< at EVO, fitted fired points (0: off)
+  double max_rms_bar = 1.0;                   ///< RMS of a fitted point (0: off)
+  bool parameter_at_bound = true;             ///< no fitted parameter or nuisance at a bound
+  double max_compression_ratio_change = 1.0;  ///< |CR − the base model's| when CR is free (0: off)
+  double max_prior_sigma = 0;  ///< fail when a value is this many σ from its prior (0: warn only)
+};
+
+/// Multi-start global search: the staged fit from `starts` points of a design over the free
+/// parameters' bounds (start 0 is the recipe's own initial values).
+struct MultiStartSpec {
+  int starts = 1;
+  std::string design = "sobol";  ///< "sobol" or "lhs"
+  unsigned long long seed = 1;
+  int threads = 0;  ///< 0: all cores
 };
 
 enum class LossType { kTrivial, kHuber, kCauchy, kSoftL1 };
@@ -117,7 +150,14 @@ struct Recipe {
   Derivatives derivatives = Derivatives::kAutomatic;
   std::vector<StageSpec> stages;  ///< empty: one stage, everything free, all points
   PredictSpec predict;
+  GateSpec gates;
+  MultiStartSpec multistart;
+  int cross_validate_folds = 0;  ///< K-fold cross-validation of the fitted points (0: none)
   bool plots = true;
+  /// Validation only (idisim validate): every point is predicted with the model fixed; session
+  /// nuisances of a known session take these values ({nuisance name, session} → file units).
+  bool validate_only = false;
+  std::map<std::pair<std::string, std::string>, double> session_values;
 };
 
 }  // namespace idisim::calibration

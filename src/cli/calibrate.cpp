@@ -42,7 +42,8 @@ Runner RegisterCalibrate(CLI::App& app) {
   struct Opts {
     std::string recipe, out;
     std::vector<std::string> sets;
-    bool no_plot = false;
+    bool no_plot = false, allow_failed = false;
+    int starts = 0, folds = -1, threads = -1;
   };
   auto o = std::make_shared<Opts>();
   auto* cmd = app.add_subcommand("calibrate", "fit model constants to measured pressure traces");
@@ -52,9 +53,25 @@ Runner RegisterCalibrate(CLI::App& app) {
                   "override a recipe value: /json/pointer=value (repeatable), e.g. "
                   "--set /solver/max_iterations=20");
   cmd->add_flag("--no-plot", o->no_plot, "do not write plots");
+  cmd->add_option("--starts", o->starts,
+                  "multi-start search from N starts (replaces /multistart/starts)")
+      ->check(CLI::Range(1, 4096));
+  cmd->add_option("--cross-validate", o->folds,
+                  "K-fold cross-validation of the fitted points (replaces /cross_validate/folds; "
+                  "0: none)")
+      ->check(CLI::Range(0, 1000));
+  cmd->add_option("-j,--threads", o->threads,
+                  "threads for the starts and folds (replaces /multistart/threads; 0: all cores)")
+      ->check(CLI::Range(0, 256));
+  cmd->add_flag("--allow-failed", o->allow_failed,
+                "write calibrated.json even when a gate fails (its provenance says so)");
   return [o]() -> int {
     // Everything is read and validated before the fit, and the fit before any file is written.
-    const calibration::Recipe recipe = io::LoadRecipe(o->recipe, o->sets);
+    calibration::Recipe recipe = io::LoadRecipe(o->recipe, o->sets);
+    if (o->starts > 0) recipe.multistart.starts = o->starts;
+    if (o->folds == 1) throw ConfigError("--cross-validate 1: at least 2 folds (0: none)");
+    if (o->folds >= 0) recipe.cross_validate_folds = o->folds;
+    if (o->threads >= 0) recipe.multistart.threads = o->threads;
     const io::LoadedModel model = io::LoadModel(recipe.model_path);
     const engine::MeasurementSet set = io::LoadMeasurementSet(recipe.measurements_path);
     std::fprintf(stderr, "idisim calibrate: %s: model %s, measurements %s (%zu points)\n",
@@ -82,6 +99,9 @@ Runner RegisterCalibrate(CLI::App& app) {
     const calibration::StageResult* failed = nullptr;
     for (const auto& s : r.stages)
       if (!s.usable && !failed) failed = &s;
+    // A gate that fails: report.json only, unless --allow-failed.
+    const bool gate_failed = r.status != "ok" && !failed;
+    const bool refuse = gate_failed && !o->allow_failed;
 
     // Plots only for a usable calibration; files of an earlier run that this one does not
     // produce are removed, and the report names only the pictures that exist.
@@ -95,7 +115,7 @@ Runner RegisterCalibrate(CLI::App& app) {
     }
     // The calibrated model, built and validated (it must load back) before anything is written.
     io::Json calibrated;
-    if (!failed) {
+    if (!failed && !refuse) {
       calibrated = io::CalibratedModelJson(r, model, recipe, set, inputs, UtcNow());
       io::ModelFromJson(calibrated, o->out + "/calibrated.json");
     }
@@ -134,40 +154,48 @@ Runner RegisterCalibrate(CLI::App& app) {
     io::Json report = io::ReportJson(r, recipe, pngs);
     for (std::size_t i = 0; i < overlays.size() && i < report["operating_points"].size(); ++i)
       if (overlays[i]) io::AddOverlayToReport(*overlays[i], &report["operating_points"][i]);
-    if (failed) {
+    if (failed || refuse) {
       // The report says what happened; no calibrated model is written (nor left from before).
       stage.RemoveAtCommit({"calibrated.json"});
       io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
       stage.Commit();
-      std::fprintf(stderr,
-                   "idisim calibrate: stage \"%s\" failed: %s; wrote %sreport.json only (no "
-                   "calibrated.json)\n",
-                   failed->name.c_str(), failed->message.c_str(), stage.final_dir().c_str());
+      if (failed)
+        std::fprintf(stderr,
+                     "idisim calibrate: stage \"%s\" failed: %s; wrote %sreport.json only (no "
+                     "calibrated.json)\n",
+                     failed->name.c_str(), failed->message.c_str(), stage.final_dir().c_str());
+      for (const auto& f : r.failures)
+        std::fprintf(stderr, "idisim calibrate: FAILED: %s\n", f.c_str());
+      if (!failed)
+        std::fprintf(stderr,
+                     "idisim calibrate: the fit failed %zu gate(s) (status failed); wrote "
+                     "%sreport.json only (no calibrated.json; --allow-failed writes it)\n",
+                     r.failures.size(), stage.final_dir().c_str());
       return 3;
     }
     io::WriteFileAtomic(dir + "calibrated.json", io::ModelFileText(calibrated));
     io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
     stage.Commit();
-    for (const auto& p : r.points) {
-      char ca50[32] = "n/a";
-      if (std::isfinite(p.ca50_error_deg))
-        std::snprintf(ca50, sizeof ca50, "%+.2f deg", p.ca50_error_deg);
-      std::fprintf(stderr,
-                   "idisim calibrate: %-24s %-10s RMS %.3f bar, IMEP error %+.2f %%, p_max error "
-                   "%+.2f bar @ %+.1f deg, CA50 error %s\n",
-                   p.name.c_str(), p.predicted ? "(held out)" : "", p.rms_bar, p.imep_error_pct,
-                   p.pmax_error_bar, p.pmax_angle_error_deg, ca50);
-    }
+    io::PrintPointLines(stderr, "idisim calibrate", r.points);
+    for (const auto& f : r.folds)
+      for (const auto& p : f.points)
+        std::fprintf(stderr,
+                     "idisim calibrate: cross-validation fold %d: %-24s RMS %.3f bar, IMEP error "
+                     "(own TDC) %+.2f %%, p_max error %+.2f bar\n",
+                     f.fold, p.name.c_str(), p.rms_bar, p.imep_error_own_tdc_pct, p.pmax_error_bar);
     for (const auto& p : r.parameters)
       if (!p.nuisance)
         std::fprintf(stderr, "idisim calibrate: %-36s = %.6g +- %.3g (initial %.6g)%s\n",
                      p.name.c_str(), p.value, p.std_error ? *p.std_error : 0.0, p.initial,
                      p.at_bound ? "  AT BOUND" : "");
-    std::fprintf(
-        stderr,
-        "idisim calibrate: final cost %.6e, %.2f s; wrote %scalibrated.json, %sreport.json\n",
-        r.final_cost, r.wall_s, stage.final_dir().c_str(), stage.final_dir().c_str());
-    return 0;
+    for (const auto& f : r.failures)
+      std::fprintf(stderr, "idisim calibrate: FAILED (--allow-failed): %s\n", f.c_str());
+    std::fprintf(stderr,
+                 "idisim calibrate: status %s, final cost %.6e, %.2f s; wrote %scalibrated.json, "
+                 "%sreport.json\n",
+                 r.status.c_str(), r.final_cost, r.wall_s, stage.final_dir().c_str(),
+                 stage.final_dir().c_str());
+    return 0;  // a failed gate reaches here only with --allow-failed (status in the provenance)
   };
 }
 

@@ -24,6 +24,7 @@ Runner RegisterModelFields(CLI::App& app);   // cli/model_fields.cpp
 Runner RegisterConvertModel(CLI::App& app);  // cli/convert_model.cpp
 Runner RegisterAnalyze(CLI::App& app);       // cli/analyze.cpp (issue 14)
 Runner RegisterStudy(CLI::App& app);         // cli/study.cpp (issue 15)
+Runner RegisterValidate(CLI::App& app);      // cli/validate.cpp (issue 13)
 
 /// Throws ConfigError if a --set item sets `pointer`, which the flag `flag` (given) also sets: one
 /// would silently win over the other.

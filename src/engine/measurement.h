@@ -20,6 +20,7 @@ struct ProcessingStep {
 /// One operating point: a (cycle-averaged) pressure trace and its operating data.
 struct MeasuredPoint {
   std::string name;              ///< unique within the set
+  std::string session;           ///< measurement session (engine build, encoder set-up, day)
   double speed_rad_s = 0;        ///< engine speed
   double fuel_kg = 0;            ///< fuel per cycle (0 = motored)
   double p_intake_pa = 1.013e5;  ///< intake pressure

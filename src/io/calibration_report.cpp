@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 
 #include "core/errors.h"
@@ -53,7 +54,10 @@ Json ParameterJson(const ParameterResult& p) {
   } else {
     j["nuisance"] = p.quantity;
   }
+  j["scope"] = ScopeName(p.scope);
   if (!p.point.empty()) j["point"] = p.point;
+  if (!p.session.empty()) j["session"] = p.session;
+  if (p.scope != Scope::kPoint) j["points"] = p.points;
   j["value"] = Num(p.value);
   j["std_error"] = Opt(p.std_error);
   j["initial"] = Num(p.initial);
@@ -62,6 +66,9 @@ Json ParameterJson(const ParameterResult& p) {
   j["at_bound"] = p.at_bound;
   j["free_in_final_stage"] = p.free_in_final_stage;
   if (p.predicted_point) j["held_out_point"] = true;
+  if (p.from_calibration) j["from_calibration"] = true;
+  if (p.prior_z) j["prior_z"] = Num(*p.prior_z);
+  j["flags"] = p.flags;
   return j;
 }
 
@@ -117,6 +124,129 @@ Json CovarianceJson(const CalibrationResult& r) {
   return j;
 }
 
+}  // namespace
+
+Json PointMetricsJson(const PointMetrics& p) {
+  Json jp;
+  jp["name"] = p.name;
+  jp["session"] = p.session;
+  jp["used_for"] = p.predicted ? "prediction (held out)" : "fit";
+  jp["motored"] = p.motored;
+  jp["feasible"] = p.feasible;
+  jp["samples"] = p.num_samples;
+  jp["rms_bar"] = Num(p.rms_bar);
+  jp["rms_pre_bar"] = Num(p.rms_pre_bar);
+  jp["imep_error_pct"] = Num(p.imep_error_pct);
+  jp["imep_error_bar"] = Num(p.imep_error_bar);
+  jp["imep_measured_bar"] = Num(p.imep_measured_bar);
+  jp["imep_model_bar"] = Num(p.imep_model_bar);
+  jp["imep_measured_tdc0_bar"] = Num(p.imep_measured_tdc0_bar);
+  jp["pmax_error_bar"] = Num(p.pmax_error_bar);
+  jp["pmax_measured_bar"] = Num(p.pmax_measured_bar);
+  jp["pmax_model_bar"] = Num(p.pmax_model_bar);
+  jp["pmax_angle_error_deg"] = Num(p.pmax_angle_error_deg);
+  jp["pmax_angle_measured_deg"] = Num(p.pmax_angle_measured_deg);
+  jp["pmax_angle_model_deg"] = Num(p.pmax_angle_model_deg);
+  jp["ca50_error_deg"] = Num(p.ca50_error_deg);
+  jp["ca50_measured_deg"] = Num(p.ca50_measured_deg);
+  jp["ca50_model_deg"] = Num(p.ca50_model_deg);
+  jp["combustion_efficiency_evo"] = Num(p.combustion_efficiency_evo);
+  jp["incomplete_combustion"] = !p.combustion_warning.empty();
+  if (!p.combustion_warning.empty()) jp["combustion_warning"] = p.combustion_warning;
+  jp["imep_error_own_tdc_pct"] = Num(p.imep_error_own_tdc_pct);
+  jp["imep_error_own_tdc_bar"] = Num(p.imep_error_own_tdc_bar);
+  jp["tdc_offset_deg"] = Num(p.tdc_offset_deg);
+  jp["cost"] = Num(p.cost);
+  return jp;
+}
+
+namespace {
+
+Json GatesJson(const GateSpec& g) {
+  return {{"ignition", g.ignition},
+          {"min_combustion_efficiency", g.min_combustion_efficiency},
+          {"max_rms_bar", g.max_rms_bar},
+          {"parameter_at_bound", g.parameter_at_bound},
+          {"max_compression_ratio_change", g.max_compression_ratio_change},
+          {"max_prior_sigma", g.max_prior_sigma}};
+}
+
+Json MultiStartJson(const CalibrationResult& r, const Recipe& recipe) {
+  Json j;
+  j["design"] = recipe.multistart.design;
+  j["starts"] = static_cast<int>(r.starts.size());
+  j["best_start"] = r.best_start;
+  Json names = Json::array();
+  for (const auto& f : recipe.free) names.push_back(f.name);
+  j["parameters"] = names;
+  Json runs = Json::array();
+  int distinct = 0;
+  for (const auto& s : r.starts) {
+    Json init = Json::array(), val = Json::array();
+    for (double x : s.initial) init.push_back(Num(x));
+    for (double x : s.values) val.push_back(Num(x));
+    runs.push_back({{"start", s.index},
+                    {"final_cost", Num(s.final_cost)},
+                    {"status", s.status},
+                    {"initial", init},
+                    {"values", val},
+                    {"distinct_minimum", s.distinct},
+                    {"prediction_rms_vs_best_bar", Num(s.prediction_rms_bar)}});
+    distinct += s.distinct ? 1 : 0;
+  }
+  j["runs"] = runs;
+  j["distinct_minima"] = distinct;
+  j["definition"] =
+      "start 0: the recipe's initial values; start s: point s of the design over the free "
+      "parameters' bounds (log scale: uniform in ln v). distinct_minimum: some parameter more "
+      "than 3 std errors of the best fit from the best; prediction_rms_vs_best_bar: RMS of its "
+      "model pressure minus the best's over the fitted points' samples";
+  return j;
+}
+
+Json CrossValidationJson(const CalibrationResult& r) {
+  Json j;
+  j["folds"] = static_cast<int>(r.folds.size());
+  Json folds = Json::array(), pts = Json::array();
+  std::vector<double> rms, imep, pmax, ca50;
+  for (const auto& f : r.folds) {
+    folds.push_back({{"fold", f.fold},
+                     {"held_out", f.held_out},
+                     {"final_cost", Num(f.final_cost)},
+                     {"status", f.status}});
+    for (const auto& p : f.points) {
+      Json jp = PointMetricsJson(p);
+      jp["fold"] = f.fold;
+      pts.push_back(jp);
+      rms.push_back(p.rms_bar);
+      imep.push_back(p.imep_error_own_tdc_pct);
+      pmax.push_back(p.pmax_error_bar);
+      ca50.push_back(p.ca50_error_deg);
+    }
+  }
+  auto rmsof = [](const std::vector<double>& v) {
+    double ss = 0;
+    int n = 0;
+    for (double x : v)
+      if (std::isfinite(x)) {
+        ss += x * x;
+        ++n;
+      }
+    return n ? std::sqrt(ss / n) : std::numeric_limits<double>::quiet_NaN();
+  };
+  j["fold_runs"] = folds;
+  j["points"] = pts;
+  j["summary"] = {{"rms_bar_rms", Num(rmsof(rms))},
+                  {"imep_error_own_tdc_pct_rms", Num(rmsof(imep))},
+                  {"pmax_error_bar_rms", Num(rmsof(pmax))},
+                  {"ca50_error_deg_rms", Num(rmsof(ca50))}};
+  j["definition"] =
+      "the fired fitted points dealt round-robin into the folds; each fold is fitted without its "
+      "points (same recipe, same starts) and predicts them as held-out points; the summary is the "
+      "root mean square over all held-out predictions";
+  return j;
+}
+
 const char* kCovarianceMethod =
     "ceres::Covariance, DENSE_SVD, null_space_rank = -1, min_reciprocal_condition_number = 1e-14, "
     "loss function applied; standard errors in file units (log-scale parameters via the delta "
@@ -153,8 +283,53 @@ Json CalibratedModelJson(const CalibrationResult& r, const LoadedModel& base, co
   LoadedModel lm;
   lm.model = r.fitted;
   lm.hardware = base.hardware;
+  // Its own identity: the base's name and description plus the recipe, the date and the figures.
+  std::vector<std::string> fitted, held_out;
+  double rms_fit = 0, rms_held = 0;
+  for (const auto& p : r.points) {
+    (p.predicted ? held_out : fitted).push_back(p.name);
+    (p.predicted ? rms_held : rms_fit) += p.rms_bar;
+  }
+  const std::string stem = recipe.path.empty() ? std::string("recipe")
+                                               : std::filesystem::path(recipe.path).stem().string();
+  lm.model.config.name = base.model.config.name + "-calibrated-" + stem;
+  std::string free_names;
+  for (const auto& f : recipe.free) free_names += (free_names.empty() ? "" : ", ") + f.name;
+  char figs[200];
+  std::snprintf(figs, sizeof figs, "mean RMS %.3f bar on %zu fitted point(s)",
+                fitted.empty() ? 0.0 : rms_fit / static_cast<double>(fitted.size()), fitted.size());
+  std::string desc = "Calibrated by idisim calibrate " +
+                     (recipe.path.empty() ? std::string("(recipe in code)") : recipe.path) +
+                     " on " + date_utc + " from " + base.model.config.name + " and " +
+                     (set.path.empty() ? set.name : set.path) + " (free: " + free_names + "); " +
+                     figs;
+  if (!held_out.empty()) {
+    std::snprintf(figs, sizeof figs, ", %.3f bar on %zu held-out point(s)",
+                  rms_held / static_cast<double>(held_out.size()), held_out.size());
+    desc += figs;
+  }
+  desc += "; status " + r.status + ". Base model: " + base.model.config.description;
+  if (!recipe.description.empty()) desc += " Recipe: " + recipe.description;
+  lm.model.config.description = desc;
   Json prov;
   prov["tool"] = "idisim calibrate";
+  prov["status"] = r.status;
+  prov["failures"] = r.failures;
+  prov["base_model"] = {{"name", base.model.config.name}, {"path", base.path}};
+  prov["fitted_points"] = fitted;
+  prov["held_out_points"] = held_out;
+  // The values that belong to a session or to the engine (TDC offset, ...): idisim validate
+  // takes them for the points of the same session.
+  Json sess = Json::array();
+  for (const auto& p : r.parameters)
+    if (p.nuisance && p.scope != Scope::kPoint && !p.predicted_point)
+      sess.push_back({{"nuisance", p.quantity},
+                      {"scope", ScopeName(p.scope)},
+                      {"session", p.scope == Scope::kEngine ? std::string("*") : p.session},
+                      {"value", Num(p.value)},
+                      {"std_error", Opt(p.std_error)},
+                      {"points", p.points}});
+  prov["session_nuisances"] = sess;
   prov["idisim_version"] = IDISIM_VERSION;
   prov["git_revision"] = GitRevision();
   prov["ceres_version"] = CERES_VERSION_STRING;
@@ -220,43 +395,20 @@ Json ReportJson(const CalibrationResult& r, const Recipe& recipe,
   j["recipe"] = recipe.path;
   j["model"] = recipe.model_path;
   j["measurements"] = recipe.measurements_path;
+  j["status"] = r.status;
+  j["failures"] = r.failures;
+  j["gates"] = GatesJson(recipe.gates);
   Json pts = Json::array();
   for (size_t i = 0; i < r.points.size(); ++i) {
     const PointMetrics& p = r.points[i];
-    Json jp;
-    jp["name"] = p.name;
-    jp["used_for"] = p.predicted ? "prediction (held out)" : "fit";
-    jp["motored"] = p.motored;
-    jp["feasible"] = p.feasible;
-    jp["samples"] = p.num_samples;
-    jp["rms_bar"] = Num(p.rms_bar);
-    jp["rms_pre_bar"] = Num(p.rms_pre_bar);
-    jp["imep_error_pct"] = Num(p.imep_error_pct);
-    jp["imep_error_bar"] = Num(p.imep_error_bar);
-    jp["imep_measured_bar"] = Num(p.imep_measured_bar);
-    jp["imep_model_bar"] = Num(p.imep_model_bar);
-    jp["imep_measured_tdc0_bar"] = Num(p.imep_measured_tdc0_bar);
-    jp["pmax_error_bar"] = Num(p.pmax_error_bar);
-    jp["pmax_measured_bar"] = Num(p.pmax_measured_bar);
-    jp["pmax_model_bar"] = Num(p.pmax_model_bar);
-    jp["pmax_angle_error_deg"] = Num(p.pmax_angle_error_deg);
-    jp["pmax_angle_measured_deg"] = Num(p.pmax_angle_measured_deg);
-    jp["pmax_angle_model_deg"] = Num(p.pmax_angle_model_deg);
-    jp["ca50_error_deg"] = Num(p.ca50_error_deg);
-    jp["ca50_measured_deg"] = Num(p.ca50_measured_deg);
-    jp["ca50_model_deg"] = Num(p.ca50_model_deg);
-    jp["combustion_efficiency_evo"] = Num(p.combustion_efficiency_evo);
-    jp["incomplete_combustion"] = !p.combustion_warning.empty();
-    if (!p.combustion_warning.empty()) jp["combustion_warning"] = p.combustion_warning;
-    jp["cost"] = Num(p.cost);
+    Json jp = PointMetricsJson(p);
     Json nu = Json::object();
     for (const auto& q : r.parameters)
-      if (q.point == p.name)
-        nu[q.quantity] = {{"value", Num(q.value)},
-                          {"std_error", Opt(q.std_error)},
-                          {"initial", Num(q.initial)},
-                          {"at_bound", q.at_bound}};
-    jp["per_point_parameters"] = nu;
+      if (q.nuisance && std::find(q.points.begin(), q.points.end(), p.name) != q.points.end())
+        nu[q.quantity] = {{"value", Num(q.value)},     {"std_error", Opt(q.std_error)},
+                          {"initial", Num(q.initial)}, {"scope", ScopeName(q.scope)},
+                          {"at_bound", q.at_bound},    {"flags", q.flags}};
+    jp["nuisances"] = nu;
     jp["plot"] =
         i < plot_files.size() && !plot_files[i].empty() ? Json(plot_files[i]) : Json(nullptr);
     pts.push_back(jp);
@@ -303,6 +455,8 @@ Json ReportJson(const CalibrationResult& r, const Recipe& recipe,
   j["final_cost"] = Num(r.final_cost);
   j["residuals"] = r.num_residuals;
   j["free_parameters"] = r.num_free;
+  if (!r.starts.empty()) j["multistart"] = MultiStartJson(r, recipe);
+  if (!r.folds.empty()) j["cross_validation"] = CrossValidationJson(r);
   j["wall_time_s"] = r.wall_s;
   j["definitions"] = {
       {"rms_bar",
@@ -310,7 +464,10 @@ Json ReportJson(const CalibrationResult& r, const Recipe& recipe,
        "window samples (main chamber)"},
       {"imep_error_pct",
        "net IMEP of a full-cycle steady run of the calibrated model at the point "
-       "vs the net IMEP of the whole measured trace (TDC offset applied)"},
+       "vs the net IMEP of the whole measured trace (fitted TDC offset applied)"},
+      {"imep_error_own_tdc_pct",
+       "the same against the measured trace at its own TDC (offset 0): the prediction error a "
+       "user quotes"},
       {"pmax_error_bar",
        "max of the closed-cycle model trace minus max of the corrected measured "
        "trace, both on the residual samples"},
@@ -321,6 +478,22 @@ Json ReportJson(const CalibrationResult& r, const Recipe& recipe,
        "CA50 of a single-zone apparent heat release (gamma 1.35) of the model "
        "trace minus that of the corrected measured trace, same samples"}};
   return j;
+}
+
+void PrintPointLines(std::FILE* out, const char* tool, const std::vector<PointMetrics>& points) {
+  for (const auto& p : points) {
+    char ca50[32] = "n/a", fitted[64] = "";
+    if (std::isfinite(p.ca50_error_deg))
+      std::snprintf(ca50, sizeof ca50, "%+.2f deg", p.ca50_error_deg);
+    if (p.tdc_offset_deg != 0)
+      std::snprintf(fitted, sizeof fitted, " (%+.2f %% at TDC offset %+.2f deg)", p.imep_error_pct,
+                    p.tdc_offset_deg);
+    std::fprintf(out,
+                 "%s: %-24s %-10s RMS %.3f bar, IMEP error at own TDC %+.2f %%%s, p_max error "
+                 "%+.2f bar @ %+.1f deg, CA50 error %s\n",
+                 tool, p.name.c_str(), p.predicted ? "(held out)" : "", p.rms_bar,
+                 p.imep_error_own_tdc_pct, fitted, p.pmax_error_bar, p.pmax_angle_error_deg, ca50);
+  }
 }
 
 std::string PointCsv(const PointMetrics& p) {

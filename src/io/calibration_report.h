@@ -3,6 +3,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+#include <cstdio>
 #include <optional>
 #include <string>
 #include <vector>
@@ -41,6 +42,14 @@ Json CalibratedModelJson(const calibration::CalibrationResult& r, const LoadedMo
 /// none).
 Json ReportJson(const calibration::CalibrationResult& r, const calibration::Recipe& recipe,
                 const std::vector<std::string>& plot_files);
+
+/// The figures of one operating point as report.json lists them (also idisim validate's).
+Json PointMetricsJson(const calibration::PointMetrics& p);
+
+/// One line per point on `out`: RMS, the IMEP error at the trace's own TDC (and at the fitted TDC
+/// where an offset was applied), p_max and CA50 errors.
+void PrintPointLines(std::FILE* out, const char* tool,
+                     const std::vector<calibration::PointMetrics>& points);
 
 /// Plot data of one point: CSV with theta_deg, p_measured_bar, p_model_bar, residual_bar (and the
 /// prechamber columns when used).

@@ -232,7 +232,7 @@ struct Smoothing {
 
 struct PointSpec {
   std::string ptr;  ///< /points/i
-  std::string name, description;
+  std::string name, description, session;
   std::string file, pre_file;  ///< resolved paths ("" = none)
   std::string ptr_file, ptr_pre_file;
   Format fmt;
@@ -250,10 +250,11 @@ struct PointSpec {
 };
 
 const std::vector<std::string> kTopKeys = {
-    "name", "description", "provenance", "sigma_floor_bar", "defaults", "points"};
+    "name", "description", "session", "provenance", "sigma_floor_bar", "defaults", "points"};
 const std::vector<std::string> kSectionKeys = {"format", "operating", "processing"};
-const std::vector<std::string> kPointKeys = {
-    "name", "description", "file", "prechamber_file", "format", "operating", "processing"};
+const std::vector<std::string> kPointKeys = {"name",      "description",     "session",
+                                             "file",      "prechamber_file", "format",
+                                             "operating", "processing"};
 const std::vector<std::string> kFormatKeys = {
     "delimiter",   "header_lines", "columns",      "pressure_unit",     "pressure_reference",
     "ambient_bar", "crank_angle",  "cycle_layout", "samples_per_cycle", "check_pressure_rise"};
@@ -581,6 +582,10 @@ PointSpec ParsePoint(const SetReader& r, const Json& pj, const std::string& ptr,
   if (pt.name.empty()) r.Violated(ptr + "/name", pj.at("name"), "name is not empty");
   if (pj.contains("description"))
     pt.description = r.String(pj.at("description"), ptr + "/description");
+  if (pj.contains("session")) {
+    pt.session = r.String(pj.at("session"), ptr + "/session");
+    if (pt.session.empty()) r.Violated(ptr + "/session", pj.at("session"), "session is not empty");
+  }
   if (!pj.contains("file"))
     r.Fail(ptr, "missing key \"file\" (the trace file, relative to the set)");
   pt.ptr_file = ptr + "/file";
@@ -1461,6 +1466,13 @@ engine::MeasurementSet MeasurementSetFromJson(const Json& j, const std::string& 
   if (!j.contains("name")) r.Fail("", "missing key \"name\" (required)");
   set.name = r.String(j.at("name"), "/name");
   if (j.contains("description")) set.description = r.String(j.at("description"), "/description");
+  // The measurement session of the points that do not name their own (default: the set's name):
+  // the points of one session share the session-scope nuisances of a calibration (TDC offset).
+  std::string session = set.name;
+  if (j.contains("session")) {
+    session = r.String(j.at("session"), "/session");
+    if (session.empty()) r.Violated("/session", j.at("session"), "session is not empty");
+  }
   if (j.contains("provenance") && !j.at("provenance").is_object())
     r.Fail("/provenance", "expected an object, got " + KindText(j.at("provenance")));
   double floor_bar = kDefaultSigmaFloorBar;
@@ -1491,8 +1503,10 @@ engine::MeasurementSet MeasurementSetFromJson(const Json& j, const std::string& 
                                 "); names must be unique within the set");
     specs.push_back(std::move(pt));
   }
-  for (const PointSpec& pt : specs)
+  for (const PointSpec& pt : specs) {
     set.points.push_back(LoadPoint(pt, units::BarToPa(floor_bar), path));
+    set.points.back().session = pt.session.empty() ? session : pt.session;
+  }
   return set;
 }
 

@@ -125,8 +125,15 @@ PriorSpec ReadPrior(const Reader& r, const Json& j, const std::string& ptr) {
   return p;
 }
 
+Scope ReadScope(const Reader& r, const Json& j, const std::string& ptr) {
+  const std::string s = r.Choice(j, ptr, {"point", "session", "engine"});
+  return s == "point" ? Scope::kPoint : s == "session" ? Scope::kSession : Scope::kEngine;
+}
+
 FreeSpec ReadFree(const Reader& r, const Json& j, const std::string& ptr) {
-  r.Object(j, ptr, {"pointer", "name", "initial", "lower", "upper", "prior", "scale", "per_point"});
+  r.Object(
+      j, ptr,
+      {"pointer", "name", "initial", "lower", "upper", "prior", "scale", "per_point", "scope"});
   r.Require(j, ptr, "pointer");
   FreeSpec f;
   f.json_pointer = ptr;
@@ -158,7 +165,14 @@ FreeSpec ReadFree(const Reader& r, const Json& j, const std::string& ptr) {
   if (j.contains("scale"))
     f.scale = r.Choice(j.at("scale"), ptr + "/scale", {"linear", "log"}) == "log" ? Scale::kLog
                                                                                   : Scale::kLinear;
-  if (j.contains("per_point")) f.per_point = r.Bool(j.at("per_point"), ptr + "/per_point");
+  if (j.contains("per_point") && r.Bool(j.at("per_point"), ptr + "/per_point"))
+    f.scope = Scope::kPoint;
+  if (j.contains("scope")) {
+    if (j.contains("per_point"))
+      r.Fail(ptr + "/per_point", "give either \"scope\" or \"per_point\", not both");
+    f.scope = ReadScope(r, j.at("scope"), ptr + "/scope");
+  }
+  f.per_point = f.scope != Scope::kEngine;
   const FieldInfo& fi = f.fields[0];
   // Bounds: default to the valid range of the field when that bound is inclusive and finite.
   auto bound = [&](const char* key, double range, bool inclusive) -> double {
@@ -194,6 +208,8 @@ FreeSpec ReadFree(const Reader& r, const Json& j, const std::string& ptr) {
 NuisanceSpec DefaultNuisance(Nuisance n) {
   NuisanceSpec s;
   s.enabled = true;
+  // A TDC offset belongs to the encoder set-up of a session, not to a trace.
+  s.scope = n == Nuisance::kTdcDeg ? Scope::kSession : Scope::kPoint;
   switch (n) {
     case Nuisance::kPegBar:
     case Nuisance::kPegPreBar:
@@ -224,8 +240,9 @@ NuisanceSpec ReadNuisance(const Reader& r, const Json& j, const std::string& ptr
     s.enabled = j.get<bool>();
     return s;
   }
-  r.Object(j, ptr, {"enabled", "initial", "lower", "upper", "prior"});
+  r.Object(j, ptr, {"enabled", "initial", "lower", "upper", "prior", "scope"});
   if (j.contains("enabled")) s.enabled = r.Bool(j.at("enabled"), ptr + "/enabled");
+  if (j.contains("scope")) s.scope = ReadScope(r, j.at("scope"), ptr + "/scope");
   if (j.contains("initial")) s.initial = r.Number(j.at("initial"), ptr + "/initial");
   if (j.contains("lower")) s.lower = r.Number(j.at("lower"), ptr + "/lower");
   if (j.contains("upper")) s.upper = r.Number(j.at("upper"), ptr + "/upper");
@@ -275,8 +292,9 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
   rc.dir = dir;
   rc.document = doc.dump();
   r.Object(doc, "",
-           {"description", "model", "measurements", "points", "free", "per_point", "window",
-            "weights", "sigma", "loss", "solver", "derivatives", "stages", "predict", "plots"});
+           {"description", "model", "measurements", "points", "free", "nuisances", "per_point",
+            "window", "weights", "sigma", "loss", "solver", "derivatives", "stages", "predict",
+            "gates", "multistart", "cross_validate", "plots"});
   r.Require(doc, "", "model");
   r.Require(doc, "", "measurements");
   r.Require(doc, "", "free");
@@ -305,20 +323,25 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
   // Nuisances.
   for (int i = 0; i < static_cast<int>(Nuisance::kCount); ++i)
     rc.nuisance[i] = DefaultNuisance(static_cast<Nuisance>(i));
-  if (doc.contains("per_point")) {
-    const Json& jn = doc.at("per_point");
-    r.Object(jn, "/per_point",
+  // "nuisances" (the name since they have scopes) or "per_point" (the older name), not both.
+  if (doc.contains("nuisances") && doc.contains("per_point"))
+    r.Fail("/per_point", "give either \"nuisances\" or its older name \"per_point\", not both");
+  const char* nkey = doc.contains("nuisances") ? "nuisances" : "per_point";
+  if (doc.contains(nkey)) {
+    const Json& jn = doc.at(nkey);
+    const std::string base = std::string("/") + nkey;
+    r.Object(jn, base,
              {"peg_offset_bar", "peg_offset_pre_bar", "tdc_offset_deg", "ivc_temperature_K",
               "ivc_pressure_bar"});
     for (auto it = jn.begin(); it != jn.end(); ++it) {
       const Nuisance n = *NuisanceByName(it.key());
-      rc.nuisance[static_cast<int>(n)] = ReadNuisance(r, it.value(), "/per_point/" + it.key(), n);
+      rc.nuisance[static_cast<int>(n)] = ReadNuisance(r, it.value(), base + "/" + it.key(), n);
     }
   }
   if (rc.free.empty()) {
     bool any = false;
     for (const auto& n : rc.nuisance) any = any || n.enabled;
-    if (!any) r.Fail("/free", "nothing to fit: no free parameter and no per-point nuisance");
+    if (!any) r.Fail("/free", "nothing to fit: no free parameter and no nuisance");
   }
 
   // Window.
@@ -462,8 +485,7 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
           if (!known(st.free[k]))
             r.Fail(ptr + "/free/" + std::to_string(k),
                    "\"" + st.free[k] +
-                       "\" is neither a free parameter name of /free nor an enabled per-point "
-                       "nuisance");
+                       "\" is neither a free parameter name of /free nor an enabled nuisance");
       }
       if (s.contains("points")) st.points = ReadPoints(r, s.at("points"), ptr + "/points");
       if (s.contains("max_iterations"))
@@ -471,13 +493,21 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
       rc.stages.push_back(std::move(st));
     }
   }
+  // Held-out points refit by default their pegging and IVC pressure, on the compression only; the
+  // TDC offset only for a session without fitted points (else it comes from the fit).
   rc.predict.free = {Nuisance::kPegBar, Nuisance::kPegPreBar, Nuisance::kTdcDeg,
                      Nuisance::kIvcPressBar};
   if (doc.contains("predict")) {
     const Json& p = doc.at("predict");
-    r.Object(p, "/predict", {"points", "free"});
+    r.Object(p, "/predict", {"points", "free", "window_end_deg"});
     r.Require(p, "/predict", "points");
     rc.predict.points = r.Strings(p.at("points"), "/predict/points");
+    if (p.contains("window_end_deg")) {
+      const double e = r.Number(p.at("window_end_deg"), "/predict/window_end_deg");
+      if (!(e > -180 && e <= 180))
+        r.Fail("/predict/window_end_deg", "= " + Num(e) + ": must lie in (-180, 180] deg");
+      rc.predict.window_end_rad = units::DegToRad(e);
+    }
     if (p.contains("free")) {
       rc.predict.free.clear();
       const auto fr = r.Strings(p.at("free"), "/predict/free");
@@ -486,12 +516,61 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
         if (!nu)
           r.Fail("/predict/free/" + std::to_string(k),
                  "\"" + fr[k] +
-                     "\" is not a per-point nuisance (peg_offset_bar, "
+                     "\" is not a nuisance (peg_offset_bar, "
                      "peg_offset_pre_bar, tdc_offset_deg, ivc_temperature_K, "
                      "ivc_pressure_bar)");
         rc.predict.free.push_back(*nu);
       }
     }
+  }
+
+  // Verdict gates.
+  if (doc.contains("gates")) {
+    const Json& g = doc.at("gates");
+    r.Object(g, "/gates",
+             {"ignition", "min_combustion_efficiency", "max_rms_bar", "parameter_at_bound",
+              "max_compression_ratio_change", "max_prior_sigma"});
+    auto& o = rc.gates;
+    if (g.contains("ignition")) o.ignition = r.Bool(g.at("ignition"), "/gates/ignition");
+    if (g.contains("min_combustion_efficiency")) {
+      o.min_combustion_efficiency =
+          r.NonNegative(g.at("min_combustion_efficiency"), "/gates/min_combustion_efficiency");
+      if (o.min_combustion_efficiency > 1)
+        r.Fail("/gates/min_combustion_efficiency",
+               "= " + Num(o.min_combustion_efficiency) + ": must lie in [0, 1] (0: off)");
+    }
+    if (g.contains("max_rms_bar"))
+      o.max_rms_bar = r.NonNegative(g.at("max_rms_bar"), "/gates/max_rms_bar");
+    if (g.contains("parameter_at_bound"))
+      o.parameter_at_bound = r.Bool(g.at("parameter_at_bound"), "/gates/parameter_at_bound");
+    if (g.contains("max_compression_ratio_change"))
+      o.max_compression_ratio_change = r.NonNegative(g.at("max_compression_ratio_change"),
+                                                     "/gates/max_compression_ratio_change");
+    if (g.contains("max_prior_sigma"))
+      o.max_prior_sigma = r.NonNegative(g.at("max_prior_sigma"), "/gates/max_prior_sigma");
+  }
+
+  // Multi-start global search.
+  if (doc.contains("multistart")) {
+    const Json& m = doc.at("multistart");
+    r.Object(m, "/multistart", {"starts", "design", "seed", "threads"});
+    auto& o = rc.multistart;
+    if (m.contains("starts")) o.starts = r.Integer(m.at("starts"), "/multistart/starts", 1, 4096);
+    if (m.contains("design"))
+      o.design = r.Choice(m.at("design"), "/multistart/design", {"sobol", "lhs"});
+    if (m.contains("seed"))
+      o.seed = static_cast<unsigned long long>(
+          r.Integer(m.at("seed"), "/multistart/seed", 0, 2147483647));
+    if (m.contains("threads"))
+      o.threads = r.Integer(m.at("threads"), "/multistart/threads", 0, 256);
+  }
+
+  // K-fold cross-validation.
+  if (doc.contains("cross_validate")) {
+    const Json& c = doc.at("cross_validate");
+    r.Object(c, "/cross_validate", {"folds"});
+    r.Require(c, "/cross_validate", "folds");
+    rc.cross_validate_folds = r.Integer(c.at("folds"), "/cross_validate/folds", 2, 1000);
   }
   return rc;
 }

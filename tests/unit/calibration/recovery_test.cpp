@@ -43,7 +43,8 @@ const char* kRecipe = R"({
     {"pointer": "/combustion/prechamber/K1", "lower": 0.001, "upper": 1, "scale": "log"},
     {"pointer": "/combustion/prechamber/K2", "lower": 1e4, "upper": 1e10, "scale": "log"},
     {"pointer": "/heat_transfer/main/a", "lower": 0.1, "upper": 1.5}
-  ]
+  ],
+  "nuisances": {"tdc_offset_deg": {"scope": "point"}}
 })";
 
 const idisim::calibration::ParameterResult& Param(const CalibrationResult& r,
@@ -225,19 +226,20 @@ TEST_CASE("shipped synthetic E-6 set: calibration/ricardo-e6/steady.json recover
           "[calibration][recovery][slow]") {
   const auto r = CalibrateShippedE6();
   for (const auto& s : r.stages) CHECK(s.usable);
+  CHECK(r.status == "ok");
   // Truth of measurements/ricardo-e6/make.sh. The traces carry 1.5 % cycle-to-cycle scatter of
   // the combustion rate, which the mean-value model cannot represent exactly: tolerances 3 % on
   // K1, 1 % on act, 2 % on Annand a.
   CHECK(Param(r, "/combustion/prechamber/K1").value == Approx(0.0155).epsilon(0.03));
   CHECK(Param(r, "/combustion/prechamber/act_K").value == Approx(12500).epsilon(0.01));
   CHECK(Param(r, "/heat_transfer/main/a").value == Approx(0.42).epsilon(0.02));
-  // K1 of the main chamber and a of the prechamber: the known failure below.
-  // The TDC offsets of make.sh (within 0.1 deg: the premixed spike of the full-load point, smeared
-  // by the cycle scatter, pulls its offset by ~0.07 deg).
-  const std::pair<const char*, double> tdc[] = {
-      {"motored", 0.40}, {"load15", -0.30}, {"load45", 0.55}, {"load80", -0.45}, {"load100", 0.35}};
-  for (const auto& [point, value] : tdc)
-    CHECK(Param(r, std::string("tdc_offset_deg@") + point).value == Approx(value).margin(0.1));
+  // Since the traces share one session TDC (issue 13) these two are within their tolerances too
+  // (before, with a TDC offset per trace and per point, 3.1 % and 5.0 % off).
+  CHECK(Param(r, "/combustion/main/K1").value == Approx(0.042).epsilon(0.03));
+  CHECK(Param(r, "/heat_transfer/prechamber/a").value == Approx(0.30).epsilon(0.02));
+  // The session's TDC offset of make.sh, one value for the five traces.
+  CHECK(Param(r, std::string("tdc_offset_deg@session:ricardo-e6-synthetic")).value ==
+        Approx(0.40).margin(0.02));
   for (const auto& p : r.points) {
     INFO(p.name);
     CHECK(p.rms_bar < 0.2);
@@ -245,17 +247,4 @@ TEST_CASE("shipped synthetic E-6 set: calibration/ricardo-e6/steady.json recover
   }
   CHECK(std::isfinite(r.wall_s));  // its size belongs to the benchmarks (docs/performance.md)
   CHECK(r.wall_s > 0.0);
-}
-
-TEST_CASE(
-    "shipped synthetic E-6 set: main K1 within 3 % and prechamber Annand a within 2 % of the truth "
-    "(known failure: 3.1 % and 5.0 %)",
-    "[calibration][recovery][slow][!shouldfail]") {
-  // With the whitehouse_way_flame defaults of issue 12 the fit lands at K1_main 0.04329 ± 0.00028
-  // (truth 0.042) and a_pre 0.3150 ± 0.0021 (truth 0.30): 4.5 and 7 standard errors off, a bias
-  // larger than the intervals of the kind the coverage test above records (issue 13); its cause
-  // in this set (the 1.5 % cycle scatter, the IVC reference) is not yet examined.
-  const auto r = CalibrateShippedE6();
-  CHECK(Param(r, "/combustion/main/K1").value == Approx(0.042).epsilon(0.03));
-  CHECK(Param(r, "/heat_transfer/prechamber/a").value == Approx(0.30).epsilon(0.02));
 }

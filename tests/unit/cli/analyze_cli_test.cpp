@@ -28,8 +28,9 @@ nlohmann::json ReadJson(const fs::path& p) {
 TEST_CASE("analyze writes summary and CSVs for the synthetic E-6 set", "[cli]") {
   const fs::path out = FreshDir("analyze_e6");
   std::string err;
+  // The files' TDC is late by D = +0.40 deg (one session, README), corrected here.
   REQUIRE(RunCli("analyze measurements/ricardo-e6/set.json --model models/ricardo-e6/engine.json "
-                 "--no-plot --out " +
+                 "--set /defaults/processing/tdc_offset_deg=0.4 --no-plot --out " +
                      out.string(),
                  &err) == 0);
   const auto j = ReadJson(out / "summary.json");
@@ -52,14 +53,14 @@ TEST_CASE("analyze writes summary and CSVs for the synthetic E-6 set", "[cli]") 
       CHECK(m["combustion"].get<bool>());
       CHECK(p["cycle_statistics"]["misfires"] == 0);
       CHECK(p["cycle_statistics"]["imep_net_cov_pct"].get<double>() > 0.0);
-      // The README's model IMEPs: 1.07, 4.66, 7.93, 9.57 bar; the files' TDC is off by
-      // -0.30, +0.55, -0.45, +0.35 deg (not corrected by the set), which moves IMEP by up to 8 %.
+      // The README's model IMEPs: 1.10, 4.64, 8.09, 9.72 bar (the mean of 10 cycles with 1.5 %
+      // scatter of the combustion rise and 0.05 bar noise).
       const double imep = m["imep_net_bar"];
-      const double model = name == "load15"   ? 1.07
-                           : name == "load45" ? 4.66
-                           : name == "load80" ? 7.93
-                                              : 9.57;
-      CHECK(imep == Approx(model).epsilon(0.1).margin(0.2));
+      const double model = name == "load15"   ? 1.10
+                           : name == "load45" ? 4.64
+                           : name == "load80" ? 8.09
+                                              : 9.72;
+      CHECK(imep == Approx(model).epsilon(0.02).margin(0.05));
     }
   }
   std::ifstream csv(out / "load100.csv");
@@ -74,14 +75,14 @@ TEST_CASE("analyze writes summary and CSVs for the synthetic E-6 set", "[cli]") 
 TEST_CASE("analyze plots one point with its cycle statistics", "[cli]") {
   const fs::path out = FreshDir("analyze_plots");
   std::string err;
-  // With the file's TDC offset (+0.35 deg, README) corrected, IMEP is the model's 9.57 bar.
+  // With the file's TDC offset (+0.40 deg, README) corrected, IMEP is the model's 9.72 bar.
   REQUIRE(RunCli("analyze measurements/ricardo-e6/load100.set.json --model "
-                 "models/ricardo-e6/engine.json --set /points/0/processing/tdc_offset_deg=0.35 "
+                 "models/ricardo-e6/engine.json --set /points/0/processing/tdc_offset_deg=0.40 "
                  "--out " +
                      out.string(),
                  &err) == 0);
   const auto j = ReadJson(out / "summary.json");
-  CHECK(j["points"][0]["mean_cycle"]["imep_net_bar"].get<double>() == Approx(9.57).epsilon(0.01));
+  CHECK(j["points"][0]["mean_cycle"]["imep_net_bar"].get<double>() == Approx(9.72).epsilon(0.01));
   if (err.find("plots skipped") != std::string::npos) {
     WARN("gnuplot not usable: " << err);
     return;

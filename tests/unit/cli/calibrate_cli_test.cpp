@@ -142,3 +142,96 @@ TEST_CASE("calibrate: bad input is an error and writes nothing", "[cli][calibrat
   CHECK(err.find("calibration/ricardo-e6/steady.json") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
 }
+
+namespace {
+
+nlohmann::json ReadJson(const fs::path& p) {
+  std::ifstream f(p);
+  return nlohmann::json::parse(f);
+}
+
+}  // namespace
+
+TEST_CASE("calibrate: the calibrated file has its own identity and validate predicts with it",
+          "[cli][calibration][validate]") {
+  const fs::path out = FreshDir("calibrate_identity");
+  std::string err;
+  REQUIRE(RunCli("calibrate calibration/ricardo-e6/steady.json --no-plot --out " + out.string(),
+                 &err) == 0);
+  INFO(err);
+  CHECK(err.find("IMEP error at own TDC") != std::string::npos);
+  const auto cal = ReadJson(out / "calibrated.json");
+  CHECK(cal.at("name") == "ricardo-e6-calibrated-steady");
+  const std::string desc = cal.at("description");
+  CHECK(desc.find("calibration/ricardo-e6/steady.json") != std::string::npos);
+  CHECK(desc.find("mean RMS") != std::string::npos);
+  CHECK(desc.find("status ok") != std::string::npos);
+  const auto& prov = cal.at("provenance");
+  CHECK(prov.at("status") == "ok");
+  CHECK(prov.at("fitted_points").size() == 5);
+  CHECK(prov.at("held_out_points").empty());
+  // One TDC offset for the one session of the set (make.sh: +0.40 deg).
+  REQUIRE(prov.at("session_nuisances").size() == 1);
+  const auto& tdc = prov.at("session_nuisances")[0];
+  CHECK(tdc.at("nuisance") == "tdc_offset_deg");
+  CHECK(tdc.at("session") == "ricardo-e6-synthetic");
+  CHECK(tdc.at("value").get<double>() == Approx(0.40).margin(0.02));
+  CHECK(ReadJson(out / "report.json").at("status") == "ok");
+
+  // validate: the same session's TDC from the calibration, nothing refitted, no model file.
+  const fs::path val = FreshDir("validate_e6");
+  REQUIRE(RunCli("validate " + (out / "calibrated.json").string() +
+                     " measurements/ricardo-e6/set.json --no-plot --out " + val.string(),
+                 &err) == 0);
+  CHECK_FALSE(fs::exists(val / "calibrated.json"));
+  REQUIRE(fs::exists(val / "validation.csv"));
+  const auto v = ReadJson(val / "validation.json");
+  CHECK(v.at("refitted").empty());
+  bool tdc_from_calibration = false;
+  for (const auto& n : v.at("nuisances"))
+    if (n.at("nuisance") == "tdc_offset_deg")
+      tdc_from_calibration = n.at("source") == "calibration (this session)";
+  CHECK(tdc_from_calibration);
+  REQUIRE(v.at("operating_points").size() == 5);
+  for (const auto& p : v.at("operating_points")) {
+    INFO(p.at("name"));
+    CHECK(p.at("tdc_offset_deg").get<double>() == Approx(tdc.at("value").get<double>()));
+    // Pegging not refitted: the set's intake-pressure peg leaves about 0.01 bar (README), and the
+    // 1.5 % cycle scatter of the fired points stays in the residual.
+    CHECK(p.at("rms_bar").get<double>() < 0.2);
+  }
+  // --free refits a nuisance on the compression only; an unknown name is refused.
+  CHECK(RunCli("validate " + (out / "calibrated.json").string() +
+                   " measurements/ricardo-e6/set.json --free peg_offset_bars --out " +
+                   (val / "x").string(),
+               &err) == 2);
+  CHECK(err.find("--free peg_offset_bars: not a nuisance") != std::string::npos);
+  CHECK_FALSE(fs::exists(val / "x"));
+}
+
+TEST_CASE("calibrate: a fit that fails a gate exits 3 with the report only",
+          "[cli][calibration][gates]") {
+  const fs::path dir = FreshDir("calibrate_gate");
+  // The E-6 recipe with an RMS limit no fit of these noisy traces can meet.
+  auto recipe = ReadJson(fs::path(IDISIM_SOURCE_DIR) / "calibration/ricardo-e6/steady.json");
+  recipe["model"] = std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json";
+  recipe["measurements"] = std::string(IDISIM_SOURCE_DIR) + "/measurements/ricardo-e6/set.json";
+  recipe["gates"] = {{"max_rms_bar", 0.01}};
+  recipe["plots"] = false;
+  const fs::path file = dir / "recipe.json";
+  std::ofstream(file) << recipe.dump(2);
+  std::string err;
+  const fs::path out = dir / "out";
+  CHECK(RunCli("calibrate " + file.string() + " --out " + out.string(), &err) == 3);
+  INFO(err);
+  CHECK(err.find("FAILED: fitted point \"load100\": RMS") != std::string::npos);
+  CHECK_FALSE(fs::exists(out / "calibrated.json"));
+  const auto rep = ReadJson(out / "report.json");
+  CHECK(rep.at("status") == "failed");
+  CHECK(rep.at("failures").size() >= 1);
+  // --allow-failed writes the model, its provenance saying so.
+  CHECK(RunCli("calibrate " + file.string() + " --allow-failed --out " + out.string(), &err) == 0);
+  const auto cal = ReadJson(out / "calibrated.json");
+  CHECK(cal.at("provenance").at("status") == "failed");
+  CHECK_FALSE(cal.at("provenance").at("failures").empty());
+}

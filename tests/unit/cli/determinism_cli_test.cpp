@@ -7,6 +7,7 @@
 #include <functional>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <string>
 
 #include "support/cli.h"
@@ -32,6 +33,10 @@ nlohmann::json WithoutTimings(const fs::path& f) {
                             "steady_run_wall_s", "solver_report"})
         v.erase(k);
       for (auto& [k, x] : v.items()) strip(x);
+    } else if (v.is_string()) {
+      // A calibrated model's description names its date (as its provenance's date_utc does).
+      static const std::regex date(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ)");
+      v = std::regex_replace(v.get<std::string>(), date, "DATE");
     } else if (v.is_array()) {
       for (auto& x : v) strip(x);
     }

@@ -1,0 +1,260 @@
+// Calibration that predicts (issue 13): nuisance scopes (a session TDC offset shared by the points
+// of a session and carried to its held-out points), the verdict gates, the multi-start search and
+// K-fold cross-validation, on in-process synthetic E-6 traces with known offsets.
+// SPDX-License-Identifier: MIT
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "calibration/calibration.h"
+#include "calibration/recipe.h"
+#include "core/errors.h"
+#include "io/model_json.h"
+#include "io/recipe_json.h"
+#include "support/e6_params.h"
+#include "support/synthetic_points.h"
+
+namespace {
+
+using idisim::calibration::Calibrate;
+using idisim::calibration::CalibrationOptions;
+using idisim::calibration::CalibrationResult;
+using idisim::io::Json;
+using idisim::io::RecipeFromJson;
+
+idisim::engine::EngineModel FastE6() {
+  auto p = idisim::test::E6Params();
+  p.config.numerics.step_rad = idisim::units::DegToRad(0.5);
+  p.config.numerics.coarse_step_rad = idisim::units::DegToRad(0.5);
+  return p;
+}
+
+idisim::engine::EngineModel Truth() {
+  auto t = FastE6();
+  idisim::test::PreWw(t).k1_per_deg *= 1.3;
+  idisim::test::MainAnnand(t).a = 0.42;
+  return t;
+}
+
+/// One session: every trace with the same TDC shift (+0.5°, a whole sample) and its own sensor
+/// offset; noise-free.
+idisim::engine::MeasurementSet SessionSet() {
+  const auto truth = Truth();
+  idisim::engine::MeasurementSet set;
+  set.name = "synthetic";
+  idisim::test::SyntheticOptions so;
+  so.step_deg = 0.5;
+  so.tdc_shift_deg = 0.5;
+  const std::pair<const char*, double> pts[] = {
+      {"motored", 0.0}, {"12mg", 12e-6}, {"20mg", 20e-6}, {"30mg", 30e-6}};
+  double offset = 0.3;
+  for (const auto& [name, fuel] : pts) {
+    so.sensor_offset_bar = offset;
+    offset -= 0.2;
+    set.points.push_back(idisim::test::SyntheticPoint(truth, name, fuel, so));
+    set.points.back().session = "bench-1";
+  }
+  return set;
+}
+
+CalibrationResult Fit(const idisim::engine::MeasurementSet& set, const std::string& recipe) {
+  auto rc = RecipeFromJson(Json::parse(recipe), "test-recipe", "");
+  CalibrationOptions o;
+  o.progress = nullptr;
+  return Calibrate(rc, FastE6(), set, o);
+}
+
+const idisim::calibration::ParameterResult* Param(const CalibrationResult& r,
+                                                  const std::string& name) {
+  for (const auto& p : r.parameters)
+    if (p.name == name) return &p;
+  return nullptr;
+}
+
+const idisim::calibration::PointMetrics& Point(const CalibrationResult& r, const std::string& n) {
+  for (const auto& p : r.points)
+    if (p.name == n) return p;
+  FAIL("no point " << n);
+  return r.points.front();
+}
+
+const char* kFree = R"(
+    {"pointer": "/combustion/prechamber/K1", "lower": 0.001, "upper": 1, "scale": "log"},
+    {"pointer": "/heat_transfer/main/a", "lower": 0.1, "upper": 1.5})";
+
+}  // namespace
+
+TEST_CASE("a session TDC offset is one value and its held-out points are predicted with it",
+          "[calibration][predict]") {
+  const auto set = SessionSet();
+  const auto r = Fit(set, std::string(R"({"model": "m", "measurements": "s", "free": [)") + kFree +
+                              R"(], "predict": {"points": ["20mg"]}})");
+  REQUIRE(r.stages.back().usable);
+  // One TDC offset for the session, covering the held-out point too; none per point.
+  const auto* tdc = Param(r, "tdc_offset_deg@session:bench-1");
+  REQUIRE(tdc != nullptr);
+  CHECK(tdc->scope == idisim::calibration::Scope::kSession);
+  CHECK(tdc->points.size() == 4);
+  CHECK(tdc->value == Approx(0.5).margin(5e-3));
+  CHECK(Param(r, "tdc_offset_deg@20mg") == nullptr);
+  // The held-out point: its peg refitted on the compression (−offset = +0.1 bar), the session's
+  // TDC applied without refit, and the prediction as good as the fit.
+  const auto* peg = Param(r, "peg_offset_bar@20mg");
+  REQUIRE(peg != nullptr);
+  CHECK(peg->predicted_point);
+  CHECK(peg->value == Approx(0.1).margin(5e-3));
+  const auto& p = Point(r, "20mg");
+  CHECK(p.predicted);
+  CHECK(p.tdc_offset_deg == Approx(tdc->value).margin(1e-12));
+  CHECK(p.rms_bar < 0.02);
+  CHECK(std::fabs(p.imep_error_pct) < 0.5);
+  // At the trace's own TDC the 0.5° shift shows as an IMEP error of its own (about 15 %/deg at
+  // light load, less at 20 mg): the two figures are not the same figure.
+  CHECK(std::fabs(p.imep_error_own_tdc_pct - p.imep_error_pct) > 1.0);
+  CHECK(r.status == "ok");
+}
+
+TEST_CASE("a point-scope TDC offset gives one value per trace", "[calibration][predict]") {
+  const auto set = SessionSet();
+  const auto r = Fit(set, std::string(R"({"model": "m", "measurements": "s", "free": [)") + kFree +
+                              R"(], "nuisances": {"tdc_offset_deg": {"scope": "point"}}})");
+  for (const char* n : {"motored", "12mg", "20mg", "30mg"}) {
+    const auto* p = Param(r, std::string("tdc_offset_deg@") + n);
+    REQUIRE(p != nullptr);
+    CHECK(p->value == Approx(0.5).margin(5e-3));
+  }
+  CHECK(Param(r, "tdc_offset_deg@session:bench-1") == nullptr);
+}
+
+TEST_CASE("gates: a fit that does not ignite or leaves CR far from the geometry fails",
+          "[calibration][predict][gates]") {
+  auto set = SessionSet();
+  set.points.erase(set.points.begin() + 1, set.points.begin() + 3);  // motored and 30 mg
+  SECTION("no ignition, K1 at its bound") {
+    const auto r = Fit(set, R"({"model": "m", "measurements": "s", "free": [
+        {"pointer": ["/combustion/prechamber/K1", "/combustion/main/K1"], "name": "K1",
+         "initial": 1e-7, "lower": 1e-8, "upper": 1e-7, "scale": "log"}],
+        "solver": {"max_iterations": 5}})");
+    CHECK(r.status == "failed");
+    std::string all;
+    for (const auto& f : r.failures) all += f + "\n";
+    INFO(all);
+    CHECK(all.find("\"30mg\" does not ignite") != std::string::npos);
+    CHECK(all.find("K1 = ") != std::string::npos);
+    CHECK(all.find("gates/parameter_at_bound") != std::string::npos);
+  }
+  SECTION("compression ratio more than 1 from the model's") {
+    const auto r = Fit(set, R"({"model": "m", "measurements": "s", "free": [
+        {"pointer": "/geometry/compression_ratio", "initial": 19, "lower": 18, "upper": 19.5}],
+        "solver": {"max_iterations": 10}})");
+    CHECK(r.status == "failed");
+    std::string all;
+    for (const auto& f : r.failures) all += f + "\n";
+    INFO(all);
+    CHECK(all.find("gates/max_compression_ratio_change") != std::string::npos);
+  }
+  SECTION("the gates can be switched off") {
+    const auto r = Fit(set, R"({"model": "m", "measurements": "s", "free": [
+        {"pointer": "/geometry/compression_ratio", "initial": 19, "lower": 18, "upper": 19.5}],
+        "gates": {"max_compression_ratio_change": 0, "parameter_at_bound": false,
+                  "max_rms_bar": 0},
+        "solver": {"max_iterations": 10}})");
+    CHECK(r.failures.empty());
+    CHECK(r.status == "ok");
+  }
+}
+
+TEST_CASE("a value more than 3 sigma from its prior is flagged", "[calibration][predict]") {
+  const auto set = SessionSet();
+  const auto r = Fit(set, R"({"model": "m", "measurements": "s", "free": [
+      {"pointer": "/heat_transfer/main/a", "lower": 0.1, "upper": 1.5,
+       "prior": {"mean": 0.30, "sigma": 0.01}}]})");
+  const auto* a = Param(r, "/heat_transfer/main/a");
+  REQUIRE(a != nullptr);
+  REQUIRE(a->prior_z.has_value());
+  CHECK(std::fabs(*a->prior_z) > 3);
+  CHECK(std::find(a->flags.begin(), a->flags.end(), "prior_3_sigma") != a->flags.end());
+  bool warned = false;
+  for (const auto& w : r.warnings) warned = warned || w.find("sigma from its prior") != w.npos;
+  CHECK(warned);
+}
+
+TEST_CASE("multi-start: every start is reported and the result is the same on 1 or 2 threads",
+          "[calibration][predict][multistart]") {
+  auto set = SessionSet();
+  set.points.erase(set.points.begin() + 1, set.points.begin() + 3);
+  const std::string recipe =
+      std::string(R"({"model": "m", "measurements": "s", "free": [)") + kFree +
+      R"(], "multistart": {"starts": 4, "threads": THREADS}, "solver": {"max_iterations": 30}})";
+  auto with = [&](const char* t) {
+    std::string s = recipe;
+    s.replace(s.find("THREADS"), 7, t);
+    return Fit(set, s);
+  };
+  const auto r1 = with("1"), r2 = with("2");
+  REQUIRE(r1.starts.size() == 4);
+  REQUIRE(r2.starts.size() == 4);
+  CHECK(r1.best_start == r2.best_start);
+  CHECK(r1.final_cost == r2.final_cost);  // bit for bit
+  for (int i = 0; i < 4; ++i) {
+    CHECK(r1.starts[i].final_cost == r2.starts[i].final_cost);
+    CHECK(r1.starts[i].initial == r2.starts[i].initial);
+  }
+  // The starts spread over the bounds (K1 log-uniform), none twice.
+  for (int i = 1; i < 4; ++i) {
+    CHECK(r1.starts[i].initial[0] >= 0.001);
+    CHECK(r1.starts[i].initial[0] <= 1);
+    CHECK(r1.starts[i].initial[0] != r1.starts[i - 1].initial[0]);
+  }
+  // The best is the lowest cost of the starts.
+  for (const auto& s : r1.starts) CHECK(r1.final_cost <= s.final_cost);
+}
+
+TEST_CASE("cross-validation predicts every fired fitted point once", "[calibration][predict][cv]") {
+  const auto set = SessionSet();
+  const auto r = Fit(set, std::string(R"({"model": "m", "measurements": "s", "free": [)") + kFree +
+                              R"(], "cross_validate": {"folds": 3}})");
+  REQUIRE(r.folds.size() == 3);
+  std::vector<std::string> seen;
+  for (const auto& f : r.folds) {
+    REQUIRE(f.points.size() == 1);
+    CHECK(f.points[0].predicted);
+    CHECK(f.points[0].rms_bar < 0.05);  // noise-free data, a model of the right form
+    seen.push_back(f.points[0].name);
+  }
+  std::sort(seen.begin(), seen.end());
+  CHECK(seen == std::vector<std::string>{"12mg", "20mg", "30mg"});
+}
+
+TEST_CASE("the new recipe keys are validated with the pointer named", "[calibration][recipe]") {
+  auto load = [](const std::string& extra) {
+    return RecipeFromJson(
+        Json::parse(std::string(R"({"model": "m", "measurements": "s", "free": [)") + kFree + "]" +
+                    extra + "}"),
+        "r.json", "");
+  };
+  CHECK(load("").nuisance[2].scope == idisim::calibration::Scope::kSession);  // TDC
+  CHECK(load("").nuisance[0].scope == idisim::calibration::Scope::kPoint);    // peg
+  CHECK_THROWS_WITH(load(R"(, "nuisances": {"tdc_offset_deg": {"scope": "day"}})"),
+                    Catch::Contains("r.json: /nuisances/tdc_offset_deg/scope"));
+  CHECK_THROWS_WITH(load(R"(, "nuisances": {}, "per_point": {})"), Catch::Contains("not both"));
+  CHECK_THROWS_WITH(load(R"(, "gates": {"min_combustion_efficiency": 2})"),
+                    Catch::Contains("/gates/min_combustion_efficiency"));
+  CHECK_THROWS_WITH(load(R"(, "gates": {"ignite": true})"), Catch::Contains("unknown key"));
+  CHECK_THROWS_WITH(load(R"(, "multistart": {"starts": 0})"),
+                    Catch::Contains("/multistart/starts"));
+  CHECK_THROWS_WITH(load(R"(, "multistart": {"design": "grid"})"),
+                    Catch::Contains("/multistart/design"));
+  CHECK_THROWS_WITH(load(R"(, "cross_validate": {"folds": 1})"),
+                    Catch::Contains("/cross_validate/folds"));
+  CHECK_THROWS_WITH(load(R"(, "predict": {"points": ["a"], "window_end_deg": 200})"),
+                    Catch::Contains("/predict/window_end_deg"));
+  const auto rc = load(R"(, "gates": {"max_rms_bar": 0.3}, "multistart": {"starts": 8,
+      "design": "lhs", "seed": 5}, "cross_validate": {"folds": 2})");
+  CHECK(rc.gates.max_rms_bar == 0.3);
+  CHECK(rc.multistart.starts == 8);
+  CHECK(rc.multistart.design == "lhs");
+  CHECK(rc.cross_validate_folds == 2);
+}
