@@ -1017,7 +1017,9 @@ CalibrationResult Calibrator::Run() {
   };
   std::vector<Plan> plans;
   std::vector<StageSpec> stages = r_.stages;
-  if (stages.empty()) {
+  if (r_.validate_only)
+    stages.clear();  // nothing is fitted
+  else if (stages.empty()) {
     StageSpec s;
     s.name = "joint";
     stages.push_back(s);
@@ -1056,7 +1058,6 @@ CalibrationResult Calibrator::Run() {
                      ? "automatic (dynamic, stride 8)"
                      : "automatic (fixed-size jets)");
   const int updates = r_.validate_only ? 0 : r_.solver.reference_updates;
-  if (r_.validate_only) plans.clear();
   for (size_t s = 0; s < plans.size(); ++s) {
     if (s > 0)
       for (int k : plans[s].points) RefreshReference(&points_[k], false);

@@ -164,7 +164,11 @@ Runner RegisterValidate(CLI::App& app) {
         if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
 
     io::OutputStage stage(o->out);
-    const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set);
+    calibration::CalibrationOptions copt;
+    copt.progress = nullptr;  // a prediction is quick; its warnings are printed below
+    const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set, copt);
+    for (const auto& w : r.warnings)
+      std::fprintf(stderr, "idisim validate: warning: %s\n", w.c_str());
     const std::string dir = stage.dir();
     const bool plots = !o->no_plot && recipe.plots;
 

@@ -212,6 +212,7 @@ TEST_CASE("calibrate: the calibrated file has its own identity and validate pred
 TEST_CASE("calibrate: a fit that fails a gate exits 3 with the report only",
           "[cli][calibration][gates]") {
   const fs::path dir = FreshDir("calibrate_gate");
+  fs::create_directories(dir);
   // The E-6 recipe with an RMS limit no fit of these noisy traces can meet.
   auto recipe = ReadJson(fs::path(IDISIM_SOURCE_DIR) / "calibration/ricardo-e6/steady.json");
   recipe["model"] = std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json";
