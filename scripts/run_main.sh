@@ -50,10 +50,10 @@ if os.path.exists(cal):
     cv = r.get("cross_validation")
     if cv:
         lines += ["", f"Held out ({cv['folds']}-fold cross-validation: each fired point predicted by a fit without it, nothing of the engine or the session refitted):", "",
-                  "| point | RMS [bar] | IMEP error at own TDC [%] | p_max error [bar] | CA50 error [deg] |", "|---|---|---|---|---|"]
+                  "| point | RMS [bar] | IMEP error at own TDC [%] | IMEP error at the session TDC [%] | p_max error [bar] | CA50 error [deg] |", "|---|---|---|---|---|---|"]
         f = lambda v, fmt: "n/a" if v is None else format(v, fmt)
         for p in cv["points"]:
-            lines.append(f"| {p['name']} | {f(p['rms_bar'], '.3f')} | {f(p['imep_error_own_tdc_pct'], '.2f')} | {f(p['pmax_error_bar'], '.2f')} | {f(p['ca50_error_deg'], '+.2f')} |")
+            lines.append(f"| {p['name']} | {f(p['rms_bar'], '.3f')} | {f(p['imep_error_own_tdc_pct'], '.2f')} | {f(p['imep_error_pct'], '.2f')} | {f(p['pmax_error_bar'], '.2f')} | {f(p['ca50_error_deg'], '+.2f')} |")
     lines.append("")
 t = json.load(open(os.path.join(out, "transient", "summary.json")))
 num = lambda v, fmt: "n/a" if v is None else format(v, fmt)
