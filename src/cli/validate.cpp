@@ -48,8 +48,9 @@ calibration::Recipe ValidationRecipe(const io::LoadedModel& model, const std::st
   if (prov.is_object() && prov.contains("recipe") && prov.at("recipe").is_object()) {
     r = io::RecipeFromJson(prov.at("recipe"), model_path + ": /provenance/recipe", ".");
   } else {
-    r = io::RecipeFromJson(Json{{"model", model_path}, {"measurements", set_path}, {"free", {}}},
-                           model_path + " (no recipe in its provenance: defaults)", ".");
+    r = io::RecipeFromJson(
+        Json{{"model", model_path}, {"measurements", set_path}, {"free", Json::array()}},
+        model_path + " (no recipe in its provenance: defaults)", ".");
   }
   r.path.clear();
   r.model_path = model_path;
