@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages idisim needs, then configures and builds it (Release) in build/.
+# Installs the Debian 12 packages idisim needs (python3-jsonschema: only for the schema tests),
+# then configures and builds it (Release) in build/.
 # Usage: scripts/setup.sh            (idempotent; re-running only rebuilds what changed)
 # IDISIM_WITH_MPI=ON scripts/setup.sh also installs OpenMPI and builds idisim with MPI
 # (-DIDISIM_WITH_MPI=ON: `idisim study` under mpirun/srun, docs/studies.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PKGS=(build-essential cmake pkg-config git libceres-dev libeigen3-dev catch2 nlohmann-json3-dev
-      libcli11-dev libssl-dev gnuplot-nox clang-format)
+      libcli11-dev libssl-dev gnuplot-nox clang-format python3-jsonschema)
 MPI=${IDISIM_WITH_MPI:-}
 if [ "$MPI" = ON ]; then PKGS+=(libopenmpi-dev openmpi-bin); fi
 missing=()

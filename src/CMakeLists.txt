@@ -95,6 +95,18 @@ endif()
 target_include_directories(idisim PRIVATE ${IDISIM_CLI_ROOT})
 target_link_libraries(idisim PRIVATE idisim_io CLI11::CLI11 idisim_warnings)
 target_compile_definitions(idisim PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")
+# `idisim init` starts from the shipped IDI and DI models, built into the binary.
+set(IDISIM_INIT_TEMPLATES ${CMAKE_SOURCE_DIR}/models/ricardo-e6/engine.json
+  ${CMAKE_SOURCE_DIR}/models/tue-1d90/engine.json)
+add_custom_command(OUTPUT ${IDISIM_GENERATED_DIR}/idisim_init_templates.h
+  COMMAND ${CMAKE_COMMAND} -DIDI=${CMAKE_SOURCE_DIR}/models/ricardo-e6/engine.json
+    -DDI=${CMAKE_SOURCE_DIR}/models/tue-1d90/engine.json
+    -DOUT=${IDISIM_GENERATED_DIR}/idisim_init_templates.h
+    -P ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
+  DEPENDS ${IDISIM_INIT_TEMPLATES} ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
+  COMMENT "Embedding the init templates")
+target_sources(idisim PRIVATE ${IDISIM_GENERATED_DIR}/idisim_init_templates.h)
+target_include_directories(idisim PRIVATE ${IDISIM_GENERATED_DIR})
 if(IDISIM_WITH_MPI)  # idisim study: ranks take runs from rank 0 (docs/studies.md)
   target_link_libraries(idisim PRIVATE MPI::MPI_CXX)
   target_compile_definitions(idisim PRIVATE IDISIM_WITH_MPI=1)

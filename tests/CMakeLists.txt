@@ -65,6 +65,24 @@ set(IDISIM_FUZZ_MUTANTS 2000)
 add_test(NAME "fuzz: readers survive ${IDISIM_FUZZ_MUTANTS} mutants"
   COMMAND idisim_fuzz --iterations ${IDISIM_FUZZ_MUTANTS} --seed 1)
 
+# JSON Schemas (docs/schema/README.md): every shipped JSON file and the files of idisim init
+# validate against docs/schema, and files with an unknown key or an out-of-range value do not.
+# Needs python3-jsonschema (scripts/setup.sh installs it); skipped, saying so, without it.
+foreach(mode positive negative)
+  if(mode STREQUAL "positive")
+    set(name "schema: shipped JSON files and init output validate against docs/schema")
+    set(flag "")
+  else()
+    set(name "schema: an unknown key or an out-of-range value fails the schema")
+    set(flag "--negative")
+  endif()
+  add_test(NAME "${name}"
+    COMMAND bash -c "command -v python3 >/dev/null || { echo 'SKIPPED: no python3' >&2; exit 77; }; exec python3 \"$0\" \"$@\""
+      ${CMAKE_CURRENT_SOURCE_DIR}/schema/validate_files.py ${CMAKE_SOURCE_DIR} $<TARGET_FILE:idisim>
+      ${flag})
+  set_tests_properties("${name}" PROPERTIES SKIP_RETURN_CODE 77)
+endforeach()
+
 # The MPI variant of idisim study (-DIDISIM_WITH_MPI=ON, docs/studies.md): two ranks under mpirun.
 if(IDISIM_WITH_MPI)
   add_test(NAME "study under mpirun with two ranks gives the table of one process"

@@ -24,6 +24,8 @@ Runner RegisterModelFields(CLI::App& app);   // cli/model_fields.cpp
 Runner RegisterConvertModel(CLI::App& app);  // cli/convert_model.cpp
 Runner RegisterAnalyze(CLI::App& app);       // cli/analyze.cpp (issue 14)
 Runner RegisterStudy(CLI::App& app);         // cli/study.cpp (issue 15)
+Runner RegisterInit(CLI::App& app);          // cli/init.cpp (issue 13)
+Runner RegisterSchema(CLI::App& app);        // cli/schema.cpp (issue 13)
 
 /// Throws ConfigError if a --set item sets `pointer`, which the flag `flag` (given) also sets: one
 /// would silently win over the other.

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   runners["convert-model"] = idisim::cli::RegisterConvertModel(app);
   runners["analyze"] = idisim::cli::RegisterAnalyze(app);
   runners["study"] = idisim::cli::RegisterStudy(app);
+  runners["init"] = idisim::cli::RegisterInit(app);
+  runners["schema"] = idisim::cli::RegisterSchema(app);
   if (argc >= 2 && argv[1][0] != '-' && !runners.count(argv[1]) &&
       std::string(argv[1]) != "fit-governor") {  // the alias of fit-targets
     std::string names;

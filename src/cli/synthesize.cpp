@@ -10,6 +10,8 @@
 // written at the file angle a_j (so the file's TDC is off by D: true θ = a − D), with z standard
 // normals from std::mt19937_64(seed) by Box–Muller (bit-for-bit reproducible; the draw order is
 // z_k, then z_kj for the main chamber and the prechamber, sample by sample).
+#include "cli/synthesize.h"
+
 #include <algorithm>
 #include <cinttypes>
 #include <cmath>
@@ -128,6 +130,144 @@ double FileValue(double si, const char* pointer) {
 
 }  // namespace
 
+SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const SynthesisSpec& spec) {
+  using namespace units;
+  const std::string& name = spec.name;
+  const auto& p = model.config;
+  const bool idi = model.HasPrechamber();
+  const std::size_t m = static_cast<std::size_t>(std::lround(720.0 / spec.res_deg));
+  const engine::SteadyResult fired = engine::RunSteady(model);
+  if (!Finite(fired))
+    throw Error("the model diverged at this operating point (non-finite state); nothing written");
+  if (!fired.summary.converged)
+    std::fprintf(stderr,
+                 "idisim synthesize: warning: not periodic-steady after %d cycles; using the "
+                 "last cycle\n",
+                 fired.summary.cycles_simulated);
+  const bool scatter_on = spec.scatter_pct > 0.0 && p.operating.fuel_kg > 0.0;
+  engine::SteadyResult motored;
+  if (scatter_on) {
+    auto pm = model;
+    pm.config.operating.fuel_kg = 0.0;
+    motored = engine::RunSteady(pm);
+    if (!Finite(motored)) throw Error("the motored baseline diverged; nothing written");
+  }
+  const PeriodicTrace f_main(fired, false), f_pre(fired, true);
+  const PeriodicTrace m_main(scatter_on ? motored : fired, false),
+      m_pre(scatter_on ? motored : fired, true);
+
+  // Noise-free model values at the true angle of each file sample.
+  std::vector<double> a_deg(m), fm(m), fp(m), bm(m), bp(m);
+  for (std::size_t j = 0; j < m; ++j) {
+    a_deg[j] = -360.0 + static_cast<double>(j) * spec.res_deg;
+    const double th = DegToRad(a_deg[j] - spec.tdc_deg);
+    fm[j] = f_main(th);
+    fp[j] = f_pre(th);
+    bm[j] = m_main(th);
+    bp[j] = m_pre(th);
+  }
+
+  BoxMuller normal(spec.seed);
+  const int adec = DecimalsFor(spec.res_deg);
+  const double noise_pa = BarToPa(spec.noise_bar), peg_pa = BarToPa(spec.peg_bar);
+  // One header line with the units (the set's header_lines skips it).
+  std::string csv = idi ? "crank_angle_deg,p_main_bar,p_pre_bar\n" : "crank_angle_deg,p_main_bar\n";
+  csv.reserve(static_cast<std::size_t>(spec.cycles) * m * 28);
+  char line[128];
+  std::vector<double> factors;
+  for (int k = 0; k < spec.cycles; ++k) {
+    const double fk = 1.0 + 0.01 * spec.scatter_pct * normal();
+    factors.push_back(fk);
+    for (std::size_t j = 0; j < m; ++j) {
+      const double pm = bm[j] + fk * (fm[j] - bm[j]) + noise_pa * normal() - peg_pa;
+      const double pp = bp[j] + fk * (fp[j] - bp[j]) + noise_pa * normal() - peg_pa;
+      if (idi) {
+        std::snprintf(line, sizeof line, "%.*f,%.4f,%.4f\n", adec, a_deg[j], PaToBar(pm),
+                      PaToBar(pp));
+      } else {
+        std::snprintf(line, sizeof line, "%.*f,%.4f\n", adec, a_deg[j], PaToBar(pm));
+      }
+      csv += line;
+    }
+  }
+
+  // The measurement set that reads the file (offsets deliberately not corrected: that is the
+  // calibration's job).
+  const double floor_bar = spec.noise_bar > 0.0 ? 0.5 * spec.noise_bar : 0.05;
+  Json fmt;
+  fmt["delimiter"] = ",";
+  fmt["header_lines"] = 1;
+  fmt["columns"] = idi ? Json{{"crank_angle", 1}, {"p_main", 2}, {"p_pre", 3}}
+                       : Json{{"crank_angle", 1}, {"p_main", 2}};
+  fmt["pressure_unit"] = "bar";
+  fmt["pressure_reference"] = "unpegged";
+  fmt["crank_angle"] = Json{{"convention", "tdc0_pm360"}};
+  fmt["cycle_layout"] = spec.cycles > 1 ? Json{{"type", "stacked"}, {"cycles", spec.cycles}}
+                                        : Json{{"type", "averaged"}};
+  fmt["samples_per_cycle"] = m;
+  Json op;
+  op["speed_rpm"] = spec.speed_rpm;
+  op["fuel_mg"] = spec.fuel_mg;
+  op["p_intake_bar"] = FileValue(p.boundary.p_intake_pa, "/boundary/p_intake_bar");
+  op["T_intake_K"] = FileValue(p.boundary.t_intake_k, "/boundary/T_intake_K");
+  if (p.operating.fuel_kg > 0.0)
+    op["static_injection_deg_btdc"] =
+        FileValue(p.injection.static_timing_rad, "/injection/static_timing_deg_btdc");
+  Json proc;
+  proc["pegging"] = Json{{"method", "intake_pressure"},
+                         {"window_deg", Json::array({kPegWindowLoDeg, kPegWindowHiDeg})}};
+  proc["tdc_offset_deg"] = 0;
+  Json point;
+  point["name"] = name;
+  point["description"] = "synthetic: " + p.name + " at " + ShortText(spec.speed_rpm) + " rpm, " +
+                         ShortText(spec.fuel_mg) + " mg/cycle";
+  point["file"] = spec.trace_file;
+  point["format"] = fmt;
+  point["operating"] = op;
+  point["processing"] = proc;
+  Json prov;
+  prov["generator"] = "idisim synthesize";
+  prov["model"] = spec.model_label;
+  prov["model_sha256"] = spec.model_sha256;
+  prov["overrides"] = spec.overrides;
+  prov["speed_rpm"] = spec.speed_rpm;
+  prov["fuel_mg"] = spec.fuel_mg;
+  prov["cycles"] = spec.cycles;
+  prov["resolution_deg"] = spec.res_deg;
+  prov["noise_bar"] = spec.noise_bar;
+  prov["cycle_scatter_pct"] = spec.scatter_pct;
+  prov["peg_offset_bar"] = spec.peg_bar;
+  prov["tdc_offset_deg"] = spec.tdc_deg;
+  prov["seed"] = spec.seed;
+  prov["method"] =
+      "p_k(a) = p_mot(a - D) + f_k [p(a - D) - p_mot(a - D)] + S z - P, f_k = 1 + C/100 z_k; "
+      "z: Box-Muller normals from std::mt19937_64(seed); linear periodic interpolation of the "
+      "RunSteady trace";
+  prov["model_imep_net_bar"] = PaToBar(fired.summary.imep_net_pa);
+  prov["model_pmax_main_bar"] = PaToBar(fired.summary.pmax_main_pa);
+  prov["model_converged"] = fired.summary.converged;
+  prov["trace_sha256"] = io::Sha256Hex(csv);
+  Json set;
+  set["name"] = name;
+  set["description"] =
+      "Synthetic pressure trace written by idisim synthesize, not measured. The file is "
+      "deliberately unpegged (offset " +
+      ShortText(-spec.peg_bar) + " bar) and its TDC is off by " + ShortText(spec.tdc_deg) +
+      " deg; this set does not correct either (see provenance).";
+  set["provenance"] = prov;
+  set["sigma_floor_bar"] = floor_bar;
+  set["points"] = Json::array({point});
+
+  SynthesizedTrace out;
+  out.csv = std::move(csv);
+  out.set = std::move(set);
+  out.fired = fired.summary;
+  out.factors = std::move(factors);
+  out.scatter_on = scatter_on;
+  out.samples = m;
+  return out;
+}
+
 Runner RegisterSynthesize(CLI::App& app) {
   struct Opts {
     std::string model, out, name;
@@ -221,135 +361,32 @@ Runner RegisterSynthesize(CLI::App& app) {
     sets.push_back("/operating_point/fuel_mg=" + NumText(o->fuel_mg));
     const io::LoadedModel lm = io::LoadModel(o->model, sets);
     const auto& p = lm.model.config;
-    const bool idi = lm.model.HasPrechamber();
     std::fprintf(
         stderr, "idisim synthesize: %s at %g rpm, %g mg/cycle%s\n", p.name.c_str(), o->speed_rpm,
         o->fuel_mg,
         o->sets.empty() ? "" : (", " + std::to_string(o->sets.size()) + " overrides").c_str());
 
-    const engine::SteadyResult fired = engine::RunSteady(lm.model);
-    if (!Finite(fired))
-      throw Error("the model diverged at this operating point (non-finite state); nothing written");
-    if (!fired.summary.converged)
-      std::fprintf(stderr,
-                   "idisim synthesize: warning: not periodic-steady after %d cycles; using the "
-                   "last cycle\n",
-                   fired.summary.cycles_simulated);
-    const bool scatter_on = o->scatter_pct > 0.0 && p.operating.fuel_kg > 0.0;
-    engine::SteadyResult motored;
-    if (scatter_on) {
-      auto pm = lm.model;
-      pm.config.operating.fuel_kg = 0.0;
-      motored = engine::RunSteady(pm);
-      if (!Finite(motored)) throw Error("the motored baseline diverged; nothing written");
-    }
-    const PeriodicTrace f_main(fired, false), f_pre(fired, true);
-    const PeriodicTrace m_main(scatter_on ? motored : fired, false),
-        m_pre(scatter_on ? motored : fired, true);
-
-    // Noise-free model values at the true angle of each file sample.
-    std::vector<double> a_deg(m), fm(m), fp(m), bm(m), bp(m);
-    for (std::size_t j = 0; j < m; ++j) {
-      a_deg[j] = -360.0 + static_cast<double>(j) * o->res_deg;
-      const double th = DegToRad(a_deg[j] - o->tdc_deg);
-      fm[j] = f_main(th);
-      fp[j] = f_pre(th);
-      bm[j] = m_main(th);
-      bp[j] = m_pre(th);
-    }
-
-    BoxMuller normal(o->seed);
-    const int adec = DecimalsFor(o->res_deg);
-    const double noise_pa = BarToPa(o->noise_bar), peg_pa = BarToPa(o->peg_bar);
-    // One header line with the units (the set's header_lines skips it).
-    std::string csv =
-        idi ? "crank_angle_deg,p_main_bar,p_pre_bar\n" : "crank_angle_deg,p_main_bar\n";
-    csv.reserve(static_cast<std::size_t>(o->cycles) * m * 28);
-    char line[128];
-    std::vector<double> factors;
-    for (int k = 0; k < o->cycles; ++k) {
-      const double fk = 1.0 + 0.01 * o->scatter_pct * normal();
-      factors.push_back(fk);
-      for (std::size_t j = 0; j < m; ++j) {
-        const double pm = bm[j] + fk * (fm[j] - bm[j]) + noise_pa * normal() - peg_pa;
-        const double pp = bp[j] + fk * (fp[j] - bp[j]) + noise_pa * normal() - peg_pa;
-        if (idi) {
-          std::snprintf(line, sizeof line, "%.*f,%.4f,%.4f\n", adec, a_deg[j], PaToBar(pm),
-                        PaToBar(pp));
-        } else {
-          std::snprintf(line, sizeof line, "%.*f,%.4f\n", adec, a_deg[j], PaToBar(pm));
-        }
-        csv += line;
-      }
-    }
-
-    // The measurement set that reads the file (offsets deliberately not corrected: that is the
-    // calibration's job).
-    const double floor_bar = o->noise_bar > 0.0 ? 0.5 * o->noise_bar : 0.05;
-    Json fmt;
-    fmt["delimiter"] = ",";
-    fmt["header_lines"] = 1;
-    fmt["columns"] = idi ? Json{{"crank_angle", 1}, {"p_main", 2}, {"p_pre", 3}}
-                         : Json{{"crank_angle", 1}, {"p_main", 2}};
-    fmt["pressure_unit"] = "bar";
-    fmt["pressure_reference"] = "unpegged";
-    fmt["crank_angle"] = Json{{"convention", "tdc0_pm360"}};
-    fmt["cycle_layout"] = o->cycles > 1 ? Json{{"type", "stacked"}, {"cycles", o->cycles}}
-                                        : Json{{"type", "averaged"}};
-    fmt["samples_per_cycle"] = m;
-    Json op;
-    op["speed_rpm"] = o->speed_rpm;
-    op["fuel_mg"] = o->fuel_mg;
-    op["p_intake_bar"] = FileValue(p.boundary.p_intake_pa, "/boundary/p_intake_bar");
-    op["T_intake_K"] = FileValue(p.boundary.t_intake_k, "/boundary/T_intake_K");
-    if (p.operating.fuel_kg > 0.0)
-      op["static_injection_deg_btdc"] =
-          FileValue(p.injection.static_timing_rad, "/injection/static_timing_deg_btdc");
-    Json proc;
-    proc["pegging"] = Json{{"method", "intake_pressure"},
-                           {"window_deg", Json::array({kPegWindowLoDeg, kPegWindowHiDeg})}};
-    proc["tdc_offset_deg"] = 0;
-    Json point;
-    point["name"] = name;
-    point["description"] = "synthetic: " + p.name + " at " + ShortText(o->speed_rpm) + " rpm, " +
-                           ShortText(o->fuel_mg) + " mg/cycle";
-    point["file"] = out.filename().string();
-    point["format"] = fmt;
-    point["operating"] = op;
-    point["processing"] = proc;
-    Json prov;
-    prov["generator"] = "idisim synthesize";
-    prov["model"] = o->model;
-    prov["model_sha256"] = io::Sha256File(o->model);
-    prov["overrides"] = o->sets;
-    prov["speed_rpm"] = o->speed_rpm;
-    prov["fuel_mg"] = o->fuel_mg;
-    prov["cycles"] = o->cycles;
-    prov["resolution_deg"] = o->res_deg;
-    prov["noise_bar"] = o->noise_bar;
-    prov["cycle_scatter_pct"] = o->scatter_pct;
-    prov["peg_offset_bar"] = o->peg_bar;
-    prov["tdc_offset_deg"] = o->tdc_deg;
-    prov["seed"] = o->seed;
-    prov["method"] =
-        "p_k(a) = p_mot(a - D) + f_k [p(a - D) - p_mot(a - D)] + S z - P, f_k = 1 + C/100 z_k; "
-        "z: Box-Muller normals from std::mt19937_64(seed); linear periodic interpolation of the "
-        "RunSteady trace";
-    prov["model_imep_net_bar"] = PaToBar(fired.summary.imep_net_pa);
-    prov["model_pmax_main_bar"] = PaToBar(fired.summary.pmax_main_pa);
-    prov["model_converged"] = fired.summary.converged;
-    prov["trace_sha256"] = io::Sha256Hex(csv);
-    Json set;
-    set["name"] = name;
-    set["description"] =
-        "Synthetic pressure trace written by idisim synthesize, not measured. The file is "
-        "deliberately unpegged (offset " +
-        ShortText(-o->peg_bar) + " bar) and its TDC is off by " + ShortText(o->tdc_deg) +
-        " deg; this set does not correct either (see provenance).";
-    set["provenance"] = prov;
-    set["sigma_floor_bar"] = floor_bar;
-    set["points"] = Json::array({point});
-
+    SynthesisSpec spec;
+    spec.speed_rpm = o->speed_rpm;
+    spec.fuel_mg = o->fuel_mg;
+    spec.cycles = o->cycles;
+    spec.noise_bar = o->noise_bar;
+    spec.scatter_pct = o->scatter_pct;
+    spec.peg_bar = o->peg_bar;
+    spec.tdc_deg = o->tdc_deg;
+    spec.res_deg = o->res_deg;
+    spec.seed = o->seed;
+    spec.name = name;
+    spec.trace_file = out.filename().string();
+    spec.model_label = o->model;
+    spec.model_sha256 = io::Sha256File(o->model);
+    spec.overrides = o->sets;
+    const SynthesizedTrace t = SynthesizeTrace(lm.model, spec);
+    const std::string& csv = t.csv;
+    const Json& set = t.set;
+    const engine::SteadySummary& fired_summary = t.fired;
+    const auto& factors = t.factors;
+    const bool scatter_on = t.scatter_on;
     io::WriteFileAtomic(out.string(), csv);
     io::WriteFileAtomic(set_path.string(), set.dump(2) + "\n");
     double fmin = 1, fmax = 1;
@@ -359,8 +396,8 @@ Runner RegisterSynthesize(CLI::App& app) {
     }
     std::fprintf(
         stderr, "idisim synthesize: model IMEP %.3f bar, p_max %.2f bar (%s after %d cycles)\n",
-        PaToBar(fired.summary.imep_net_pa), PaToBar(fired.summary.pmax_main_pa),
-        fired.summary.converged ? "converged" : "NOT converged", fired.summary.cycles_simulated);
+        PaToBar(fired_summary.imep_net_pa), PaToBar(fired_summary.pmax_main_pa),
+        fired_summary.converged ? "converged" : "NOT converged", fired_summary.cycles_simulated);
     std::fprintf(stderr,
                  "idisim synthesize: %d cycle%s x %zu samples at %g deg; noise %g bar; scatter "
                  "%g %% of the combustion rise%s (factors %.4f..%.4f); peg offset -%g bar; TDC "

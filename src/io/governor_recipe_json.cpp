@@ -9,6 +9,7 @@
 #include <set>
 
 #include "core/errors.h"
+#include "io/schema.h"
 #include "io/text.h"
 
 namespace idisim::io {
@@ -16,6 +17,14 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+/// The key lists of a targets recipe (and of its schema, schema::TargetsRecipeBody).
+const std::vector<std::string> kTopKeys = {"scenario", "scenario_set", "model",  "points",
+                                           "free",     "targets",      "solver", "description"};
+const std::vector<std::string> kFreeKeys = {"pointer", "initial", "lower", "upper"};
+const std::vector<std::string> kSolverKeys = {"max_iterations", "relative_step"};
+bool Listed(const std::vector<std::string>& keys, const std::string& k) {
+  return std::find(keys.begin(), keys.end(), k) != keys.end();
+}
 const std::set<std::string> kTargetNames = {"speed_droop_pct",   "min_speed_time_s",
                                             "recovery_period_s", "settling_time_s",
                                             "equilibrium_cycle", "final_fuel_mg"};
@@ -54,10 +63,8 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
     if (!std::isfinite(x)) fail(where + ": violated constraint finite");
     return x;
   };
-  const std::set<std::string> keys = {"scenario", "scenario_set", "model",  "points",
-                                      "free",     "targets",      "solver", "description"};
   for (auto it = j.begin(); it != j.end(); ++it)
-    if (!keys.count(it.key())) fail("unknown key /" + it.key());
+    if (!Listed(kTopKeys, it.key())) fail("unknown key /" + it.key());
   for (const char* k : {"free", "targets"})
     if (!j.contains(k)) fail(std::string("missing key /") + k);
   if (!j.contains("scenario") && !j.contains("model"))
@@ -136,9 +143,7 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
     const std::string where = "/free/" + std::to_string(i);
     if (!f.is_object()) fail(where + ": expected an object {pointer, initial, lower, upper}");
     for (auto it = f.begin(); it != f.end(); ++it)
-      if (it.key() != "pointer" && it.key() != "initial" && it.key() != "lower" &&
-          it.key() != "upper")
-        fail("unknown key " + where + "/" + it.key());
+      if (!Listed(kFreeKeys, it.key())) fail("unknown key " + where + "/" + it.key());
     calibration::GovernorFree g;
     if (!f.contains("pointer"))
       fail(where + "/pointer: missing (a model pointer, e.g. /governor/servo_B)");
@@ -268,6 +273,33 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
     }
   }
   return rec;
+}
+
+Json schema::TargetsRecipeBody() {
+  // kTopKeys, kFreeKeys, kSolverKeys and kTargetNames: what the loader checks; the steady points
+  // and targets (the array form of /targets) are the loader's only.
+  Json root = ClosedObject(kTopKeys, {"free", "targets"});
+  Json& top = root["properties"];
+  for (const char* k : {"scenario", "model", "description"}) top[k] = String();
+  top["scenario_set"] = Json{{"type", "array"}, {"items", {{"type", "string"}}}};
+  top["points"] = Json{{"type", "object"}, {"minProperties", 1}};
+  Json free = ClosedObject(kFreeKeys, {"pointer"});
+  free["properties"]["pointer"] = String();
+  top["free"] = Json{{"type", "array"}, {"minItems", 1}, {"items", free}};
+  const std::vector<std::string> names(kTargetNames.begin(), kTargetNames.end());
+  Json transient = ClosedObject(names);
+  for (const std::string& n : names) {
+    Json t = ClosedObject({"value", "tolerance"}, {"value", "tolerance"});
+    t["properties"]["value"] = Json{{"type", "number"}};
+    t["properties"]["tolerance"] = Number(0, std::numeric_limits<double>::infinity(), "", true);
+    transient["properties"][n] = t;
+  }
+  transient["minProperties"] = 1;
+  top["targets"] = Json{{"anyOf", {transient, {{"type", "array"}}}}};
+  Json solver = ClosedObject(kSolverKeys);
+  solver["properties"]["max_iterations"] = Integer(1, 10000);
+  top["solver"] = solver;
+  return root;
 }
 
 }  // namespace idisim::io

@@ -20,6 +20,7 @@
 #include "geometry/slider_crank.h"
 #include "io/files.h"
 #include "io/key_suggest.h"
+#include "io/schema.h"
 #include "io/text.h"
 #include "io/utf8.h"
 
@@ -1501,6 +1502,59 @@ engine::MeasurementSet LoadMeasurementSet(const std::string& path,
   Json j = LoadJsonFile(path);
   ApplyOverrides(j, sets, path);
   return MeasurementSetFromJson(j, path);
+}
+
+Json schema::MeasurementSetBody() {
+  // The key lists the loader checks (kTopKeys, ...), with the types of their values and the
+  // limits it keeps in named constants; the other value rules, and the keys of the sub-objects
+  // that depend on a "convention", "type" or "method" (crank_angle, cycle_layout, smoothing,
+  // pegging), are the loader's only.
+  const Json any_number = Json{{"type", "number"}};
+  const Json any_integer = Json{{"type", "integer"}};
+  const Json any_string = Json{{"type", "string"}};
+  const Json object = Json{{"type", "object"}};
+  Json root = ClosedObject(kTopKeys, {"name", "points"});
+  Json& top = root["properties"];
+  top["name"] = any_string;
+  top["description"] = any_string;
+  top["provenance"] = object;
+  top["sigma_floor_bar"] = any_number;
+  top["sigma_floor_bar"]["default"] = kDefaultSigmaFloorBar;
+  Json format = ClosedObject(kFormatKeys);
+  Json& fp = format["properties"];
+  for (const char* k : {"delimiter", "pressure_unit", "pressure_reference"}) fp[k] = any_string;
+  fp["header_lines"] = any_integer;
+  fp["columns"] = ClosedObject(kColumnKeys, {"crank_angle", "p_main"});
+  for (const std::string& c : kColumnKeys) fp["columns"]["properties"][c] = any_integer;
+  fp["ambient_bar"] = any_number;
+  fp["crank_angle"] = object;
+  fp["cycle_layout"] = object;
+  fp["samples_per_cycle"] = Integer(kMinRows, std::numeric_limits<int>::max(), "");
+  fp["check_pressure_rise"] = Json{{"type", "boolean"}};
+  Json operating = ClosedObject(kOperatingKeys);
+  for (const std::string& k : kOperatingKeys) operating["properties"][k] = any_number;
+  operating["properties"]["fuel_g_s_from_column"] = any_integer;
+  Json processing = ClosedObject(kProcessingKeys);
+  Json& pp = processing["properties"];
+  pp["smoothing"] = Json{{"type", {"object", "null"}}};
+  pp["pegging"] = Json{{"type", {"object", "null"}}};
+  pp["tdc_offset_deg"] = Number(-kMaxTdcOffsetDeg, kMaxTdcOffsetDeg, "TDC offset D [deg]");
+  Json sections = ClosedObject(kSectionKeys);
+  for (const std::string& k : kSectionKeys)
+    sections["properties"][k] = Json{{"$ref", "#/$defs/" + k}};
+  top["defaults"] = sections;
+  Json point = ClosedObject(kPointKeys, {"name", "file"});
+  for (const char* k : {"name", "description", "file", "prechamber_file"})
+    point["properties"][k] = any_string;
+  for (const std::string& k : kSectionKeys) point["properties"][k] = Json{{"$ref", "#/$defs/" + k}};
+  top["points"] = Json{{"type", "array"}, {"minItems", 1}, {"items", point}};
+  // Last: a new key of root moves `top` (ordered_json objects are vectors).
+  Json defs = Json::object();
+  defs["format"] = format;
+  defs["operating"] = operating;
+  defs["processing"] = processing;
+  root["$defs"] = defs;
+  return root;
 }
 
 }  // namespace idisim::io

@@ -23,6 +23,7 @@
 #include "core/units.h"
 #include "io/files.h"
 #include "io/key_suggest.h"
+#include "io/schema.h"
 #include "io/text.h"
 #include "io/utf8.h"
 
@@ -43,6 +44,9 @@ constexpr const char* kPumpSpeeds = "/fuel_pump/speed_rpm";
 constexpr const char* kPumpRacks = "/fuel_pump/rack_mm";
 constexpr const char* kPumpFuel = "/fuel_pump/fuel_mg";
 constexpr const char* kHardwareBlocks[] = {"/mechanics", "/governor", "/fuel_pump"};
+/// What a transient takes from each block of kHardwareBlocks, for its "missing" message.
+constexpr const char* kHardwareNeeds[] = {"the crank-train masses (/mechanics)", "a governor",
+                                          "a fuel-pump map"};
 constexpr int kMaxCyclesMin = 1;
 constexpr int kMaxCyclesMax = 1000;
 /// At most this many problems are listed in one ConfigError.
@@ -54,38 +58,78 @@ struct ExplicitKey {
   std::string doc;
   std::string type;
   std::string allowed;
+  Json schema;  ///< the same rule as a JSON Schema (idisim schema model)
 };
+
+/// A number array of the pump map: finite numbers (rows: an array of such arrays).
+Json PumpArraySchema(const std::string& doc, bool rows) {
+  Json num = Json::object();
+  num["type"] = "number";
+  if (rows) num["minimum"] = 0;
+  Json a = Json::object();
+  a["type"] = "array";
+  a["description"] = doc;
+  if (rows) {
+    Json row = Json::object();
+    row["type"] = "array";
+    row["items"] = num;
+    a["items"] = row;
+  } else {
+    a["items"] = num;
+  }
+  a["minItems"] = 2;
+  return a;
+}
 
 /// The explicit keys of a model with the given slots present and hardware (or not).
 std::vector<ExplicitKey> ExplicitKeys(bool prechamber, bool hardware) {
+  Json version = Json::object();
+  version["const"] = kModelFormatVersion;
+  version["description"] = "model-file format version";
+  Json name = schema::String({}, "model name (used in output file names and reports)");
+  name["minLength"] = 1;
   std::vector<ExplicitKey> k = {
-      {kFormatVersion, "model-file format version", "integer", "2"},
-      {"/name", "model name (used in output file names and reports)", "string", "non-empty"},
-      {"/description", "free text: engine, source, purpose", "string", "any"},
+      {kFormatVersion, "model-file format version", "integer", "2", version},
+      {"/name", "model name (used in output file names and reports)", "string", "non-empty", name},
+      {"/description", "free text: engine, source, purpose", "string", "any",
+       schema::String({}, "free text: engine, source, purpose")},
       {kSystem, "\"idi\": main chamber + prechamber; \"di\": main chamber only", "string",
-       "\"idi\", \"di\""},
+       "\"idi\", \"di\"",
+       schema::String({"idi", "di"},
+                      "\"idi\": main chamber + prechamber; \"di\": main chamber only")},
   };
   for (const engine::LawSlot& s : engine::LawSlots()) {
     if (s.prechamber && !prechamber) continue;
     std::string allowed;
     for (const auto& n : s.names) allowed += (allowed.empty() ? "\"" : ", \"") + n + "\"";
-    k.push_back({std::string(s.block) + "/model", std::string(s.term) + " law of this block",
-                 "string", allowed});
+    const std::string doc = std::string(s.term) + " law of this block";
+    k.push_back(
+        {std::string(s.block) + "/model", doc, "string", allowed, schema::String(s.names, doc)});
   }
   k.push_back({kGasLaw, "gas-property law: NASA7 polynomials or constant γ", "string",
-               "\"nasa7\", \"constant_gamma\""});
+               "\"nasa7\", \"constant_gamma\"",
+               schema::String({"nasa7", "constant_gamma"},
+                              "gas-property law: NASA7 polynomials or constant γ")});
+  Json boolean = Json::object();
+  boolean["type"] = "boolean";
+  boolean["description"] = "apply the SMD scaling K1 = K1_0 (SMD_0/SMD)² of (5)";
   k.push_back({kSmdScaling, "apply the SMD scaling K1 = K1_0 (SMD_0/SMD)² of (5)", "boolean",
-               "true, false"});
-  k.push_back(
-      {kMaxCycles, "cycle limit of the periodic-steady-state iteration", "integer", "[1, 1000]"});
+               "true, false", boolean});
+  k.push_back({kMaxCycles, "cycle limit of the periodic-steady-state iteration", "integer",
+               "[1, 1000]",
+               schema::Integer(kMaxCyclesMin, kMaxCyclesMax,
+                               "cycle limit of the periodic-steady-state iteration")});
   if (hardware) {
     k.push_back({kPumpSpeeds, "fuel-pump map: speed axis [rpm]", "array of numbers",
-                 "strictly increasing, >= 2 values"});
+                 "strictly increasing, >= 2 values",
+                 PumpArraySchema("fuel-pump map: speed axis [rpm]", false)});
     k.push_back({kPumpRacks, "fuel-pump map: rack axis h [mm]", "array of numbers",
-                 "strictly increasing, >= 2 values"});
-    k.push_back({kPumpFuel,
-                 "fuel-pump map: fuel per cycle [mg], one row per speed, one column per rack",
-                 "array of arrays", "finite, >= 0, rows x columns = speeds x racks"});
+                 "strictly increasing, >= 2 values",
+                 PumpArraySchema("fuel-pump map: rack axis h [mm]", false)});
+    const std::string fuel_doc =
+        "fuel-pump map: fuel per cycle [mg], one row per speed, one column per rack";
+    k.push_back({kPumpFuel, fuel_doc, "array of arrays",
+                 "finite, >= 0, rows x columns = speeds x racks", PumpArraySchema(fuel_doc, true)});
   }
   return k;
 }
@@ -600,11 +644,27 @@ LoadedModel ParseModel(const Json& j, const std::string& label, const SetOrigins
       sel.law[k] = r.String(block + "/model", slots[k].names, nullptr);
       if (sel.law[k] < 0) bad.insert(block);
     }
-    for (const char* b : kHardwareBlocks) sel.hardware = sel.hardware || j.contains(b + 1);
-    if (require_hardware && !sel.hardware)
-      sys_pr.Add("/governor",
-                 "the transient needs the engine's transient hardware: /mechanics, /governor and "
-                 "/fuel_pump are missing (docs/model_file.md, \"Transient hardware\")");
+    // The transient hardware: none (a steady model), all of it, or what is missing named.
+    std::string given, absent;
+    for (const char* b : kHardwareBlocks) {
+      std::string& list = j.contains(b + 1) ? given : absent;
+      list += (list.empty() ? "" : ", ") + std::string(b);
+    }
+    sel.hardware = !given.empty();
+    for (std::size_t h = 0; h < std::size(kHardwareBlocks); ++h) {
+      const char* b = kHardwareBlocks[h];
+      if (j.contains(b + 1)) continue;
+      if (require_hardware) {
+        sys_pr.Add(b, std::string(b) + ": missing; the transient needs " + kHardwareNeeds[h] +
+                          " (docs/transient.md; docs/model_file.md, \"Transient hardware\")");
+      } else if (sel.hardware) {
+        sys_pr.Add(b, std::string(b) + ": missing; the transient hardware comes as a whole: " +
+                          given + " given, so give " + absent +
+                          " too, or none of them for a steady model (docs/model_file.md, "
+                          "\"Transient hardware\")");
+      }
+      if (sel.hardware) bad.insert(b);  // its keys are not reported one by one
+    }
     // Problems with the laws are reported now, with everything else that is wrong.
     for (const auto& line : sys_pr.Lines()) pr.AddLine(line);
   }
@@ -1275,5 +1335,185 @@ Json ConvertModelFormat1(const Json& v1, const std::string& label,
   }
   return out;
 }
+
+namespace schema {
+namespace {
+
+/// Splits "/a/b" into {"a", "b"} (the model's keys need no escaping).
+std::vector<std::string> Tokens(const std::string& pointer) {
+  std::vector<std::string> out;
+  std::size_t pos = 1;
+  while (pos <= pointer.size()) {
+    const std::size_t next = pointer.find('/', pos);
+    out.push_back(pointer.substr(pos, next == std::string::npos ? std::string::npos : next - pos));
+    if (next == std::string::npos) break;
+    pos = next + 1;
+  }
+  return out;
+}
+
+void AddRequired(Json& node, const std::string& key) {
+  if (!node.contains("required")) node["required"] = Json::array();
+  for (const Json& r : node["required"])
+    if (r == key) return;
+  node["required"].push_back(key);
+}
+
+void RemoveRequired(Json& node, const std::string& key) {
+  if (!node.contains("required")) return;
+  Json kept = Json::array();
+  for (const Json& r : node["required"])
+    if (r != key) kept.push_back(r);
+  if (kept.empty()) {
+    node.erase("required");
+  } else {
+    node["required"] = kept;
+  }
+}
+
+Json EmptyObject() { return ClosedObject(std::vector<std::string>{}); }
+
+/// The object node at `tokens` below `root` (created, closed, as needed); `required` marks every
+/// step required in its parent.
+Json& Node(Json& root, const std::vector<std::string>& tokens, std::size_t n, bool required) {
+  // (ordered_json objects are vectors: a new key moves its siblings, so look up again after
+  // each insertion rather than holding a reference.)
+  Json* node = &root;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (required) AddRequired(*node, tokens[i]);
+    if (!(*node)["properties"].contains(tokens[i]))
+      (*node)["properties"][tokens[i]] = EmptyObject();
+    node = &(*node)["properties"][tokens[i]];
+  }
+  return *node;
+}
+
+void Insert(Json& root, const std::string& pointer, const Json& leaf, bool required) {
+  const std::vector<std::string> t = Tokens(pointer);
+  Json& parent = Node(root, t, t.size() - 1, required);
+  parent["properties"][t.back()] = leaf;
+  if (required) AddRequired(parent, t.back());
+}
+
+/// {"properties": {a: {"properties": {b: X}}}} for pointer /a/b (a condition's sub-schema).
+Json PathTo(const std::string& pointer, const Json& x) {
+  const std::vector<std::string> t = Tokens(pointer);
+  Json out = x;
+  for (std::size_t i = t.size(); i-- > 0;) {
+    Json o = Json::object();
+    o["properties"][t[i]] = out;
+    out = o;
+  }
+  return out;
+}
+
+}  // namespace
+
+Json ModelFileBody() {
+  const auto& slots = engine::LawSlots();
+  Selection idi;
+  idi.law.assign(slots.size(), 0);
+  idi.hardware = true;
+  const Schema& sch = GetSchema(idi);
+  auto slot_of = [&](const std::string& p) -> int {
+    for (std::size_t i = 0; i < slots.size(); ++i) {
+      const std::string b = slots[i].block;
+      if (p.compare(0, b.size() + 1, b + "/") == 0) return static_cast<int>(i);
+    }
+    return -1;
+  };
+  Json root = EmptyObject();
+  std::set<std::string> done;
+  auto explicit_key = [&](const ExplicitKey& k) {
+    if (!done.insert(k.pointer).second) return;
+    Insert(root, k.pointer, k.schema, true);
+  };
+  for (std::size_t i = 0; i < 4; ++i) explicit_key(sch.explicit_keys[i]);
+  // The registry in file order; a law slot at its first key, with all its laws.
+  LoadedModel proto;
+  proto.model = Prototype(idi);
+  proto.hardware = transient::Hardware{};
+  std::vector<bool> slot_done(slots.size(), false);
+  VisitLoadedFields(proto, [&](double&, const FieldInfo& f) {
+    const std::string p = f.Pointer();
+    const int si = slot_of(p);
+    if (si < 0) {
+      Insert(root, p, Number(f), !f.has_default);
+      return;
+    }
+    if (slot_done[si]) return;
+    slot_done[si] = true;
+    const engine::LawSlot& slot = slots[si];
+    const std::string model_ptr = std::string(slot.block) + "/model";
+    explicit_key(*FindExplicit(sch.explicit_keys, model_ptr));
+    const std::vector<std::string> t = Tokens(slot.block);
+    Json& node = Node(root, t, t.size(), true);
+    node.erase("additionalProperties");
+    Json all = Json::array();
+    for (std::size_t li = 0; li < slot.names.size(); ++li) {
+      engine::EngineModel m{engine::BlankCylinder(true), {}};
+      slot.set(&m, li);
+      Json props = Json::object();
+      Json req = Json::array();
+      engine::VisitFields(m, [&](double&, const FieldInfo& g) {
+        if (std::string(g.block) != slot.block) return;
+        props[g.key] = Number(g);
+        if (!g.has_default) req.push_back(g.key);
+      });
+      Json cond = Json::object();
+      cond["if"]["properties"]["model"]["const"] = slot.names[li];
+      cond["if"]["required"] = Json::array({"model"});
+      cond["then"]["properties"] = props;
+      if (!req.empty()) cond["then"]["required"] = req;
+      all.push_back(cond);
+    }
+    node["allOf"] = all;
+    node["unevaluatedProperties"] = false;
+  });
+  for (const ExplicitKey& k : sch.explicit_keys) explicit_key(k);
+  for (const char* free_form : {kProvenance, kUncertainty}) {
+    Json o = Json::object();
+    o["type"] = "object";
+    o["description"] = "free-form; written by the calibration, carried through unchanged";
+    Insert(root, free_form, o, false);
+  }
+  // A DI model has none of the IDI-only keys; an IDI model needs the required ones.
+  Json forbid = Json::object(), need = Json::object();
+  for (const std::string& p : IdiOnly()) {
+    const std::string parent = p.substr(0, p.rfind('/'));
+    if (IdiOnly().count(parent) || slot_of(p) >= 0) continue;  // under an IDI-only object
+    const std::vector<std::string> t = Tokens(p);
+    Json& pnode = Node(root, t, t.size() - 1, false);
+    bool was_required = false;
+    if (pnode.contains("required"))
+      for (const Json& r : pnode["required"]) was_required = was_required || r == t.back();
+    RemoveRequired(pnode, t.back());
+    forbid.merge_patch(PathTo(p, false));
+    if (was_required) {
+      Json* n = &need;
+      for (std::size_t i = 0; i + 1 < t.size(); ++i) n = &(*n)["properties"][t[i]];
+      AddRequired(*n, t.back());
+    }
+  }
+  Json di_rule = Json::object();
+  di_rule["if"]["properties"]["combustion_system"]["const"] = "di";
+  di_rule["if"]["required"] = Json::array({"combustion_system"});
+  di_rule["then"] = forbid;
+  di_rule["else"] = need;
+  // The transient hardware: optional, as a whole.
+  Json dep = Json::object();
+  for (const char* b : kHardwareBlocks) {
+    RemoveRequired(root, b + 1);
+    Json others = Json::array();
+    for (const char* o : kHardwareBlocks)
+      if (o != b) others.push_back(o + 1);
+    dep[b + 1] = others;
+  }
+  root["dependentRequired"] = dep;
+  root["allOf"] = Json::array({di_rule});
+  return root;
+}
+
+}  // namespace schema
 
 }  // namespace idisim::io

@@ -11,6 +11,7 @@
 #include "core/units.h"
 #include "engine/integrate.h"
 #include "io/key_suggest.h"
+#include "io/schema.h"
 #include "io/text.h"
 
 namespace idisim::io {
@@ -105,6 +106,10 @@ const Json* Object(const Json& j, const std::string& key, const std::string& ptr
   }
   return &j.at(key);
 }
+
+/// The keys of /multi_cylinder and of /manifolds.
+const std::vector<std::string> kArrangementKeys = {"firing_order", "single_cylinder_philosophy"};
+const std::vector<std::string> kManifoldNames = {"intake", "exhaust"};
 
 /// The top-level keys of a format-2 multi-cylinder file.
 const std::vector<std::string> kTopKeys = {
@@ -221,7 +226,7 @@ LoadedMultiModel MultiModelFromJson(const Json& j_in, const std::string& label,
 
   // Arrangement.
   if (const Json* mc = Object(j, "multi_cylinder", "/multi_cylinder", pr)) {
-    CheckObjectKeys(*mc, "/multi_cylinder", {"firing_order", "single_cylinder_philosophy"}, pr);
+    CheckObjectKeys(*mc, "/multi_cylinder", kArrangementKeys, pr);
     if (mc->contains("firing_order")) {
       const Json& fo = mc->at("firing_order");
       std::vector<int> order;
@@ -257,9 +262,10 @@ LoadedMultiModel MultiModelFromJson(const Json& j_in, const std::string& label,
 
   // Manifolds.
   if (const Json* mf = Object(j, "manifolds", "/manifolds", pr)) {
-    CheckObjectKeys(*mf, "/manifolds", {"intake", "exhaust"}, pr);
+    CheckObjectKeys(*mf, "/manifolds", kManifoldNames, pr);
     const auto names = Names(kManifoldKeys, std::size(kManifoldKeys));
-    for (const char* which : {"intake", "exhaust"}) {
+    for (const std::string& name : kManifoldNames) {
+      const char* which = name.c_str();
       const std::string ptr = std::string("/manifolds/") + which;
       const Json* m = mf->contains(which) ? Object(*mf, which, ptr, pr) : nullptr;
       if (!m) continue;
@@ -502,6 +508,47 @@ std::string MultiModelFieldsMarkdown() {
     s += std::string("| `/cylinders/<i>/") + k.name + "` | " + k.doc + " | " + FormatG(k.scale, 6) +
          " | " + range(k) + " |\n";
   return s;
+}
+
+Json schema::MultiModelBody() {
+  // kTopKeys, kArrangementKeys, kManifoldNames, kManifoldKeys, kCylinderKeys: what the loader
+  // checks (every key of the sections is required); the cylinder model is a model file.
+  Json root = ClosedObject(kTopKeys, {"format_version", "name", "description", "cylinder_model",
+                                      "multi_cylinder", "manifolds", "cylinders"});
+  Json& top = root["properties"];
+  top["format_version"] = Json{{"const", kModelFormatVersion}};
+  top["name"] = String();
+  top["name"]["minLength"] = 1;
+  top["description"] = String();
+  top["cylinder_model"] =
+      Json{{"type", {"string", "object"}},
+           {"description",
+            "the cylinder model every cylinder shares: a model file (relative to this "
+            "one), or the model inline (model.schema.json)"}};
+  top["overrides"] = Json{{"type", "object"}, {"propertyNames", {{"pattern", "^/"}}}};
+  top["provenance"] = Json{{"type", "object"}};
+  top["uncertainty"] = Json{{"type", "object"}};
+  Json arrangement = ClosedObject(kArrangementKeys, kArrangementKeys);
+  arrangement["properties"]["firing_order"] =
+      Json{{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 1}}}};
+  arrangement["properties"]["single_cylinder_philosophy"] = Json{{"type", "boolean"}};
+  top["multi_cylinder"] = arrangement;
+  auto keyed = [](const Key* keys, std::size_t n) {
+    const std::vector<std::string> names = Names(keys, n);
+    Json o = ClosedObject(names, names);
+    for (std::size_t i = 0; i < n; ++i)
+      o["properties"][keys[i].name] = Number(keys[i].lo, keys[i].hi, keys[i].doc, keys[i].lo_open);
+    return o;
+  };
+  Json manifolds = ClosedObject(kManifoldNames, kManifoldNames);
+  for (const std::string& m : kManifoldNames)
+    manifolds["properties"][m] = keyed(kManifoldKeys, std::size(kManifoldKeys));
+  top["manifolds"] = manifolds;
+  top["cylinders"] = Json{{"type", "array"},
+                          {"minItems", 1},
+                          {"maxItems", 16},
+                          {"items", keyed(kCylinderKeys, std::size(kCylinderKeys))}};
+  return root;
 }
 
 }  // namespace idisim::io

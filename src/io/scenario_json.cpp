@@ -10,6 +10,7 @@
 #include "core/errors.h"
 #include "core/units.h"
 #include "io/multi_model_json.h"
+#include "io/schema.h"
 #include "io/text.h"
 
 namespace idisim::io {
@@ -45,6 +46,10 @@ constexpr Field kFields[] = {
     {"/settle/dynamic_cycles", 0, 100, true, "cycles with dynamics on before the load change"},
 };
 constexpr const char* kStrings[] = {"/name", "/model", "/load/type"};
+/// The values of /load/type, in transient::LoadKind order.
+constexpr const char* kLoadTypes[] = {"rigid", "linear", "quadratic"};
+constexpr transient::LoadKind kLoadKinds[] = {
+    transient::LoadKind::kRigid, transient::LoadKind::kLinear, transient::LoadKind::kQuadratic};
 
 std::string Num(double v) { return FormatG(v, 10); }
 
@@ -130,16 +135,18 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
   const std::string type = string("/load/type");
   double v[std::size(kFields)];
   for (std::size_t i = 0; i < std::size(kFields); ++i) v[i] = number(kFields[i]);
-  if (type == "rigid") {
-    s.load = transient::LoadKind::kRigid;
-  } else if (type == "linear") {
-    s.load = transient::LoadKind::kLinear;
-  } else if (type == "quadratic") {
-    s.load = transient::LoadKind::kQuadratic;
-  } else if (!type.empty()) {
-    problems.push_back(path + ": /load/type = \"" + type +
-                       "\": violated constraint type in {\"rigid\", \"linear\", \"quadratic\"}");
+  bool known_type = false;
+  std::string types;
+  for (std::size_t i = 0; i < std::size(kLoadTypes); ++i) {
+    types += (types.empty() ? "\"" : ", \"") + std::string(kLoadTypes[i]) + "\"";
+    if (type == kLoadTypes[i]) {
+      s.load = kLoadKinds[i];
+      known_type = true;
+    }
   }
+  if (!known_type && !type.empty())
+    problems.push_back(path + ": /load/type = \"" + type + "\": violated constraint type in {" +
+                       types + "}");
   if (problems.empty() && !(v[8] < v[0]))  // cross-field: the floor must lie below the start
     problems.push_back(path + ": /stop/stall_speed_rpm = " + FormatG(v[8], 12) +
                        ": violated constraint stall_speed_rpm < /speed_rpm = " + FormatG(v[0], 12));
@@ -205,6 +212,40 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
   out.model_sets = all_sets;
   out.scenario_json = j;
   return out;
+}
+
+Json schema::ScenarioBody() {
+  // kFields and kStrings: every key the loader reads (all required), with its range.
+  Json root = ClosedObject(std::vector<std::string>{});
+  auto insert = [&](const std::string& pointer, const Json& leaf) {
+    Json* node = &root;
+    std::size_t pos = 1;
+    for (std::size_t next; (next = pointer.find('/', pos)) != std::string::npos; pos = next + 1) {
+      const std::string key = pointer.substr(pos, next - pos);
+      if (!(*node)["properties"].contains(key))
+        (*node)["properties"][key] = ClosedObject(std::vector<std::string>{});
+      bool listed = false;
+      for (const Json& r : (*node)["required"]) listed = listed || r == key;
+      if (!listed) (*node)["required"].push_back(key);
+      node = &(*node)["properties"][key];
+    }
+    (*node)["properties"][pointer.substr(pos)] = leaf;
+    (*node)["required"].push_back(pointer.substr(pos));
+  };
+  for (const char* p : kStrings) insert(p, String());
+  std::vector<std::string> types(std::begin(kLoadTypes), std::end(kLoadTypes));
+  root["properties"]["load"]["properties"]["type"] = String(types, "load characteristic");
+  for (const Field& f : kFields)
+    insert(f.pointer,
+           f.integer ? Integer(static_cast<long long>(f.lo), static_cast<long long>(f.hi), f.doc)
+                     : Number(f.lo, f.hi, f.doc));
+  Json overrides = Json::object();
+  overrides["type"] = "object";
+  overrides["description"] =
+      "{\"/json/pointer\": value}: applied to the model before the --set items";
+  overrides["propertyNames"]["pattern"] = "^/";
+  root["properties"]["model_overrides"] = overrides;
+  return root;
 }
 
 }  // namespace idisim::io

@@ -13,6 +13,7 @@
 #include "core/errors.h"
 #include "io/key_suggest.h"
 #include "io/multi_model_json.h"
+#include "io/schema.h"
 #include "io/text.h"
 #include "study/designs.h"
 
@@ -27,6 +28,17 @@ std::string Got(const Json& v) {
   if (s.size() > 80) s = s.substr(0, 77) + "...";
   return s;
 }
+
+// The key lists of a study file (and of its schema, schema::StudyBody).
+const std::vector<std::string> kStudyTopKeys = {"format_version", "name",      "description",
+                                                "base",           "run_plots", "per_degree",
+                                                "windows",        "designs"};
+const std::vector<std::string> kStudyTopRequired = {"format_version", "name", "base", "designs"};
+const std::vector<std::string> kBaseKeys = {"scenario", "model",     "cylinder_model",
+                                            "set",      "speed_rpm", "fuel_mg"};
+/// The design kinds; a design holds "name", optionally "set", and one of them.
+const std::vector<std::string> kKinds = {"sweep", "grid",     "latin_hypercube",
+                                         "sobol", "ensemble", "runs"};
 
 // Strict objects: every key known, the required ones present.
 void CheckKeys(const Json& obj, const std::string& at, const std::vector<std::string>& allowed,
@@ -487,10 +499,7 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
   const Json doc = LoadJsonFile(path);
   st.document = doc;
   const std::string& f = path;
-  CheckKeys(doc, f + ":",
-            {"format_version", "name", "description", "base", "run_plots", "per_degree", "windows",
-             "designs"},
-            {"format_version", "name", "base", "designs"});
+  CheckKeys(doc, f + ":", kStudyTopKeys, kStudyTopRequired);
   const std::string root = f + ": ";
   {
     const Json& v = doc.at("format_version");
@@ -525,7 +534,7 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
   Base base;
   const std::string ab = root + "/base";
   const Json& b = doc.at("base");
-  CheckKeys(b, ab, {"scenario", "model", "cylinder_model", "set", "speed_rpm", "fuel_mg"});
+  CheckKeys(b, ab, kBaseKeys);
   base.kind = b.contains("scenario") ? StudyRunKind::kTransient : StudyRunKind::kSimulate;
   if (base.kind == StudyRunKind::kTransient) {
     base.scenario = Resolve(String(b, "scenario", ab), path);
@@ -583,8 +592,6 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
   const Json& ds = doc.at("designs");
   if (!ds.is_array() || ds.empty())
     throw ConfigError(root + "/designs: expected a non-empty array of designs, got " + Got(ds));
-  static const std::vector<std::string> kKinds = {"sweep", "grid",     "latin_hypercube",
-                                                  "sobol", "ensemble", "runs"};
   std::set<std::string> design_names;
   long total = 0;
   std::vector<std::pair<std::string, long>> counts;
@@ -866,6 +873,35 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
                       "; give --yes to run them (or --max-runs N)");
   }
   return st;
+}
+
+Json schema::StudyBody() {
+  // kStudyTopKeys, kBaseKeys and the design keys ("name", "set", one of kKinds): the key lists the
+  // loader checks. The keys inside each design kind are the loader's only.
+  Json root = ClosedObject(kStudyTopKeys, kStudyTopRequired);
+  Json& top = root["properties"];
+  top["format_version"] = Json{{"const", kStudyFormatVersion}};
+  top["name"] = String();
+  top["description"] = String();
+  top["run_plots"] = Json{{"type", "boolean"}};
+  top["per_degree"] = Json{{"type", "boolean"}};
+  top["windows"] = Json{{"type", "object"}};
+  Json base = ClosedObject(kBaseKeys);
+  for (const char* k : {"scenario", "model", "cylinder_model"}) base["properties"][k] = String();
+  base["properties"]["set"] = Json{{"type", "object"}, {"propertyNames", {{"pattern", "^/"}}}};
+  base["properties"]["speed_rpm"] = Json{{"type", "number"}};
+  base["properties"]["fuel_mg"] = Json{{"type", "number"}};
+  top["base"] = base;
+  std::vector<std::string> design_keys = {"name", "set"};
+  design_keys.insert(design_keys.end(), kKinds.begin(), kKinds.end());
+  Json design = ClosedObject(design_keys, {"name"});
+  design["properties"]["name"] = String();
+  design["properties"]["set"] = Json{{"type", "object"}};
+  Json one_kind = Json::array();
+  for (const std::string& k : kKinds) one_kind.push_back(Json{{"required", {k}}});
+  design["oneOf"] = one_kind;
+  top["designs"] = Json{{"type", "array"}, {"minItems", 1}, {"items", design}};
+  return root;
 }
 
 }  // namespace idisim::io

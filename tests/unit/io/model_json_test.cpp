@@ -572,13 +572,20 @@ TEST_CASE("the transient hardware is optional as a whole", "[io][model_json]") {
   const Json back = idisim::io::ModelToJson(m);
   for (const char* k : {"mechanics", "governor", "fuel_pump"}) CHECK_FALSE(back.contains(k));
   CHECK(back == j);
-  // Part of it is not enough: the rest is missing.
+  // Part of it is not enough: the rest is missing, named once per block.
   Json part = E6();
   part.erase("governor");
-  REQUIRE_THROWS_WITH(Parse(part), Contains("missing key /governor/servo_B"));
-  // A transient needs it, and says so.
+  REQUIRE_THROWS_WITH(Parse(part), Contains("/governor: missing; the transient hardware comes as a "
+                                            "whole: /mechanics, /fuel_pump given"));
+  REQUIRE_THROWS_WITH(Parse(part), !Contains("missing key /governor/servo_B"));
+  // A transient needs it, and says so, block by block.
   REQUIRE_THROWS_WITH(idisim::io::ModelFromJson(j, "models/x.json", nullptr, true),
-                      Contains("the transient needs the engine's transient hardware"));
+                      Contains("models/x.json: /governor: missing; the transient needs a governor "
+                               "(docs/transient.md"));
+  REQUIRE_THROWS_WITH(idisim::io::ModelFromJson(j, "models/x.json", nullptr, true),
+                      Contains("/fuel_pump: missing; the transient needs a fuel-pump map"));
+  REQUIRE_THROWS_WITH(idisim::io::ModelFromJson(part, "models/x.json", nullptr, true),
+                      Contains("/governor: missing; the transient needs a governor"));
   const LoadedModel full = Parse(E6());
   REQUIRE(full.hardware.has_value());
   CHECK(full.hardware->governor.servo_b == Approx(0.4105241877459644));

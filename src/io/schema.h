@@ -1,0 +1,71 @@
+// JSON Schemas (draft 2020-12) of idisim's input files, generated from the loaders' own field
+// registries and key lists (docs/schema/README.md): `idisim schema KIND`, docs/schema/*.json.
+// SPDX-License-Identifier: MIT
+//
+// Each loader builds the schema of its file kind from the tables it checks files against
+// (model_json.cpp: the field registry and the explicit keys; measurements.cpp, scenario_json.cpp,
+// study_json.cpp, governor_recipe_json.cpp, multi_model_json.cpp: their key lists), so that a key
+// added to a loader appears in the schema. The calibration recipe's loader (recipe_json.cpp) keeps
+// its key lists inline; recipe_schema.cpp asks the loader itself for them (the "allowed: ..." list
+// of its unknown-key message, object by object), so there too the loader is the one source. A
+// schema says less than the loader (cross-field rules, files on disk, conditional sections are the
+// loader's): a file that fails the schema fails the loader, not necessarily the other way round.
+#pragma once
+
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/field.h"
+
+namespace idisim::io {
+
+using Json = nlohmann::ordered_json;
+
+/// The file kinds with a schema, in the order of docs/schema/README.md ("model", "multi-model",
+/// "measurement-set", "recipe", "scenario", "study", "targets-recipe").
+const std::vector<std::string>& SchemaKinds();
+
+/// The complete schema of a file kind ($schema, $id, title, description). Throws ConfigError for
+/// an unknown kind, naming the kinds.
+Json JsonSchemaFor(const std::string& kind);
+
+/// The file name of a kind's schema in docs/schema ("model.schema.json").
+std::string SchemaFileName(const std::string& kind);
+
+namespace schema {
+
+/// {"type": "object", "properties": {k: {} ...}, "required": [...], "additionalProperties": false}:
+/// an object that holds only `keys` (any value, until the caller refines a property).
+Json ClosedObject(const std::vector<std::string>& keys,
+                  const std::vector<std::string>& required = {});
+inline Json ClosedObject(std::initializer_list<const char*> keys,
+                         std::initializer_list<const char*> required = {}) {
+  return ClosedObject(std::vector<std::string>(keys.begin(), keys.end()),
+                      std::vector<std::string>(required.begin(), required.end()));
+}
+
+/// A number with the range and doc of a registry row (file units).
+Json Number(const FieldInfo& f);
+/// A number in [lo, hi] (either may be ±inf: no bound), with a description.
+Json Number(double lo, double hi, const std::string& doc = "", bool lo_open = false,
+            bool hi_open = false);
+/// An integer in [lo, hi].
+Json Integer(long long lo, long long hi, const std::string& doc = "");
+/// A string, one of `values` (any string when empty).
+Json String(const std::vector<std::string>& values = {}, const std::string& doc = "");
+
+/// The schema bodies, each defined next to the loader whose tables it reads (without $schema,
+/// $id and title, which JsonSchemaFor adds).
+Json ModelFileBody();       // model_json.cpp
+Json MultiModelBody();      // multi_model_json.cpp
+Json MeasurementSetBody();  // measurements.cpp
+Json RecipeBody();          // recipe_schema.cpp: the key lists of recipe_json.cpp's loader
+Json ScenarioBody();        // scenario_json.cpp
+Json StudyBody();           // study_json.cpp
+Json TargetsRecipeBody();   // governor_recipe_json.cpp
+
+}  // namespace schema
+
+}  // namespace idisim::io

@@ -1,0 +1,116 @@
+// End-to-end checks of `idisim init`: the files it writes load with the project's own loaders and
+// run (simulate, analyze, calibrate), a transient says what the steady model lacks, and bad
+// arguments write nothing.
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "io/measurements.h"
+#include "io/model_json.h"
+#include "io/recipe_json.h"
+#include "support/cli.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using Catch::Contains;
+using idisim::test::FreshDir;
+using idisim::test::RunCli;
+
+const std::string kIdiArgs =
+    "init --template idi --bore-mm 90 --stroke-mm 100 --con-rod-mm 170 --compression-ratio 21 "
+    "--speed-rpm 1800 --name test-idi";
+const std::string kDiArgs =
+    "init --template di --bore-mm 95 --stroke-mm 110 --con-rod-mm 180 --compression-ratio 18 "
+    "--speed-rpm 2000 --fuel-mg 20 --name test-di";
+
+}  // namespace
+
+TEST_CASE("init writes files that load and simulate for both templates", "[cli][init]") {
+  for (const auto& [args, idi] : {std::pair{kIdiArgs, true}, std::pair{kDiArgs, false}}) {
+    const fs::path out = FreshDir(idi ? "init_idi" : "init_di");
+    std::string err;
+    REQUIRE(RunCli(args + " --out " + out.string(), &err) == 0);
+    for (const char* f : {"engine.json", "README.md", "calibration.json", "measurements/set.json",
+                          "measurements/example.csv"})
+      CHECK(fs::is_regular_file(out / f));
+    const idisim::io::LoadedModel m = idisim::io::LoadModel((out / "engine.json").string());
+    CHECK(m.model.HasPrechamber() == idi);
+    CHECK_FALSE(m.hardware.has_value());  // a steady model: no transient hardware
+    const auto& g = m.model.cylinder.geometry;
+    CHECK(g.bore_m == Approx(idi ? 0.090 : 0.095));
+    CHECK(g.stroke_m == Approx(idi ? 0.100 : 0.110));
+    CHECK(g.con_rod_m == Approx(idi ? 0.170 : 0.180));
+    CHECK(g.compression_ratio == Approx(idi ? 21 : 18));
+    if (!idi) CHECK(m.model.config.operating.fuel_kg == Approx(20e-6));
+    const auto set = idisim::io::LoadMeasurementSet((out / "measurements/set.json").string());
+    REQUIRE(set.points.size() == 1);
+    CHECK(set.points[0].name == "example");
+    const auto recipe = idisim::io::LoadRecipe((out / "calibration.json").string());
+    CHECK(recipe.model_path == (out / "engine.json").lexically_normal().string());
+    CHECK(RunCli("simulate " + (out / "engine.json").string() + " --no-plot --out " +
+                     (out / "sim").string(),
+                 &err) == 0);
+    CHECK(fs::is_regular_file(out / "sim/summary.json"));
+    CHECK(RunCli("analyze " + (out / "measurements/set.json").string() + " --model " +
+                     (out / "engine.json").string() + " --out " + (out / "analyze").string(),
+                 &err) == 0);
+    // A transient needs what the steady model lacks, and says so.
+    CHECK(RunCli("transient models/ricardo-e6/scenarios/nominal.json --model " +
+                     (out / "engine.json").string() + " --out " + (out / "tr").string(),
+                 &err) == 2);
+    CHECK_THAT(err, Contains("/governor: missing; the transient needs a governor"));
+    CHECK_FALSE(fs::exists(out / "tr"));
+  }
+}
+
+TEST_CASE("a calibration runs on the files of init", "[cli][init]") {
+  const fs::path out = FreshDir("init_calibrate");
+  std::string err;
+  REQUIRE(RunCli(kDiArgs + " --out " + out.string(), &err) == 0);
+  REQUIRE(RunCli("calibrate " + (out / "calibration.json").string() +
+                     " --set /solver/max_iterations=5 --out " + (out / "cal").string(),
+                 &err) == 0);
+  const auto m = idisim::io::LoadModel((out / "cal/calibrated.json").string());
+  CHECK_FALSE(m.hardware.has_value());
+}
+
+TEST_CASE("init refuses bad arguments and a non-empty directory and writes nothing",
+          "[cli][init]") {
+  const fs::path out = FreshDir("init_bad");
+  std::string err;
+  const std::string ok_geometry = "--bore-mm 90 --stroke-mm 100 --compression-ratio 21 ";
+  CHECK(RunCli("init --template idi --bore-mm -90 --stroke-mm 100 --con-rod-mm 170 "
+               "--compression-ratio 21 --speed-rpm 1800 --out " +
+                   out.string(),
+               &err) == 2);
+  CHECK_THAT(err, Contains("--bore-mm = -90: violated constraint bore-mm > 0"));
+  CHECK(RunCli("init --template idi " + ok_geometry + "--con-rod-mm 110 --speed-rpm 1800 --out " +
+                   out.string(),
+               &err) == 2);
+  CHECK_THAT(err, Contains("--con-rod-mm = 110 with --stroke-mm 100: violated constraint 2.5 <= "
+                           "con-rod / crank radius <= 6 (got 2.2"));
+  CHECK(RunCli("init --template idi " + ok_geometry + "--con-rod-mm 170 --speed-rpm 9000 --out " +
+                   out.string(),
+               &err) == 2);
+  CHECK_THAT(err, Contains("mean piston speed"));
+  CHECK(RunCli("init --template xdi " + ok_geometry + "--con-rod-mm 170 --speed-rpm 1800 --out " +
+                   out.string(),
+               &err) == 2);
+  CHECK(RunCli("init --template di --bore-mm 90 --stroke-mm 100 --con-rod-mm 170 "
+               "--compression-ratio 8 --speed-rpm 1800 --out " +
+                   out.string(),
+               &err) == 2);
+  CHECK_THAT(err, Contains("--compression-ratio = 8: violated constraint"));
+  CHECK_FALSE(fs::exists(out));
+  // A non-empty directory only with --force.
+  fs::create_directories(out);
+  std::ofstream(out / "mine.txt") << "keep\n";
+  CHECK(RunCli(kIdiArgs + " --out " + out.string(), &err) == 2);
+  CHECK_THAT(err, Contains("is not empty; give another one, or --force"));
+  CHECK_FALSE(fs::exists(out / "engine.json"));
+  CHECK(RunCli(kIdiArgs + " --force --out " + out.string(), &err) == 0);
+  CHECK(fs::is_regular_file(out / "engine.json"));
+  CHECK(fs::is_regular_file(out / "mine.txt"));
+}
