@@ -264,8 +264,8 @@ LoadedMultiModel MultiModelFromJson(const Json& j_in, const std::string& label,
   if (const Json* mf = Object(j, "manifolds", "/manifolds", pr)) {
     CheckObjectKeys(*mf, "/manifolds", kManifoldNames, pr);
     const auto names = Names(kManifoldKeys, std::size(kManifoldKeys));
-    for (const std::string& name : kManifoldNames) {
-      const char* which = name.c_str();
+    for (const std::string& manifold : kManifoldNames) {
+      const char* which = manifold.c_str();
       const std::string ptr = std::string("/manifolds/") + which;
       const Json* m = mf->contains(which) ? Object(*mf, which, ptr, pr) : nullptr;
       if (!m) continue;
