@@ -91,7 +91,11 @@ Json RecipeBody() {
     for (auto it = pp["properties"].begin(); it != pp["properties"].end(); ++it) {
       const std::string p = "/per_point/" + it.key();
       Json nuisance = Probed(with(p, Json::object()), p);
-      nuisance["type"] = "object";
+      if (nuisance["properties"].contains("prior")) {
+        nuisance["properties"]["prior"] =
+            Probed(with(p + "/prior", Json{{"sigma", 1}}), p + "/prior");
+        nuisance["properties"]["prior"]["required"] = Json::array({"sigma"});
+      }
       *it = Json{{"anyOf", {Json{{"type", "boolean"}}, nuisance}}};
     }
     top["per_point"] = pp;
