@@ -36,6 +36,20 @@ const std::vector<std::string> kStudyTopKeys = {"format_version", "name",      "
 const std::vector<std::string> kStudyTopRequired = {"format_version", "name", "base", "designs"};
 const std::vector<std::string> kBaseKeys = {"scenario", "model",     "cylinder_model",
                                             "set",      "speed_rpm", "fuel_mg"};
+/// A parameter of a sweep or grid factor, and its "range" of values.
+const std::vector<std::string> kParameterKeys = {"pointer", "values", "range",
+                                                 "scale",   "offset", "labels"};
+const std::vector<std::string> kValueRangeKeys = {"from", "to", "count", "log"};
+const std::vector<std::string> kValueRangeRequired = {"from", "to", "count"};
+/// Latin hypercube and Sobol designs, and the ranges they sample.
+const std::vector<std::string> kLatinHypercubeKeys = {"samples", "seed", "ranges"};
+const std::vector<std::string> kSobolKeys = {"samples", "ranges"};
+const std::vector<std::string> kSampledRequired = {"samples", "ranges"};
+const std::vector<std::string> kSampledRangeKeys = {"pointer", "from", "to", "log"};
+const std::vector<std::string> kSampledRangeRequired = {"pointer", "from", "to"};
+const std::vector<std::string> kEnsembleKeys = {"from",       "samples",       "seed",
+                                                "linearised", "fd_step_sigma", "parameters"};
+const std::vector<std::string> kRunKeys = {"name", "scenario", "set"};
 /// The design kinds; a design holds "name", optionally "set", and one of them.
 const std::vector<std::string> kKinds = {"sweep", "grid",     "latin_hypercube",
                                          "sobol", "ensemble", "runs"};
@@ -181,7 +195,7 @@ struct Ctx {
 
 // {"pointer": P, one of "values" | "range" | "scale" | "offset", "labels"?}
 Factor ParseParameter(const Json& j, const std::string& at, const Ctx& c) {
-  CheckKeys(j, at, {"pointer", "values", "range", "scale", "offset", "labels"}, {"pointer"});
+  CheckKeys(j, at, kParameterKeys, {"pointer"});
   const std::string p = String(j, "pointer", at);
   CheckPointer(p, at + "/pointer");
   int forms = 0;
@@ -213,7 +227,7 @@ Factor ParseParameter(const Json& j, const std::string& at, const Ctx& c) {
   } else if (j.contains("range")) {
     const std::string ar = at + "/range";
     const Json& r = j.at("range");
-    CheckKeys(r, ar, {"from", "to", "count", "log"}, {"from", "to", "count"});
+    CheckKeys(r, ar, kValueRangeKeys, kValueRangeRequired);
     const double a = Number(r.at("from"), ar + "/from"), b = Number(r.at("to"), ar + "/to");
     const long n = Integer(r.at("count"), ar + "/count", 1, 1000000);
     const bool log = Bool(r, "log", ar, false);
@@ -313,7 +327,7 @@ std::vector<Range> ParseRanges(const Json& j, const std::string& at) {
   std::vector<Range> out;
   for (std::size_t i = 0; i < j.size(); ++i) {
     const std::string ai = at + "/" + std::to_string(i);
-    CheckKeys(j[i], ai, {"pointer", "from", "to", "log"}, {"pointer", "from", "to"});
+    CheckKeys(j[i], ai, kSampledRangeKeys, kSampledRangeRequired);
     Range r;
     r.pointer = String(j[i], "pointer", ai);
     CheckPointer(r.pointer, ai + "/pointer");
@@ -698,10 +712,7 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
       }
     } else if (des.kind == "latin_hypercube" || des.kind == "sobol") {
       const bool lhs = des.kind == "latin_hypercube";
-      if (lhs)
-        CheckKeys(spec, ak, {"samples", "seed", "ranges"}, {"samples", "ranges"});
-      else
-        CheckKeys(spec, ak, {"samples", "ranges"}, {"samples", "ranges"});
+      CheckKeys(spec, ak, lhs ? kLatinHypercubeKeys : kSobolKeys, kSampledRequired);
       const long n = Integer(spec.at("samples"), ak + "/samples", 0, 100000000);
       const std::vector<Range> rs = ParseRanges(spec.at("ranges"), ak + "/ranges");
       check_count(n);
@@ -729,8 +740,7 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
         pend.push_back(p);
       }
     } else if (des.kind == "ensemble") {
-      CheckKeys(spec, ak, {"from", "samples", "seed", "linearised", "fd_step_sigma", "parameters"},
-                {"samples"});
+      CheckKeys(spec, ak, kEnsembleKeys, {"samples"});
       EnsembleSpec& e = des.ensemble;
       e.from = spec.contains("from") ? Resolve(String(spec, "from", ak), path) : base.model_file;
       if (e.from.empty())
@@ -808,7 +818,7 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
       check_count(static_cast<long>(spec.size()));
       for (std::size_t i = 0; i < spec.size(); ++i) {
         const std::string ai = ak + "/" + std::to_string(i);
-        CheckKeys(spec[i], ai, {"name", "scenario", "set"}, {"name"});
+        CheckKeys(spec[i], ai, kRunKeys, {"name"});
         Pending p;
         p.name = String(spec[i], "name", ai);
         if (!ValidName(p.name))
@@ -876,8 +886,8 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
 }
 
 Json schema::StudyBody() {
-  // kStudyTopKeys, kBaseKeys and the design keys ("name", "set", one of kKinds): the key lists the
-  // loader checks. The keys inside each design kind are the loader's only.
+  // kStudyTopKeys, kBaseKeys, the design keys ("name", "set", one of kKinds) and each kind's key
+  // lists (kParameterKeys, kLatinHypercubeKeys, ...): the lists the loader checks.
   Json root = ClosedObject(kStudyTopKeys, kStudyTopRequired);
   Json& top = root["properties"];
   top["format_version"] = Json{{"const", kStudyFormatVersion}};
@@ -897,10 +907,38 @@ Json schema::StudyBody() {
   Json design = ClosedObject(design_keys, {"name"});
   design["properties"]["name"] = String();
   design["properties"]["set"] = Json{{"type", "object"}};
+  // The kinds' own objects (their values' rules are the loader's).
+  Json parameter = ClosedObject(kParameterKeys, {"pointer"});
+  parameter["properties"]["pointer"] = String();
+  parameter["properties"]["values"] = Json{{"type", "array"}};
+  parameter["properties"]["range"] = ClosedObject(kValueRangeKeys, kValueRangeRequired);
+  parameter["properties"]["labels"] = Json{{"type", "array"}, {"items", {{"type", "string"}}}};
+  const Json factor = Json{
+      {"anyOf",
+       {Json{{"$ref", "#/$defs/parameter"}},
+        Json{{"type", "array"}, {"minItems", 1}, {"items", {{"$ref", "#/$defs/parameter"}}}}}}};
+  Json& kinds = design["properties"];
+  kinds["sweep"] = factor;
+  kinds["grid"] = Json{{"type", "array"}, {"minItems", 1}, {"items", factor}};
+  Json sampled_range = ClosedObject(kSampledRangeKeys, kSampledRangeRequired);
+  sampled_range["properties"]["pointer"] = String();
+  const Json ranges = Json{{"type", "array"}, {"minItems", 1}, {"items", sampled_range}};
+  kinds["latin_hypercube"] = ClosedObject(kLatinHypercubeKeys, kSampledRequired);
+  kinds["latin_hypercube"]["properties"]["ranges"] = ranges;
+  kinds["sobol"] = ClosedObject(kSobolKeys, kSampledRequired);
+  kinds["sobol"]["properties"]["ranges"] = ranges;
+  kinds["ensemble"] = ClosedObject(kEnsembleKeys, {"samples"});
+  Json run = ClosedObject(kRunKeys, {"name"});
+  run["properties"]["name"] = String();
+  run["properties"]["scenario"] = String();
+  run["properties"]["set"] = Json{{"type", "object"}};
+  kinds["runs"] = Json{{"type", "array"}, {"minItems", 1}, {"items", run}};
   Json one_kind = Json::array();
   for (const std::string& k : kKinds) one_kind.push_back(Json{{"required", {k}}});
   design["oneOf"] = one_kind;
   top["designs"] = Json{{"type", "array"}, {"minItems", 1}, {"items", design}};
+  // Last: a new key of root moves `top` (ordered_json objects are vectors).
+  root["$defs"]["parameter"] = parameter;
   return root;
 }
 

@@ -105,6 +105,7 @@ def negative(root, vs) -> int:
     recipe = json.loads((root / "calibration/ricardo-e6/steady.json").read_text())
     mset = json.loads((root / "measurements/ricardo-e6/load80.set.json").read_text())
     scen = json.loads((root / "models/ricardo-e6/scenarios/nominal.json").read_text())
+    study = json.loads((root / "models/ricardo-e6/studies/publication.json").read_text())
 
     def edited(doc, f):
         d = json.loads(json.dumps(doc))
@@ -133,16 +134,26 @@ def negative(root, vs) -> int:
          edited(mset, lambda d: d["points"][0]["operating"].update(speed=1500)), "'speed' was unexpected"),
         ("scenario: /inertia_kg_m2 = 0 (range)", "scenario",
          edited(scen, lambda d: d.update(inertia_kg_m2=0)), "less than the minimum of 0.001"),
+        ("study: unknown key /designs/0/sweep/step", "study",
+         edited(study, lambda d: d["designs"][0]["sweep"].update(step=1)), "'step' was unexpected"),
+        ("study: a design of two kinds", "study",
+         edited(study, lambda d: d["designs"][0].update(runs=[{"name": "a"}])), "valid under each of"),
     ]
     # The unedited files pass (else the cases prove nothing).
     for label, k, doc in [("E-6", "model", e6), ("1D90", "model", tue), ("recipe", "recipe", recipe),
-                          ("set", "measurement-set", mset), ("scenario", "scenario", scen)]:
+                          ("set", "measurement-set", mset), ("scenario", "scenario", scen),
+                          ("study", "study", study)]:
         if errors(vs[k], doc):
             print(f"{label}: the unedited file fails its schema", file=sys.stderr)
             return 1
     bad = 0
     for label, k, doc, phrase in cases:
-        messages = [e.message for e in errors(vs[k], doc)]
+        messages = []
+        todo = errors(vs[k], doc)
+        while todo:  # with the reasons inside anyOf/oneOf (an error's context)
+            e = todo.pop(0)
+            messages.append(e.message)
+            todo.extend(e.context)
         hit = [m for m in messages if phrase in m]
         if hit:
             print(f"rejected as it should be: {label}: {hit[0][:100]}")
