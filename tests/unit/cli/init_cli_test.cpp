@@ -1,6 +1,6 @@
 // End-to-end checks of `idisim init`: the files it writes load with the project's own loaders and
-// run (simulate, analyze, calibrate), a transient says what the steady model lacks, and bad
-// arguments write nothing.
+// run (simulate, analyze, calibrate), a transient (transient, study, fit-targets) says what the
+// steady model lacks, and bad arguments write nothing.
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -62,6 +62,17 @@ TEST_CASE("init writes files that load and simulate for both templates", "[cli][
                  &err) == 2);
     CHECK_THAT(err, Contains("/governor: missing; the transient needs a governor"));
     CHECK_FALSE(fs::exists(out / "tr"));
+    // So do a transient study and a transient target fit.
+    CHECK(RunCli("study models/ricardo-e6/studies/publication.json -j 1 --model " +
+                     (out / "engine.json").string() + " --out " + (out / "st").string(),
+                 &err) == 2);
+    CHECK_THAT(err, Contains("/fuel_pump: missing; the transient needs a fuel-pump map"));
+    CHECK_FALSE(fs::exists(out / "st"));
+    CHECK(RunCli("fit-targets calibration/ricardo-e6/governor.json --model " +
+                     (out / "engine.json").string() + " --out " + (out / "fit").string(),
+                 &err) == 2);
+    CHECK_THAT(err, Contains("/mechanics: missing; the transient needs the crank-train masses"));
+    CHECK_FALSE(fs::exists(out / "fit"));
   }
 }
 
