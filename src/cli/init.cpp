@@ -55,10 +55,10 @@ void CheckInRegistry(const std::string& opt, double v, const std::string& pointe
 }
 
 double At(const Json& j, const char* p) { return j.at(Pointer(p)).get<double>(); }
-void Put(Json& j, const char* p, double v) {
-  // Four significant digits for scaled values: they are starting values, not measurements.
-  j[Pointer(p)] = std::stod(io::FormatG(v, 4));
-}
+/// A scaled value, to four significant digits: a starting value, not a measurement.
+void Put(Json& j, const char* p, double v) { j[Pointer(p)] = std::stod(io::FormatG(v, 4)); }
+/// A value the user gave, as given.
+void PutExact(Json& j, const char* p, double v) { j[Pointer(p)] = v; }
 
 struct Opts {
   std::string templ, out, name = "my-engine";
@@ -95,10 +95,10 @@ Json ScaledModel(const Opts& o, std::vector<std::string>* notes) {
       "; valve sizes, prechamber and full-load fuel scaled with size, everything else (valve "
       "timing, walls, heat transfer, combustion, friction, boundary) the template's own: "
       "placeholders to replace or calibrate (README.md beside this file).";
-  Put(j, "/geometry/bore_mm", o.bore);
-  Put(j, "/geometry/stroke_mm", o.stroke);
-  Put(j, "/geometry/con_rod_mm", o.rod);
-  Put(j, "/geometry/compression_ratio", o.cr);
+  PutExact(j, "/geometry/bore_mm", o.bore);
+  PutExact(j, "/geometry/stroke_mm", o.stroke);
+  PutExact(j, "/geometry/con_rod_mm", o.rod);
+  PutExact(j, "/geometry/compression_ratio", o.cr);
   for (const char* v : {"intake", "exhaust"}) {
     const std::string base = std::string("/valves/") + v;
     scale((base + "/diameter_mm").c_str(), rb, "with the bore");
@@ -116,11 +116,11 @@ Json ScaledModel(const Opts& o, std::vector<std::string>* notes) {
   if (std::isnan(o.fuel)) {
     scale("/operating_point/fuel_mg", rv, "with the swept volume; give --fuel-mg");
   } else {
-    Put(j, "/operating_point/fuel_mg", o.fuel);
+    PutExact(j, "/operating_point/fuel_mg", o.fuel);
     notes->push_back("`/operating_point/fuel_mg`: " + Num(fuel0) + " → " + Num(o.fuel) +
                      " (--fuel-mg)");
   }
-  Put(j, "/operating_point/speed_rpm", o.speed);
+  PutExact(j, "/operating_point/speed_rpm", o.speed);
   // A steady fit needs no transient hardware; the template's belongs to its own engine.
   for (const char* k : {"mechanics", "governor", "fuel_pump", "provenance", "uncertainty"})
     j.erase(k);

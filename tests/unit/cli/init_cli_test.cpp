@@ -22,7 +22,7 @@ const std::string kIdiArgs =
     "init --template idi --bore-mm 90 --stroke-mm 100 --con-rod-mm 170 --compression-ratio 21 "
     "--speed-rpm 1800 --name test-idi";
 const std::string kDiArgs =
-    "init --template di --bore-mm 95 --stroke-mm 110 --con-rod-mm 180 --compression-ratio 18 "
+    "init --template di --bore-mm 95.123 --stroke-mm 110 --con-rod-mm 180 --compression-ratio 18 "
     "--speed-rpm 2000 --fuel-mg 20 --name test-di";
 
 }  // namespace
@@ -39,7 +39,7 @@ TEST_CASE("init writes files that load and simulate for both templates", "[cli][
     CHECK(m.model.HasPrechamber() == idi);
     CHECK_FALSE(m.hardware.has_value());  // a steady model: no transient hardware
     const auto& g = m.model.cylinder.geometry;
-    CHECK(g.bore_m == Approx(idi ? 0.090 : 0.095));
+    CHECK(g.bore_m == Approx(idi ? 0.090 : 0.095123));  // as given, not rounded
     CHECK(g.stroke_m == Approx(idi ? 0.100 : 0.110));
     CHECK(g.con_rod_m == Approx(idi ? 0.170 : 0.180));
     CHECK(g.compression_ratio == Approx(idi ? 21 : 18));
