@@ -102,8 +102,8 @@ Json RecipeBody() {
     }
     top[key] = pp;
   }
-  for (const char* k :
-       {"window", "weights", "sigma", "solver", "predict", "gates", "multistart", "cross_validate"}) {
+  for (const char* k : {"window", "weights", "sigma", "solver", "predict", "gates", "multistart",
+                        "cross_validate"}) {
     if (!top.contains(k)) continue;
     const std::string p = std::string("/") + k;
     Json doc = with(p, Json::object());
@@ -111,8 +111,7 @@ Json RecipeBody() {
     top[k] = Probed(doc, p);
   }
   if (top.contains("predict")) top["predict"]["required"] = Json::array({"points"});
-  if (top.contains("cross_validate"))
-    top["cross_validate"]["required"] = Json::array({"folds"});
+  if (top.contains("cross_validate")) top["cross_validate"]["required"] = Json::array({"folds"});
   if (top.contains("loss")) {
     Json loss = Probed(with("/loss", Json{{"type", "huber"}}), "/loss");
     loss["required"] = Json::array({"type"});
