@@ -8,6 +8,39 @@ set(IDISIM_SANITIZE "" CACHE STRING
 option(IDISIM_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(IDISIM_WITH_MPI "idisim study under MPI (CMake's FindMPI, e.g. Debian's libopenmpi-dev)" OFF)
 
+# Python bindings (docs/python.md): built when pybind11 and the Python headers are found, unless
+# -DIDISIM_WITH_PYTHON=OFF. The interpreter is Debian's /usr/bin/python3 unless Python_EXECUTABLE
+# is given: a pyenv or venv python3 earlier on PATH would not match pybind11-dev and
+# python3-numpy (Debian packages built for /usr/bin/python3).
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH
+    "Python interpreter of the bindings and their tests (default: Debian's /usr/bin/python3)")
+endif()
+find_package(Python 3.7 QUIET COMPONENTS Interpreter Development.Module)
+if(Python_FOUND)
+  set(PYBIND11_FINDPYTHON ON)  # pybind11 uses the Python found above (FindPython)
+  find_package(pybind11 2.6 CONFIG QUIET)
+endif()
+if(Python_FOUND AND pybind11_FOUND)
+  set(IDISIM_PYTHON_DEFAULT ON)
+else()
+  set(IDISIM_PYTHON_DEFAULT OFF)
+endif()
+option(IDISIM_WITH_PYTHON "Python module idisim (pybind11; default ON when pybind11 is found)"
+  ${IDISIM_PYTHON_DEFAULT})
+if(IDISIM_WITH_PYTHON)
+  if(NOT (Python_FOUND AND pybind11_FOUND))
+    message(FATAL_ERROR "IDISIM_WITH_PYTHON=ON needs pybind11 and the Python headers "
+      "(Debian: apt-get install pybind11-dev python3-dev python3-numpy)")
+  endif()
+  # Every static library goes into the Python extension module too.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  message(STATUS "idisim: Python bindings for ${Python_EXECUTABLE} (${Python_VERSION}), "
+    "pybind11 ${pybind11_VERSION}")
+else()
+  message(STATUS "idisim: no Python bindings (pybind11 or the Python headers not found, or OFF)")
+endif()
+
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -69,6 +102,11 @@ add_custom_target(idisim_git_revision
   COMMENT "git revision for provenance")
 
 add_subdirectory(src)
+
+# cmake --install: the binary and the Python module (src/CMakeLists.txt), and the documentation.
+include(GNUInstallDirs)
+install(FILES README.md LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
 
 if(IDISIM_BUILD_TESTS)
   enable_testing()

@@ -5,8 +5,11 @@
 # (-DIDISIM_WITH_MPI=ON: `idisim study` under mpirun/srun, docs/studies.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# pybind11-dev python3-dev python3-numpy python3-pytest: the Python module and its tests
+# (docs/python.md); chromium: the headless-browser test of report.html (docs/testing.md).
 PKGS=(build-essential cmake pkg-config git libceres-dev libeigen3-dev catch2 nlohmann-json3-dev
-      libcli11-dev libssl-dev gnuplot-nox clang-format)
+      libcli11-dev libssl-dev gnuplot-nox clang-format
+      pybind11-dev python3-dev python3-numpy python3-pytest chromium)
 MPI=${IDISIM_WITH_MPI:-}
 if [ "$MPI" = ON ]; then PKGS+=(libopenmpi-dev openmpi-bin); fi
 missing=()

@@ -85,17 +85,46 @@ target_include_directories(idisim_io PRIVATE ${IDISIM_GENERATED_DIR})
 add_dependencies(idisim_io idisim_git_revision)
 target_include_directories(idisim_io_headers PRIVATE ${IDISIM_GENERATED_DIR})
 
+# The commands (cli/*.cpp but main.cpp) are a library: the executable and the Python module run
+# the same functions (cli/commands.h). Its include root is cli's own, like a module's.
 file(GLOB IDISIM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
-add_executable(idisim ${IDISIM_CLI_SOURCES})
+list(REMOVE_ITEM IDISIM_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cpp)
 set(IDISIM_CLI_ROOT ${IDISIM_INCLUDE_ROOTS}/cli)
 file(MAKE_DIRECTORY ${IDISIM_CLI_ROOT})
 if(NOT EXISTS ${IDISIM_CLI_ROOT}/cli)
   file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/cli ${IDISIM_CLI_ROOT}/cli SYMBOLIC)
 endif()
-target_include_directories(idisim PRIVATE ${IDISIM_CLI_ROOT})
-target_link_libraries(idisim PRIVATE idisim_io CLI11::CLI11 idisim_warnings)
-target_compile_definitions(idisim PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")
+add_library(idisim_cli STATIC ${IDISIM_CLI_SOURCES})
+target_include_directories(idisim_cli PUBLIC ${IDISIM_CLI_ROOT})
+target_link_libraries(idisim_cli PUBLIC idisim_io CLI11::CLI11 PRIVATE idisim_warnings)
+target_compile_definitions(idisim_cli PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")
 if(IDISIM_WITH_MPI)  # idisim study: ranks take runs from rank 0 (docs/studies.md)
-  target_link_libraries(idisim PRIVATE MPI::MPI_CXX)
-  target_compile_definitions(idisim PRIVATE IDISIM_WITH_MPI=1)
+  target_link_libraries(idisim_cli PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(idisim_cli PRIVATE IDISIM_WITH_MPI=1)
+endif()
+
+add_executable(idisim cli/main.cpp)
+target_link_libraries(idisim PRIVATE idisim_cli idisim_warnings)
+target_compile_definitions(idisim PRIVATE IDISIM_VERSION="${PROJECT_VERSION}")
+
+include(GNUInstallDirs)
+install(TARGETS idisim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Python module `idisim` (docs/python.md), installed to PREFIX/lib/python3.X/dist-packages (on
+# Debian's sys.path for the default prefix /usr/local; elsewhere PYTHONPATH names it).
+if(IDISIM_WITH_PYTHON)
+  pybind11_add_module(idisim_python MODULE NO_EXTRAS python/module.cpp)
+  set_target_properties(idisim_python PROPERTIES OUTPUT_NAME idisim
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+  target_link_libraries(idisim_python PRIVATE idisim_cli idisim_warnings)
+  target_compile_definitions(idisim_python PRIVATE IDISIM_VERSION="${PROJECT_VERSION}"
+    IDISIM_BUILD_BINARY="$<TARGET_FILE:idisim>")
+  add_dependencies(idisim_python idisim)
+  set(IDISIM_PYTHON_INSTALL_DIR
+    lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages
+    CACHE STRING "where cmake --install puts the Python module (relative to the prefix)")
+  # The installed module finds the installed binary (idisim.study runs it) by this relative path.
+  file(RELATIVE_PATH IDISIM_BIN_FROM_MODULE /p/${IDISIM_PYTHON_INSTALL_DIR} /p/${CMAKE_INSTALL_BINDIR})
+  target_compile_definitions(idisim_python PRIVATE IDISIM_BIN_FROM_MODULE="${IDISIM_BIN_FROM_MODULE}")
+  install(TARGETS idisim_python LIBRARY DESTINATION ${IDISIM_PYTHON_INSTALL_DIR})
 endif()

@@ -71,3 +71,44 @@ if(IDISIM_WITH_MPI)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/study/mpi_study_test.sh $<TARGET_FILE:idisim>
       ${CMAKE_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
 endif()
+
+# report.html of every command in headless Chromium (tests/report, docs/testing.md); skipped
+# (exit 77) where /usr/bin/chromium is missing. Screenshots stay in the build tree.
+# The checker needs only Python's standard library: the bindings' interpreter, else python3.
+if(Python_EXECUTABLE)
+  set(IDISIM_TEST_PYTHON ${Python_EXECUTABLE})
+else()
+  set(IDISIM_TEST_PYTHON python3)
+endif()
+add_test(NAME "report.html of every command loads in headless Chromium with its images"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report/report_html_test.sh $<TARGET_FILE:idisim>
+    ${CMAKE_SOURCE_DIR} ${IDISIM_TEST_PYTHON} ${CMAKE_BINARY_DIR}/report_screenshots)
+set_tests_properties("report.html of every command loads in headless Chromium with its images"
+  PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+
+# cmake --install into a temporary prefix (tests/install).
+if(IDISIM_WITH_PYTHON)
+  set(IDISIM_INSTALL_TEST_PYTHON ${Python_EXECUTABLE})
+else()
+  set(IDISIM_INSTALL_TEST_PYTHON "")
+endif()
+add_test(NAME "cmake --install puts the binary and the Python module and the docs under the prefix"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${CMAKE_BINARY_DIR}
+    ${CMAKE_SOURCE_DIR} "${IDISIM_INSTALL_TEST_PYTHON}")
+
+# The Python module (tests/python, docs/python.md): pytest, and the notebook example.
+if(IDISIM_WITH_PYTHON)
+  set(IDISIM_PYTEST_ENV "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "PYTHONDONTWRITEBYTECODE=1"
+    "IDISIM_SOURCE_DIR=${CMAKE_SOURCE_DIR}" "IDISIM_BINARY=$<TARGET_FILE:idisim>")
+  add_test(NAME "python: pytest of the idisim module"
+    COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+      ${CMAKE_CURRENT_SOURCE_DIR}/python/test_idisim.py
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  add_test(NAME "python: the notebook example calibrates and simulates and runs a transient"
+    COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+      ${CMAKE_CURRENT_SOURCE_DIR}/python/test_notebook.py
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties("python: pytest of the idisim module"
+    "python: the notebook example calibrates and simulates and runs a transient"
+    PROPERTIES ENVIRONMENT "${IDISIM_PYTEST_ENV}" TIMEOUT 900)
+endif()

@@ -20,6 +20,7 @@
 #include "io/analysis_overlay.h"
 #include "io/calibration_report.h"
 #include "io/files.h"
+#include "io/html_report.h"
 #include "io/measurements.h"
 #include "io/model_json.h"
 #include "io/outputs.h"
@@ -186,15 +187,305 @@ plot f using 2:3 with points pt 7 ps 1 title 'cycles', x with lines dt 2 title '
 
 }  // namespace
 
-Runner RegisterAnalyze(CLI::App& app) {
-  struct Opts {
-    std::string set_path, model, out;
-    std::vector<std::string> sets;
-    std::vector<double> comp, expn;
-    double t_ivc_k = 0;
-    bool main_only = false, no_plot = false;
+int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
+  const AnalyzeArgs* o = &args;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto check_window = [](const std::vector<double>& w, const char* opt) {
+    if (w.empty()) return;
+    if (!(std::isfinite(w[0]) && std::isfinite(w[1]) && w[0] < w[1] && w[0] >= -360 && w[1] <= 360))
+      throw ConfigError(std::string(opt) + " " + io::FormatG(w[0], 6) + " " + io::FormatG(w[1], 6) +
+                        ": violated constraint -360 <= LO < HI <= 360 (degrees, 0 = firing TDC)");
   };
-  auto o = std::make_shared<Opts>();
+  check_window(o->comp, "--compression-window-deg");
+  check_window(o->expn, "--expansion-window-deg");
+  if (o->t_ivc_k != 0 && !(o->t_ivc_k >= 150 && o->t_ivc_k <= 1500))
+    throw ConfigError("--t-ivc-k " + io::FormatG(o->t_ivc_k, 6) +
+                      ": violated constraint 150 <= T <= 1500 K");
+  const io::LoadedModel model = io::LoadModel(o->model);
+  const engine::MeasurementSet set = io::LoadMeasurementSet(o->set_path, o->sets);
+  const auto& cfg = model.model.config;
+  const analysis::EngineData eng = io::AnalysisEngine(model.model);
+  std::vector<io::InputFile> inputs;  // provenance (SHA-256 of every file read)
+  inputs.push_back({"measurement_set", o->set_path, io::Sha256File(o->set_path)});
+  inputs.push_back({"model", o->model, io::Sha256File(o->model)});
+  std::set<std::string> seen;
+  for (const auto& p : set.points)
+    for (const auto& f : p.source_files)
+      if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
+
+  const auto t_read = std::chrono::steady_clock::now();
+  double analysis_s = 0;          // AnalyseCycle and Statistics only (the benchmark's figure)
+  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
+  for (const char* f : {"/summary.json", "/report.html"})
+    io::RefuseOverwritingInput(o->out + f, o->set_path, "measurement set");
+  if (!o->no_plot) {
+    std::error_code ec;  // an existing non-directory "plots" in --out would block the move
+    const auto st = std::filesystem::symlink_status(o->out + "/plots", ec);
+    if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
+      throw ConfigError(o->out + "/plots: exists and is not a directory");
+  }
+  const std::string dir = stage.dir();
+  std::fprintf(stderr, "idisim analyze: %s: %zu points, model %s\n", o->set_path.c_str(),
+               set.points.size(), o->model.c_str());
+
+  Json points = Json::array();
+  std::map<std::string, int> used;
+  std::string plot_warning;
+  Json settings_json;
+  for (std::size_t ip = 0; ip < set.points.size(); ++ip) {
+    const engine::MeasuredPoint& mp = set.points[ip];
+    const analysis::OperatingData op = io::AnalysisOperating(mp);
+    analysis::Settings s = analysis::DefaultSettings(eng, op);
+    if (!o->comp.empty()) s.compression = {o->comp[0], o->comp[1]};
+    if (!o->expn.empty()) s.expansion = {o->expn[0], o->expn[1]};
+    if (o->t_ivc_k != 0) s.t_ivc_k = o->t_ivc_k;
+    s.use_prechamber = !o->main_only;
+    const bool two =
+        s.use_prechamber && !mp.p_pre_pa.empty() && eng.geometry.prechamber_volume_m3 > 0;
+    std::string base = io::SafeFileName(mp.name);
+    if (used[base]++) base += "_" + std::to_string(used[base]);
+    const std::size_t ncyc = mp.cycle_p_main_pa.size();
+    std::fprintf(stderr, "idisim analyze: point %zu/%zu %s: %zu cycle%s × %zu samples\n", ip + 1,
+                 set.points.size(), mp.name.c_str(), ncyc, ncyc == 1 ? "" : "s",
+                 mp.theta_rad.size());
+
+    const auto ta = std::chrono::steady_clock::now();
+    analysis::CycleTrace tr;
+    const analysis::CycleResult mean =
+        analysis::AnalyseCycle(mp.theta_rad, mp.p_main_pa, mp.p_pre_pa, eng, op, s, &tr);
+    analysis_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - ta).count();
+    Json pj;
+    pj["name"] = mp.name;
+    pj["cycles"] = static_cast<int>(ncyc);
+    pj["samples_per_cycle"] = mp.theta_rad.size();
+    pj["chambers"] = two ? "main and prechamber (two-chamber form)"
+                         : (mp.p_pre_pa.empty() ? "main chamber"
+                                                : "main chamber only (prechamber trace ignored)");
+    pj["fuel_mg"] = mp.fuel_kg / units::kKgPerMg;
+    pj["fuel_energy_J"] = mp.fuel_kg > 0 ? Json(mp.fuel_kg * eng.lhv_j_kg) : Json(nullptr);
+    pj["apparent_heat_release_over_fuel_energy"] =
+        mp.fuel_kg > 0 ? NumberOrNull(mean.q_cum_max_j / (mp.fuel_kg * eng.lhv_j_kg))
+                       : Json(nullptr);
+    Json sj;
+    sj["compression_deg"] = Window(s.compression);
+    sj["expansion_deg"] = Window(s.expansion);
+    sj["heat_release_deg"] = Window(s.heat_release);
+    sj["peg_intake_deg"] = Window(s.peg_intake);
+    sj["peg_polytropic_deg"] = Json::array({Window(s.peg_poly_a), Window(s.peg_poly_b)});
+    sj["t_ivc_K"] = s.t_ivc_k;
+    pj["windows"] = sj;
+    pj["mean_cycle"] = CycleJson(mean);
+    pj["csv"] = base + ".csv";
+    io::WriteFileAtomic(dir + base + ".csv", TraceCsv(tr));
+
+    std::vector<analysis::CycleResult> per;
+    analysis::CycleStatistics st;
+    const auto tc = std::chrono::steady_clock::now();
+    if (ncyc > 1) {
+      per.reserve(ncyc);
+      for (std::size_t k = 0; k < ncyc; ++k)
+        per.push_back(analysis::AnalyseCycle(
+            mp.theta_rad, mp.cycle_p_main_pa[k],
+            mp.cycle_p_pre_pa.empty() ? std::vector<double>() : mp.cycle_p_pre_pa[k], eng, op, s));
+      st = analysis::Statistics(per, s);
+    }
+    analysis_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count();
+    if (ncyc > 1) {
+      Json cj;
+      cj["cycles"] = st.cycles;
+      cj["imep_net_mean_bar"] = NumberOrNull(PaToBar(st.imep_net_mean_pa));
+      cj["imep_net_std_bar"] = NumberOrNull(PaToBar(st.imep_net_std_pa));
+      cj["imep_net_cov_pct"] = NumberOrNull(100 * st.imep_net_cov);
+      cj["imep_net_lnv_pct"] = NumberOrNull(100 * st.imep_net_lnv);
+      cj["imep_gross_mean_bar"] = NumberOrNull(PaToBar(st.imep_gross_mean_pa));
+      cj["imep_gross_cov_pct"] = NumberOrNull(100 * st.imep_gross_cov);
+      cj["pmax_mean_bar"] = NumberOrNull(PaToBar(st.pmax_mean_pa));
+      cj["pmax_std_bar"] = NumberOrNull(PaToBar(st.pmax_std_pa));
+      cj["pmax_deg_mean"] = NumberOrNull(st.pmax_deg_mean);
+      cj["pmax_deg_std"] = NumberOrNull(st.pmax_deg_std);
+      cj["ca50_mean_deg"] = NumberOrNull(st.ca50_mean_deg);
+      cj["ca50_std_deg"] = NumberOrNull(st.ca50_std_deg);
+      cj["heat_release_median_J"] = NumberOrNull(st.q_median_j);
+      cj["fired"] = st.fired;
+      cj["misfires"] = st.fired ? Json(st.misfires) : Json(nullptr);
+      cj["partial_burns"] = st.fired ? Json(st.partial_burns) : Json(nullptr);
+      cj["misfire_below_fraction_of_median_heat_release"] = s.misfire_fraction;
+      cj["partial_burn_below_fraction_of_median_heat_release"] = s.partial_burn_fraction;
+      cj["csv"] = base + "_cycles.csv";
+      pj["cycle_statistics"] = cj;
+      io::WriteFileAtomic(dir + base + "_cycles.csv", CyclesCsv(per, st));
+    } else {
+      pj["cycle_statistics"] = nullptr;
+      stage.RemoveAtCommit({base + "_cycles.csv"});
+    }
+
+    // Plots.
+    const std::vector<std::string> names = {"_p_theta", "_logp_logv", "_heat_release",
+                                            "_imep_histogram", "_return_map"};
+    std::vector<std::string> stale;
+    for (const auto& n : names) {
+      stale.push_back("plots/" + base + n + ".gp");
+      stale.push_back("plots/" + base + n + ".png");
+    }
+    Json plots = Json::array();
+    if (!o->no_plot) {
+      io::EnsureDirectory(dir + "plots");
+      const std::string csv = "../" + base + ".csv", ccsv = "../" + base + "_cycles.csv";
+      const std::string title = set.name + ": " + mp.name;
+      auto plot = [&](const std::string& suffix, const char* tmpl, const std::string& data,
+                      std::vector<std::pair<std::string, std::string>> extra) {
+        const std::string png = base + suffix + ".png";
+        extra.push_back({"%PNG%", io::GnuplotQuoted(png)});
+        extra.push_back({"%CSV%", data});
+        extra.push_back({"%CSVQ%", io::GnuplotQuoted(data)});
+        extra.push_back({"%TITLE%", io::GnuplotQuoted(title)});
+        const std::string w =
+            io::WritePlot(dir + "plots", base + suffix + ".gp", io::FillTemplate(tmpl, extra), png);
+        if (w.empty())
+          plots.push_back("plots/" + png);
+        else if (plot_warning.empty())
+          plot_warning = w;
+      };
+      plot("_p_theta", kPressurePlot, csv,
+           {{"%PRE%", mp.p_pre_pa.empty()
+                          ? std::string()
+                          : ", f using 1:4 with lines lw 2 dt 2 title 'prechamber'"}});
+      plot("_logp_logv", kLogPlot, csv, {});
+      const double qs = std::isfinite(mean.q_cum_max_j) && mean.q_cum_max_j > 1
+                            ? std::pow(10.0, std::ceil(std::log10(mean.q_cum_max_j)))
+                            : 1000.0;
+      plot("_heat_release", kHeatPlot, csv,
+           {{"%XLO%", io::FormatG(std::max(s.heat_release.lo, -60.0), 6)},
+            {"%XHI%", io::FormatG(s.heat_release.hi, 6)},
+            {"%QSCALE%", io::FormatG(qs, 6)},
+            {"%QTEXT%", io::FormatG(qs, 6)}});
+      if (ncyc > 1) {
+        double lo = 1e300, hi = -1e300;
+        for (const auto& r : per)
+          if (std::isfinite(r.imep_net_pa)) {
+            lo = std::min(lo, PaToBar(r.imep_net_pa));
+            hi = std::max(hi, PaToBar(r.imep_net_pa));
+          }
+        const double bin = hi > lo ? (hi - lo) / 12.0 : 0.01;
+        plot("_imep_histogram", kHistPlot, ccsv, {{"%BIN%", io::FormatG(bin, 6)}});
+        plot("_return_map", kReturnPlot, ccsv, {});
+      }
+    }
+    {
+      std::vector<std::string> produced;
+      for (const auto& p : plots) {
+        const std::string png = p.get<std::string>();
+        produced.push_back(png);
+        produced.push_back(png.substr(0, png.size() - 4) + ".gp");
+      }
+      std::vector<std::string> remove;
+      for (const auto& n : stale)
+        if (std::find(produced.begin(), produced.end(), n) == produced.end()) remove.push_back(n);
+      stage.RemoveAtCommit(remove);
+    }
+    pj["plots"] = plots;
+    settings_json = sj;
+    points.push_back(pj);
+    if (ncyc > 1) {
+      std::fprintf(stderr,
+                   "idisim analyze:   %zu cycles: IMEP net %.3f bar, COV %.2f %%, LNV %.1f %%, "
+                   "misfires %d, partial burns %d\n",
+                   ncyc, PaToBar(st.imep_net_mean_pa), 100 * st.imep_net_cov, 100 * st.imep_net_lnv,
+                   st.misfires, st.partial_burns);
+    }
+    std::fprintf(stderr,
+                 "idisim analyze:   mean cycle: IMEP net %.3f bar, p_max %.1f bar @ %.1f deg, "
+                 "CA10/50/90 %.1f/%.1f/%.1f deg, n_c %.3f, n_e %.3f, Q %.0f J\n",
+                 PaToBar(mean.imep_net_pa), PaToBar(mean.pmax_pa), mean.pmax_deg, mean.ca10_deg,
+                 mean.ca50_deg, mean.ca90_deg, mean.n_compression, mean.n_expansion,
+                 mean.q_cum_max_j);
+  }
+  if (!plot_warning.empty())
+    std::fprintf(stderr, "idisim analyze: warning: plots skipped: %s\n", plot_warning.c_str());
+
+  Json j;
+  j["measurement_set"] = set.name;
+  j["model"] = cfg.name;
+  j["ivc_deg"] = eng.ivc_deg;
+  j["evo_deg"] = eng.evo_deg;
+  j["method"] =
+      "single-zone apparent (net) heat release dQ = g/(g-1) p dV + V/(g-1) dp (+ V_pc/(g-1) "
+      "dp_pc with a prechamber trace), g(T, Y) of the model's gas law, T = p V/(m R), m from "
+      "p(IVC) V(IVC)/(R T_IVC); docs/analysis.md";
+  j["points"] = points;
+  Json in = Json::array();
+  for (const auto& f : inputs)
+    in.push_back({{"role", f.role}, {"path", f.path}, {"sha256", f.sha256}});
+  j["inputs"] = in;
+  j["overrides"] = o->sets;
+  j["idisim_version"] = IDISIM_VERSION;
+  j["git_revision"] = io::GitRevision();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  j["wall_time_s"] = wall;
+  j["read_time_s"] = std::chrono::duration<double>(t_read - t0).count();
+  j["analysis_time_s"] = analysis_s;
+  io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
+  {
+    using io::CellText;
+    io::HtmlReport h("idisim analyze: " + set.name);
+    h.Status("analysed " + std::to_string(set.points.size()) + " point" +
+                 (set.points.size() == 1 ? "" : "s"),
+             true);
+    h.Heading("Inputs");
+    std::string overrides;
+    for (const auto& item : o->sets) overrides += (overrides.empty() ? "" : "; ") + item;
+    std::vector<io::HtmlReport::KeyValue> kv{{"measurement set", set.name},
+                                             {"model", cfg.name},
+                                             {"overrides", overrides.empty() ? "none" : overrides},
+                                             {"method", j["method"].get<std::string>()}};
+    for (const auto& b : io::BuildRows()) kv.push_back(b);
+    h.KeyValues(kv);
+    h.Inputs(inputs);
+    h.Heading("Key figures (mean cycle of each point)");
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& pj : points) {
+      const Json& m = pj["mean_cycle"];
+      const Json& cs = pj["cycle_statistics"];
+      rows.push_back({CellText(pj["name"]), CellText(pj["cycles"]), CellText(pj["fuel_mg"]),
+                      CellText(m["imep_net_bar"]), CellText(m["pmax_bar"]), CellText(m["pmax_deg"]),
+                      CellText(m["ca10_deg"]), CellText(m["ca50_deg"]), CellText(m["ca90_deg"]),
+                      CellText(m["polytropic_compression"]), CellText(m["polytropic_expansion"]),
+                      CellText(m["heat_release_J"]),
+                      cs.is_null() ? "n/a" : CellText(cs["imep_net_cov_pct"]),
+                      CellText(m["tdc_check"])});
+    }
+    h.Table({"point", "cycles", "fuel [mg]", "IMEP net [bar]", "p_max [bar]", "p_max angle [deg]",
+             "CA10 [deg]", "CA50 [deg]", "CA90 [deg]", "n compression", "n expansion",
+             "heat release [J]", "IMEP COV [%]", "TDC check"},
+            rows);
+    h.Heading("Plots");
+    if (o->no_plot) {
+      h.Note("no plots: the run was made with --no-plot");
+    } else {
+      for (const auto& pj : points) {
+        if (pj["plots"].empty()) h.Note("no plots for " + pj["name"].get<std::string>());
+        for (const auto& png : pj["plots"])
+          h.Image(dir + png.get<std::string>(),
+                  png.get<std::string>() + ": " + pj["name"].get<std::string>());
+      }
+    }
+    io::WriteFileAtomic(dir + "report.html", h.ToString());
+  }
+  stage.Commit();
+  if (result) {
+    result->exit_code = 0;
+    result->out = o->out;
+    result->documents.emplace("summary.json", j);
+  }
+  std::fprintf(stderr,
+               "idisim analyze: wrote %ssummary.json (%.2f s: reading %.2f s, analysis %.3f s)\n",
+               stage.final_dir().c_str(), wall, std::chrono::duration<double>(t_read - t0).count(),
+               analysis_s);
+  return 0;
+}
+
+Runner RegisterAnalyze(CLI::App& app) {
+  auto o = std::make_shared<AnalyzeArgs>();
   auto* cmd = app.add_subcommand(
       "analyze", "analyse measured pressure traces: IMEP, heat release, burn fractions, checks");
   cmd->add_option("set", o->set_path, "measurement set (JSON, docs/measurements.md)")->required();
@@ -210,253 +501,7 @@ Runner RegisterAnalyze(CLI::App& app) {
   cmd->add_flag("--main-chamber-only", o->main_only,
                 "ignore a prechamber trace (single zone on the main-chamber pressure)");
   cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot");
-  return [o]() -> int {
-    const auto t0 = std::chrono::steady_clock::now();
-    auto check_window = [](const std::vector<double>& w, const char* opt) {
-      if (w.empty()) return;
-      if (!(std::isfinite(w[0]) && std::isfinite(w[1]) && w[0] < w[1] && w[0] >= -360 &&
-            w[1] <= 360))
-        throw ConfigError(std::string(opt) + " " + io::FormatG(w[0], 6) + " " +
-                          io::FormatG(w[1], 6) +
-                          ": violated constraint -360 <= LO < HI <= 360 (degrees, 0 = firing TDC)");
-    };
-    check_window(o->comp, "--compression-window-deg");
-    check_window(o->expn, "--expansion-window-deg");
-    if (o->t_ivc_k != 0 && !(o->t_ivc_k >= 150 && o->t_ivc_k <= 1500))
-      throw ConfigError("--t-ivc-k " + io::FormatG(o->t_ivc_k, 6) +
-                        ": violated constraint 150 <= T <= 1500 K");
-    const io::LoadedModel model = io::LoadModel(o->model);
-    const engine::MeasurementSet set = io::LoadMeasurementSet(o->set_path, o->sets);
-    const auto& cfg = model.model.config;
-    const analysis::EngineData eng = io::AnalysisEngine(model.model);
-    std::vector<io::InputFile> inputs;  // provenance (SHA-256 of every file read)
-    inputs.push_back({"measurement_set", o->set_path, io::Sha256File(o->set_path)});
-    inputs.push_back({"model", o->model, io::Sha256File(o->model)});
-    std::set<std::string> seen;
-    for (const auto& p : set.points)
-      for (const auto& f : p.source_files)
-        if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
-
-    const auto t_read = std::chrono::steady_clock::now();
-    double analysis_s = 0;          // AnalyseCycle and Statistics only (the benchmark's figure)
-    io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
-    io::RefuseOverwritingInput(o->out + "/summary.json", o->set_path, "measurement set");
-    if (!o->no_plot) {
-      std::error_code ec;  // an existing non-directory "plots" in --out would block the move
-      const auto st = std::filesystem::symlink_status(o->out + "/plots", ec);
-      if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
-        throw ConfigError(o->out + "/plots: exists and is not a directory");
-    }
-    const std::string dir = stage.dir();
-    std::fprintf(stderr, "idisim analyze: %s: %zu points, model %s\n", o->set_path.c_str(),
-                 set.points.size(), o->model.c_str());
-
-    Json points = Json::array();
-    std::map<std::string, int> used;
-    std::string plot_warning;
-    Json settings_json;
-    for (std::size_t ip = 0; ip < set.points.size(); ++ip) {
-      const engine::MeasuredPoint& mp = set.points[ip];
-      const analysis::OperatingData op = io::AnalysisOperating(mp);
-      analysis::Settings s = analysis::DefaultSettings(eng, op);
-      if (!o->comp.empty()) s.compression = {o->comp[0], o->comp[1]};
-      if (!o->expn.empty()) s.expansion = {o->expn[0], o->expn[1]};
-      if (o->t_ivc_k != 0) s.t_ivc_k = o->t_ivc_k;
-      s.use_prechamber = !o->main_only;
-      const bool two =
-          s.use_prechamber && !mp.p_pre_pa.empty() && eng.geometry.prechamber_volume_m3 > 0;
-      std::string base = io::SafeFileName(mp.name);
-      if (used[base]++) base += "_" + std::to_string(used[base]);
-      const std::size_t ncyc = mp.cycle_p_main_pa.size();
-      std::fprintf(stderr, "idisim analyze: point %zu/%zu %s: %zu cycle%s × %zu samples\n", ip + 1,
-                   set.points.size(), mp.name.c_str(), ncyc, ncyc == 1 ? "" : "s",
-                   mp.theta_rad.size());
-
-      const auto ta = std::chrono::steady_clock::now();
-      analysis::CycleTrace tr;
-      const analysis::CycleResult mean =
-          analysis::AnalyseCycle(mp.theta_rad, mp.p_main_pa, mp.p_pre_pa, eng, op, s, &tr);
-      analysis_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - ta).count();
-      Json pj;
-      pj["name"] = mp.name;
-      pj["cycles"] = static_cast<int>(ncyc);
-      pj["samples_per_cycle"] = mp.theta_rad.size();
-      pj["chambers"] = two ? "main and prechamber (two-chamber form)"
-                           : (mp.p_pre_pa.empty() ? "main chamber"
-                                                  : "main chamber only (prechamber trace ignored)");
-      pj["fuel_mg"] = mp.fuel_kg / units::kKgPerMg;
-      pj["fuel_energy_J"] = mp.fuel_kg > 0 ? Json(mp.fuel_kg * eng.lhv_j_kg) : Json(nullptr);
-      pj["apparent_heat_release_over_fuel_energy"] =
-          mp.fuel_kg > 0 ? NumberOrNull(mean.q_cum_max_j / (mp.fuel_kg * eng.lhv_j_kg))
-                         : Json(nullptr);
-      Json sj;
-      sj["compression_deg"] = Window(s.compression);
-      sj["expansion_deg"] = Window(s.expansion);
-      sj["heat_release_deg"] = Window(s.heat_release);
-      sj["peg_intake_deg"] = Window(s.peg_intake);
-      sj["peg_polytropic_deg"] = Json::array({Window(s.peg_poly_a), Window(s.peg_poly_b)});
-      sj["t_ivc_K"] = s.t_ivc_k;
-      pj["windows"] = sj;
-      pj["mean_cycle"] = CycleJson(mean);
-      pj["csv"] = base + ".csv";
-      io::WriteFileAtomic(dir + base + ".csv", TraceCsv(tr));
-
-      std::vector<analysis::CycleResult> per;
-      analysis::CycleStatistics st;
-      const auto tc = std::chrono::steady_clock::now();
-      if (ncyc > 1) {
-        per.reserve(ncyc);
-        for (std::size_t k = 0; k < ncyc; ++k)
-          per.push_back(analysis::AnalyseCycle(
-              mp.theta_rad, mp.cycle_p_main_pa[k],
-              mp.cycle_p_pre_pa.empty() ? std::vector<double>() : mp.cycle_p_pre_pa[k], eng, op,
-              s));
-        st = analysis::Statistics(per, s);
-      }
-      analysis_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count();
-      if (ncyc > 1) {
-        Json cj;
-        cj["cycles"] = st.cycles;
-        cj["imep_net_mean_bar"] = NumberOrNull(PaToBar(st.imep_net_mean_pa));
-        cj["imep_net_std_bar"] = NumberOrNull(PaToBar(st.imep_net_std_pa));
-        cj["imep_net_cov_pct"] = NumberOrNull(100 * st.imep_net_cov);
-        cj["imep_net_lnv_pct"] = NumberOrNull(100 * st.imep_net_lnv);
-        cj["imep_gross_mean_bar"] = NumberOrNull(PaToBar(st.imep_gross_mean_pa));
-        cj["imep_gross_cov_pct"] = NumberOrNull(100 * st.imep_gross_cov);
-        cj["pmax_mean_bar"] = NumberOrNull(PaToBar(st.pmax_mean_pa));
-        cj["pmax_std_bar"] = NumberOrNull(PaToBar(st.pmax_std_pa));
-        cj["pmax_deg_mean"] = NumberOrNull(st.pmax_deg_mean);
-        cj["pmax_deg_std"] = NumberOrNull(st.pmax_deg_std);
-        cj["ca50_mean_deg"] = NumberOrNull(st.ca50_mean_deg);
-        cj["ca50_std_deg"] = NumberOrNull(st.ca50_std_deg);
-        cj["heat_release_median_J"] = NumberOrNull(st.q_median_j);
-        cj["fired"] = st.fired;
-        cj["misfires"] = st.fired ? Json(st.misfires) : Json(nullptr);
-        cj["partial_burns"] = st.fired ? Json(st.partial_burns) : Json(nullptr);
-        cj["misfire_below_fraction_of_median_heat_release"] = s.misfire_fraction;
-        cj["partial_burn_below_fraction_of_median_heat_release"] = s.partial_burn_fraction;
-        cj["csv"] = base + "_cycles.csv";
-        pj["cycle_statistics"] = cj;
-        io::WriteFileAtomic(dir + base + "_cycles.csv", CyclesCsv(per, st));
-      } else {
-        pj["cycle_statistics"] = nullptr;
-        stage.RemoveAtCommit({base + "_cycles.csv"});
-      }
-
-      // Plots.
-      const std::vector<std::string> names = {"_p_theta", "_logp_logv", "_heat_release",
-                                              "_imep_histogram", "_return_map"};
-      std::vector<std::string> stale;
-      for (const auto& n : names) {
-        stale.push_back("plots/" + base + n + ".gp");
-        stale.push_back("plots/" + base + n + ".png");
-      }
-      Json plots = Json::array();
-      if (!o->no_plot) {
-        io::EnsureDirectory(dir + "plots");
-        const std::string csv = "../" + base + ".csv", ccsv = "../" + base + "_cycles.csv";
-        const std::string title = set.name + ": " + mp.name;
-        auto plot = [&](const std::string& suffix, const char* tmpl, const std::string& data,
-                        std::vector<std::pair<std::string, std::string>> extra) {
-          const std::string png = base + suffix + ".png";
-          extra.push_back({"%PNG%", io::GnuplotQuoted(png)});
-          extra.push_back({"%CSV%", data});
-          extra.push_back({"%CSVQ%", io::GnuplotQuoted(data)});
-          extra.push_back({"%TITLE%", io::GnuplotQuoted(title)});
-          const std::string w = io::WritePlot(dir + "plots", base + suffix + ".gp",
-                                              io::FillTemplate(tmpl, extra), png);
-          if (w.empty())
-            plots.push_back("plots/" + png);
-          else if (plot_warning.empty())
-            plot_warning = w;
-        };
-        plot("_p_theta", kPressurePlot, csv,
-             {{"%PRE%", mp.p_pre_pa.empty()
-                            ? std::string()
-                            : ", f using 1:4 with lines lw 2 dt 2 title 'prechamber'"}});
-        plot("_logp_logv", kLogPlot, csv, {});
-        const double qs = std::isfinite(mean.q_cum_max_j) && mean.q_cum_max_j > 1
-                              ? std::pow(10.0, std::ceil(std::log10(mean.q_cum_max_j)))
-                              : 1000.0;
-        plot("_heat_release", kHeatPlot, csv,
-             {{"%XLO%", io::FormatG(std::max(s.heat_release.lo, -60.0), 6)},
-              {"%XHI%", io::FormatG(s.heat_release.hi, 6)},
-              {"%QSCALE%", io::FormatG(qs, 6)},
-              {"%QTEXT%", io::FormatG(qs, 6)}});
-        if (ncyc > 1) {
-          double lo = 1e300, hi = -1e300;
-          for (const auto& r : per)
-            if (std::isfinite(r.imep_net_pa)) {
-              lo = std::min(lo, PaToBar(r.imep_net_pa));
-              hi = std::max(hi, PaToBar(r.imep_net_pa));
-            }
-          const double bin = hi > lo ? (hi - lo) / 12.0 : 0.01;
-          plot("_imep_histogram", kHistPlot, ccsv, {{"%BIN%", io::FormatG(bin, 6)}});
-          plot("_return_map", kReturnPlot, ccsv, {});
-        }
-      }
-      {
-        std::vector<std::string> produced;
-        for (const auto& p : plots) {
-          const std::string png = p.get<std::string>();
-          produced.push_back(png);
-          produced.push_back(png.substr(0, png.size() - 4) + ".gp");
-        }
-        std::vector<std::string> remove;
-        for (const auto& n : stale)
-          if (std::find(produced.begin(), produced.end(), n) == produced.end()) remove.push_back(n);
-        stage.RemoveAtCommit(remove);
-      }
-      pj["plots"] = plots;
-      settings_json = sj;
-      points.push_back(pj);
-      if (ncyc > 1) {
-        std::fprintf(stderr,
-                     "idisim analyze:   %zu cycles: IMEP net %.3f bar, COV %.2f %%, LNV %.1f %%, "
-                     "misfires %d, partial burns %d\n",
-                     ncyc, PaToBar(st.imep_net_mean_pa), 100 * st.imep_net_cov,
-                     100 * st.imep_net_lnv, st.misfires, st.partial_burns);
-      }
-      std::fprintf(stderr,
-                   "idisim analyze:   mean cycle: IMEP net %.3f bar, p_max %.1f bar @ %.1f deg, "
-                   "CA10/50/90 %.1f/%.1f/%.1f deg, n_c %.3f, n_e %.3f, Q %.0f J\n",
-                   PaToBar(mean.imep_net_pa), PaToBar(mean.pmax_pa), mean.pmax_deg, mean.ca10_deg,
-                   mean.ca50_deg, mean.ca90_deg, mean.n_compression, mean.n_expansion,
-                   mean.q_cum_max_j);
-    }
-    if (!plot_warning.empty())
-      std::fprintf(stderr, "idisim analyze: warning: plots skipped: %s\n", plot_warning.c_str());
-
-    Json j;
-    j["measurement_set"] = set.name;
-    j["model"] = cfg.name;
-    j["ivc_deg"] = eng.ivc_deg;
-    j["evo_deg"] = eng.evo_deg;
-    j["method"] =
-        "single-zone apparent (net) heat release dQ = g/(g-1) p dV + V/(g-1) dp (+ V_pc/(g-1) "
-        "dp_pc with a prechamber trace), g(T, Y) of the model's gas law, T = p V/(m R), m from "
-        "p(IVC) V(IVC)/(R T_IVC); docs/analysis.md";
-    j["points"] = points;
-    Json in = Json::array();
-    for (const auto& f : inputs)
-      in.push_back({{"role", f.role}, {"path", f.path}, {"sha256", f.sha256}});
-    j["inputs"] = in;
-    j["overrides"] = o->sets;
-    j["idisim_version"] = IDISIM_VERSION;
-    j["git_revision"] = io::GitRevision();
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    j["wall_time_s"] = wall;
-    j["read_time_s"] = std::chrono::duration<double>(t_read - t0).count();
-    j["analysis_time_s"] = analysis_s;
-    io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
-    stage.Commit();
-    std::fprintf(stderr,
-                 "idisim analyze: wrote %ssummary.json (%.2f s: reading %.2f s, analysis %.3f s)\n",
-                 stage.final_dir().c_str(), wall,
-                 std::chrono::duration<double>(t_read - t0).count(), analysis_s);
-    return 0;
-  };
+  return [o]() -> int { return RunAnalyze(*o); };
 }
 
 }  // namespace idisim::cli

@@ -19,6 +19,7 @@
 #include "io/analysis_overlay.h"
 #include "io/calibration_report.h"
 #include "io/files.h"
+#include "io/html_report.h"
 #include "io/measurements.h"
 #include "io/model_json.h"
 #include "io/outputs.h"
@@ -36,15 +37,255 @@ std::string UtcNow() {
   return buf;
 }
 
+using io::CellText;
+using io::Json;
+
+// report.html of a calibration: the verdict, the inputs, the per-point fit with its plots, the
+// parameters with sigma and their correlations, identifiability warnings and the stages.
+std::string CalibrationHtml(const Json& report, const calibration::Recipe& recipe,
+                            const std::vector<io::InputFile>& inputs,
+                            const calibration::StageResult* failed, bool no_plot,
+                            const std::string& dir, const std::vector<std::string>& sets) {
+  io::HtmlReport h("idisim calibrate: " + recipe.path);
+  if (failed)
+    h.Status("FAILED: stage \"" + failed->name + "\": " + failed->message +
+                 " (no calibrated.json written)",
+             false);
+  else
+    h.Status("calibrated: every stage usable; calibrated.json written", true);
+  h.Heading("Inputs");
+  std::string overrides;
+  for (const auto& item : sets) overrides += (overrides.empty() ? "" : "; ") + item;
+  std::vector<io::HtmlReport::KeyValue> kv{{"recipe", recipe.path},
+                                           {"model", recipe.model_path},
+                                           {"measurement set", recipe.measurements_path},
+                                           {"overrides", overrides.empty() ? "none" : overrides}};
+  for (const auto& b : io::BuildRows()) kv.push_back(b);
+  h.KeyValues(kv);
+  h.Inputs(inputs);
+  h.Heading("Key figures");
+  h.Figures(report, {{"final_cost", "final cost"},
+                     {"residuals", "residuals"},
+                     {"free_parameters", "free parameters"}});
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& p : report["operating_points"])
+    rows.push_back({CellText(p["name"]), CellText(p["used_for"]), CellText(p["rms_bar"]),
+                    CellText(p["imep_error_pct"]), CellText(p["pmax_error_bar"]),
+                    CellText(p["pmax_angle_error_deg"]),
+                    CellText(p.value("ca50_error_deg", Json())),
+                    CellText(p["combustion_efficiency_evo"])});
+  h.Table({"point", "used for", "RMS [bar]", "IMEP error [%]", "p_max error [bar]",
+           "p_max angle error [deg]", "CA50 error [deg]", "combustion efficiency at EVO"},
+          rows, "fit per operating point");
+  h.Heading("Parameters");
+  rows.clear();
+  for (const auto& p : report["parameters"])
+    rows.push_back({CellText(p["name"]), CellText(p["value"]), CellText(p["std_error"]),
+                    CellText(p["initial"]), CellText(p["lower"]), CellText(p["upper"]),
+                    CellText(p["at_bound"])});
+  h.Table({"parameter", "value", "sigma (std. error)", "initial", "lower", "upper", "at bound"},
+          rows, "fitted parameters (sigma from the covariance at the optimum)");
+  if (!report["nuisances"].empty()) {
+    rows.clear();
+    for (const auto& p : report["nuisances"])
+      rows.push_back({CellText(p["name"]), CellText(p.value("point", Json())), CellText(p["value"]),
+                      CellText(p["std_error"]), CellText(p["at_bound"])});
+    h.Table({"per-point parameter", "point", "value", "sigma", "at bound"}, rows,
+            "per-point (nuisance) parameters");
+  }
+  const Json& cov = report["covariance"];
+  if (cov.value("available", false) && cov.contains("correlation")) {
+    const Json& c = cov["correlation"];
+    std::vector<std::string> head{""};
+    for (const auto& n : c["names"]) head.push_back(n.get<std::string>());
+    rows.clear();
+    for (std::size_t i = 0; i < c["matrix"].size(); ++i) {
+      std::vector<std::string> r{c["names"][i].get<std::string>()};
+      for (const auto& v : c["matrix"][i]) r.push_back(CellText(v));
+      rows.push_back(r);
+    }
+    h.Table(head, rows, "correlation matrix of the parameters");
+  } else {
+    h.Note("no covariance: " + CellText(cov.value("message", Json())));
+  }
+  h.Heading("Warnings");
+  std::vector<std::string> warnings;
+  for (const auto& w : report["identifiability"]["warnings"]) warnings.push_back(w);
+  for (const auto& p : report["operating_points"])
+    if (p.contains("combustion_warning"))
+      warnings.push_back(p["name"].get<std::string>() + ": " +
+                         p["combustion_warning"].get<std::string>());
+  h.Warnings(warnings);
+  h.Heading("Stages");
+  rows.clear();
+  for (const auto& st : report["stages"])
+    rows.push_back({CellText(st["name"]), CellText(st["termination"]), CellText(st["iterations"]),
+                    CellText(st["initial_cost"]), CellText(st["final_cost"]),
+                    CellText(st["usable"]), CellText(st["message"])});
+  h.Table({"stage", "termination", "iterations", "initial cost", "final cost", "usable", "message"},
+          rows);
+  h.Heading("Fit of each point");
+  if (no_plot) {
+    h.Note("no plots: the run was made with --no-plot");
+  } else if (failed) {
+    h.Note("no plots: the calibration failed");
+  } else if (!recipe.plots) {
+    h.Note("no plots: the recipe turns them off (/plots)");
+  } else {
+    for (const auto& p : report["operating_points"]) {
+      if (!p["plot"].is_string()) {
+        h.Note("plot not available: " + p["name"].get<std::string>());
+        continue;
+      }
+      const std::string png = p["plot"].get<std::string>();
+      h.Image(dir + png, png + ": " + p["name"].get<std::string>() + ", measured and fitted");
+      const std::string hr = png.substr(0, png.size() - 4) + "_heat_release.png";
+      if (std::filesystem::exists(dir + hr))
+        h.Image(dir + hr, hr + ": " + p["name"].get<std::string>() +
+                              ", apparent heat release and MFB, measured and model");
+    }
+  }
+  return h.ToString();
+}
+
 }  // namespace
 
+int RunCalibrate(const CalibrateArgs& args, CommandResult* result) {
+  const CalibrateArgs* o = &args;
+  // Everything is read and validated before the fit, and the fit before any file is written.
+  const calibration::Recipe recipe = io::LoadRecipe(o->recipe, o->sets);
+  const io::LoadedModel model = io::LoadModel(recipe.model_path);
+  const engine::MeasurementSet set = io::LoadMeasurementSet(recipe.measurements_path);
+  std::fprintf(stderr, "idisim calibrate: %s: model %s, measurements %s (%zu points)\n",
+               recipe.path.c_str(), recipe.model_path.c_str(), recipe.measurements_path.c_str(),
+               set.points.size());
+  std::vector<io::InputFile> inputs;
+  inputs.push_back({"recipe", recipe.path, io::Sha256File(recipe.path)});
+  inputs.push_back({"model", recipe.model_path, io::Sha256File(recipe.model_path)});
+  inputs.push_back(
+      {"measurement_set", recipe.measurements_path, io::Sha256File(recipe.measurements_path)});
+  std::set<std::string> seen;
+  for (const auto& p : set.points)
+    for (const auto& f : p.source_files)
+      if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
+
+  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
+  for (const char* f : {"/calibrated.json", "/report.html"})
+    io::RefuseOverwritingInput(o->out + f, recipe.model_path, "model");
+  if (recipe.plots && !o->no_plot) {
+    std::error_code ec;  // an existing non-directory "plots" in --out would block the move
+    const auto st = std::filesystem::symlink_status(o->out + "/plots", ec);
+    if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
+      throw ConfigError(o->out + "/plots: exists and is not a directory");
+  }
+  const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set);
+  const calibration::StageResult* failed = nullptr;
+  for (const auto& s : r.stages)
+    if (!s.usable && !failed) failed = &s;
+
+  // Plots only for a usable calibration; files of an earlier run that this one does not
+  // produce are removed, and the report names only the pictures that exist.
+  const bool plots = recipe.plots && !o->no_plot && !failed;
+  std::vector<std::string> pngs, bases;
+  std::map<std::string, int> used;
+  for (const auto& p : r.points) {
+    std::string base = io::SafeFileName(p.name);
+    if (used[base]++) base += "_" + std::to_string(used[base]);
+    bases.push_back(base);
+  }
+  // The calibrated model, built and validated (it must load back) before anything is written.
+  io::Json calibrated;
+  if (!failed) {
+    calibrated = io::CalibratedModelJson(r, model, recipe, set, inputs, UtcNow());
+    io::ModelFromJson(calibrated, o->out + "/calibrated.json");
+  }
+  const std::string dir = stage.dir();
+  std::string plot_warning;
+  // Apparent heat release and MFB of measured and model by the same analysis (docs/analysis.md).
+  std::vector<std::optional<io::HeatReleaseOverlay>> overlays(r.points.size());
+  for (std::size_t i = 0; i < r.points.size() && !failed; ++i)
+    for (const auto& mp : set.points)
+      if (mp.name == r.points[i].name) overlays[i] = io::OverlayOf(r.points[i], r.fitted, mp);
+  for (std::size_t i = 0; i < r.points.size(); ++i) {
+    const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp", png = bases[i] + ".png";
+    const std::string hcsv = bases[i] + "_heat_release.csv", hgp = bases[i] + "_heat_release.gp",
+                      hpng = bases[i] + "_heat_release.png";
+    if (!plots) {
+      stage.RemoveAtCommit({"plots/" + csv, "plots/" + gp, "plots/" + png, "plots/" + hcsv,
+                            "plots/" + hgp, "plots/" + hpng});
+      pngs.push_back("");
+      continue;
+    }
+    io::EnsureDirectory(dir + "plots");
+    io::WriteFileAtomic(dir + "plots/" + csv, io::PointCsv(r.points[i]));
+    const std::string w =
+        io::WritePlot(dir + "plots", gp, io::PointPlotScript(r.points[i], csv, png), png);
+    if (plot_warning.empty()) plot_warning = w;
+    pngs.push_back(w.empty() ? "plots/" + png : "");
+    if (overlays[i]) {
+      io::WriteFileAtomic(dir + "plots/" + hcsv, io::OverlayCsv(*overlays[i]));
+      io::WritePlot(dir + "plots", hgp,
+                    io::OverlayPlotScript(r.points[i].name + ": apparent heat release", hcsv, hpng),
+                    hpng);
+    }
+  }
+  if (!plot_warning.empty())
+    std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", plot_warning.c_str());
+  io::Json report = io::ReportJson(r, recipe, pngs);
+  for (std::size_t i = 0; i < overlays.size() && i < report["operating_points"].size(); ++i)
+    if (overlays[i]) io::AddOverlayToReport(*overlays[i], &report["operating_points"][i]);
+  if (failed) {
+    // The report says what happened; no calibrated model is written (nor left from before).
+    stage.RemoveAtCommit({"calibrated.json"});
+    io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
+    io::WriteFileAtomic(dir + "report.html",
+                        CalibrationHtml(report, recipe, inputs, failed, o->no_plot, dir, o->sets));
+    stage.Commit();
+    if (result) {
+      result->exit_code = 3;
+      result->out = o->out;
+      result->documents.emplace("report.json", report);
+    }
+    std::fprintf(stderr,
+                 "idisim calibrate: stage \"%s\" failed: %s; wrote %sreport.json only (no "
+                 "calibrated.json)\n",
+                 failed->name.c_str(), failed->message.c_str(), stage.final_dir().c_str());
+    return 3;
+  }
+  io::WriteFileAtomic(dir + "calibrated.json", io::ModelFileText(calibrated));
+  io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
+  io::WriteFileAtomic(dir + "report.html",
+                      CalibrationHtml(report, recipe, inputs, nullptr, o->no_plot, dir, o->sets));
+  stage.Commit();
+  if (result) {
+    result->exit_code = 0;
+    result->out = o->out;
+    result->documents.emplace("report.json", report);
+    result->documents.emplace("calibrated.json", calibrated);
+  }
+  for (const auto& p : r.points) {
+    char ca50[32] = "n/a";
+    if (std::isfinite(p.ca50_error_deg))
+      std::snprintf(ca50, sizeof ca50, "%+.2f deg", p.ca50_error_deg);
+    std::fprintf(stderr,
+                 "idisim calibrate: %-24s %-10s RMS %.3f bar, IMEP error %+.2f %%, p_max error "
+                 "%+.2f bar @ %+.1f deg, CA50 error %s\n",
+                 p.name.c_str(), p.predicted ? "(held out)" : "", p.rms_bar, p.imep_error_pct,
+                 p.pmax_error_bar, p.pmax_angle_error_deg, ca50);
+  }
+  for (const auto& p : r.parameters)
+    if (!p.nuisance)
+      std::fprintf(stderr, "idisim calibrate: %-36s = %.6g +- %.3g (initial %.6g)%s\n",
+                   p.name.c_str(), p.value, p.std_error ? *p.std_error : 0.0, p.initial,
+                   p.at_bound ? "  AT BOUND" : "");
+  std::fprintf(
+      stderr, "idisim calibrate: final cost %.6e, %.2f s; wrote %scalibrated.json, %sreport.json\n",
+      r.final_cost, r.wall_s, stage.final_dir().c_str(), stage.final_dir().c_str());
+  return 0;
+}
+
 Runner RegisterCalibrate(CLI::App& app) {
-  struct Opts {
-    std::string recipe, out;
-    std::vector<std::string> sets;
-    bool no_plot = false;
-  };
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<CalibrateArgs>();
   auto* cmd = app.add_subcommand("calibrate", "fit model constants to measured pressure traces");
   cmd->add_option("recipe", o->recipe, "calibration recipe (JSON)")->required();
   cmd->add_option("--out", o->out, "output directory")->required();
@@ -52,123 +293,7 @@ Runner RegisterCalibrate(CLI::App& app) {
                   "override a recipe value: /json/pointer=value (repeatable), e.g. "
                   "--set /solver/max_iterations=20");
   cmd->add_flag("--no-plot", o->no_plot, "do not write plots");
-  return [o]() -> int {
-    // Everything is read and validated before the fit, and the fit before any file is written.
-    const calibration::Recipe recipe = io::LoadRecipe(o->recipe, o->sets);
-    const io::LoadedModel model = io::LoadModel(recipe.model_path);
-    const engine::MeasurementSet set = io::LoadMeasurementSet(recipe.measurements_path);
-    std::fprintf(stderr, "idisim calibrate: %s: model %s, measurements %s (%zu points)\n",
-                 recipe.path.c_str(), recipe.model_path.c_str(), recipe.measurements_path.c_str(),
-                 set.points.size());
-    std::vector<io::InputFile> inputs;
-    inputs.push_back({"recipe", recipe.path, io::Sha256File(recipe.path)});
-    inputs.push_back({"model", recipe.model_path, io::Sha256File(recipe.model_path)});
-    inputs.push_back(
-        {"measurement_set", recipe.measurements_path, io::Sha256File(recipe.measurements_path)});
-    std::set<std::string> seen;
-    for (const auto& p : set.points)
-      for (const auto& f : p.source_files)
-        if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
-
-    io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
-    io::RefuseOverwritingInput(o->out + "/calibrated.json", recipe.model_path, "model");
-    if (recipe.plots && !o->no_plot) {
-      std::error_code ec;  // an existing non-directory "plots" in --out would block the move
-      const auto st = std::filesystem::symlink_status(o->out + "/plots", ec);
-      if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
-        throw ConfigError(o->out + "/plots: exists and is not a directory");
-    }
-    const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set);
-    const calibration::StageResult* failed = nullptr;
-    for (const auto& s : r.stages)
-      if (!s.usable && !failed) failed = &s;
-
-    // Plots only for a usable calibration; files of an earlier run that this one does not
-    // produce are removed, and the report names only the pictures that exist.
-    const bool plots = recipe.plots && !o->no_plot && !failed;
-    std::vector<std::string> pngs, bases;
-    std::map<std::string, int> used;
-    for (const auto& p : r.points) {
-      std::string base = io::SafeFileName(p.name);
-      if (used[base]++) base += "_" + std::to_string(used[base]);
-      bases.push_back(base);
-    }
-    // The calibrated model, built and validated (it must load back) before anything is written.
-    io::Json calibrated;
-    if (!failed) {
-      calibrated = io::CalibratedModelJson(r, model, recipe, set, inputs, UtcNow());
-      io::ModelFromJson(calibrated, o->out + "/calibrated.json");
-    }
-    const std::string dir = stage.dir();
-    std::string plot_warning;
-    // Apparent heat release and MFB of measured and model by the same analysis (docs/analysis.md).
-    std::vector<std::optional<io::HeatReleaseOverlay>> overlays(r.points.size());
-    for (std::size_t i = 0; i < r.points.size() && !failed; ++i)
-      for (const auto& mp : set.points)
-        if (mp.name == r.points[i].name) overlays[i] = io::OverlayOf(r.points[i], r.fitted, mp);
-    for (std::size_t i = 0; i < r.points.size(); ++i) {
-      const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp", png = bases[i] + ".png";
-      const std::string hcsv = bases[i] + "_heat_release.csv", hgp = bases[i] + "_heat_release.gp",
-                        hpng = bases[i] + "_heat_release.png";
-      if (!plots) {
-        stage.RemoveAtCommit({"plots/" + csv, "plots/" + gp, "plots/" + png, "plots/" + hcsv,
-                              "plots/" + hgp, "plots/" + hpng});
-        pngs.push_back("");
-        continue;
-      }
-      io::EnsureDirectory(dir + "plots");
-      io::WriteFileAtomic(dir + "plots/" + csv, io::PointCsv(r.points[i]));
-      const std::string w =
-          io::WritePlot(dir + "plots", gp, io::PointPlotScript(r.points[i], csv, png), png);
-      if (plot_warning.empty()) plot_warning = w;
-      pngs.push_back(w.empty() ? "plots/" + png : "");
-      if (overlays[i]) {
-        io::WriteFileAtomic(dir + "plots/" + hcsv, io::OverlayCsv(*overlays[i]));
-        io::WritePlot(
-            dir + "plots", hgp,
-            io::OverlayPlotScript(r.points[i].name + ": apparent heat release", hcsv, hpng), hpng);
-      }
-    }
-    if (!plot_warning.empty())
-      std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", plot_warning.c_str());
-    io::Json report = io::ReportJson(r, recipe, pngs);
-    for (std::size_t i = 0; i < overlays.size() && i < report["operating_points"].size(); ++i)
-      if (overlays[i]) io::AddOverlayToReport(*overlays[i], &report["operating_points"][i]);
-    if (failed) {
-      // The report says what happened; no calibrated model is written (nor left from before).
-      stage.RemoveAtCommit({"calibrated.json"});
-      io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
-      stage.Commit();
-      std::fprintf(stderr,
-                   "idisim calibrate: stage \"%s\" failed: %s; wrote %sreport.json only (no "
-                   "calibrated.json)\n",
-                   failed->name.c_str(), failed->message.c_str(), stage.final_dir().c_str());
-      return 3;
-    }
-    io::WriteFileAtomic(dir + "calibrated.json", io::ModelFileText(calibrated));
-    io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
-    stage.Commit();
-    for (const auto& p : r.points) {
-      char ca50[32] = "n/a";
-      if (std::isfinite(p.ca50_error_deg))
-        std::snprintf(ca50, sizeof ca50, "%+.2f deg", p.ca50_error_deg);
-      std::fprintf(stderr,
-                   "idisim calibrate: %-24s %-10s RMS %.3f bar, IMEP error %+.2f %%, p_max error "
-                   "%+.2f bar @ %+.1f deg, CA50 error %s\n",
-                   p.name.c_str(), p.predicted ? "(held out)" : "", p.rms_bar, p.imep_error_pct,
-                   p.pmax_error_bar, p.pmax_angle_error_deg, ca50);
-    }
-    for (const auto& p : r.parameters)
-      if (!p.nuisance)
-        std::fprintf(stderr, "idisim calibrate: %-36s = %.6g +- %.3g (initial %.6g)%s\n",
-                     p.name.c_str(), p.value, p.std_error ? *p.std_error : 0.0, p.initial,
-                     p.at_bound ? "  AT BOUND" : "");
-    std::fprintf(
-        stderr,
-        "idisim calibrate: final cost %.6e, %.2f s; wrote %scalibrated.json, %sreport.json\n",
-        r.final_cost, r.wall_s, stage.final_dir().c_str(), stage.final_dir().c_str());
-    return 0;
-  };
+  return [o]() -> int { return RunCalibrate(*o); };
 }
 
 }  // namespace idisim::cli

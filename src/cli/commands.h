@@ -1,15 +1,83 @@
-// Subcommand registration for the idisim command line (CLI11).
+// The idisim commands: each as a function of its arguments (Run*, used by the command line and by
+// the Python module, docs/python.md) and its CLI11 registration (Register*).
 // SPDX-License-Identifier: MIT
 #pragma once
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/errors.h"
+#include "io/model_json.h"
+#include "io/outputs.h"
+#include "io/study_json.h"
 
 namespace idisim::cli {
+
+/// What a command produced, for callers other than the command line (the Python module): its
+/// exit code (0 ok, 3 no usable result; input errors are thrown as idisim::Error, exit 2 on the
+/// command line), the JSON documents and tables it wrote, by file name ("summary.json",
+/// "trace.csv", ...), and the output directory.
+struct CommandResult {
+  int exit_code = 0;
+  std::string out;
+  std::map<std::string, io::Json> documents;
+  std::map<std::string, io::CsvTable> tables;
+};
+
+/// `idisim simulate MODEL --out DIR [--speed-rpm N] [--fuel-mg M] [--set ...] [--no-plot]`.
+struct SimulateArgs {
+  std::string model, out;
+  std::vector<std::string> sets;  ///< "/json/pointer=value", as --set
+  std::optional<double> speed_rpm, fuel_mg;
+  bool no_plot = false;
+};
+int RunSimulate(const SimulateArgs& args, CommandResult* result = nullptr);
+
+/// `idisim transient SCENARIO --out DIR [--model F] [--cylinder-model F] [--set ...]`.
+struct TransientArgs {
+  std::string scenario, model, cylinder_model, out;
+  std::vector<std::string> sets;
+  bool per_degree = false, no_plot = false;
+};
+int RunTransient(const TransientArgs& args, CommandResult* result = nullptr);
+
+/// `idisim calibrate RECIPE --out DIR [--set ...] [--no-plot]`.
+struct CalibrateArgs {
+  std::string recipe, out;
+  std::vector<std::string> sets;
+  bool no_plot = false;
+};
+int RunCalibrate(const CalibrateArgs& args, CommandResult* result = nullptr);
+
+/// `idisim analyze SET --model MODEL --out DIR [...]`.
+struct AnalyzeArgs {
+  std::string set_path, model, out;
+  std::vector<std::string> sets;
+  std::vector<double> comp, expn;  ///< windows LO HI (empty: the defaults)
+  double t_ivc_k = 0;              ///< 0: the intake temperature
+  bool main_only = false, no_plot = false;
+};
+int RunAnalyze(const AnalyzeArgs& args, CommandResult* result = nullptr);
+
+/// `idisim study STUDY --out DIR [-j N] [...]`.
+struct StudyArgs {
+  std::string study, out, model, cylinder_model;
+  int jobs = 0;  ///< 0: all cores (under MPI: 1 per rank)
+  long max_runs = io::kStudyDefaultMaxRuns;
+  bool quiet = false, force = false, yes = false, no_plot = false;
+  /// The idisim binary each run executes; empty: this process's own (/proc/self/exe).
+  std::string idisim_exe;
+  /// Whether to join an MPI launcher's world when the build has MPI (the command line does).
+  bool allow_mpi = true;
+};
+int RunStudy(const StudyArgs& args, CommandResult* result = nullptr);
+
+// `idisim validate CALIBRATED.json SET.json --out DIR` (being added on main) goes here as
+// ValidateArgs / RunValidate, and into src/python/module.cpp as idisim.validate.
 
 /// Each Register* adds a subcommand to `app` and returns the function that runs it (returns the
 /// process exit code) once parsing succeeded.

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "engine/combustion_check.h"
 #include "engine/steady.h"
 #include "io/files.h"
+#include "io/html_report.h"
 #include "io/model_json.h"
 #include "io/outputs.h"
 #include "io/text.h"
@@ -36,7 +38,7 @@ bool TraceFinite(const engine::SteadyResult& r) {
 }
 
 /// The trace of the last cycle; without a prechamber (DI) its columns are empty cells.
-std::string TraceCsv(const engine::SteadyResult& r, bool prechamber) {
+io::CsvTable TraceCsv(const engine::SteadyResult& r, bool prechamber) {
   using namespace units;
   const auto pre = [&](double v) { return prechamber ? v : kNaN; };
   io::CsvTable t({"theta_deg",
@@ -97,7 +99,7 @@ std::string TraceCsv(const engine::SteadyResult& r, bool prechamber) {
               d.o2_rel_main,
               pre(d.o2_rel_pre)});
   }
-  return t.ToString();
+  return t;
 }
 
 const char* kPlotScript = R"(# gnuplot script written by idisim simulate; data: trace.csv
@@ -118,177 +120,232 @@ unset multiplot
 
 }  // namespace
 
+int RunSimulate(const SimulateArgs& args, CommandResult* result) {
+  const SimulateArgs* o = &args;
+  std::vector<std::string> sets = o->sets;
+  // The flags are overrides of the operating point, validated like any other value; an error
+  // about one names the flag as typed, not the --set item it became.
+  std::vector<std::pair<std::string, std::string>> flag_items;  // --set item, flag
+  auto flag = [&](const char* ptr, const char* name, double v) {
+    flag_items.push_back({std::string(ptr) + "=" + io::FormatG(v, 17),
+                          std::string(name) + " " + io::FormatG(v, 17)});
+    sets.push_back(flag_items.back().first);
+  };
+  if (o->speed_rpm) {
+    RefuseFlagAndSet(o->sets, "/operating_point/speed_rpm", "--speed-rpm");
+    flag("/operating_point/speed_rpm", "--speed-rpm", *o->speed_rpm);
+  }
+  if (o->fuel_mg) {
+    RefuseFlagAndSet(o->sets, "/operating_point/fuel_mg", "--fuel-mg");
+    flag("/operating_point/fuel_mg", "--fuel-mg", *o->fuel_mg);
+  }
+  const io::LoadedModel m = [&] {
+    try {
+      return io::LoadModel(o->model, sets);
+    } catch (const ConfigError& e) {
+      std::string msg = e.what();
+      for (const auto& [item, as_typed] : flag_items)
+        for (auto at = msg.find("--set " + item); at != std::string::npos;
+             at = msg.find("--set " + item, at))
+          msg.replace(at, 6 + item.size(), as_typed);
+      throw ConfigError(msg);
+    }
+  }();
+  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
+  // No output may be the model this run reads (a model named summary.json in --out).
+  for (const char* f : {"summary.json", "trace.csv", "cycle.gp", "cycle.png", "report.html"})
+    io::RefuseOverwritingInput(o->out + "/" + f, o->model, "model");
+  const auto& p = m.model.config;
+  const bool idi = m.model.HasPrechamber();
+  std::fprintf(stderr, "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
+               units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
+  const auto t0 = std::chrono::steady_clock::now();
+  const engine::SteadyResult r = engine::RunSteady(m.model);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto& s = r.summary;
+  const bool finite = !s.diverged && TraceFinite(r) && std::isfinite(s.imep_net_pa);
+  using namespace units;
+  Json j;
+  j["status"] = !finite ? "diverged" : (s.converged ? "converged" : "not_converged");
+  j["model"] = p.name;
+  // Echoes of the inputs in file units, without the round-off of the SI round trip.
+  j["speed_rpm"] = io::RoundSignificant(RadSToRpm(p.operating.speed_rad_s), 12);
+  j["fuel_mg"] = io::RoundSignificant(p.operating.fuel_kg / kKgPerMg, 12);
+  j["imep_gross_bar"] = NumberOrNull(PaToBar(s.imep_gross_pa));
+  j["imep_net_bar"] = NumberOrNull(PaToBar(s.imep_net_pa));
+  j["bmep_bar"] = NumberOrNull(PaToBar(s.bmep_pa));
+  j["fmep_bar"] = NumberOrNull(PaToBar(s.fmep_pa));
+  j["pmax_main_bar"] = NumberOrNull(PaToBar(s.pmax_main_pa));
+  j["pmax_main_deg"] = NumberOrNull(RadToDeg(s.pmax_main_rad));
+  // A DI engine has no prechamber: null, not a copy of the main chamber.
+  j["pmax_pre_bar"] = idi ? NumberOrNull(PaToBar(s.pmax_pre_pa)) : Json(nullptr);
+  j["pmax_pre_deg"] = idi ? NumberOrNull(RadToDeg(s.pmax_pre_rad)) : Json(nullptr);
+  j["ca5_deg"] = NumberOrNull(RadToDeg(s.ca5_rad));
+  j["ca10_deg"] = NumberOrNull(RadToDeg(s.ca10_rad));
+  j["ca50_deg"] = NumberOrNull(RadToDeg(s.ca50_rad));
+  j["ca90_deg"] = NumberOrNull(RadToDeg(s.ca90_rad));
+  j["burn_duration_10_90_deg"] = NumberOrNull(RadToDeg(s.ca90_rad - s.ca10_rad));
+  j["max_dp_dtheta_bar_deg"] = NumberOrNull(s.max_dp_dtheta_pa_rad / kPaPerBar * kRadPerDeg);
+  j["pre_lead_max_bar"] = NumberOrNull(s.pre_lead_max_pa / kPaPerBar);
+  j["indicated_efficiency"] = NumberOrNull(s.indicated_efficiency);
+  j["bsfc_g_kwh"] = NumberOrNull(s.bsfc_kg_j * 1e3 * 3.6e6);
+  j["volumetric_efficiency"] = NumberOrNull(s.volumetric_efficiency);
+  j["trapped_mass_mg"] = NumberOrNull(s.trapped_mass_kg / kKgPerMg);
+  j["residual_products_fraction"] = NumberOrNull(s.residual_fraction);
+  j["combustion_efficiency"] = NumberOrNull(s.combustion_efficiency);
+  j["combustion_efficiency_evo"] = NumberOrNull(s.combustion_efficiency_evo);
+  j["heat_loss_J"] = NumberOrNull(s.heat_loss_j);
+  j["energy_closure_rel"] = NumberOrNull(s.energy_closure_rel);
+  j["mass_closure_rel"] = NumberOrNull(s.mass_closure_rel);
+  // Overall fuel-air equivalence ratio on the fresh charge (trapped mass less residual).
+  const double afr_st = thermo::GasModel(p.gas).StoichiometricAfr();
+  const double air_kg = s.trapped_mass_kg * (1.0 - s.residual_fraction);
+  const double phi = air_kg > 0 ? p.operating.fuel_kg * afr_st / air_kg : kNaN;
+  j["equivalence_ratio"] = NumberOrNull(phi);
+  std::vector<std::string> warnings;
+  if (std::isfinite(phi) && phi > 1.0) {
+    char w[240];
+    std::snprintf(w, sizeof w,
+                  "fuel-air equivalence ratio %.2f > 1 (%.1f mg fuel for %.1f mg fresh air): "
+                  "richer than stoichiometric, far outside a diesel's operating range; the "
+                  "combustion burns only what the oxygen allows",
+                  phi, p.operating.fuel_kg / kKgPerMg, air_kg / kKgPerMg);
+    warnings.push_back(w);
+  }
+  if (const auto w = engine::CombustionWarning(s.combustion_efficiency_evo); !w.empty())
+    warnings.push_back(w);
+  j["warnings"] = warnings;
+  j["cycles_to_converge"] = s.converged ? Json(s.cycles_to_converge) : Json(nullptr);
+  j["cycles_simulated"] = s.cycles_simulated;
+  j["steady_tolerance"] = p.numerics.steady_tolerance;
+  j["step_deg"] = RadToDeg(s.step_rad);
+  j["integrator"] = "ROS2 (Rosenbrock-W, order 2), fixed step";
+  j["wall_time_s"] = wall;
+  Json inputs;
+  inputs["model_file"] = o->model;
+  inputs["model_sha256"] = io::Sha256File(o->model);
+  inputs["overrides"] = sets;
+  inputs["model"] = io::ModelToJson(m);
+  j["inputs"] = inputs;
+  j["idisim_version"] = IDISIM_VERSION;
+  j["git_revision"] = io::GitRevision();
+
+  const std::string dir = stage.dir();
+  std::optional<io::CsvTable> trace;
+  if (finite) {
+    trace = TraceCsv(r, idi);
+    io::WriteFileAtomic(dir + "trace.csv", trace->ToString());
+  } else {
+    stage.RemoveAtCommit({"trace.csv"});
+  }
+  io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
+  if (!finite || o->no_plot) stage.RemoveAtCommit({"cycle.gp", "cycle.png"});
+  if (finite && !o->no_plot) {
+    // A DI engine has no prechamber curves (their columns are empty).
+    const auto pre_curve = [&](const char* col) {
+      return idi ? std::string(", 'trace.csv' using 1:") + col +
+                       " with lines lw 2 dt 2 title 'prechamber'"
+                 : std::string();
+    };
+    const std::string title =
+        p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) +
+        " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
+    const std::string script = io::FillTemplate(kPlotScript, {{"%TITLE%", io::GnuplotQuoted(title)},
+                                                              {"%PRE_P%", pre_curve("4")},
+                                                              {"%PRE_HRR%", pre_curve("18")}});
+    const std::string warn = io::WritePlot(dir, "cycle.gp", script, "cycle.png");
+    if (!warn.empty())
+      std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
+  }
+  {
+    io::HtmlReport h("idisim simulate: " + p.name);
+    h.Status(std::string("status: ") + j["status"].get<std::string>(), finite && s.converged);
+    h.Heading("Inputs");
+    std::string overrides;
+    for (const auto& item : sets) overrides += (overrides.empty() ? "" : "; ") + item;
+    std::vector<io::HtmlReport::KeyValue> kv{{"model", p.name},
+                                             {"speed [rpm]", io::CellText(j["speed_rpm"])},
+                                             {"fuel [mg/cycle]", io::CellText(j["fuel_mg"])},
+                                             {"overrides", overrides.empty() ? "none" : overrides}};
+    for (const auto& b : io::BuildRows()) kv.push_back(b);
+    h.KeyValues(kv);
+    h.Inputs({{"model", o->model, inputs["model_sha256"].get<std::string>()}});
+    h.Heading("Key figures");
+    h.Figures(j, {{"imep_net_bar", "IMEP net [bar]"},
+                  {"imep_gross_bar", "IMEP gross [bar]"},
+                  {"bmep_bar", "bmep [bar]"},
+                  {"fmep_bar", "fmep [bar]"},
+                  {"pmax_main_bar", "p_max main chamber [bar]"},
+                  {"pmax_main_deg", "angle of p_max main [deg]"},
+                  {"pmax_pre_bar", "p_max prechamber [bar]"},
+                  {"ca10_deg", "CA10 [deg]"},
+                  {"ca50_deg", "CA50 [deg]"},
+                  {"ca90_deg", "CA90 [deg]"},
+                  {"max_dp_dtheta_bar_deg", "max dp/dtheta [bar/deg]"},
+                  {"indicated_efficiency", "indicated efficiency [-]"},
+                  {"bsfc_g_kwh", "bsfc [g/kWh]"},
+                  {"volumetric_efficiency", "volumetric efficiency [-]"},
+                  {"equivalence_ratio", "equivalence ratio [-]"},
+                  {"combustion_efficiency_evo", "combustion efficiency at EVO [-]"},
+                  {"cycles_simulated", "cycles simulated"},
+                  {"cycles_to_converge", "cycles to converge"}});
+    h.Heading("Warnings");
+    h.Warnings(warnings);
+    h.Heading("Plots");
+    if (o->no_plot)
+      h.Note("no plots: the run was made with --no-plot");
+    else if (!finite)
+      h.Note("no plots: the cycle diverged");
+    else
+      h.Image(dir + "cycle.png", "cycle.png: pressures and heat-release rates of both chambers");
+    io::WriteFileAtomic(dir + "report.html", h.ToString());
+  }
+  stage.Commit();
+  if (result) {
+    result->exit_code = finite ? 0 : 3;
+    result->out = o->out;
+    result->documents.emplace("summary.json", j);
+    if (trace) result->tables.emplace("trace.csv", *trace);
+  }
+  if (!finite) {
+    std::fprintf(stderr,
+                 "idisim simulate: the cycle diverged (non-finite state) in cycle %d; no trace "
+                 "written, see summary.json\n",
+                 s.cycles_simulated);
+    return 3;
+  }
+  for (const auto& w : warnings) std::fprintf(stderr, "idisim simulate: warning: %s\n", w.c_str());
+  if (s.converged)
+    std::fprintf(stderr, "idisim simulate: converged after %d cycles", s.cycles_to_converge);
+  else
+    std::fprintf(stderr, "idisim simulate: not converged within %d cycles (see summary.json)",
+                 s.cycles_simulated);
+  std::fprintf(stderr, ": IMEP %.3f bar, p_max %.1f bar, %.3f s\n", PaToBar(s.imep_net_pa),
+               PaToBar(s.pmax_main_pa), wall);
+  return 0;
+}
+
 Runner RegisterSimulate(CLI::App& app) {
-  struct Opts {
-    std::string model, out;
-    std::vector<std::string> sets;
+  struct Flags {
+    SimulateArgs args;
     double speed_rpm = 0, fuel_mg = 0;
     CLI::Option* speed_opt = nullptr;
     CLI::Option* fuel_opt = nullptr;
-    bool no_plot = false;
   };
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<Flags>();
   auto* cmd = app.add_subcommand("simulate", "steady-state cycle at one operating point");
-  cmd->add_option("model", o->model, "engine model file (JSON)")->required();
+  cmd->add_option("model", o->args.model, "engine model file (JSON)")->required();
   o->speed_opt =
       cmd->add_option("--speed-rpm", o->speed_rpm, "engine speed [rpm] (default: the model's)");
   o->fuel_opt = cmd->add_option("--fuel-mg", o->fuel_mg, "fuel per cycle [mg]; 0 = motored");
-  cmd->add_option("--set", o->sets, "override a model value: /json/pointer=value (repeatable)");
-  cmd->add_option("--out", o->out, "output directory")->required();
-  cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot");
+  cmd->add_option("--set", o->args.sets,
+                  "override a model value: /json/pointer=value (repeatable)");
+  cmd->add_option("--out", o->args.out, "output directory")->required();
+  cmd->add_flag("--no-plot", o->args.no_plot, "do not run gnuplot");
   return [o]() -> int {
-    std::vector<std::string> sets = o->sets;
-    // The flags are overrides of the operating point, validated like any other value; an error
-    // about one names the flag as typed, not the --set item it became.
-    std::vector<std::pair<std::string, std::string>> flag_items;  // --set item, flag
-    auto flag = [&](const char* ptr, const char* name, double v) {
-      flag_items.push_back({std::string(ptr) + "=" + io::FormatG(v, 17),
-                            std::string(name) + " " + io::FormatG(v, 17)});
-      sets.push_back(flag_items.back().first);
-    };
-    if (o->speed_opt->count()) {
-      RefuseFlagAndSet(o->sets, "/operating_point/speed_rpm", "--speed-rpm");
-      flag("/operating_point/speed_rpm", "--speed-rpm", o->speed_rpm);
-    }
-    if (o->fuel_opt->count()) {
-      RefuseFlagAndSet(o->sets, "/operating_point/fuel_mg", "--fuel-mg");
-      flag("/operating_point/fuel_mg", "--fuel-mg", o->fuel_mg);
-    }
-    const io::LoadedModel m = [&] {
-      try {
-        return io::LoadModel(o->model, sets);
-      } catch (const ConfigError& e) {
-        std::string msg = e.what();
-        for (const auto& [item, as_typed] : flag_items)
-          for (auto at = msg.find("--set " + item); at != std::string::npos;
-               at = msg.find("--set " + item, at))
-            msg.replace(at, 6 + item.size(), as_typed);
-        throw ConfigError(msg);
-      }
-    }();
-    io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
-    // No output may be the model this run reads (a model named summary.json in --out).
-    for (const char* f : {"summary.json", "trace.csv", "cycle.gp", "cycle.png"})
-      io::RefuseOverwritingInput(o->out + "/" + f, o->model, "model");
-    const auto& p = m.model.config;
-    const bool idi = m.model.HasPrechamber();
-    std::fprintf(stderr, "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
-                 units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
-    const auto t0 = std::chrono::steady_clock::now();
-    const engine::SteadyResult r = engine::RunSteady(m.model);
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const auto& s = r.summary;
-    const bool finite = !s.diverged && TraceFinite(r) && std::isfinite(s.imep_net_pa);
-    using namespace units;
-    Json j;
-    j["status"] = !finite ? "diverged" : (s.converged ? "converged" : "not_converged");
-    j["model"] = p.name;
-    // Echoes of the inputs in file units, without the round-off of the SI round trip.
-    j["speed_rpm"] = io::RoundSignificant(RadSToRpm(p.operating.speed_rad_s), 12);
-    j["fuel_mg"] = io::RoundSignificant(p.operating.fuel_kg / kKgPerMg, 12);
-    j["imep_gross_bar"] = NumberOrNull(PaToBar(s.imep_gross_pa));
-    j["imep_net_bar"] = NumberOrNull(PaToBar(s.imep_net_pa));
-    j["bmep_bar"] = NumberOrNull(PaToBar(s.bmep_pa));
-    j["fmep_bar"] = NumberOrNull(PaToBar(s.fmep_pa));
-    j["pmax_main_bar"] = NumberOrNull(PaToBar(s.pmax_main_pa));
-    j["pmax_main_deg"] = NumberOrNull(RadToDeg(s.pmax_main_rad));
-    // A DI engine has no prechamber: null, not a copy of the main chamber.
-    j["pmax_pre_bar"] = idi ? NumberOrNull(PaToBar(s.pmax_pre_pa)) : Json(nullptr);
-    j["pmax_pre_deg"] = idi ? NumberOrNull(RadToDeg(s.pmax_pre_rad)) : Json(nullptr);
-    j["ca5_deg"] = NumberOrNull(RadToDeg(s.ca5_rad));
-    j["ca10_deg"] = NumberOrNull(RadToDeg(s.ca10_rad));
-    j["ca50_deg"] = NumberOrNull(RadToDeg(s.ca50_rad));
-    j["ca90_deg"] = NumberOrNull(RadToDeg(s.ca90_rad));
-    j["burn_duration_10_90_deg"] = NumberOrNull(RadToDeg(s.ca90_rad - s.ca10_rad));
-    j["max_dp_dtheta_bar_deg"] = NumberOrNull(s.max_dp_dtheta_pa_rad / kPaPerBar * kRadPerDeg);
-    j["pre_lead_max_bar"] = NumberOrNull(s.pre_lead_max_pa / kPaPerBar);
-    j["indicated_efficiency"] = NumberOrNull(s.indicated_efficiency);
-    j["bsfc_g_kwh"] = NumberOrNull(s.bsfc_kg_j * 1e3 * 3.6e6);
-    j["volumetric_efficiency"] = NumberOrNull(s.volumetric_efficiency);
-    j["trapped_mass_mg"] = NumberOrNull(s.trapped_mass_kg / kKgPerMg);
-    j["residual_products_fraction"] = NumberOrNull(s.residual_fraction);
-    j["combustion_efficiency"] = NumberOrNull(s.combustion_efficiency);
-    j["combustion_efficiency_evo"] = NumberOrNull(s.combustion_efficiency_evo);
-    j["heat_loss_J"] = NumberOrNull(s.heat_loss_j);
-    j["energy_closure_rel"] = NumberOrNull(s.energy_closure_rel);
-    j["mass_closure_rel"] = NumberOrNull(s.mass_closure_rel);
-    // Overall fuel-air equivalence ratio on the fresh charge (trapped mass less residual).
-    const double afr_st = thermo::GasModel(p.gas).StoichiometricAfr();
-    const double air_kg = s.trapped_mass_kg * (1.0 - s.residual_fraction);
-    const double phi = air_kg > 0 ? p.operating.fuel_kg * afr_st / air_kg : kNaN;
-    j["equivalence_ratio"] = NumberOrNull(phi);
-    std::vector<std::string> warnings;
-    if (std::isfinite(phi) && phi > 1.0) {
-      char w[240];
-      std::snprintf(w, sizeof w,
-                    "fuel-air equivalence ratio %.2f > 1 (%.1f mg fuel for %.1f mg fresh air): "
-                    "richer than stoichiometric, far outside a diesel's operating range; the "
-                    "combustion burns only what the oxygen allows",
-                    phi, p.operating.fuel_kg / kKgPerMg, air_kg / kKgPerMg);
-      warnings.push_back(w);
-    }
-    if (const auto w = engine::CombustionWarning(s.combustion_efficiency_evo); !w.empty())
-      warnings.push_back(w);
-    j["warnings"] = warnings;
-    j["cycles_to_converge"] = s.converged ? Json(s.cycles_to_converge) : Json(nullptr);
-    j["cycles_simulated"] = s.cycles_simulated;
-    j["steady_tolerance"] = p.numerics.steady_tolerance;
-    j["step_deg"] = RadToDeg(s.step_rad);
-    j["integrator"] = "ROS2 (Rosenbrock-W, order 2), fixed step";
-    j["wall_time_s"] = wall;
-    Json inputs;
-    inputs["model_file"] = o->model;
-    inputs["model_sha256"] = io::Sha256File(o->model);
-    inputs["overrides"] = sets;
-    inputs["model"] = io::ModelToJson(m);
-    j["inputs"] = inputs;
-    j["idisim_version"] = IDISIM_VERSION;
-    j["git_revision"] = io::GitRevision();
-
-    const std::string dir = stage.dir();
-    if (finite)
-      io::WriteFileAtomic(dir + "trace.csv", TraceCsv(r, idi));
-    else
-      stage.RemoveAtCommit({"trace.csv"});
-    io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
-    if (!finite || o->no_plot) stage.RemoveAtCommit({"cycle.gp", "cycle.png"});
-    if (finite && !o->no_plot) {
-      // A DI engine has no prechamber curves (their columns are empty).
-      const auto pre_curve = [&](const char* col) {
-        return idi ? std::string(", 'trace.csv' using 1:") + col +
-                         " with lines lw 2 dt 2 title 'prechamber'"
-                   : std::string();
-      };
-      const std::string title =
-          p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) +
-          " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
-      const std::string script =
-          io::FillTemplate(kPlotScript, {{"%TITLE%", io::GnuplotQuoted(title)},
-                                         {"%PRE_P%", pre_curve("4")},
-                                         {"%PRE_HRR%", pre_curve("18")}});
-      const std::string warn = io::WritePlot(dir, "cycle.gp", script, "cycle.png");
-      if (!warn.empty())
-        std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
-    }
-    stage.Commit();
-    if (!finite) {
-      std::fprintf(stderr,
-                   "idisim simulate: the cycle diverged (non-finite state) in cycle %d; no trace "
-                   "written, see summary.json\n",
-                   s.cycles_simulated);
-      return 3;
-    }
-    for (const auto& w : warnings)
-      std::fprintf(stderr, "idisim simulate: warning: %s\n", w.c_str());
-    if (s.converged)
-      std::fprintf(stderr, "idisim simulate: converged after %d cycles", s.cycles_to_converge);
-    else
-      std::fprintf(stderr, "idisim simulate: not converged within %d cycles (see summary.json)",
-                   s.cycles_simulated);
-    std::fprintf(stderr, ": IMEP %.3f bar, p_max %.1f bar, %.3f s\n", PaToBar(s.imep_net_pa),
-                 PaToBar(s.pmax_main_pa), wall);
-    return 0;
+    if (o->speed_opt->count()) o->args.speed_rpm = o->speed_rpm;
+    if (o->fuel_opt->count()) o->args.fuel_mg = o->fuel_mg;
+    return RunSimulate(o->args);
   };
 }
 

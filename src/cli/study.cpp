@@ -30,6 +30,7 @@
 #include "cli/study_exec.h"
 #include "core/errors.h"
 #include "io/files.h"
+#include "io/html_report.h"
 #include "io/model_json.h"
 #include "io/outputs.h"
 #include "io/study_json.h"
@@ -79,6 +80,24 @@ void ArmForwarding() {
     ::sigaction(kSignals[k], &sa, &g_previous[k]);
   }
 }
+
+// Puts back the handlers ArmForwarding replaced when the study ends (a process that goes on, such
+// as a Python session, keeps its own Ctrl-C handling).
+struct ForwardingScope {
+  bool armed = false;
+  void Arm() {
+    ArmForwarding();
+    armed = true;
+  }
+  ~ForwardingScope() {  // unless the stage, released before, has put back its own already
+    if (!armed) return;
+    for (int k = 0; k < 3; ++k) {
+      struct sigaction now {};
+      ::sigaction(kSignals[k], nullptr, &now);
+      if (now.sa_handler == ForwardSignal) ::sigaction(kSignals[k], &g_previous[k], nullptr);
+    }
+  }
+};
 
 std::string SelfExe() {
   char buf[4096];
@@ -696,6 +715,109 @@ struct RunPlan {
   Json values;       // the table's parameter values (array by study.parameter_pointers)
 };
 
+// report.html of a study: the inputs, the counts, the failures, the table (its key columns) and
+// every picture the study drew.
+std::string StudyHtml(const io::Study& st, const StudyArgs& o, const Json& sj, const Table& table,
+                      const std::string& dir, const std::vector<std::string>& files,
+                      bool plots_flag) {
+  using io::CellText;
+  io::HtmlReport h("idisim study: " + st.name);
+  const int failed = sj["runs_failed"].get<int>();
+  h.Status(failed > 0
+               ? std::to_string(failed) + " of " + std::to_string(st.runs.size()) + " runs failed"
+               : "all " + std::to_string(st.runs.size()) + " runs complete",
+           failed == 0);
+  if (!st.description.empty()) h.Paragraph(st.description);
+  h.Heading("Inputs");
+  std::vector<io::HtmlReport::KeyValue> kv{{"study", st.name},
+                                           {"kind", sj["kind"].get<std::string>()},
+                                           {"runs", std::to_string(st.runs.size())},
+                                           {"runs resumed", CellText(sj["runs_resumed"])},
+                                           {"designs", std::to_string(st.designs.size())}};
+  for (const auto& b : io::BuildRows()) kv.push_back(b);
+  h.KeyValues(kv);
+  std::vector<io::InputFile> inputs{{"study", o.study, sj["study_sha256"].get<std::string>()}};
+  if (!o.model.empty()) inputs.push_back({"model (--model)", o.model, io::Sha256File(o.model)});
+  if (!o.cylinder_model.empty())
+    inputs.push_back(
+        {"cylinder model (--cylinder-model)", o.cylinder_model, io::Sha256File(o.cylinder_model)});
+  h.Inputs(inputs);
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& d : sj["designs"])
+    rows.push_back({CellText(d["name"]), CellText(d["kind"]), CellText(d["runs"])});
+  h.Table({"design", "kind", "runs"}, rows, "designs");
+  if (failed > 0) {
+    h.Heading("Failed runs");
+    rows.clear();
+    for (const auto& f : sj["failures"])
+      rows.push_back({CellText(f["run"]), CellText(f["exit_code"]), CellText(f["error"])});
+    h.Table({"run", "exit code", "error"}, rows);
+  }
+  h.Heading("Key figures");
+  const bool transient = st.kind == io::StudyRunKind::kTransient;
+  std::vector<std::string> cols{"design", "run", "run_status"};
+  for (const auto& p : st.parameter_pointers) cols.push_back(p);
+  for (const char* k :
+       transient ? std::vector<const char*>{"speed_droop_pct", "min_speed_rpm", "final_speed_rpm",
+                                            "final_fuel_mg", "recovery_period_s", "stalled",
+                                            "within_windows"}
+                 : std::vector<const char*>{"imep_net_bar", "pmax_main_bar", "ca50_deg",
+                                            "indicated_efficiency", "bsfc_g_kwh"})
+    if (std::find(table.columns.begin(), table.columns.end(), k) != table.columns.end())
+      cols.push_back(k);
+  rows.clear();
+  constexpr std::size_t kMaxRows = 200;
+  for (std::size_t r = 0; r < table.rows.size() && r < kMaxRows; ++r) {
+    std::vector<std::string> row;
+    for (const auto& c : cols) {
+      const Json* v = table.Get(r, c);
+      row.push_back(v ? CellText(*v) : "");
+    }
+    rows.push_back(row);
+  }
+  h.Table(cols, rows, "runs (every column in results.csv)");
+  if (table.rows.size() > kMaxRows)
+    h.Note("the first " + std::to_string(kMaxRows) + " of " + std::to_string(table.rows.size()) +
+           " runs; results.csv has them all");
+  for (const auto& d : st.designs) {
+    if (d.kind != "ensemble") continue;
+    const std::string path = dir + "ensembles/" + d.name + ".json";
+    if (!fs::is_regular_file(path)) continue;
+    const Json e = Json::parse(io::ReadFileToString(path));
+    if (!e.contains("kpis") || !e["kpis"].is_object()) continue;
+    std::vector<std::string> head{"figure"};
+    rows.clear();
+    for (auto it = e["kpis"].begin(); it != e["kpis"].end(); ++it) {
+      if (!it.value().is_object()) continue;
+      for (auto c = it.value().begin(); c != it.value().end(); ++c)
+        if (!c.value().is_structured() &&
+            std::find(head.begin(), head.end(), c.key()) == head.end())
+          head.push_back(c.key());
+    }
+    for (auto it = e["kpis"].begin(); it != e["kpis"].end(); ++it) {
+      if (!it.value().is_object()) continue;
+      std::vector<std::string> row{it.key()};
+      for (std::size_t k = 1; k < head.size(); ++k)
+        row.push_back(it.value().contains(head[k]) ? CellText(it.value()[head[k]]) : "");
+      rows.push_back(row);
+    }
+    h.Table(head, rows, "ensemble " + d.name + ": spread of the figures");
+  }
+  h.Heading("Plots");
+  if (!plots_flag) {
+    h.Note("no plots: the run was made with --no-plot");
+  } else {
+    int n = 0;
+    for (const auto& f : files)
+      if (f.size() > 4 && f.substr(f.size() - 4) == ".png") {
+        h.Image(dir + f, f);
+        ++n;
+      }
+    if (n == 0) h.Note("no plots: this study draws none");
+  }
+  return h.ToString();
+}
+
 bool UnderMpiLauncher() {
   for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMI_RANK", "PMIX_RANK"})
     if (std::getenv(v)) return true;
@@ -704,14 +826,371 @@ bool UnderMpiLauncher() {
 
 }  // namespace
 
-Runner RegisterStudy(CLI::App& app) {
-  struct Opts {
-    std::string study, out, model, cylinder_model;
-    int jobs = 0;
-    long max_runs = io::kStudyDefaultMaxRuns;
-    bool quiet = false, force = false, yes = false, no_plot = false;
+int RunStudy(const StudyArgs& args, CommandResult* result) {
+  const StudyArgs* o = &args;
+  MpiSession mpi(o->allow_mpi && BuiltWithMpi() && UnderMpiLauncher());
+  const World& w = mpi.world();
+  const bool root = w.rank == 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int jobs = o->jobs > 0 ? o->jobs : (w.size > 1 ? 1 : cores);
+  const bool run_plots_flag = !o->no_plot;
+  io::StudyLoadOptions lo;
+  lo.model_override = o->model;
+  lo.cylinder_model_override = o->cylinder_model;
+  lo.max_runs = o->yes ? 0 : o->max_runs;
+
+  // Rank 0 loads the study and every run, and takes the output directory; the others wait for
+  // its word, so that bad input stops every rank before anything runs.
+  io::Study st;
+  std::vector<RunPlan> plans;
+  ForwardingScope forwarding;  // declared before the stage: restored after it is gone
+  std::unique_ptr<io::OutputStage> stage;
+  std::string error, hashes;
+  if (root) {
+    try {
+      st = io::LoadStudy(o->study, lo);
+      const bool plot = st.run_plots && run_plots_flag;
+      const int n = static_cast<int>(st.runs.size());
+      plans.resize(st.runs.size());
+      std::vector<std::string> errors(st.runs.size());
+      std::mutex sha_mutex;
+      std::map<std::string, std::string> sha;
+      auto sha_of = [&](const std::string& f) -> Json {
+        if (f.empty()) return Json(nullptr);
+        std::lock_guard<std::mutex> lock(sha_mutex);
+        auto it = sha.find(f);
+        if (it == sha.end()) it = sha.emplace(f, io::Sha256File(f)).first;
+        return Json(it->second);
+      };
+      std::atomic<int> next{0};
+      const io::JsonFileCache cache;  // every run reads the same few files
+      auto validate = [&] {
+        for (int i = next++; i < n; i = next++) {
+          const io::StudyRun& r = st.runs[i];
+          RunPlan& p = plans[i];
+          try {
+            Json h;
+            std::vector<std::optional<Json>> vals;
+            if (st.kind == io::StudyRunKind::kTransient) {
+              const io::LoadedScenario ls =
+                  io::LoadScenario(r.scenario, r.model, r.sets, r.cylinder_model);
+              if (ls.multi_cylinder && st.per_degree)
+                throw ConfigError(
+                    "/per_degree: per_degree.csv is not available for "
+                    "multi-cylinder models (" +
+                    ls.scenario.model_path + ")");
+              h["command"] = "transient";
+              h["scenario_sha256"] = sha_of(r.scenario);
+              h["model_sha256"] = sha_of(ls.scenario.model_path);
+              h["cylinder_model_sha256"] =
+                  ls.multi_cylinder ? sha_of(ls.cylinder_model_path) : Json(nullptr);
+              vals = io::ResolvedValues(ls, st.parameter_pointers);
+            } else {
+              const io::LoadedModel m = io::LoadModel(r.model, r.sets);
+              h["command"] = "simulate";
+              h["model_sha256"] = sha_of(r.model);
+              vals = io::ResolvedValues(m, st.parameter_pointers);
+            }
+            h["sets"] = r.sets;
+            h["per_degree"] = st.per_degree;
+            h["plot"] = plot;
+            h["idisim_version"] = IDISIM_VERSION;
+            p.hash_inputs = h;
+            p.hash = io::Sha256Hex(h.dump());
+            p.values = Json::array();
+            for (const auto& v : vals) p.values.push_back(v ? *v : Json(nullptr));
+          } catch (const Error& e) {
+            errors[i] = r.where + ", run " + r.design + "/" + r.name + ": " + e.what();
+          }
+        }
+      };
+      std::vector<std::thread> threads;
+      for (int k = 0; k < std::max(1, std::min(jobs * w.size, n)); ++k)
+        threads.emplace_back(validate);
+      for (auto& t : threads) t.join();
+      for (const auto& e : errors)
+        if (!e.empty()) throw ConfigError(e);
+      // Nothing of the study may be a file it reads.
+      for (const char* f : {"results.csv", "results.json", "study.json"})
+        io::RefuseOverwritingInput(o->out + "/" + f, o->study, "study file");
+      io::CheckOutputDirectory(o->out);
+      io::EnsureDirectory(o->out);
+      for (const char* f : {"report.html"})
+        io::RefuseOverwritingInput(o->out + "/" + f, o->study, "study file");
+      stage = std::make_unique<io::OutputStage>(o->out);
+      forwarding.Arm();
+      // What killed runs left: their private directories (we hold the lock of --out).
+      std::error_code ec;
+      const fs::path runs_dir = fs::path(o->out) / "runs";
+      if (fs::is_directory(runs_dir, ec))
+        for (const auto& d : fs::directory_iterator(runs_dir, ec)) {
+          if (!d.is_directory()) continue;
+          for (const auto& e : fs::directory_iterator(d.path(), ec)) {
+            const std::string nm = e.path().filename().string();
+            if (!nm.empty() && nm[0] == '.' &&
+                (nm.find(".part-") != std::string::npos || nm.find(".old-") != std::string::npos))
+              fs::remove_all(e.path(), ec);
+          }
+        }
+      Json hl = Json::array();
+      for (const auto& p : plans) hl.push_back(p.hash);
+      hashes = hl.dump();
+    } catch (const Error& e) {
+      error = e.what();
+      if (error.empty()) error = "error";
+    }
+  }
+  mpi.Broadcast(&error);
+  if (!error.empty()) {
+    if (root) throw ConfigError(error);
+    return 2;
+  }
+  mpi.Broadcast(&hashes);
+  if (!root) st = io::LoadStudy(o->study, lo);  // the same study, read by every rank
+  const std::vector<std::string> hash = Json::parse(hashes).get<std::vector<std::string>>();
+  const int n = static_cast<int>(st.runs.size());
+  const bool transient = st.kind == io::StudyRunKind::kTransient;
+  const bool plot = st.run_plots && run_plots_flag;
+  if (root && !o->quiet)
+    std::fprintf(
+        stderr, "idisim study: %s: %d runs in %zu designs, %d thread%s%s\n", st.name.c_str(), n,
+        st.designs.size(), jobs, jobs == 1 ? "" : "s",
+        w.size > 1 ? (" on each of " + std::to_string(w.size) + " MPI ranks").c_str() : "");
+  const std::string exe = o->idisim_exe.empty() ? SelfExe() : o->idisim_exe;
+
+  auto read_result = [&](const fs::path& dir, RunRecord* rec) {
+    std::error_code ec;
+    const fs::path s = dir / "summary.json";
+    if (!fs::is_regular_file(s, ec)) return;
+    rec->summary = io::ReadFileToString(s.string());
+    if (transient) {
+      const fs::path c = dir / "cycles.csv";
+      if (fs::is_regular_file(c, ec)) {
+        const std::string text = io::ReadFileToString(c.string());
+        const bool multi =
+            text.substr(0, text.find('\n')).find(",total_fuel_mg,") != std::string::npos;
+        rec->trace =
+            SelectColumns(text, {"cycle", "speed_rpm", multi ? "total_fuel_mg" : "fuel_mg"});
+      }
+    } else {
+      const fs::path c = dir / "trace.csv";
+      if (fs::is_regular_file(c, ec))
+        rec->trace = SelectColumns(io::ReadFileToString(c.string()), {"theta_deg", "p_main_bar"});
+    }
   };
-  auto o = std::make_shared<Opts>();
+  auto execute = [&](int i) -> RunRecord {
+    const io::StudyRun& r = st.runs[i];
+    RunRecord rec;
+    rec.index = i;
+    rec.rank = w.rank;
+    try {
+      std::error_code ec;
+      const fs::path ddir = fs::path(o->out) / "runs" / r.design;
+      const fs::path final_dir = ddir / r.name;
+      // A complete result of the same inputs: not rerun.
+      if (!o->force && fs::is_regular_file(final_dir / "run.json", ec)) {
+        try {
+          const Json rj = Json::parse(io::ReadFileToString((final_dir / "run.json").string()));
+          if (rj.value("status", "") == "complete" && rj.value("input_hash", "") == hash[i] &&
+              fs::is_regular_file(final_dir / "summary.json", ec)) {
+            rec.resumed = true;
+            rec.complete = true;
+            rec.exit_code = rj.value("exit_code", 0);
+            read_result(final_dir, &rec);
+            return rec;
+          }
+        } catch (const std::exception&) {  // unreadable: run it again
+        }
+      }
+      fs::create_directories(ddir, ec);
+      const std::string tag = std::to_string(w.rank) + "-" + std::to_string(::getpid());
+      const fs::path part = ddir / ("." + r.name + ".part-" + tag);
+      fs::remove_all(part, ec);
+      if (!fs::create_directories(part, ec))
+        throw Error(part.string() + ": cannot create: " + ec.message());
+      std::vector<std::string> args{exe, transient ? "transient" : "simulate"};
+      if (transient) {
+        args.push_back(r.scenario);
+        if (!r.model.empty()) args.insert(args.end(), {"--model", r.model});
+        if (!r.cylinder_model.empty())
+          args.insert(args.end(), {"--cylinder-model", r.cylinder_model});
+      } else {
+        args.push_back(r.model);
+      }
+      for (const auto& s : r.sets) args.insert(args.end(), {"--set", s});
+      const std::size_t out_at = args.size() + 1;
+      args.insert(args.end(), {"--out", part.string()});
+      if (!plot) args.push_back("--no-plot");
+      if (transient && st.per_degree) args.push_back("--per-degree");
+      const int rc = Spawn(args, (part / "run.log").string());
+      rec.exit_code = rc;
+      rec.complete = (rc == 0 || rc == 3) && fs::is_regular_file(part / "summary.json", ec);
+      Json rj;
+      rj["study_file"] = st.path;
+      rj["design"] = r.design;
+      rj["run"] = r.name;
+      rj["status"] = rec.complete ? "complete" : "failed";
+      rj["exit_code"] = rc;
+      rj["input_hash"] = hash[i];
+      rj["rank"] = w.rank;
+      args[out_at] = final_dir.string();
+      args[0] = "idisim";
+      rj["command"] = args;
+      io::WriteFileAtomic((part / "run.json").string(), rj.dump(2) + "\n");
+      // Into place: the old directory aside, the new one in, the old one removed.
+      const fs::path old = ddir / ("." + r.name + ".old-" + tag);
+      if (fs::exists(final_dir, ec)) {
+        fs::remove_all(old, ec);
+        fs::rename(final_dir, old, ec);
+        if (ec) throw Error(final_dir.string() + ": cannot move aside: " + ec.message());
+      }
+      fs::rename(part, final_dir, ec);
+      if (ec) throw Error(final_dir.string() + ": cannot move into place: " + ec.message());
+      fs::remove_all(old, ec);
+      if (rec.complete)
+        read_result(final_dir, &rec);
+      else
+        rec.error = Tail(io::ReadFileToString((final_dir / "run.log").string()), 3);
+    } catch (const std::exception& e) {
+      rec.complete = false;
+      rec.error = e.what();
+    }
+    return rec;
+  };
+  std::unique_ptr<Progress> progress;
+  if (root) progress = std::make_unique<Progress>(n, o->quiet);
+  const std::vector<RunRecord> recs = ExecuteRuns(
+      mpi, n, jobs, execute, [&](int i) { return st.runs[i].design + "/" + st.runs[i].name; },
+      progress.get());
+  int rc = 0;
+  std::exception_ptr failure;  // rank 0's, after the other ranks have been told (no hang)
+  if (root) try {
+      progress->Final();
+      // The table: one row per run, in the study's order.
+      Table table;
+      std::vector<std::size_t> table_row(st.runs.size());
+      int failed = 0, resumed = 0;
+      Json failures = Json::array();
+      for (int i = 0; i < n; ++i) {
+        const io::StudyRun& r = st.runs[i];
+        const RunRecord& rec = recs[i];
+        std::vector<std::pair<std::string, Json>> row{
+            {"design", Json(r.design)},
+            {"run", Json(r.name)},
+            {"run_status", Json(rec.complete ? "complete" : "failed")},
+            {"exit_code", Json(rec.exit_code)}};
+        for (std::size_t k = 0; k < st.parameter_pointers.size(); ++k)
+          row.emplace_back(st.parameter_pointers[k], plans[i].values[k]);
+        if (rec.complete && !rec.summary.empty()) {
+          const auto figures = SummaryFigures(Json::parse(rec.summary));
+          for (const auto& kv : figures) row.push_back(kv);
+          if (!st.windows.empty()) {
+            bool inside = true;
+            double worst = 0;
+            for (const auto& [k, lohi] : st.windows) {
+              const auto it = std::find_if(figures.begin(), figures.end(),
+                                           [&](const auto& f) { return f.first == k; });
+              const double w_lo = lohi.first, w_hi = lohi.second;
+              if (it == figures.end() || !it->second.is_number()) {
+                inside = false;
+                worst = kNaN;
+                continue;
+              }
+              const double v = it->second.get<double>();
+              inside = inside && w_lo <= v && v <= w_hi;
+              worst = std::max(worst, std::fabs(v - 0.5 * (w_lo + w_hi)) / (0.5 * (w_hi - w_lo)));
+            }
+            row.emplace_back("within_windows", Json(inside));
+            row.emplace_back("worst_window_ratio", io::NumberOrNull(worst));
+          }
+        } else {
+          ++failed;
+          failures.push_back({{"run", r.design + "/" + r.name},
+                              {"exit_code", rec.exit_code},
+                              {"error", rec.error}});
+        }
+        resumed += rec.resumed ? 1 : 0;
+        table_row[i] = table.rows.size();
+        table.Add(row);
+      }
+      Outputs out;
+      out.dir = stage->dir();
+      out.plots = run_plots_flag;
+      io::EnsureDirectory(out.dir + "plots");
+      out.Write("results.csv", table.Csv());
+      out.Write("results.json", table.Records().dump(2) + "\n");
+      Json designs = Json::array();
+      for (const auto& d : st.designs) {
+        out.current = static_cast<int>(designs.size());
+        if (d.kind == "sweep") SweepOutputs(st, d, recs, table, table_row, &out);
+        if (d.kind == "ensemble") {
+          io::EnsureDirectory(out.dir + "ensembles");
+          EnsembleOutputs(st, d, recs, table, table_row, &out);
+        }
+        Json dj;
+        dj["name"] = d.name;
+        dj["kind"] = d.kind;
+        dj["pointers"] = d.pointers;
+        dj["runs"] = d.runs.size();
+        if (d.seed) dj["seed"] = *d.seed;
+        designs.push_back(dj);
+      }
+      out.RunPlots(jobs);
+      for (std::size_t k = 0; k < st.designs.size(); ++k) {
+        std::vector<std::string> files;
+        for (const auto& [owner, name] : out.owned)
+          if (owner == static_cast<int>(k)) files.push_back(name);
+        designs[k]["outputs"] = files;
+      }
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      Json sj;
+      sj["name"] = st.name;
+      sj["description"] = st.description;
+      sj["study_file"] = o->study;
+      sj["study_sha256"] = io::Sha256File(o->study);
+      sj["kind"] = transient ? "transient" : "simulate";
+      sj["runs"] = n;
+      sj["runs_resumed"] = resumed;
+      sj["runs_failed"] = failed;
+      sj["failures"] = failures;
+      sj["jobs"] = jobs;
+      sj["mpi_ranks"] = w.size;
+      sj["wall_time_s"] = wall;
+      sj["designs"] = designs;
+      sj["parameter_columns"] = st.parameter_pointers;
+      sj["table"] =
+          "results.csv and results.json: one row per run (design, run, run_status, "
+          "exit_code, the value of every pointer the study varies, and every summary "
+          "figure of the run but its timing); the run's files are in runs/<design>/<run>/";
+      sj["idisim_version"] = IDISIM_VERSION;
+      sj["git_revision"] = io::GitRevision();
+      io::WriteFileAtomic(out.dir + "study.json", sj.dump(2) + "\n");
+      io::WriteFileAtomic(out.dir + "report.html",
+                          StudyHtml(st, *o, sj, table, out.dir, out.files, run_plots_flag));
+      stage->Commit();
+      if (result) {
+        result->exit_code = failed > 0 ? 3 : 0;
+        result->out = o->out;
+        result->documents.emplace("study.json", sj);
+        result->documents.emplace("results.json", table.Records());
+      }
+      std::fprintf(stderr,
+                   "idisim study: %d runs (%d resumed, %d failed) in %.1f s; %sresults.csv\n", n,
+                   resumed, failed, wall, (o->out + "/").c_str());
+      rc = failed > 0 ? 3 : 0;
+    } catch (...) {
+      failure = std::current_exception();
+      rc = 70;
+    }
+  mpi.Broadcast(&rc);
+  if (failure) std::rethrow_exception(failure);
+  return rc;
+}
+
+Runner RegisterStudy(CLI::App& app) {
+  auto o = std::make_shared<StudyArgs>();
   auto* cmd = app.add_subcommand(
       "study", "parametric studies, designs of experiments and ensembles from a study file");
   cmd->add_option("study", o->study, "study file (JSON, docs/studies.md)")->required();
@@ -729,356 +1208,7 @@ Runner RegisterStudy(CLI::App& app) {
   cmd->add_flag("--force", o->force, "rerun runs whose directory already holds their result");
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
   cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot (the scripts are written)");
-  return [o]() -> int {
-    MpiSession mpi(BuiltWithMpi() && UnderMpiLauncher());
-    const World& w = mpi.world();
-    const bool root = w.rank == 0;
-    const auto t0 = std::chrono::steady_clock::now();
-    const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    const int jobs = o->jobs > 0 ? o->jobs : (w.size > 1 ? 1 : cores);
-    const bool run_plots_flag = !o->no_plot;
-    io::StudyLoadOptions lo;
-    lo.model_override = o->model;
-    lo.cylinder_model_override = o->cylinder_model;
-    lo.max_runs = o->yes ? 0 : o->max_runs;
-
-    // Rank 0 loads the study and every run, and takes the output directory; the others wait for
-    // its word, so that bad input stops every rank before anything runs.
-    io::Study st;
-    std::vector<RunPlan> plans;
-    std::unique_ptr<io::OutputStage> stage;
-    std::string error, hashes;
-    if (root) {
-      try {
-        st = io::LoadStudy(o->study, lo);
-        const bool plot = st.run_plots && run_plots_flag;
-        const int n = static_cast<int>(st.runs.size());
-        plans.resize(st.runs.size());
-        std::vector<std::string> errors(st.runs.size());
-        std::mutex sha_mutex;
-        std::map<std::string, std::string> sha;
-        auto sha_of = [&](const std::string& f) -> Json {
-          if (f.empty()) return Json(nullptr);
-          std::lock_guard<std::mutex> lock(sha_mutex);
-          auto it = sha.find(f);
-          if (it == sha.end()) it = sha.emplace(f, io::Sha256File(f)).first;
-          return Json(it->second);
-        };
-        std::atomic<int> next{0};
-        const io::JsonFileCache cache;  // every run reads the same few files
-        auto validate = [&] {
-          for (int i = next++; i < n; i = next++) {
-            const io::StudyRun& r = st.runs[i];
-            RunPlan& p = plans[i];
-            try {
-              Json h;
-              std::vector<std::optional<Json>> vals;
-              if (st.kind == io::StudyRunKind::kTransient) {
-                const io::LoadedScenario ls =
-                    io::LoadScenario(r.scenario, r.model, r.sets, r.cylinder_model);
-                if (ls.multi_cylinder && st.per_degree)
-                  throw ConfigError(
-                      "/per_degree: per_degree.csv is not available for "
-                      "multi-cylinder models (" +
-                      ls.scenario.model_path + ")");
-                h["command"] = "transient";
-                h["scenario_sha256"] = sha_of(r.scenario);
-                h["model_sha256"] = sha_of(ls.scenario.model_path);
-                h["cylinder_model_sha256"] =
-                    ls.multi_cylinder ? sha_of(ls.cylinder_model_path) : Json(nullptr);
-                vals = io::ResolvedValues(ls, st.parameter_pointers);
-              } else {
-                const io::LoadedModel m = io::LoadModel(r.model, r.sets);
-                h["command"] = "simulate";
-                h["model_sha256"] = sha_of(r.model);
-                vals = io::ResolvedValues(m, st.parameter_pointers);
-              }
-              h["sets"] = r.sets;
-              h["per_degree"] = st.per_degree;
-              h["plot"] = plot;
-              h["idisim_version"] = IDISIM_VERSION;
-              p.hash_inputs = h;
-              p.hash = io::Sha256Hex(h.dump());
-              p.values = Json::array();
-              for (const auto& v : vals) p.values.push_back(v ? *v : Json(nullptr));
-            } catch (const Error& e) {
-              errors[i] = r.where + ", run " + r.design + "/" + r.name + ": " + e.what();
-            }
-          }
-        };
-        std::vector<std::thread> threads;
-        for (int k = 0; k < std::max(1, std::min(jobs * w.size, n)); ++k)
-          threads.emplace_back(validate);
-        for (auto& t : threads) t.join();
-        for (const auto& e : errors)
-          if (!e.empty()) throw ConfigError(e);
-        // Nothing of the study may be a file it reads.
-        for (const char* f : {"results.csv", "results.json", "study.json"})
-          io::RefuseOverwritingInput(o->out + "/" + f, o->study, "study file");
-        io::CheckOutputDirectory(o->out);
-        io::EnsureDirectory(o->out);
-        stage = std::make_unique<io::OutputStage>(o->out);
-        ArmForwarding();
-        // What killed runs left: their private directories (we hold the lock of --out).
-        std::error_code ec;
-        const fs::path runs_dir = fs::path(o->out) / "runs";
-        if (fs::is_directory(runs_dir, ec))
-          for (const auto& d : fs::directory_iterator(runs_dir, ec)) {
-            if (!d.is_directory()) continue;
-            for (const auto& e : fs::directory_iterator(d.path(), ec)) {
-              const std::string nm = e.path().filename().string();
-              if (!nm.empty() && nm[0] == '.' &&
-                  (nm.find(".part-") != std::string::npos || nm.find(".old-") != std::string::npos))
-                fs::remove_all(e.path(), ec);
-            }
-          }
-        Json hl = Json::array();
-        for (const auto& p : plans) hl.push_back(p.hash);
-        hashes = hl.dump();
-      } catch (const Error& e) {
-        error = e.what();
-        if (error.empty()) error = "error";
-      }
-    }
-    mpi.Broadcast(&error);
-    if (!error.empty()) {
-      if (root) throw ConfigError(error);
-      return 2;
-    }
-    mpi.Broadcast(&hashes);
-    if (!root) st = io::LoadStudy(o->study, lo);  // the same study, read by every rank
-    const std::vector<std::string> hash = Json::parse(hashes).get<std::vector<std::string>>();
-    const int n = static_cast<int>(st.runs.size());
-    const bool transient = st.kind == io::StudyRunKind::kTransient;
-    const bool plot = st.run_plots && run_plots_flag;
-    if (root && !o->quiet)
-      std::fprintf(
-          stderr, "idisim study: %s: %d runs in %zu designs, %d thread%s%s\n", st.name.c_str(), n,
-          st.designs.size(), jobs, jobs == 1 ? "" : "s",
-          w.size > 1 ? (" on each of " + std::to_string(w.size) + " MPI ranks").c_str() : "");
-    const std::string exe = SelfExe();
-
-    auto read_result = [&](const fs::path& dir, RunRecord* rec) {
-      std::error_code ec;
-      const fs::path s = dir / "summary.json";
-      if (!fs::is_regular_file(s, ec)) return;
-      rec->summary = io::ReadFileToString(s.string());
-      if (transient) {
-        const fs::path c = dir / "cycles.csv";
-        if (fs::is_regular_file(c, ec)) {
-          const std::string text = io::ReadFileToString(c.string());
-          const bool multi =
-              text.substr(0, text.find('\n')).find(",total_fuel_mg,") != std::string::npos;
-          rec->trace =
-              SelectColumns(text, {"cycle", "speed_rpm", multi ? "total_fuel_mg" : "fuel_mg"});
-        }
-      } else {
-        const fs::path c = dir / "trace.csv";
-        if (fs::is_regular_file(c, ec))
-          rec->trace = SelectColumns(io::ReadFileToString(c.string()), {"theta_deg", "p_main_bar"});
-      }
-    };
-    auto execute = [&](int i) -> RunRecord {
-      const io::StudyRun& r = st.runs[i];
-      RunRecord rec;
-      rec.index = i;
-      rec.rank = w.rank;
-      try {
-        std::error_code ec;
-        const fs::path ddir = fs::path(o->out) / "runs" / r.design;
-        const fs::path final_dir = ddir / r.name;
-        // A complete result of the same inputs: not rerun.
-        if (!o->force && fs::is_regular_file(final_dir / "run.json", ec)) {
-          try {
-            const Json rj = Json::parse(io::ReadFileToString((final_dir / "run.json").string()));
-            if (rj.value("status", "") == "complete" && rj.value("input_hash", "") == hash[i] &&
-                fs::is_regular_file(final_dir / "summary.json", ec)) {
-              rec.resumed = true;
-              rec.complete = true;
-              rec.exit_code = rj.value("exit_code", 0);
-              read_result(final_dir, &rec);
-              return rec;
-            }
-          } catch (const std::exception&) {  // unreadable: run it again
-          }
-        }
-        fs::create_directories(ddir, ec);
-        const std::string tag = std::to_string(w.rank) + "-" + std::to_string(::getpid());
-        const fs::path part = ddir / ("." + r.name + ".part-" + tag);
-        fs::remove_all(part, ec);
-        if (!fs::create_directories(part, ec))
-          throw Error(part.string() + ": cannot create: " + ec.message());
-        std::vector<std::string> args{exe, transient ? "transient" : "simulate"};
-        if (transient) {
-          args.push_back(r.scenario);
-          if (!r.model.empty()) args.insert(args.end(), {"--model", r.model});
-          if (!r.cylinder_model.empty())
-            args.insert(args.end(), {"--cylinder-model", r.cylinder_model});
-        } else {
-          args.push_back(r.model);
-        }
-        for (const auto& s : r.sets) args.insert(args.end(), {"--set", s});
-        const std::size_t out_at = args.size() + 1;
-        args.insert(args.end(), {"--out", part.string()});
-        if (!plot) args.push_back("--no-plot");
-        if (transient && st.per_degree) args.push_back("--per-degree");
-        const int rc = Spawn(args, (part / "run.log").string());
-        rec.exit_code = rc;
-        rec.complete = (rc == 0 || rc == 3) && fs::is_regular_file(part / "summary.json", ec);
-        Json rj;
-        rj["study_file"] = st.path;
-        rj["design"] = r.design;
-        rj["run"] = r.name;
-        rj["status"] = rec.complete ? "complete" : "failed";
-        rj["exit_code"] = rc;
-        rj["input_hash"] = hash[i];
-        rj["rank"] = w.rank;
-        args[out_at] = final_dir.string();
-        args[0] = "idisim";
-        rj["command"] = args;
-        io::WriteFileAtomic((part / "run.json").string(), rj.dump(2) + "\n");
-        // Into place: the old directory aside, the new one in, the old one removed.
-        const fs::path old = ddir / ("." + r.name + ".old-" + tag);
-        if (fs::exists(final_dir, ec)) {
-          fs::remove_all(old, ec);
-          fs::rename(final_dir, old, ec);
-          if (ec) throw Error(final_dir.string() + ": cannot move aside: " + ec.message());
-        }
-        fs::rename(part, final_dir, ec);
-        if (ec) throw Error(final_dir.string() + ": cannot move into place: " + ec.message());
-        fs::remove_all(old, ec);
-        if (rec.complete)
-          read_result(final_dir, &rec);
-        else
-          rec.error = Tail(io::ReadFileToString((final_dir / "run.log").string()), 3);
-      } catch (const std::exception& e) {
-        rec.complete = false;
-        rec.error = e.what();
-      }
-      return rec;
-    };
-    std::unique_ptr<Progress> progress;
-    if (root) progress = std::make_unique<Progress>(n, o->quiet);
-    const std::vector<RunRecord> recs = ExecuteRuns(
-        mpi, n, jobs, execute, [&](int i) { return st.runs[i].design + "/" + st.runs[i].name; },
-        progress.get());
-    int rc = 0;
-    std::exception_ptr failure;  // rank 0's, after the other ranks have been told (no hang)
-    if (root) try {
-        progress->Final();
-        // The table: one row per run, in the study's order.
-        Table table;
-        std::vector<std::size_t> table_row(st.runs.size());
-        int failed = 0, resumed = 0;
-        Json failures = Json::array();
-        for (int i = 0; i < n; ++i) {
-          const io::StudyRun& r = st.runs[i];
-          const RunRecord& rec = recs[i];
-          std::vector<std::pair<std::string, Json>> row{
-              {"design", Json(r.design)},
-              {"run", Json(r.name)},
-              {"run_status", Json(rec.complete ? "complete" : "failed")},
-              {"exit_code", Json(rec.exit_code)}};
-          for (std::size_t k = 0; k < st.parameter_pointers.size(); ++k)
-            row.emplace_back(st.parameter_pointers[k], plans[i].values[k]);
-          if (rec.complete && !rec.summary.empty()) {
-            const auto figures = SummaryFigures(Json::parse(rec.summary));
-            for (const auto& kv : figures) row.push_back(kv);
-            if (!st.windows.empty()) {
-              bool inside = true;
-              double worst = 0;
-              for (const auto& [k, lohi] : st.windows) {
-                const auto it = std::find_if(figures.begin(), figures.end(),
-                                             [&](const auto& f) { return f.first == k; });
-                const double w_lo = lohi.first, w_hi = lohi.second;
-                if (it == figures.end() || !it->second.is_number()) {
-                  inside = false;
-                  worst = kNaN;
-                  continue;
-                }
-                const double v = it->second.get<double>();
-                inside = inside && w_lo <= v && v <= w_hi;
-                worst = std::max(worst, std::fabs(v - 0.5 * (w_lo + w_hi)) / (0.5 * (w_hi - w_lo)));
-              }
-              row.emplace_back("within_windows", Json(inside));
-              row.emplace_back("worst_window_ratio", io::NumberOrNull(worst));
-            }
-          } else {
-            ++failed;
-            failures.push_back({{"run", r.design + "/" + r.name},
-                                {"exit_code", rec.exit_code},
-                                {"error", rec.error}});
-          }
-          resumed += rec.resumed ? 1 : 0;
-          table_row[i] = table.rows.size();
-          table.Add(row);
-        }
-        Outputs out;
-        out.dir = stage->dir();
-        out.plots = run_plots_flag;
-        io::EnsureDirectory(out.dir + "plots");
-        out.Write("results.csv", table.Csv());
-        out.Write("results.json", table.Records().dump(2) + "\n");
-        Json designs = Json::array();
-        for (const auto& d : st.designs) {
-          out.current = static_cast<int>(designs.size());
-          if (d.kind == "sweep") SweepOutputs(st, d, recs, table, table_row, &out);
-          if (d.kind == "ensemble") {
-            io::EnsureDirectory(out.dir + "ensembles");
-            EnsembleOutputs(st, d, recs, table, table_row, &out);
-          }
-          Json dj;
-          dj["name"] = d.name;
-          dj["kind"] = d.kind;
-          dj["pointers"] = d.pointers;
-          dj["runs"] = d.runs.size();
-          if (d.seed) dj["seed"] = *d.seed;
-          designs.push_back(dj);
-        }
-        out.RunPlots(jobs);
-        for (std::size_t k = 0; k < st.designs.size(); ++k) {
-          std::vector<std::string> files;
-          for (const auto& [owner, name] : out.owned)
-            if (owner == static_cast<int>(k)) files.push_back(name);
-          designs[k]["outputs"] = files;
-        }
-        const double wall =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        Json sj;
-        sj["name"] = st.name;
-        sj["description"] = st.description;
-        sj["study_file"] = o->study;
-        sj["study_sha256"] = io::Sha256File(o->study);
-        sj["kind"] = transient ? "transient" : "simulate";
-        sj["runs"] = n;
-        sj["runs_resumed"] = resumed;
-        sj["runs_failed"] = failed;
-        sj["failures"] = failures;
-        sj["jobs"] = jobs;
-        sj["mpi_ranks"] = w.size;
-        sj["wall_time_s"] = wall;
-        sj["designs"] = designs;
-        sj["parameter_columns"] = st.parameter_pointers;
-        sj["table"] =
-            "results.csv and results.json: one row per run (design, run, run_status, "
-            "exit_code, the value of every pointer the study varies, and every summary "
-            "figure of the run but its timing); the run's files are in runs/<design>/<run>/";
-        sj["idisim_version"] = IDISIM_VERSION;
-        sj["git_revision"] = io::GitRevision();
-        io::WriteFileAtomic(out.dir + "study.json", sj.dump(2) + "\n");
-        stage->Commit();
-        std::fprintf(stderr,
-                     "idisim study: %d runs (%d resumed, %d failed) in %.1f s; %sresults.csv\n", n,
-                     resumed, failed, wall, (o->out + "/").c_str());
-        rc = failed > 0 ? 3 : 0;
-      } catch (...) {
-        failure = std::current_exception();
-        rc = 70;
-      }
-    mpi.Broadcast(&rc);
-    if (failure) std::rethrow_exception(failure);
-    return rc;
-  };
+  return [o]() -> int { return RunStudy(*o); };
 }
 
 }  // namespace idisim::cli

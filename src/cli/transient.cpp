@@ -18,6 +18,7 @@
 #include "engine/combustion_check.h"
 #include "io/calibration_report.h"
 #include "io/files.h"
+#include "io/html_report.h"
 #include "io/model_json.h"
 #include "io/multi_model_json.h"
 #include "io/outputs.h"
@@ -32,7 +33,7 @@ namespace {
 using io::Json;
 using io::NumberOrNull;
 
-std::string CyclesCsv(const transient::TransientResult& r, bool prechamber) {
+io::CsvTable CyclesCsv(const transient::TransientResult& r, bool prechamber) {
   const double nan = std::numeric_limits<double>::quiet_NaN();  // DI: no prechamber (empty cell)
   using namespace units;
   std::vector<std::string> head{"cycle",
@@ -96,7 +97,7 @@ std::string CyclesCsv(const transient::TransientResult& r, bool prechamber) {
   };
   for (const auto& c : r.settle_cycles) add(c);
   for (const auto& c : r.cycles) add(c);
-  return t.ToString();
+  return t;
 }
 
 // Multi-cylinder plot: engine panels and one line per cylinder; cylinders whose fuel system
@@ -139,14 +140,14 @@ std::string MultiPlot(const std::string& title, const std::vector<std::string>& 
   return s;
 }
 
-std::string SamplesCsv(const transient::TransientResult& r) {
+io::CsvTable SamplesCsv(const transient::TransientResult& r) {
   using namespace units;
   io::CsvTable t({"time_s", "theta_deg", "speed_rpm", "p_main_bar", "p_pre_bar", "gas_torque_Nm",
                   "inertia_torque_Nm", "load_torque_Nm", "injection_rate_mg_deg"});
   for (const auto& s : r.samples)
     t.AddRow({s.t_s, RadToDeg(s.theta_rad), RadSToRpm(s.omega), PaToBar(s.p_main), PaToBar(s.p_pre),
               s.gas_torque, s.inertia_torque, s.load_torque, s.fuel_rate * kRadPerDeg / kKgPerMg});
-  return t.ToString();
+  return t;
 }
 
 // Multi-panel plot in the manner of the publication's Fig. 1 (columns of cycles.csv).
@@ -184,13 +185,313 @@ unset multiplot
 
 }  // namespace
 
+int RunTransient(const TransientArgs& args, CommandResult* result) {
+  const TransientArgs* o = &args;
+  const io::LoadedScenario ls = io::LoadScenario(o->scenario, o->model, o->sets, o->cylinder_model);
+  io::Json cylinder_provenance;
+  if (ls.multi_cylinder && !ls.cylinder_model_path.empty()) {
+    cylinder_provenance["file"] = ls.cylinder_model_path;
+    cylinder_provenance["sha256"] = io::Sha256File(ls.cylinder_model_path);
+    if (!ls.cylinder_provenance.is_null())
+      cylinder_provenance["provenance"] = ls.cylinder_provenance;
+  }
+  // The calibrated operating range (extrapolation warning), checked now, not after the run.
+  const std::optional<io::OperatingRange> range =
+      cylinder_provenance.contains("provenance")
+          ? io::ReadOperatingRange(ls.cylinder_provenance, ls.cylinder_model_path)
+          : io::ReadOperatingRange(ls.model.provenance, ls.scenario.model_path);
+  const bool idi = ls.model.model.HasPrechamber();
+  std::fprintf(stderr, "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
+               ls.scenario.model_path.c_str());
+  transient::TransientOptions opt;
+  opt.record_per_degree = o->per_degree;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (ls.multi_cylinder && o->per_degree)
+    throw ConfigError("--per-degree is not available for multi-cylinder models (" +
+                      ls.scenario.model_path + ")");
+  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
+  // No output may be a file this run reads (a scenario or model named summary.json in --out).
+  for (const char* f : {"summary.json", "cycles.csv", "per_degree.csv", "transient.gp",
+                        "transient.png", "report.html"}) {
+    const std::string path = o->out + "/" + f;
+    io::RefuseOverwritingInput(path, o->scenario, "scenario");
+    io::RefuseOverwritingInput(path, ls.scenario.model_path, "model");
+    if (!o->cylinder_model.empty())
+      io::RefuseOverwritingInput(path, o->cylinder_model, "cylinder model");
+  }
+  const transient::TransientResult r =
+      ls.multi_cylinder
+          ? multicyl::RunMultiTransient(ls.model.model, *ls.model.hardware, ls.multi, ls.scenario,
+                                        opt)
+          : transient::RunTransient(ls.model.model, *ls.model.hardware, ls.scenario, opt);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  using namespace units;
+  Json j;
+  j["scenario"] = ls.scenario.name;
+  j["stop_reason"] = r.stop_reason;
+  j["converged"] = r.converged;
+  j["stalled"] = r.stalled;
+  j["diverged"] = r.diverged;
+  j["speed_droop_pct"] = NumberOrNull(100.0 * r.speed_droop);
+  j["recovery_period_s"] = NumberOrNull(r.recovery_period_s);
+  j["recovery_period_definition"] =
+      "time from the start of the load change to the first instant after the speed minimum at "
+      "which the speed has made up 98 % of the difference between its minimum and its final "
+      "value (cycle-mean speeds at the cycle mid-times, linear interpolation); without "
+      "undershoot, the time at which 98 % of the total speed change is complete";
+  j["min_speed_rpm"] = NumberOrNull(RadSToRpm(r.min_speed_rad_s));
+  j["min_speed_cycle"] = r.cycles.empty() ? Json(nullptr) : Json(r.min_speed_cycle);
+  j["initial_speed_rpm"] = io::RoundSignificant(RadSToRpm(r.initial_speed_rad_s), 12);
+  j["final_speed_rpm"] = NumberOrNull(RadSToRpm(r.final_speed_rad_s));
+  j["initial_fuel_mg"] = NumberOrNull(r.initial_fuel_kg / kKgPerMg);
+  j["final_fuel_mg"] = NumberOrNull(r.final_fuel_kg / kKgPerMg);
+  j["final_load_pct"] = NumberOrNull(100.0 * r.final_load_fraction);
+  std::vector<std::string> cyl_names;
+  if (ls.multi_cylinder) {
+    const auto& mc = ls.multi;
+    const auto& p = ls.model.model.config;
+    const double base_soi = p.injection.static_timing_rad;
+    j["cylinder_count"] = mc.CylinderCount();
+    j["firing_order"] = mc.firing_order;
+    j["single_cylinder_philosophy"] = mc.single_cylinder_philosophy;
+    j["final_total_fuel_mg"] = NumberOrNull(r.final_total_fuel_kg / kKgPerMg);
+    j["fuel_mg_definition"] = "fuel per cylinder and cycle, mean over the cylinders";
+    Json cyls = Json::array();
+    for (int i = 0; i < mc.CylinderCount(); ++i) {
+      const auto& ov = mc.cylinders[i];
+      const double soi_deg = -ov.static_timing_rad / kRadPerDeg;
+      const bool odd = std::fabs(ov.static_timing_rad - base_soi) > 1e-12 ||
+                       std::fabs(ov.delay_s - p.injection.delay_s) > 1e-15 ||
+                       ov.fuel_delivery_factor != 1.0;
+      char name[96];
+      std::snprintf(name, sizeof name, "cyl %d (SOI %g deg BTDC)%s", i + 1, soi_deg,
+                    odd ? " *" : "");
+      cyl_names.push_back(name);
+      Json c;
+      c["cylinder"] = i + 1;
+      c["static_injection_deg_btdc"] = soi_deg;
+      c["differs_from_base"] = odd;
+      if (!r.cycles.empty()) {
+        const auto& k = r.cycles.back().cylinders[i];
+        c["final_fuel_mg"] = k.fuel_kg / kKgPerMg;
+        c["final_imep_bar"] = PaToBar(k.imep_pa);
+        c["final_bmep_bar"] = PaToBar(k.bmep_pa);
+        c["final_brake_efficiency"] = NumberOrNull(k.brake_efficiency);
+        c["final_pmax_main_bar"] = PaToBar(k.pmax_main_pa);
+        c["final_pmax_pre_bar"] = idi ? Json(PaToBar(k.pmax_pre_pa)) : Json(nullptr);
+      }
+      cyls.push_back(c);
+    }
+    j["cylinders"] = cyls;
+  }
+  j["full_load_torque_Nm"] = NumberOrNull(r.full_load_torque_nm);
+  j["cycles"] = static_cast<int>(r.cycles.size());
+  if (r.converged) {
+    j["equilibrium_cycle"] = r.equilibrium_cycle;
+    j["equilibrium_time_s"] = r.equilibrium_time_s;
+  } else {
+    j["equilibrium_cycle"] = nullptr;
+    j["equilibrium_time_s"] = nullptr;
+  }
+  j["equilibrium_definition"] =
+      "first cycle from which every cycle-to-cycle change of the spec section 6 stop test "
+      "(mean speed and torques, governor positions) stays within its tolerance; the run stops "
+      "after /stop/converged_cycles such cycles (cycles = equilibrium_cycle + "
+      "converged_cycles - 1); time at the end of that cycle, from the start of the load change";
+  j["thermo_settle_cycles"] = r.thermo_cycles;
+  j["simulated_time_s"] = r.simulated_time_s;
+  j["wall_time_s"] = wall;
+  j["real_time_factor"] = wall > 0 ? r.simulated_time_s / wall : 0.0;
+  // Extrapolation check against the calibrated operating range (if the model has one).
+  std::vector<std::string> warnings = r.warnings;
+  if (range) {
+    double s_lo = 1e300, s_hi = 0, f_lo = 1e300, f_hi = 0;
+    for (const auto& c : r.cycles) {
+      s_lo = std::min(s_lo, RadSToRpm(c.speed_rad_s));
+      s_hi = std::max(s_hi, RadSToRpm(c.speed_rad_s));
+      f_lo = std::min(f_lo, c.fuel_kg / kKgPerMg);
+      f_hi = std::max(f_hi, c.fuel_kg / kKgPerMg);
+    }
+    const double cs_lo = range->speed_lo_rpm, cs_hi = range->speed_hi_rpm;
+    const double cf_lo = range->fuel_lo_mg, cf_hi = range->fuel_hi_mg;
+    char buf[300];
+    if (!r.cycles.empty() && (s_lo < cs_lo - 1e-6 || s_hi > cs_hi + 1e-6)) {
+      std::snprintf(buf, sizeof buf,
+                    "speed %.0f-%.0f rpm leaves the calibrated range %.0f-%.0f rpm (extrapolation)",
+                    s_lo, s_hi, cs_lo, cs_hi);
+      warnings.push_back(buf);
+    }
+    if (!r.cycles.empty() && (f_lo < cf_lo - 1e-6 || f_hi > cf_hi + 1e-6)) {
+      std::snprintf(buf, sizeof buf,
+                    "fuel %.2f-%.2f mg leaves the calibrated range %.2f-%.2f mg (extrapolation)",
+                    f_lo, f_hi, cf_lo, cf_hi);
+      warnings.push_back(buf);
+    }
+  }
+  // Cycles that did not ignite or burned incompletely by EVO (any cylinder).
+  {
+    int n_low = 0, worst_cycle = 0, worst_cyl = 0;
+    double worst = 2.0;
+    for (const auto& c : r.cycles) {
+      auto note = [&](double e, int cyl) {
+        if (!engine::CombustionIncomplete(e)) return;
+        if (e < worst) {
+          worst = e;
+          worst_cycle = c.cycle;
+          worst_cyl = cyl;
+        }
+      };
+      bool low = engine::CombustionIncomplete(c.combustion_efficiency_evo);
+      if (c.cylinders.empty())
+        note(c.combustion_efficiency_evo, 0);
+      else
+        for (std::size_t i = 0; i < c.cylinders.size(); ++i)
+          note(c.cylinders[i].combustion_efficiency_evo, static_cast<int>(i) + 1);
+      n_low += low ? 1 : 0;
+    }
+    if (n_low > 0) {
+      const std::string where =
+          std::to_string(n_low) + " of " + std::to_string(r.cycles.size()) +
+          " cycles burn incompletely; the lowest, cycle " + std::to_string(worst_cycle) +
+          (worst_cyl > 0 ? " cylinder " + std::to_string(worst_cyl) : std::string());
+      warnings.push_back(engine::CombustionWarning(worst, where));
+    }
+  }
+  j["warnings"] = warnings;
+  Json prov;
+  prov["scenario_file"] = o->scenario;
+  prov["scenario_sha256"] = io::Sha256File(o->scenario);
+  prov["model_file"] = ls.scenario.model_path;
+  prov["model_sha256"] = io::Sha256File(ls.scenario.model_path);
+  prov["overrides"] = o->sets;
+  prov["model_overrides_applied"] = ls.model_sets;
+  if (!cylinder_provenance.is_null()) prov["cylinder_model"] = cylinder_provenance;
+  if (!ls.model.provenance.is_null()) prov["model_provenance"] = ls.model.provenance;
+  prov["idisim_version"] = IDISIM_VERSION;
+  prov["git_revision"] = io::GitRevision();
+  j["provenance"] = prov;
+  j["scenario_document"] = ls.scenario_json;
+
+  const std::string dir = stage.dir();
+  const io::CsvTable cycles = CyclesCsv(r, idi);
+  io::WriteFileAtomic(dir + "cycles.csv", cycles.ToString());
+  std::optional<io::CsvTable> samples;
+  if (o->per_degree) {
+    samples = SamplesCsv(r);
+    io::WriteFileAtomic(dir + "per_degree.csv", samples->ToString());
+  } else {
+    stage.RemoveAtCommit({"per_degree.csv"});
+  }
+  io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
+  if (o->no_plot || r.cycles.empty()) stage.RemoveAtCommit({"transient.gp", "transient.png"});
+  if (!o->no_plot && !r.cycles.empty()) {
+    // A DI engine has no prechamber p_max (an empty column).
+    const std::string script =
+        ls.multi_cylinder
+            ? MultiPlot(ls.scenario.name, cyl_names)
+            : io::FillTemplate(kPlot, {{"%TITLE%", io::GnuplotQuoted(ls.scenario.name)},
+                                       {"%PRE_PMAX%", idi ? ", 'cycles.csv' using 1:16 with "
+                                                            "lines lw 2 dt 2 title 'prechamber'"
+                                                          : ""}});
+    const std::string warn = io::WritePlot(dir, "transient.gp", script, "transient.png");
+    if (!warn.empty())
+      std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
+  }
+  {
+    io::HtmlReport h("idisim transient: " + ls.scenario.name);
+    h.Status(std::string("stop reason: ") + r.stop_reason + (r.stalled ? " (stalled)" : "") +
+                 (r.diverged ? " (diverged)" : ""),
+             !r.diverged && !r.stalled && r.converged);
+    h.Heading("Inputs");
+    std::string overrides;
+    for (const auto& item : o->sets) overrides += (overrides.empty() ? "" : "; ") + item;
+    std::vector<io::HtmlReport::KeyValue> kv{{"scenario", ls.scenario.name},
+                                             {"model", ls.model.model.config.name},
+                                             {"overrides", overrides.empty() ? "none" : overrides}};
+    if (ls.multi_cylinder) kv.push_back({"cylinders", std::to_string(ls.multi.CylinderCount())});
+    for (const auto& b : io::BuildRows()) kv.push_back(b);
+    h.KeyValues(kv);
+    std::vector<io::InputFile> files{
+        {"scenario", o->scenario, prov["scenario_sha256"].get<std::string>()},
+        {"model", ls.scenario.model_path, prov["model_sha256"].get<std::string>()}};
+    if (!cylinder_provenance.is_null())
+      files.push_back({"cylinder model", cylinder_provenance["file"].get<std::string>(),
+                       cylinder_provenance["sha256"].get<std::string>()});
+    h.Inputs(files);
+    h.Heading("Key figures");
+    h.Figures(j, {{"speed_droop_pct", "speed droop [%]"},
+                  {"min_speed_rpm", "minimum speed [rpm]"},
+                  {"min_speed_cycle", "cycle of the minimum"},
+                  {"initial_speed_rpm", "initial speed [rpm]"},
+                  {"final_speed_rpm", "final speed [rpm]"},
+                  {"recovery_period_s", "recovery period [s]"},
+                  {"equilibrium_cycle", "equilibrium cycle"},
+                  {"initial_fuel_mg", "initial fuel [mg/cycle]"},
+                  {"final_fuel_mg", "final fuel [mg/cycle]"},
+                  {"final_total_fuel_mg", "final fuel, all cylinders [mg/cycle]"},
+                  {"final_load_pct", "final load [%]"},
+                  {"cycles", "cycles"},
+                  {"converged", "converged"},
+                  {"stalled", "stalled"},
+                  {"diverged", "diverged"}});
+    if (ls.multi_cylinder && j.contains("cylinders")) {
+      std::vector<std::vector<std::string>> rows;
+      for (const auto& c : j["cylinders"])
+        rows.push_back({io::CellText(c["cylinder"]), io::CellText(c["static_injection_deg_btdc"]),
+                        io::CellText(c["differs_from_base"]),
+                        io::CellText(c.value("final_fuel_mg", Json())),
+                        io::CellText(c.value("final_bmep_bar", Json())),
+                        io::CellText(c.value("final_pmax_main_bar", Json()))});
+      h.Table({"cylinder", "static injection [deg BTDC]", "differs from base", "final fuel [mg]",
+               "final bmep [bar]", "final p_max main [bar]"},
+              rows, "cylinders");
+    }
+    h.Heading("Warnings");
+    h.Warnings(warnings);
+    h.Heading("Plots");
+    if (o->no_plot)
+      h.Note("no plots: the run was made with --no-plot");
+    else if (r.cycles.empty())
+      h.Note("no plots: no cycle to plot");
+    else
+      h.Image(dir + "transient.png", "transient.png: speed, fuel, torques, governor per cycle");
+    io::WriteFileAtomic(dir + "report.html", h.ToString());
+  }
+  stage.Commit();
+  if (result) {
+    result->exit_code = r.diverged ? 3 : 0;
+    result->out = o->out;
+    result->documents.emplace("summary.json", j);
+    result->tables.emplace("cycles.csv", cycles);
+    if (samples) result->tables.emplace("per_degree.csv", *samples);
+  }
+  for (const auto& w : warnings) std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
+  if (r.diverged) {
+    if (r.cycles.empty())
+      std::fprintf(stderr, "idisim transient: %s; no cycle to report, see summary.json\n",
+                   r.stop_reason.c_str());
+    else
+      std::fprintf(stderr,
+                   "idisim transient: %s after %zu cycles; outputs written up to the last finite "
+                   "cycle, see summary.json\n",
+                   r.stop_reason.c_str(), r.cycles.size());
+    return 3;
+  }
+  char eq[64] = "";
+  if (r.converged)
+    std::snprintf(eq, sizeof eq, " (equilibrium at cycle %d, %.2f s)", r.equilibrium_cycle,
+                  r.equilibrium_time_s);
+  std::fprintf(stderr,
+               "idisim transient: %s after %zu cycles%s: droop %.2f %%, min %.1f rpm at cycle "
+               "%d, final %.1f rpm, %.2f mg; real-time factor %.1f\n",
+               r.stop_reason.c_str(), r.cycles.size(), eq, 100 * r.speed_droop,
+               RadSToRpm(r.min_speed_rad_s), r.min_speed_cycle, RadSToRpm(r.final_speed_rad_s),
+               r.final_fuel_kg / kKgPerMg, j["real_time_factor"].get<double>());
+  return 0;
+}
+
 Runner RegisterTransient(CLI::App& app) {
-  struct Opts {
-    std::string scenario, model, cylinder_model, out;
-    std::vector<std::string> sets;
-    bool per_degree = false, no_plot = false;
-  };
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<TransientArgs>();
   auto* cmd = app.add_subcommand("transient", "load-acceptance transient from a scenario file");
   cmd->add_option("scenario", o->scenario, "scenario file (JSON)")->required();
   cmd->add_option("--model", o->model, "engine model file (replaces the scenario's /model)");
@@ -203,242 +504,7 @@ Runner RegisterTransient(CLI::App& app) {
   cmd->add_option("--out", o->out, "output directory")->required();
   cmd->add_flag("--per-degree", o->per_degree, "also write per-crank-angle samples");
   cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot");
-  return [o]() -> int {
-    const io::LoadedScenario ls =
-        io::LoadScenario(o->scenario, o->model, o->sets, o->cylinder_model);
-    io::Json cylinder_provenance;
-    if (ls.multi_cylinder && !ls.cylinder_model_path.empty()) {
-      cylinder_provenance["file"] = ls.cylinder_model_path;
-      cylinder_provenance["sha256"] = io::Sha256File(ls.cylinder_model_path);
-      if (!ls.cylinder_provenance.is_null())
-        cylinder_provenance["provenance"] = ls.cylinder_provenance;
-    }
-    // The calibrated operating range (extrapolation warning), checked now, not after the run.
-    const std::optional<io::OperatingRange> range =
-        cylinder_provenance.contains("provenance")
-            ? io::ReadOperatingRange(ls.cylinder_provenance, ls.cylinder_model_path)
-            : io::ReadOperatingRange(ls.model.provenance, ls.scenario.model_path);
-    const bool idi = ls.model.model.HasPrechamber();
-    std::fprintf(stderr, "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
-                 ls.scenario.model_path.c_str());
-    transient::TransientOptions opt;
-    opt.record_per_degree = o->per_degree;
-    const auto t0 = std::chrono::steady_clock::now();
-    if (ls.multi_cylinder && o->per_degree)
-      throw ConfigError("--per-degree is not available for multi-cylinder models (" +
-                        ls.scenario.model_path + ")");
-    io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
-    // No output may be a file this run reads (a scenario or model named summary.json in --out).
-    for (const char* f :
-         {"summary.json", "cycles.csv", "per_degree.csv", "transient.gp", "transient.png"}) {
-      const std::string path = o->out + "/" + f;
-      io::RefuseOverwritingInput(path, o->scenario, "scenario");
-      io::RefuseOverwritingInput(path, ls.scenario.model_path, "model");
-      if (!o->cylinder_model.empty())
-        io::RefuseOverwritingInput(path, o->cylinder_model, "cylinder model");
-    }
-    const transient::TransientResult r =
-        ls.multi_cylinder
-            ? multicyl::RunMultiTransient(ls.model.model, *ls.model.hardware, ls.multi, ls.scenario,
-                                          opt)
-            : transient::RunTransient(ls.model.model, *ls.model.hardware, ls.scenario, opt);
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    using namespace units;
-    Json j;
-    j["scenario"] = ls.scenario.name;
-    j["stop_reason"] = r.stop_reason;
-    j["converged"] = r.converged;
-    j["stalled"] = r.stalled;
-    j["diverged"] = r.diverged;
-    j["speed_droop_pct"] = NumberOrNull(100.0 * r.speed_droop);
-    j["recovery_period_s"] = NumberOrNull(r.recovery_period_s);
-    j["recovery_period_definition"] =
-        "time from the start of the load change to the first instant after the speed minimum at "
-        "which the speed has made up 98 % of the difference between its minimum and its final "
-        "value (cycle-mean speeds at the cycle mid-times, linear interpolation); without "
-        "undershoot, the time at which 98 % of the total speed change is complete";
-    j["min_speed_rpm"] = NumberOrNull(RadSToRpm(r.min_speed_rad_s));
-    j["min_speed_cycle"] = r.cycles.empty() ? Json(nullptr) : Json(r.min_speed_cycle);
-    j["initial_speed_rpm"] = io::RoundSignificant(RadSToRpm(r.initial_speed_rad_s), 12);
-    j["final_speed_rpm"] = NumberOrNull(RadSToRpm(r.final_speed_rad_s));
-    j["initial_fuel_mg"] = NumberOrNull(r.initial_fuel_kg / kKgPerMg);
-    j["final_fuel_mg"] = NumberOrNull(r.final_fuel_kg / kKgPerMg);
-    j["final_load_pct"] = NumberOrNull(100.0 * r.final_load_fraction);
-    std::vector<std::string> cyl_names;
-    if (ls.multi_cylinder) {
-      const auto& mc = ls.multi;
-      const auto& p = ls.model.model.config;
-      const double base_soi = p.injection.static_timing_rad;
-      j["cylinder_count"] = mc.CylinderCount();
-      j["firing_order"] = mc.firing_order;
-      j["single_cylinder_philosophy"] = mc.single_cylinder_philosophy;
-      j["final_total_fuel_mg"] = NumberOrNull(r.final_total_fuel_kg / kKgPerMg);
-      j["fuel_mg_definition"] = "fuel per cylinder and cycle, mean over the cylinders";
-      Json cyls = Json::array();
-      for (int i = 0; i < mc.CylinderCount(); ++i) {
-        const auto& ov = mc.cylinders[i];
-        const double soi_deg = -ov.static_timing_rad / kRadPerDeg;
-        const bool odd = std::fabs(ov.static_timing_rad - base_soi) > 1e-12 ||
-                         std::fabs(ov.delay_s - p.injection.delay_s) > 1e-15 ||
-                         ov.fuel_delivery_factor != 1.0;
-        char name[96];
-        std::snprintf(name, sizeof name, "cyl %d (SOI %g deg BTDC)%s", i + 1, soi_deg,
-                      odd ? " *" : "");
-        cyl_names.push_back(name);
-        Json c;
-        c["cylinder"] = i + 1;
-        c["static_injection_deg_btdc"] = soi_deg;
-        c["differs_from_base"] = odd;
-        if (!r.cycles.empty()) {
-          const auto& k = r.cycles.back().cylinders[i];
-          c["final_fuel_mg"] = k.fuel_kg / kKgPerMg;
-          c["final_imep_bar"] = PaToBar(k.imep_pa);
-          c["final_bmep_bar"] = PaToBar(k.bmep_pa);
-          c["final_brake_efficiency"] = NumberOrNull(k.brake_efficiency);
-          c["final_pmax_main_bar"] = PaToBar(k.pmax_main_pa);
-          c["final_pmax_pre_bar"] = idi ? Json(PaToBar(k.pmax_pre_pa)) : Json(nullptr);
-        }
-        cyls.push_back(c);
-      }
-      j["cylinders"] = cyls;
-    }
-    j["full_load_torque_Nm"] = NumberOrNull(r.full_load_torque_nm);
-    j["cycles"] = static_cast<int>(r.cycles.size());
-    if (r.converged) {
-      j["equilibrium_cycle"] = r.equilibrium_cycle;
-      j["equilibrium_time_s"] = r.equilibrium_time_s;
-    } else {
-      j["equilibrium_cycle"] = nullptr;
-      j["equilibrium_time_s"] = nullptr;
-    }
-    j["equilibrium_definition"] =
-        "first cycle from which every cycle-to-cycle change of the spec section 6 stop test "
-        "(mean speed and torques, governor positions) stays within its tolerance; the run stops "
-        "after /stop/converged_cycles such cycles (cycles = equilibrium_cycle + "
-        "converged_cycles - 1); time at the end of that cycle, from the start of the load change";
-    j["thermo_settle_cycles"] = r.thermo_cycles;
-    j["simulated_time_s"] = r.simulated_time_s;
-    j["wall_time_s"] = wall;
-    j["real_time_factor"] = wall > 0 ? r.simulated_time_s / wall : 0.0;
-    // Extrapolation check against the calibrated operating range (if the model has one).
-    std::vector<std::string> warnings = r.warnings;
-    if (range) {
-      double s_lo = 1e300, s_hi = 0, f_lo = 1e300, f_hi = 0;
-      for (const auto& c : r.cycles) {
-        s_lo = std::min(s_lo, RadSToRpm(c.speed_rad_s));
-        s_hi = std::max(s_hi, RadSToRpm(c.speed_rad_s));
-        f_lo = std::min(f_lo, c.fuel_kg / kKgPerMg);
-        f_hi = std::max(f_hi, c.fuel_kg / kKgPerMg);
-      }
-      const double cs_lo = range->speed_lo_rpm, cs_hi = range->speed_hi_rpm;
-      const double cf_lo = range->fuel_lo_mg, cf_hi = range->fuel_hi_mg;
-      char buf[300];
-      if (!r.cycles.empty() && (s_lo < cs_lo - 1e-6 || s_hi > cs_hi + 1e-6)) {
-        std::snprintf(
-            buf, sizeof buf,
-            "speed %.0f-%.0f rpm leaves the calibrated range %.0f-%.0f rpm (extrapolation)", s_lo,
-            s_hi, cs_lo, cs_hi);
-        warnings.push_back(buf);
-      }
-      if (!r.cycles.empty() && (f_lo < cf_lo - 1e-6 || f_hi > cf_hi + 1e-6)) {
-        std::snprintf(buf, sizeof buf,
-                      "fuel %.2f-%.2f mg leaves the calibrated range %.2f-%.2f mg (extrapolation)",
-                      f_lo, f_hi, cf_lo, cf_hi);
-        warnings.push_back(buf);
-      }
-    }
-    // Cycles that did not ignite or burned incompletely by EVO (any cylinder).
-    {
-      int n_low = 0, worst_cycle = 0, worst_cyl = 0;
-      double worst = 2.0;
-      for (const auto& c : r.cycles) {
-        auto note = [&](double e, int cyl) {
-          if (!engine::CombustionIncomplete(e)) return;
-          if (e < worst) {
-            worst = e;
-            worst_cycle = c.cycle;
-            worst_cyl = cyl;
-          }
-        };
-        bool low = engine::CombustionIncomplete(c.combustion_efficiency_evo);
-        if (c.cylinders.empty())
-          note(c.combustion_efficiency_evo, 0);
-        else
-          for (std::size_t i = 0; i < c.cylinders.size(); ++i)
-            note(c.cylinders[i].combustion_efficiency_evo, static_cast<int>(i) + 1);
-        n_low += low ? 1 : 0;
-      }
-      if (n_low > 0) {
-        const std::string where =
-            std::to_string(n_low) + " of " + std::to_string(r.cycles.size()) +
-            " cycles burn incompletely; the lowest, cycle " + std::to_string(worst_cycle) +
-            (worst_cyl > 0 ? " cylinder " + std::to_string(worst_cyl) : std::string());
-        warnings.push_back(engine::CombustionWarning(worst, where));
-      }
-    }
-    j["warnings"] = warnings;
-    Json prov;
-    prov["scenario_file"] = o->scenario;
-    prov["scenario_sha256"] = io::Sha256File(o->scenario);
-    prov["model_file"] = ls.scenario.model_path;
-    prov["model_sha256"] = io::Sha256File(ls.scenario.model_path);
-    prov["overrides"] = o->sets;
-    prov["model_overrides_applied"] = ls.model_sets;
-    if (!cylinder_provenance.is_null()) prov["cylinder_model"] = cylinder_provenance;
-    if (!ls.model.provenance.is_null()) prov["model_provenance"] = ls.model.provenance;
-    prov["idisim_version"] = IDISIM_VERSION;
-    prov["git_revision"] = io::GitRevision();
-    j["provenance"] = prov;
-    j["scenario_document"] = ls.scenario_json;
-
-    const std::string dir = stage.dir();
-    io::WriteFileAtomic(dir + "cycles.csv", CyclesCsv(r, idi));
-    if (o->per_degree)
-      io::WriteFileAtomic(dir + "per_degree.csv", SamplesCsv(r));
-    else
-      stage.RemoveAtCommit({"per_degree.csv"});
-    io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
-    if (o->no_plot || r.cycles.empty()) stage.RemoveAtCommit({"transient.gp", "transient.png"});
-    if (!o->no_plot && !r.cycles.empty()) {
-      // A DI engine has no prechamber p_max (an empty column).
-      const std::string script =
-          ls.multi_cylinder
-              ? MultiPlot(ls.scenario.name, cyl_names)
-              : io::FillTemplate(kPlot, {{"%TITLE%", io::GnuplotQuoted(ls.scenario.name)},
-                                         {"%PRE_PMAX%", idi ? ", 'cycles.csv' using 1:16 with "
-                                                              "lines lw 2 dt 2 title 'prechamber'"
-                                                            : ""}});
-      const std::string warn = io::WritePlot(dir, "transient.gp", script, "transient.png");
-      if (!warn.empty())
-        std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
-    }
-    stage.Commit();
-    for (const auto& w : warnings)
-      std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
-    if (r.diverged) {
-      if (r.cycles.empty())
-        std::fprintf(stderr, "idisim transient: %s; no cycle to report, see summary.json\n",
-                     r.stop_reason.c_str());
-      else
-        std::fprintf(stderr,
-                     "idisim transient: %s after %zu cycles; outputs written up to the last finite "
-                     "cycle, see summary.json\n",
-                     r.stop_reason.c_str(), r.cycles.size());
-      return 3;
-    }
-    char eq[64] = "";
-    if (r.converged)
-      std::snprintf(eq, sizeof eq, " (equilibrium at cycle %d, %.2f s)", r.equilibrium_cycle,
-                    r.equilibrium_time_s);
-    std::fprintf(stderr,
-                 "idisim transient: %s after %zu cycles%s: droop %.2f %%, min %.1f rpm at cycle "
-                 "%d, final %.1f rpm, %.2f mg; real-time factor %.1f\n",
-                 r.stop_reason.c_str(), r.cycles.size(), eq, 100 * r.speed_droop,
-                 RadSToRpm(r.min_speed_rad_s), r.min_speed_cycle, RadSToRpm(r.final_speed_rad_s),
-                 r.final_fuel_kg / kKgPerMg, j["real_time_factor"].get<double>());
-    return 0;
-  };
+  return [o]() -> int { return RunTransient(*o); };
 }
 
 }  // namespace idisim::cli

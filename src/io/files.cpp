@@ -241,17 +241,31 @@ extern "C" void RemoveStageOnSignal(int sig) {
   std::raise(sig);
 }
 
+// The handlers the stage replaced, put back when it is released (a process that goes on after
+// the run, such as a Python session, keeps its own Ctrl-C handling).
+const int kCleanupSignals[3] = {SIGINT, SIGTERM, SIGHUP};
+struct sigaction g_previous_handlers[3];
+bool g_handlers_saved = false;
+
 void ArmSignalCleanup(const std::string& stage, const std::string& lock) {
   if (stage.size() >= sizeof g_stage_path || lock.size() >= sizeof g_lock_path) return;
   std::memcpy(g_stage_path, stage.c_str(), stage.size() + 1);
   std::memcpy(g_lock_path, lock.c_str(), lock.size() + 1);
   g_stage_active = true;
-  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+  for (int k = 0; k < 3; ++k) {
     struct sigaction sa {};
     sa.sa_handler = RemoveStageOnSignal;
     sigemptyset(&sa.sa_mask);
-    ::sigaction(sig, &sa, nullptr);
+    ::sigaction(kCleanupSignals[k], &sa, &g_previous_handlers[k]);
   }
+  g_handlers_saved = true;
+}
+
+void DisarmSignalCleanup() {
+  g_stage_active = false;
+  if (!g_handlers_saved) return;
+  for (int k = 0; k < 3; ++k) ::sigaction(kCleanupSignals[k], &g_previous_handlers[k], nullptr);
+  g_handlers_saved = false;
 }
 
 const char kStageInfix[] = ".idisim-stage-";
@@ -327,7 +341,7 @@ void OutputStage::RemoveAtCommit(const std::vector<std::string>& names) {
 }
 
 void OutputStage::Release() {
-  g_stage_active = false;
+  DisarmSignalCleanup();
   std::error_code ec;
   if (!stage_dir_.empty()) fs::remove_all(stage_dir_, ec);
   stage_dir_.clear();

@@ -1,0 +1,435 @@
+// Python module `idisim` (pybind11, docs/python.md): the commands of the command line as
+// functions. Each run calls the same function as `idisim <command>` (cli/commands.h), writes the
+// same files into `out` (report.html included) and returns what it wrote as Python objects:
+// JSON documents as dicts, CSV tables as dicts of numpy arrays. Input errors raise idisim.Error
+// (ConfigError, DataError) with the command line's message (file, JSON pointer, rule).
+// SPDX-License-Identifier: MIT
+#include <dlfcn.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cli/commands.h"
+#include "core/errors.h"
+#include "core/units.h"
+#include "io/measurements.h"
+#include "io/model_json.h"
+#include "io/version.h"
+
+namespace py = pybind11;
+namespace fs = std::filesystem;
+
+namespace idisim::python {
+namespace {
+
+// One run at a time: a run owns the process's output stage and its signal handlers (io/files.h).
+std::mutex g_run_mutex;
+
+std::string PathOf(const py::handle& p) {
+  return py::str(py::module_::import("os").attr("fspath")(p)).cast<std::string>();
+}
+std::string OptionalPath(const py::object& p) { return p.is_none() ? std::string() : PathOf(p); }
+
+// {pointer: value} (or a list of "pointer=value" strings) as --set items: a str value is taken
+// as typed after '=' on the command line, anything else as its JSON text (json.dumps).
+std::vector<std::string> SetItems(const py::object& overrides) {
+  std::vector<std::string> items;
+  if (overrides.is_none()) return items;
+  if (py::isinstance<py::dict>(overrides)) {
+    const py::object dumps = py::module_::import("json").attr("dumps");
+    for (const auto& kv : overrides.cast<py::dict>()) {
+      if (!py::isinstance<py::str>(kv.first))
+        throw py::type_error("overrides: keys must be JSON pointers (str), got " +
+                             py::repr(kv.first).cast<std::string>());
+      const std::string value = py::isinstance<py::str>(kv.second)
+                                    ? kv.second.cast<std::string>()
+                                    : dumps(kv.second).cast<std::string>();
+      items.push_back(kv.first.cast<std::string>() + "=" + value);
+    }
+    return items;
+  }
+  for (const auto& item : overrides) {
+    if (!py::isinstance<py::str>(item))
+      throw py::type_error("overrides: a dict {pointer: value} or a list of \"pointer=value\"");
+    items.push_back(item.cast<std::string>());
+  }
+  return items;
+}
+
+py::object ToPython(const io::Json& j) {
+  return py::module_::import("json").attr("loads")(j.dump());
+}
+
+py::dict TableToPython(const io::CsvTable& t) {
+  py::dict d;
+  const std::size_t n = t.num_rows();
+  for (std::size_t c = 0; c < t.columns().size(); ++c) {
+    py::array_t<double> a(static_cast<py::ssize_t>(n));
+    auto w = a.mutable_unchecked<1>();
+    for (std::size_t r = 0; r < n; ++r) w(static_cast<py::ssize_t>(r)) = t.at(r, c);
+    d[py::str(t.columns()[c])] = a;
+  }
+  return d;
+}
+
+py::array_t<double> Array(const std::vector<double>& v, double scale) {
+  py::array_t<double> a(static_cast<py::ssize_t>(v.size()));
+  auto w = a.mutable_unchecked<1>();
+  for (std::size_t i = 0; i < v.size(); ++i) w(static_cast<py::ssize_t>(i)) = v[i] * scale;
+  return a;
+}
+
+// The study's results.json records as columns: numbers (and null as NaN) as float arrays,
+// anything else as a list.
+py::dict RecordsToColumns(const io::Json& records) {
+  py::dict d;
+  if (!records.is_array() || records.empty()) return d;
+  for (auto it = records[0].begin(); it != records[0].end(); ++it) {
+    const std::string& key = it.key();
+    bool numeric = true;
+    for (const auto& r : records) {
+      const io::Json& v = r[key];
+      if (!(v.is_null() || (v.is_number() && !v.is_boolean()))) numeric = false;
+    }
+    if (numeric) {
+      std::vector<double> v;
+      for (const auto& r : records)
+        v.push_back(r[key].is_null() ? std::numeric_limits<double>::quiet_NaN()
+                                     : r[key].get<double>());
+      d[py::str(key)] = Array(v, 1.0);
+    } else {
+      py::list l;
+      for (const auto& r : records) l.append(ToPython(r[key]));
+      d[py::str(key)] = l;
+    }
+  }
+  return d;
+}
+
+template <typename Args>
+cli::CommandResult Run(int (*run)(const Args&, cli::CommandResult*), const Args& args) {
+  cli::CommandResult result;
+  py::gil_scoped_release release;
+  std::lock_guard<std::mutex> lock(g_run_mutex);
+  result.exit_code = run(args, &result);
+  return result;
+}
+
+py::dict Common(const cli::CommandResult& r) {
+  py::dict d;
+  d["exit_code"] = r.exit_code;
+  d["out"] = r.out;
+  d["report_html"] = (fs::path(r.out) / "report.html").string();
+  return d;
+}
+
+// The idisim binary that study runs: $IDISIM_EXE, the installed one beside this module, or the
+// one of the build tree this module was built in.
+std::string Executable() {
+  if (const char* e = std::getenv("IDISIM_EXE"); e && *e) return e;
+  Dl_info info{};
+  if (::dladdr(reinterpret_cast<void*>(&Executable), &info) && info.dli_fname) {
+    const fs::path beside =
+        fs::path(info.dli_fname).parent_path() / IDISIM_BIN_FROM_MODULE / "idisim";
+    std::error_code ec;
+    if (fs::is_regular_file(beside, ec)) return fs::weakly_canonical(beside, ec).string();
+  }
+  std::error_code ec;
+  if (fs::is_regular_file(IDISIM_BUILD_BINARY, ec)) return IDISIM_BUILD_BINARY;
+  throw Error("cannot find the idisim binary (not installed beside the module, no build tree at " +
+              std::string(IDISIM_BUILD_BINARY) + "); set IDISIM_EXE or pass executable=");
+}
+
+// A model file loaded with overrides (validated now); runs reload it from its file so that their
+// provenance (SHA-256 of the file, the overrides) is the command line's.
+struct Model {
+  std::string path;
+  std::vector<std::string> overrides;
+  io::LoadedModel loaded;
+};
+
+// model: a path or a Model; its overrides come before `extra`.
+void ModelArg(const py::object& model, const py::object& extra, std::string* path,
+              std::vector<std::string>* sets) {
+  if (py::isinstance<Model>(model)) {
+    const Model& m = model.cast<const Model&>();
+    *path = m.path;
+    *sets = m.overrides;
+  } else {
+    *path = PathOf(model);
+    sets->clear();
+  }
+  for (const auto& s : SetItems(extra)) sets->push_back(s);
+}
+
+}  // namespace
+}  // namespace idisim::python
+
+PYBIND11_MODULE(idisim, m) {
+  using namespace idisim;
+  using namespace idisim::python;
+  m.doc() =
+      "idisim: IDI diesel cycle model, calibration and transient toolkit (docs/python.md). "
+      "Every run writes the files of the command line into `out` and returns them as Python "
+      "objects.";
+  m.attr("__version__") = IDISIM_VERSION;
+  m.attr("git_revision") = io::GitRevision();
+
+  static py::exception<Error> error(m, "Error");
+  static py::exception<ConfigError> config_error(m, "ConfigError", error.ptr());
+  static py::exception<DataError> data_error(m, "DataError", error.ptr());
+  error.attr("__doc__") =
+      "Bad input (file, value or argument): the message names the file, the JSON "
+      "pointer and the rule, as the command line's (exit 2) does.";
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const ConfigError& e) {
+      PyErr_SetString(config_error.ptr(), e.what());
+    } catch (const DataError& e) {
+      PyErr_SetString(data_error.ptr(), e.what());
+    } catch (const Error& e) {
+      PyErr_SetString(error.ptr(), e.what());
+    }
+  });
+
+  m.def("executable", &Executable,
+        "The idisim binary that study() runs: $IDISIM_EXE, else the installed binary beside this "
+        "module, else the build tree's.");
+
+  py::class_<Model>(m, "Model", "An engine model file loaded with overrides (load_model).")
+      .def_readonly("path", &Model::path, "the model file")
+      .def_readonly("overrides", &Model::overrides, "the overrides as --set items")
+      .def_property_readonly(
+          "name", [](const Model& x) { return x.loaded.model.config.name; }, "the model's name")
+      .def_property_readonly(
+          "has_prechamber", [](const Model& x) { return x.loaded.model.HasPrechamber(); },
+          "True for an IDI (two-chamber) model")
+      .def(
+          "to_dict",
+          [](const Model& x) {
+            return ToPython(
+                io::ModelToJson(x.loaded.model, x.loaded.hardware ? &*x.loaded.hardware : nullptr));
+          },
+          "The model with its overrides applied, every key written (as simulate's "
+          "summary['inputs']['model'])")
+      .def("__repr__", [](const Model& x) {
+        return "idisim.Model('" + x.path + "', " + std::to_string(x.overrides.size()) +
+               " overrides)";
+      });
+
+  m.def(
+      "load_model",
+      [](const py::object& path, const py::object& overrides) {
+        Model x;
+        x.path = PathOf(path);
+        x.overrides = SetItems(overrides);
+        py::gil_scoped_release release;
+        x.loaded = io::LoadModel(x.path, x.overrides);
+        return x;
+      },
+      py::arg("path"), py::arg("overrides") = py::none(),
+      "Loads and validates a model file; overrides {pointer: value} as --set /pointer=value.");
+
+  m.def(
+      "simulate",
+      [](const py::object& model, const py::object& out, std::optional<double> speed_rpm,
+         std::optional<double> fuel_mg, const py::object& overrides, bool plot) {
+        cli::SimulateArgs a;
+        ModelArg(model, overrides, &a.model, &a.sets);
+        a.out = PathOf(out);
+        a.speed_rpm = speed_rpm;
+        a.fuel_mg = fuel_mg;
+        a.no_plot = !plot;
+        const cli::CommandResult r = Run(&cli::RunSimulate, a);
+        py::dict d = Common(r);
+        d["summary"] = ToPython(r.documents.at("summary.json"));
+        const auto t = r.tables.find("trace.csv");
+        d["trace"] = t == r.tables.end() ? py::object(py::none()) : TableToPython(t->second);
+        return d;
+      },
+      py::arg("model"), py::arg("out"), py::kw_only(), py::arg("speed_rpm") = py::none(),
+      py::arg("fuel_mg") = py::none(), py::arg("overrides") = py::none(), py::arg("plot") = true,
+      "Steady-state cycle (idisim simulate). Returns {'exit_code', 'out', 'report_html', "
+      "'summary': dict, 'trace': {column: numpy array} or None if diverged}.");
+
+  m.def(
+      "transient",
+      [](const py::object& scenario, const py::object& out, const py::object& model,
+         const py::object& cylinder_model, const py::object& overrides, bool per_degree,
+         bool plot) {
+        cli::TransientArgs a;
+        a.scenario = PathOf(scenario);
+        a.out = PathOf(out);
+        a.model = OptionalPath(model);
+        a.cylinder_model = OptionalPath(cylinder_model);
+        a.sets = SetItems(overrides);
+        a.per_degree = per_degree;
+        a.no_plot = !plot;
+        const cli::CommandResult r = Run(&cli::RunTransient, a);
+        py::dict d = Common(r);
+        d["summary"] = ToPython(r.documents.at("summary.json"));
+        d["cycles"] = TableToPython(r.tables.at("cycles.csv"));
+        const auto t = r.tables.find("per_degree.csv");
+        d["per_degree"] = t == r.tables.end() ? py::object(py::none()) : TableToPython(t->second);
+        return d;
+      },
+      py::arg("scenario"), py::arg("out"), py::kw_only(), py::arg("model") = py::none(),
+      py::arg("cylinder_model") = py::none(), py::arg("overrides") = py::none(),
+      py::arg("per_degree") = false, py::arg("plot") = true,
+      "Load-acceptance transient (idisim transient). Returns {'exit_code', 'out', "
+      "'report_html', 'summary', 'cycles': {column: array}, 'per_degree': {column: array} or "
+      "None}.");
+
+  m.def(
+      "load_measurements",
+      [](const py::object& path, const py::object& overrides) {
+        const std::string p = PathOf(path);
+        const std::vector<std::string> sets = SetItems(overrides);
+        engine::MeasurementSet s;
+        {
+          py::gil_scoped_release release;
+          s = io::LoadMeasurementSet(p, sets);
+        }
+        using namespace units;
+        py::dict d;
+        d["name"] = s.name;
+        d["description"] = s.description;
+        d["path"] = s.path;
+        py::list points;
+        for (const auto& mp : s.points) {
+          py::dict q;
+          q["name"] = mp.name;
+          q["speed_rpm"] = RadSToRpm(mp.speed_rad_s);
+          q["fuel_mg"] = mp.fuel_kg / kKgPerMg;
+          q["p_intake_bar"] = PaToBar(mp.p_intake_pa);
+          q["t_intake_K"] = mp.t_intake_k;
+          q["static_injection_deg"] =
+              mp.has_injection_timing ? py::object(py::float_(RadToDeg(mp.static_injection_rad)))
+                                      : py::object(py::none());
+          q["cycles_averaged"] = mp.cycles_averaged;
+          q["theta_deg"] = Array(mp.theta_rad, kDegPerRad);
+          q["p_main_bar"] = Array(mp.p_main_pa, 1.0 / kPaPerBar);
+          q["sigma_bar"] = Array(mp.sigma_pa, 1.0 / kPaPerBar);
+          q["p_pre_bar"] = mp.p_pre_pa.empty() ? py::object(py::none())
+                                               : py::object(Array(mp.p_pre_pa, 1.0 / kPaPerBar));
+          py::list proc;
+          for (const auto& st : mp.processing) proc.append(py::make_tuple(st.name, st.detail));
+          q["processing"] = proc;
+          q["source_files"] = mp.source_files;
+          points.append(q);
+        }
+        d["points"] = points;
+        return d;
+      },
+      py::arg("path"), py::arg("overrides") = py::none(),
+      "Loads a measurement set (docs/measurements.md) as calibrate and analyze read it. Returns "
+      "{'name', 'description', 'path', 'points': [dict per point with numpy arrays]}.");
+
+  m.def(
+      "calibrate",
+      [](const py::object& recipe, const py::object& out, const py::object& overrides, bool plot) {
+        cli::CalibrateArgs a;
+        a.recipe = PathOf(recipe);
+        a.out = PathOf(out);
+        a.sets = SetItems(overrides);
+        a.no_plot = !plot;
+        const cli::CommandResult r = Run(&cli::RunCalibrate, a);
+        py::dict d = Common(r);
+        d["report"] = ToPython(r.documents.at("report.json"));
+        const auto c = r.documents.find("calibrated.json");
+        d["calibrated"] = c == r.documents.end() ? py::object(py::none()) : ToPython(c->second);
+        d["calibrated_model"] =
+            c == r.documents.end()
+                ? py::object(py::none())
+                : py::object(py::str((fs::path(r.out) / "calibrated.json").string()));
+        return d;
+      },
+      py::arg("recipe"), py::arg("out"), py::kw_only(), py::arg("overrides") = py::none(),
+      py::arg("plot") = true,
+      "Calibration (idisim calibrate). Returns {'exit_code' (3: a stage failed), 'out', "
+      "'report_html', 'report': dict, 'calibrated': dict or None, 'calibrated_model': path of "
+      "calibrated.json or None}.");
+
+  m.def(
+      "study",
+      [](const py::object& study, const py::object& out, std::optional<int> jobs,
+         const py::object& model, const py::object& cylinder_model, long max_runs, bool yes,
+         bool force, bool quiet, bool plot, const py::object& executable) {
+        cli::StudyArgs a;
+        a.study = PathOf(study);
+        a.out = PathOf(out);
+        a.jobs = jobs.value_or(0);
+        if (a.jobs < 0 || a.jobs > 1024)
+          throw ConfigError("jobs " + std::to_string(a.jobs) + ": violated constraint 1..1024");
+        if (max_runs < 1) throw ConfigError("max_runs: violated constraint >= 1");
+        a.model = OptionalPath(model);
+        a.cylinder_model = OptionalPath(cylinder_model);
+        a.max_runs = max_runs;
+        a.yes = yes;
+        a.force = force;
+        a.quiet = quiet;
+        a.no_plot = !plot;
+        a.idisim_exe = executable.is_none() ? Executable() : PathOf(executable);
+        a.allow_mpi = false;
+        const cli::CommandResult r = Run(&cli::RunStudy, a);
+        py::dict d = Common(r);
+        d["study"] = ToPython(r.documents.at("study.json"));
+        d["results"] = RecordsToColumns(r.documents.at("results.json"));
+        return d;
+      },
+      py::arg("study"), py::arg("out"), py::kw_only(), py::arg("jobs") = py::none(),
+      py::arg("model") = py::none(), py::arg("cylinder_model") = py::none(),
+      py::arg("max_runs") = static_cast<long>(io::kStudyDefaultMaxRuns), py::arg("yes") = false,
+      py::arg("force") = false, py::arg("quiet") = true, py::arg("plot") = true,
+      py::arg("executable") = py::none(),
+      "Study (idisim study): every run is the idisim binary (executable()). Returns "
+      "{'exit_code' (3: a run failed), 'out', 'report_html', 'study': dict, 'results': "
+      "{column: numpy array or list}}.");
+
+  m.def(
+      "analyze",
+      [](const py::object& measurement_set, const py::object& model, const py::object& out,
+         const py::object& overrides, std::optional<std::vector<double>> compression_window_deg,
+         std::optional<std::vector<double>> expansion_window_deg, std::optional<double> t_ivc_k,
+         bool main_chamber_only, bool plot) {
+        cli::AnalyzeArgs a;
+        a.set_path = PathOf(measurement_set);
+        a.model = PathOf(model);
+        a.out = PathOf(out);
+        a.sets = SetItems(overrides);
+        for (const auto* w : {&compression_window_deg, &expansion_window_deg})
+          if (*w && (*w)->size() != 2)
+            throw ConfigError("a window is two angles (LO, HI) in degrees");
+        if (compression_window_deg) a.comp = *compression_window_deg;
+        if (expansion_window_deg) a.expn = *expansion_window_deg;
+        if (t_ivc_k) {
+          if (*t_ivc_k == 0) throw ConfigError("t_ivc_k 0: violated constraint 150 <= T <= 1500 K");
+          a.t_ivc_k = *t_ivc_k;
+        }
+        a.main_only = main_chamber_only;
+        a.no_plot = !plot;
+        const cli::CommandResult r = Run(&cli::RunAnalyze, a);
+        py::dict d = Common(r);
+        d["summary"] = ToPython(r.documents.at("summary.json"));
+        return d;
+      },
+      py::arg("measurement_set"), py::arg("model"), py::arg("out"), py::kw_only(),
+      py::arg("overrides") = py::none(), py::arg("compression_window_deg") = py::none(),
+      py::arg("expansion_window_deg") = py::none(), py::arg("t_ivc_k") = py::none(),
+      py::arg("main_chamber_only") = false, py::arg("plot") = true,
+      "Pressure-trace analysis (idisim analyze). Returns {'exit_code', 'out', 'report_html', "
+      "'summary': dict}.");
+
+  // idisim.validate(calibrated, measurement_set, out) — `idisim validate` is being added on main;
+  // bind it here as the commands above: ValidateArgs / RunValidate of cli/commands.h.
+}

@@ -1,0 +1,214 @@
+"""pytest of the Python module idisim (docs/python.md; registered in ctest, docs/testing.md).
+
+ctest runs it from the repository root with PYTHONPATH naming the built module and IDISIM_BINARY
+the built command line (for the comparisons with the CLI).
+"""
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import idisim
+
+ROOT = os.environ.get("IDISIM_SOURCE_DIR", os.getcwd())
+BINARY = os.environ.get("IDISIM_BINARY", idisim.executable())
+E6 = os.path.join(ROOT, "models/ricardo-e6/engine.json")
+NOMINAL = os.path.join(ROOT, "models/ricardo-e6/scenarios/nominal.json")
+LOAD100 = os.path.join(ROOT, "measurements/ricardo-e6/load100.set.json")
+TIMING = {"wall_time_s", "real_time_factor", "read_time_s", "analysis_time_s"}
+
+
+def cli(*args):
+    return subprocess.run([BINARY] + [str(a) for a in args], capture_output=True, text=True)
+
+
+def without_timing(d):
+    return {k: v for k, v in d.items() if k not in TIMING}
+
+
+def test_module_identity():
+    assert idisim.__version__
+    assert idisim.git_revision
+    assert issubclass(idisim.ConfigError, idisim.Error)
+    assert issubclass(idisim.DataError, idisim.Error)
+    assert issubclass(idisim.Error, Exception)
+    assert os.access(idisim.executable(), os.X_OK)
+
+
+def test_load_model_applies_overrides_as_the_cli_set():
+    m = idisim.load_model(E6, {"/geometry/compression_ratio": 18.5,
+                               "/combustion/prechamber/K1": 0.02})
+    assert m.name
+    assert m.has_prechamber
+    assert m.overrides == ["/geometry/compression_ratio=18.5", "/combustion/prechamber/K1=0.02"]
+    d = m.to_dict()
+    assert d["geometry"]["compression_ratio"] == 18.5
+    assert d["combustion"]["prechamber"]["K1"] == 0.02
+    # A str value is passed as typed after '=' on the command line.
+    assert idisim.load_model(E6, {"/geometry/compression_ratio": "19"}).to_dict()[
+        "geometry"]["compression_ratio"] == 19
+
+
+@pytest.mark.parametrize("ptr,value", [("/geometry/compression_ratio", -3),
+                                       ("/geometry/compresion_ratio", 18),
+                                       ("/geometry/compression_ratio", "true")])
+def test_bad_override_raises_the_cli_message(tmp_path, ptr, value):
+    with pytest.raises(idisim.ConfigError) as e:
+        idisim.load_model(E6, {ptr: value})
+    msg = str(e.value)
+    assert E6 in msg and ptr in msg
+    r = cli("simulate", E6, "--set", "%s=%s" % (ptr, json.dumps(value) if not isinstance(
+        value, str) else value), "--out", tmp_path / "cli")
+    assert r.returncode == 2
+    assert "idisim: error: " + msg in r.stderr
+    # The same error from simulate, and nothing written.
+    with pytest.raises(idisim.Error) as e2:
+        idisim.simulate(E6, tmp_path / "py", overrides={ptr: value})
+    assert str(e2.value) == msg
+    assert not (tmp_path / "py").exists()
+
+
+def test_override_keys_must_be_pointers():
+    with pytest.raises(TypeError):
+        idisim.load_model(E6, {1: 2})
+
+
+def test_missing_file_is_an_error(tmp_path):
+    with pytest.raises(idisim.Error) as e:
+        idisim.simulate(tmp_path / "nope.json", tmp_path / "out")
+    assert "nope.json" in str(e.value)
+
+
+def test_simulate_returns_what_the_cli_writes(tmp_path):
+    m = idisim.load_model(E6, {"/combustion/prechamber/K1": 0.02})
+    r = idisim.simulate(m, tmp_path / "py", speed_rpm=1500, fuel_mg=20)
+    assert r["exit_code"] == 0
+    s = r["summary"]
+    assert s["status"] == "converged" and s["speed_rpm"] == 1500 and s["fuel_mg"] == 20
+    with open(tmp_path / "py" / "summary.json") as f:
+        assert without_timing(json.load(f)) == without_timing(s)
+    t = r["trace"]
+    assert isinstance(t["theta_deg"], np.ndarray) and t["theta_deg"].dtype == np.float64
+    assert len(t["theta_deg"]) == len(t["p_main_bar"]) > 100
+    assert np.all(np.diff(t["theta_deg"]) > 0)
+    assert abs(t["p_main_bar"].max() - s["pmax_main_bar"]) < 0.02 * s["pmax_main_bar"]
+    csv = np.genfromtxt(tmp_path / "py" / "trace.csv", delimiter=",", names=True)
+    assert np.allclose(csv["p_main_bar"], t["p_main_bar"], rtol=1e-8)
+    assert os.path.isfile(r["report_html"])
+    # The command line with the same inputs writes the same trace and summary.
+    c = cli("simulate", E6, "--set", "/combustion/prechamber/K1=0.02", "--speed-rpm", 1500,
+            "--fuel-mg", 20, "--out", tmp_path / "cli")
+    assert c.returncode == 0, c.stderr
+    assert (tmp_path / "cli" / "trace.csv").read_bytes() == (tmp_path / "py" / "trace.csv").read_bytes()
+    with open(tmp_path / "cli" / "summary.json") as f:
+        assert without_timing(json.load(f)) == without_timing(s)
+
+
+def test_simulate_flag_and_set_of_the_same_value_are_refused(tmp_path):
+    with pytest.raises(idisim.ConfigError, match="both set /operating_point/fuel_mg"):
+        idisim.simulate(E6, tmp_path / "o", fuel_mg=10, overrides={"/operating_point/fuel_mg": 12})
+
+
+def test_the_gil_is_released_during_a_run(tmp_path):
+    ticks = 0
+    done = threading.Event()
+
+    def run():
+        try:
+            idisim.simulate(E6, tmp_path / "gil", plot=False)
+        finally:
+            done.set()
+
+    th = threading.Thread(target=run)
+    th.start()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.005)
+    th.join()
+    assert ticks > 20  # the main thread ran while the cycle was being computed
+
+
+def test_ctrl_c_still_works_after_a_run(tmp_path):
+    # A run's output stage catches SIGINT to remove itself; afterwards Python's handler is back.
+    code = ("import idisim, os, signal, sys\n"
+            "idisim.simulate(sys.argv[1], sys.argv[2], plot=False)\n"
+            "try:\n"
+            "    os.kill(os.getpid(), signal.SIGINT)\n"
+            "    import time; time.sleep(1)\n"
+            "    print('no KeyboardInterrupt')\n"
+            "except KeyboardInterrupt:\n"
+            "    print('KeyboardInterrupt')\n")
+    r = subprocess.run([sys.executable, "-c", code, E6, str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "KeyboardInterrupt"
+
+
+def test_transient_returns_the_cycle_table(tmp_path):
+    r = idisim.transient(NOMINAL, tmp_path / "tr", plot=False,
+                         overrides={"/max_time_s": 1.0})
+    assert r["exit_code"] == 0
+    s = r["summary"]
+    c = r["cycles"]
+    assert len(c["cycle"]) >= s["cycles"] > 5  # the settle cycles come first
+    assert np.all(np.diff(c["cycle"]) == 1)
+    assert c["speed_rpm"].min() == pytest.approx(s["min_speed_rpm"], rel=1e-6)
+    assert r["per_degree"] is None
+    assert os.path.isfile(tmp_path / "tr" / "report.html")
+    assert not os.path.exists(tmp_path / "tr" / "transient.png")
+
+
+def test_transient_bad_scenario_value_names_the_pointer(tmp_path):
+    with pytest.raises(idisim.ConfigError) as e:
+        idisim.transient(NOMINAL, tmp_path / "tr", overrides={"/inertia_kg_m2": -1})
+    assert "/inertia_kg_m2" in str(e.value) and "nominal.json" in str(e.value)
+    assert not (tmp_path / "tr").exists()
+
+
+def test_load_measurements():
+    s = idisim.load_measurements(LOAD100)
+    assert s["points"]
+    p = s["points"][0]
+    assert p["speed_rpm"] == pytest.approx(1500)
+    assert len(p["theta_deg"]) == len(p["p_main_bar"]) > 100
+    assert p["p_main_bar"].max() > 20
+    assert all(os.path.isfile(f) for f in p["source_files"])
+
+
+def test_load_measurements_bad_override():
+    with pytest.raises(idisim.Error) as e:
+        idisim.load_measurements(LOAD100, {"/no_such_key": 1})
+    assert "/no_such_key" in str(e.value)
+
+
+def test_analyze(tmp_path):
+    r = idisim.analyze(LOAD100, E6, tmp_path / "an", plot=False)
+    assert r["exit_code"] == 0
+    pts = r["summary"]["points"]
+    assert pts and pts[0]["mean_cycle"]["imep_net_bar"] > 1
+    with pytest.raises(idisim.ConfigError, match="compression-window-deg"):
+        idisim.analyze(LOAD100, E6, tmp_path / "an2", compression_window_deg=[10, -10])
+
+
+def test_study_runs_the_binary_and_returns_the_table(tmp_path):
+    study = {"format_version": 1, "name": "py", "base": {"model": E6, "speed_rpm": 1500},
+             "designs": [{"name": "fuel", "sweep": {"pointer": "/operating_point/fuel_mg",
+                                                    "values": [10, 25]}}]}
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps(study))
+    r = idisim.study(path, tmp_path / "out", jobs=2, plot=False)
+    assert r["exit_code"] == 0
+    res = r["results"]
+    assert res["run"] == ["10", "25"]
+    assert isinstance(res["imep_net_bar"], np.ndarray)
+    assert res["imep_net_bar"][1] > res["imep_net_bar"][0]
+    assert r["study"]["runs"] == 2
+    with open(tmp_path / "out" / "runs" / "fuel" / "25" / "run.json") as f:
+        assert json.load(f)["exit_code"] == 0
+    with pytest.raises(idisim.ConfigError, match="max-runs|--yes|runs"):
+        idisim.study(path, tmp_path / "out2", max_runs=1)
