@@ -95,16 +95,25 @@ std::string CalibrationHtml(const Json& report, const calibration::Recipe& recip
   }
   const Json& cov = report["covariance"];
   if (cov.value("available", false) && cov.contains("correlation")) {
+    // The model parameters' block; the per-point parameters' rows are in report.json.
     const Json& c = cov["correlation"];
+    std::vector<std::size_t> idx;
     std::vector<std::string> head{""};
-    for (const auto& n : c["names"]) head.push_back(n.get<std::string>());
+    for (std::size_t i = 0; i < c["names"].size(); ++i)
+      for (const auto& p : report["parameters"])
+        if (p["name"] == c["names"][i]) {
+          idx.push_back(i);
+          head.push_back(c["names"][i].get<std::string>());
+        }
     rows.clear();
-    for (std::size_t i = 0; i < c["matrix"].size(); ++i) {
+    for (const std::size_t i : idx) {
       std::vector<std::string> r{c["names"][i].get<std::string>()};
-      for (const auto& v : c["matrix"][i]) r.push_back(CellText(v));
+      for (const std::size_t k : idx) r.push_back(CellText(c["matrix"][i][k]));
       rows.push_back(r);
     }
-    h.Table(head, rows, "correlation matrix of the parameters");
+    h.Table(head, rows,
+            "correlations of the fitted parameters (with the per-point parameters: report.json, "
+            "/covariance/correlation)");
   } else {
     h.Note("no covariance: " + CellText(cov.value("message", Json())));
   }

@@ -826,8 +826,8 @@ bool UnderMpiLauncher() {
 
 }  // namespace
 
-int RunStudy(const StudyArgs& args, CommandResult* result) {
-  const StudyArgs* o = &args;
+int RunStudy(const StudyArgs& study_args, CommandResult* result) {
+  const StudyArgs* o = &study_args;
   MpiSession mpi(o->allow_mpi && BuiltWithMpi() && UnderMpiLauncher());
   const World& w = mpi.world();
   const bool root = w.rank == 0;

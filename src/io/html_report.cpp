@@ -152,7 +152,7 @@ std::string HtmlReport::ToString() const {
          "th,td{border:1px solid #ccc;padding:0.2em 0.5em;text-align:left;vertical-align:top}\n"
          "th{background:#f2f2f2}table.kv th{width:18em}caption{text-align:left;"
          "font-weight:bold;padding:0.3em 0}\n"
-         "td{font-variant-numeric:tabular-nums;word-break:break-all}\n"
+         "td{font-variant-numeric:tabular-nums;overflow-wrap:break-word}th{white-space:nowrap}\n"
          "figure{margin:1em 0}img{max-width:100%;height:auto;border:1px solid #ddd}\n"
          "figcaption{font-size:0.9em;color:#555}\n"
          ".note{color:#666;font-style:italic}.status{font-weight:bold;padding:0.3em 0.6em}\n"

@@ -136,8 +136,9 @@ py::dict Common(const cli::CommandResult& r) {
 // one of the build tree this module was built in.
 std::string Executable() {
   if (const char* e = std::getenv("IDISIM_EXE"); e && *e) return e;
+  static const char anchor = 0;  // an address inside this module, for dladdr
   Dl_info info{};
-  if (::dladdr(reinterpret_cast<void*>(&Executable), &info) && info.dli_fname) {
+  if (::dladdr(&anchor, &info) && info.dli_fname) {
     const fs::path beside =
         fs::path(info.dli_fname).parent_path() / IDISIM_BIN_FROM_MODULE / "idisim";
     std::error_code ec;
@@ -254,7 +255,8 @@ PYBIND11_MODULE(idisim, m) {
         py::dict d = Common(r);
         d["summary"] = ToPython(r.documents.at("summary.json"));
         const auto t = r.tables.find("trace.csv");
-        d["trace"] = t == r.tables.end() ? py::object(py::none()) : TableToPython(t->second);
+        d["trace"] =
+            t == r.tables.end() ? py::object(py::none()) : py::object(TableToPython(t->second));
         return d;
       },
       py::arg("model"), py::arg("out"), py::kw_only(), py::arg("speed_rpm") = py::none(),
@@ -280,7 +282,8 @@ PYBIND11_MODULE(idisim, m) {
         d["summary"] = ToPython(r.documents.at("summary.json"));
         d["cycles"] = TableToPython(r.tables.at("cycles.csv"));
         const auto t = r.tables.find("per_degree.csv");
-        d["per_degree"] = t == r.tables.end() ? py::object(py::none()) : TableToPython(t->second);
+        d["per_degree"] =
+            t == r.tables.end() ? py::object(py::none()) : py::object(TableToPython(t->second));
         return d;
       },
       py::arg("scenario"), py::arg("out"), py::kw_only(), py::arg("model") = py::none(),

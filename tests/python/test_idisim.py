@@ -61,7 +61,8 @@ def test_bad_override_raises_the_cli_message(tmp_path, ptr, value):
     with pytest.raises(idisim.ConfigError) as e:
         idisim.load_model(E6, {ptr: value})
     msg = str(e.value)
-    assert E6 in msg and ptr in msg
+    assert ptr in msg and ("violated constraint" in msg or "no such key" in msg.lower()
+                           or "expects a number" in msg)
     r = cli("simulate", E6, "--set", "%s=%s" % (ptr, json.dumps(value) if not isinstance(
         value, str) else value), "--out", tmp_path / "cli")
     assert r.returncode == 2
@@ -120,7 +121,7 @@ def test_the_gil_is_released_during_a_run(tmp_path):
 
     def run():
         try:
-            idisim.simulate(E6, tmp_path / "gil", plot=False)
+            idisim.transient(NOMINAL, tmp_path / "gil", plot=False)  # about a second
         finally:
             done.set()
 
@@ -130,7 +131,7 @@ def test_the_gil_is_released_during_a_run(tmp_path):
         ticks += 1
         time.sleep(0.005)
     th.join()
-    assert ticks > 20  # the main thread ran while the cycle was being computed
+    assert ticks > 40  # the main thread ran while the transient was computed (held: ~1)
 
 
 def test_ctrl_c_still_works_after_a_run(tmp_path):
