@@ -6,12 +6,17 @@ import os
 import subprocess
 import sys
 
+import idisim
+
 ROOT = os.environ.get("IDISIM_SOURCE_DIR", os.getcwd())
 
 
 def test_notebook_example(tmp_path):
     out = tmp_path / "nb"
-    env = dict(os.environ, IDISIM_NOTEBOOK_OUT=str(out), IDISIM_ROOT=ROOT)
+    # The module this test imported, for the example's own process (which runs elsewhere).
+    path = os.pathsep.join([os.path.dirname(os.path.abspath(idisim.__file__))] +
+                           [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
+    env = dict(os.environ, IDISIM_NOTEBOOK_OUT=str(out), IDISIM_ROOT=ROOT, PYTHONPATH=path)
     r = subprocess.run([sys.executable, os.path.join(ROOT, "docs/examples/notebook.py")],
                        capture_output=True, text=True, env=env, cwd=str(tmp_path), timeout=900)
     assert r.returncode == 0, r.stdout + r.stderr

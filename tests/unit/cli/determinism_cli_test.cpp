@@ -57,7 +57,9 @@ TEST_CASE("simulate, transient and calibrate are deterministic bit for bit", "[c
                        (d / "cal").string(),
                    &err) == 0);
   }
-  for (const char* f : {"sim/trace.csv", "tr/cycles.csv", "tr/per_degree.csv"}) {
+  // report.html holds no timing either (and, with --no-plot, no picture).
+  for (const char* f : {"sim/trace.csv", "tr/cycles.csv", "tr/per_degree.csv", "sim/report.html",
+                        "tr/report.html", "cal/report.html"}) {
     INFO(f);
     CHECK(Bytes(a / f) == Bytes(b / f));
   }
