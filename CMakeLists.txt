@@ -21,7 +21,9 @@ if(Python_FOUND)
   set(PYBIND11_FINDPYTHON ON)  # pybind11 uses the Python found above (FindPython)
   find_package(pybind11 2.6 CONFIG QUIET)
 endif()
-if(Python_FOUND AND pybind11_FOUND)
+# Not by default in a sanitizer build: an instrumented extension module cannot be loaded by the
+# uninstrumented python3 (the sanitizer runtime must come first).
+if(Python_FOUND AND pybind11_FOUND AND NOT IDISIM_SANITIZE)
   set(IDISIM_PYTHON_DEFAULT ON)
 else()
   set(IDISIM_PYTHON_DEFAULT OFF)
