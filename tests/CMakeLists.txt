@@ -102,10 +102,12 @@ if(IDISIM_WITH_PYTHON)
     "IDISIM_SOURCE_DIR=${CMAKE_SOURCE_DIR}" "IDISIM_BINARY=$<TARGET_FILE:idisim>")
   add_test(NAME "python: pytest of the idisim module"
     COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+      --basetemp=${CMAKE_CURRENT_BINARY_DIR}/pytest_module
       ${CMAKE_CURRENT_SOURCE_DIR}/python/test_idisim.py
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   add_test(NAME "python: the notebook example calibrates and simulates and runs a transient"
     COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+      --basetemp=${CMAKE_CURRENT_BINARY_DIR}/pytest_notebook
       ${CMAKE_CURRENT_SOURCE_DIR}/python/test_notebook.py
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties("python: pytest of the idisim module"

@@ -118,10 +118,13 @@ def test_simulate_flag_and_set_of_the_same_value_are_refused(tmp_path):
 def test_the_gil_is_released_during_a_run(tmp_path):
     ticks = 0
     done = threading.Event()
+    span = []
 
     def run():
         try:
-            idisim.transient(NOMINAL, tmp_path / "gil", plot=False)  # about a second
+            t0 = time.perf_counter()
+            idisim.transient(NOMINAL, tmp_path / "gil", plot=False)
+            span.append(time.perf_counter() - t0)
         finally:
             done.set()
 
@@ -131,7 +134,8 @@ def test_the_gil_is_released_during_a_run(tmp_path):
         ticks += 1
         time.sleep(0.005)
     th.join()
-    assert ticks > 40  # the main thread ran while the transient was computed (held: ~1)
+    # The main thread ticked all along the run (with the GIL held it would tick once or twice).
+    assert span and ticks > max(5, 0.25 * span[0] / 0.005), (ticks, span)
 
 
 def test_ctrl_c_still_works_after_a_run(tmp_path):
@@ -213,3 +217,23 @@ def test_study_runs_the_binary_and_returns_the_table(tmp_path):
         assert json.load(f)["exit_code"] == 0
     with pytest.raises(idisim.ConfigError, match="max-runs|--yes|runs"):
         idisim.study(path, tmp_path / "out2", max_runs=1)
+
+
+def test_bad_trace_raises_data_error_with_file_and_line(tmp_path):
+    with open(LOAD100) as f:
+        s = json.load(f)
+    src = os.path.join(os.path.dirname(LOAD100), s["points"][0]["file"])
+    with open(src) as f:
+        head = [next(f) for _ in range(3)]
+    (tmp_path / "bad.csv").write_text("".join(head) + "-358.0,abc,0.6\n")
+    s["points"][0]["file"] = "bad.csv"
+    (tmp_path / "set.json").write_text(json.dumps(s))
+    with pytest.raises(idisim.DataError) as e:
+        idisim.load_measurements(tmp_path / "set.json")
+    msg = str(e.value)
+    assert "bad.csv:4" in msg and "not a number" in msg
+    r = cli("analyze", tmp_path / "set.json", "--model", E6, "--out", tmp_path / "cli")
+    assert r.returncode == 2 and "idisim: error: " + msg in r.stderr
+    with pytest.raises(idisim.DataError):
+        idisim.analyze(tmp_path / "set.json", E6, tmp_path / "py")
+    assert not (tmp_path / "py").exists()
