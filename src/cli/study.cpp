@@ -736,11 +736,17 @@ std::string StudyHtml(const io::Study& st, const StudyArgs& o, const Json& sj, c
                                            {"designs", std::to_string(st.designs.size())}};
   for (const auto& b : io::BuildRows()) kv.push_back(b);
   h.KeyValues(kv);
+  // The study file and every scenario and model file its runs read (--model and
+  // --cylinder-model among them).
   std::vector<io::InputFile> inputs{{"study", o.study, sj["study_sha256"].get<std::string>()}};
-  if (!o.model.empty()) inputs.push_back({"model (--model)", o.model, io::Sha256File(o.model)});
-  if (!o.cylinder_model.empty())
-    inputs.push_back(
-        {"cylinder model (--cylinder-model)", o.cylinder_model, io::Sha256File(o.cylinder_model)});
+  std::set<std::string> seen;
+  for (const auto& r : st.runs)
+    for (const auto& [role, path] :
+         {std::pair<const char*, const std::string*>{"scenario", &r.scenario},
+          {"model", &r.model},
+          {"cylinder model", &r.cylinder_model}})
+      if (!path->empty() && seen.insert(*path).second)
+        inputs.push_back({role, *path, io::Sha256File(*path)});
   h.Inputs(inputs);
   std::vector<std::vector<std::string>> rows;
   for (const auto& d : sj["designs"])
