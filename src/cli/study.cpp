@@ -760,6 +760,40 @@ std::string StudyHtml(const io::Study& st, const StudyArgs& o, const Json& sj, c
     h.Table({"run", "exit code", "error"}, rows);
   }
   h.Heading("Key figures");
+  for (const auto& d : st.designs) {
+    if (d.kind != "ensemble") continue;
+    const std::string path = dir + "ensembles/" + d.name + ".json";
+    if (!fs::is_regular_file(path)) continue;
+    const Json e = Json::parse(io::ReadFileToString(path));
+    if (!e.contains("kpis") || !e["kpis"].is_array()) continue;
+    // Per figure: the nominal run, the Monte Carlo statistics, the linearised estimate.
+    const std::vector<std::string> head{"figure",
+                                        "nominal",
+                                        "n",
+                                        "mean",
+                                        "std",
+                                        "q05",
+                                        "q50",
+                                        "q95",
+                                        "min",
+                                        "max",
+                                        "linearised std",
+                                        "linearised q05",
+                                        "linearised q95"};
+    rows.clear();
+    for (const auto& k : e["kpis"]) {
+      const Json mc = k.value("monte_carlo", Json::object());
+      const Json lin = k.value("linearised", Json::object());
+      auto cell = [](const Json& obj, const char* key) {
+        return obj.is_object() && obj.contains(key) ? CellText(obj[key]) : std::string();
+      };
+      rows.push_back({CellText(k.value("kpi", Json())), cell(k, "nominal"), cell(mc, "n"),
+                      cell(mc, "mean"), cell(mc, "std"), cell(mc, "q05"), cell(mc, "q50"),
+                      cell(mc, "q95"), cell(mc, "min"), cell(mc, "max"), cell(lin, "std"),
+                      cell(lin, "q05"), cell(lin, "q95")});
+    }
+    h.Table(head, rows, "ensemble " + d.name + ": spread of the figures");
+  }
   const bool transient = st.kind == io::StudyRunKind::kTransient;
   std::vector<std::string> cols{"design", "run", "run_status"};
   for (const auto& p : st.parameter_pointers) cols.push_back(p);
@@ -785,30 +819,6 @@ std::string StudyHtml(const io::Study& st, const StudyArgs& o, const Json& sj, c
   if (table.rows.size() > kMaxRows)
     h.Note("the first " + std::to_string(kMaxRows) + " of " + std::to_string(table.rows.size()) +
            " runs; results.csv has them all");
-  for (const auto& d : st.designs) {
-    if (d.kind != "ensemble") continue;
-    const std::string path = dir + "ensembles/" + d.name + ".json";
-    if (!fs::is_regular_file(path)) continue;
-    const Json e = Json::parse(io::ReadFileToString(path));
-    if (!e.contains("kpis") || !e["kpis"].is_object()) continue;
-    std::vector<std::string> head{"figure"};
-    rows.clear();
-    for (auto it = e["kpis"].begin(); it != e["kpis"].end(); ++it) {
-      if (!it.value().is_object()) continue;
-      for (auto c = it.value().begin(); c != it.value().end(); ++c)
-        if (!c.value().is_structured() &&
-            std::find(head.begin(), head.end(), c.key()) == head.end())
-          head.push_back(c.key());
-    }
-    for (auto it = e["kpis"].begin(); it != e["kpis"].end(); ++it) {
-      if (!it.value().is_object()) continue;
-      std::vector<std::string> row{it.key()};
-      for (std::size_t k = 1; k < head.size(); ++k)
-        row.push_back(it.value().contains(head[k]) ? CellText(it.value()[head[k]]) : "");
-      rows.push_back(row);
-    }
-    h.Table(head, rows, "ensemble " + d.name + ": spread of the figures");
-  }
   h.Heading("Plots");
   if (!plots_flag) {
     h.Note("no plots: the run was made with --no-plot");

@@ -239,6 +239,12 @@ TEST_CASE("study: an ensemble records its draws and reports the spread of the KP
   CHECK(fs::exists(out / "ensembles" / "cal_kpis.csv"));
   CHECK(fs::exists(out / "plots" / "cal_band.csv"));
   CHECK(fs::exists(out / "plots" / "cal_band.png"));
+  // report.html shows the spread (Monte Carlo and linearised) of every figure, and the band.
+  const std::string html = Read(out / "report.html");
+  CHECK(html.find("<caption>ensemble cal: spread of the figures</caption>") != std::string::npos);
+  CHECK(html.find("<td>speed_droop_pct</td>") != std::string::npos);
+  CHECK(html.find("<th>linearised std</th>") != std::string::npos);
+  CHECK(html.find("alt=\"plots/cal_band.png\" src=\"data:image/png;base64,") != std::string::npos);
 }
 
 TEST_CASE("study: a steady base runs simulate for every value", "[cli][study]") {
