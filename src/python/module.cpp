@@ -410,9 +410,11 @@ PYBIND11_MODULE(idisim, m) {
         a.model = PathOf(model);
         a.out = PathOf(out);
         a.sets = SetItems(overrides);
-        for (const auto* w : {&compression_window_deg, &expansion_window_deg})
+        for (const auto& [w, name] : {std::pair{&compression_window_deg, "compression_window_deg"},
+                                      std::pair{&expansion_window_deg, "expansion_window_deg"}})
           if (*w && (*w)->size() != 2)
-            throw ConfigError("a window is two angles (LO, HI) in degrees");
+            throw ConfigError(std::string(name) + ": two angles (LO, HI) in degrees, got " +
+                              std::to_string((*w)->size()));
         if (compression_window_deg) a.comp = *compression_window_deg;
         if (expansion_window_deg) a.expn = *expansion_window_deg;
         if (t_ivc_k) {

@@ -198,6 +198,8 @@ def test_analyze(tmp_path):
     assert pts and pts[0]["mean_cycle"]["imep_net_bar"] > 1
     with pytest.raises(idisim.ConfigError, match="compression-window-deg"):
         idisim.analyze(LOAD100, E6, tmp_path / "an2", compression_window_deg=[10, -10])
+    with pytest.raises(idisim.ConfigError, match="expansion_window_deg: two angles"):
+        idisim.analyze(LOAD100, E6, tmp_path / "an3", expansion_window_deg=[1, 2, 3])
 
 
 def test_study_runs_the_binary_and_returns_the_table(tmp_path):
