@@ -26,8 +26,16 @@ if cal["exit_code"] != 0:
 for p in cal["report"]["parameters"]:
     print("%-40s %10.5g +- %.2g" % (p["name"], p["value"], p["std_error"] or 0.0))
 for p in cal["report"]["operating_points"]:
-    print("%-12s RMS %.3f bar, IMEP error %+.2f %%" % (p["name"], p["rms_bar"],
-                                                      p["imep_error_pct"]))
+    print("%-12s RMS %.3f bar, IMEP error at own TDC %+.2f %%" % (p["name"], p["rms_bar"],
+                                                                 p["imep_error_own_tdc_pct"]))
+
+# 1b. Validate (idisim validate): predict the set with the calibrated model, refitting nothing of
+#     the engine or the session (the session's TDC offset comes from the calibration).
+val = idisim.validate(cal["calibrated_model"], os.path.join(ROOT, "measurements/ricardo-e6/set.json"),
+                      out=os.path.join(OUT, "validation"))
+for p in val["validation"]["operating_points"]:
+    print("%-12s predicted: RMS %.3f bar, p_max error %+.2f bar" % (p["name"], p["rms_bar"],
+                                                                     p["pmax_error_bar"]))
 
 # 2. Simulate the calibrated model (idisim simulate) at full load.
 model = idisim.load_model(cal["calibrated_model"])

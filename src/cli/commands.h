@@ -80,8 +80,17 @@ struct StudyArgs {
 };
 int RunStudy(const StudyArgs& args, CommandResult* result = nullptr);
 
-// `idisim validate CALIBRATED.json SET.json --out DIR` (being added on main) goes here as
-// ValidateArgs / RunValidate, and into src/python/module.cpp as idisim.validate.
+/// `idisim validate CALIBRATED SET --out DIR [--points ...] [--free ...] [...]`
+/// (docs/calibration.md, "Validation"): every point predicted, nothing of the engine or a known
+/// session refitted.
+struct ValidateArgs {
+  std::string model, set, out;
+  std::vector<std::string> points, free, model_sets, set_sets;
+  double window_end_deg = -30;  ///< the --free refit uses the samples up to this angle
+  double target_rms_bar = 0.5, target_imep_pct = 2.0, target_pmax_bar = 1.5, target_ca50_deg = 1.0;
+  bool no_plot = false;
+};
+int RunValidate(const ValidateArgs& args, CommandResult* result = nullptr);
 
 /// Each Register* adds a subcommand to `app` and returns the function that runs it (returns the
 /// process exit code) once parsing succeeded.
@@ -97,8 +106,9 @@ Runner RegisterConvertModel(CLI::App& app);  // cli/convert_model.cpp
 Runner RegisterAnalyze(CLI::App& app);       // cli/analyze.cpp (issue 14)
 Runner RegisterStudy(CLI::App& app);         // cli/study.cpp (issue 15)
 Runner RegisterValidate(CLI::App& app);      // cli/validate.cpp (issue 13)
-Runner RegisterInit(CLI::App& app);          // cli/init.cpp (issue 13)
-Runner RegisterSchema(CLI::App& app);        // cli/schema.cpp (issue 13)
+
+Runner RegisterInit(CLI::App& app);    // cli/init.cpp (issue 13)
+Runner RegisterSchema(CLI::App& app);  // cli/schema.cpp (issue 13)
 
 /// Throws ConfigError if a --set item sets `pointer`, which the flag `flag` (given) also sets: one
 /// would silently win over the other.

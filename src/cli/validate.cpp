@@ -19,6 +19,7 @@
 #include "io/analysis_overlay.h"
 #include "io/calibration_report.h"
 #include "io/files.h"
+#include "io/html_report.h"
 #include "io/measurements.h"
 #include "io/model_json.h"
 #include "io/outputs.h"
@@ -31,11 +32,6 @@ namespace {
 namespace fs = std::filesystem;
 using calibration::Nuisance;
 using io::Json;
-
-/// Targets a prediction is judged against (issue 13, item 8); a point meets them all or not.
-struct Targets {
-  double rms_bar = 0.5, imep_pct = 2.0, pmax_bar = 1.5, ca50_deg = 1.0;
-};
 
 Json Num(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
 
@@ -93,15 +89,220 @@ std::optional<Nuisance> NuisanceNamed(const std::string& s) {
 
 }  // namespace
 
-Runner RegisterValidate(CLI::App& app) {
-  struct Opts {
-    std::string model, set, out;
-    std::vector<std::string> points, free, model_sets, set_sets;
-    double window_end_deg = -30;
-    Targets targets;
-    bool no_plot = false;
+int RunValidate(const ValidateArgs& args, CommandResult* result) {
+  const ValidateArgs* o = &args;
+  // Everything read and checked before the prediction, the prediction before any file.
+  if (!(o->window_end_deg > -180 && o->window_end_deg <= 180))
+    throw ConfigError("--refit-window-end-deg " + std::to_string(o->window_end_deg) +
+                      ": must lie in (-180, 180]");
+  io::LoadedModel model = io::LoadModel(o->model, o->model_sets);
+  const engine::MeasurementSet set = io::LoadMeasurementSet(o->set, o->set_sets);
+  calibration::Recipe recipe = ValidationRecipe(model, o->model, o->set);
+  recipe.overrides = o->model_sets;
+  recipe.predict.window_end_rad = o->window_end_deg * 3.14159265358979323846 / 180.0;
+  for (const auto& f : o->free) {
+    const auto n = NuisanceNamed(f);
+    if (!n)
+      throw ConfigError("--free " + f +
+                        ": not a nuisance (peg_offset_bar, peg_offset_pre_bar, tdc_offset_deg, "
+                        "ivc_temperature_K, ivc_pressure_bar)");
+    if (!recipe.nuisance[static_cast<int>(*n)].enabled)
+      throw ConfigError("--free " + f + ": the calibration of " + o->model +
+                        " does not use this nuisance (disabled in its recipe)");
+    recipe.predict.free.push_back(*n);
+  }
+  std::vector<std::string> points = o->points;
+  if (points.empty())
+    for (const auto& p : set.points) points.push_back(p.name);
+  recipe.points = points;
+  recipe.predict.points = points;
+  std::fprintf(stderr, "idisim validate: %s on %s (%zu points), refitted: %s\n", o->model.c_str(),
+               o->set.c_str(), points.size(), o->free.empty() ? "nothing" : "the --free nuisances");
+
+  std::vector<io::InputFile> inputs;
+  inputs.push_back({"model", o->model, io::Sha256File(o->model)});
+  inputs.push_back({"measurement_set", o->set, io::Sha256File(o->set)});
+  std::set<std::string> seen;
+  for (const auto& p : set.points)
+    for (const auto& f : p.source_files)
+      if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
+
+  io::OutputStage stage(o->out);
+  calibration::CalibrationOptions copt;
+  copt.progress = nullptr;  // a prediction is quick; its warnings are printed below
+  const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set, copt);
+  for (const auto& w : r.warnings)
+    std::fprintf(stderr, "idisim validate: warning: %s\n", w.c_str());
+  const std::string dir = stage.dir();
+  const bool plots = !o->no_plot && recipe.plots;
+
+  Json report;
+  report["tool"] = "idisim validate";
+  report["idisim_version"] = IDISIM_VERSION;
+  report["git_revision"] = io::GitRevision();
+  Json in = Json::array();
+  for (const auto& f : inputs)
+    in.push_back({{"role", f.role}, {"path", f.path}, {"sha256", f.sha256}});
+  report["inputs"] = in;
+  report["model_overrides"] = o->model_sets;
+  report["refitted"] = o->free;
+  report["refit_window_end_deg"] = o->window_end_deg;
+  report["targets"] = {{"rms_bar", o->target_rms_bar},
+                       {"abs_imep_error_own_tdc_pct", o->target_imep_pct},
+                       {"abs_pmax_error_bar", o->target_pmax_bar},
+                       {"abs_ca50_error_deg", o->target_ca50_deg}};
+  Json nus = Json::array();
+  for (const auto& p : r.parameters)
+    nus.push_back(
+        {{"name", p.name},
+         {"nuisance", p.quantity},
+         {"scope", calibration::ScopeName(p.scope)},
+         {"value", Num(p.value)},
+         {"source", p.from_calibration ? "calibration (this session)"
+                    : std::find(o->free.begin(), o->free.end(), p.quantity) != o->free.end()
+                        ? "refitted on the compression"
+                        : "default (not refitted)"},
+         {"points", p.points}});
+  report["nuisances"] = nus;
+  std::string csv =
+      "point,session,rms_bar,imep_measured_own_tdc_bar,imep_model_bar,imep_error_own_tdc_pct,"
+      "pmax_measured_bar,pmax_model_bar,pmax_error_bar,pmax_angle_error_deg,ca50_measured_deg,"
+      "ca50_model_deg,ca50_error_deg,combustion_efficiency_evo,tdc_offset_deg,meets_targets\n";
+  auto fmt = [](double x) {
+    if (!std::isfinite(x)) return std::string("");
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", x);
+    return std::string(b);
   };
-  auto o = std::make_shared<Opts>();
+  Json pts = Json::array();
+  std::map<std::string, int> used;
+  int met = 0, fired = 0;
+  for (const auto& p : r.points) {
+    Json jp = io::PointMetricsJson(p);
+    jp.erase("used_for");
+    jp.erase("imep_error_pct");
+    jp.erase("imep_error_bar");
+    jp.erase("imep_measured_bar");
+    const bool ok = !p.motored && p.rms_bar <= o->target_rms_bar &&
+                    std::fabs(p.imep_error_own_tdc_pct) <= o->target_imep_pct &&
+                    std::fabs(p.pmax_error_bar) <= o->target_pmax_bar &&
+                    std::fabs(p.ca50_error_deg) <= o->target_ca50_deg;
+    if (!p.motored) {
+      ++fired;
+      met += ok ? 1 : 0;
+    }
+    jp["meets_targets"] = p.motored ? Json(nullptr) : Json(ok);
+    std::string base = io::SafeFileName(p.name);
+    if (used[base]++) base += "_" + std::to_string(used[base]);
+    jp["plot"] = nullptr;
+    if (plots) {
+      io::EnsureDirectory(dir + "plots");
+      io::WriteFileAtomic(dir + "plots/" + base + ".csv", io::PointCsv(p));
+      const std::string w =
+          io::WritePlot(dir + "plots", base + ".gp",
+                        io::PointPlotScript(p, base + ".csv", base + ".png"), base + ".png");
+      if (w.empty()) jp["plot"] = "plots/" + base + ".png";
+      for (const auto& mp : set.points)
+        if (mp.name == p.name && !p.motored && p.feasible) {
+          const auto ov = io::OverlayOf(p, r.fitted, mp);
+          io::WriteFileAtomic(dir + "plots/" + base + "_heat_release.csv", io::OverlayCsv(ov));
+          io::WritePlot(
+              dir + "plots", base + "_heat_release.gp",
+              io::OverlayPlotScript(p.name + ": apparent heat release", base + "_heat_release.csv",
+                                    base + "_heat_release.png"),
+              base + "_heat_release.png");
+          io::AddOverlayToReport(ov, &jp);
+        }
+    }
+    pts.push_back(jp);
+    csv += p.name + "," + p.session + "," + fmt(p.rms_bar) + "," + fmt(p.imep_measured_tdc0_bar) +
+           "," + fmt(p.imep_model_bar) + "," + fmt(p.imep_error_own_tdc_pct) + "," +
+           fmt(p.pmax_measured_bar) + "," + fmt(p.pmax_model_bar) + "," + fmt(p.pmax_error_bar) +
+           "," + fmt(p.pmax_angle_error_deg) + "," + fmt(p.ca50_measured_deg) + "," +
+           fmt(p.ca50_model_deg) + "," + fmt(p.ca50_error_deg) + "," +
+           fmt(p.combustion_efficiency_evo) + "," + fmt(p.tdc_offset_deg) + "," +
+           (p.motored ? ""
+            : ok      ? "true"
+                      : "false") +
+           "\n";
+  }
+  report["operating_points"] = pts;
+  report["points_meeting_targets"] = met;
+  report["fired_points"] = fired;
+  report["warnings"] = r.warnings;
+  report["definitions"] = {
+      {"imep_error_own_tdc_pct",
+       "net IMEP of a full-cycle steady run of the model at the point's operating data vs the "
+       "net IMEP of the whole measured trace at its own TDC (offset 0)"},
+      {"rms_bar, pmax_error_bar, ca50_error_deg",
+       "as in calibrate's report.json, with the measured trace read at the session's TDC "
+       "offset of the calibration (0 for a session it does not know, unless refitted)"}};
+  // report.html: the same figures and plots, one self-contained page.
+  io::HtmlReport h("idisim validate: " + o->model + " on " + o->set);
+  h.Status(std::to_string(met) + " of " + std::to_string(fired) +
+               " fired points meet the targets (nothing of the engine or a known session "
+               "refitted)",
+           fired > 0 && met == fired);
+  h.Heading("Inputs");
+  std::vector<io::HtmlReport::KeyValue> kv{
+      {"model", o->model},
+      {"measurement set", o->set},
+      {"refitted (on the compression, to " + std::to_string(o->window_end_deg) + " deg)",
+       o->free.empty() ? "nothing" : report["refitted"].dump()}};
+  for (const auto& b : io::BuildRows()) kv.push_back(b);
+  h.KeyValues(kv);
+  h.Inputs(inputs);
+  h.Heading("Prediction per operating point");
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& p : pts)
+    rows.push_back({io::CellText(p["name"]), io::CellText(p["session"]), io::CellText(p["rms_bar"]),
+                    io::CellText(p["imep_error_own_tdc_pct"]), io::CellText(p["pmax_error_bar"]),
+                    io::CellText(p["pmax_angle_error_deg"]), io::CellText(p["ca50_error_deg"]),
+                    io::CellText(p["combustion_efficiency_evo"]), io::CellText(p["tdc_offset_deg"]),
+                    io::CellText(p["meets_targets"])});
+  h.Table({"point", "session", "RMS [bar]", "IMEP error at own TDC [%]", "p_max error [bar]",
+           "p_max angle error [deg]", "CA50 error [deg]", "combustion efficiency at EVO",
+           "TDC offset applied [deg]", "meets targets"},
+          rows, "targets: " + report["targets"].dump());
+  h.Heading("Nuisances");
+  rows.clear();
+  for (const auto& n : nus)
+    rows.push_back({io::CellText(n["name"]), io::CellText(n["scope"]), io::CellText(n["value"]),
+                    io::CellText(n["source"])});
+  h.Table({"nuisance", "scope", "value", "source"}, rows);
+  h.Heading("Warnings");
+  h.Warnings(r.warnings);
+  h.Heading("Plots");
+  if (!plots) h.Note("no plots: the run was made with --no-plot");
+  for (const auto& p : pts)
+    if (p["plot"].is_string()) {
+      const std::string base = p["plot"].get<std::string>();
+      h.Image(dir + base, p["name"].get<std::string>() + ": measured and predicted pressure");
+      const std::string hr = base.substr(0, base.size() - 4) + "_heat_release.png";
+      if (std::filesystem::exists(dir + hr))
+        h.Image(dir + hr, p["name"].get<std::string>() + ": apparent heat release");
+    }
+  io::WriteFileAtomic(dir + "report.html", h.ToString());
+  io::WriteFileAtomic(dir + "validation.json", report.dump(2) + "\n");
+  io::WriteFileAtomic(dir + "validation.csv", csv);
+  stage.Commit();
+  io::PrintPointLines(stderr, "idisim validate", r.points);
+  std::fprintf(stderr,
+               "idisim validate: %d of %d fired points meet the targets (RMS <= %g bar, |IMEP "
+               "error| <= %g %%, |p_max error| <= %g bar, |CA50 error| <= %g deg); wrote "
+               "%svalidation.json, validation.csv, report.html\n",
+               met, fired, o->target_rms_bar, o->target_imep_pct, o->target_pmax_bar,
+               o->target_ca50_deg, stage.final_dir().c_str());
+  if (result) {
+    result->exit_code = 0;
+    result->out = o->out;
+    result->documents.emplace("validation.json", report);
+  }
+  return 0;
+}
+
+Runner RegisterValidate(CLI::App& app) {
+  auto o = std::make_shared<ValidateArgs>();
   auto* cmd = app.add_subcommand(
       "validate", "predict measured points with a calibrated model (nothing of it refitted)");
   cmd->add_option("model", o->model, "calibrated model file (idisim calibrate's calibrated.json)")
@@ -120,172 +321,13 @@ Runner RegisterValidate(CLI::App& app) {
                   "override a value of the model: /json/pointer=value (repeatable)");
   cmd->add_option("--set-measurements", o->set_sets,
                   "override a value of the measurement set: /json/pointer=value (repeatable)");
-  cmd->add_option("--target-rms-bar", o->targets.rms_bar, "target RMS (default 0.5 bar)");
-  cmd->add_option("--target-imep-pct", o->targets.imep_pct,
+  cmd->add_option("--target-rms-bar", o->target_rms_bar, "target RMS (default 0.5 bar)");
+  cmd->add_option("--target-imep-pct", o->target_imep_pct,
                   "target |IMEP error| at the trace's own TDC (default 2 %)");
-  cmd->add_option("--target-pmax-bar", o->targets.pmax_bar, "target |p_max error| (default 1.5)");
-  cmd->add_option("--target-ca50-deg", o->targets.ca50_deg, "target |CA50 error| (default 1 deg)");
+  cmd->add_option("--target-pmax-bar", o->target_pmax_bar, "target |p_max error| (default 1.5)");
+  cmd->add_option("--target-ca50-deg", o->target_ca50_deg, "target |CA50 error| (default 1 deg)");
   cmd->add_flag("--no-plot", o->no_plot, "do not write plots");
-  return [o]() -> int {
-    // Everything read and checked before the prediction, the prediction before any file.
-    if (!(o->window_end_deg > -180 && o->window_end_deg <= 180))
-      throw ConfigError("--refit-window-end-deg " + std::to_string(o->window_end_deg) +
-                        ": must lie in (-180, 180]");
-    io::LoadedModel model = io::LoadModel(o->model, o->model_sets);
-    const engine::MeasurementSet set = io::LoadMeasurementSet(o->set, o->set_sets);
-    calibration::Recipe recipe = ValidationRecipe(model, o->model, o->set);
-    recipe.overrides = o->model_sets;
-    recipe.predict.window_end_rad = o->window_end_deg * 3.14159265358979323846 / 180.0;
-    for (const auto& f : o->free) {
-      const auto n = NuisanceNamed(f);
-      if (!n)
-        throw ConfigError("--free " + f +
-                          ": not a nuisance (peg_offset_bar, peg_offset_pre_bar, tdc_offset_deg, "
-                          "ivc_temperature_K, ivc_pressure_bar)");
-      if (!recipe.nuisance[static_cast<int>(*n)].enabled)
-        throw ConfigError("--free " + f + ": the calibration of " + o->model +
-                          " does not use this nuisance (disabled in its recipe)");
-      recipe.predict.free.push_back(*n);
-    }
-    std::vector<std::string> points = o->points;
-    if (points.empty())
-      for (const auto& p : set.points) points.push_back(p.name);
-    recipe.points = points;
-    recipe.predict.points = points;
-    std::fprintf(stderr, "idisim validate: %s on %s (%zu points), refitted: %s\n", o->model.c_str(),
-                 o->set.c_str(), points.size(),
-                 o->free.empty() ? "nothing" : "the --free nuisances");
-
-    std::vector<io::InputFile> inputs;
-    inputs.push_back({"model", o->model, io::Sha256File(o->model)});
-    inputs.push_back({"measurement_set", o->set, io::Sha256File(o->set)});
-    std::set<std::string> seen;
-    for (const auto& p : set.points)
-      for (const auto& f : p.source_files)
-        if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
-
-    io::OutputStage stage(o->out);
-    calibration::CalibrationOptions copt;
-    copt.progress = nullptr;  // a prediction is quick; its warnings are printed below
-    const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set, copt);
-    for (const auto& w : r.warnings)
-      std::fprintf(stderr, "idisim validate: warning: %s\n", w.c_str());
-    const std::string dir = stage.dir();
-    const bool plots = !o->no_plot && recipe.plots;
-
-    Json report;
-    report["tool"] = "idisim validate";
-    report["idisim_version"] = IDISIM_VERSION;
-    report["git_revision"] = io::GitRevision();
-    Json in = Json::array();
-    for (const auto& f : inputs)
-      in.push_back({{"role", f.role}, {"path", f.path}, {"sha256", f.sha256}});
-    report["inputs"] = in;
-    report["model_overrides"] = o->model_sets;
-    report["refitted"] = o->free;
-    report["refit_window_end_deg"] = o->window_end_deg;
-    report["targets"] = {{"rms_bar", o->targets.rms_bar},
-                         {"abs_imep_error_own_tdc_pct", o->targets.imep_pct},
-                         {"abs_pmax_error_bar", o->targets.pmax_bar},
-                         {"abs_ca50_error_deg", o->targets.ca50_deg}};
-    Json nus = Json::array();
-    for (const auto& p : r.parameters)
-      nus.push_back(
-          {{"name", p.name},
-           {"nuisance", p.quantity},
-           {"scope", calibration::ScopeName(p.scope)},
-           {"value", Num(p.value)},
-           {"source", p.from_calibration ? "calibration (this session)"
-                      : std::find(o->free.begin(), o->free.end(), p.quantity) != o->free.end()
-                          ? "refitted on the compression"
-                          : "default (not refitted)"},
-           {"points", p.points}});
-    report["nuisances"] = nus;
-    std::string csv =
-        "point,session,rms_bar,imep_measured_own_tdc_bar,imep_model_bar,imep_error_own_tdc_pct,"
-        "pmax_measured_bar,pmax_model_bar,pmax_error_bar,pmax_angle_error_deg,ca50_measured_deg,"
-        "ca50_model_deg,ca50_error_deg,combustion_efficiency_evo,tdc_offset_deg,meets_targets\n";
-    auto fmt = [](double x) {
-      if (!std::isfinite(x)) return std::string("");
-      char b[32];
-      std::snprintf(b, sizeof b, "%.6g", x);
-      return std::string(b);
-    };
-    Json pts = Json::array();
-    std::map<std::string, int> used;
-    int met = 0, fired = 0;
-    for (const auto& p : r.points) {
-      Json jp = io::PointMetricsJson(p);
-      jp.erase("used_for");
-      jp.erase("imep_error_pct");
-      jp.erase("imep_error_bar");
-      jp.erase("imep_measured_bar");
-      const bool ok = !p.motored && p.rms_bar <= o->targets.rms_bar &&
-                      std::fabs(p.imep_error_own_tdc_pct) <= o->targets.imep_pct &&
-                      std::fabs(p.pmax_error_bar) <= o->targets.pmax_bar &&
-                      std::fabs(p.ca50_error_deg) <= o->targets.ca50_deg;
-      if (!p.motored) {
-        ++fired;
-        met += ok ? 1 : 0;
-      }
-      jp["meets_targets"] = p.motored ? Json(nullptr) : Json(ok);
-      std::string base = io::SafeFileName(p.name);
-      if (used[base]++) base += "_" + std::to_string(used[base]);
-      jp["plot"] = nullptr;
-      if (plots) {
-        io::EnsureDirectory(dir + "plots");
-        io::WriteFileAtomic(dir + "plots/" + base + ".csv", io::PointCsv(p));
-        const std::string w =
-            io::WritePlot(dir + "plots", base + ".gp",
-                          io::PointPlotScript(p, base + ".csv", base + ".png"), base + ".png");
-        if (w.empty()) jp["plot"] = "plots/" + base + ".png";
-        for (const auto& mp : set.points)
-          if (mp.name == p.name && !p.motored && p.feasible) {
-            const auto ov = io::OverlayOf(p, r.fitted, mp);
-            io::WriteFileAtomic(dir + "plots/" + base + "_heat_release.csv", io::OverlayCsv(ov));
-            io::WritePlot(
-                dir + "plots", base + "_heat_release.gp",
-                io::OverlayPlotScript(p.name + ": apparent heat release",
-                                      base + "_heat_release.csv", base + "_heat_release.png"),
-                base + "_heat_release.png");
-            io::AddOverlayToReport(ov, &jp);
-          }
-      }
-      pts.push_back(jp);
-      csv += p.name + "," + p.session + "," + fmt(p.rms_bar) + "," + fmt(p.imep_measured_tdc0_bar) +
-             "," + fmt(p.imep_model_bar) + "," + fmt(p.imep_error_own_tdc_pct) + "," +
-             fmt(p.pmax_measured_bar) + "," + fmt(p.pmax_model_bar) + "," + fmt(p.pmax_error_bar) +
-             "," + fmt(p.pmax_angle_error_deg) + "," + fmt(p.ca50_measured_deg) + "," +
-             fmt(p.ca50_model_deg) + "," + fmt(p.ca50_error_deg) + "," +
-             fmt(p.combustion_efficiency_evo) + "," + fmt(p.tdc_offset_deg) + "," +
-             (p.motored ? ""
-              : ok      ? "true"
-                        : "false") +
-             "\n";
-    }
-    report["operating_points"] = pts;
-    report["points_meeting_targets"] = met;
-    report["fired_points"] = fired;
-    report["warnings"] = r.warnings;
-    report["definitions"] = {
-        {"imep_error_own_tdc_pct",
-         "net IMEP of a full-cycle steady run of the model at the point's operating data vs the "
-         "net IMEP of the whole measured trace at its own TDC (offset 0)"},
-        {"rms_bar, pmax_error_bar, ca50_error_deg",
-         "as in calibrate's report.json, with the measured trace read at the session's TDC "
-         "offset of the calibration (0 for a session it does not know, unless refitted)"}};
-    io::WriteFileAtomic(dir + "validation.json", report.dump(2) + "\n");
-    io::WriteFileAtomic(dir + "validation.csv", csv);
-    stage.Commit();
-    io::PrintPointLines(stderr, "idisim validate", r.points);
-    std::fprintf(stderr,
-                 "idisim validate: %d of %d fired points meet the targets (RMS <= %g bar, |IMEP "
-                 "error| <= %g %%, |p_max error| <= %g bar, |CA50 error| <= %g deg); wrote "
-                 "%svalidation.json, validation.csv\n",
-                 met, fired, o->targets.rms_bar, o->targets.imep_pct, o->targets.pmax_bar,
-                 o->targets.ca50_deg, stage.final_dir().c_str());
-    return 0;
-  };
+  return [o]() -> int { return RunValidate(*o); };
 }
 
 }  // namespace idisim::cli

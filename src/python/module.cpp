@@ -340,12 +340,25 @@ PYBIND11_MODULE(idisim, m) {
 
   m.def(
       "calibrate",
-      [](const py::object& recipe, const py::object& out, const py::object& overrides, bool plot) {
+      [](const py::object& recipe, const py::object& out, const py::object& overrides, bool plot,
+         std::optional<int> starts, std::optional<int> cross_validate, std::optional<int> threads,
+         bool allow_failed) {
         cli::CalibrateArgs a;
         a.recipe = PathOf(recipe);
         a.out = PathOf(out);
         a.sets = SetItems(overrides);
         a.no_plot = !plot;
+        if (starts && (*starts < 1 || *starts > 4096))
+          throw ConfigError("starts " + std::to_string(*starts) + ": must lie in [1, 4096]");
+        if (cross_validate && (*cross_validate < 0 || *cross_validate == 1))
+          throw ConfigError("cross_validate " + std::to_string(*cross_validate) +
+                            ": 0 (none) or at least 2 folds");
+        if (threads && *threads < 0)
+          throw ConfigError("threads " + std::to_string(*threads) + ": must be >= 0 (0: all)");
+        if (starts) a.starts = *starts;
+        if (cross_validate) a.folds = *cross_validate;
+        if (threads) a.threads = *threads;
+        a.allow_failed = allow_failed;
         const cli::CommandResult r = Run(&cli::RunCalibrate, a);
         py::dict d = Common(r);
         d["report"] = ToPython(r.documents.at("report.json"));
@@ -358,8 +371,12 @@ PYBIND11_MODULE(idisim, m) {
         return d;
       },
       py::arg("recipe"), py::arg("out"), py::kw_only(), py::arg("overrides") = py::none(),
-      py::arg("plot") = true,
-      "Calibration (idisim calibrate). Returns {'exit_code' (3: a stage failed), 'out', "
+      py::arg("plot") = true, py::arg("starts") = py::none(),
+      py::arg("cross_validate") = py::none(), py::arg("threads") = py::none(),
+      py::arg("allow_failed") = false,
+      "Calibration (idisim calibrate; starts, cross_validate, threads and allow_failed as its "
+      "--starts, --cross-validate, -j and --allow-failed). Returns {'exit_code' (3: a stage or a "
+      "gate failed), 'out', "
       "'report_html', 'report': dict, 'calibrated': dict or None, 'calibrated_model': path of "
       "calibrated.json or None}.");
 
@@ -435,6 +452,29 @@ PYBIND11_MODULE(idisim, m) {
       "Pressure-trace analysis (idisim analyze). Returns {'exit_code', 'out', 'report_html', "
       "'summary': dict}.");
 
-  // idisim.validate(calibrated, measurement_set, out) — `idisim validate` is being added on main;
-  // bind it here as the commands above: ValidateArgs / RunValidate of cli/commands.h.
+  m.def(
+      "validate",
+      [](const py::object& calibrated, const py::object& measurement_set, const py::object& out,
+         const py::object& overrides, std::optional<std::vector<std::string>> points,
+         std::optional<std::vector<std::string>> free, double refit_window_end_deg, bool plot) {
+        cli::ValidateArgs a;
+        a.model = PathOf(calibrated);
+        a.set = PathOf(measurement_set);
+        a.out = PathOf(out);
+        a.model_sets = SetItems(overrides);
+        if (points) a.points = *points;
+        if (free) a.free = *free;
+        a.window_end_deg = refit_window_end_deg;
+        a.no_plot = !plot;
+        const cli::CommandResult r = Run(&cli::RunValidate, a);
+        py::dict d = Common(r);
+        d["validation"] = ToPython(r.documents.at("validation.json"));
+        return d;
+      },
+      py::arg("calibrated"), py::arg("measurement_set"), py::arg("out"), py::kw_only(),
+      py::arg("overrides") = py::none(), py::arg("points") = py::none(),
+      py::arg("free") = py::none(), py::arg("refit_window_end_deg") = -30.0, py::arg("plot") = true,
+      "Prediction with a calibrated model (idisim validate): nothing of the engine or a known "
+      "session refitted, `free` nuisances on the compression only. Returns {'exit_code', 'out', "
+      "'report_html', 'validation': dict}.");
 }

@@ -191,6 +191,22 @@ def test_load_measurements_bad_override():
     assert "/no_such_key" in str(e.value)
 
 
+def test_validate_predicts_with_the_session_tdc_of_the_calibration(tmp_path):
+    cal = idisim.calibrate(os.path.join(ROOT, "calibration/ricardo-e6/steady.json"),
+                           out=tmp_path / "cal", plot=False)
+    assert cal["exit_code"] == 0
+    v = idisim.validate(cal["calibrated_model"], os.path.join(ROOT, "measurements/ricardo-e6/set.json"),
+                        tmp_path / "val", plot=False)
+    assert v["exit_code"] == 0
+    assert not (tmp_path / "val" / "calibrated.json").exists()
+    src = {n["nuisance"]: n["source"] for n in v["validation"]["nuisances"]}
+    assert src["tdc_offset_deg"] == "calibration (this session)"
+    assert len(v["validation"]["operating_points"]) == 5
+    with pytest.raises(idisim.ConfigError, match="--free peg: not a nuisance"):
+        idisim.validate(cal["calibrated_model"], os.path.join(ROOT, "measurements/ricardo-e6/set.json"),
+                        tmp_path / "val2", free=["peg"])
+
+
 def test_analyze(tmp_path):
     r = idisim.analyze(LOAD100, E6, tmp_path / "an", plot=False)
     assert r["exit_code"] == 0

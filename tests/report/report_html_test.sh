@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # report.html of every command in headless Chromium (docs/testing.md, "report.html"): simulate,
-# transient, calibrate, analyze and study each write one, which check_reports.py loads (no
+# transient, calibrate, validate, analyze and study each write one, which check_reports.py loads (no
 # console error, every image with a natural size) and screenshots into SHOTS; with --no-plot the
 # report has no image and says so. Exit 77 (skipped) without Chromium.
 # Usage: report_html_test.sh IDISIM_BINARY SOURCE_DIR PYTHON SHOTS
@@ -20,7 +20,10 @@ e6=models/ricardo-e6/engine.json
 run "$bin" simulate "$e6" --out "$tmp/simulate"
 run "$bin" simulate "$e6" --no-plot --out "$tmp/simulate_no_plot"
 run "$bin" transient models/ricardo-e6/scenarios/nominal.json --set /max_time_s=1 --out "$tmp/transient"
-run "$bin" calibrate calibration/ricardo-e6/steady.json --set /solver/max_iterations=3 --out "$tmp/calibrate"
+# Three iterations may leave a gate failed: --allow-failed writes the model that validate reads.
+run "$bin" calibrate calibration/ricardo-e6/steady.json --set /solver/max_iterations=3 --allow-failed \
+  --out "$tmp/calibrate"
+run "$bin" validate "$tmp/calibrate/calibrated.json" measurements/ricardo-e6/set.json --out "$tmp/validate"
 run "$bin" analyze measurements/ricardo-e6/set.json --model "$e6" --out "$tmp/analyze"
 run "$bin" analyze measurements/ricardo-e6/load100.set.json --model "$e6" --no-plot --out "$tmp/analyze_no_plot"
 cat >"$tmp/study.json" <<JSON
@@ -38,5 +41,5 @@ grep -q "report &lt;check&gt; &amp; &quot;quotes&quot;" "$tmp/study/report.html"
   { echo "report_html_test: the study name is not escaped" >&2; exit 1; }
 "$py" tests/report/check_reports.py --chromium "$chromium" --shots "$shots" \
   "$tmp/simulate/report.html:1" "$tmp/simulate_no_plot/report.html:0" \
-  "$tmp/transient/report.html:1" "$tmp/calibrate/report.html:+" \
+  "$tmp/transient/report.html:1" "$tmp/calibrate/report.html:+" "$tmp/validate/report.html:+" \
   "$tmp/analyze/report.html:+" "$tmp/analyze_no_plot/report.html:0" "$tmp/study/report.html:+"
