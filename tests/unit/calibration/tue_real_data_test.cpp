@@ -49,7 +49,7 @@ TEST_CASE("TU/e 1D90 SOI sweep: fit and held-out prediction at the session TDC",
                 << " %, p_max " << p.pmax_error_bar << " bar, CA50 " << p.ca50_error_deg << " deg");
     held_out += p.predicted ? 1 : 0;
     // Recorded in docs/validation.md (fitted RMS 0.31-0.77 bar; held out 1.3-2.3 bar, p_max
-    // +5.0 to +9.1 bar, CA50 -2.3 to -2.5 deg, IMEP at the trace's own TDC -9 to -31 %): these
+    // +5.4 to +9.1 bar, CA50 -2.3 to -2.5 deg, IMEP at the trace's own TDC -9 to -31 %): these
     // bounds catch regressions, they are not the targets, which are missed.
     CHECK(p.rms_bar < (p.predicted ? 3.0 : 1.0));
     CHECK(std::fabs(p.pmax_error_bar) < (p.predicted ? 12.0 : 2.0));
