@@ -21,6 +21,12 @@ const char* NuisanceName(Nuisance n) {
   }
 }
 
+std::optional<Nuisance> NuisanceByName(const std::string& name) {
+  for (int i = 0; i < static_cast<int>(Nuisance::kCount); ++i)
+    if (name == NuisanceName(static_cast<Nuisance>(i))) return static_cast<Nuisance>(i);
+  return std::nullopt;
+}
+
 const char* ScopeName(Scope s) {
   switch (s) {
     case Scope::kPoint:

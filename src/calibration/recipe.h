@@ -52,6 +52,8 @@ enum class Nuisance : int {
   kCount = 5,
 };
 const char* NuisanceName(Nuisance n);
+/// The nuisance of that name (the inverse of NuisanceName), nullopt for any other string.
+std::optional<Nuisance> NuisanceByName(const std::string& name);
 
 struct NuisanceSpec {
   bool enabled = false;

@@ -16,6 +16,7 @@
 #include "calibration/recipe.h"
 #include "cli/commands.h"
 #include "core/errors.h"
+#include "core/units.h"
 #include "io/analysis_overlay.h"
 #include "io/calibration_report.h"
 #include "io/files.h"
@@ -30,7 +31,6 @@ namespace idisim::cli {
 namespace {
 
 namespace fs = std::filesystem;
-using calibration::Nuisance;
 using io::Json;
 
 Json Num(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
@@ -81,12 +81,6 @@ calibration::Recipe ValidationRecipe(const io::LoadedModel& model, const std::st
   return r;
 }
 
-std::optional<Nuisance> NuisanceNamed(const std::string& s) {
-  for (int i = 0; i < static_cast<int>(Nuisance::kCount); ++i)
-    if (s == calibration::NuisanceName(static_cast<Nuisance>(i))) return static_cast<Nuisance>(i);
-  return std::nullopt;
-}
-
 }  // namespace
 
 int RunValidate(const ValidateArgs& args, CommandResult* result) {
@@ -99,9 +93,9 @@ int RunValidate(const ValidateArgs& args, CommandResult* result) {
   const engine::MeasurementSet set = io::LoadMeasurementSet(o->set, o->set_sets);
   calibration::Recipe recipe = ValidationRecipe(model, o->model, o->set);
   recipe.overrides = o->model_sets;
-  recipe.predict.window_end_rad = o->window_end_deg * 3.14159265358979323846 / 180.0;
+  recipe.predict.window_end_rad = units::DegToRad(o->window_end_deg);
   for (const auto& f : o->free) {
-    const auto n = NuisanceNamed(f);
+    const auto n = calibration::NuisanceByName(f);
     if (!n)
       throw ConfigError("--free " + f +
                         ": not a nuisance (peg_offset_bar, peg_offset_pre_bar, tdc_offset_deg, "

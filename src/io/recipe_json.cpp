@@ -272,12 +272,6 @@ PointSelector ReadPoints(const Reader& r, const Json& j, const std::string& ptr)
   return s;
 }
 
-std::optional<Nuisance> NuisanceByName(const std::string& s) {
-  for (int i = 0; i < static_cast<int>(Nuisance::kCount); ++i)
-    if (s == NuisanceName(static_cast<Nuisance>(i))) return static_cast<Nuisance>(i);
-  return std::nullopt;
-}
-
 std::string Resolve(const std::string& dir, const std::string& p) {
   if (p.empty() || fs::path(p).is_absolute() || dir.empty()) return p;
   return (fs::path(dir) / p).lexically_normal().string();

@@ -52,6 +52,15 @@ inline engine::EngineModel E6Params() {
   return m;
 }
 
+/// The E-6 test model on a uniform 0.5 deg grid (fine and coarse steps alike), so that synthetic
+/// samples at 0.5 deg sit on the model's grid (the calibration tests).
+inline engine::EngineModel FastE6() {
+  auto p = E6Params();
+  p.config.numerics.step_rad = units::DegToRad(0.5);
+  p.config.numerics.coarse_step_rad = units::DegToRad(0.5);
+  return p;
+}
+
 /// The same cylinder without its prechamber: a DI engine (injection into the main chamber).
 inline engine::EngineModel AsDi(engine::EngineModel m) {
   m.cylinder.prechamber.reset();

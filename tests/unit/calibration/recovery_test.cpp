@@ -21,13 +21,7 @@ using idisim::calibration::CalibrationResult;
 using idisim::io::Json;
 using idisim::io::RecipeFromJson;
 
-// E-6 test model on a uniform 0.5° grid (the synthetic samples then sit on the model's grid).
-idisim::engine::EngineModel FastE6() {
-  auto p = idisim::test::E6Params();
-  p.config.numerics.step_rad = idisim::units::DegToRad(0.5);
-  p.config.numerics.coarse_step_rad = idisim::units::DegToRad(0.5);
-  return p;
-}
+using idisim::test::FastE6;
 
 idisim::engine::EngineModel Truth() {
   auto t = FastE6();
