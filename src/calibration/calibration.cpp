@@ -135,6 +135,40 @@ struct PointRun {
   std::unique_ptr<ceres::CostFunction> cost;
 };
 
+/// Holds the residual weights of some points at zero beyond a crank angle while it lives (a stage
+/// or a held-out refit that sees only the compression), and restores them afterwards.
+class WindowEnd {
+ public:
+  WindowEnd(std::vector<PointRun>* points, const std::vector<int>& which, double end_rad)
+      : points_(points), which_(which) {
+    for (int k : which_) {
+      auto& d = *(*points_)[k].data;
+      saved_main_.push_back(d.w_main);
+      saved_pre_.push_back(d.w_pre);
+      const double end = WrapToCycle(end_rad, d.setup.grid.front(), 1e-9);
+      for (size_t i = 0; i < d.sample_phi.size(); ++i)
+        if (d.sample_phi[i] > end + 1e-9) {
+          d.w_main[i] = 0;
+          if (i < d.w_pre.size()) d.w_pre[i] = 0;
+        }
+    }
+  }
+  ~WindowEnd() {
+    for (size_t g = 0; g < which_.size(); ++g) {
+      auto& d = *(*points_)[which_[g]].data;
+      d.w_main = std::move(saved_main_[g]);
+      d.w_pre = std::move(saved_pre_[g]);
+    }
+  }
+  WindowEnd(const WindowEnd&) = delete;
+  WindowEnd& operator=(const WindowEnd&) = delete;
+
+ private:
+  std::vector<PointRun>* points_;
+  std::vector<int> which_;
+  std::vector<std::vector<double>> saved_main_, saved_pre_;
+};
+
 class ProgressCallback : public ceres::IterationCallback {
  public:
   ProgressCallback(std::FILE* out, std::string stage) : out_(out), stage_(std::move(stage)) {}
@@ -1014,6 +1048,7 @@ CalibrationResult Calibrator::Run() {
     std::vector<int> points;
     std::set<int> free;
     int max_iterations;
+    std::optional<double> window_end_rad;
   };
   std::vector<Plan> plans;
   std::vector<StageSpec> stages = r_.stages;
@@ -1045,6 +1080,7 @@ CalibrationResult Calibrator::Run() {
       RecipeError(st.json_pointer.empty() ? "/free" : st.json_pointer + "/free",
                   "no free parameter for the selected points");
     pl.max_iterations = st.max_iterations ? *st.max_iterations : r_.solver.max_iterations;
+    pl.window_end_rad = st.window_end_rad;
     plans.push_back(std::move(pl));
   }
 
@@ -1058,10 +1094,16 @@ CalibrationResult Calibrator::Run() {
                      ? "automatic (dynamic, stride 8)"
                      : "automatic (fixed-size jets)");
   const int updates = r_.validate_only ? 0 : r_.solver.reference_updates;
+  // A stage's window end holds while it solves, and for the last stage also through the
+  // covariance (which is that stage's problem).
+  std::optional<WindowEnd> window;
   for (size_t s = 0; s < plans.size(); ++s) {
     if (s > 0)
       for (int k : plans[s].points) RefreshReference(&points_[k], false);
     const bool last = s + 1 == plans.size();
+    window.reset();
+    if (plans[s].window_end_rad)
+      window.emplace(&points_, plans[s].points, *plans[s].window_end_rad);
     result_.stages.push_back(Solve(plans[s].name, plans[s].points, plans[s].free,
                                    plans[s].max_iterations, last && updates == 0));
   }
@@ -1070,6 +1112,8 @@ CalibrationResult Calibrator::Run() {
   for (int u = 1; u <= updates; ++u) {
     const Plan& pl = plans.back();
     for (int k : pl.points) RefreshReference(&points_[k], false);
+    window.reset();
+    if (pl.window_end_rad) window.emplace(&points_, pl.points, *pl.window_end_rad);
     result_.stages.push_back(Solve(pl.name + " (reference update " + std::to_string(u) + ")",
                                    pl.points, pl.free, pl.max_iterations, u == updates));
   }
@@ -1079,6 +1123,7 @@ CalibrationResult Calibrator::Run() {
     Covariance();
     Identifiability();
   }
+  window.reset();
   PredictHeldOut();
 
   // Fitted model and figures of merit.
@@ -1176,26 +1221,12 @@ void Calibrator::PredictHeldOut() {
       if (bl.kind == Nuisance::kIvcPressBar) v = first.data->p_ivc_fixed_pa / units::kPaPerBar;
       bl.value = std::clamp(v, bl.lower, bl.upper);
     }
-    // The refit sees only the samples up to the end of its window.
-    std::vector<std::vector<double>> w_main(group.size()), w_pre(group.size());
-    for (size_t g = 0; g < group.size(); ++g) {
-      auto& d = *points_[group[g]].data;
-      w_main[g] = d.w_main;
-      w_pre[g] = d.w_pre;
-      const double end = WrapToCycle(r_.predict.window_end_rad, d.setup.grid.front(), 1e-9);
-      for (size_t i = 0; i < d.sample_phi.size(); ++i)
-        if (d.sample_phi[i] > end + 1e-9) {
-          d.w_main[i] = 0;
-          if (i < d.w_pre.size()) d.w_pre[i] = 0;
-        }
-    }
     std::string label = "predict";
     for (int k : group) label += " " + points_[k].m->name;
-    result_.stages.push_back(Solve(label, group, free, r_.solver.max_iterations, false));
-    for (size_t g = 0; g < group.size(); ++g) {
-      auto& d = *points_[group[g]].data;
-      d.w_main = w_main[g];
-      d.w_pre = w_pre[g];
+    {
+      // The refit sees only the samples up to the end of its window.
+      const WindowEnd window(&points_, group, r_.predict.window_end_rad);
+      result_.stages.push_back(Solve(label, group, free, r_.solver.max_iterations, false));
     }
     for (auto& p : result_.parameters)
       for (const Block& bl : blocks_)

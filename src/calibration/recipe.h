@@ -76,6 +76,10 @@ struct StageSpec {
   std::vector<std::string> free;  ///< names of free parameters and nuisances
   PointSelector points;
   std::optional<int> max_iterations;
+  /// The stage sees only the samples up to this crank angle (e.g. −30°: the compression, so that
+  /// the IVC state and pegging are fitted on the part of the trace the combustion does not touch,
+  /// as they are for held-out points). Unset: the recipe's window.
+  std::optional<double> window_end_rad;
   std::string json_pointer;
 };
 

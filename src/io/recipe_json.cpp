@@ -462,7 +462,7 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
     for (size_t i = 0; i < js.size(); ++i) {
       const std::string ptr = "/stages/" + std::to_string(i);
       const Json& s = js[i];
-      r.Object(s, ptr, {"name", "free", "points", "max_iterations"});
+      r.Object(s, ptr, {"name", "free", "points", "max_iterations", "window_end_deg"});
       r.Require(s, ptr, "free");
       StageSpec st;
       st.json_pointer = ptr;
@@ -484,6 +484,12 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
       if (s.contains("points")) st.points = ReadPoints(r, s.at("points"), ptr + "/points");
       if (s.contains("max_iterations"))
         st.max_iterations = r.Integer(s.at("max_iterations"), ptr + "/max_iterations", 1, 100000);
+      if (s.contains("window_end_deg")) {
+        const double e = r.Number(s.at("window_end_deg"), ptr + "/window_end_deg");
+        if (!(e > -180 && e <= 180))
+          r.Fail(ptr + "/window_end_deg", "= " + Num(e) + ": must lie in (-180, 180] deg");
+        st.window_end_rad = units::DegToRad(e);
+      }
       rc.stages.push_back(std::move(st));
     }
   }

@@ -253,3 +253,59 @@ TEST_CASE("the new recipe keys are validated with the pointer named", "[calibrat
   CHECK(rc.multistart.design == "lhs");
   CHECK(rc.cross_validate_folds == 2);
 }
+
+TEST_CASE(
+    "a stage with window_end_deg fits the charge on the compression: a wrong combustion constant "
+    "does not leak into the pegging",
+    "[calibration][predict][stages]") {
+  // The truth has K1_pre × 1.3 and Annand a 0.42; the recipe starts Annand and the session's TDC
+  // offset at the truth and leaves K1_pre at the model's (wrong) value, none free in the stage.
+  // Fitted on the compression alone (IVC to −30°) the peg offsets of both chambers are the sensor
+  // offsets (peg = −offset: −0.3 … +0.3 bar); fitted on the whole trace the wrong burn rate pulls
+  // them away.
+  const auto set = SessionSet();
+  auto fit = [&](const std::string& stage_window) {
+    return Fit(set, std::string(R"({"model": "m", "measurements": "s", "free": [
+        {"pointer": "/combustion/prechamber/K1", "lower": 0.001, "upper": 1, "scale": "log"},
+        {"pointer": "/heat_transfer/main/a", "initial": 0.42, "lower": 0.1, "upper": 1.5}],
+        "nuisances": {"tdc_offset_deg": {"initial": 0.5}, "ivc_pressure_bar": {"lower": 0.7, "upper": 1.4}},
+        "solver": {"reference_updates": 0},
+        "stages": [{"name": "charge", "free": ["peg_offset_bar", "peg_offset_pre_bar", "ivc_pressure_bar"])") +
+                        stage_window + "}]}");
+  };
+  const auto compression = fit(R"(, "window_end_deg": -30)");
+  const auto whole = fit("");
+  const std::pair<const char*, double> pegs[] = {
+      {"motored", -0.3}, {"12mg", -0.1}, {"20mg", 0.1}, {"30mg", 0.3}};
+  double worst_whole = 0;
+  for (const auto& [name, truth] : pegs) {
+    const auto* c = Param(compression, std::string("peg_offset_bar@") + name);
+    const auto* w = Param(whole, std::string("peg_offset_bar@") + name);
+    REQUIRE(c != nullptr);
+    REQUIRE(w != nullptr);
+    INFO(name << ": compression " << c->value << ", whole trace " << w->value);
+    CHECK(c->value == Approx(truth).margin(1e-3));
+    worst_whole = std::max(worst_whole, std::fabs(w->value - truth));
+  }
+  CHECK(worst_whole > 0.1);
+  // The stage's window holds only while it solves: the reported RMS is over the whole trace, so
+  // the wrong K1 shows there.
+  CHECK(Point(compression, "30mg").rms_bar > 0.1);
+}
+
+TEST_CASE("a stage's window_end_deg is validated with the pointer named", "[calibration][recipe]") {
+  auto load = [](const std::string& stage) {
+    return RecipeFromJson(
+        Json::parse(std::string(R"({"model": "m", "measurements": "s", "free": [)") + kFree +
+                    R"(], "stages": [)" + stage + "]}"),
+        "r.json", "");
+  };
+  CHECK(load(R"({"free": "all", "window_end_deg": -30})").stages[0].window_end_rad ==
+        Approx(-30 * M_PI / 180));
+  CHECK_FALSE(load(R"({"free": "all"})").stages[0].window_end_rad.has_value());
+  CHECK_THROWS_WITH(
+      load(R"({"free": "all", "window_end_deg": 200})"),
+      Catch::Contains("r.json: /stages/0/window_end_deg") && Catch::Contains("(-180, 180]"));
+  CHECK_THROWS_WITH(load(R"({"free": "all", "window_end_deg": "tdc"})"),
+                    Catch::Contains("/stages/0/window_end_deg"));
+}
