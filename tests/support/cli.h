@@ -11,11 +11,13 @@
 #include <string>
 #include <vector>
 
+#include "support/temp_dir.h"
+
 namespace idisim::test {
 
 /// An empty (removed) directory under the system temporary directory.
 inline std::filesystem::path FreshDir(const std::string& name) {
-  std::filesystem::path d = std::filesystem::temp_directory_path() / ("idisim_test_" + name);
+  std::filesystem::path d = ScratchPath(name);
   std::filesystem::remove_all(d);
   return d;
 }
@@ -35,8 +37,7 @@ inline std::vector<std::string> SplitCsvLine(const std::string& line) {
 /// parallel do not share it.
 inline int RunCli(const std::string& args, std::string* err) {
   const std::filesystem::path log =
-      std::filesystem::temp_directory_path() /
-      ("idisim_test_" + std::to_string(std::hash<std::string>{}(args)) + ".stderr");
+      ScratchPath(std::to_string(std::hash<std::string>{}(args)) + ".stderr");
   const std::string cmd = std::string("cd ") + IDISIM_SOURCE_DIR + " && " + IDISIM_BINARY + " " +
                           args + " 2> " + log.string() + " > /dev/null";
   const int rc = std::system(cmd.c_str());

@@ -6,10 +6,24 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <system_error>
 
 namespace idisim::test {
+
+/// A fixed path under the system temporary directory for `name`, distinct for every build of the
+/// tests (the binary's path is hashed into it), so that the suites of two build trees or worktrees
+/// can run at the same time without sharing their scratch files; stable from run to run of one
+/// build, so that reruns overwrite instead of piling up.
+inline std::filesystem::path ScratchPath(const std::string& name) {
+#ifdef IDISIM_BINARY
+  const std::string build = std::to_string(std::hash<std::string>{}(IDISIM_BINARY) % 1000000007u);
+#else
+  const std::string build = "0";
+#endif
+  return std::filesystem::temp_directory_path() / ("idisim_test_" + build + "_" + name);
+}
 
 class TempDir {
  public:

@@ -12,6 +12,7 @@
 #include "io/recipe_json.h"
 #include "support/e6_params.h"
 #include "support/synthetic_points.h"
+#include "support/temp_dir.h"
 
 namespace {
 
@@ -35,7 +36,7 @@ idisim::calibration::Recipe Parse(const Json& j) { return RecipeFromJson(j, "cal
 
 // Writes a recipe into a fresh temporary directory and returns its path.
 std::string WriteRecipe(const std::string& name, const Json& j) {
-  const fs::path d = fs::temp_directory_path() / "idisim_recipe_test";
+  const fs::path d = idisim::test::ScratchPath("recipe_test");
   fs::create_directories(d);
   const fs::path p = d / name;
   std::ofstream(p) << j.dump(2);

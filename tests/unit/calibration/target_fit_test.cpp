@@ -12,6 +12,7 @@
 #include "engine/steady.h"
 #include "io/governor_recipe_json.h"
 #include "io/model_json.h"
+#include "support/temp_dir.h"
 
 namespace {
 
@@ -22,7 +23,7 @@ std::string E6Path() { return std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-
 
 /// Writes a recipe next to the test binary and returns its path.
 std::string WriteRecipe(const std::string& name, const std::string& text) {
-  const auto dir = std::filesystem::temp_directory_path() / "idisim_target_fit";
+  const auto dir = idisim::test::ScratchPath("target_fit");
   std::filesystem::create_directories(dir);
   const auto path = (dir / name).string();
   std::ofstream(path) << text;

@@ -16,7 +16,7 @@ namespace fs = std::filesystem;
 TEST_CASE("fit-governor on a given model writes a fitted model with provenance",
           "[cli][governor]") {
   const std::string src = IDISIM_SOURCE_DIR;
-  const fs::path dir = fs::temp_directory_path() / "idisim_fitgov_cli";
+  const fs::path dir = idisim::test::ScratchPath("fitgov_cli");
   fs::remove_all(dir);
   fs::create_directories(dir);
   // A model with a provenance block of its own (as a calibration writes it).
@@ -134,7 +134,7 @@ TEST_CASE("fit-governor: bad recipes are named errors, a failed fit exits 3 with
 TEST_CASE("fit-targets on steady points writes the fitted model and a report with the sources",
           "[cli][fit]") {
   const std::string src = IDISIM_SOURCE_DIR;
-  const fs::path dir = fs::temp_directory_path() / "idisim_fittargets_cli";
+  const fs::path dir = idisim::test::ScratchPath("fittargets_cli");
   fs::remove_all(dir);
   const fs::path out = dir / "out";
   std::string err;
@@ -182,7 +182,7 @@ TEST_CASE("fit-targets: a pointer that the recipe's model does not have is a nam
           "[cli][fit]") {
   // The E-6's Annand main chamber has no C2_m_s_K (a key of Woschni): exit 2, nothing written.
   const std::string src = IDISIM_SOURCE_DIR;
-  const fs::path out = fs::temp_directory_path() / "idisim_fittargets_badptr";
+  const fs::path out = idisim::test::ScratchPath("fittargets_badptr");
   fs::remove_all(out);
   std::string err;
   CHECK(idisim::test::RunCli("fit-targets " + src +

@@ -64,8 +64,7 @@ TEST_CASE("bad input gives a clear error and writes no output", "[cli]") {
   struct Case {
     std::string args, must_contain;
   };
-  const fs::path tmp = fs::temp_directory_path();
-  const fs::path broken = tmp / "idisim_cli_broken.json";
+  const fs::path broken = idisim::test::ScratchPath("cli_broken.json");
   std::ofstream(broken) << "{\n  \"name\": \"x\",\n  \"geometry\": {\n}\n,}";
   const Case cases[] = {
       {"simulate " + broken.string(), "line"},
@@ -135,14 +134,14 @@ TEST_CASE("the version flag names the git revision of the build", "[cli]") {
   const std::string override_rev = IDISIM_GIT_REVISION_OVERRIDE;  // -DIDISIM_GIT_REVISION=...
   if (!override_rev.empty()) {
     std::string out;
-    const fs::path log = fs::temp_directory_path() / "idisim_test_git_rev_override.txt";
+    const fs::path log = idisim::test::ScratchPath("git_rev_override.txt");
     REQUIRE(std::system((std::string(IDISIM_BINARY) + " --version > " + log.string()).c_str()) ==
             0);
     std::getline(std::ifstream(log) >> std::ws, out);
     CHECK_THAT(out, Catch::Contains("(" + override_rev + ")"));
     return;
   }
-  const fs::path log = fs::temp_directory_path() / "idisim_test_git_rev.txt";
+  const fs::path log = idisim::test::ScratchPath("git_rev.txt");
   // Only in a checkout whose top level is the source tree (as cmake/git_revision.cmake requires).
   const std::string git = "cd " + src + " && p=$(git rev-parse --show-prefix 2>/dev/null) && " +
                           "[ -z \"$p\" ] && git rev-parse --short=12 HEAD > " + log.string() +
