@@ -62,10 +62,10 @@ print(f"benchmark: calibration, {reps} runs", file=sys.stderr)
 v = timed(["calibrate", "calibration/ricardo-e6/steady.json", "--no-plot", "--out", run_dir])
 rows.append(("calibration wall time, E-6 (5 points), s", min(v), max(v), "lower is better",
              "idisim calibrate calibration/ricardo-e6/steady.json --no-plot --out DIR"))
-print(f"benchmark: governor fit (warm start), {reps} runs", file=sys.stderr)
-v = timed(["fit-governor", "calibration/ricardo-e6/governor.json", "--out", run_dir])
+print(f"benchmark: governor fit (warm start: start 0 only), {reps} runs", file=sys.stderr)
+v = timed(["fit-governor", "calibration/ricardo-e6/governor.json", "--starts", "1", "--out", run_dir])
 rows.append(("governor fit wall time, warm start, s", min(v), max(v), "lower is better",
-             "idisim fit-governor calibration/ricardo-e6/governor.json --out DIR"))
+             "idisim fit-governor calibration/ricardo-e6/governor.json --starts 1 --out DIR"))
 
 doc = {"repetitions": reps, "machine": platform.platform(), "cpus": os.cpu_count(),
        "idisim_version": run(["--version"]).stdout.strip(),

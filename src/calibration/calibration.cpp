@@ -1309,11 +1309,7 @@ std::vector<Recipe> StartRecipes(const Recipe& r) {
     for (int i = 0; i < d; ++i) {
       FreeSpec& f = rs.free[i];
       if (!std::isfinite(f.lower) || !std::isfinite(f.upper)) continue;  // keeps its initial
-      const double x = u[s - 1][i];
-      f.initial = f.scale == Scale::kLog
-                      ? std::exp(std::log(f.lower) + x * (std::log(f.upper) - std::log(f.lower)))
-                      : f.lower + x * (f.upper - f.lower);
-      f.initial = std::clamp(*f.initial, f.lower, f.upper);
+      f.initial = study::FromUnit(u[s - 1][i], f.lower, f.upper, f.scale == Scale::kLog);
     }
     out.push_back(std::move(rs));
   }

@@ -5,16 +5,21 @@
 #include <ceres/ceres.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <limits>
+#include <mutex>
 #include <optional>
 #include <set>
+#include <thread>
 #include <utility>
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "study/designs.h"
 #include "transient/common.h"
 
 namespace idisim::calibration {
@@ -274,13 +279,13 @@ double TargetQuantity(const transient::TransientResult& r, const std::string& na
   return kNaN;
 }
 
-GovernorFitResult FitGovernor(const GovernorRecipe& recipe, const GovernorFitProblem& base) {
-  const auto t0 = std::chrono::steady_clock::now();
-  GovernorFitResult out;
-  Problem prob{recipe, base, &out.simulations};
-  const std::size_t n = recipe.free.size();
-  std::vector<double> theta(n);
-  for (std::size_t i = 0; i < n; ++i) {
+namespace {
+
+/// The recipe's initial values (the model's where the recipe gives none), each checked against its
+/// bounds.
+std::vector<double> InitialValues(const GovernorRecipe& recipe, const GovernorFitProblem& base) {
+  std::vector<double> theta(recipe.free.size());
+  for (std::size_t i = 0; i < theta.size(); ++i) {
     const double init = std::isnan(recipe.free[i].initial)
                             ? GovernorFitValue(base, recipe.free[i].pointer)
                             : recipe.free[i].initial;
@@ -290,6 +295,17 @@ GovernorFitResult FitGovernor(const GovernorRecipe& recipe, const GovernorFitPro
                         Num(recipe.free[i].lower) + ", " + Num(recipe.free[i].upper) + ")");
     theta[i] = init;
   }
+  return theta;
+}
+
+}  // namespace
+
+GovernorFitResult FitGovernor(const GovernorRecipe& recipe, const GovernorFitProblem& base) {
+  const auto t0 = std::chrono::steady_clock::now();
+  GovernorFitResult out;
+  Problem prob{recipe, base, &out.simulations};
+  const std::size_t n = recipe.free.size();
+  std::vector<double> theta = InitialValues(recipe, base);
   out.initial_outputs = prob.Outputs(theta.data());
   ceres::Problem problem;
   ceres::NumericDiffOptions nd;
@@ -310,7 +326,7 @@ GovernorFitResult FitGovernor(const GovernorRecipe& recipe, const GovernorFitPro
   so.function_tolerance = 1e-6;
   so.parameter_tolerance = 1e-6;
   Progress progress;
-  so.callbacks.push_back(&progress);
+  if (recipe.progress) so.callbacks.push_back(&progress);
   so.update_state_every_iteration = true;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
@@ -338,6 +354,93 @@ GovernorFitResult FitGovernor(const GovernorRecipe& recipe, const GovernorFitPro
                       ")";
         break;
       }
+  }
+  out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+GovernorFitResult FitTargets(const GovernorRecipe& recipe, const GovernorFitProblem& base) {
+  const int n = std::max(1, recipe.multistart.starts);
+  if (n == 1) return FitGovernor(recipe, base);
+  const auto t0 = std::chrono::steady_clock::now();
+  const int d = static_cast<int>(recipe.free.size());
+  if (recipe.multistart.design == "sobol" && d > study::kSobolMaxDimension)
+    throw ConfigError(recipe.path + ": /multistart/design: \"sobol\" supports at most " +
+                      std::to_string(study::kSobolMaxDimension) + " free values (" +
+                      std::to_string(d) + " are free); use \"lhs\"");
+  const auto u = recipe.multistart.design == "sobol"
+                     ? study::Sobol(n - 1, d)
+                     : study::LatinHypercube(n - 1, d, recipe.multistart.seed);
+  // Start 0 is checked (and its model values filled in) before any start runs.
+  const std::vector<double> initial0 = InitialValues(recipe, base);
+  std::vector<GovernorRecipe> recipes(n, recipe);
+  for (int s = 0; s < n; ++s) {
+    recipes[s].progress = false;
+    if (s == 0) {
+      for (int i = 0; i < d; ++i) recipes[0].free[i].initial = initial0[i];
+      continue;
+    }
+    for (int i = 0; i < d; ++i) {
+      GovernorFree& f = recipes[s].free[i];
+      f.initial = study::FromUnit(u[s - 1][i], f.lower, f.upper, f.log_scale);
+    }
+  }
+  std::vector<GovernorFitResult> runs(n);
+  std::vector<std::exception_ptr> errors(n);
+  std::atomic<int> next{0};
+  std::mutex mu;
+  int done = 0;
+  const int threads = std::clamp(recipe.multistart.threads > 0
+                                     ? recipe.multistart.threads
+                                     : static_cast<int>(std::thread::hardware_concurrency()),
+                                 1, n);
+  std::fprintf(stderr, "fit-targets: %d starts (%s) on %d thread(s)\n", n,
+               recipe.multistart.design.c_str(), threads);
+  auto worker = [&] {
+    for (int s; (s = next.fetch_add(1)) < n;) {
+      try {
+        runs[s] = FitGovernor(recipes[s], base);
+      } catch (...) {
+        errors[s] = std::current_exception();
+      }
+      const std::lock_guard<std::mutex> lock(mu);
+      ++done;
+      if (errors[s])
+        std::fprintf(stderr, "fit-targets: %d/%d done (start %d): error\n", done, n, s);
+      else
+        std::fprintf(stderr,
+                     "fit-targets: %d/%d done (start %d): cost %.6g -> %.6g, %s%s, %.1f s\n", done,
+                     n, s, runs[s].initial_cost, runs[s].final_cost, runs[s].termination.c_str(),
+                     runs[s].failure.empty() ? "" : (", failed: " + runs[s].failure).c_str(),
+                     runs[s].wall_time_s);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  int best = -1;
+  for (int s = 0; s < n; ++s)
+    if (runs[s].failure.empty() && (best < 0 || runs[s].final_cost < runs[best].final_cost))
+      best = s;
+  if (best < 0) best = 0;  // every start failed: report the recipe's own start
+  GovernorFitResult out = runs[best];
+  out.best_start = best;
+  out.simulations = 0;
+  for (int s = 0; s < n; ++s) {
+    GovernorFitResult::Start st;
+    for (const auto& f : recipes[s].free) st.initial.push_back(f.initial);
+    st.values = runs[s].values;
+    st.outputs = runs[s].outputs;
+    st.initial_cost = runs[s].initial_cost;
+    st.final_cost = runs[s].final_cost;
+    st.iterations = runs[s].iterations;
+    st.simulations = runs[s].simulations;
+    st.termination = runs[s].termination;
+    st.failure = runs[s].failure;
+    out.simulations += runs[s].simulations;
+    out.starts.push_back(std::move(st));
   }
   out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -50,6 +50,17 @@ struct GovernorFree {
   std::string pointer;  ///< model-file pointer, e.g. /governor/servo_B
   double initial = 0;   ///< file units
   double lower = 0, upper = 0;
+  bool log_scale = false;  ///< "scale": "log": multi-start values log-uniform between the bounds
+};
+
+/// Multi-start: the fit from `starts` points (start 0 the recipe's initial values, the others a
+/// Sobol or Latin-hypercube design over the bounds); the result is the start with the lowest final
+/// cost among those that did not fail (ties: the lower start).
+struct TargetMultiStart {
+  int starts = 1;
+  std::string design = "sobol";  ///< "sobol" or "lhs"
+  unsigned long long seed = 1;   ///< of the Latin hypercube
+  int threads = 0;               ///< 0: all cores
 };
 
 struct GovernorRecipe {
@@ -63,6 +74,8 @@ struct GovernorRecipe {
   std::vector<GovernorTarget> targets;
   int max_iterations = 30;
   double relative_step = 1e-3;
+  TargetMultiStart multistart;
+  bool progress = true;  ///< the solver's iterations on stderr (not a recipe key)
   std::string document;  ///< the recipe after --set, as JSON text (provenance)
 };
 
@@ -92,6 +105,15 @@ struct GovernorFitResult {
   /// Why the fit has no usable result ("" if it has one): the solver failed, or a target is
   /// undefined at the end point (e.g. the engine stalls or diverges there).
   std::string failure;
+  /// Multi-start: every start (in order) and which one is the result.
+  struct Start {
+    std::vector<double> initial, values, outputs;
+    double initial_cost = 0, final_cost = 0;
+    int iterations = 0, simulations = 0;
+    std::string termination, failure;
+  };
+  std::vector<Start> starts;
+  int best_start = 0;
 };
 
 /// Largest cycle-to-cycle change of the spec §6 step 4 stop test between cycle records `rec` and
@@ -134,5 +156,9 @@ double TargetQuantity(const transient::TransientResult& r, const std::string& na
 
 /// Runs the fit from `base` (the recipe's scenario and model, loaded by io/). Progress on stderr.
 GovernorFitResult FitGovernor(const GovernorRecipe& recipe, const GovernorFitProblem& base);
+
+/// FitGovernor from every start of recipe.multistart, on its threads (progress: one line per
+/// finished start); bit-identical whatever the thread count. With one start it is FitGovernor.
+GovernorFitResult FitTargets(const GovernorRecipe& recipe, const GovernorFitProblem& base);
 
 }  // namespace idisim::calibration

@@ -29,6 +29,7 @@ Runner RegisterFitGovernor(CLI::App& app) {
   struct Opts {
     std::string recipe, model, out;
     std::vector<std::string> sets;
+    int starts = 0, threads = -1;
   };
   auto o = std::make_shared<Opts>();
   auto* cmd = app.add_subcommand(
@@ -42,9 +43,17 @@ Runner RegisterFitGovernor(CLI::App& app) {
                   "engine model to fit (replaces the recipe's /model and the scenario's /model), "
                   "e.g. a calibrated one; its provenance is carried into the output");
   cmd->add_option("--out", o->out, "output directory")->required();
+  cmd->add_option("--starts", o->starts,
+                  "multi-start: fit from this many starts (replaces /multistart/starts)")
+      ->check(CLI::Range(1, 1000));
+  cmd->add_option("-j,--threads", o->threads,
+                  "threads for the starts (replaces /multistart/threads; 0: all cores)")
+      ->check(CLI::Range(0, 1024));
   return [o]() -> int {
     auto rec = io::LoadGovernorRecipe(o->recipe, o->sets);
     rec.model_override = o->model;
+    if (o->starts > 0) rec.multistart.starts = o->starts;
+    if (o->threads >= 0) rec.multistart.threads = o->threads;
     // Everything is read and checked before the (long) fit: the scenario, its model, and that the
     // output directory can be made and is not in use (outputs appear there at Commit).
     io::OutputStage stage(o->out);
@@ -81,7 +90,7 @@ Runner RegisterFitGovernor(CLI::App& app) {
     for (const auto& pt : rec.points)
       for (const auto& [pointer, value] : pt.values)
         check_pointer("/points/" + pt.name + "/set", pointer);
-    const auto r = calibration::FitGovernor(rec, problem);
+    const auto r = calibration::FitTargets(rec, problem);
     // The report: governor_fit.json for a recipe with a transient, target_fit.json otherwise.
     const std::string report = rec.scenario.empty() ? "target_fit.json" : "governor_fit.json";
     io::Json j;
@@ -99,6 +108,33 @@ Runner RegisterFitGovernor(CLI::App& app) {
     j["wall_time_s"] = r.wall_time_s;
     for (std::size_t i = 0; i < rec.free.size(); ++i)
       j["fitted"][rec.free[i].pointer] = r.values[i];
+    if (!r.starts.empty()) {
+      io::Json ms;
+      ms["starts"] = r.starts.size();
+      ms["design"] = rec.multistart.design;
+      ms["best_start"] = r.best_start;
+      for (std::size_t s = 0; s < r.starts.size(); ++s) {
+        const auto& st = r.starts[s];
+        io::Json e;
+        e["start"] = s;
+        for (std::size_t i = 0; i < rec.free.size(); ++i) {
+          e["initial"][rec.free[i].pointer] = st.initial[i];
+          e["fitted"][rec.free[i].pointer] = st.values[i];
+        }
+        for (std::size_t k = 0; k < rec.targets.size() && k < st.outputs.size(); ++k)
+          e["achieved"][rec.targets[k].Label()] =
+              std::isfinite(st.outputs[k]) ? io::Json(st.outputs[k]) : io::Json();
+        e["initial_cost"] = st.initial_cost;
+        e["final_cost"] = st.final_cost;
+        e["iterations"] = st.iterations;
+        e["simulations"] = st.simulations;
+        e["termination"] = st.termination;
+        e["status"] = st.failure.empty() ? "ok" : "failed";
+        if (!st.failure.empty()) e["failure"] = st.failure;
+        ms["runs"].push_back(e);
+      }
+      j["multistart"] = ms;
+    }
     for (std::size_t k = 0; k < rec.targets.size(); ++k) {
       io::Json t;
       t["target"] = rec.targets[k].value;

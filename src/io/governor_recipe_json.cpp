@@ -18,9 +18,11 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// The key lists of a targets recipe (and of its schema, schema::TargetsRecipeBody).
-const std::vector<std::string> kTopKeys = {"scenario", "scenario_set", "model",  "points",
-                                           "free",     "targets",      "solver", "description"};
-const std::vector<std::string> kFreeKeys = {"pointer", "initial", "lower", "upper"};
+const std::vector<std::string> kTopKeys = {"scenario", "scenario_set", "model",
+                                           "points",   "free",         "targets",
+                                           "solver",   "description",  "multistart"};
+const std::vector<std::string> kFreeKeys = {"pointer", "initial", "lower", "upper", "scale"};
+const std::vector<std::string> kMultiStartKeys = {"starts", "design", "seed", "threads"};
 const std::vector<std::string> kSolverKeys = {"max_iterations", "relative_step"};
 bool Listed(const std::vector<std::string>& keys, const std::string& k) {
   return std::find(keys.begin(), keys.end(), k) != keys.end();
@@ -169,6 +171,13 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
       fail(where + ": bounds [" + FormatG(g.lower, 12) + ", " + FormatG(g.upper, 12) +
            "]: violated constraint within the model range of " + g.pointer + " " +
            RangeText(*field));
+    if (f.contains("scale")) {
+      if (!f["scale"].is_string() || (f["scale"] != "linear" && f["scale"] != "log"))
+        fail(where + "/scale = " + f["scale"].dump() + ": expected \"linear\" or \"log\"");
+      g.log_scale = f["scale"] == "log";
+      if (g.log_scale && !(g.lower > 0))
+        fail(where + "/scale = \"log\": violated constraint lower > 0");
+    }
     rec.free.push_back(g);
   }
   if (j["targets"].is_array()) {
@@ -252,6 +261,33 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
     if (!(t.tolerance > 0)) fail("/targets/" + it.key() + "/tolerance: violated constraint > 0");
     rec.targets.push_back(t);
   }
+  if (j.contains("multistart")) {
+    const auto& m = j["multistart"];
+    if (!m.is_object()) fail("/multistart: expected an object {starts, design, seed, threads}");
+    auto integer = [&](const Json& v, const std::string& where, double lo, double hi) {
+      const double x = number(v, where);
+      if (!(x >= lo && x <= hi && x == std::floor(x)))
+        fail(where + " = " + v.dump() + ": violated constraint integer in [" + FormatG(lo, 12) +
+             ", " + FormatG(hi, 12) + "]");
+      return x;
+    };
+    for (auto it = m.begin(); it != m.end(); ++it) {
+      const std::string where = "/multistart/" + it.key();
+      if (it.key() == "starts") {
+        rec.multistart.starts = static_cast<int>(integer(*it, where, 1, 1000));
+      } else if (it.key() == "design") {
+        if (!it->is_string() || (*it != "sobol" && *it != "lhs"))
+          fail(where + " = " + it->dump() + ": expected \"sobol\" or \"lhs\"");
+        rec.multistart.design = it->get<std::string>();
+      } else if (it.key() == "seed") {
+        rec.multistart.seed = static_cast<unsigned long long>(integer(*it, where, 0, 4294967295.0));
+      } else if (it.key() == "threads") {
+        rec.multistart.threads = static_cast<int>(integer(*it, where, 0, 1024));
+      } else {
+        fail("unknown key /multistart/" + it.key());
+      }
+    }
+  }
   if (j.contains("solver")) {
     const auto& s = j["solver"];
     if (!s.is_object()) fail("/solver: expected an object");
@@ -299,6 +335,14 @@ Json schema::TargetsRecipeBody() {
   Json solver = ClosedObject(kSolverKeys);
   solver["properties"]["max_iterations"] = Integer(1, 10000);
   top["solver"] = solver;
+  free["properties"]["scale"] = Json{{"enum", {"linear", "log"}}};
+  top["free"] = Json{{"type", "array"}, {"minItems", 1}, {"items", free}};
+  Json ms = ClosedObject(kMultiStartKeys);
+  ms["properties"]["starts"] = Integer(1, 1000);
+  ms["properties"]["design"] = Json{{"enum", {"sobol", "lhs"}}};
+  ms["properties"]["seed"] = Integer(0, 4294967295LL);
+  ms["properties"]["threads"] = Integer(0, 1024);
+  top["multistart"] = ms;
   return root;
 }
 

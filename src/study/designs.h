@@ -4,6 +4,8 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -40,6 +42,14 @@ constexpr int kSobolMaxDimension = 16;
 /// Points 1 .. n of the (unscrambled) Sobol sequence in [0, 1)^d, d <= kSobolMaxDimension, point
 /// 0 (the origin) skipped. Gray-code order, 52-bit direction numbers. points[i][j].
 std::vector<std::vector<double>> Sobol(int n, int d);
+
+/// A unit-cube coordinate x in [0, 1) mapped onto [lower, upper]: uniform, or log-uniform when
+/// `log_scale` (lower > 0); clamped to the bounds. The start designs of calibrate and fit-targets.
+inline double FromUnit(double x, double lower, double upper, bool log_scale) {
+  const double v = log_scale ? std::exp(std::log(lower) + x * (std::log(upper) - std::log(lower)))
+                             : lower + x * (upper - lower);
+  return std::clamp(v, lower, upper);
+}
 
 /// Draws from N(mean, cov). cov must be symmetric positive semi-definite (checked; a negative
 /// eigenvalue below -1e-10 of the largest is an error thrown as std::invalid_argument naming it).

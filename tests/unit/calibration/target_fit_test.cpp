@@ -188,3 +188,88 @@ TEST_CASE("a target-fit recipe with steady points loads, and its errors name the
                          "tolerance": 1}]})",
         "missing key /scenario or /model");
 }
+
+TEST_CASE(
+    "fit-targets multi-start: every start reported, the lowest cost taken, the same on 1 or "
+    "2 threads",
+    "[calibration][fit][multistart]") {
+  auto base = idisim::io::LoadModel(E6Path()).model;
+  cal::GovernorFitProblem problem;
+  problem.model = base;
+  cal::SteadyPoint full{"full", 1500, 30, {}};
+  auto truth = problem;
+  cal::SetGovernorFitValue(&truth, "/combustion/prechamber/K1", 0.015);
+  const auto m_full = cal::PointModel(truth, full);
+  const auto r_full = idisim::engine::RunSteady(m_full);
+  cal::GovernorRecipe rec;
+  rec.path = "test";
+  rec.points = {full};
+  rec.free = {{"/combustion/prechamber/K1", 0.008, 0.001, 0.1}};
+  rec.free[0].log_scale = true;
+  cal::GovernorTarget t;
+  t.point = "full";
+  t.name = "ca50_deg";
+  t.value = cal::SteadyQuantity(r_full, m_full, "ca50_deg");
+  t.tolerance = 0.5;
+  rec.targets = {t};
+  rec.relative_step = 1e-4;
+  rec.multistart.starts = 3;
+  rec.multistart.threads = 1;
+  const auto one = cal::FitTargets(rec, problem);
+  rec.multistart.threads = 2;
+  const auto two = cal::FitTargets(rec, problem);
+  REQUIRE(one.starts.size() == 3);
+  REQUIRE(two.starts.size() == 3);
+  // Start 0 is the recipe's own; the others are Sobol points of log K1 between the bounds
+  // (0.5 and 0.75 of the way for the first two points of the sequence).
+  CHECK(one.starts[0].initial[0] == 0.008);
+  CHECK(one.starts[1].initial[0] == Approx(std::sqrt(0.001 * 0.1)).epsilon(1e-12));
+  CHECK(one.starts[2].initial[0] ==
+        Approx(std::exp(std::log(0.001) + 0.75 * std::log(100.0))).epsilon(1e-12));
+  for (int s = 0; s < 3; ++s) {
+    INFO("start " << s);
+    CHECK(one.starts[s].values == two.starts[s].values);
+    CHECK(one.starts[s].final_cost == two.starts[s].final_cost);
+    CHECK(one.starts[s].final_cost >= one.final_cost);
+  }
+  CHECK(one.best_start == two.best_start);
+  CHECK(one.values == two.values);
+  CHECK(one.final_cost == one.starts[one.best_start].final_cost);
+  CHECK(one.values[0] == Approx(0.015).epsilon(5e-3));
+  // The result is the plain fit from the best start's initial value.
+  auto from_best = rec;
+  from_best.multistart.starts = 1;
+  from_best.free[0].initial = one.starts[one.best_start].initial[0];
+  from_best.progress = false;
+  CHECK(cal::FitGovernor(from_best, problem).values == one.values);
+}
+
+TEST_CASE("fit-targets multistart and scale keys are validated with the pointer named",
+          "[calibration][fit]") {
+  auto load = [](const std::string& free_extra, const std::string& top_extra) {
+    return idisim::io::LoadGovernorRecipe(
+        WriteRecipe("ms.json", R"({"model": ")" + E6Path() + R"(", "points": )" + kPoints +
+                                   R"(, "free": [{"pointer": "/combustion/prechamber/K1",
+                                   "lower": 0.001, "upper": 0.1)" +
+                                   free_extra + R"(}], "targets": [{"point": "full",
+                                   "quantity": "pmax_main_bar", "value": 80, "tolerance": 10}])" +
+                                   top_extra + "}"),
+        {});
+  };
+  const auto ok =
+      load(R"(, "scale": "log")",
+           R"(, "multistart": {"starts": 4, "design": "lhs", "seed": 3, "threads": 2})");
+  CHECK(ok.free[0].log_scale);
+  CHECK(ok.multistart.starts == 4);
+  CHECK(ok.multistart.design == "lhs");
+  CHECK(ok.multistart.seed == 3);
+  CHECK(ok.multistart.threads == 2);
+  CHECK_FALSE(load("", "").free[0].log_scale);
+  CHECK(load("", "").multistart.starts == 1);
+  CHECK_THROWS_WITH(load(R"(, "scale": "ln")", ""), Contains("/free/0/scale"));
+  CHECK_THROWS_WITH(load("", R"(, "multistart": {"starts": 0})"), Contains("/multistart/starts"));
+  CHECK_THROWS_WITH(load("", R"(, "multistart": {"design": "grid"})"),
+                    Contains("/multistart/design"));
+  CHECK_THROWS_WITH(load("", R"(, "multistart": {"start": 2})"),
+                    Contains("unknown key /multistart/start"));
+}

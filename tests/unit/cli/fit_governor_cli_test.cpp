@@ -28,7 +28,7 @@ TEST_CASE("fit-governor on a given model writes a fitted model with provenance",
   const fs::path out = dir / "out";
   const std::string cmd = std::string(IDISIM_BINARY) + " fit-governor " + src +
                           "/calibration/ricardo-e6/governor.json --set /solver/max_iterations=1"
-                          " --model " +
+                          " --starts 1 --model " +
                           model.string() + " --out " + out.string() + " 2> " +
                           (dir / "err.txt").string();
   REQUIRE(std::system(cmd.c_str()) == 0);
@@ -43,23 +43,41 @@ TEST_CASE("fit-governor on a given model writes a fitted model with provenance",
   std::ifstream(out / "governor_fit.json") >> report;
   CHECK(report["iterations"].get<int>() <= 2);  // Ceres counts the initial evaluation
   // Each target says whether it is within value ± tolerance, on stderr too. The shipped
-  // constants are documented (docs/transient.md) to give droop 7.69 % (outside 8.5 ± 0.7 since
-  // the combustion of issue 12) and the equilibrium at 56.0 (outside the recipe's 50 ± 5 weight
-  // band).
+  // constants (the 8-start fit, docs/transient.md) give droop 8.15 % and the equilibrium at 58.75,
+  // inside the published windows that are the recipe's tolerances.
   std::ifstream err_in(dir / "err.txt");
   const std::string err((std::istreambuf_iterator<char>(err_in)), std::istreambuf_iterator<char>());
   CHECK(report["status"] == "ok");
   CHECK(report["targets"]["speed_droop_pct"]["achieved"].get<double>() ==
-        Approx(7.688).margin(0.01));
-  CHECK(report["targets"]["speed_droop_pct"]["within_tolerance"] == false);
+        Approx(8.152).margin(0.01));
   CHECK(report["targets"]["equilibrium_cycle"]["achieved"].get<double>() ==
-        Approx(55.97).margin(0.1));
-  CHECK(report["targets"]["equilibrium_cycle"]["within_tolerance"] == false);
+        Approx(58.75).margin(0.1));
   for (const auto& [name, t] : report["targets"].items()) {
     INFO(name);
     CHECK(err.find(name) != std::string::npos);
+    CHECK(t["within_tolerance"] == true);
   }
-  CHECK(err.find("OUTSIDE") != std::string::npos);
+  CHECK(err.find("OUTSIDE") == std::string::npos);
+  CHECK(err.find("within") != std::string::npos);
+  // The same target outside its tolerance is flagged: the droop with a tolerance of 0.01.
+  {
+    const fs::path narrow = dir / "narrow";
+    std::string narrow_err;
+    REQUIRE(idisim::test::RunCli("fit-governor calibration/ricardo-e6/governor.json --set "
+                                 "/solver/max_iterations=1 --set "
+                                 "/targets/speed_droop_pct/tolerance=0.01 --starts 1 --out " +
+                                     narrow.string(),
+                                 &narrow_err) == 0);
+    nlohmann::json nr;
+    std::ifstream(narrow / "governor_fit.json") >> nr;
+    // One iteration does not land within 0.01 of 8.5 % (8.152 before it); the flag and the word
+    // on stderr follow the figure either way.
+    const double achieved = nr["targets"]["speed_droop_pct"]["achieved"].get<double>();
+    const bool within = std::fabs(achieved - 8.5) <= 0.01;
+    CHECK(nr["targets"]["speed_droop_pct"]["within_tolerance"] == within);
+    CHECK((narrow_err.find("OUTSIDE") != std::string::npos) == !within);
+    CHECK_FALSE(within);
+  }
   // The achieved figures are those of an ordinary transient run with the written model.
   std::string run_err;
   const fs::path run = dir / "run";
@@ -176,6 +194,41 @@ TEST_CASE("fit-targets on steady points writes the fitted model and a report wit
             .epsilon(1e-12));
   CHECK(s["ca50_deg"].get<double>() ==
         Approx(report["targets"]["full_load:ca50_deg"]["achieved"].get<double>()).epsilon(1e-12));
+}
+
+TEST_CASE("fit-targets --starts reports every start and writes the best", "[cli][fit]") {
+  const std::string src = IDISIM_SOURCE_DIR;
+  const fs::path out = idisim::test::FreshDir("fittargets_starts");
+  std::string err;
+  REQUIRE(idisim::test::RunCli("fit-targets " + src +
+                                   "/calibration/ricardo-e6/published.json"
+                                   " --set /solver/max_iterations=1 --starts 2 -j 2 --out " +
+                                   out.string(),
+                               &err) == 0);
+  CHECK(err.find("2 starts (sobol) on 2 thread(s)") != std::string::npos);
+  CHECK(err.find("2/2 done") != std::string::npos);
+  nlohmann::json report;
+  std::ifstream(out / "target_fit.json") >> report;
+  REQUIRE(report.contains("multistart"));
+  const auto& ms = report["multistart"];
+  REQUIRE(ms["runs"].size() == 2);
+  const int best = ms["best_start"].get<int>();
+  REQUIRE((best == 0 || best == 1));
+  CHECK(report["fitted"] == ms["runs"][best]["fitted"]);
+  CHECK(report["final_cost"] == ms["runs"][best]["final_cost"]);
+  CHECK(ms["runs"][best]["final_cost"].get<double>() <=
+        ms["runs"][1 - best]["final_cost"].get<double>());
+  // Start 0 starts from the recipe's values, start 1 elsewhere.
+  nlohmann::json recipe;
+  std::ifstream(src + "/calibration/ricardo-e6/published.json") >> recipe;
+  const std::string p0 = recipe["free"][0]["pointer"];
+  CHECK(ms["runs"][0]["initial"][p0] == recipe["free"][0]["initial"]);
+  CHECK(ms["runs"][1]["initial"][p0] != recipe["free"][0]["initial"]);
+  // --starts is checked like a recipe value.
+  CHECK(idisim::test::RunCli("fit-targets " + src +
+                                 "/calibration/ricardo-e6/published.json --starts 0 --out " +
+                                 idisim::test::FreshDir("fittargets_starts0").string(),
+                             &err) != 0);
 }
 
 TEST_CASE("fit-targets: a pointer that the recipe's model does not have is a named error",

@@ -325,7 +325,7 @@ TEST_CASE("Governor step substeps a stiff sleeve and follows the analytic relaxa
 
 TEST_CASE("Governor step is one Heun step for the default and the shipped E-6 governor",
           "[governor]") {
-  for (double damping : {kGov.damping_n_s_m, 599.068447866958})  // models/ricardo-e6/engine.json
+  for (double damping : {kGov.damping_n_s_m, 650.0821673368721})  // models/ricardo-e6/engine.json
     for (double rpm : {500.0, 1500.0, 2500.0}) {
       INFO("damping " << damping << " N s/m, speed " << rpm << " rpm");
       GovernorParams<double> g = kGov;

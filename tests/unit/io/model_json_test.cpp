@@ -588,7 +588,7 @@ TEST_CASE("the transient hardware is optional as a whole", "[io][model_json]") {
                       Contains("/governor: missing; the transient needs a governor"));
   const LoadedModel full = Parse(E6());
   REQUIRE(full.hardware.has_value());
-  CHECK(full.hardware->governor.servo_b == Approx(0.4105241877459644));
+  CHECK(full.hardware->governor.servo_b == Approx(0.4348051215795063));
   CHECK(full.hardware->pump.rack_m.size() ==
         14);  // 0-13 mm: the 13 mm stop beyond the full-load rack
 }
