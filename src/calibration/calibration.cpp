@@ -15,6 +15,7 @@
 #include <memory>
 #include <mutex>
 #include <set>
+#include <stdexcept>
 #include <thread>
 
 #include "calibration/residual.h"
@@ -141,10 +142,14 @@ class WindowEnd {
  public:
   WindowEnd(std::vector<PointRun>* points, const std::vector<int>& which, double end_rad)
       : points_(points), which_(which) {
+    // Every point's weights are saved before any is changed, so that a failure part-way leaves
+    // them as they were.
+    for (int k : which_) {
+      saved_main_.push_back((*points_)[k].data->w_main);
+      saved_pre_.push_back((*points_)[k].data->w_pre);
+    }
     for (int k : which_) {
       auto& d = *(*points_)[k].data;
-      saved_main_.push_back(d.w_main);
-      saved_pre_.push_back(d.w_pre);
       const double end = WrapToCycle(end_rad, d.setup.grid.front(), 1e-9);
       for (size_t i = 0; i < d.sample_phi.size(); ++i)
         if (d.sample_phi[i] > end + 1e-9) {
@@ -720,7 +725,12 @@ StageResult Calibrator::Solve(const std::string& name, const std::vector<int>& p
     }
     problem->AddResidualBlock(pr.cost.get(), loss_.get(), ptrs);
     sr.points.push_back(pr.m->name);
-    sr.num_residuals += pr.cost->num_residuals();
+    // The residuals that carry weight: a stage's window end (WindowEnd) or a point weight of 0
+    // zeroes some, and they count for neither the residual variance nor the report.
+    const auto& d = *pr.data;
+    sr.num_residuals += static_cast<int>(
+        std::count_if(d.w_main.begin(), d.w_main.end(), [](double w) { return w != 0.0; }) +
+        std::count_if(d.w_pre.begin(), d.w_pre.end(), [](double w) { return w != 0.0; }));
   }
   for (int b : used) {
     Block& bl = blocks_[b];
@@ -1081,6 +1091,23 @@ CalibrationResult Calibrator::Run() {
                   "no free parameter for the selected points");
     pl.max_iterations = st.max_iterations ? *st.max_iterations : r_.solver.max_iterations;
     pl.window_end_rad = st.window_end_rad;
+    if (pl.window_end_rad) {
+      // The end must leave samples of the recipe's window at every point of the stage (an end
+      // before IVC would wrap a cycle on and cut nothing; one before the window's start, all).
+      for (int k : pl.points) {
+        const auto& d = *points_[k].data;
+        const double end = WrapToCycle(*pl.window_end_rad, d.setup.grid.front(), 1e-9);
+        const auto kept = std::count_if(d.sample_phi.begin(), d.sample_phi.end(),
+                                        [&](double phi) { return phi <= end + 1e-9; });
+        if (kept < 10 || kept == static_cast<long>(d.sample_phi.size()))
+          RecipeError(st.json_pointer + "/window_end_deg",
+                      "= " + Num(units::RadToDeg(*pl.window_end_rad)) + " deg keeps " +
+                          std::to_string(kept) + " of the " + std::to_string(d.sample_phi.size()) +
+                          " samples of operating point \"" + points_[k].m->name +
+                          "\": it must lie inside the recipe's window (after its start and IVC, "
+                          "before its end), leaving at least 10 samples");
+      }
+    }
     plans.push_back(std::move(pl));
   }
 
@@ -1297,13 +1324,12 @@ std::vector<Recipe> StartRecipes(const Recipe& r) {
   std::vector<Recipe> out(1, r);
   const int d = static_cast<int>(r.free.size());
   if (n == 1 || d == 0) return out;
-  if (r.multistart.design == "sobol" && d > study::kSobolMaxDimension)
-    throw ConfigError(r.label + ": /multistart/design: \"sobol\" supports at most " +
-                      std::to_string(study::kSobolMaxDimension) + " free parameters (" +
-                      std::to_string(d) + " are free); use \"lhs\"");
-  const auto u = r.multistart.design == "sobol"
-                     ? study::Sobol(n - 1, d)
-                     : study::LatinHypercube(n - 1, d, r.multistart.seed);
+  std::vector<std::vector<double>> u;
+  try {
+    u = study::StartDesign(n, d, r.multistart.design, r.multistart.seed);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(r.label + ": /multistart/design: " + e.what());
+  }
   for (int s = 1; s < n; ++s) {
     Recipe rs = r;
     for (int i = 0; i < d; ++i) {

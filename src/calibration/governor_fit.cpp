@@ -14,6 +14,7 @@
 #include <mutex>
 #include <optional>
 #include <set>
+#include <stdexcept>
 #include <thread>
 #include <utility>
 
@@ -364,13 +365,12 @@ GovernorFitResult FitTargets(const GovernorRecipe& recipe, const GovernorFitProb
   if (n == 1) return FitGovernor(recipe, base);
   const auto t0 = std::chrono::steady_clock::now();
   const int d = static_cast<int>(recipe.free.size());
-  if (recipe.multistart.design == "sobol" && d > study::kSobolMaxDimension)
-    throw ConfigError(recipe.path + ": /multistart/design: \"sobol\" supports at most " +
-                      std::to_string(study::kSobolMaxDimension) + " free values (" +
-                      std::to_string(d) + " are free); use \"lhs\"");
-  const auto u = recipe.multistart.design == "sobol"
-                     ? study::Sobol(n - 1, d)
-                     : study::LatinHypercube(n - 1, d, recipe.multistart.seed);
+  std::vector<std::vector<double>> u;
+  try {
+    u = study::StartDesign(n, d, recipe.multistart.design, recipe.multistart.seed);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(recipe.path + ": /multistart/design: " + e.what());
+  }
   // Start 0 is checked (and its model values filled in) before any start runs.
   const std::vector<double> initial0 = InitialValues(recipe, base);
   std::vector<GovernorRecipe> recipes(n, recipe);
@@ -400,8 +400,13 @@ GovernorFitResult FitTargets(const GovernorRecipe& recipe, const GovernorFitProb
     for (int s; (s = next.fetch_add(1)) < n;) {
       try {
         runs[s] = FitGovernor(recipes[s], base);
+      } catch (const std::exception& e) {
+        // A start that throws is a failed start; the fit fails only if every start does.
+        errors[s] = std::current_exception();
+        runs[s].failure = std::string("the start threw: ") + e.what();
       } catch (...) {
         errors[s] = std::current_exception();
+        runs[s].failure = "the start threw";
       }
       const std::lock_guard<std::mutex> lock(mu);
       ++done;
@@ -416,10 +421,16 @@ GovernorFitResult FitTargets(const GovernorRecipe& recipe, const GovernorFitProb
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  try {
+    for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  } catch (...) {
+    // No more threads: the calling thread takes the rest of the starts.
+    worker();
+  }
   for (auto& t : pool) t.join();
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  bool all_threw = true;
+  for (const auto& e : errors) all_threw = all_threw && e != nullptr;
+  if (all_threw) std::rethrow_exception(errors.front());
   int best = -1;
   for (int s = 0; s < n; ++s)
     if (runs[s].failure.empty() && (best < 0 || runs[s].final_cost < runs[best].final_cost))

@@ -321,6 +321,7 @@ Json schema::TargetsRecipeBody() {
   top["points"] = Json{{"type", "object"}, {"minProperties", 1}};
   Json free = ClosedObject(kFreeKeys, {"pointer"});
   free["properties"]["pointer"] = String();
+  free["properties"]["scale"] = Json{{"enum", {"linear", "log"}}};
   top["free"] = Json{{"type", "array"}, {"minItems", 1}, {"items", free}};
   const std::vector<std::string> names(kTargetNames.begin(), kTargetNames.end());
   Json transient = ClosedObject(names);
@@ -335,8 +336,6 @@ Json schema::TargetsRecipeBody() {
   Json solver = ClosedObject(kSolverKeys);
   solver["properties"]["max_iterations"] = Integer(1, 10000);
   top["solver"] = solver;
-  free["properties"]["scale"] = Json{{"enum", {"linear", "log"}}};
-  top["free"] = Json{{"type", "array"}, {"minItems", 1}, {"items", free}};
   Json ms = ClosedObject(kMultiStartKeys);
   ms["properties"]["starts"] = Integer(1, 1000);
   ms["properties"]["design"] = Json{{"enum", {"sobol", "lhs"}}};

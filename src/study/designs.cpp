@@ -231,4 +231,12 @@ double LinearisedVariance(const std::vector<double>& g,
   return v;
 }
 
+std::vector<std::vector<double>> StartDesign(int n, int d, const std::string& design,
+                                             std::uint64_t seed) {
+  if (design == "sobol" && d > kSobolMaxDimension)
+    throw std::invalid_argument("\"sobol\" supports at most " + std::to_string(kSobolMaxDimension) +
+                                " free values (" + std::to_string(d) + " are free); use \"lhs\"");
+  return design == "sobol" ? Sobol(n - 1, d) : LatinHypercube(n - 1, d, seed);
+}
+
 }  // namespace idisim::study

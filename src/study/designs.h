@@ -43,6 +43,12 @@ constexpr int kSobolMaxDimension = 16;
 /// 0 (the origin) skipped. Gray-code order, 52-bit direction numbers. points[i][j].
 std::vector<std::vector<double>> Sobol(int n, int d);
 
+/// The points of starts 1 .. n − 1 of a multi-start search in [0, 1)^d (start 0 is the caller's
+/// own values): "sobol" (Sobol points 1 .. n − 1) or "lhs" (a Latin hypercube from `seed`). Throws
+/// std::invalid_argument for "sobol" with d > kSobolMaxDimension, with a message that says so.
+std::vector<std::vector<double>> StartDesign(int n, int d, const std::string& design,
+                                             std::uint64_t seed);
+
 /// A unit-cube coordinate x in [0, 1) mapped onto [lower, upper]: uniform, or log-uniform when
 /// `log_scale` (lower > 0); clamped to the bounds. The start designs of calibrate and fit-targets.
 inline double FromUnit(double x, double lower, double upper, bool log_scale) {

@@ -279,18 +279,34 @@ TEST_CASE(
       {"motored", -0.3}, {"12mg", -0.1}, {"20mg", 0.1}, {"30mg", 0.3}};
   double worst_whole = 0;
   for (const auto& [name, truth] : pegs) {
-    const auto* c = Param(compression, std::string("peg_offset_bar@") + name);
-    const auto* w = Param(whole, std::string("peg_offset_bar@") + name);
-    REQUIRE(c != nullptr);
-    REQUIRE(w != nullptr);
-    INFO(name << ": compression " << c->value << ", whole trace " << w->value);
-    CHECK(c->value == Approx(truth).margin(1e-3));
-    worst_whole = std::max(worst_whole, std::fabs(w->value - truth));
+    for (const char* peg : {"peg_offset_bar@", "peg_offset_pre_bar@"}) {
+      const auto* c = Param(compression, std::string(peg) + name);
+      const auto* w = Param(whole, std::string(peg) + name);
+      REQUIRE(c != nullptr);
+      REQUIRE(w != nullptr);
+      INFO(peg << name << ": compression " << c->value << ", whole trace " << w->value);
+      CHECK(c->value == Approx(truth).margin(1e-3));
+      worst_whole = std::max(worst_whole, std::fabs(w->value - truth));
+    }
   }
   CHECK(worst_whole > 0.1);
-  // The stage's window holds only while it solves: the reported RMS is over the whole trace, so
-  // the wrong K1 shows there.
+  // The stage's window holds only while it solves: the points' costs reported afterwards are
+  // over the whole trace with its weights restored, far above the windowed stage's cost, and the
+  // residual count of the final problem is that of the window alone.
+  double whole_cost = 0;
+  int samples = 0;
+  for (const auto& p : compression.points) {
+    whole_cost += p.cost;
+    samples += p.num_samples;
+  }
+  CHECK(whole_cost > 100 * compression.final_cost);
+  CHECK(compression.num_residuals < samples);
+  CHECK(whole.num_residuals == 2 * samples);  // both chambers' traces over the whole window
   CHECK(Point(compression, "30mg").rms_bar > 0.1);
+  // An end that leaves no compression to fit (before IVC: it would wrap a cycle on and cut
+  // nothing) is refused naming the key.
+  CHECK_THROWS_WITH(fit(R"(, "window_end_deg": -170)"),
+                    Catch::Contains("/stages/0/window_end_deg") && Catch::Contains("samples"));
 }
 
 TEST_CASE("a stage's window_end_deg is validated with the pointer named", "[calibration][recipe]") {

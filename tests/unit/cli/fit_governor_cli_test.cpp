@@ -138,7 +138,7 @@ TEST_CASE("fit-governor: bad recipes are named errors, a failed fit exits 3 with
   std::string err;
   CHECK(idisim::test::RunCli("fit-governor " + recipe +
                                  " --set /free/0/pointer=/geometry/bore_mm"
-                                 " --set /solver/max_iterations=1 --out " +
+                                 " --set /solver/max_iterations=1 --starts 1 --out " +
                                  out.string(),
                              &err) == 3);
   CHECK(err.find("failed") != std::string::npos);
@@ -224,11 +224,14 @@ TEST_CASE("fit-targets --starts reports every start and writes the best", "[cli]
   const std::string p0 = recipe["free"][0]["pointer"];
   CHECK(ms["runs"][0]["initial"][p0] == recipe["free"][0]["initial"]);
   CHECK(ms["runs"][1]["initial"][p0] != recipe["free"][0]["initial"]);
-  // --starts is checked like a recipe value.
+  // --starts is checked like a recipe value: exit 2, the option named, nothing written.
+  const fs::path out0 = idisim::test::FreshDir("fittargets_starts0");
   CHECK(idisim::test::RunCli("fit-targets " + src +
                                  "/calibration/ricardo-e6/published.json --starts 0 --out " +
-                                 idisim::test::FreshDir("fittargets_starts0").string(),
-                             &err) != 0);
+                                 out0.string(),
+                             &err) == 2);
+  CHECK(err.find("--starts") != std::string::npos);
+  CHECK_FALSE(fs::exists(out0));
 }
 
 TEST_CASE("fit-targets: a pointer that the recipe's model does not have is a named error",
