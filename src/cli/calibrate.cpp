@@ -250,7 +250,8 @@ int RunCalibrate(const CalibrateArgs& args, CommandResult* result) {
     if (overlays[i]) {
       io::WriteFileAtomic(dir + "plots/" + hcsv, io::OverlayCsv(*overlays[i]));
       io::WritePlot(dir + "plots", hgp,
-                    io::OverlayPlotScript(r.points[i].name + ": apparent heat release", hcsv, hpng),
+                    io::OverlayPlotScript(r.points[i].name + ": apparent heat release", hcsv, hpng,
+                                          !r.points[i].motored),
                     hpng);
     }
   }

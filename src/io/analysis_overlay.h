@@ -35,9 +35,10 @@ HeatReleaseOverlay OverlayOf(const calibration::PointMetrics& p, const engine::E
 /// theta_deg, hrr and cumulative heat release and MFB of both (units in the column names).
 std::string OverlayCsv(const HeatReleaseOverlay& o);
 
-/// gnuplot script: heat-release rate and MFB, measured against model.
+/// gnuplot script: heat-release rate and MFB, measured against model; without `with_mfb` (a
+/// motored point: nothing burns, the MFB is undefined) the heat-release rate alone.
 std::string OverlayPlotScript(const std::string& title, const std::string& csv_name,
-                              const std::string& png_name);
+                              const std::string& png_name, bool with_mfb = true);
 
 /// Adds ca10/ca50/ca90 of both and their errors (model − measured) by the same analysis to a
 /// point of report.json: "burn_by_same_analysis": {...}.

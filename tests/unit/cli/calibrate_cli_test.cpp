@@ -90,6 +90,9 @@ TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plo
   // Burn angles of measured and model by the analysis of idisim analyze (docs/analysis.md): the
   // fit reproduces the synthetic truth, so CA10/50/90 agree within half a degree.
   CHECK(fs::exists(out / "plots" / "load100_heat_release.csv"));
+  // The motored point's overlay is the heat-release rate alone (no MFB panel that gnuplot would
+  // find empty and warn about).
+  CHECK(err.find("no valid points") == std::string::npos);
   for (const auto& op : rep.at("operating_points")) {
     const auto& b = op.at("burn_by_same_analysis");
     if (op.at("motored").get<bool>()) {
