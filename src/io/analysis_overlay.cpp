@@ -75,39 +75,31 @@ std::string OverlayCsv(const HeatReleaseOverlay& o) {
 
 std::string OverlayPlotScript(const std::string& title, const std::string& csv_name,
                               const std::string& png_name, bool with_mfb) {
-  const char* rate_only = R"(# gnuplot script written by idisim calibrate (docs/analysis.md)
+  // One preamble and the rate panel; the MFB panel below it only where something burns.
+  std::string tmpl = R"(# gnuplot script written by idisim calibrate (docs/analysis.md)
 set datafile separator ','
 f = %CSV%
-set terminal pngcairo size 1000,500 noenhanced
-set output %PNG%
-set title %TITLE%
-set grid
+)";
+  tmpl += with_mfb ? "set terminal pngcairo size 1000,800 noenhanced\nset output %PNG%\n"
+                     "set multiplot layout 2,1 title %TITLE%\n"
+                   : "set terminal pngcairo size 1000,500 noenhanced\nset output %PNG%\n"
+                     "set title %TITLE%\nset xlabel 'crank angle [deg], 0 = firing TDC'\n";
+  tmpl += R"(set grid
 set key top left
 set xrange [-40:100]
-set xlabel 'crank angle [deg], 0 = firing TDC'
 set ylabel 'apparent heat-release rate [J/deg]'
 plot f using 1:2 with lines lw 2 title 'measured', f using 1:3 with lines lw 2 dt 2 title 'model'
 )";
-  const char* both = R"(# gnuplot script written by idisim calibrate (docs/analysis.md)
-set datafile separator ','
-f = %CSV%
-set terminal pngcairo size 1000,800 noenhanced
-set output %PNG%
-set multiplot layout 2,1 title %TITLE%
-set grid
-set key top left
-set xrange [-40:100]
-set ylabel 'apparent heat-release rate [J/deg]'
-plot f using 1:2 with lines lw 2 title 'measured', f using 1:3 with lines lw 2 dt 2 title 'model'
-set xlabel 'crank angle [deg], 0 = firing TDC'
+  if (with_mfb)
+    tmpl += R"(set xlabel 'crank angle [deg], 0 = firing TDC'
 set ylabel 'mass fraction burned [-]'
 set yrange [-0.05:1.05]
 plot f using 1:6 with lines lw 2 title 'measured', f using 1:7 with lines lw 2 dt 2 title 'model'
 unset multiplot
 )";
-  return FillTemplate(with_mfb ? both : rate_only, {{"%PNG%", GnuplotQuoted(png_name)},
-                                                    {"%TITLE%", GnuplotQuoted(title)},
-                                                    {"%CSV%", GnuplotQuoted(csv_name)}});
+  return FillTemplate(tmpl, {{"%PNG%", GnuplotQuoted(png_name)},
+                             {"%TITLE%", GnuplotQuoted(title)},
+                             {"%CSV%", GnuplotQuoted(csv_name)}});
 }
 
 void AddOverlayToReport(const HeatReleaseOverlay& o, Json* point) {
