@@ -16,6 +16,7 @@ namespace idisim::cli {
 Runner RegisterSchema(CLI::App& app) {
   struct Opts {
     std::string kind, out;
+    bool keys = false;
   };
   auto o = std::make_shared<Opts>();
   std::string kinds;
@@ -25,7 +26,16 @@ Runner RegisterSchema(CLI::App& app) {
   cmd->add_option("kind", o->kind, "file kind: " + kinds + " (printed on stdout)");
   cmd->add_option("--out", o->out,
                   "write every kind's schema into this directory as KIND.schema.json");
+  cmd->add_flag("--keys", o->keys,
+                "print the kind's key table (Markdown, as in docs/) instead of its schema");
   return [o, kinds]() -> int {
+    if (o->keys) {
+      if (o->kind.empty() || !o->out.empty())
+        throw ConfigError("idisim schema --keys: give one KIND and no --out");
+      const std::string text = io::KeyTableFor(o->kind);
+      std::fwrite(text.data(), 1, text.size(), stdout);
+      return 0;
+    }
     if (o->kind.empty() == o->out.empty())
       throw ConfigError("idisim schema: give a KIND (" + kinds +
                         ") to print one schema, or --out DIR to write all of them");

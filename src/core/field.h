@@ -127,27 +127,34 @@ inline double ToSi(double file_value, const FieldInfo& f) {
   return file_value * f.scale + f.offset;
 }
 
-/// File value of an SI value: the shortest decimal v with ToSi(v) == si if there is one, else
-/// the nearest double that maps back, else (si − offset)/scale.
-inline double ToFileUnits(double si, const FieldInfo& f) {
-  const double v0 = (si - f.offset) / f.scale;
+/// File value of an SI value for the map value_SI = v · scale + offset: the shortest decimal v
+/// that maps to `si` exactly if there is one, else the nearest double that does, else
+/// (si − offset)/scale.
+inline double ToFileUnits(double si, double scale, double offset) {
+  const auto to_si = [&](double v) { return v * scale + offset; };
+  const double v0 = (si - offset) / scale;
   if (!std::isfinite(v0)) return v0;
   char buf[64];
   for (int digits = 1; digits <= 17; ++digits) {
     const auto res = std::to_chars(buf, buf + sizeof buf, v0, std::chars_format::general, digits);
     double v = 0;
     std::from_chars(buf, res.ptr, v);
-    if (ToSi(v, f) == si) return v;
+    if (to_si(v) == si) return v;
   }
   double up = v0;
   double down = v0;
   for (int k = 0; k < 8; ++k) {
     up = std::nextafter(up, std::numeric_limits<double>::infinity());
-    if (ToSi(up, f) == si) return up;
+    if (to_si(up) == si) return up;
     down = std::nextafter(down, -std::numeric_limits<double>::infinity());
-    if (ToSi(down, f) == si) return down;
+    if (to_si(down) == si) return down;
   }
   return v0;
+}
+
+/// File value of an SI value of field `f` (ToFileUnits with its scale and offset).
+inline double ToFileUnits(double si, const FieldInfo& f) {
+  return ToFileUnits(si, f.scale, f.offset);
 }
 
 }  // namespace idisim

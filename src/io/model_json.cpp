@@ -21,6 +21,7 @@
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "io/document.h"
 #include "io/files.h"
 #include "io/key_suggest.h"
 #include "io/schema.h"
@@ -49,8 +50,6 @@ constexpr const char* kHardwareNeeds[] = {"the crank-train masses (/mechanics)",
                                           "a fuel-pump map"};
 constexpr int kMaxCyclesMin = 1;
 constexpr int kMaxCyclesMax = 1000;
-/// At most this many problems are listed in one ConfigError.
-constexpr std::size_t kMaxListedProblems = 20;
 
 /// Keys that are not scalars of the registry.
 struct ExplicitKey {
@@ -158,39 +157,8 @@ std::string Num(double v) { return io::FormatG(v, 10); }
 /// Derived quantities in messages: 6 significant digits.
 std::string Num6(double v) { return io::FormatG(v, 6); }
 
-/// Collects the problems of one document, so that a user sees all of them at once.
-class Problems {
- public:
-  Problems(std::string label, const SetOrigins* origins)
-      : label_(std::move(label)), origins_(origins) {}
-
-  /// A problem about `pointer`: "<file>: <message>[ (value from --set ...)]".
-  void Add(const std::string& pointer, const std::string& message) {
-    lines_.push_back(label_ + ": " + message + OriginNote(pointer, origins_));
-  }
-
-  /// A whole line (from another Problems of the same document).
-  void AddLine(const std::string& line) { lines_.push_back(line); }
-  const std::vector<std::string>& Lines() const { return lines_; }
-
-  void ThrowIfAny() const {
-    if (lines_.empty()) return;
-    std::string msg;
-    for (std::size_t i = 0; i < lines_.size() && i < kMaxListedProblems; ++i) {
-      if (i > 0) msg += '\n';
-      msg += lines_[i];
-    }
-    if (lines_.size() > kMaxListedProblems) {
-      msg += "\n(" + std::to_string(lines_.size() - kMaxListedProblems) + " more problems)";
-    }
-    throw ConfigError(msg);
-  }
-
- private:
-  std::string label_;
-  const SetOrigins* origins_;
-  std::vector<std::string> lines_;
-};
+/// The problems of one document (io/document.h).
+using Problems = DocumentProblems;
 
 /// What a document chose: the combustion system, a law per slot (−1: slot absent, or its "model"
 /// is missing or unknown), and whether it carries the transient hardware.

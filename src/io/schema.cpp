@@ -15,6 +15,7 @@ struct Kind {
   const char* title;
   const char* description;
   Json (*body)();
+  std::string (*keys)() = nullptr;  ///< its key table, for a kind on the document layer
 };
 
 const std::vector<Kind>& Kinds() {
@@ -38,7 +39,7 @@ const std::vector<Kind>& Kinds() {
        schema::RecipeBody},
       {"scenario", "idisim transient scenario",
        "A load-acceptance transient of a model with its transient hardware (docs/transient.md).",
-       schema::ScenarioBody},
+       schema::ScenarioBody, schema::ScenarioKeyTable},
       {"study", "idisim study file",
        "Sweeps, grids, designs and ensembles run by idisim study (docs/studies.md).",
        schema::StudyBody},
@@ -62,6 +63,19 @@ const std::vector<std::string>& SchemaKinds() {
 }
 
 std::string SchemaFileName(const std::string& kind) { return kind + ".schema.json"; }
+
+std::string KeyTableFor(const std::string& kind) {
+  std::string layered;
+  for (const Kind& k : Kinds()) {
+    if (k.keys == nullptr) continue;
+    if (kind == k.name) return k.keys();
+    layered += (layered.empty() ? "" : ", ") + std::string(k.name);
+  }
+  JsonSchemaFor(kind);  // an unknown kind: its message names the kinds
+  throw ConfigError("idisim schema " + kind + " --keys: the key table is generated for the kinds " +
+                    "read by the document layer (" + layered + "); the keys of a " + kind +
+                    " are in its JSON Schema and its page in docs/");
+}
 
 Json JsonSchemaFor(const std::string& kind) {
   for (const Kind& k : Kinds()) {

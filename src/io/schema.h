@@ -30,6 +30,10 @@ const std::vector<std::string>& SchemaKinds();
 /// an unknown kind, naming the kinds.
 Json JsonSchemaFor(const std::string& kind);
 
+/// The Markdown key table of a kind read by the document layer (io/document.h), as docs/ shows
+/// it. Throws ConfigError for another kind, naming the kinds that have one.
+std::string KeyTableFor(const std::string& kind);
+
 /// The file name of a kind's schema in docs/schema ("model.schema.json").
 std::string SchemaFileName(const std::string& kind);
 
@@ -57,13 +61,14 @@ Json String(const std::vector<std::string>& values = {}, const std::string& doc 
 
 /// The schema bodies, each defined next to the loader whose tables it reads (without $schema,
 /// $id and title, which JsonSchemaFor adds).
-Json ModelFileBody();       // model_json.cpp
-Json MultiModelBody();      // multi_model_json.cpp
-Json MeasurementSetBody();  // measurements.cpp
-Json RecipeBody();          // recipe_schema.cpp: the key lists of recipe_json.cpp's loader
-Json ScenarioBody();        // scenario_json.cpp
-Json StudyBody();           // study_json.cpp
-Json TargetsRecipeBody();   // governor_recipe_json.cpp
+Json ModelFileBody();            // model_json.cpp
+Json MultiModelBody();           // multi_model_json.cpp
+Json MeasurementSetBody();       // measurements.cpp
+Json RecipeBody();               // recipe_schema.cpp: the key lists of recipe_json.cpp's loader
+Json ScenarioBody();             // scenario_json.cpp
+std::string ScenarioKeyTable();  // scenario_json.cpp
+Json StudyBody();                // study_json.cpp
+Json TargetsRecipeBody();        // governor_recipe_json.cpp
 
 }  // namespace schema
 

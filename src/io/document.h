@@ -1,0 +1,456 @@
+// The document layer: archives that walk a struct's Serialize(Archive*) (core/document.h) and
+//   - DocumentReader: read a JSON document strictly: every problem collected with its JSON
+//     pointer, one grammar for all formats ("missing key P (doc)", "P: expected a number, got
+//     string \"x\"", "P = 5: violated constraint key <= 3", "unknown key P (did you mean Q?)"),
+//     each noting the --set item a value came from;
+//   - DocumentWriter: write the struct as its canonical document (keys in row order, numbers in
+//     file units as their shortest decimal, optional terms left out at their default);
+//   - SchemaWriter: the JSON Schema (draft 2020-12) of the document;
+//   - KeyTableWriter: the Markdown key table of docs/;
+//   - DefaultFiller: every row with a default set to it.
+// Rules across keys are not rows: a format checks its finished struct after reading (the Ceres
+// IsValid style) and adds its problems to the same DocumentProblems.
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <cmath>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "core/document.h"
+#include "io/json.h"
+
+namespace idisim::io {
+
+/// The problems of one document, so that a user sees all of them at once: each line is
+/// "<label>: <message>[ (value from --set ...)]"; ThrowIfAny lists at most 20 of them.
+class DocumentProblems {
+ public:
+  explicit DocumentProblems(std::string label, const SetOrigins* origins = nullptr)
+      : label_(std::move(label)), origins_(origins) {}
+
+  /// A problem about `pointer`.
+  void Add(const std::string& pointer, const std::string& message);
+  /// A whole line (from another collector of the same document).
+  void AddLine(const std::string& line) { lines_.push_back(line); }
+  const std::vector<std::string>& Lines() const { return lines_; }
+  bool Empty() const { return lines_.empty(); }
+  const std::string& Label() const { return label_; }
+  /// Throws ConfigError with the lines, one per line.
+  void ThrowIfAny() const;
+
+ private:
+  std::string label_;
+  const SetOrigins* origins_;
+  std::vector<std::string> lines_;
+};
+
+namespace document_detail {
+
+template <typename T>
+struct IsVector : std::false_type {};
+template <typename T>
+struct IsVector<std::vector<T>> : std::true_type {};
+template <typename T>
+struct IsMap : std::false_type {};
+template <typename T>
+struct IsMap<std::map<std::string, T>> : std::true_type {};
+template <typename T>
+struct IsOptional : std::false_type {};
+template <typename T>
+struct IsOptional<std::optional<T>> : std::true_type {};
+
+/// An archive that accepts every row and does nothing: detects a Serialize member.
+struct NullArchive {
+  template <typename T>
+  void Visit(const DocRow&, T*) {}
+};
+template <typename T, typename = void>
+struct IsDocument : std::false_type {};
+template <typename T>
+struct IsDocument<
+    T, std::void_t<decltype(std::declval<T&>().Serialize(static_cast<NullArchive*>(nullptr)))>>
+    : std::true_type {};
+
+/// "a/b" under prefix "/x" → "/x/a/b".
+inline std::string Join(const std::string& prefix, const std::string& key) {
+  return prefix + "/" + key;
+}
+/// The last token of a pointer or key path ("stop/speed_tolerance" → "speed_tolerance").
+std::string LastToken(const std::string& path);
+/// Shortest %g text of a number for messages and tables.
+std::string Num(double v);
+
+}  // namespace document_detail
+
+/// Sets every row that has a default to it (numbers in SI); leaves the others.
+class DefaultFiller {
+ public:
+  template <typename T>
+  void Visit(const DocRow& row, T* value) {
+    if constexpr (document_detail::IsDocument<T>::value) {
+      value->Serialize(this);
+    } else if constexpr (document_detail::IsOptional<T>::value) {
+      *value = std::nullopt;
+    } else if (row.has_default) {
+      Set(row, value);
+    }
+  }
+
+ private:
+  static void Set(const DocRow& row, double* v) {
+    *v = row.default_number * row.scale + row.offset;
+  }
+  static void Set(const DocRow& row, int* v) { *v = static_cast<int>(row.default_number); }
+  static void Set(const DocRow& row, bool* v) { *v = row.default_number != 0; }
+  static void Set(const DocRow& row, std::string* v) { *v = row.default_text; }
+  template <typename E>
+  static std::enable_if_t<std::is_enum_v<E>> Set(const DocRow& row, E* v) {
+    for (std::size_t i = 0; i < row.choices.size(); ++i)
+      if (row.choices[i] == row.default_text) *v = static_cast<E>(i);
+  }
+  template <typename T>
+  static std::enable_if_t<document_detail::IsVector<T>::value || document_detail::IsMap<T>::value ||
+                          std::is_same_v<T, Json>>
+  Set(const DocRow&, T* v) {
+    *v = T{};
+  }
+};
+
+/// Reads a document strictly into a struct. Visit every row (Serialize), then ReportUnknownKeys.
+class DocumentReader {
+ public:
+  DocumentReader(const Json& root, DocumentProblems* problems) : root_(root), pr_(problems) {}
+
+  template <typename T>
+  void Visit(const DocRow& row, T* value) {
+    const std::string p = document_detail::Join(prefix_, row.key);
+    Declare(p, document_detail::IsDocument<T>::value || IsContainer<T>());
+    const Json* v = Find(p);
+    if (v == nullptr) {
+      Absent(row, p, value);
+      return;
+    }
+    Read(row, p, *v, value);
+  }
+
+  /// Adds "unknown key P" for every key of the document no row declared, with the nearest
+  /// declared sibling as a suggestion.
+  void ReportUnknownKeys();
+
+ private:
+  template <typename T>
+  static constexpr bool IsContainer() {
+    if constexpr (document_detail::IsOptional<T>::value) {
+      return IsContainer<typename T::value_type>() ||
+             document_detail::IsDocument<typename T::value_type>::value;
+    } else {
+      return document_detail::IsVector<T>::value || document_detail::IsMap<T>::value;
+    }
+  }
+
+  /// Records `pointer` (and its parents) as declared; `descend`: its members are checked too.
+  void Declare(const std::string& pointer, bool descend);
+  /// Marks a value whose content is not the layer's to check (a Json value): no unknown keys.
+  void Opaque(const std::string& pointer) { opaque_.insert(pointer); }
+  const Json* Find(const std::string& pointer) const;
+
+  template <typename T>
+  void Absent(const DocRow& row, const std::string& p, T* value) {
+    if constexpr (document_detail::IsOptional<T>::value) {
+      *value = std::nullopt;
+    } else if (row.has_default) {
+      if constexpr (document_detail::IsDocument<T>::value) {
+        DefaultFiller filler;
+        value->Serialize(&filler);
+      } else {
+        DefaultFiller filler;
+        filler.Visit(row, value);
+      }
+    } else {
+      Missing(row, p);
+    }
+  }
+  void Missing(const DocRow& row, const std::string& p);
+  void Problem(const std::string& p, const std::string& message) { pr_->Add(p, message); }
+  void Violation(const std::string& p, const Json& v, const std::string& rule);
+  bool Expect(const std::string& p, const Json& v, bool ok, const char* what);
+  /// A number in the row's range (file units); false after a problem.
+  bool InRange(const DocRow& row, const std::string& p, const Json& v);
+  /// The index of a choice; -1 after a problem.
+  int Choice(const DocRow& row, const std::string& p, const Json& v);
+
+  void Read(const DocRow& row, const std::string& p, const Json& v, double* out);
+  void Read(const DocRow& row, const std::string& p, const Json& v, int* out);
+  void Read(const DocRow& row, const std::string& p, const Json& v, bool* out);
+  void Read(const DocRow& row, const std::string& p, const Json& v, std::string* out);
+  void Read(const DocRow& row, const std::string& p, const Json& v, Json* out);
+  void Read(const DocRow& row, const std::string& p, const Json& v, std::vector<double>* out);
+
+  template <typename E>
+  std::enable_if_t<std::is_enum_v<E>> Read(const DocRow& row, const std::string& p, const Json& v,
+                                           E* out) {
+    const int i = Choice(row, p, v);
+    if (i >= 0) *out = static_cast<E>(i);
+  }
+  template <typename S>
+  std::enable_if_t<document_detail::IsDocument<S>::value> Read(const DocRow&, const std::string& p,
+                                                               const Json& v, S* out) {
+    if (!Expect(p, v, v.is_object(), "an object")) return;
+    std::string saved = std::move(prefix_);
+    prefix_ = p;
+    out->Serialize(this);
+    prefix_ = std::move(saved);
+  }
+  template <typename S>
+  std::enable_if_t<document_detail::IsDocument<S>::value> Read(const DocRow& row,
+                                                               const std::string& p, const Json& v,
+                                                               std::vector<S>* out) {
+    if (!Expect(p, v, v.is_array(), "an array")) return;
+    if (row.non_empty && v.empty())
+      Violation(p, v, document_detail::LastToken(row.key) + " is not empty");
+    out->assign(v.size(), S{});
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      Declare(p + "/" + std::to_string(i), true);
+      Read(row, p + "/" + std::to_string(i), v[i], &(*out)[i]);
+    }
+  }
+  template <typename T>
+  void Read(const DocRow& row, const std::string& p, const Json& v, std::map<std::string, T>* out) {
+    if (!Expect(p, v, v.is_object(), "an object")) return;
+    if (row.non_empty && v.empty())
+      Violation(p, v, document_detail::LastToken(row.key) + " is not empty");
+    out->clear();
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      const std::string q = p + "/" + EscapeToken(it.key());
+      Declare(q, true);
+      T item{};
+      if constexpr (document_detail::IsDocument<T>::value) {
+        DefaultFiller filler;
+        item.Serialize(&filler);
+      }
+      DocRow entry = row;  // its key names the map in messages
+      entry.has_default = false;
+      entry.non_empty = false;
+      Read(entry, q, *it, &item);
+      out->emplace(it.key(), std::move(item));
+    }
+  }
+  template <typename T>
+  void Read(const DocRow& row, const std::string& p, const Json& v, std::optional<T>* out) {
+    T item{};
+    if constexpr (document_detail::IsDocument<T>::value) {
+      DefaultFiller filler;
+      item.Serialize(&filler);
+    }
+    Read(row, p, v, &item);
+    *out = std::move(item);
+  }
+
+  const Json& root_;
+  DocumentProblems* pr_;
+  std::string prefix_;                    ///< pointer of the object being read
+  std::map<std::string, bool> declared_;  ///< pointer → its members are checked
+  std::set<std::string> opaque_;          ///< pointers whose content is not checked
+};
+
+/// Writes a struct as its canonical document.
+class DocumentWriter {
+ public:
+  template <typename T>
+  void Visit(const DocRow& row, T* value) {
+    if constexpr (document_detail::IsOptional<T>::value) {
+      if (!value->has_value()) return;
+      Put(row.key, Write(row, &**value));
+    } else {
+      if (row.omit_at_default && AtDefault(row, *value)) return;
+      Put(row.key, Write(row, value));
+    }
+  }
+  /// The document written so far.
+  const Json& Result() const { return out_; }
+
+  /// The canonical document of `s`.
+  template <typename S>
+  static Json Of(const S& s) {
+    DocumentWriter w;
+    const_cast<S&>(s).Serialize(&w);  // Serialize only reads through a writer
+    return w.out_;
+  }
+
+ private:
+  void Put(const std::string& key, Json value);
+  static bool AtDefault(const DocRow& row, double v);
+  static bool AtDefault(const DocRow& row, int v) { return v == row.default_number; }
+  static bool AtDefault(const DocRow& row, bool v) { return v == (row.default_number != 0); }
+  static bool AtDefault(const DocRow& row, const std::string& v) { return v == row.default_text; }
+  template <typename T>
+  static bool AtDefault(const DocRow& row, const T& v) {
+    if constexpr (std::is_enum_v<T>) {
+      const auto i = static_cast<std::size_t>(v);
+      return i < row.choices.size() && row.choices[i] == row.default_text;
+    } else if constexpr (document_detail::IsVector<T>::value || document_detail::IsMap<T>::value) {
+      return v.empty();
+    } else {
+      return false;
+    }
+  }
+
+  static Json Write(const DocRow& row, const double* v);
+  static Json Write(const DocRow&, const int* v) { return Json(*v); }
+  static Json Write(const DocRow&, const bool* v) { return Json(*v); }
+  static Json Write(const DocRow&, const std::string* v) { return Json(*v); }
+  static Json Write(const DocRow&, const Json* v) { return *v; }
+  static Json Write(const DocRow& row, const std::vector<double>* v);
+  template <typename E>
+  static std::enable_if_t<std::is_enum_v<E>, Json> Write(const DocRow& row, const E* v) {
+    const auto i = static_cast<std::size_t>(*v);
+    return i < row.choices.size() ? Json(row.choices[i]) : Json(nullptr);
+  }
+  template <typename S>
+  static std::enable_if_t<document_detail::IsDocument<S>::value, Json> Write(const DocRow&,
+                                                                             const S* v) {
+    return Of(*v);
+  }
+  template <typename S>
+  static std::enable_if_t<document_detail::IsDocument<S>::value, Json> Write(
+      const DocRow& row, const std::vector<S>* v) {
+    Json a = Json::array();
+    for (const S& item : *v) a.push_back(Write(row, &item));
+    return a;
+  }
+  template <typename T>
+  static Json Write(const DocRow& row, const std::map<std::string, T>* v) {
+    Json o = Json::object();
+    for (const auto& [key, item] : *v) o[key] = Write(row, &item);
+    return o;
+  }
+
+  Json out_ = Json::object();
+};
+
+/// Writes the JSON Schema of a document type (draft 2020-12 keywords).
+class SchemaWriter {
+ public:
+  template <typename T>
+  void Visit(const DocRow& row, T*) {
+    Put(row, SchemaOf<T>(row), !(row.has_default || document_detail::IsOptional<T>::value));
+  }
+  const Json& Result() const { return out_; }
+
+  /// The schema of document type S: a closed object of its rows.
+  template <typename S>
+  static Json Of() {
+    SchemaWriter w;
+    S s{};
+    s.Serialize(&w);
+    return w.out_;
+  }
+
+ private:
+  /// Places a row's schema at its (possibly nested) key; `required`: listed in "required".
+  void Put(const DocRow& row, Json schema, bool required);
+  static Json Leaf(const DocRow& row, const char* type);
+  static Json Decorate(const DocRow& row, Json schema);
+
+  template <typename T>
+  static Json SchemaOf(const DocRow& row) {
+    if constexpr (document_detail::IsOptional<T>::value) {
+      return SchemaOf<typename T::value_type>(row);
+    } else if constexpr (std::is_same_v<T, double>) {
+      return Leaf(row, "number");
+    } else if constexpr (std::is_same_v<T, int>) {
+      return Leaf(row, "integer");
+    } else if constexpr (std::is_same_v<T, bool>) {
+      return Leaf(row, "boolean");
+    } else if constexpr (std::is_same_v<T, std::string> || std::is_enum_v<T>) {
+      return Leaf(row, "string");
+    } else if constexpr (std::is_same_v<T, Json>) {
+      return Decorate(row, Json::object());
+    } else if constexpr (document_detail::IsDocument<T>::value) {
+      return Decorate(row, Of<T>());
+    } else if constexpr (document_detail::IsVector<T>::value) {
+      Json a = Leaf(row, "array");
+      DocRow item = row;
+      item.doc.clear();
+      item.has_default = false;
+      a["items"] = SchemaOf<typename T::value_type>(item);
+      if (row.non_empty) a["minItems"] = 1;
+      return a;
+    } else {
+      static_assert(document_detail::IsMap<T>::value, "a row of a type the layer does not know");
+      Json o = Leaf(row, "object");
+      DocRow item = row;
+      item.doc.clear();
+      item.has_default = false;
+      o["additionalProperties"] = SchemaOf<typename T::mapped_type>(item);
+      if (row.non_empty) o["minProperties"] = 1;
+      return o;
+    }
+  }
+
+  Json out_ = Json::object();
+};
+
+/// Writes the Markdown key table of a document type for docs/: key, kind, range, default, meaning.
+class KeyTableWriter {
+ public:
+  template <typename T>
+  void Visit(const DocRow& row, T*) {
+    const std::string p = document_detail::Join(prefix_, row.key);
+    if constexpr (document_detail::IsDocument<T>::value) {
+      std::string saved = prefix_;
+      prefix_ = p;
+      T sub{};
+      sub.Serialize(this);
+      prefix_ = std::move(saved);
+    } else {
+      Line(row, p, KindOf<T>(row), document_detail::IsOptional<T>::value);
+    }
+  }
+
+  /// The table of document type S (header and one line per key, each ending in a newline).
+  template <typename S>
+  static std::string Of() {
+    KeyTableWriter w;
+    S s{};
+    s.Serialize(&w);
+    return "| key | kind | range | default | meaning |\n|---|---|---|---|---|\n" + w.text_;
+  }
+
+ private:
+  void Line(const DocRow& row, const std::string& pointer, const std::string& kind, bool optional);
+
+  template <typename T>
+  static std::string KindOf(const DocRow& row) {
+    if constexpr (document_detail::IsOptional<T>::value) {
+      return KindOf<typename T::value_type>(row);
+    } else if constexpr (std::is_same_v<T, double>) {
+      return "number";
+    } else if constexpr (std::is_same_v<T, int>) {
+      return "integer";
+    } else if constexpr (std::is_same_v<T, bool>) {
+      return "flag";
+    } else if constexpr (std::is_same_v<T, std::string> || std::is_enum_v<T>) {
+      return row.choices.empty() ? "text" : "choice";
+    } else if constexpr (std::is_same_v<T, Json>) {
+      return "any";
+    } else if constexpr (document_detail::IsVector<T>::value) {
+      return "array of " + KindOf<typename T::value_type>(row) + "s";
+    } else if constexpr (document_detail::IsMap<T>::value) {
+      return "map of " + KindOf<typename T::mapped_type>(row) + "s";
+    } else {
+      return "object";
+    }
+  }
+
+  std::string prefix_;
+  std::string text_;
+};
+
+}  // namespace idisim::io

@@ -1,0 +1,290 @@
+// The document layer (io/document.h): one Serialize per struct serves the strict reader, the
+// canonical writer, the JSON Schema and the key table; and the scenario file, the first format on
+// it, reads, writes and documents itself through it.
+#include "io/document.h"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/errors.h"
+#include "core/units.h"
+#include "io/scenario_json.h"
+#include "io/schema.h"
+
+namespace {
+
+using Catch::Matchers::Contains;
+using idisim::ConfigError;
+using idisim::DocRow;
+using idisim::Key;
+using idisim::io::DocumentProblems;
+using idisim::io::DocumentReader;
+using idisim::io::DocumentWriter;
+using idisim::io::Json;
+namespace fs = std::filesystem;
+
+enum class Shape { kRound, kSquare };
+
+struct Nozzle {
+  double diameter_m = 0;
+  int holes = 0;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("diameter_mm").Si(1e-3).Above(0).Doc("hole diameter [mm]"), &diameter_m);
+    a->Visit(Key("holes").Range(1, 12).Default(5), &holes);
+  }
+};
+
+struct Thing {
+  std::string name;
+  double speed_rad_s = 0;
+  double temperature_K = 0;
+  bool enabled = false;
+  Shape shape = Shape::kRound;
+  std::string mode;
+  Nozzle nozzle;
+  std::vector<double> map_bar;
+  std::vector<Nozzle> spares;
+  std::map<std::string, double> weights;
+  std::optional<double> limit;
+  std::optional<Json> extra;
+  double optional_term = 0;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("name").NonEmpty().Doc("what it is"), &name);
+    a->Visit(Key("speed_rpm").Si(idisim::units::kRadSPerRpm).Range(100, 10000).Doc("speed [rpm]"),
+             &speed_rad_s);
+    a->Visit(Key("state/T_C").Si(1, 273.15).AtLeast(-273.15).Doc("temperature [°C]"),
+             &temperature_K);
+    a->Visit(Key("state/enabled").Default(1), &enabled);
+    a->Visit(Key("shape").Choices({"round", "square"}).DefaultText("round"), &shape);
+    a->Visit(Key("mode").Choices({"fast", "slow"}), &mode);
+    a->Visit(Key("nozzle"), &nozzle);
+    a->Visit(Key("map_bar").Si(1e5).AtLeast(0).NonEmpty(), &map_bar);
+    a->Visit(Key("spares").Default(0), &spares);
+    a->Visit(Key("weights").Above(0).Default(0), &weights);
+    a->Visit(Key("limit").Below(5), &limit);
+    a->Visit(Key("extra"), &extra);
+    a->Visit(Key("term").Default(0).Optional(), &optional_term);
+  }
+};
+
+const char* kGood = R"({
+  "name": "x", "speed_rpm": 1500, "state": {"T_C": 25},
+  "mode": "slow", "nozzle": {"diameter_mm": 0.2}, "map_bar": [1, 2.5],
+  "spares": [{"diameter_mm": 0.3, "holes": 7}], "weights": {"a": 2},
+  "extra": {"anything": [1, {"goes": true}]}
+})";
+
+Thing Read(const Json& j, DocumentProblems* pr) {
+  Thing t;
+  DocumentReader r(j, pr);
+  t.Serialize(&r);
+  r.ReportUnknownKeys();
+  return t;
+}
+
+std::string Problems(const std::string& text, const idisim::io::SetOrigins* origins = nullptr) {
+  DocumentProblems pr("f.json", origins);
+  Read(Json::parse(text), &pr);
+  std::string all;
+  for (const std::string& l : pr.Lines()) all += l + "\n";
+  return all;
+}
+
+}  // namespace
+
+TEST_CASE("document reader: values in SI, defaults, nested objects, arrays, maps, optionals",
+          "[io][document]") {
+  DocumentProblems pr("f.json");
+  const Thing t = Read(Json::parse(kGood), &pr);
+  REQUIRE(pr.Empty());
+  CHECK(t.name == "x");
+  CHECK(t.speed_rad_s == Approx(1500 * idisim::units::kRadSPerRpm));
+  CHECK(t.temperature_K == Approx(298.15));
+  CHECK(t.enabled);                 // default 1
+  CHECK(t.shape == Shape::kRound);  // default "round"
+  CHECK(t.mode == "slow");
+  CHECK(t.nozzle.diameter_m == Approx(2e-4));
+  CHECK(t.nozzle.holes == 5);  // default inside an object
+  REQUIRE(t.map_bar.size() == 2);
+  CHECK(t.map_bar[1] == Approx(2.5e5));
+  REQUIRE(t.spares.size() == 1);
+  CHECK(t.spares[0].holes == 7);
+  CHECK(t.weights.at("a") == 2);
+  CHECK_FALSE(t.limit.has_value());
+  REQUIRE(t.extra.has_value());
+  CHECK(t.extra->at("anything").size() == 2);
+}
+
+TEST_CASE("document reader: every problem at once, in one grammar, with its pointer",
+          "[io][document]") {
+  const std::string all = Problems(R"({
+    "name": "", "speed_rpm": 50, "state": {"T_C": "hot", "enabld": true},
+    "shape": "oval", "nozzle": {"diameter_mm": 0, "holes": 2.5}, "map_bar": [],
+    "spares": [{"holes": 3}], "weights": {"a": -1}, "limit": 5, "extra": 3, "sped_rpm": 1
+  })");
+  CHECK_THAT(all, Contains("f.json: /name = \"\": violated constraint name is not empty\n"));
+  CHECK_THAT(all, Contains("f.json: /speed_rpm = 50: violated constraint speed_rpm >= 100\n"));
+  CHECK_THAT(all, Contains("f.json: /state/T_C: expected a number, got string \"hot\"\n"));
+  CHECK_THAT(all, Contains("f.json: unknown key /state/enabld (did you mean /state/enabled?)\n"));
+  CHECK_THAT(all, Contains("f.json: /shape = \"oval\": violated constraint shape in {\"round\", "
+                           "\"square\"}\n"));
+  CHECK_THAT(all, Contains("f.json: missing key /mode\n"));
+  CHECK_THAT(all,
+             Contains("f.json: /nozzle/diameter_mm = 0: violated constraint diameter_mm > 0\n"));
+  CHECK_THAT(all, Contains("f.json: /nozzle/holes: expected an integer, got number 2.5\n"));
+  CHECK_THAT(all, Contains("f.json: /map_bar = []: violated constraint map_bar is not empty\n"));
+  CHECK_THAT(all, Contains("f.json: missing key /spares/0/diameter_mm (hole diameter [mm])\n"));
+  CHECK_THAT(all, Contains("f.json: /weights/a = -1: violated constraint weights > 0\n"));
+  CHECK_THAT(all, Contains("f.json: /limit = 5: violated constraint limit < 5\n"));
+  CHECK_THAT(all, Contains("f.json: unknown key /sped_rpm (did you mean /speed_rpm?)\n"));
+  // A Json row takes any value; its content is not checked.
+  CHECK_THAT(all, !Contains("/extra"));
+}
+
+TEST_CASE("document reader: a value that is no object is named once, not its keys",
+          "[io][document]") {
+  const std::string all = Problems(
+      R"({"name": "x", "speed_rpm": 1500, "state": 3, "mode": "fast", "nozzle": [1],
+          "map_bar": [1, "2"]})");
+  CHECK_THAT(all, Contains("f.json: /state: expected an object, got number 3\n"));
+  CHECK_THAT(all, !Contains("missing key /state/T_C"));
+  CHECK_THAT(all, Contains("f.json: /nozzle: expected an object, got array\n"));
+  CHECK_THAT(all, Contains("f.json: /map_bar/1: expected a number, got string \"2\"\n"));
+}
+
+TEST_CASE("document reader: a value from --set says so", "[io][document]") {
+  const idisim::io::SetOrigins origins = {{"/speed_rpm", "--set /speed_rpm=1"}};
+  CHECK_THAT(Problems(R"({"name": "x", "speed_rpm": 1, "state": {"T_C": 0}, "mode": "fast",
+                          "nozzle": {"diameter_mm": 1}, "map_bar": [1]})",
+                      &origins),
+             Contains("f.json: /speed_rpm = 1: violated constraint speed_rpm >= 100 (value from "
+                      "--set /speed_rpm=1)"));
+}
+
+TEST_CASE("document writer: the canonical document reads back to the same struct",
+          "[io][document]") {
+  DocumentProblems pr("f.json");
+  Thing t = Read(Json::parse(kGood), &pr);
+  t.limit = 4.5;
+  const Json out = DocumentWriter::Of(t);
+  // File units, shortest decimals, nested keys; the optional term at its default is left out.
+  CHECK(out.at("speed_rpm") == 1500);
+  CHECK(out.at("state").at("T_C") == 25);
+  CHECK(out.at("map_bar") == Json::array({1, 2.5}));
+  CHECK(out.at("shape") == "round");
+  CHECK(out.at("limit") == 4.5);
+  CHECK_FALSE(out.contains("term"));
+  t.optional_term = 2;
+  CHECK(DocumentWriter::Of(t).at("term") == 2);
+  DocumentProblems pr2("out.json");
+  const Thing back = Read(DocumentWriter::Of(t), &pr2);
+  INFO(DocumentWriter::Of(t).dump() << "\n" << (pr2.Empty() ? "" : pr2.Lines().front()));
+  REQUIRE(pr2.Empty());
+  CHECK(back.speed_rad_s == t.speed_rad_s);
+  CHECK(back.temperature_K == t.temperature_K);
+  CHECK(back.spares[0].diameter_m == t.spares[0].diameter_m);
+  CHECK(*back.limit == 4.5);
+  CHECK(back.optional_term == 2);
+  CHECK(DocumentWriter::Of(back) == DocumentWriter::Of(t));
+}
+
+TEST_CASE("schema writer and key table: the same rows", "[io][document]") {
+  const Json s = idisim::io::SchemaWriter::Of<Thing>();
+  CHECK(s.at("type") == "object");
+  CHECK(s.at("additionalProperties") == false);
+  const Json& speed = s.at("properties").at("speed_rpm");
+  CHECK(speed.at("minimum") == 100);
+  CHECK(speed.at("maximum") == 10000);
+  CHECK(speed.at("description") == "speed [rpm]");
+  const Json& state = s.at("properties").at("state");
+  CHECK(state.at("additionalProperties") == false);
+  CHECK(state.at("properties").at("enabled").at("type") == "boolean");
+  CHECK(state.at("properties").at("enabled").at("default") == true);
+  CHECK(s.at("properties").at("spares").at("items").at("properties").contains("holes"));
+  CHECK(s.at("properties").at("weights").at("additionalProperties").at("exclusiveMinimum") == 0);
+  // Required: rows without a default, not optionals.
+  std::vector<std::string> required;
+  for (const Json& r : s.at("required")) required.push_back(r.get<std::string>());
+  CHECK(required ==
+        std::vector<std::string>{"name", "speed_rpm", "state", "mode", "nozzle", "map_bar"});
+  const std::string table = idisim::io::KeyTableWriter::Of<Thing>();
+  CHECK_THAT(table, Contains("| `/speed_rpm` | number | 100 … 10000 | required | speed [rpm] |\n"));
+  CHECK_THAT(table, Contains("| `/nozzle/holes` | integer | 1 … 12 | 5 |  |\n"));
+  CHECK_THAT(table, Contains("| `/shape` | choice | `round`, `square` | `\"round\"` |  |\n"));
+  CHECK_THAT(table, Contains("| `/limit` | number | < 5 | optional |  |\n"));
+}
+
+TEST_CASE("scenario on the document layer: defaults, --set of an omitted key, canonical form",
+          "[io][document][scenario]") {
+  const std::string root = IDISIM_SOURCE_DIR;
+  const std::string nominal = root + "/models/ricardo-e6/scenarios/nominal.json";
+  const auto full = idisim::io::LoadScenario(nominal, "", {});
+  // The same scenario without the keys that have defaults.
+  Json j = Json::parse(std::ifstream(nominal));
+  j.erase("max_time_s");
+  j.erase("transient");
+  j.erase("stop");
+  j.erase("settle");
+  const fs::path dir = fs::temp_directory_path() / "idisim_document_test";
+  fs::create_directories(dir);
+  const fs::path lean = dir / "lean.json";
+  j["model"] = root + "/models/ricardo-e6/engine.json";
+  std::ofstream(lean) << j.dump(2);
+  const auto l = idisim::io::LoadScenario(lean.string(), "", {});
+  CHECK(l.scenario.max_time_s == full.scenario.max_time_s);
+  CHECK(l.scenario.stall_speed_rad_s == full.scenario.stall_speed_rad_s);
+  CHECK(l.scenario.speed_tolerance == full.scenario.speed_tolerance);
+  CHECK(l.scenario.converged_cycles == full.scenario.converged_cycles);
+  CHECK(l.scenario.thermo_cycles_max == full.scenario.thermo_cycles_max);
+  // A --set of an omitted key goes to the scenario, not to the model.
+  const auto s = idisim::io::LoadScenario(lean.string(), "", {"/stop/converged_cycles=5"});
+  CHECK(s.scenario.converged_cycles == 5);
+  REQUIRE_THROWS_WITH(idisim::io::LoadScenario(lean.string(), "", {"/stop/converged_cycles=0"}),
+                      Contains("/stop/converged_cycles = 0: violated constraint converged_cycles "
+                               ">= 1 (value from --set /stop/converged_cycles=0)"));
+  // The cross-field rule is checked on the finished struct.
+  REQUIRE_THROWS_WITH(idisim::io::LoadScenario(lean.string(), "", {"/stop/stall_speed_rpm=1500"}),
+                      Contains("/stop/stall_speed_rpm = 1500: violated constraint stall_speed_rpm "
+                               "< /speed_rpm = 1500"));
+  // The nominal file is its own canonical form (the writer's document equals the file's keys and
+  // values, whatever their order).
+  {
+    idisim::transient::Scenario sc = full.scenario;
+    sc.model_path = "../engine.json";
+    const nlohmann::json written = nlohmann::json::parse(DocumentWriter::Of(sc).dump());
+    const nlohmann::json file = nlohmann::json::parse(std::ifstream(nominal));
+    CHECK(written == file);
+  }
+  // Schema and key table from the same rows.
+  const Json schema = idisim::io::JsonSchemaFor("scenario");
+  CHECK(schema.at("properties").at("stop").at("properties").at("converged_cycles").at("default") ==
+        3);
+  CHECK_THAT(idisim::io::KeyTableFor("scenario"),
+             Contains("| `/stop/stall_speed_rpm` | number | 0 … 5000 | 300 |"));
+  REQUIRE_THROWS_WITH(idisim::io::KeyTableFor("model"),
+                      Contains("the key table is generated for the kinds read by the document "
+                               "layer (scenario)"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("docs/transient.md holds the scenario's generated key table", "[io][document]") {
+  std::ifstream in(std::string(IDISIM_SOURCE_DIR) + "/docs/transient.md");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string begin = "<!-- BEGIN generated by idisim::io::KeyTableFor(scenario) -->\n";
+  const auto b = text.find(begin);
+  REQUIRE(b != std::string::npos);
+  const auto e = text.find("<!-- END generated -->", b);
+  REQUIRE(e != std::string::npos);
+  INFO("docs/transient.md's scenario table is stale: run scripts/regen_model_fields.py");
+  CHECK(text.substr(b + begin.size(), e - b - begin.size()) == idisim::io::KeyTableFor("scenario"));
+}
