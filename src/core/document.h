@@ -14,12 +14,12 @@
 // value·scale + offset), int (an integer), bool (a flag), std::string (text, or a choice when the
 // row has choices), an enum (a choice; the enum's values are 0, 1, … in the order of the
 // choices), a struct with its own Serialize (an object), std::vector of numbers or of structs
-// (an array), std::map<std::string, T> (an object of named entries), std::optional<T> (a key that
-// may be absent). A key with '/' in it places the value in nested objects of the file.
-// The archives (io/document.h) read strictly, write canonically, and write the JSON Schema and the
-// key table of docs/ from the same rows; rules across keys are a separate check of the finished
-// struct. No JSON here: core does not depend on a file format.
-// SPDX-License-Identifier: MIT
+// (an array), NamedList<T> (an object of named entries, kept in file order), std::optional<T> (a
+// key that may be absent), std::variant<A, B> (the alternative whose JSON kind the value has). A
+// key with '/' in it places the value in nested objects of the file. The archives (io/document.h)
+// read strictly, write canonically, and write the JSON Schema and the key table of docs/ from the
+// same rows; rules across keys are a separate check of the finished struct. No JSON here: core does
+// not depend on a file format. SPDX-License-Identifier: MIT
 #pragma once
 
 #include <initializer_list>
@@ -29,6 +29,10 @@
 #include <vector>
 
 namespace idisim {
+
+/// An object of named entries in file order: {"name": T, ...}.
+template <typename T>
+using NamedList = std::vector<std::pair<std::string, T>>;
 
 struct DocRow {
   std::string key;     ///< path relative to the enclosing object, with its unit ("speed_rpm")

@@ -157,9 +157,8 @@ void DocumentReader::Read(const DocRow& row, const std::string& p, const Json& v
   if (InRange(row, p, v)) *out = v.get<double>() * row.scale + row.offset;
 }
 
-void DocumentReader::Read(const DocRow& row, const std::string& p, const Json& v, int* out) {
-  if (!Expect(p, v, v.is_number_integer(), "an integer")) return;
-  if (InRange(row, p, v)) *out = static_cast<int>(v.get<double>());
+bool DocumentReader::Integer(const DocRow& row, const std::string& p, const Json& v) {
+  return Expect(p, v, v.is_number_integer(), "an integer") && InRange(row, p, v);
 }
 
 void DocumentReader::Read(const DocRow&, const std::string& p, const Json& v, bool* out) {
@@ -184,21 +183,6 @@ void DocumentReader::Read(const DocRow& row, const std::string& p, const Json& v
 void DocumentReader::Read(const DocRow&, const std::string& p, const Json& v, Json* out) {
   Opaque(p);
   *out = v;
-}
-
-void DocumentReader::Read(const DocRow& row, const std::string& p, const Json& v,
-                          std::vector<double>* out) {
-  if (!Expect(p, v, v.is_array(), "an array")) return;
-  if (row.non_empty && v.empty()) {
-    Violation(p, v, document_detail::LastToken(row.key) + " is not empty");
-    return;
-  }
-  out->clear();
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    const std::string q = p + "/" + std::to_string(i);
-    if (!Expect(q, v[i], v[i].is_number(), "a number") || !InRange(row, q, v[i])) return;
-    out->push_back(v[i].get<double>() * row.scale + row.offset);
-  }
 }
 
 void DocumentReader::ReportUnknownKeys() {
@@ -261,10 +245,25 @@ Json DocumentWriter::Write(const DocRow& row, const double* v) {
   return NumberOrNull(ToFileUnits(*v, row.scale, row.offset));
 }
 
-Json DocumentWriter::Write(const DocRow& row, const std::vector<double>* v) {
-  Json a = Json::array();
-  for (double x : *v) a.push_back(NumberOrNull(ToFileUnits(x, row.scale, row.offset)));
-  return a;
+void WriteDefaultsOfSets(Json* j, const Json& defaults, const std::vector<std::string>& sets) {
+  if (!j->is_object()) return;
+  for (const std::string& item : sets) {
+    const std::string ptr = item.substr(0, item.find('='));
+    if (ptr.empty() || ptr[0] != '/') continue;
+    try {
+      const Json::json_pointer p(ptr);
+      if (j->contains(p) || !defaults.contains(p)) continue;
+      const Json& d = defaults.at(p);
+      if (d.is_object() || d.is_array()) continue;
+      // Only below objects the document has or omits, never into a value of another kind.
+      Json::json_pointer up = p.parent_pointer();
+      while (!up.empty() && !j->contains(up)) up = up.parent_pointer();
+      if (!j->at(up).is_object()) continue;
+      (*j)[p] = d;
+    } catch (const Json::exception&) {
+      // A malformed pointer: ApplyOverrides names it.
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

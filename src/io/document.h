@@ -20,6 +20,7 @@
 #include <string>
 #include <type_traits>
 #include <utility>
+#include <variant>
 #include <vector>
 
 #include "core/document.h"
@@ -57,9 +58,18 @@ struct IsVector : std::false_type {};
 template <typename T>
 struct IsVector<std::vector<T>> : std::true_type {};
 template <typename T>
+struct IsVector<NamedList<T>> : std::false_type {};  // a named list is an object
+template <typename T>
 struct IsMap : std::false_type {};
 template <typename T>
-struct IsMap<std::map<std::string, T>> : std::true_type {};
+struct IsMap<NamedList<T>> : std::true_type {};
+template <typename T>
+struct IsVariant : std::false_type {};
+template <typename... Ts>
+struct IsVariant<std::variant<Ts...>> : std::true_type {};
+/// An integer member (int, long long, unsigned ...), not a flag.
+template <typename T>
+inline constexpr bool kIsInteger = std::is_integral_v<T> && !std::is_same_v<T, bool>;
 template <typename T>
 struct IsOptional : std::false_type {};
 template <typename T>
@@ -106,7 +116,10 @@ class DefaultFiller {
   static void Set(const DocRow& row, double* v) {
     *v = row.default_number * row.scale + row.offset;
   }
-  static void Set(const DocRow& row, int* v) { *v = static_cast<int>(row.default_number); }
+  template <typename I>
+  static std::enable_if_t<document_detail::kIsInteger<I>> Set(const DocRow& row, I* v) {
+    *v = static_cast<I>(row.default_number);
+  }
   static void Set(const DocRow& row, bool* v) { *v = row.default_number != 0; }
   static void Set(const DocRow& row, std::string* v) { *v = row.default_text; }
   template <typename E>
@@ -116,7 +129,7 @@ class DefaultFiller {
   }
   template <typename T>
   static std::enable_if_t<document_detail::IsVector<T>::value || document_detail::IsMap<T>::value ||
-                          std::is_same_v<T, Json>>
+                          std::is_same_v<T, Json> || document_detail::IsVariant<T>::value>
   Set(const DocRow&, T* v) {
     *v = T{};
   }
@@ -150,7 +163,8 @@ class DocumentReader {
       return IsContainer<typename T::value_type>() ||
              document_detail::IsDocument<typename T::value_type>::value;
     } else {
-      return document_detail::IsVector<T>::value || document_detail::IsMap<T>::value;
+      return document_detail::IsVector<T>::value || document_detail::IsMap<T>::value ||
+             document_detail::IsVariant<T>::value;
     }
   }
 
@@ -186,11 +200,17 @@ class DocumentReader {
   int Choice(const DocRow& row, const std::string& p, const Json& v);
 
   void Read(const DocRow& row, const std::string& p, const Json& v, double* out);
-  void Read(const DocRow& row, const std::string& p, const Json& v, int* out);
+  /// An integer in the row's range; false after a problem.
+  bool Integer(const DocRow& row, const std::string& p, const Json& v);
   void Read(const DocRow& row, const std::string& p, const Json& v, bool* out);
   void Read(const DocRow& row, const std::string& p, const Json& v, std::string* out);
   void Read(const DocRow& row, const std::string& p, const Json& v, Json* out);
-  void Read(const DocRow& row, const std::string& p, const Json& v, std::vector<double>* out);
+
+  template <typename I>
+  std::enable_if_t<document_detail::kIsInteger<I>> Read(const DocRow& row, const std::string& p,
+                                                        const Json& v, I* out) {
+    if (Integer(row, p, v)) *out = v.get<I>();
+  }
 
   template <typename E>
   std::enable_if_t<std::is_enum_v<E>> Read(const DocRow& row, const std::string& p, const Json& v,
@@ -207,21 +227,80 @@ class DocumentReader {
     out->Serialize(this);
     prefix_ = std::move(saved);
   }
-  template <typename S>
-  std::enable_if_t<document_detail::IsDocument<S>::value> Read(const DocRow& row,
-                                                               const std::string& p, const Json& v,
-                                                               std::vector<S>* out) {
+  template <typename T>
+  void Read(const DocRow& row, const std::string& p, const Json& v, std::vector<T>* out) {
     if (!Expect(p, v, v.is_array(), "an array")) return;
     if (row.non_empty && v.empty())
       Violation(p, v, document_detail::LastToken(row.key) + " is not empty");
-    out->assign(v.size(), S{});
+    out->assign(v.size(), T{});
+    DocRow item = row;  // its key names the array in messages; its range is each element's
+    item.non_empty = false;
     for (std::size_t i = 0; i < v.size(); ++i) {
-      Declare(p + "/" + std::to_string(i), true);
-      Read(row, p + "/" + std::to_string(i), v[i], &(*out)[i]);
+      const std::string q = p + "/" + std::to_string(i);
+      Declare(q, true);
+      if constexpr (document_detail::IsDocument<T>::value) {
+        DefaultFiller filler;
+        (*out)[i].Serialize(&filler);
+      }
+      Read(item, q, v[i], &(*out)[i]);
+    }
+  }
+  /// The first alternative whose JSON kind the value has (an object: a struct or a map; an
+  /// array; a number; a string; a flag).
+  template <typename... Ts>
+  void Read(const DocRow& row, const std::string& p, const Json& v, std::variant<Ts...>* out) {
+    bool done = false;
+    auto attempt = [&](auto* tag) {
+      using A = std::remove_pointer_t<decltype(tag)>;
+      if (done || !Matches<A>(v)) return;
+      done = true;
+      A item{};
+      if constexpr (document_detail::IsDocument<A>::value) {
+        DefaultFiller filler;
+        item.Serialize(&filler);
+      }
+      Read(row, p, v, &item);
+      *out = std::move(item);
+    };
+    (attempt(static_cast<Ts*>(nullptr)), ...);
+    if (!done) {
+      std::string kinds;
+      ((kinds += (kinds.empty() ? "" : " or ") + std::string(KindName<Ts>())), ...);
+      Expect(p, v, false, kinds.c_str());
+    }
+  }
+  template <typename A>
+  static bool Matches(const Json& v) {
+    if constexpr (document_detail::IsDocument<A>::value || document_detail::IsMap<A>::value) {
+      return v.is_object();
+    } else if constexpr (document_detail::IsVector<A>::value) {
+      return v.is_array();
+    } else if constexpr (std::is_same_v<A, bool>) {
+      return v.is_boolean();
+    } else if constexpr (std::is_arithmetic_v<A>) {
+      return v.is_number();
+    } else if constexpr (std::is_same_v<A, std::string> || std::is_enum_v<A>) {
+      return v.is_string();
+    } else {
+      return true;
+    }
+  }
+  template <typename A>
+  static const char* KindName() {
+    if constexpr (document_detail::IsDocument<A>::value || document_detail::IsMap<A>::value) {
+      return "an object";
+    } else if constexpr (document_detail::IsVector<A>::value) {
+      return "an array";
+    } else if constexpr (std::is_same_v<A, bool>) {
+      return "a boolean";
+    } else if constexpr (std::is_arithmetic_v<A>) {
+      return "a number";
+    } else {
+      return "a string";
     }
   }
   template <typename T>
-  void Read(const DocRow& row, const std::string& p, const Json& v, std::map<std::string, T>* out) {
+  void Read(const DocRow& row, const std::string& p, const Json& v, NamedList<T>* out) {
     if (!Expect(p, v, v.is_object(), "an object")) return;
     if (row.non_empty && v.empty())
       Violation(p, v, document_detail::LastToken(row.key) + " is not empty");
@@ -238,7 +317,7 @@ class DocumentReader {
       entry.has_default = false;
       entry.non_empty = false;
       Read(entry, q, *it, &item);
-      out->emplace(it.key(), std::move(item));
+      out->emplace_back(it.key(), std::move(item));
     }
   }
   template <typename T>
@@ -286,12 +365,13 @@ class DocumentWriter {
  private:
   void Put(const std::string& key, Json value);
   static bool AtDefault(const DocRow& row, double v);
-  static bool AtDefault(const DocRow& row, int v) { return v == row.default_number; }
   static bool AtDefault(const DocRow& row, bool v) { return v == (row.default_number != 0); }
   static bool AtDefault(const DocRow& row, const std::string& v) { return v == row.default_text; }
   template <typename T>
   static bool AtDefault(const DocRow& row, const T& v) {
-    if constexpr (std::is_enum_v<T>) {
+    if constexpr (document_detail::kIsInteger<T>) {
+      return static_cast<double>(v) == row.default_number;
+    } else if constexpr (std::is_enum_v<T>) {
       const auto i = static_cast<std::size_t>(v);
       return i < row.choices.size() && row.choices[i] == row.default_text;
     } else if constexpr (document_detail::IsVector<T>::value || document_detail::IsMap<T>::value) {
@@ -302,11 +382,13 @@ class DocumentWriter {
   }
 
   static Json Write(const DocRow& row, const double* v);
-  static Json Write(const DocRow&, const int* v) { return Json(*v); }
+  template <typename I>
+  static std::enable_if_t<document_detail::kIsInteger<I>, Json> Write(const DocRow&, const I* v) {
+    return Json(*v);
+  }
   static Json Write(const DocRow&, const bool* v) { return Json(*v); }
   static Json Write(const DocRow&, const std::string* v) { return Json(*v); }
   static Json Write(const DocRow&, const Json* v) { return *v; }
-  static Json Write(const DocRow& row, const std::vector<double>* v);
   template <typename E>
   static std::enable_if_t<std::is_enum_v<E>, Json> Write(const DocRow& row, const E* v) {
     const auto i = static_cast<std::size_t>(*v);
@@ -317,15 +399,18 @@ class DocumentWriter {
                                                                              const S* v) {
     return Of(*v);
   }
-  template <typename S>
-  static std::enable_if_t<document_detail::IsDocument<S>::value, Json> Write(
-      const DocRow& row, const std::vector<S>* v) {
+  template <typename T>
+  static Json Write(const DocRow& row, const std::vector<T>* v) {
     Json a = Json::array();
-    for (const S& item : *v) a.push_back(Write(row, &item));
+    for (const T& item : *v) a.push_back(Write(row, &item));
     return a;
   }
+  template <typename... Ts>
+  static Json Write(const DocRow& row, const std::variant<Ts...>* v) {
+    return std::visit([&](const auto& item) { return Write(row, &item); }, *v);
+  }
   template <typename T>
-  static Json Write(const DocRow& row, const std::map<std::string, T>* v) {
+  static Json Write(const DocRow& row, const NamedList<T>* v) {
     Json o = Json::object();
     for (const auto& [key, item] : *v) o[key] = Write(row, &item);
     return o;
@@ -364,7 +449,7 @@ class SchemaWriter {
       return SchemaOf<typename T::value_type>(row);
     } else if constexpr (std::is_same_v<T, double>) {
       return Leaf(row, "number");
-    } else if constexpr (std::is_same_v<T, int>) {
+    } else if constexpr (document_detail::kIsInteger<T>) {
       return Leaf(row, "integer");
     } else if constexpr (std::is_same_v<T, bool>) {
       return Leaf(row, "boolean");
@@ -374,6 +459,8 @@ class SchemaWriter {
       return Decorate(row, Json::object());
     } else if constexpr (document_detail::IsDocument<T>::value) {
       return Decorate(row, Of<T>());
+    } else if constexpr (document_detail::IsVariant<T>::value) {
+      return Decorate(row, Json{{"anyOf", AnyOf(row, static_cast<T*>(nullptr))}});
     } else if constexpr (document_detail::IsVector<T>::value) {
       Json a = Leaf(row, "array");
       DocRow item = row;
@@ -388,10 +475,17 @@ class SchemaWriter {
       DocRow item = row;
       item.doc.clear();
       item.has_default = false;
-      o["additionalProperties"] = SchemaOf<typename T::mapped_type>(item);
+      o["additionalProperties"] = SchemaOf<typename T::value_type::second_type>(item);
       if (row.non_empty) o["minProperties"] = 1;
       return o;
     }
+  }
+
+  template <typename... Ts>
+  static Json AnyOf(const DocRow& row, std::variant<Ts...>*) {
+    DocRow item = row;
+    item.doc.clear();
+    return Json::array({SchemaOf<Ts>(item)...});
   }
 
   Json out_ = Json::object();
@@ -404,13 +498,10 @@ class KeyTableWriter {
   void Visit(const DocRow& row, T*) {
     const std::string p = document_detail::Join(prefix_, row.key);
     if constexpr (document_detail::IsDocument<T>::value) {
-      std::string saved = prefix_;
-      prefix_ = p;
-      T sub{};
-      sub.Serialize(this);
-      prefix_ = std::move(saved);
+      Descend<T>(p);
     } else {
       Line(row, p, KindOf<T>(row), document_detail::IsOptional<T>::value);
+      Inside<T>(p);
     }
   }
 
@@ -432,7 +523,7 @@ class KeyTableWriter {
       return KindOf<typename T::value_type>(row);
     } else if constexpr (std::is_same_v<T, double>) {
       return "number";
-    } else if constexpr (std::is_same_v<T, int>) {
+    } else if constexpr (document_detail::kIsInteger<T>) {
       return "integer";
     } else if constexpr (std::is_same_v<T, bool>) {
       return "flag";
@@ -443,14 +534,65 @@ class KeyTableWriter {
     } else if constexpr (document_detail::IsVector<T>::value) {
       return "array of " + KindOf<typename T::value_type>(row) + "s";
     } else if constexpr (document_detail::IsMap<T>::value) {
-      return "map of " + KindOf<typename T::mapped_type>(row) + "s";
+      return "map of " + KindOf<typename T::value_type::second_type>(row) + "s";
+    } else if constexpr (document_detail::IsVariant<T>::value) {
+      return Alternatives(row, static_cast<T*>(nullptr));
     } else {
       return "object";
     }
   }
 
+  /// The rows of document type S under pointer p.
+  template <typename S>
+  void Descend(const std::string& p) {
+    std::string saved = std::move(prefix_);
+    prefix_ = p;
+    S sub{};
+    sub.Serialize(this);
+    prefix_ = std::move(saved);
+  }
+  /// The rows inside a value of type T: an optional struct's, an array element's (`/<i>`), a
+  /// named entry's (`/<name>`), each alternative's.
+  template <typename T>
+  void Inside(const std::string& p) {
+    if constexpr (document_detail::IsDocument<T>::value) {
+      Descend<T>(p);
+    } else if constexpr (document_detail::IsOptional<T>::value) {
+      Inside<typename T::value_type>(p);
+    } else if constexpr (document_detail::IsMap<T>::value) {
+      Inside<typename T::value_type::second_type>(p + "/<name>");
+    } else if constexpr (document_detail::IsVector<T>::value) {
+      Inside<typename T::value_type>(p + "/<i>");
+    } else if constexpr (document_detail::IsVariant<T>::value) {
+      InsideEach(p, static_cast<T*>(nullptr));
+    }
+  }
+  template <typename... Ts>
+  void InsideEach(const std::string& p, std::variant<Ts...>*) {
+    (Inside<Ts>(p), ...);
+  }
+
+  template <typename... Ts>
+  static std::string Alternatives(const DocRow& row, std::variant<Ts...>*) {
+    std::string out;
+    ((out += (out.empty() ? "" : " or ") + KindOf<Ts>(row)), ...);
+    return out;
+  }
+
   std::string prefix_;
   std::string text_;
 };
+
+/// Before `--set` items are applied to a document of type S: each item whose pointer the document
+/// omits but whose row has a default gets that default written in, so that --set reaches every
+/// key with a default, as if the file gave it. Items of other pointers are left to ApplyOverrides.
+void WriteDefaultsOfSets(Json* j, const Json& defaults, const std::vector<std::string>& sets);
+template <typename S>
+void WriteDefaultsOfSets(Json* j, const std::vector<std::string>& sets) {
+  S s{};
+  DefaultFiller filler;
+  s.Serialize(&filler);
+  WriteDefaultsOfSets(j, DocumentWriter::Of(s), sets);
+}
 
 }  // namespace idisim::io

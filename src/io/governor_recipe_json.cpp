@@ -6,9 +6,12 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <set>
+#include <optional>
+#include <variant>
 
 #include "core/errors.h"
+#include "io/document.h"
+#include "io/key_suggest.h"
 #include "io/model_json.h"
 #include "io/schema.h"
 #include "io/text.h"
@@ -18,19 +21,134 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-/// The key lists of a targets recipe (and of its schema, schema::TargetsRecipeBody).
-const std::vector<std::string> kTopKeys = {"scenario", "scenario_set", "model",
-                                           "points",   "free",         "targets",
-                                           "solver",   "description",  "multistart"};
-const std::vector<std::string> kFreeKeys = {"pointer", "initial", "lower", "upper", "scale"};
-const std::vector<std::string> kMultiStartKeys = {"starts", "design", "seed", "threads"};
-const std::vector<std::string> kSolverKeys = {"max_iterations", "relative_step"};
-bool Listed(const std::vector<std::string>& keys, const std::string& k) {
-  return std::find(keys.begin(), keys.end(), k) != keys.end();
-}
-const std::set<std::string> kTargetNames = {"speed_droop_pct",   "min_speed_time_s",
-                                            "recovery_period_s", "settling_time_s",
-                                            "equilibrium_cycle", "final_fuel_mg"};
+
+// The documents of a targets recipe (io/document.h): its keys, kinds, ranges and defaults.
+
+/// A steady operating point: speed, fuel and the model values set there.
+struct PointDoc {
+  double speed_rpm = 0, fuel_mg = 0;
+  NamedList<double> set;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("speed_rpm").Range(100, 10000).Doc("engine speed [rpm]"), &speed_rpm);
+    a->Visit(Key("fuel_mg").Range(0, 1000).Doc("fuel per cycle [mg]"), &fuel_mg);
+    a->Visit(Key("set").Default(0).Doc("model values of this point, {\"/pointer\": value} in the "
+                                       "model file's units"),
+             &set);
+  }
+};
+
+/// A value the fit frees.
+struct FreeDoc {
+  std::string pointer;
+  std::optional<double> initial;
+  double lower = 0, upper = 0;
+  std::string scale;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("pointer").NonEmpty().Doc("model-file pointer, e.g. /governor/servo_B"), &pointer);
+    a->Visit(Key("initial").Doc("starting value, model file's units (default: the model's)"),
+             &initial);
+    a->Visit(Key("lower").Doc("lower bound, inside the model file's range"), &lower);
+    a->Visit(Key("upper").Doc("upper bound, above lower"), &upper);
+    a->Visit(Key("scale")
+                 .Choices({"linear", "log"})
+                 .DefaultText("linear")
+                 .Doc("how multi-start draws it between the bounds (log: lower > 0)"),
+             &scale);
+  }
+};
+
+/// A transient target of the object form: {value, tolerance}.
+struct TransientTargetDoc {
+  double value = 0, tolerance = 1;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("value").Doc("target value"), &value);
+    a->Visit(Key("tolerance").Above(0).Doc("residual scale (half-width of the window)"),
+             &tolerance);
+  }
+};
+
+/// A target of the array form: a transient quantity, or a steady one at a point.
+struct TargetDoc {
+  std::string quantity, source;
+  std::optional<std::string> point, relative_to;
+  double value = 0, tolerance = 1;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("quantity").NonEmpty().Doc("a transient target, or a steady quantity with point"),
+             &quantity);
+    a->Visit(Key("point").NonEmpty().Doc("operating point of /points (a steady target)"), &point);
+    a->Visit(Key("relative_to")
+                 .NonEmpty()
+                 .Doc("steady: divided by the same quantity at this point of /points"),
+             &relative_to);
+    a->Visit(Key("source").DefaultText("").Doc("where value and tolerance come from"), &source);
+    a->Visit(Key("value").Doc("target value"), &value);
+    a->Visit(Key("tolerance").Above(0).Doc("residual scale"), &tolerance);
+  }
+};
+
+struct SolverDoc {
+  int max_iterations = 30;
+  double relative_step = 1e-3;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("max_iterations").Range(1, 10000).Default(30).Doc("Ceres iterations per start"),
+             &max_iterations);
+    a->Visit(Key("relative_step")
+                 .Above(0)
+                 .AtMost(0.5)
+                 .Default(1e-3)
+                 .Doc("relative step of the central differences"),
+             &relative_step);
+  }
+};
+
+struct MultiStartDoc {
+  calibration::TargetMultiStart m;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("starts").Range(1, 1000).Default(1).Doc("starts (start 0: the initial values)"),
+             &m.starts);
+    a->Visit(Key("design")
+                 .Choices({"sobol", "lhs"})
+                 .DefaultText("sobol")
+                 .Doc("design of the other starts over the bounds"),
+             &m.design);
+    a->Visit(Key("seed").Range(0, 4294967295.0).Default(1).Doc("seed of the Latin hypercube"),
+             &m.seed);
+    a->Visit(Key("threads").Range(0, 1024).Default(0).Doc("threads (0: all cores)"), &m.threads);
+  }
+};
+
+struct RecipeDoc {
+  std::optional<std::string> description, scenario, model;
+  std::vector<std::string> scenario_set;
+  NamedList<PointDoc> points;
+  std::vector<FreeDoc> free;
+  std::variant<NamedList<TransientTargetDoc>, std::vector<TargetDoc>> targets;
+  SolverDoc solver;
+  MultiStartDoc multistart;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("description").Doc("what the recipe fits and why"), &description);
+    a->Visit(Key("scenario").Doc("transient scenario file, relative to the recipe"), &scenario);
+    a->Visit(Key("scenario_set").Default(0).Doc("\"/pointer=value\" items for the scenario"),
+             &scenario_set);
+    a->Visit(Key("model").Doc(
+                 "engine model of the steady points, relative to the recipe (without /scenario)"),
+             &model);
+    a->Visit(Key("points").NonEmpty().Default(0).Doc("steady operating points by name"), &points);
+    a->Visit(Key("free").NonEmpty().Doc("the values the fit frees"), &free);
+    a->Visit(Key("targets").NonEmpty().Doc(
+                 "transient targets by name, or an array of transient and steady targets"),
+             &targets);
+    a->Visit(Key("solver").Default(0), &solver);
+    a->Visit(Key("multistart").Default(0), &multistart);
+  }
+};
 
 /// Why a model value that exists cannot be a free value of a target fit, or nullptr if it can.
 /// The fit sets each value on a copy of the model and runs it, so any engine constant or piece
@@ -46,6 +164,128 @@ const char* NotAFitParameter(const std::string& pointer) {
   return nullptr;
 }
 
+/// The steady points, with the rules on their model values.
+void CheckPoints(const RecipeDoc& d, calibration::GovernorRecipe* rec, DocumentProblems* pr) {
+  for (const auto& [name, pt] : d.points) {
+    const std::string where = "/points/" + EscapeToken(name);
+    calibration::SteadyPoint sp;
+    sp.name = name;
+    sp.speed_rpm = pt.speed_rpm;
+    sp.fuel_mg = pt.fuel_mg;
+    for (const auto& [pointer, x] : pt.set) {
+      const std::string at = where + "/set/" + EscapeToken(pointer);
+      const auto field = FindField(pointer);
+      if (!field) {
+        pr->Add(at, at + ": no such model value \"" + pointer + "\"");
+      } else if (pointer.rfind("/operating_point/", 0) == 0) {
+        pr->Add(at, at + ": the point's own speed_rpm and fuel_mg set the operating point (this "
+                         "value would be overwritten)");
+      } else if (!InRange(x, *field)) {
+        pr->Add(at, at + " = " + FormatG(x, 12) + ": violated constraint within the model range " +
+                        RangeText(*field));
+      }
+      sp.values.emplace_back(pointer, x);
+    }
+    rec->points.push_back(sp);
+  }
+}
+
+/// The free values, each a model value that a fit may vary, once, with bounds in its range.
+void CheckFree(const RecipeDoc& d, calibration::GovernorRecipe* rec, DocumentProblems* pr) {
+  for (std::size_t i = 0; i < d.free.size(); ++i) {
+    const FreeDoc& f = d.free[i];
+    const std::string where = "/free/" + std::to_string(i);
+    calibration::GovernorFree g;
+    g.pointer = f.pointer;
+    g.lower = f.lower;
+    g.upper = f.upper;
+    g.initial = f.initial.value_or(kNaN);
+    g.log_scale = f.scale == "log";
+    const std::string ptr = where + "/pointer = \"" + g.pointer + "\"";
+    const auto field = FindField(g.pointer);
+    bool once = true;
+    for (const auto& other : rec->free) once = once && other.pointer != g.pointer;
+    if (!field) {
+      pr->Add(where + "/pointer", ptr + ": no such model value");
+    } else if (const char* why = NotAFitParameter(g.pointer)) {
+      pr->Add(where + "/pointer", ptr + ": not a fit parameter: " + why);
+    } else if (!once) {
+      pr->Add(where + "/pointer", ptr + ": violated constraint each value free once");
+    } else if (!(g.lower < g.upper)) {
+      pr->Add(where, where + ": violated constraint lower < upper");
+    } else if (!InRange(g.lower, *field) || !InRange(g.upper, *field)) {
+      // Every point the fit can reach (and the model it writes) must be a valid model.
+      pr->Add(where + (InRange(g.lower, *field) ? "/upper" : "/lower"),
+              where + ": bounds [" + FormatG(g.lower, 12) + ", " + FormatG(g.upper, 12) +
+                  "]: violated constraint within the model range of " + g.pointer + " " +
+                  RangeText(*field));
+    } else if (g.log_scale && !(g.lower > 0)) {
+      pr->Add(where + "/scale", where + "/scale = \"log\": violated constraint lower > 0");
+    }
+    rec->free.push_back(g);
+  }
+}
+
+const std::vector<std::string> kTransientTargets = {"speed_droop_pct",   "min_speed_time_s",
+                                                    "recovery_period_s", "settling_time_s",
+                                                    "equilibrium_cycle", "final_fuel_mg"};
+
+std::string TargetNames() {
+  std::string names;
+  for (const auto& n : kTransientTargets) names += (names.empty() ? "" : ", ") + n;
+  return names;
+}
+
+/// The array form of /targets: transient targets need the scenario, steady ones a known point.
+void CheckTargetList(const std::vector<TargetDoc>& list, calibration::GovernorRecipe* rec,
+                     DocumentProblems* pr) {
+  const auto& steady_names = calibration::SteadyQuantityNames();
+  auto known_point = [&](const std::string& name) {
+    for (const auto& p : rec->points)
+      if (p.name == name) return true;
+    return false;
+  };
+  auto listed = [](const std::vector<std::string>& names, const std::string& n) {
+    return std::find(names.begin(), names.end(), n) != names.end();
+  };
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const TargetDoc& t = list[i];
+    const std::string where = "/targets/" + std::to_string(i);
+    calibration::GovernorTarget g;
+    g.name = t.quantity;
+    g.point = t.point.value_or("");
+    g.relative_to = t.relative_to.value_or("");
+    g.source = t.source;
+    g.value = t.value;
+    g.tolerance = t.tolerance;
+    if (g.point.empty()) {
+      if (!listed(kTransientTargets, g.name)) {
+        pr->Add(where + "/quantity", where + "/quantity = \"" + g.name +
+                                         "\": unknown transient target (" + TargetNames() +
+                                         "); a steady quantity needs a point");
+      } else if (!g.relative_to.empty()) {
+        pr->Add(where + "/relative_to", where + "/relative_to: only for a steady target");
+      } else if (rec->scenario.empty()) {
+        pr->Add(where, where + ": a transient target needs /scenario");
+      }
+    } else if (!listed(steady_names, g.name)) {
+      std::string names;
+      for (const auto& n : steady_names) names += (names.empty() ? "" : ", ") + n;
+      pr->Add(where + "/quantity",
+              where + "/quantity = \"" + g.name + "\": unknown steady quantity (" + names + ")");
+    } else if (!known_point(g.point)) {
+      pr->Add(where + "/point", where + "/point = \"" + g.point + "\": no such point in /points");
+    } else if (!g.relative_to.empty() && !known_point(g.relative_to)) {
+      pr->Add(where + "/relative_to",
+              where + "/relative_to = \"" + g.relative_to + "\": no such point in /points");
+    }
+    for (const auto& other : rec->targets)
+      if (other.Label() == g.Label())
+        pr->Add(where, where + ": target " + g.Label() + " is given twice (each target once)");
+    rec->targets.push_back(g);
+  }
+}
+
 }  // namespace
 
 calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
@@ -57,294 +297,69 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
     throw ConfigError(path + ": the top level is " + std::string(j.type_name()) +
                       ": expected an object {model or scenario, free, targets, ...}");
   RefuseOtherFileKind(j, path, "targets recipe");
+  WriteDefaultsOfSets<RecipeDoc>(&j, sets);
   ApplyOverrides(j, sets, path);
   rec.document = j.dump();
-  auto fail = [&](const std::string& what) { throw ConfigError(path + ": " + what); };
-  // Checked reads: a wrong type names the pointer and the expected kind.
-  auto number = [&](const Json& v, const std::string& where) {
-    if (!v.is_number()) fail(where + " = " + v.dump() + ": expected a number");
-    const double x = v.get<double>();
-    if (!std::isfinite(x)) fail(where + ": violated constraint finite");
-    return x;
-  };
-  for (auto it = j.begin(); it != j.end(); ++it)
-    if (!Listed(kTopKeys, it.key())) fail("unknown key /" + it.key());
-  for (const char* k : {"free", "targets"})
-    if (!j.contains(k)) fail(std::string("missing key /") + k);
-  if (!j.contains("scenario") && !j.contains("model"))
-    fail(
-        "missing key /scenario or /model (the transient scenario, or the engine model of the "
-        "steady points)");
-  if (j.contains("description") && !j["description"].is_string())
-    fail("/description: expected a string, got " + j["description"].dump());
-  auto resolve = [&](const char* key) {
-    if (!j[key].is_string()) fail(std::string("/") + key + ": expected a string (a file path)");
-    fs::path f = j[key].get<std::string>();
+
+  const SetOrigins origins = OriginsOf(sets);
+  DocumentProblems pr(path, &origins);
+  RecipeDoc d;
+  DocumentReader reader(j, &pr);
+  d.Serialize(&reader);
+  reader.ReportUnknownKeys();
+  pr.ThrowIfAny();
+
+  // The rules across keys, on the finished document.
+  if (!d.scenario && !d.model)
+    pr.Add("/scenario",
+           "missing key /scenario or /model (the transient scenario, or the engine "
+           "model of the steady points)");
+  if (!d.scenario_set.empty() && !d.scenario)
+    pr.Add("/scenario_set", "/scenario_set: only with /scenario (it changes the scenario)");
+  auto resolve = [&](const std::string& file) {
+    fs::path f = file;
     if (!f.is_absolute()) f = fs::path(path).parent_path() / f;
     return f.lexically_normal().string();
   };
-  if (j.contains("scenario")) rec.scenario = resolve("scenario");
-  if (j.contains("scenario_set") && !j.contains("scenario"))
-    fail("/scenario_set: only with /scenario (it changes the scenario)");
-  if (j.contains("model")) rec.model = resolve("model");
-  if (j.contains("points")) {
-    const auto& pts = j["points"];
-    if (!pts.is_object() || pts.empty())
-      fail("/points: expected an object of operating points {name: {speed_rpm, fuel_mg, set}}");
-    for (auto it = pts.begin(); it != pts.end(); ++it) {
-      const std::string where = "/points/" + it.key();
-      if (!it->is_object()) fail(where + ": expected an object {speed_rpm, fuel_mg, set}");
-      calibration::SteadyPoint sp;
-      sp.name = it.key();
-      for (auto k = it->begin(); k != it->end(); ++k) {
-        if (k.key() == "speed_rpm") {
-          sp.speed_rpm = number(*k, where + "/speed_rpm");
-          if (!(sp.speed_rpm >= 100 && sp.speed_rpm <= 10000))
-            fail(where + "/speed_rpm = " + k->dump() + ": violated constraint [100, 10000]");
-        } else if (k.key() == "fuel_mg") {
-          sp.fuel_mg = number(*k, where + "/fuel_mg");
-          if (!(sp.fuel_mg >= 0 && sp.fuel_mg <= 1000))
-            fail(where + "/fuel_mg = " + k->dump() + ": violated constraint [0, 1000]");
-        } else if (k.key() == "set") {
-          if (!k->is_object()) fail(where + "/set: expected an object {model pointer: number}");
-          for (auto v = k->begin(); v != k->end(); ++v) {
-            // The key is a JSON pointer: escaped (RFC 6901) where it is named as part of one.
-            std::string key;
-            for (char ch : v.key()) key += ch == '~' ? "~0" : ch == '/' ? "~1" : std::string(1, ch);
-            const auto field = FindField(v.key());
-            if (!field) fail(where + "/set/" + key + ": no such model value \"" + v.key() + "\"");
-            if (v.key().rfind("/operating_point/", 0) == 0)
-              fail(where + "/set/" + key + ": the point's own speed_rpm and fuel_mg set " +
-                   "the operating point (this value would be overwritten)");
-            const double x = number(*v, where + "/set/" + key);
-            if (!InRange(x, *field))
-              fail(where + "/set/" + key + " = " + v->dump() +
-                   ": violated constraint within the model range " + RangeText(*field));
-            sp.values.emplace_back(v.key(), x);
-          }
-        } else {
-          fail("unknown key " + where + "/" + k.key());
-        }
-      }
-      for (const char* k : {"speed_rpm", "fuel_mg"})
-        if (!it->contains(k)) fail("missing key " + where + "/" + k);
-      rec.points.push_back(sp);
-    }
-  }
-  if (j.contains("scenario_set")) {
-    if (!j["scenario_set"].is_array()) fail("/scenario_set: expected an array of \"/ptr=value\"");
-    for (std::size_t i = 0; i < j["scenario_set"].size(); ++i) {
-      const auto& s = j["scenario_set"][i];
-      if (!s.is_string())
-        fail("/scenario_set/" + std::to_string(i) + " = " + s.dump() +
-             ": expected a string \"/ptr=value\"");
-      rec.scenario_sets.push_back(s.get<std::string>());
-    }
-  }
-  if (!j["free"].is_array() || j["free"].empty()) fail("/free: expected a non-empty array");
-  for (std::size_t i = 0; i < j["free"].size(); ++i) {
-    const auto& f = j["free"][i];
-    const std::string where = "/free/" + std::to_string(i);
-    if (!f.is_object()) fail(where + ": expected an object {pointer, initial, lower, upper}");
-    for (auto it = f.begin(); it != f.end(); ++it)
-      if (!Listed(kFreeKeys, it.key())) fail("unknown key " + where + "/" + it.key());
-    calibration::GovernorFree g;
-    if (!f.contains("pointer"))
-      fail(where + "/pointer: missing (a model pointer, e.g. /governor/servo_B)");
-    if (!f["pointer"].is_string())
-      fail(where + "/pointer = " + f["pointer"].dump() + ": expected a string (a model pointer)");
-    g.pointer = f["pointer"].get<std::string>();
-    const auto field = FindField(g.pointer);
-    if (!field) fail(where + "/pointer = \"" + g.pointer + "\": no such model value");
-    if (const char* why = NotAFitParameter(g.pointer))
-      fail(where + "/pointer = \"" + g.pointer + "\": not a fit parameter: " + why);
-    for (const auto& other : rec.free)
-      if (other.pointer == g.pointer)
-        fail(where + "/pointer = \"" + g.pointer + "\": violated constraint each value free once");
-    for (const char* k : {"lower", "upper"})
-      if (!f.contains(k)) fail(where + "/" + k + ": missing (expected a number)");
-    g.lower = number(f["lower"], where + "/lower");
-    g.upper = number(f["upper"], where + "/upper");
-    g.initial = f.contains("initial") ? number(f["initial"], where + "/initial") : kNaN;
-    if (!(g.lower < g.upper)) fail(where + ": violated constraint lower < upper");
-    // The bounds must lie in the model file's own range of the value, so that every point the
-    // fit can reach (and the fitted model it writes) is a valid model.
-    if (!InRange(g.lower, *field) || !InRange(g.upper, *field))
-      fail(where + ": bounds [" + FormatG(g.lower, 12) + ", " + FormatG(g.upper, 12) +
-           "]: violated constraint within the model range of " + g.pointer + " " +
-           RangeText(*field));
-    if (f.contains("scale")) {
-      if (!f["scale"].is_string() || (f["scale"] != "linear" && f["scale"] != "log"))
-        fail(where + "/scale = " + f["scale"].dump() + ": expected \"linear\" or \"log\"");
-      g.log_scale = f["scale"] == "log";
-      if (g.log_scale && !(g.lower > 0))
-        fail(where + "/scale = \"log\": violated constraint lower > 0");
-    }
-    rec.free.push_back(g);
-  }
-  if (j["targets"].is_array()) {
-    // General form: [{quantity, point, relative_to, value, tolerance, source}, ...].
-    if (j["targets"].empty()) fail("/targets: expected a non-empty array");
-    const auto& steady_names = calibration::SteadyQuantityNames();
-    for (std::size_t i = 0; i < j["targets"].size(); ++i) {
-      const auto& t = j["targets"][i];
-      const std::string where = "/targets/" + std::to_string(i);
-      if (!t.is_object())
-        fail(where + ": expected an object {quantity, point, value, tolerance, source}");
+  if (d.scenario) rec.scenario = resolve(*d.scenario);
+  if (d.model) rec.model = resolve(*d.model);
+  rec.scenario_sets = d.scenario_set;
+  CheckPoints(d, &rec, &pr);
+  CheckFree(d, &rec, &pr);
+  if (const auto* list = std::get_if<std::vector<TargetDoc>>(&d.targets)) {
+    CheckTargetList(*list, &rec, &pr);
+  } else {
+    for (const auto& [name, t] : std::get<NamedList<TransientTargetDoc>>(d.targets)) {
       calibration::GovernorTarget g;
-      for (auto k = t.begin(); k != t.end(); ++k) {
-        const std::string key = k.key();
-        if (key == "value" || key == "tolerance") continue;
-        if (key != "quantity" && key != "point" && key != "relative_to" && key != "source")
-          fail("unknown key " + where + "/" + key);
-        if (!k->is_string()) fail(where + "/" + key + " = " + k->dump() + ": expected a string");
+      g.name = name;
+      g.value = t.value;
+      g.tolerance = t.tolerance;
+      const std::string at = "/targets/" + EscapeToken(name);
+      if (std::find(kTransientTargets.begin(), kTransientTargets.end(), name) ==
+          kTransientTargets.end()) {
+        const std::string hint = Suggest(name, kTransientTargets);
+        pr.Add(at, "unknown key " + at + ": not a transient target (" + TargetNames() + ")" +
+                       (hint.empty() ? "" : "; did you mean /targets/" + hint + "?"));
       }
-      for (const char* k : {"quantity", "value", "tolerance"})
-        if (!t.contains(k)) fail("missing key " + where + "/" + k);
-      g.name = t["quantity"].get<std::string>();
-      g.point = t.value("point", std::string());
-      if (t.contains("point") && g.point.empty())
-        fail(where + "/point = \"\": expected the name of a point in /points");
-      g.relative_to = t.value("relative_to", std::string());
-      g.source = t.value("source", std::string());
-      g.value = number(t["value"], where + "/value");
-      g.tolerance = number(t["tolerance"], where + "/tolerance");
-      if (!(g.tolerance > 0)) fail(where + "/tolerance: violated constraint > 0");
-      auto known_point = [&](const std::string& name) {
-        for (const auto& p : rec.points)
-          if (p.name == name) return true;
-        return false;
-      };
-      if (g.point.empty()) {
-        if (!kTargetNames.count(g.name))
-          fail(where + "/quantity = \"" + g.name +
-               "\": unknown transient target (speed_droop_pct, min_speed_time_s, "
-               "recovery_period_s, settling_time_s, equilibrium_cycle, final_fuel_mg); a steady "
-               "quantity needs a point");
-        if (!g.relative_to.empty()) fail(where + "/relative_to: only for a steady target");
-        if (rec.scenario.empty()) fail(where + ": a transient target needs /scenario");
-      } else {
-        if (std::find(steady_names.begin(), steady_names.end(), g.name) == steady_names.end()) {
-          std::string list;
-          for (const auto& n : steady_names) list += (list.empty() ? "" : ", ") + n;
-          fail(where + "/quantity = \"" + g.name + "\": unknown steady quantity (" + list + ")");
-        }
-        if (!known_point(g.point))
-          fail(where + "/point = \"" + g.point + "\": no such point in /points");
-        if (!g.relative_to.empty() && !known_point(g.relative_to))
-          fail(where + "/relative_to = \"" + g.relative_to + "\": no such point in /points");
-      }
-      for (const auto& other : rec.targets)
-        if (other.Label() == g.Label())
-          fail(where + ": target " + g.Label() + " is given twice (each target once)");
       rec.targets.push_back(g);
     }
-  } else {
-    if (!j["targets"].is_object() || j["targets"].empty())
-      fail("/targets: expected an object (transient targets) or an array of targets");
-    if (rec.scenario.empty()) fail("/targets: transient targets need /scenario");
+    if (rec.scenario.empty()) pr.Add("/targets", "/targets: transient targets need /scenario");
   }
-  for (auto it = j["targets"].begin(); j["targets"].is_object() && it != j["targets"].end(); ++it) {
-    if (!kTargetNames.count(it.key()))
-      fail("/targets/" + it.key() +
-           ": unknown target (speed_droop_pct, min_speed_time_s, recovery_period_s, "
-           "settling_time_s, "
-           "equilibrium_cycle, final_fuel_mg)");
-    if (!it->is_object()) fail("/targets/" + it.key() + ": expected an object {value, tolerance}");
-    calibration::GovernorTarget t;
-    t.name = it.key();
-    if (!it->contains("value") || !it->contains("tolerance"))
-      fail("/targets/" + it.key() + ": needs value and tolerance");
-    for (auto k = it->begin(); k != it->end(); ++k)
-      if (k.key() != "value" && k.key() != "tolerance")
-        fail("unknown key /targets/" + it.key() + "/" + k.key());
-    t.value = number((*it)["value"], "/targets/" + it.key() + "/value");
-    t.tolerance = number((*it)["tolerance"], "/targets/" + it.key() + "/tolerance");
-    if (!(t.tolerance > 0)) fail("/targets/" + it.key() + "/tolerance: violated constraint > 0");
-    rec.targets.push_back(t);
-  }
-  if (j.contains("multistart")) {
-    const auto& m = j["multistart"];
-    if (!m.is_object()) fail("/multistart: expected an object {starts, design, seed, threads}");
-    auto integer = [&](const Json& v, const std::string& where, double lo, double hi) {
-      const double x = number(v, where);
-      if (!(x >= lo && x <= hi && x == std::floor(x)))
-        fail(where + " = " + v.dump() + ": violated constraint integer in [" + FormatG(lo, 12) +
-             ", " + FormatG(hi, 12) + "]");
-      return x;
-    };
-    for (auto it = m.begin(); it != m.end(); ++it) {
-      const std::string where = "/multistart/" + it.key();
-      if (it.key() == "starts") {
-        rec.multistart.starts = static_cast<int>(integer(*it, where, 1, 1000));
-      } else if (it.key() == "design") {
-        if (!it->is_string() || (*it != "sobol" && *it != "lhs"))
-          fail(where + " = " + it->dump() + ": expected \"sobol\" or \"lhs\"");
-        rec.multistart.design = it->get<std::string>();
-      } else if (it.key() == "seed") {
-        rec.multistart.seed = static_cast<unsigned long long>(integer(*it, where, 0, 4294967295.0));
-      } else if (it.key() == "threads") {
-        rec.multistart.threads = static_cast<int>(integer(*it, where, 0, 1024));
-      } else {
-        fail("unknown key /multistart/" + it.key());
-      }
-    }
-  }
-  if (j.contains("solver")) {
-    const auto& s = j["solver"];
-    if (!s.is_object()) fail("/solver: expected an object");
-    for (auto it = s.begin(); it != s.end(); ++it) {
-      if (it.key() == "max_iterations") {
-        const double m = number(*it, "/solver/max_iterations");
-        if (!(m >= 1 && m <= 10000 && m == std::floor(m)))
-          fail("/solver/max_iterations = " + it->dump() +
-               ": violated constraint integer in [1, 10000] (0 would write the starting point "
-               "as the fit)");
-        rec.max_iterations = static_cast<int>(m);
-      } else if (it.key() == "relative_step") {
-        rec.relative_step = number(*it, "/solver/relative_step");
-        if (!(rec.relative_step > 0 && rec.relative_step <= 0.5))
-          fail("/solver/relative_step = " + it->dump() + ": violated constraint 0 < value <= 0.5");
-      } else {
-        fail("unknown key /solver/" + it.key());
-      }
-    }
-  }
+  rec.max_iterations = d.solver.max_iterations;
+  rec.relative_step = d.solver.relative_step;
+  rec.multistart = d.multistart.m;
+  pr.ThrowIfAny();
   return rec;
 }
 
 Json schema::TargetsRecipeBody() {
-  // kTopKeys, kFreeKeys, kSolverKeys and kTargetNames: what the loader checks; the steady points
-  // and targets (the array form of /targets) are the loader's only.
-  Json root = ClosedObject(kTopKeys, {"free", "targets"});
-  Json& top = root["properties"];
-  for (const char* k : {"scenario", "model", "description"}) top[k] = String();
-  top["scenario_set"] = Json{{"type", "array"}, {"items", {{"type", "string"}}}};
-  top["points"] = Json{{"type", "object"}, {"minProperties", 1}};
-  Json free = ClosedObject(kFreeKeys, {"pointer"});
-  free["properties"]["pointer"] = String();
-  free["properties"]["scale"] = Json{{"enum", {"linear", "log"}}};
-  top["free"] = Json{{"type", "array"}, {"minItems", 1}, {"items", free}};
-  const std::vector<std::string> names(kTargetNames.begin(), kTargetNames.end());
-  Json transient = ClosedObject(names);
-  for (const std::string& n : names) {
-    Json t = ClosedObject({"value", "tolerance"}, {"value", "tolerance"});
-    t["properties"]["value"] = Json{{"type", "number"}};
-    t["properties"]["tolerance"] = Number(0, std::numeric_limits<double>::infinity(), "", true);
-    transient["properties"][n] = t;
-  }
-  transient["minProperties"] = 1;
-  top["targets"] = Json{{"anyOf", {transient, {{"type", "array"}}}}};
-  Json solver = ClosedObject(kSolverKeys);
-  solver["properties"]["max_iterations"] = Integer(1, 10000);
-  top["solver"] = solver;
-  Json ms = ClosedObject(kMultiStartKeys);
-  ms["properties"]["starts"] = Integer(1, 1000);
-  ms["properties"]["design"] = Json{{"enum", {"sobol", "lhs"}}};
-  ms["properties"]["seed"] = Integer(0, 4294967295LL);
-  ms["properties"]["threads"] = Integer(0, 1024);
-  top["multistart"] = ms;
+  Json root = SchemaWriter::Of<RecipeDoc>();
+  // The object form's names (checked after reading, in file order).
+  Json& by_name = root["properties"]["targets"]["anyOf"][0];
+  by_name["propertyNames"]["enum"] = kTransientTargets;
   return root;
 }
+
+std::string schema::TargetsRecipeKeyTable() { return KeyTableWriter::Of<RecipeDoc>(); }
 
 }  // namespace idisim::io

@@ -44,14 +44,6 @@ void CheckScenario(const transient::Scenario& s, DocumentProblems* pr) {
   }
 }
 
-/// The scenario document with every default written out (for --set of an omitted key).
-Json ScenarioDefaults() {
-  ScenarioFile f;
-  DefaultFiller filler;
-  f.Serialize(&filler);
-  return DocumentWriter::Of(f);
-}
-
 }  // namespace
 
 LoadedScenario LoadScenario(const std::string& path, const std::string& model_override,
@@ -62,19 +54,14 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
   if (!j.is_object()) throw ConfigError(path + ": expected a JSON object at the top level");
   // Split the overrides: scenario keys first (an omitted key with a default is one), the rest
   // goes to the model.
-  const Json defaults = ScenarioDefaults();
+  WriteDefaultsOfSets<ScenarioFile>(&j, sets);
   std::vector<std::string> scen_sets, model_sets;
   for (const std::string& item : sets) {
     const auto eq = item.find('=');
     const std::string ptr = eq == std::string::npos ? item : item.substr(0, eq);
     bool in_scenario = false;
     try {
-      if (!ptr.empty() && ptr[0] == '/') {
-        const Pointer p(ptr);
-        if (!j.contains(p) && defaults.contains(p) && !defaults.at(p).is_object())
-          j[p] = defaults.at(p);
-        in_scenario = j.contains(p);
-      }
+      in_scenario = !ptr.empty() && ptr[0] == '/' && j.contains(Pointer(ptr));
     } catch (const Json::exception&) {
       in_scenario = false;
     }

@@ -46,7 +46,7 @@ const std::vector<Kind>& Kinds() {
       {"targets-recipe", "idisim fit-targets (governor) recipe",
        "Constants fitted to steady and transient targets by idisim fit-targets "
        "(docs/transient.md, \"Fitting the governor\").",
-       schema::TargetsRecipeBody},
+       schema::TargetsRecipeBody, schema::TargetsRecipeKeyTable},
   };
   return kinds;
 }

@@ -69,6 +69,7 @@ Json ScenarioBody();             // scenario_json.cpp
 std::string ScenarioKeyTable();  // scenario_json.cpp
 Json StudyBody();                // study_json.cpp
 Json TargetsRecipeBody();        // governor_recipe_json.cpp
+std::string TargetsRecipeKeyTable();  // governor_recipe_json.cpp
 
 }  // namespace schema
 

@@ -164,7 +164,7 @@ TEST_CASE("a target-fit recipe with steady points loads, and its errors name the
         "/targets/0: a transient target needs /scenario");
   fails("tol.json", Recipe(kPoints, R"([{"point": "full", "quantity": "pmax_main_bar",
                                          "value": 1, "tolerance": 0}])"),
-        "/targets/0/tolerance: violated constraint > 0");
+        "/targets/0/tolerance = 0: violated constraint tolerance > 0");
   fails("set.json",
         Recipe(R"({"full": {"speed_rpm": 1500, "fuel_mg": 30, "set": {"/injection/x": 1}}})",
                R"([{"point": "full", "quantity": "pmax_main_bar", "value": 1, "tolerance": 1}])"),
@@ -176,11 +176,11 @@ TEST_CASE("a target-fit recipe with steady points loads, and its errors name the
         "/targets/1: target full:pmax_main_bar is given twice");
   fails("empty.json", Recipe(kPoints, R"([{"point": "", "quantity": "pmax_main_bar", "value": 1,
                                            "tolerance": 1}])"),
-        "/targets/0/point = \"\": expected the name of a point");
+        "/targets/0/point = \"\": violated constraint point is not empty");
   fails("range.json",
         Recipe(R"({"full": {"speed_rpm": 1500, "fuel_mg": -3}})",
                R"([{"point": "full", "quantity": "pmax_main_bar", "value": 1, "tolerance": 1}])"),
-        "/points/full/fuel_mg = -3: violated constraint [0, 1000]");
+        "/points/full/fuel_mg = -3: violated constraint fuel_mg >= 0");
   fails("missing.json",
         Recipe(R"({"full": {"speed_rpm": 1500}})",
                R"([{"point": "full", "quantity": "pmax_main_bar", "value": 1, "tolerance": 1}])"),

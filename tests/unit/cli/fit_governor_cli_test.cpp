@@ -103,7 +103,8 @@ TEST_CASE("fit-governor: bad recipes are named errors, a failed fit exits 3 with
   };
   const Case cases[] = {
       {"/targets/final_fuel_mg/value=\\\"27\\\"", "/targets/final_fuel_mg/value"},
-      {"/solver/max_iterations=-1", "/solver/max_iterations = -1: violated constraint integer"},
+      {"/solver/max_iterations=-1",
+       "/solver/max_iterations = -1: violated constraint max_iterations >= 1"},
       {"/solver/relative_step=0", "/solver/relative_step = 0: violated constraint"},
       {"/free/1/pointer=\\\"/governor/servo_B\\\"", "violated constraint each value free once"},
       {"/free/0/lower=-1", "violated constraint within the model range of /governor/servo_B"},
