@@ -5,12 +5,13 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <set>
+#include <optional>
+#include <variant>
 
 #include "core/errors.h"
 #include "core/units.h"
 #include "engine/integrate.h"
-#include "io/key_suggest.h"
+#include "io/document.h"
 #include "io/schema.h"
 #include "io/text.h"
 
@@ -20,106 +21,72 @@ namespace {
 namespace fs = std::filesystem;
 using Pointer = Json::json_pointer;
 
-/// A numeric key of the multi-cylinder sections: file value × scale = SI.
-struct Key {
-  const char* name;
-  double lo, hi;  ///< inclusive, file units
-  bool lo_open;   ///< lo is exclusive
-  double scale;
-  const char* doc;
-};
+/// A multi-cylinder model file: its own keys, the arrangement (multicyl::EngineConfig's rows)
+/// and the opaque blocks.
+struct MultiModelDoc {
+  int format_version = 0;
+  std::string name, description;
+  std::optional<std::variant<std::string, Json>> cylinder_model;
+  std::optional<Json> overrides, provenance, uncertainty;
+  multicyl::EngineConfig config;
 
-constexpr Key kManifoldKeys[] = {
-    {"volume_L", 0.0, 1000.0, true, 1e-3, "V, manifold volume [L]"},
-    {"restriction_diameter_mm", 0.0, 1000.0, true, units::kMPerMm,
-     "d, diameter of the restriction to the ambient (air cleaner, tail pipe) [mm]"},
-    {"restriction_cd", 0.0, 1.0, true, 1.0, "C_d of that restriction [-]"},
-    {"wall_K", 200.0, 1500.0, false, 1.0, "T_w, wall temperature [K]"},
-    {"heat_transfer_W_K", 0.0, 1e4, false, 1.0, "(h A), wall heat-transfer conductance [W/K]"},
-};
-
-constexpr Key kCylinderKeys[] = {
-    {"static_injection_deg_btdc", -60.0, 120.0, false, -units::kRadPerDeg,
-     "static injection timing of this cylinder, degrees before firing TDC (negative: after) [deg]"},
-    {"injection_delay_ms", 0.0, 20.0, false, 1e-3, "injection delay of this cylinder [ms]"},
-    {"fuel_delivery_factor", 0.0, 2.0, false, 1.0,
-     "multiplies the pump-map delivery of this cylinder (worn element, partly blocked nozzle) [-]"},
-};
-
-struct Problems {
-  std::string label;
-  std::vector<std::string> list;
-  const SetOrigins* origins = nullptr;  ///< the --set items applied to the document, if any
-  /// "<label>: <ptr>: <what>[ (value from --set ...)]".
-  void Add(const std::string& ptr, const std::string& what) {
-    Line(ptr, ptr + (what.empty() ? "" : ": " + what));
-  }
-  /// "<label>: <text>[ (value from --set ...)]", the note looked up for `ptr`.
-  void Line(const std::string& ptr, const std::string& text) {
-    list.push_back(label + ": " + text + OriginNote(ptr, origins));
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("format_version").Doc("model-file format version (2)"), &format_version);
+    a->Visit(Key("name").NonEmpty().Doc("name of the engine"), &name);
+    a->Visit(Key("description").Doc("description of the engine"), &description);
+    a->Visit(Key("cylinder_model")
+                 .Doc("the cylinder model every cylinder shares: a single-cylinder model file "
+                      "with the transient hardware (relative to this file), or that model inline "
+                      "(required unless --cylinder-model names one)"),
+             &cylinder_model);
+    a->Visit(Key("overrides")
+                 .Doc("values of the cylinder model that differ for this engine, "
+                      "{\"/json/pointer\": value}"),
+             &overrides);
+    config.Serialize(a);
+    a->Visit(Key("provenance").Doc("where the values come from (opaque)"), &provenance);
+    a->Visit(Key("uncertainty").Doc("uncertainty of calibrated values (opaque)"), &uncertainty);
   }
 };
 
-void CheckObjectKeys(const Json& obj, const std::string& ptr, const std::vector<std::string>& keys,
-                     Problems& pr) {
-  for (auto it = obj.begin(); it != obj.end(); ++it)
-    if (std::find(keys.begin(), keys.end(), it.key()) == keys.end()) {
-      const std::string hint = Suggest(it.key(), keys);
-      pr.list.push_back(pr.label + ": unknown key " + ptr + "/" + it.key() +
-                        (hint.empty() ? "" : " (did you mean " + ptr + "/" + hint + "?)"));
-    }
-  for (const auto& k : keys)
-    if (!obj.contains(k)) pr.list.push_back(pr.label + ": missing key " + ptr + "/" + k);
-}
+/// At most this many cylinders.
+constexpr std::size_t kMaxCylinders = 16;
 
-double ReadNumber(const Json& obj, const std::string& ptr, const Key& k, Problems& pr) {
-  if (!obj.contains(k.name)) return 0.0;  // reported by CheckObjectKeys
-  const Json& v = obj.at(k.name);
-  const std::string p = ptr + "/" + k.name;
-  if (!v.is_number()) {
-    pr.Add(p, std::string("expects a number, got ") + v.type_name() + " " + v.dump());
-    return 0.0;
+/// The rules across this file's keys, on the finished document.
+void CheckMultiDocument(const MultiModelDoc& d, const std::string& cylinder_model,
+                        DocumentProblems* pr) {
+  if (d.format_version != kModelFormatVersion)
+    pr->Add("/format_version",
+            "/format_version = " + std::to_string(d.format_version) +
+                ": violated constraint format_version = " + std::to_string(kModelFormatVersion));
+  const auto& c = d.config;
+  if (c.cylinders.size() > kMaxCylinders)
+    pr->Add("/cylinders", "/cylinders: " + std::to_string(c.cylinders.size()) +
+                              " entries: violated constraint at most " +
+                              std::to_string(kMaxCylinders) + " cylinders");
+  std::vector<int> sorted = c.firing_order;
+  std::sort(sorted.begin(), sorted.end());
+  bool perm = sorted.size() == c.cylinders.size();
+  for (std::size_t i = 0; perm && i < sorted.size(); ++i) perm = sorted[i] == int(i) + 1;
+  if (!perm) {
+    std::string order;
+    for (int k : c.firing_order) order += (order.empty() ? "" : ",") + std::to_string(k);
+    pr->Add("/multi_cylinder/firing_order",
+            "/multi_cylinder/firing_order = [" + order +
+                "]: violated constraint: a permutation of the cylinder numbers 1.." +
+                std::to_string(c.cylinders.size()) + " (one per entry of /cylinders)");
   }
-  const double x = v.get<double>();
-  const bool lo_ok = k.lo_open ? x > k.lo : x >= k.lo;
-  if (!std::isfinite(x) || !lo_ok || x > k.hi) {
-    pr.Line(p, p + " = " + v.dump() + ": violated constraint " + FormatG(k.lo, 10) +
-                   (k.lo_open ? " < " : " <= ") + k.name + " <= " + FormatG(k.hi, 10));
+  if (cylinder_model.empty() && !d.cylinder_model)
+    pr->Add("/cylinder_model",
+            "missing key /cylinder_model (the cylinder model every cylinder "
+            "shares: a model file, or the model inline)");
+  if (d.cylinder_model) {
+    const Json* inline_model = std::get_if<Json>(&*d.cylinder_model);
+    if (inline_model != nullptr && !inline_model->is_object())
+      pr->Add("/cylinder_model",
+              "/cylinder_model: expected a file name or an object, got " + JsonGot(*inline_model));
   }
-  return x;
-}
-
-std::vector<std::string> Names(const Key* keys, std::size_t n) {
-  std::vector<std::string> out;
-  for (std::size_t i = 0; i < n; ++i) out.push_back(keys[i].name);
-  return out;
-}
-
-const Json* Object(const Json& j, const std::string& key, const std::string& ptr, Problems& pr) {
-  if (!j.contains(key)) {
-    pr.list.push_back(pr.label + ": missing key " + ptr);
-    return nullptr;
-  }
-  if (!j.at(key).is_object()) {
-    pr.Add(ptr, std::string("expects an object, got ") + j.at(key).type_name());
-    return nullptr;
-  }
-  return &j.at(key);
-}
-
-/// The keys of /multi_cylinder and of /manifolds.
-const std::vector<std::string> kArrangementKeys = {"firing_order", "single_cylinder_philosophy"};
-const std::vector<std::string> kManifoldNames = {"intake", "exhaust"};
-
-/// The top-level keys of a format-2 multi-cylinder file.
-const std::vector<std::string> kTopKeys = {
-    "format_version", "name",      "description", "cylinder_model", "overrides",
-    "multi_cylinder", "manifolds", "cylinders",   "provenance",     "uncertainty"};
-
-std::string Join(const std::vector<std::string>& lines) {
-  std::string msg;
-  for (const auto& p : lines) msg += (msg.empty() ? "" : "\n") + p;
-  return msg;
 }
 
 /// The pointers of a flattened document, with array elements folded into their array.
@@ -178,139 +145,41 @@ LoadedMultiModel MultiModelFromJson(const Json& j_in, const std::string& label,
   Json j = j_in;
   ApplyOverrides(j, own_sets, label);
   const SetOrigins own_origins = OriginsOf(own_sets);
-  Problems pr{label, {}, &own_origins};
+  DocumentProblems pr(label, &own_origins);
+  MultiModelDoc d;
+  DocumentReader reader(j, &pr);
+  d.Serialize(&reader);
+  reader.ReportUnknownKeys();
+  if (pr.Empty()) CheckMultiDocument(d, cylinder_model, &pr);
   LoadedMultiModel out;
   out.document = j;
-  for (auto it = j.begin(); it != j.end(); ++it)
-    if (std::find(kTopKeys.begin(), kTopKeys.end(), it.key()) == kTopKeys.end()) {
-      const std::string hint = Suggest(it.key(), kTopKeys);
-      pr.list.push_back(label + ": unknown key /" + it.key() +
-                        (hint.empty() ? "" : " (did you mean /" + hint + "?)"));
-    }
-  const Json& fv = j.at("format_version");
-  if (!fv.is_number_integer() || fv.get<double>() != kModelFormatVersion)
-    pr.Add("/format_version", fv.dump() + ": violated constraint format_version = " +
-                                  std::to_string(kModelFormatVersion));
-  std::string name, description;
-  for (const char* k : {"name", "description"}) {
-    if (!j.contains(k)) {
-      pr.list.push_back(label + ": missing key /" + k);
-    } else if (!j.at(k).is_string()) {
-      pr.Add(std::string("/") + k, std::string("expects a string, got ") + j.at(k).type_name());
-    } else {
-      (std::string(k) == "name" ? name : description) = j.at(k).get<std::string>();
-    }
-  }
-  if (j.contains("name") && j.at("name").is_string() && name.empty())
-    pr.Add("/name", "\"\": violated constraint name is not empty");
-  multicyl::EngineConfig& c = out.config;
-
-  // Cylinders.
-  const Json& cyl = j.at("cylinders");
-  if (!cyl.is_array() || cyl.empty() || cyl.size() > 16) {
-    pr.Add("/cylinders", "expects an array of 1 to 16 cylinder objects");
-  } else {
-    const auto names = Names(kCylinderKeys, std::size(kCylinderKeys));
-    for (std::size_t i = 0; i < cyl.size(); ++i) {
-      const std::string ptr = "/cylinders/" + std::to_string(i);
-      if (!cyl[i].is_object()) {
-        pr.Add(ptr, std::string("expects an object, got ") + cyl[i].type_name());
-        continue;
-      }
-      CheckObjectKeys(cyl[i], ptr, names, pr);
-      multicyl::CylinderOverrides o;
-      o.static_timing_rad = ReadNumber(cyl[i], ptr, kCylinderKeys[0], pr) * kCylinderKeys[0].scale;
-      o.delay_s = ReadNumber(cyl[i], ptr, kCylinderKeys[1], pr) * kCylinderKeys[1].scale;
-      o.fuel_delivery_factor = ReadNumber(cyl[i], ptr, kCylinderKeys[2], pr);
-      c.cylinders.push_back(o);
-    }
-  }
-
-  // Arrangement.
-  if (const Json* mc = Object(j, "multi_cylinder", "/multi_cylinder", pr)) {
-    CheckObjectKeys(*mc, "/multi_cylinder", kArrangementKeys, pr);
-    if (mc->contains("firing_order")) {
-      const Json& fo = mc->at("firing_order");
-      std::vector<int> order;
-      bool ok = fo.is_array();
-      if (ok)
-        for (const auto& v : fo) {
-          if (!v.is_number_integer()) {
-            ok = false;
-            break;
-          }
-          order.push_back(v.get<int>());
-        }
-      std::vector<int> sorted = order;
-      std::sort(sorted.begin(), sorted.end());
-      bool perm = ok && order.size() == c.cylinders.size();
-      for (std::size_t i = 0; perm && i < sorted.size(); ++i) perm = sorted[i] == int(i) + 1;
-      if (!perm)
-        pr.Add("/multi_cylinder/firing_order",
-               fo.dump() + ": violated constraint: a permutation of the cylinder numbers 1.." +
-                   std::to_string(c.cylinders.size()) + " (one per entry of /cylinders)");
-      else
-        c.firing_order = order;
-    }
-    if (mc->contains("single_cylinder_philosophy")) {
-      const Json& v = mc->at("single_cylinder_philosophy");
-      if (!v.is_boolean())
-        pr.Add("/multi_cylinder/single_cylinder_philosophy",
-               std::string("expects a boolean, got ") + v.type_name() + " " + v.dump());
-      else
-        c.single_cylinder_philosophy = v.get<bool>();
-    }
-  }
-
-  // Manifolds.
-  if (const Json* mf = Object(j, "manifolds", "/manifolds", pr)) {
-    CheckObjectKeys(*mf, "/manifolds", kManifoldNames, pr);
-    const auto names = Names(kManifoldKeys, std::size(kManifoldKeys));
-    for (const std::string& manifold : kManifoldNames) {
-      const char* which = manifold.c_str();
-      const std::string ptr = std::string("/manifolds/") + which;
-      const Json* m = mf->contains(which) ? Object(*mf, which, ptr, pr) : nullptr;
-      if (!m) continue;
-      CheckObjectKeys(*m, ptr, names, pr);
-      multicyl::ManifoldParams& mp = std::string(which) == "intake" ? c.intake : c.exhaust;
-      mp.volume_m3 = ReadNumber(*m, ptr, kManifoldKeys[0], pr) * kManifoldKeys[0].scale;
-      mp.restriction_diameter_m =
-          ReadNumber(*m, ptr, kManifoldKeys[1], pr) * kManifoldKeys[1].scale;
-      mp.restriction_cd = ReadNumber(*m, ptr, kManifoldKeys[2], pr);
-      mp.wall_k = ReadNumber(*m, ptr, kManifoldKeys[3], pr);
-      mp.heat_transfer_w_k = ReadNumber(*m, ptr, kManifoldKeys[4], pr);
-    }
-  }
+  out.config = d.config;
+  const multicyl::EngineConfig& c = out.config;
 
   // The cylinder model: a file (relative to this one) or inline, then /overrides, then --set.
   Json cyl_doc;
   std::string cyl_label;
   if (!cylinder_model.empty()) {
     out.cylinder_model_path = cylinder_model;
-  } else if (!j.contains("cylinder_model")) {
-    pr.list.push_back(label +
-                      ": missing key /cylinder_model (the cylinder model every cylinder "
-                      "shares: a model file, or the model inline)");
-  } else if (j.at("cylinder_model").is_string()) {
-    const fs::path p(j.at("cylinder_model").get<std::string>());
-    out.cylinder_model_path =
-        p.is_absolute() ? p.string() : (fs::path(dir) / p).lexically_normal().string();
-  } else if (j.at("cylinder_model").is_object()) {
-    cyl_doc = j.at("cylinder_model");
-    cyl_label = label + " /cylinder_model";
-  } else {
-    pr.Add("/cylinder_model", std::string("expects a file name or an object, got ") +
-                                  j.at("cylinder_model").type_name());
+  } else if (d.cylinder_model) {
+    if (const auto* file = std::get_if<std::string>(&*d.cylinder_model)) {
+      const fs::path p(*file);
+      out.cylinder_model_path =
+          p.is_absolute() ? p.string() : (fs::path(dir) / p).lexically_normal().string();
+    } else if (std::get<Json>(*d.cylinder_model).is_object()) {
+      cyl_doc = std::get<Json>(*d.cylinder_model);
+      cyl_label = label + " /cylinder_model";
+    }
   }
-  if (cyl_doc.is_null() && out.cylinder_model_path.empty()) throw ConfigError(Join(pr.list));
+  if (cyl_doc.is_null() && out.cylinder_model_path.empty()) pr.ThrowIfAny();
   if (!out.cylinder_model_path.empty()) {
     cyl_doc = LoadJsonFile(out.cylinder_model_path);
     cyl_label = out.cylinder_model_path + " (cylinder model of " + label + ")";
   }
   SetOrigins origins;
   std::vector<std::string> override_items;
-  if (j.contains("overrides")) {
-    override_items = OverrideItems(j.at("overrides"), label + ": /overrides");
+  if (d.overrides) {
+    override_items = OverrideItems(*d.overrides, label + ": /overrides");
     for (const auto& [p, item] : OriginsOf(override_items)) origins[p] = "/overrides of " + label;
   }
   InsertOptionalKeys(cyl_doc, override_items);
@@ -321,16 +190,20 @@ LoadedMultiModel MultiModelFromJson(const Json& j_in, const std::string& label,
   try {
     out.base = ModelFromJson(cyl_doc, cyl_label, &origins, /*require_hardware=*/true);
   } catch (const ConfigError& e) {
-    pr.list.push_back(e.what());  // reported with the problems of this file
-    throw ConfigError(Join(pr.list));
+    pr.AddLine(e.what());  // reported with the problems of this file
+    pr.ThrowIfAny();
   }
   out.cylinder_provenance = out.base.provenance;
-  out.base.model.config.name = name;
-  out.base.model.config.description = description;
-  out.base.provenance = j.contains("provenance") ? j.at("provenance") : Json();
-  out.base.uncertainty = j.contains("uncertainty") ? j.at("uncertainty") : Json();
-  if (pr.list.empty()) CheckMultiModel(out.base.model, c, label, &pr.list);
-  if (!pr.list.empty()) throw ConfigError(Join(pr.list));
+  out.base.model.config.name = d.name;
+  out.base.model.config.description = d.description;
+  out.base.provenance = d.provenance.value_or(Json());
+  out.base.uncertainty = d.uncertainty.value_or(Json());
+  if (pr.Empty()) {
+    std::vector<std::string> rules;
+    CheckMultiModel(out.base.model, c, label, &rules);
+    for (const std::string& line : rules) pr.AddLine(line);
+  }
+  pr.ThrowIfAny();
   return out;
 }
 
@@ -386,41 +259,7 @@ LoadedMultiModel LoadMultiModel(const std::string& path, const std::vector<std::
   return m;
 }
 
-namespace {
-Json FileNumber(double si, double scale) {
-  // Shortest decimal that maps back to the same SI value.
-  const double v = si / scale;
-  for (int prec = 1; prec <= 17; ++prec) {
-    const double r = std::stod(FormatG(v, prec));
-    if (r * scale == si) return Json(r);
-  }
-  return Json(v);
-}
-}  // namespace
-
-Json MultiCylinderObjects(const multicyl::EngineConfig& c) {
-  Json out = Json::object();
-  out["multi_cylinder"]["firing_order"] = c.firing_order;
-  out["multi_cylinder"]["single_cylinder_philosophy"] = c.single_cylinder_philosophy;
-  for (const char* which : {"intake", "exhaust"}) {
-    const auto& mp = std::string(which) == "intake" ? c.intake : c.exhaust;
-    Json& o = out["manifolds"][which];
-    o["volume_L"] = FileNumber(mp.volume_m3, kManifoldKeys[0].scale);
-    o["restriction_diameter_mm"] = FileNumber(mp.restriction_diameter_m, kManifoldKeys[1].scale);
-    o["restriction_cd"] = mp.restriction_cd;
-    o["wall_K"] = mp.wall_k;
-    o["heat_transfer_W_K"] = mp.heat_transfer_w_k;
-  }
-  out["cylinders"] = Json::array();
-  for (const auto& o : c.cylinders) {
-    Json e;
-    e["static_injection_deg_btdc"] = FileNumber(o.static_timing_rad, kCylinderKeys[0].scale);
-    e["injection_delay_ms"] = FileNumber(o.delay_s, kCylinderKeys[1].scale);
-    e["fuel_delivery_factor"] = o.fuel_delivery_factor;
-    out["cylinders"].push_back(e);
-  }
-  return out;
-}
+Json MultiCylinderObjects(const multicyl::EngineConfig& c) { return DocumentWriter::Of(c); }
 
 Json MultiModelToJson(const LoadedMultiModel& m) {
   Json out = Json::object();
@@ -485,73 +324,19 @@ Json ConvertMultiModelFormat1(const Json& v1, const std::string& label, const Js
   return out;
 }
 
-std::string MultiModelFieldsMarkdown() {
-  std::string s =
-      "| key | meaning | SI = file value × | valid range |\n|---|---|---|---|\n"
-      "| `/format_version` | model-file format version | — | 2 |\n"
-      "| `/name`, `/description` | name and description of the engine | — | strings, name "
-      "non-empty |\n"
-      "| `/cylinder_model` | the cylinder model every cylinder shares: a single-cylinder model "
-      "file with the transient hardware (path relative to this file), or that model inline as an "
-      "object | — | string or object |\n"
-      "| `/overrides` | values of the cylinder model that differ for this engine, "
-      "`{\"/json/pointer\": value}` (optional) | — | keys the cylinder model has, values of "
-      "their kind |\n"
-      "| `/multi_cylinder/firing_order` | cylinder numbers (1-based) in firing sequence, even "
-      "firing every 720°/n | — | a permutation of 1..n, n = entries of `/cylinders` |\n"
-      "| `/multi_cylinder/single_cylinder_philosophy` | solve only the first cylinder of the "
-      "firing order and repeat it phase-shifted for the others | — | boolean |\n";
-  auto range = [](const Key& k) {
-    return FormatG(k.lo, 10) + (k.lo_open ? " < x ≤ " : " ≤ x ≤ ") + FormatG(k.hi, 10);
-  };
-  for (const char* which : {"intake", "exhaust"})
-    for (const Key& k : kManifoldKeys)
-      s += std::string("| `/manifolds/") + which + "/" + k.name + "` | " + k.doc + " | " +
-           FormatG(k.scale, 6) + " | " + range(k) + " |\n";
-  for (const Key& k : kCylinderKeys)
-    s += std::string("| `/cylinders/<i>/") + k.name + "` | " + k.doc + " | " + FormatG(k.scale, 6) +
-         " | " + range(k) + " |\n";
-  return s;
-}
+std::string MultiModelFieldsMarkdown() { return KeyTableWriter::Of<MultiModelDoc>(); }
 
 Json schema::MultiModelBody() {
-  // kTopKeys, kArrangementKeys, kManifoldNames, kManifoldKeys, kCylinderKeys: what the loader
-  // checks (every key of the sections is required); the cylinder model is a model file.
-  Json root = ClosedObject(kTopKeys, {"format_version", "name", "description", "cylinder_model",
-                                      "multi_cylinder", "manifolds", "cylinders"});
+  Json root = SchemaWriter::Of<MultiModelDoc>();
   Json& top = root["properties"];
-  top["format_version"] = Json{{"const", kModelFormatVersion}};
-  top["name"] = String();
-  top["name"]["minLength"] = 1;
-  top["description"] = String();
+  top["format_version"]["const"] = kModelFormatVersion;
+  top["cylinders"]["maxItems"] = kMaxCylinders;
+  top["overrides"]["type"] = "object";
+  top["overrides"]["propertyNames"]["pattern"] = "^/";
+  for (const char* k : {"provenance", "uncertainty"}) top[k]["type"] = "object";
+  // An inline cylinder model is a model file (model.schema.json).
   top["cylinder_model"] =
-      Json{{"type", {"string", "object"}},
-           {"description",
-            "the cylinder model every cylinder shares: a model file (relative to this "
-            "one), or the model inline (model.schema.json)"}};
-  top["overrides"] = Json{{"type", "object"}, {"propertyNames", {{"pattern", "^/"}}}};
-  top["provenance"] = Json{{"type", "object"}};
-  top["uncertainty"] = Json{{"type", "object"}};
-  Json arrangement = ClosedObject(kArrangementKeys, kArrangementKeys);
-  arrangement["properties"]["firing_order"] =
-      Json{{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 1}}}};
-  arrangement["properties"]["single_cylinder_philosophy"] = Json{{"type", "boolean"}};
-  top["multi_cylinder"] = arrangement;
-  auto keyed = [](const Key* keys, std::size_t n) {
-    const std::vector<std::string> names = Names(keys, n);
-    Json o = ClosedObject(names, names);
-    for (std::size_t i = 0; i < n; ++i)
-      o["properties"][keys[i].name] = Number(keys[i].lo, keys[i].hi, keys[i].doc, keys[i].lo_open);
-    return o;
-  };
-  Json manifolds = ClosedObject(kManifoldNames, kManifoldNames);
-  for (const std::string& m : kManifoldNames)
-    manifolds["properties"][m] = keyed(kManifoldKeys, std::size(kManifoldKeys));
-  top["manifolds"] = manifolds;
-  top["cylinders"] = Json{{"type", "array"},
-                          {"minItems", 1},
-                          {"maxItems", 16},
-                          {"items", keyed(kCylinderKeys, std::size(kCylinderKeys))}};
+      Json{{"type", {"string", "object"}}, {"description", top["cylinder_model"]["description"]}};
   return root;
 }
 

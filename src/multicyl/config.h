@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "core/document.h"
 #include "core/units.h"
 
 namespace idisim::multicyl {
@@ -21,6 +22,26 @@ struct ManifoldParams {
   double CdA() const {
     return restriction_cd * 0.25 * kPi * restriction_diameter_m * restriction_diameter_m;
   }
+
+  /// The keys of a manifold in a multi-cylinder model file (io/document.h).
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    a->Visit(Key("volume_L").Si(1e-3).Above(0).AtMost(1000).Doc("V, manifold volume [L]"),
+             &volume_m3);
+    a->Visit(Key("restriction_diameter_mm")
+                 .Si(units::kMPerMm)
+                 .Above(0)
+                 .AtMost(1000)
+                 .Doc("d, diameter of the restriction to the ambient (air cleaner, tail pipe) "
+                      "[mm]"),
+             &restriction_diameter_m);
+    a->Visit(Key("restriction_cd").Above(0).AtMost(1).Doc("C_d of that restriction [-]"),
+             &restriction_cd);
+    a->Visit(Key("wall_K").Range(200, 1500).Doc("T_w, wall temperature [K]"), &wall_k);
+    a->Visit(
+        Key("heat_transfer_W_K").Range(0, 1e4).Doc("(h A), wall heat-transfer conductance [W/K]"),
+        &heat_transfer_w_k);
+  }
 };
 
 /// Values that may differ from cylinder to cylinder (a faulty injection system).
@@ -28,6 +49,27 @@ struct CylinderOverrides {
   double static_timing_rad = -38.0 * units::kRadPerDeg;  ///< static timing, 0 = TDC, < 0 before
   double delay_s = 1.5e-3;                               ///< injection delay [s]
   double fuel_delivery_factor = 1.0;                     ///< multiplies the pump delivery [-]
+
+  /// The keys of an entry of /cylinders (io/document.h).
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    a->Visit(Key("static_injection_deg_btdc")
+                 .Si(-units::kRadPerDeg)
+                 .Range(-60, 120)
+                 .Doc("static injection timing of this cylinder, degrees before firing TDC "
+                      "(negative: after) [deg]"),
+             &static_timing_rad);
+    a->Visit(Key("injection_delay_ms")
+                 .Si(1e-3)
+                 .Range(0, 20)
+                 .Doc("injection delay of this cylinder [ms]"),
+             &delay_s);
+    a->Visit(Key("fuel_delivery_factor")
+                 .Range(0, 2)
+                 .Doc("multiplies the pump-map delivery of this cylinder (worn element, partly "
+                      "blocked nozzle) [-]"),
+             &fuel_delivery_factor);
+  }
 };
 
 /// The multi-cylinder arrangement. Cylinder numbers are 1-based in the firing order and in all
@@ -51,6 +93,25 @@ struct EngineConfig {
   }
   /// Index of the cylinder that fires first (the reference cylinder).
   int ReferenceCylinder() const { return firing_order.empty() ? 0 : firing_order[0] - 1; }
+
+  /// The arrangement's keys of a multi-cylinder model file (io/document.h); that the firing
+  /// order is a permutation of the cylinders is a rule the loader checks afterwards.
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    a->Visit(Key("multi_cylinder/firing_order")
+                 .AtLeast(1)
+                 .Doc("cylinder numbers (1-based) in firing sequence, even firing every 720 deg/n; "
+                      "a permutation of 1..n, n = entries of /cylinders"),
+             &firing_order);
+    a->Visit(Key("multi_cylinder/single_cylinder_philosophy")
+                 .Doc("solve only the first cylinder of the firing order and repeat it "
+                      "phase-shifted for the others"),
+             &single_cylinder_philosophy);
+    a->Visit(Key("manifolds/intake").Doc("intake manifold"), &intake);
+    a->Visit(Key("manifolds/exhaust").Doc("exhaust manifold"), &exhaust);
+    a->Visit(Key("cylinders").NonEmpty().Doc("one entry per cylinder, 1 to 16, by index"),
+             &cylinders);
+  }
 };
 
 }  // namespace idisim::multicyl

@@ -15,6 +15,7 @@
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "io/multi_model_json.h"
 #include "io/scenario_json.h"
 #include "io/schema.h"
 
@@ -292,4 +293,42 @@ TEST_CASE("docs/ holds the generated key table of every format on the document l
     INFO("docs/" << page << "'s " << kind << " table is stale: run scripts/regen_model_fields.py");
     CHECK(text.substr(b + begin.size(), e - b - begin.size()) == idisim::io::KeyTableFor(kind));
   }
+}
+
+TEST_CASE("multi-cylinder file on the document layer: canonical sections and the rules after",
+          "[io][document][multicyl]") {
+  const std::string root = IDISIM_SOURCE_DIR;
+  const std::string path = root + "/models/ricardo-e6-4cyl/engine.json";
+  const auto m = idisim::io::LoadMultiModel(path);
+  REQUIRE(m.config.cylinders.size() == 4);
+  CHECK(m.config.cylinders[0].static_timing_rad == Approx(-38 * idisim::units::kRadPerDeg));
+  CHECK(m.config.intake.volume_m3 == Approx(2e-3));
+  // The writer's sections are the file's, key for key.
+  const nlohmann::json file = nlohmann::json::parse(std::ifstream(path));
+  const nlohmann::json written =
+      nlohmann::json::parse(idisim::io::MultiCylinderObjects(m.config).dump());
+  for (const char* k : {"multi_cylinder", "manifolds", "cylinders"}) {
+    INFO(k);
+    CHECK(written.at(k) == file.at(k));
+  }
+  // Rules checked on the finished document, each problem with its pointer.
+  Json j = Json::parse(std::ifstream(path));
+  j["cylinder_model"] = 3;
+  j["cylinders"] = Json::array();
+  for (int i = 0; i < 17; ++i)
+    j["cylinders"].push_back(Json::parse(file.at("cylinders").at(0).dump()));
+  CHECK_THROWS_WITH(
+      idisim::io::MultiModelFromJson(j, "m.json", root + "/models/ricardo-e6-4cyl", {}),
+      Contains("m.json: /cylinders: 17 entries: violated constraint at most 16 "
+               "cylinders") &&
+          Contains("m.json: /cylinder_model: expected a file name or an object, got "
+                   "number 3") &&
+          Contains("m.json: /multi_cylinder/firing_order = [1,3,4,2]: violated "
+                   "constraint: a permutation of the cylinder numbers 1..17"));
+  Json k = Json::parse(std::ifstream(path));
+  k["manifolds"]["intake"]["volum_L"] = 2;
+  CHECK_THROWS_WITH(
+      idisim::io::MultiModelFromJson(k, "m.json", root + "/models/ricardo-e6-4cyl", {}),
+      Contains("m.json: unknown key /manifolds/intake/volum_L (did you mean "
+               "/manifolds/intake/volume_L?)"));
 }
