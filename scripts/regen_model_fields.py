@@ -35,7 +35,8 @@ doc.write_text(text)
 print("regen_model_fields: rewrote", doc.relative_to(root))
 
 # Formats on the document layer: (kind, page).
-for kind, page in (("scenario", "transient.md"), ("targets-recipe", "calibration.md")):
+for kind, page in (("scenario", "transient.md"), ("targets-recipe", "calibration.md"),
+                   ("recipe", "calibration.md")):
     table = subprocess.run([str(exe), "schema", kind, "--keys"], check=True, capture_output=True,
                            text=True).stdout
     doc = root / "docs" / page

@@ -87,6 +87,15 @@ struct IsDocument<
     T, std::void_t<decltype(std::declval<T&>().Serialize(static_cast<NullArchive*>(nullptr)))>>
     : std::true_type {};
 
+/// The row an alternative of a variant reads with: the choices are the keywords of its text
+/// alternative, not of the others (["a", "b"] of KeywordOr<Names> is not "all").
+template <typename A>
+DocRow AlternativeRow(const DocRow& row) {
+  DocRow r = row;
+  if constexpr (!std::is_same_v<A, std::string> && !std::is_enum_v<A>) r.choices.clear();
+  return r;
+}
+
 /// "a/b" under prefix "/x" → "/x/a/b".
 inline std::string Join(const std::string& prefix, const std::string& key) {
   return prefix + "/" + key;
@@ -259,7 +268,7 @@ class DocumentReader {
         DefaultFiller filler;
         item.Serialize(&filler);
       }
-      Read(row, p, v, &item);
+      Read(document_detail::AlternativeRow<A>(row), p, v, &item);
       *out = std::move(item);
     };
     (attempt(static_cast<Ts*>(nullptr)), ...);
@@ -485,7 +494,7 @@ class SchemaWriter {
   static Json AnyOf(const DocRow& row, std::variant<Ts...>*) {
     DocRow item = row;
     item.doc.clear();
-    return Json::array({SchemaOf<Ts>(item)...});
+    return Json::array({SchemaOf<Ts>(document_detail::AlternativeRow<Ts>(item))...});
   }
 
   Json out_ = Json::object();
@@ -575,7 +584,8 @@ class KeyTableWriter {
   template <typename... Ts>
   static std::string Alternatives(const DocRow& row, std::variant<Ts...>*) {
     std::string out;
-    ((out += (out.empty() ? "" : " or ") + KindOf<Ts>(row)), ...);
+    ((out += (out.empty() ? "" : " or ") + KindOf<Ts>(document_detail::AlternativeRow<Ts>(row))),
+     ...);
     return out;
   }
 

@@ -1,17 +1,19 @@
-// Calibration recipes: strict loading (see recipe_json.h).
+// Calibration recipes: strict loading on the document layer (see recipe_json.h).
 // SPDX-License-Identifier: MIT
 #include "io/recipe_json.h"
 
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
-#include <initializer_list>
 #include <limits>
+#include <optional>
 #include <set>
+#include <variant>
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "io/document.h"
 #include "io/model_json.h"
+#include "io/schema.h"
 #include "io/text.h"
 
 namespace idisim::io {
@@ -21,193 +23,471 @@ using namespace calibration;
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string Num(double v) { return FormatG(v, 10); }
 
-/// Strict reader: every message is "<label>: <pointer>: <problem>".
-class Reader {
- public:
-  explicit Reader(std::string label) : label_(std::move(label)) {}
+// The documents of a recipe (io/document.h). A block's defaults are the calibration spec's own
+// member values (Default(current)), so each default is written once, in calibration/recipe.h.
 
-  /// "<label>: <ptr>: <what>", or "<label>: <ptr> = <value>: ..." when `what` starts with "= ".
-  [[noreturn]] void Fail(const std::string& ptr, const std::string& what) const {
-    const bool value = what.rfind("= ", 0) == 0;
-    throw ConfigError(label_ + ": " + (ptr.empty() ? "/" : ptr) + (value ? " " : ": ") + what);
-  }
+using Names = std::vector<std::string>;
+/// A value that is a keyword ("all", "ivc", ...) or something else.
+template <typename T>
+using KeywordOr = std::variant<std::string, T>;
 
-  void Object(const Json& j, const std::string& ptr,
-              std::initializer_list<const char*> allowed) const {
-    if (!j.is_object()) Fail(ptr, "expected an object, got " + JsonKind(j));
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      bool ok = false;
-      for (const char* a : allowed) ok = ok || it.key() == a;
-      if (!ok) {
-        std::string list;
-        for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
-        throw ConfigError(label_ + ": unknown key " + ptr + "/" + it.key() + " (allowed: " + list +
-                          ")");
-      }
-    }
+struct PriorDoc {
+  std::optional<double> mean;
+  double sigma = 0;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("mean").Doc("prior mean, file units (default: the initial value)"), &mean);
+    a->Visit(Key("sigma").Above(0).Doc("prior standard deviation, file units"), &sigma);
   }
-  void Require(const Json& j, const std::string& ptr, const char* key) const {
-    if (!j.contains(key)) throw ConfigError(label_ + ": missing key " + ptr + "/" + key);
-  }
-  double Number(const Json& j, const std::string& ptr) const {
-    if (!j.is_number()) Fail(ptr, "expected a number, got " + JsonKind(j) + " " + JsonExcerpt(j));
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) Fail(ptr, "expected a finite number");
-    return v;
-  }
-  double Positive(const Json& j, const std::string& ptr) const {
-    const double v = Number(j, ptr);
-    if (!(v > 0)) Fail(ptr, "= " + Num(v) + ": must be > 0");
-    return v;
-  }
-  double NonNegative(const Json& j, const std::string& ptr) const {
-    const double v = Number(j, ptr);
-    if (!(v >= 0)) Fail(ptr, "= " + Num(v) + ": must be >= 0");
-    return v;
-  }
-  int Integer(const Json& j, const std::string& ptr, int lo, int hi) const {
-    if (!j.is_number_integer())
-      Fail(ptr, "expected an integer, got " + JsonKind(j) + " " + JsonExcerpt(j));
-    // An unsigned value above the signed range (2^64 - 1) is shown as written, not wrapped.
-    const bool huge =
-        j.is_number_unsigned() && j.get<unsigned long long>() > static_cast<unsigned long long>(hi);
-    const long long v = huge ? static_cast<long long>(hi) + 1 : j.get<long long>();
-    if (v < lo || v > hi)
-      Fail(ptr, "= " + (huge ? j.dump() : std::to_string(v)) + ": must be in [" +
-                    std::to_string(lo) + ", " + std::to_string(hi) + "]");
-    return static_cast<int>(v);
-  }
-  std::string String(const Json& j, const std::string& ptr) const {
-    if (!j.is_string()) Fail(ptr, "expected a string, got " + JsonKind(j) + " " + JsonExcerpt(j));
-    return j.get<std::string>();
-  }
-  bool Bool(const Json& j, const std::string& ptr) const {
-    if (!j.is_boolean())
-      Fail(ptr, "expected true or false, got " + JsonKind(j) + " " + JsonExcerpt(j));
-    return j.get<bool>();
-  }
-  std::string Choice(const Json& j, const std::string& ptr,
-                     std::initializer_list<const char*> allowed) const {
-    const std::string s = String(j, ptr);
-    std::string list;
-    for (const char* a : allowed) {
-      if (s == a) return s;
-      list += std::string(list.empty() ? "" : ", ") + "\"" + a + "\"";
-    }
-    Fail(ptr, "= \"" + s + "\": expected one of " + list);
-  }
-  std::vector<std::string> Strings(const Json& j, const std::string& ptr) const {
-    if (!j.is_array()) Fail(ptr, "expected an array of strings, got " + JsonKind(j));
-    std::vector<std::string> out;
-    for (size_t i = 0; i < j.size(); ++i)
-      out.push_back(String(j[i], ptr + "/" + std::to_string(i)));
-    return out;
-  }
-  const std::string& label() const { return label_; }
-
- private:
-  std::string label_;
 };
 
-PriorSpec ReadPrior(const Reader& r, const Json& j, const std::string& ptr) {
-  r.Object(j, ptr, {"mean", "sigma"});
-  r.Require(j, ptr, "sigma");
-  PriorSpec p;
-  p.enabled = true;
-  if (j.contains("mean")) p.mean = r.Number(j.at("mean"), ptr + "/mean");
-  p.sigma = r.Positive(j.at("sigma"), ptr + "/sigma");
-  return p;
-}
+struct FreeDoc {
+  std::variant<std::string, Names> pointer;
+  std::optional<std::string> name, scope;
+  std::optional<double> initial, lower, upper;
+  std::optional<PriorDoc> prior;
+  std::string scale = "linear";
+  std::optional<bool> per_point;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("pointer").NonEmpty().Doc(
+                 "model-file pointer, or several sharing one value (same kind and unit)"),
+             &pointer);
+    a->Visit(Key("name").NonEmpty().Doc("label (default: the first pointer)"), &name);
+    a->Visit(Key("initial").Doc("starting value, file units (default: the model's)"), &initial);
+    a->Visit(Key("lower").Doc("lower bound (default: the field's range where it is closed)"),
+             &lower);
+    a->Visit(Key("upper").Doc("upper bound (default: the field's range where it is closed)"),
+             &upper);
+    a->Visit(Key("prior").Doc("Gaussian prior {mean, sigma}"), &prior);
+    a->Visit(Key("scale")
+                 .Choices({"linear", "log"})
+                 .DefaultText(scale)
+                 .Doc("how the solver sees the value (log: lower > 0)"),
+             &scale);
+    a->Visit(Key("per_point").Doc("one value per point (the older form of scope \"point\")"),
+             &per_point);
+    a->Visit(Key("scope")
+                 .Choices({"point", "session", "engine"})
+                 .Doc("one value per point, per session or for the engine (default)"),
+             &scope);
+  }
+};
 
-Scope ReadScope(const Reader& r, const Json& j, const std::string& ptr) {
-  const std::string s = r.Choice(j, ptr, {"point", "session", "engine"});
+struct NuisanceDoc {
+  std::optional<bool> enabled;
+  std::optional<std::string> scope;
+  std::optional<double> initial, lower, upper;
+  std::optional<PriorDoc> prior;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("enabled").Doc("fit it (default: true)"), &enabled);
+    a->Visit(Key("scope")
+                 .Choices({"point", "session", "engine"})
+                 .Doc("one value per point (default; TDC: per session), per session or for all"),
+             &scope);
+    a->Visit(Key("initial").Doc("starting value (default: 0, or the reference run's IVC state)"),
+             &initial);
+    a->Visit(Key("lower").Doc("lower bound"), &lower);
+    a->Visit(Key("upper").Doc("upper bound"), &upper);
+    a->Visit(Key("prior").Doc("Gaussian prior {mean, sigma}"), &prior);
+  }
+};
+
+/// A nuisance: true/false, or its settings.
+using NuisanceEntry = std::optional<std::variant<bool, NuisanceDoc>>;
+
+struct NuisancesDoc {
+  std::array<NuisanceEntry, static_cast<int>(Nuisance::kCount)> n;
+  template <typename A>
+  void Serialize(A* a) {
+    for (int i = 0; i < static_cast<int>(Nuisance::kCount); ++i)
+      a->Visit(Key(NuisanceName(static_cast<Nuisance>(i)))
+                   .Doc("nuisance: true, false or "
+                        "{enabled, scope, initial, lower, "
+                        "upper, prior}"),
+               &n[static_cast<std::size_t>(i)]);
+  }
+};
+
+struct WindowDoc {
+  std::optional<KeywordOr<double>> start_deg, end_deg;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("start_deg")
+                 .Choices({"ivc"})
+                 .Doc("start of the residual window: \"ivc\" "
+                      "(default) or a crank angle [deg]"),
+             &start_deg);
+    a->Visit(Key("end_deg").Choices({"evo"}).Doc("end of the residual window: \"evo\" (default) "
+                                                 "or a crank angle [deg]"),
+             &end_deg);
+  }
+};
+
+struct WeightsDoc {
+  std::optional<double> main, prechamber;
+  NamedList<double> points;
+  std::optional<bool> absolute;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("main").AtLeast(0).Doc("weight of the main-chamber residuals (default 1)"), &main);
+    a->Visit(Key("prechamber").AtLeast(0).Doc("weight of the prechamber residuals (default 1)"),
+             &prechamber);
+    a->Visit(Key("points").AtLeast(0).Default(0).Doc("weight per point {name: weight}"), &points);
+    a->Visit(Key("absolute").Doc("sigma as given, not rescaled by the fit (default false)"),
+             &absolute);
+  }
+};
+
+struct SigmaDoc {
+  std::optional<std::string> source;
+  std::optional<double> constant_bar, floor_bar;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("source")
+                 .Choices({"measured", "constant"})
+                 .Doc("per-sample sigma from the measured cycles (default) or constant"),
+             &source);
+    a->Visit(Key("constant_bar").Above(0).Doc("the constant sigma [bar] (default 0.1)"),
+             &constant_bar);
+    a->Visit(Key("floor_bar").AtLeast(0).Doc("lower limit of a measured sigma [bar] (0.001)"),
+             &floor_bar);
+  }
+};
+
+const std::initializer_list<const char*> kLosses = {"trivial", "huber", "cauchy", "soft_l1"};
+
+struct LossDoc {
+  std::string type;
+  std::optional<double> scale;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("type").Choices(kLosses).Doc("robust loss"), &type);
+    a->Visit(Key("scale").Above(0).Doc("its scale (default 1)"), &scale);
+  }
+};
+
+struct SolverDoc {
+  SolverSpec s;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("max_iterations")
+                 .Range(1, 100000)
+                 .Default(s.max_iterations)
+                 .Doc("Ceres iterations per stage"),
+             &s.max_iterations);
+    a->Visit(Key("function_tolerance").Above(0).Default(s.function_tolerance),
+             &s.function_tolerance);
+    a->Visit(Key("gradient_tolerance").Above(0).Default(s.gradient_tolerance),
+             &s.gradient_tolerance);
+    a->Visit(Key("parameter_tolerance").Above(0).Default(s.parameter_tolerance),
+             &s.parameter_tolerance);
+    a->Visit(Key("linear_solver")
+                 .Choices({"DENSE_QR", "DENSE_NORMAL_CHOLESKY"})
+                 .DefaultText(s.linear_solver),
+             &s.linear_solver);
+    a->Visit(
+        Key("trust_region").Choices({"levenberg_marquardt", "dogleg"}).DefaultText(s.trust_region),
+        &s.trust_region);
+    a->Visit(Key("num_threads").Range(1, 256).Default(s.num_threads).Doc("Ceres threads per stage"),
+             &s.num_threads);
+    a->Visit(Key("max_time_s").Above(0).Default(s.max_time_s).Doc("wall-time limit per stage [s]"),
+             &s.max_time_s);
+    a->Visit(Key("reference_updates")
+                 .Range(0, 10)
+                 .Default(s.reference_updates)
+                 .Doc("refits with the reference steady run updated"),
+             &s.reference_updates);
+  }
+};
+
+struct StageDoc {
+  std::optional<std::string> name;
+  KeywordOr<Names> free;
+  std::optional<KeywordOr<Names>> points;
+  std::optional<int> max_iterations;
+  std::optional<double> window_end_deg;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("name").Doc("label (default: stage N)"), &name);
+    a->Visit(Key("free").Choices({"all"}).NonEmpty().Doc(
+                 "\"all\", or the names of free parameters and enabled nuisances"),
+             &free);
+    a->Visit(Key("points")
+                 .Choices({"all", "motored", "fired"})
+                 .NonEmpty()
+                 .Doc("the points of the stage: a kind or names (default all)"),
+             &points);
+    a->Visit(Key("max_iterations").Range(1, 100000).Doc("iterations of this stage"),
+             &max_iterations);
+    a->Visit(Key("window_end_deg")
+                 .Above(-180)
+                 .AtMost(180)
+                 .Doc("the stage sees the samples up to this crank angle [deg]"),
+             &window_end_deg);
+  }
+};
+
+struct PredictDoc {
+  Names points;
+  std::optional<Names> free;
+  std::optional<double> window_end_deg;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("points").Doc("held-out points to predict"), &points);
+    a->Visit(Key("free").Doc("nuisances refitted on them (default peg offsets, TDC, IVC pressure)"),
+             &free);
+    a->Visit(Key("window_end_deg")
+                 .Above(-180)
+                 .AtMost(180)
+                 .Doc("the refit sees the samples up to this crank angle [deg] (default -30)"),
+             &window_end_deg);
+  }
+};
+
+struct GatesDoc {
+  GateSpec g;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("ignition").Default(g.ignition).Doc("every fitted fired point ignites"),
+             &g.ignition);
+    a->Visit(Key("min_combustion_efficiency")
+                 .Range(0, 1)
+                 .Default(g.min_combustion_efficiency)
+                 .Doc("at EVO, fitted fired points (0: off)"),
+             &g.min_combustion_efficiency);
+    a->Visit(Key("max_rms_bar")
+                 .AtLeast(0)
+                 .Default(g.max_rms_bar)
+                 .Doc("RMS of a fitted point as run [bar] (0: off)"),
+             &g.max_rms_bar);
+    a->Visit(
+        Key("parameter_at_bound").Default(g.parameter_at_bound).Doc("no fitted value at a bound"),
+        &g.parameter_at_bound);
+    a->Visit(Key("max_compression_ratio_change")
+                 .AtLeast(0)
+                 .Default(g.max_compression_ratio_change)
+                 .Doc("|CR - the base model's| when CR is free (0: off)"),
+             &g.max_compression_ratio_change);
+    a->Visit(Key("max_prior_sigma")
+                 .AtLeast(0)
+                 .Default(g.max_prior_sigma)
+                 .Doc("fail beyond this many sigma from a prior (0: warn only)"),
+             &g.max_prior_sigma);
+    a->Visit(Key("max_ivc_pressure_departure_pct")
+                 .AtLeast(0)
+                 .Default(g.max_ivc_pressure_departure_pct)
+                 .Doc("fitted IVC pressure against the model's own [%] (0: off)"),
+             &g.max_ivc_pressure_departure_pct);
+    a->Visit(Key("max_energy_closure_error")
+                 .AtLeast(0)
+                 .Default(g.max_energy_closure_error)
+                 .Doc("|release ratio - 1| of a fitted fired point as run (0: off)"),
+             &g.max_energy_closure_error);
+    a->Visit(Key("require_convergence")
+                 .Default(g.require_convergence)
+                 .Doc("a stage without convergence fails the verdict"),
+             &g.require_convergence);
+    a->Visit(Key("max_relative_sigma")
+                 .AtLeast(0)
+                 .Default(g.max_relative_sigma)
+                 .Doc("warn when a sigma exceeds this share of its value (0: off)"),
+             &g.max_relative_sigma);
+  }
+};
+
+struct MultiStartDoc {
+  MultiStartSpec m;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("starts").Range(1, 4096).Default(m.starts).Doc("starts (0: the recipe's values)"),
+             &m.starts);
+    a->Visit(Key("design")
+                 .Choices({"sobol", "lhs"})
+                 .DefaultText(m.design)
+                 .Doc("design of the other starts over the bounds"),
+             &m.design);
+    a->Visit(Key("seed")
+                 .Range(0, 2147483647)
+                 .Default(static_cast<double>(m.seed))
+                 .Doc("seed of the Latin hypercube"),
+             &m.seed);
+    a->Visit(Key("threads").Range(0, 256).Default(m.threads).Doc("threads (0: all cores)"),
+             &m.threads);
+  }
+};
+
+struct CrossValidateDoc {
+  int folds = 0;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("folds").Range(2, 1000).Doc("folds of the K-fold cross-validation"), &folds);
+  }
+};
+
+struct RecipeDoc {
+  std::optional<std::string> description;
+  std::string model, measurements;
+  std::optional<Names> points;
+  std::vector<FreeDoc> free;
+  std::optional<NuisancesDoc> nuisances, per_point;
+  std::optional<WindowDoc> window;
+  std::optional<WeightsDoc> weights;
+  std::optional<SigmaDoc> sigma;
+  std::optional<KeywordOr<LossDoc>> loss;
+  SolverDoc solver;
+  std::string derivatives = "automatic", ivc_state = "reference";
+  std::optional<std::vector<StageDoc>> stages;
+  std::optional<PredictDoc> predict;
+  GatesDoc gates;
+  MultiStartDoc multistart;
+  std::optional<CrossValidateDoc> cross_validate;
+  bool plots = true;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("description").Doc("what the recipe fits and why"), &description);
+    a->Visit(Key("model").NonEmpty().Doc("engine model file, relative to the recipe"), &model);
+    a->Visit(Key("measurements").NonEmpty().Doc("measurement set, relative to the recipe"),
+             &measurements);
+    a->Visit(Key("points").NonEmpty().Doc("the points fitted (default: all of the set)"), &points);
+    a->Visit(Key("free").Doc("the model parameters the fit frees"), &free);
+    a->Visit(Key("nuisances").Doc("the nuisances of the traces, by name"), &nuisances);
+    a->Visit(Key("per_point").Doc("the older name of /nuisances"), &per_point);
+    a->Visit(Key("window").Doc("the crank-angle window of the residuals"), &window);
+    a->Visit(Key("weights").Doc("weights of the chambers and points"), &weights);
+    a->Visit(Key("sigma").Doc("the residuals' standard deviation"), &sigma);
+    a->Visit(Key("loss").Choices(kLosses).Doc("robust loss: a name, or {type, scale}"), &loss);
+    a->Visit(Key("solver").Default(0), &solver);
+    a->Visit(Key("derivatives")
+                 .Choices({"automatic", "numeric", "automatic_dynamic"})
+                 .DefaultText(derivatives)
+                 .Doc("how the Jacobian is computed"),
+             &derivatives);
+    a->Visit(Key("ivc_state")
+                 .Choices({"reference", "model"})
+                 .DefaultText(ivc_state)
+                 .Doc("the closed cycle's IVC state: a reference run per stage, or the model's own "
+                      "gas exchange at every evaluation (as run)"),
+             &ivc_state);
+    a->Visit(Key("stages").NonEmpty().Doc("fit stages in order (default: one, all free)"), &stages);
+    a->Visit(Key("predict").Doc("held-out points predicted with the fitted values"), &predict);
+    a->Visit(Key("gates").Default(0), &gates);
+    a->Visit(Key("multistart").Default(0), &multistart);
+    a->Visit(Key("cross_validate").Doc("K-fold cross-validation over the fitted points"),
+             &cross_validate);
+    a->Visit(Key("plots").Default(plots).Doc("draw the plots"), &plots);
+  }
+};
+
+Scope ScopeOf(const std::string& s) {
   return s == "point" ? Scope::kPoint : s == "session" ? Scope::kSession : Scope::kEngine;
 }
 
-FreeSpec ReadFree(const Reader& r, const Json& j, const std::string& ptr, bool as_run) {
-  r.Object(
-      j, ptr,
-      {"pointer", "name", "initial", "lower", "upper", "prior", "scale", "per_point", "scope"});
-  r.Require(j, ptr, "pointer");
+/// Adds "<ptr>: <what>" (or "<ptr> = <value>: ..." when `what` starts with "= ").
+struct RuleProblems {
+  DocumentProblems* pr;
+  void operator()(const std::string& ptr, const std::string& what) const {
+    const bool value = what.rfind("= ", 0) == 0;
+    pr->Add(ptr, (ptr.empty() ? "/" : ptr) + (value ? " " : ": ") + what);
+  }
+};
+
+/// A free parameter of /free, or nullopt after a problem.
+std::optional<FreeSpec> FreeFrom(const FreeDoc& d, const std::string& ptr, bool as_run,
+                                 const RuleProblems& fail) {
   FreeSpec f;
   f.json_pointer = ptr;
-  const Json& jp = j.at("pointer");
-  if (jp.is_string()) {
-    f.pointers = {jp.get<std::string>()};
-  } else if (jp.is_array() && !jp.empty()) {
-    f.pointers = r.Strings(jp, ptr + "/pointer");
-  } else {
-    r.Fail(ptr + "/pointer", "expected a JSON pointer string or a non-empty array of them");
-  }
-  for (size_t i = 0; i < f.pointers.size(); ++i) {
+  const bool single = std::holds_alternative<std::string>(d.pointer);
+  f.pointers = single ? Names{std::get<std::string>(d.pointer)} : std::get<Names>(d.pointer);
+  for (std::size_t i = 0; i < f.pointers.size(); ++i) {
     const std::string& p = f.pointers[i];
-    const std::string where =
-        jp.is_string() ? ptr + "/pointer" : ptr + "/pointer/" + std::to_string(i);
+    const std::string where = single ? ptr + "/pointer" : ptr + "/pointer/" + std::to_string(i);
     const auto fi = FindField(p);
-    if (!fi) r.Fail(where, "no such model parameter \"" + p + "\" (see docs/model_file.md)");
-    if (!fi->calibratable && !(as_run && fi->calibratable_as_run))
-      r.Fail(where, "\"" + p +
-                        "\" is fixed configuration, not a calibratable parameter (calibratable "
-                        "fields are marked in docs/model_file.md" +
-                        std::string(fi->calibratable_as_run
-                                        ? "; this one only with \"ivc_state\": \"model\")"
-                                        : ")"));
+    if (!fi) {
+      fail(where, "no such model parameter \"" + p + "\" (see docs/model_file.md)");
+      return std::nullopt;
+    }
+    if (!fi->calibratable && !(as_run && fi->calibratable_as_run)) {
+      fail(where, "\"" + p +
+                      "\" is fixed configuration, not a calibratable parameter "
+                      "(calibratable fields are marked in docs/model_file.md" +
+                      std::string(fi->calibratable_as_run
+                                      ? "; this one only with \"ivc_state\": \"model\")"
+                                      : ")"));
+      return std::nullopt;
+    }
     if (!fi->calibratable) f.config = true;
-    if (i > 0 && f.config != !fi->calibratable)
-      r.Fail(where, "\"" + p + "\" is " +
-                        (fi->calibratable ? "calibratable" : "fixed configuration") + " and \"" +
-                        f.pointers[0] + "\" is not; a shared parameter needs fields of one kind");
-    if (i > 0 && (fi->scale != f.fields[0].scale || fi->offset != f.fields[0].offset))
-      r.Fail(where, "\"" + p + "\" has other file units than \"" + f.pointers[0] +
-                        "\"; a shared parameter needs fields of the same unit");
+    if (i > 0 && f.config != !fi->calibratable) {
+      fail(where, "\"" + p + "\" is " +
+                      (fi->calibratable ? "calibratable" : "fixed configuration") + " and \"" +
+                      f.pointers[0] + "\" is not; a shared parameter needs fields of one kind");
+      return std::nullopt;
+    }
+    if (i > 0 && (fi->scale != f.fields[0].scale || fi->offset != f.fields[0].offset)) {
+      fail(where, "\"" + p + "\" has other file units than \"" + f.pointers[0] +
+                      "\"; a shared parameter needs fields of the same unit");
+      return std::nullopt;
+    }
     f.fields.push_back(*fi);
   }
-  f.name = j.contains("name") ? r.String(j.at("name"), ptr + "/name") : f.pointers[0];
-  if (f.name.empty()) r.Fail(ptr + "/name", "must not be empty");
-  if (j.contains("scale"))
-    f.scale = r.Choice(j.at("scale"), ptr + "/scale", {"linear", "log"}) == "log" ? Scale::kLog
-                                                                                  : Scale::kLinear;
-  if (j.contains("per_point") && r.Bool(j.at("per_point"), ptr + "/per_point"))
-    f.scope = Scope::kPoint;
-  if (j.contains("scope")) {
-    if (j.contains("per_point"))
-      r.Fail(ptr + "/per_point", "give either \"scope\" or \"per_point\", not both");
-    f.scope = ReadScope(r, j.at("scope"), ptr + "/scope");
+  f.name = d.name.value_or(f.pointers[0]);
+  f.scale = d.scale == "log" ? Scale::kLog : Scale::kLinear;
+  if (d.per_point.value_or(false)) f.scope = Scope::kPoint;
+  if (d.scope) {
+    if (d.per_point) {
+      fail(ptr + "/per_point", "give either \"scope\" or \"per_point\", not both");
+      return std::nullopt;
+    }
+    f.scope = ScopeOf(*d.scope);
   }
   f.per_point = f.scope != Scope::kEngine;
   const FieldInfo& fi = f.fields[0];
   // Bounds: default to the valid range of the field when that bound is inclusive and finite.
-  auto bound = [&](const char* key, double range, bool inclusive) -> double {
-    if (j.contains(key)) return r.Number(j.at(key), ptr + "/" + key);
-    if (!std::isfinite(range)) return range;
-    if (!inclusive)
-      r.Fail(ptr, std::string("needs \"") + key + "\": the valid range of " + f.pointers[0] +
-                      " is " + RangeText(fi) + " (open at " + Num(range) + ")");
+  bool bounds_ok = true;
+  auto bound = [&](const char* key, const std::optional<double>& given, double range,
+                   bool inclusive) -> double {
+    if (given) return *given;
+    if (std::isfinite(range) && !inclusive) {
+      fail(ptr, std::string("needs \"") + key + "\": the valid range of " + f.pointers[0] + " is " +
+                    RangeText(fi) + " (open at " + Num(range) + ")");
+      bounds_ok = false;
+    }
     return range;
   };
-  f.lower = bound("lower", fi.min, fi.min_inclusive);
-  f.upper = bound("upper", fi.max, fi.max_inclusive);
-  if (!(f.lower < f.upper))
-    r.Fail(ptr, "bounds inverted or empty: lower " + Num(f.lower) + " >= upper " + Num(f.upper));
-  if (std::isfinite(f.lower) && !InRange(f.lower, fi))
-    r.Fail(ptr + "/lower", "= " + Num(f.lower) + ": outside the valid range " + RangeText(fi) +
-                               " of " + f.pointers[0]);
-  if (std::isfinite(f.upper) && !InRange(f.upper, fi))
-    r.Fail(ptr + "/upper", "= " + Num(f.upper) + ": outside the valid range " + RangeText(fi) +
-                               " of " + f.pointers[0]);
-  if (f.scale == Scale::kLog && !(f.lower > 0))
-    r.Fail(ptr + "/scale", "\"log\" needs lower > 0 (lower = " + Num(f.lower) + ")");
-  if (j.contains("initial")) {
-    f.initial = r.Number(j.at("initial"), ptr + "/initial");
-    if (*f.initial < f.lower || *f.initial > f.upper)
-      r.Fail(ptr + "/initial", "= " + Num(*f.initial) + ": outside the bounds [" + Num(f.lower) +
-                                   ", " + Num(f.upper) + "]");
+  f.lower = bound("lower", d.lower, fi.min, fi.min_inclusive);
+  f.upper = bound("upper", d.upper, fi.max, fi.max_inclusive);
+  if (!bounds_ok) return std::nullopt;
+  if (!(f.lower < f.upper)) {
+    fail(ptr, "bounds inverted or empty: lower " + Num(f.lower) + " >= upper " + Num(f.upper));
+    return std::nullopt;
   }
-  if (j.contains("prior")) f.prior = ReadPrior(r, j.at("prior"), ptr + "/prior");
+  if (std::isfinite(f.lower) && !InRange(f.lower, fi)) {
+    fail(ptr + "/lower", "= " + Num(f.lower) + ": outside the valid range " + RangeText(fi) +
+                             " of " + f.pointers[0]);
+    return std::nullopt;
+  }
+  if (std::isfinite(f.upper) && !InRange(f.upper, fi)) {
+    fail(ptr + "/upper", "= " + Num(f.upper) + ": outside the valid range " + RangeText(fi) +
+                             " of " + f.pointers[0]);
+    return std::nullopt;
+  }
+  if (f.scale == Scale::kLog && !(f.lower > 0)) {
+    fail(ptr + "/scale", "\"log\" needs lower > 0 (lower = " + Num(f.lower) + ")");
+    return std::nullopt;
+  }
+  if (d.initial) {
+    f.initial = *d.initial;
+    if (*f.initial < f.lower || *f.initial > f.upper) {
+      fail(ptr + "/initial", "= " + Num(*f.initial) + ": outside the bounds [" + Num(f.lower) +
+                                 ", " + Num(f.upper) + "]");
+      return std::nullopt;
+    }
+  }
+  if (d.prior) f.prior = PriorSpec{true, d.prior->mean, d.prior->sigma};
   return f;
 }
 
@@ -240,40 +520,40 @@ NuisanceSpec DefaultNuisance(Nuisance n) {
   return s;
 }
 
-NuisanceSpec ReadNuisance(const Reader& r, const Json& j, const std::string& ptr, Nuisance n) {
+NuisanceSpec NuisanceFrom(const std::variant<bool, NuisanceDoc>& e, const std::string& ptr,
+                          Nuisance n, const RuleProblems& fail) {
   NuisanceSpec s = DefaultNuisance(n);
-  if (j.is_boolean()) {
-    s.enabled = j.get<bool>();
+  if (const bool* on = std::get_if<bool>(&e)) {
+    s.enabled = *on;
     return s;
   }
-  r.Object(j, ptr, {"enabled", "initial", "lower", "upper", "prior", "scope"});
-  if (j.contains("enabled")) s.enabled = r.Bool(j.at("enabled"), ptr + "/enabled");
-  if (j.contains("scope")) s.scope = ReadScope(r, j.at("scope"), ptr + "/scope");
-  if (j.contains("initial")) s.initial = r.Number(j.at("initial"), ptr + "/initial");
-  if (j.contains("lower")) s.lower = r.Number(j.at("lower"), ptr + "/lower");
-  if (j.contains("upper")) s.upper = r.Number(j.at("upper"), ptr + "/upper");
+  const NuisanceDoc& d = std::get<NuisanceDoc>(e);
+  if (d.enabled) s.enabled = *d.enabled;
+  if (d.scope) s.scope = ScopeOf(*d.scope);
+  if (d.initial) s.initial = d.initial;
+  if (d.lower) s.lower = d.lower;
+  if (d.upper) s.upper = d.upper;
+  if (d.prior) s.prior = PriorSpec{true, d.prior->mean, d.prior->sigma};
   if (!(*s.lower < *s.upper))
-    r.Fail(ptr, "bounds inverted or empty: lower " + Num(*s.lower) + " >= upper " + Num(*s.upper));
-  if ((n == Nuisance::kIvcTempK || n == Nuisance::kIvcPressBar) && !(*s.lower > 0))
-    r.Fail(ptr + "/lower", "= " + Num(*s.lower) + ": must be > 0");
-  if (s.initial && (*s.initial < *s.lower || *s.initial > *s.upper))
-    r.Fail(ptr + "/initial", "= " + Num(*s.initial) + ": outside the bounds [" + Num(*s.lower) +
-                                 ", " + Num(*s.upper) + "]");
-  if (j.contains("prior")) s.prior = ReadPrior(r, j.at("prior"), ptr + "/prior");
+    fail(ptr, "bounds inverted or empty: lower " + Num(*s.lower) + " >= upper " + Num(*s.upper));
+  else if ((n == Nuisance::kIvcTempK || n == Nuisance::kIvcPressBar) && !(*s.lower > 0))
+    fail(ptr + "/lower", "= " + Num(*s.lower) + ": must be > 0");
+  else if (s.initial && (*s.initial < *s.lower || *s.initial > *s.upper))
+    fail(ptr + "/initial", "= " + Num(*s.initial) + ": outside the bounds [" + Num(*s.lower) +
+                               ", " + Num(*s.upper) + "]");
   return s;
 }
 
-PointSelector ReadPoints(const Reader& r, const Json& j, const std::string& ptr) {
+PointSelector PointsFrom(const KeywordOr<Names>& v, const std::string& ptr) {
   PointSelector s;
   s.json_pointer = ptr;
-  if (j.is_string()) {
-    const std::string k = r.Choice(j, ptr, {"all", "motored", "fired"});
-    s.kind = k == "all" ? PointSelector::kAll
-                        : (k == "motored" ? PointSelector::kMotored : PointSelector::kFired);
+  if (const auto* k = std::get_if<std::string>(&v)) {
+    s.kind = *k == "all"       ? PointSelector::kAll
+             : *k == "motored" ? PointSelector::kMotored
+                               : PointSelector::kFired;
   } else {
     s.kind = PointSelector::kNames;
-    s.names = r.Strings(j, ptr);
-    if (s.names.empty()) r.Fail(ptr, "must not be empty");
+    s.names = std::get<Names>(v);
   }
   return s;
 }
@@ -283,185 +563,96 @@ std::string Resolve(const std::string& dir, const std::string& p) {
   return (fs::path(dir) / p).lexically_normal().string();
 }
 
-}  // namespace
-
-Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::string& dir) {
-  const Reader r(label);
-  RefuseOtherFileKind(doc, label, "calibration recipe");
-  Recipe rc;
-  rc.label = label;
-  rc.dir = dir;
-  rc.document = doc.dump();
-  r.Object(doc, "", {"description", "model",     "measurements", "points",         "free",
-                     "nuisances",   "per_point", "window",       "weights",        "sigma",
-                     "loss",        "solver",    "derivatives",  "ivc_state",      "stages",
-                     "predict",     "gates",     "multistart",   "cross_validate", "plots"});
-  r.Require(doc, "", "model");
-  r.Require(doc, "", "measurements");
-  r.Require(doc, "", "free");
-  if (doc.contains("description")) rc.description = r.String(doc.at("description"), "/description");
-  rc.model_path = Resolve(dir, r.String(doc.at("model"), "/model"));
-  rc.measurements_path = Resolve(dir, r.String(doc.at("measurements"), "/measurements"));
-  if (doc.contains("points")) {
-    rc.points = r.Strings(doc.at("points"), "/points");
-    if (rc.points.empty()) r.Fail("/points", "must not be empty");
-  }
-
-  if (doc.contains("ivc_state"))
-    rc.ivc_state = r.Choice(doc.at("ivc_state"), "/ivc_state", {"reference", "model"}) == "model"
-                       ? IvcState::kModel
-                       : IvcState::kReference;
+/// The rules across the recipe's keys, on the finished document, into `rc`.
+void Assemble(const RecipeDoc& d, Recipe* out, DocumentProblems* pr) {
+  Recipe& rc = *out;
+  const RuleProblems fail{pr};
+  rc.description = d.description.value_or("");
+  rc.model_path = Resolve(rc.dir, d.model);
+  rc.measurements_path = Resolve(rc.dir, d.measurements);
+  if (d.points) rc.points = *d.points;
+  rc.ivc_state = d.ivc_state == "model" ? IvcState::kModel : IvcState::kReference;
   const bool as_run = rc.ivc_state == IvcState::kModel;
 
   // Free parameters.
-  const Json& jf = doc.at("free");
-  if (!jf.is_array()) r.Fail("/free", "expected an array, got " + JsonKind(jf));
   std::set<std::string> names, pointers;
-  for (size_t i = 0; i < jf.size(); ++i) {
+  for (std::size_t i = 0; i < d.free.size(); ++i) {
     const std::string ptr = "/free/" + std::to_string(i);
-    FreeSpec f = ReadFree(r, jf[i], ptr, as_run);
-    if (!names.insert(f.name).second) r.Fail(ptr, "duplicate parameter name \"" + f.name + "\"");
+    std::optional<FreeSpec> parsed = FreeFrom(d.free[i], ptr, as_run, fail);
+    if (!parsed) continue;
+    FreeSpec& f = *parsed;
+    if (!names.insert(f.name).second) fail(ptr, "duplicate parameter name \"" + f.name + "\"");
     for (const auto& p : f.pointers)
-      if (!pointers.insert(p).second) r.Fail(ptr, "\"" + p + "\" is freed twice");
-    if (NuisanceByName(f.name)) r.Fail(ptr + "/name", "\"" + f.name + "\" is a nuisance name");
+      if (!pointers.insert(p).second) fail(ptr, "\"" + p + "\" is freed twice");
+    if (NuisanceByName(f.name)) fail(ptr + "/name", "\"" + f.name + "\" is a nuisance name");
     rc.free.push_back(std::move(f));
   }
 
-  // Nuisances.
+  // Nuisances: "nuisances" (the name since they have scopes) or "per_point" (the older name).
   for (int i = 0; i < static_cast<int>(Nuisance::kCount); ++i)
     rc.nuisance[i] = DefaultNuisance(static_cast<Nuisance>(i));
-  // "nuisances" (the name since they have scopes) or "per_point" (the older name), not both.
-  if (doc.contains("nuisances") && doc.contains("per_point"))
-    r.Fail("/per_point", "give either \"nuisances\" or its older name \"per_point\", not both");
-  const char* nkey = doc.contains("nuisances") ? "nuisances" : "per_point";
-  if (doc.contains(nkey)) {
-    const Json& jn = doc.at(nkey);
-    const std::string base = std::string("/") + nkey;
-    r.Object(jn, base,
-             {"peg_offset_bar", "peg_offset_pre_bar", "tdc_offset_deg", "ivc_temperature_K",
-              "ivc_pressure_bar"});
-    for (auto it = jn.begin(); it != jn.end(); ++it) {
-      const Nuisance n = *NuisanceByName(it.key());
-      rc.nuisance[static_cast<int>(n)] = ReadNuisance(r, it.value(), base + "/" + it.key(), n);
+  if (d.nuisances && d.per_point)
+    fail("/per_point", "give either \"nuisances\" or its older name \"per_point\", not both");
+  const std::optional<NuisancesDoc>& nd = d.nuisances ? d.nuisances : d.per_point;
+  const std::string nbase = d.nuisances ? "/nuisances" : "/per_point";
+  if (nd) {
+    for (int i = 0; i < static_cast<int>(Nuisance::kCount); ++i) {
+      const NuisanceEntry& e = nd->n[static_cast<std::size_t>(i)];
+      const auto n = static_cast<Nuisance>(i);
+      if (e) rc.nuisance[i] = NuisanceFrom(*e, nbase + "/" + NuisanceName(n), n, fail);
     }
   }
-  if (rc.free.empty()) {
+  if (d.free.empty()) {
     bool any = false;
     for (const auto& n : rc.nuisance) any = any || n.enabled;
-    if (!any) r.Fail("/free", "nothing to fit: no free parameter and no nuisance");
+    if (!any) fail("/free", "nothing to fit: no free parameter and no nuisance");
   }
 
   // Window.
-  if (doc.contains("window")) {
-    const Json& w = doc.at("window");
-    r.Object(w, "/window", {"start_deg", "end_deg"});
-    if (w.contains("start_deg")) {
-      const Json& s = w.at("start_deg");
-      if (s.is_string()) {
-        r.Choice(s, "/window/start_deg", {"ivc"});
-      } else {
-        rc.window_start_ivc = false;
-        rc.window_start_rad = units::DegToRad(r.Number(s, "/window/start_deg"));
-      }
+  if (d.window) {
+    if (d.window->start_deg && std::holds_alternative<double>(*d.window->start_deg)) {
+      rc.window_start_ivc = false;
+      rc.window_start_rad = units::DegToRad(std::get<double>(*d.window->start_deg));
     }
-    if (w.contains("end_deg")) {
-      const Json& e = w.at("end_deg");
-      if (e.is_string()) {
-        r.Choice(e, "/window/end_deg", {"evo"});
-      } else {
-        rc.window_end_evo = false;
-        rc.window_end_rad = units::DegToRad(r.Number(e, "/window/end_deg"));
-      }
+    if (d.window->end_deg && std::holds_alternative<double>(*d.window->end_deg)) {
+      rc.window_end_evo = false;
+      rc.window_end_rad = units::DegToRad(std::get<double>(*d.window->end_deg));
     }
     if (!rc.window_start_ivc && !rc.window_end_evo && !(rc.window_start_rad < rc.window_end_rad))
-      r.Fail("/window", "start_deg must be below end_deg");
+      fail("/window", "start_deg must be below end_deg");
   }
 
-  // Weights and σ.
-  if (doc.contains("weights")) {
-    const Json& w = doc.at("weights");
-    r.Object(w, "/weights", {"main", "prechamber", "points", "absolute"});
-    if (w.contains("main")) rc.weight_main = r.NonNegative(w.at("main"), "/weights/main");
-    if (w.contains("prechamber"))
-      rc.weight_pre = r.NonNegative(w.at("prechamber"), "/weights/prechamber");
-    if (w.contains("absolute")) rc.absolute_sigma = r.Bool(w.at("absolute"), "/weights/absolute");
-    if (w.contains("points")) {
-      const Json& wp = w.at("points");
-      if (!wp.is_object()) r.Fail("/weights/points", "expected an object {point name: weight}");
-      for (auto it = wp.begin(); it != wp.end(); ++it)
-        rc.weight_points[it.key()] = r.NonNegative(it.value(), "/weights/points/" + it.key());
-    }
+  // Weights and sigma.
+  if (d.weights) {
+    rc.weight_main = d.weights->main.value_or(rc.weight_main);
+    rc.weight_pre = d.weights->prechamber.value_or(rc.weight_pre);
+    rc.absolute_sigma = d.weights->absolute.value_or(rc.absolute_sigma);
+    for (const auto& [name, w] : d.weights->points) rc.weight_points[name] = w;
     if (rc.weight_main == 0 && rc.weight_pre == 0)
-      r.Fail("/weights", "main and prechamber weights are both 0");
+      fail("/weights", "main and prechamber weights are both 0");
   }
-  if (doc.contains("sigma")) {
-    const Json& s = doc.at("sigma");
-    r.Object(s, "/sigma", {"source", "constant_bar", "floor_bar"});
-    if (s.contains("source"))
-      rc.sigma_constant =
-          r.Choice(s.at("source"), "/sigma/source", {"measured", "constant"}) == "constant";
-    if (s.contains("constant_bar"))
-      rc.sigma_constant_pa = r.Positive(s.at("constant_bar"), "/sigma/constant_bar") * 1e5;
-    if (s.contains("floor_bar"))
-      rc.sigma_floor_pa = r.NonNegative(s.at("floor_bar"), "/sigma/floor_bar") * 1e5;
+  if (d.sigma) {
+    if (d.sigma->source) rc.sigma_constant = *d.sigma->source == "constant";
+    if (d.sigma->constant_bar) rc.sigma_constant_pa = *d.sigma->constant_bar * 1e5;
+    if (d.sigma->floor_bar) rc.sigma_floor_pa = *d.sigma->floor_bar * 1e5;
   }
 
-  // Loss.
-  if (doc.contains("loss")) {
-    const Json& l = doc.at("loss");
-    std::string type;
-    if (l.is_string()) {
-      type = r.Choice(l, "/loss", {"trivial", "huber", "cauchy", "soft_l1"});
-    } else {
-      r.Object(l, "/loss", {"type", "scale"});
-      r.Require(l, "/loss", "type");
-      type = r.Choice(l.at("type"), "/loss/type", {"trivial", "huber", "cauchy", "soft_l1"});
-      if (l.contains("scale")) rc.loss_scale = r.Positive(l.at("scale"), "/loss/scale");
-    }
+  // Loss, solver, derivatives, plots.
+  if (d.loss) {
+    const std::string type = std::holds_alternative<std::string>(*d.loss)
+                                 ? std::get<std::string>(*d.loss)
+                                 : std::get<LossDoc>(*d.loss).type;
+    if (const auto* l = std::get_if<LossDoc>(&*d.loss)) rc.loss_scale = l->scale.value_or(1.0);
     rc.loss = type == "trivial"  ? LossType::kTrivial
               : type == "huber"  ? LossType::kHuber
               : type == "cauchy" ? LossType::kCauchy
                                  : LossType::kSoftL1;
   }
-
-  // Solver and derivatives.
-  if (doc.contains("solver")) {
-    const Json& s = doc.at("solver");
-    r.Object(s, "/solver",
-             {"max_iterations", "function_tolerance", "gradient_tolerance", "parameter_tolerance",
-              "linear_solver", "trust_region", "num_threads", "max_time_s", "reference_updates"});
-    auto& o = rc.solver;
-    if (s.contains("max_iterations"))
-      o.max_iterations = r.Integer(s.at("max_iterations"), "/solver/max_iterations", 1, 100000);
-    if (s.contains("function_tolerance"))
-      o.function_tolerance = r.Positive(s.at("function_tolerance"), "/solver/function_tolerance");
-    if (s.contains("gradient_tolerance"))
-      o.gradient_tolerance = r.Positive(s.at("gradient_tolerance"), "/solver/gradient_tolerance");
-    if (s.contains("parameter_tolerance"))
-      o.parameter_tolerance =
-          r.Positive(s.at("parameter_tolerance"), "/solver/parameter_tolerance");
-    if (s.contains("linear_solver"))
-      o.linear_solver = r.Choice(s.at("linear_solver"), "/solver/linear_solver",
-                                 {"DENSE_QR", "DENSE_NORMAL_CHOLESKY"});
-    if (s.contains("trust_region"))
-      o.trust_region =
-          r.Choice(s.at("trust_region"), "/solver/trust_region", {"levenberg_marquardt", "dogleg"});
-    if (s.contains("num_threads"))
-      o.num_threads = r.Integer(s.at("num_threads"), "/solver/num_threads", 1, 256);
-    if (s.contains("max_time_s"))
-      o.max_time_s = r.Positive(s.at("max_time_s"), "/solver/max_time_s");
-    if (s.contains("reference_updates"))
-      o.reference_updates =
-          r.Integer(s.at("reference_updates"), "/solver/reference_updates", 0, 10);
-  }
-  if (doc.contains("derivatives")) {
-    const std::string d = r.Choice(doc.at("derivatives"), "/derivatives",
-                                   {"automatic", "numeric", "automatic_dynamic"});
-    rc.derivatives = d == "automatic" ? Derivatives::kAutomatic
-                     : d == "numeric" ? Derivatives::kNumeric
-                                      : Derivatives::kAutomaticDynamic;
-  }
-  if (doc.contains("plots")) rc.plots = r.Bool(doc.at("plots"), "/plots");
+  rc.solver = d.solver.s;
+  rc.derivatives = d.derivatives == "automatic" ? Derivatives::kAutomatic
+                   : d.derivatives == "numeric" ? Derivatives::kNumeric
+                                                : Derivatives::kAutomaticDynamic;
+  rc.plots = d.plots;
 
   // Stages.
   auto known = [&](const std::string& n) {
@@ -469,154 +660,109 @@ Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::stri
     const auto nu = NuisanceByName(n);
     return nu.has_value() && rc.nuisance[static_cast<int>(*nu)].enabled;
   };
-  if (doc.contains("stages")) {
-    const Json& js = doc.at("stages");
-    if (!js.is_array() || js.empty()) r.Fail("/stages", "expected a non-empty array");
-    for (size_t i = 0; i < js.size(); ++i) {
-      const std::string ptr = "/stages/" + std::to_string(i);
-      const Json& s = js[i];
-      r.Object(s, ptr, {"name", "free", "points", "max_iterations", "window_end_deg"});
-      r.Require(s, ptr, "free");
-      StageSpec st;
-      st.json_pointer = ptr;
-      st.name = s.contains("name") ? r.String(s.at("name"), ptr + "/name")
-                                   : "stage " + std::to_string(i + 1);
-      const Json& f = s.at("free");
-      if (f.is_string()) {
-        r.Choice(f, ptr + "/free", {"all"});
-      } else {
-        st.all_free = false;
-        st.free = r.Strings(f, ptr + "/free");
-        if (st.free.empty()) r.Fail(ptr + "/free", "must not be empty");
-        for (size_t k = 0; k < st.free.size(); ++k)
-          if (!known(st.free[k]))
-            r.Fail(ptr + "/free/" + std::to_string(k),
-                   "\"" + st.free[k] +
-                       "\" is neither a free parameter name of /free nor an enabled nuisance");
-      }
-      if (s.contains("points")) st.points = ReadPoints(r, s.at("points"), ptr + "/points");
-      if (s.contains("max_iterations"))
-        st.max_iterations = r.Integer(s.at("max_iterations"), ptr + "/max_iterations", 1, 100000);
-      if (s.contains("window_end_deg")) {
-        const double e = r.Number(s.at("window_end_deg"), ptr + "/window_end_deg");
-        if (!(e > -180 && e <= 180))
-          r.Fail(ptr + "/window_end_deg", "= " + Num(e) + ": must lie in (-180, 180] deg");
-        st.window_end_rad = units::DegToRad(e);
-      }
-      rc.stages.push_back(std::move(st));
+  for (std::size_t i = 0; d.stages && i < d.stages->size(); ++i) {
+    const StageDoc& s = (*d.stages)[i];
+    const std::string ptr = "/stages/" + std::to_string(i);
+    StageSpec st;
+    st.json_pointer = ptr;
+    st.name = s.name.value_or("stage " + std::to_string(i + 1));
+    if (const auto* list = std::get_if<Names>(&s.free)) {
+      st.all_free = false;
+      st.free = *list;
+      for (std::size_t k = 0; k < st.free.size(); ++k)
+        if (!known(st.free[k]))
+          fail(ptr + "/free/" + std::to_string(k),
+               "\"" + st.free[k] +
+                   "\" is neither a free parameter name of /free nor an enabled nuisance");
     }
+    if (s.points) st.points = PointsFrom(*s.points, ptr + "/points");
+    st.max_iterations = s.max_iterations;
+    if (s.window_end_deg) st.window_end_rad = units::DegToRad(*s.window_end_deg);
+    rc.stages.push_back(std::move(st));
   }
+
   // Held-out points refit by default their pegging and IVC pressure, on the compression only; the
   // TDC offset only for a session without fitted points (else it comes from the fit).
   rc.predict.free = {Nuisance::kPegBar, Nuisance::kPegPreBar, Nuisance::kTdcDeg,
                      Nuisance::kIvcPressBar};
-  if (doc.contains("predict")) {
-    const Json& p = doc.at("predict");
-    r.Object(p, "/predict", {"points", "free", "window_end_deg"});
-    r.Require(p, "/predict", "points");
-    rc.predict.points = r.Strings(p.at("points"), "/predict/points");
-    if (p.contains("window_end_deg")) {
-      const double e = r.Number(p.at("window_end_deg"), "/predict/window_end_deg");
-      if (!(e > -180 && e <= 180))
-        r.Fail("/predict/window_end_deg", "= " + Num(e) + ": must lie in (-180, 180] deg");
-      rc.predict.window_end_rad = units::DegToRad(e);
-    }
-    if (p.contains("free")) {
+  if (d.predict) {
+    rc.predict.points = d.predict->points;
+    if (d.predict->window_end_deg)
+      rc.predict.window_end_rad = units::DegToRad(*d.predict->window_end_deg);
+    if (d.predict->free) {
       rc.predict.free.clear();
-      const auto fr = r.Strings(p.at("free"), "/predict/free");
-      for (size_t k = 0; k < fr.size(); ++k) {
+      const Names& fr = *d.predict->free;
+      for (std::size_t k = 0; k < fr.size(); ++k) {
         const auto nu = NuisanceByName(fr[k]);
-        if (!nu)
-          r.Fail("/predict/free/" + std::to_string(k),
-                 "\"" + fr[k] +
-                     "\" is not a nuisance (peg_offset_bar, "
-                     "peg_offset_pre_bar, tdc_offset_deg, ivc_temperature_K, "
-                     "ivc_pressure_bar)");
+        if (!nu) {
+          fail("/predict/free/" + std::to_string(k),
+               "\"" + fr[k] +
+                   "\" is not a nuisance (peg_offset_bar, peg_offset_pre_bar, tdc_offset_deg, "
+                   "ivc_temperature_K, ivc_pressure_bar)");
+          continue;
+        }
         rc.predict.free.push_back(*nu);
       }
     }
   }
+  rc.gates = d.gates.g;
+  rc.multistart = d.multistart.m;
+  if (d.cross_validate) rc.cross_validate_folds = d.cross_validate->folds;
+}
 
-  // Verdict gates.
-  if (doc.contains("gates")) {
-    const Json& g = doc.at("gates");
-    r.Object(g, "/gates",
-             {"ignition", "min_combustion_efficiency", "max_rms_bar", "parameter_at_bound",
-              "max_compression_ratio_change", "max_prior_sigma", "max_ivc_pressure_departure_pct",
-              "max_energy_closure_error", "require_convergence", "max_relative_sigma"});
-    auto& o = rc.gates;
-    if (g.contains("ignition")) o.ignition = r.Bool(g.at("ignition"), "/gates/ignition");
-    if (g.contains("min_combustion_efficiency")) {
-      o.min_combustion_efficiency =
-          r.NonNegative(g.at("min_combustion_efficiency"), "/gates/min_combustion_efficiency");
-      if (o.min_combustion_efficiency > 1)
-        r.Fail("/gates/min_combustion_efficiency",
-               "= " + Num(o.min_combustion_efficiency) + ": must lie in [0, 1] (0: off)");
-    }
-    if (g.contains("max_rms_bar"))
-      o.max_rms_bar = r.NonNegative(g.at("max_rms_bar"), "/gates/max_rms_bar");
-    if (g.contains("parameter_at_bound"))
-      o.parameter_at_bound = r.Bool(g.at("parameter_at_bound"), "/gates/parameter_at_bound");
-    if (g.contains("max_compression_ratio_change"))
-      o.max_compression_ratio_change = r.NonNegative(g.at("max_compression_ratio_change"),
-                                                     "/gates/max_compression_ratio_change");
-    if (g.contains("max_prior_sigma"))
-      o.max_prior_sigma = r.NonNegative(g.at("max_prior_sigma"), "/gates/max_prior_sigma");
-    if (g.contains("max_energy_closure_error"))
-      o.max_energy_closure_error =
-          r.NonNegative(g.at("max_energy_closure_error"), "/gates/max_energy_closure_error");
-    if (g.contains("require_convergence"))
-      o.require_convergence = r.Bool(g.at("require_convergence"), "/gates/require_convergence");
-    if (g.contains("max_relative_sigma"))
-      o.max_relative_sigma = r.NonNegative(g.at("max_relative_sigma"), "/gates/max_relative_sigma");
-    if (g.contains("max_ivc_pressure_departure_pct"))
-      o.max_ivc_pressure_departure_pct = r.NonNegative(g.at("max_ivc_pressure_departure_pct"),
-                                                       "/gates/max_ivc_pressure_departure_pct");
+/// The recipe of `doc`; problems name the --set item of `origins` a value came from.
+Recipe ReadRecipe(const Json& doc, const std::string& label, const std::string& dir,
+                  const SetOrigins* origins) {
+  RefuseOtherFileKind(doc, label, "calibration recipe");
+  Recipe rc;
+  rc.label = label;
+  rc.dir = dir;
+  rc.document = doc.dump();
+  DocumentProblems pr(label, origins);
+  if (!doc.is_object()) {
+    pr.Add("", "/: expected an object, got " + JsonKind(doc));
+    pr.ThrowIfAny();
   }
-
-  // Multi-start global search.
-  if (doc.contains("multistart")) {
-    const Json& m = doc.at("multistart");
-    r.Object(m, "/multistart", {"starts", "design", "seed", "threads"});
-    auto& o = rc.multistart;
-    if (m.contains("starts")) o.starts = r.Integer(m.at("starts"), "/multistart/starts", 1, 4096);
-    if (m.contains("design"))
-      o.design = r.Choice(m.at("design"), "/multistart/design", {"sobol", "lhs"});
-    if (m.contains("seed"))
-      o.seed = static_cast<unsigned long long>(
-          r.Integer(m.at("seed"), "/multistart/seed", 0, 2147483647));
-    if (m.contains("threads"))
-      o.threads = r.Integer(m.at("threads"), "/multistart/threads", 0, 256);
-  }
-
-  // K-fold cross-validation.
-  if (doc.contains("cross_validate")) {
-    const Json& c = doc.at("cross_validate");
-    r.Object(c, "/cross_validate", {"folds"});
-    r.Require(c, "/cross_validate", "folds");
-    rc.cross_validate_folds = r.Integer(c.at("folds"), "/cross_validate/folds", 2, 1000);
-  }
+  RecipeDoc d;
+  DocumentReader reader(doc, &pr);
+  d.Serialize(&reader);
+  reader.ReportUnknownKeys();
+  pr.ThrowIfAny();
+  Assemble(d, &rc, &pr);
+  pr.ThrowIfAny();
   return rc;
+}
+
+}  // namespace
+
+Recipe RecipeFromJson(const Json& doc, const std::string& label, const std::string& dir) {
+  return ReadRecipe(doc, label, dir, nullptr);
 }
 
 Recipe LoadRecipe(const std::string& path, const std::vector<std::string>& sets) {
   Json doc = LoadJsonFile(path);
+  WriteDefaultsOfSets<RecipeDoc>(&doc, sets);
   ApplyOverrides(doc, sets, path);
   const std::string dir = fs::path(path).parent_path().string();
-  Recipe rc = RecipeFromJson(doc, path, dir.empty() ? "." : dir);
+  const SetOrigins origins = OriginsOf(sets);
+  Recipe rc = ReadRecipe(doc, path, dir.empty() ? "." : dir, &origins);
   rc.path = path;
   rc.overrides = sets;
-  const Reader r(path);
   auto require_file = [&](const char* ptr, const std::string& file) {
     std::error_code ec;
     if (fs::is_regular_file(file, ec)) return;
-    r.Fail(ptr, fs::exists(file, ec)
-                    ? "\"" + file + "\" is not a regular file (a directory, FIFO or device)"
-                    : "no such file \"" + file + "\" (paths are relative to the recipe)");
+    throw ConfigError(path + ": " + ptr + ": " +
+                      (fs::exists(file, ec)
+                           ? "\"" + file + "\" is not a regular file (a directory, FIFO or device)"
+                           : "no such file \"" + file + "\" (paths are relative to the recipe)"));
   };
   require_file("/model", rc.model_path);
   require_file("/measurements", rc.measurements_path);
   return rc;
 }
+
+Json schema::RecipeBody() { return SchemaWriter::Of<RecipeDoc>(); }
+
+std::string schema::RecipeKeyTable() { return KeyTableWriter::Of<RecipeDoc>(); }
 
 }  // namespace idisim::io

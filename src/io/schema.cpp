@@ -36,7 +36,7 @@ const std::vector<Kind>& Kinds() {
       {"recipe", "idisim calibration recipe",
        "What a calibration frees, on which points, with which weights, loss and solver "
        "(docs/calibration.md).",
-       schema::RecipeBody},
+       schema::RecipeBody, schema::RecipeKeyTable},
       {"scenario", "idisim transient scenario",
        "A load-acceptance transient of a model with its transient hardware (docs/transient.md).",
        schema::ScenarioBody, schema::ScenarioKeyTable},

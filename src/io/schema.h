@@ -2,14 +2,13 @@
 // registries and key lists (docs/schema/README.md): `idisim schema KIND`, docs/schema/*.json.
 // SPDX-License-Identifier: MIT
 //
-// Each loader builds the schema of its file kind from the tables it checks files against
-// (model_json.cpp: the field registry and the explicit keys; measurements.cpp, scenario_json.cpp,
-// study_json.cpp, governor_recipe_json.cpp, multi_model_json.cpp: their key lists), so that a key
-// added to a loader appears in the schema. The calibration recipe's loader (recipe_json.cpp) keeps
-// its key lists inline; recipe_schema.cpp asks the loader itself for them (the "allowed: ..." list
-// of its unknown-key message, object by object), so there too the loader is the one source. A
-// schema says less than the loader (cross-field rules, files on disk, conditional sections are the
-// loader's): a file that fails the schema fails the loader, not necessarily the other way round.
+// Each loader builds the schema of its file kind from the tables it checks files against: the
+// model's from the field registry and the explicit keys (model_json.cpp); the formats on the
+// document layer (scenario, targets recipe, multi-cylinder file, calibration recipe) from their
+// rows (io/document.h); measurements.cpp and study_json.cpp from their key lists. A key added to a
+// loader thus appears in the schema. A schema says less than the loader (cross-field rules, files
+// on disk, conditional sections are the loader's): a file that fails the schema fails the loader,
+// not necessarily the other way round.
 #pragma once
 
 #include <initializer_list>
@@ -61,14 +60,15 @@ Json String(const std::vector<std::string>& values = {}, const std::string& doc 
 
 /// The schema bodies, each defined next to the loader whose tables it reads (without $schema,
 /// $id and title, which JsonSchemaFor adds).
-Json ModelFileBody();            // model_json.cpp
-Json MultiModelBody();           // multi_model_json.cpp
-Json MeasurementSetBody();       // measurements.cpp
-Json RecipeBody();               // recipe_schema.cpp: the key lists of recipe_json.cpp's loader
-Json ScenarioBody();             // scenario_json.cpp
-std::string ScenarioKeyTable();  // scenario_json.cpp
-Json StudyBody();                // study_json.cpp
-Json TargetsRecipeBody();        // governor_recipe_json.cpp
+Json ModelFileBody();                 // model_json.cpp
+Json MultiModelBody();                // multi_model_json.cpp
+Json MeasurementSetBody();            // measurements.cpp
+Json RecipeBody();                    // recipe_json.cpp
+std::string RecipeKeyTable();         // recipe_json.cpp
+Json ScenarioBody();                  // scenario_json.cpp
+std::string ScenarioKeyTable();       // scenario_json.cpp
+Json StudyBody();                     // study_json.cpp
+Json TargetsRecipeBody();             // governor_recipe_json.cpp
 std::string TargetsRecipeKeyTable();  // governor_recipe_json.cpp
 
 }  // namespace schema

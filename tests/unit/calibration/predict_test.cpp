@@ -361,9 +361,9 @@ TEST_CASE("a stage's window_end_deg is validated with the pointer named", "[cali
   CHECK(load(R"({"free": "all", "window_end_deg": -30})").stages[0].window_end_rad ==
         Approx(-30 * M_PI / 180));
   CHECK_FALSE(load(R"({"free": "all"})").stages[0].window_end_rad.has_value());
-  CHECK_THROWS_WITH(
-      load(R"({"free": "all", "window_end_deg": 200})"),
-      Catch::Contains("r.json: /stages/0/window_end_deg") && Catch::Contains("(-180, 180]"));
+  CHECK_THROWS_WITH(load(R"({"free": "all", "window_end_deg": 200})"),
+                    Catch::Contains("r.json: /stages/0/window_end_deg = 200: violated constraint "
+                                    "window_end_deg <= 180"));
   CHECK_THROWS_WITH(load(R"({"free": "all", "window_end_deg": "tdc"})"),
                     Catch::Contains("/stages/0/window_end_deg"));
 }

@@ -127,7 +127,8 @@ TEST_CASE("stages, loss and solver options are validated", "[calibration][recipe
   REQUIRE_THROWS_WITH(Parse(j), Contains("/stages/0/points"));
   j = Base();
   j["loss"] = "l2";
-  REQUIRE_THROWS_WITH(Parse(j), Contains("/loss = \"l2\": expected one of"));
+  REQUIRE_THROWS_WITH(Parse(j),
+                      Contains("/loss = \"l2\": violated constraint loss in {\"trivial\""));
   j = Base();
   j["solver"] = {{"linear_solver", "SPARSE_SCHUR"}};
   REQUIRE_THROWS_WITH(Parse(j), Contains("/solver/linear_solver"));
@@ -152,7 +153,9 @@ TEST_CASE("missing model or measurement files are named", "[calibration][recipe]
   j["model"] = kRoot + "/models/ricardo-e6/engine.json";
   const std::string s = WriteRecipe("ok.json", j);
   REQUIRE(LoadRecipe(s, {"/free/0/upper=0.5"}).free[0].upper == 0.5);
-  REQUIRE_THROWS_WITH(LoadRecipe(s, {"/solver/max_iterations=5"}), Contains("no such key"));
+  // A key the recipe leaves out but that has a default is reached too.
+  REQUIRE(LoadRecipe(s, {"/solver/max_iterations=5"}).solver.max_iterations == 5);
+  REQUIRE_THROWS_WITH(LoadRecipe(s, {"/solver/max_iteration=5"}), Contains("no such key"));
   REQUIRE_THROWS_WITH(LoadRecipe(s, {"/free/0/upper=\"x\""}), Contains("/free/0/upper"));
 }
 
