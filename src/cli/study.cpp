@@ -31,6 +31,7 @@
 #include "core/errors.h"
 #include "io/files.h"
 #include "io/html_report.h"
+#include "io/key_suggest.h"
 #include "io/model_json.h"
 #include "io/outputs.h"
 #include "io/study_json.h"
@@ -1088,6 +1089,10 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
       std::vector<std::size_t> table_row(st.runs.size());
       int failed = 0, resumed = 0;
       Json failures = Json::array();
+      // Window figures that some complete run has, and the figure names of the runs (for a
+      // suggestion when a window names a figure no run has).
+      std::set<std::string> window_figures_seen;
+      std::vector<std::string> figure_names;
       for (int i = 0; i < n; ++i) {
         const io::StudyRun& r = st.runs[i];
         const RunRecord& rec = recs[i];
@@ -1101,6 +1106,10 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
         if (rec.complete && !rec.summary.empty()) {
           const auto figures = SummaryFigures(Json::parse(rec.summary));
           for (const auto& kv : figures) row.push_back(kv);
+          for (const auto& kv : figures) {
+            if (kv.second.is_number()) window_figures_seen.insert(kv.first);
+            if (figure_names.size() < figures.size()) figure_names.push_back(kv.first);
+          }
           if (!st.windows.empty()) {
             bool inside = true;
             double worst = 0;
@@ -1129,6 +1138,17 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
         resumed += rec.resumed ? 1 : 0;
         table_row[i] = table.rows.size();
         table.Add(row);
+      }
+      // A window whose figure no complete run has is a misspelling or a figure of another kind
+      // of run: every row is outside it. Say so, with the nearest figure.
+      std::vector<std::string> study_warnings;
+      for (const auto& [k, lohi] : st.windows) {
+        if (figure_names.empty() || window_figures_seen.count(k)) continue;
+        const std::string hint = io::Suggest(k, figure_names);
+        study_warnings.push_back("/windows/" + k + ": no run has the figure " + k +
+                                 (hint.empty() ? "" : " (did you mean " + hint + "?)") +
+                                 "; within_windows is false for every run");
+        std::fprintf(stderr, "idisim study: warning: %s\n", study_warnings.back().c_str());
       }
       Outputs out;
       out.dir = stage->dir();
@@ -1171,6 +1191,7 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
       sj["runs_resumed"] = resumed;
       sj["runs_failed"] = failed;
       sj["failures"] = failures;
+      sj["warnings"] = study_warnings;
       sj["jobs"] = jobs;
       sj["mpi_ranks"] = w.size;
       sj["wall_time_s"] = wall;

@@ -276,6 +276,32 @@ TEST_CASE("study: a steady base runs simulate for every value", "[cli][study]") 
   CHECK(fs::exists(dir / "out" / "plots" / "fuel_kpi.csv"));
 }
 
+TEST_CASE("study: a window on a figure no run has is a warning with the nearest figure",
+          "[cli][study]") {
+  const fs::path dir = FreshDir("study_window_typo");
+  fs::create_directories(dir);
+  Json s = {
+      {"format_version", 1},
+      {"name", "steady"},
+      {"base", {{"model", kSrc + "/models/ricardo-e6/engine.json"}, {"speed_rpm", 1500}}},
+      {"windows", {{"imep_net_bra", {5, 15}}, {"imep_net_bar", {5, 15}}}},
+      {"designs",
+       Json::array({{{"name", "fuel"},
+                     {"sweep", {{"pointer", "/operating_point/fuel_mg"}, {"values", {25}}}}}})}};
+  std::ofstream(dir / "study.json") << s.dump(2);
+  std::string err;
+  REQUIRE(RunCli("study " + (dir / "study.json").string() + " --no-plot --out " +
+                     (dir / "out").string(),
+                 &err) == 0);
+  CHECK(err.find("warning: /windows/imep_net_bra: no run has the figure imep_net_bra (did you "
+                 "mean imep_net_bar?); within_windows is false for every run") !=
+        std::string::npos);
+  const auto study = Json::parse(Read(dir / "out" / "study.json"));
+  REQUIRE(study.at("warnings").size() == 1);
+  const auto rows = Json::parse(Read(dir / "out" / "results.json"));
+  CHECK(rows[0].at("within_windows") == false);
+}
+
 TEST_CASE("study: bad input exits 2 naming the file and pointer and writes nothing",
           "[cli][study]") {
   const fs::path dir = FreshDir("study_bad");
