@@ -26,6 +26,7 @@
 #include "core/units.h"
 #include "io/measurements.h"
 #include "io/model_json.h"
+#include "io/schema.h"
 #include "io/version.h"
 
 namespace py = pybind11;
@@ -265,6 +266,51 @@ PYBIND11_MODULE(idisim, m) {
       PyErr_SetString(error.ptr(), e.what());
     }
   });
+
+  m.def(
+      "schema", [](const std::string& kind) { return ToPython(io::JsonSchemaFor(kind)); },
+      py::arg("kind"),
+      "The JSON Schema (draft 2020-12) of an input file kind as a dict, as `idisim schema KIND` "
+      "prints it: 'model', 'multi-model', 'measurement-set', 'recipe', 'scenario', 'study', "
+      "'targets-recipe'. An unknown kind raises ConfigError naming the kinds.");
+  m.def(
+      "keys",
+      [](const std::string& kind) {
+        // Rows of the Markdown key table: key, kind, range, default, meaning.
+        const std::string table = io::KeyTableFor(kind);
+        py::list rows;
+        std::size_t line_no = 0, pos = 0;
+        while (pos < table.size()) {
+          const std::size_t end = table.find('\n', pos);
+          const std::string line = table.substr(pos, end - pos);
+          pos = end == std::string::npos ? table.size() : end + 1;
+          if (line_no++ < 2) continue;  // header and rule
+          std::vector<std::string> cells;
+          std::size_t a = 1;
+          for (std::size_t b; (b = line.find(" | ", a)) != std::string::npos; a = b + 3)
+            cells.push_back(line.substr(a, b - a));
+          cells.push_back(line.substr(a, line.size() - a - 2));
+          for (auto& c : cells) {
+            while (!c.empty() && c.front() == ' ') c.erase(c.begin());
+            while (!c.empty() && c.back() == ' ') c.pop_back();
+          }
+          if (cells.size() != 5) continue;
+          py::dict row;
+          const char* names[] = {"key", "kind", "range", "default", "meaning"};
+          for (int k = 0; k < 5; ++k) {
+            std::string c = cells[static_cast<std::size_t>(k)];
+            if (k == 0 && c.size() >= 2 && c.front() == '`' && c.back() == '`')
+              c = c.substr(1, c.size() - 2);
+            row[names[k]] = c;
+          }
+          rows.append(row);
+        }
+        return rows;
+      },
+      py::arg("kind"),
+      "Every key of a file kind read by the document layer ('scenario', 'targets-recipe', "
+      "'recipe') as a list of dicts {key, kind, range, default, meaning}, the table of "
+      "`idisim schema KIND --keys`. Another kind raises ConfigError.");
 
   m.def("executable", &Executable,
         "The idisim binary that study() runs: $IDISIM_EXE, else the installed binary beside this "

@@ -334,3 +334,21 @@ def test_bad_trace_raises_data_error_with_file_and_line(tmp_path):
     with pytest.raises(idisim.DataError):
         idisim.analyze(tmp_path / "set.json", E6, tmp_path / "py")
     assert not (tmp_path / "py").exists()
+
+
+def test_schema_and_keys_are_the_cli_tables():
+    s = idisim.schema("scenario")
+    assert s["$schema"].startswith("https://json-schema.org/draft/2020-12")
+    assert s["properties"]["stop"]["properties"]["converged_cycles"]["default"] == 3
+    rows = idisim.keys("scenario")
+    by_key = {r["key"]: r for r in rows}
+    assert by_key["/speed_rpm"]["range"] == "100 … 10000"
+    assert by_key["/speed_rpm"]["default"] == "required"
+    assert by_key["/stop/stall_speed_rpm"]["default"] == "300"
+    out = subprocess.run([idisim.executable(), "schema", "scenario", "--keys"], check=True,
+                         capture_output=True, text=True).stdout
+    assert len(rows) == len(out.splitlines()) - 2
+    with pytest.raises(idisim.ConfigError, match="the key table is generated for the kinds"):
+        idisim.keys("model")
+    with pytest.raises(idisim.ConfigError, match="unknown schema kind"):
+        idisim.schema("modle")
