@@ -35,6 +35,20 @@ std::vector<std::string> Tokens(const std::string& path) {
   return out;
 }
 
+/// RFC 6901: "~1" → "/", "~0" → "~".
+std::string Unescape(const std::string& token) {
+  std::string out;
+  for (std::size_t i = 0; i < token.size(); ++i) {
+    if (token[i] == '~' && i + 1 < token.size() && (token[i + 1] == '0' || token[i + 1] == '1')) {
+      out += token[i + 1] == '1' ? '/' : '~';
+      ++i;
+    } else {
+      out += token[i];
+    }
+  }
+  return out;
+}
+
 /// "x >= 1", "x < 2": a bound of a row in the model reader's grammar.
 std::string Bound(const std::string& name, const char* op, double v) {
   return name + " " + op + " " + document_detail::Num(v);
@@ -80,7 +94,8 @@ void DocumentReader::Declare(const std::string& pointer, bool descend) {
 
 const Json* DocumentReader::Find(const std::string& pointer) const {
   const Json* node = &root_;
-  for (const std::string& token : Tokens(pointer)) {
+  for (const std::string& escaped : Tokens(pointer)) {
+    const std::string token = Unescape(escaped);
     if (node->is_array()) {  // an element of an array of objects
       std::size_t i = 0;
       for (char c : token)
@@ -97,17 +112,19 @@ const Json* DocumentReader::Find(const std::string& pointer) const {
   return node;
 }
 
-void DocumentReader::Missing(const DocRow& row, const std::string& p) {
+bool DocumentReader::BlockedByParent(const std::string& p) {
   // A key below a value that is there but not an object: that value is the problem, once.
   for (std::string q = Parent(p); !q.empty(); q = Parent(q)) {
     const Json* up = Find(q);
     if (up == nullptr) continue;
-    if (!up->is_object()) {
-      if (opaque_.insert(q).second) Problem(q, q + ": expected an object, got " + JsonGot(*up));
-      return;
-    }
-    break;
+    if (up->is_object()) return false;
+    if (opaque_.insert(q).second) Problem(q, q + ": expected an object, got " + JsonGot(*up));
+    return true;
   }
+  return false;
+}
+
+void DocumentReader::Missing(const DocRow& row, const std::string& p) {
   Problem(p, "missing key " + p + (row.doc.empty() ? "" : " (" + row.doc + ")"));
 }
 
@@ -293,7 +310,8 @@ Json SchemaWriter::Leaf(const DocRow& row, const char* type) {
     s = Decorate(row, std::move(s));
   }
   if (row.has_default && !row.omit_at_default) {
-    if (t == "number" || t == "integer") s["default"] = row.default_number;
+    if (t == "number") s["default"] = row.default_number;
+    if (t == "integer") s["default"] = static_cast<long long>(row.default_number);
     if (t == "boolean") s["default"] = row.default_number != 0;
     if (t == "string") s["default"] = row.default_text;
   }
@@ -314,10 +332,11 @@ void SchemaWriter::Put(const DocRow& row, Json s, bool required) {
   close(*node);
   for (std::size_t i = 0; i + 1 < tokens.size(); ++i) {
     Json& props = (*node)["properties"];
-    const bool is_new = !props.contains(tokens[i]);
     Json& child = props[tokens[i]];
     close(child);
-    if (is_new && required) (*node)["required"].push_back(tokens[i]);
+    bool listed = false;
+    for (const Json& r : (*node)["required"]) listed = listed || r == tokens[i];
+    if (required && !listed) (*node)["required"].push_back(tokens[i]);
     node = &child;
   }
   (*node)["properties"][tokens.back()] = std::move(s);

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -148,6 +149,8 @@ class DefaultFiller {
 class DocumentReader {
  public:
   DocumentReader(const Json& root, DocumentProblems* problems) : root_(root), pr_(problems) {}
+  /// The reader keeps a reference to the document: a temporary would not outlive it.
+  DocumentReader(Json&& root, DocumentProblems* problems) = delete;
 
   template <typename T>
   void Visit(const DocRow& row, T* value) {
@@ -155,7 +158,7 @@ class DocumentReader {
     Declare(p, document_detail::IsDocument<T>::value || IsContainer<T>());
     const Json* v = Find(p);
     if (v == nullptr) {
-      Absent(row, p, value);
+      if (!BlockedByParent(p)) Absent(row, p, value);
       return;
     }
     Read(row, p, *v, value);
@@ -200,6 +203,8 @@ class DocumentReader {
     }
   }
   void Missing(const DocRow& row, const std::string& p);
+  /// True (and the problem named once) when a parent of `p` is in the document but no object.
+  bool BlockedByParent(const std::string& p);
   void Problem(const std::string& p, const std::string& message) { pr_->Add(p, message); }
   void Violation(const std::string& p, const Json& v, const std::string& rule);
   bool Expect(const std::string& p, const Json& v, bool ok, const char* what);
@@ -211,6 +216,27 @@ class DocumentReader {
   void Read(const DocRow& row, const std::string& p, const Json& v, double* out);
   /// An integer in the row's range; false after a problem.
   bool Integer(const DocRow& row, const std::string& p, const Json& v);
+  /// An integer that the member's type holds; false after a problem.
+  template <typename I>
+  bool FitsIn(const DocRow& row, const std::string& p, const Json& v) {
+    using L = std::numeric_limits<I>;
+    const std::string name = document_detail::LastToken(row.key);
+    if (v.is_number_unsigned()) {
+      if (v.get<unsigned long long>() <= static_cast<unsigned long long>(L::max())) return true;
+    } else {
+      const long long x = v.get<long long>();
+      if (x < 0 && !L::is_signed) {
+        Violation(p, v, name + " >= 0");
+        return false;
+      }
+      if (x >= static_cast<long long>(L::min()) &&
+          (x < 0 ||
+           static_cast<unsigned long long>(x) <= static_cast<unsigned long long>(L::max())))
+        return true;
+    }
+    Violation(p, v, name + " <= " + std::to_string(L::max()));
+    return false;
+  }
   void Read(const DocRow& row, const std::string& p, const Json& v, bool* out);
   void Read(const DocRow& row, const std::string& p, const Json& v, std::string* out);
   void Read(const DocRow& row, const std::string& p, const Json& v, Json* out);
@@ -218,7 +244,7 @@ class DocumentReader {
   template <typename I>
   std::enable_if_t<document_detail::kIsInteger<I>> Read(const DocRow& row, const std::string& p,
                                                         const Json& v, I* out) {
-    if (Integer(row, p, v)) *out = v.get<I>();
+    if (Integer(row, p, v) && FitsIn<I>(row, p, v)) *out = v.get<I>();
   }
 
   template <typename E>
@@ -352,6 +378,7 @@ class DocumentWriter {
  public:
   template <typename T>
   void Visit(const DocRow& row, T* value) {
+    if (defaults_only_ && !row.has_default && !document_detail::IsDocument<T>::value) return;
     if constexpr (document_detail::IsOptional<T>::value) {
       if (!value->has_value()) return;
       Put(row.key, Write(row, &**value));
@@ -368,6 +395,17 @@ class DocumentWriter {
   static Json Of(const S& s) {
     DocumentWriter w;
     const_cast<S&>(s).Serialize(&w);  // Serialize only reads through a writer
+    return w.out_;
+  }
+  /// The keys of S that have a default, with it (nested structs included).
+  template <typename S>
+  static Json DefaultsOf() {
+    S s{};
+    DefaultFiller filler;
+    s.Serialize(&filler);
+    DocumentWriter w;
+    w.defaults_only_ = true;
+    s.Serialize(&w);
     return w.out_;
   }
 
@@ -426,6 +464,7 @@ class DocumentWriter {
   }
 
   Json out_ = Json::object();
+  bool defaults_only_ = false;
 };
 
 /// Writes the JSON Schema of a document type (draft 2020-12 keywords).
@@ -475,6 +514,7 @@ class SchemaWriter {
       DocRow item = row;
       item.doc.clear();
       item.has_default = false;
+      item.non_empty = false;
       a["items"] = SchemaOf<typename T::value_type>(item);
       if (row.non_empty) a["minItems"] = 1;
       return a;
@@ -484,6 +524,7 @@ class SchemaWriter {
       DocRow item = row;
       item.doc.clear();
       item.has_default = false;
+      item.non_empty = false;
       o["additionalProperties"] = SchemaOf<typename T::value_type::second_type>(item);
       if (row.non_empty) o["minProperties"] = 1;
       return o;
@@ -541,9 +582,9 @@ class KeyTableWriter {
     } else if constexpr (std::is_same_v<T, Json>) {
       return "any";
     } else if constexpr (document_detail::IsVector<T>::value) {
-      return "array of " + KindOf<typename T::value_type>(row) + "s";
+      return "array of " + Plural(KindOf<typename T::value_type>(row));
     } else if constexpr (document_detail::IsMap<T>::value) {
-      return "map of " + KindOf<typename T::value_type::second_type>(row) + "s";
+      return "map of " + Plural(KindOf<typename T::value_type::second_type>(row));
     } else if constexpr (document_detail::IsVariant<T>::value) {
       return Alternatives(row, static_cast<T*>(nullptr));
     } else {
@@ -581,6 +622,13 @@ class KeyTableWriter {
     (Inside<Ts>(p), ...);
   }
 
+  /// "numbers", "values", "(object or array of objects)": the entries of an array or a map.
+  static std::string Plural(const std::string& kind) {
+    if (kind.find(' ') != std::string::npos) return "(" + kind + ")";
+    if (kind == "any") return "values";
+    return kind + "s";
+  }
+
   template <typename... Ts>
   static std::string Alternatives(const DocRow& row, std::variant<Ts...>*) {
     std::string out;
@@ -599,10 +647,7 @@ class KeyTableWriter {
 void WriteDefaultsOfSets(Json* j, const Json& defaults, const std::vector<std::string>& sets);
 template <typename S>
 void WriteDefaultsOfSets(Json* j, const std::vector<std::string>& sets) {
-  S s{};
-  DefaultFiller filler;
-  s.Serialize(&filler);
-  WriteDefaultsOfSets(j, DocumentWriter::Of(s), sets);
+  WriteDefaultsOfSets(j, DocumentWriter::DefaultsOf<S>(), sets);
 }
 
 }  // namespace idisim::io

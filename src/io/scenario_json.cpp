@@ -76,6 +76,9 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
   file.Serialize(&reader);
   reader.ReportUnknownKeys();
   if (problems.Empty()) CheckScenario(file.scenario, &problems);
+  if (model_override.empty() && file.scenario.model_path.empty())
+    problems.Add("/model",
+                 "/model = \"\": violated constraint model is not empty (or give --model)");
   problems.ThrowIfAny();
 
   LoadedScenario out;

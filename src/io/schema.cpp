@@ -42,7 +42,7 @@ const std::vector<Kind>& Kinds() {
        schema::ScenarioBody, schema::ScenarioKeyTable},
       {"study", "idisim study file",
        "Sweeps, grids, designs and ensembles run by idisim study (docs/studies.md).",
-       schema::StudyBody},
+       schema::StudyBody, schema::StudyKeyTable},
       {"targets-recipe", "idisim fit-targets (governor) recipe",
        "Constants fitted to steady and transient targets by idisim fit-targets "
        "(docs/transient.md, \"Fitting the governor\").",

@@ -4,8 +4,8 @@
 //
 // Each loader builds the schema of its file kind from the tables it checks files against: the
 // model's from the field registry and the explicit keys (model_json.cpp); the formats on the
-// document layer (scenario, targets recipe, multi-cylinder file, calibration recipe) from their
-// rows (io/document.h); measurements.cpp and study_json.cpp from their key lists. A key added to a
+// document layer (scenario, targets recipe, multi-cylinder file, calibration recipe, study) from
+// their rows (io/document.h); measurements.cpp from its key lists. A key added to a
 // loader thus appears in the schema. A schema says less than the loader (cross-field rules, files
 // on disk, conditional sections are the loader's): a file that fails the schema fails the loader,
 // not necessarily the other way round.
@@ -68,6 +68,7 @@ std::string RecipeKeyTable();         // recipe_json.cpp
 Json ScenarioBody();                  // scenario_json.cpp
 std::string ScenarioKeyTable();       // scenario_json.cpp
 Json StudyBody();                     // study_json.cpp
+std::string StudyKeyTable();          // study_json.cpp
 Json TargetsRecipeBody();             // governor_recipe_json.cpp
 std::string TargetsRecipeKeyTable();  // governor_recipe_json.cpp
 

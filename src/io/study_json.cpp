@@ -7,11 +7,13 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <stdexcept>
+#include <variant>
 
 #include "core/errors.h"
-#include "io/key_suggest.h"
+#include "io/document.h"
 #include "io/multi_model_json.h"
 #include "io/schema.h"
 #include "io/text.h"
@@ -29,78 +31,176 @@ std::string Got(const Json& v) {
   return s;
 }
 
-// The key lists of a study file (and of its schema, schema::StudyBody).
-const std::vector<std::string> kStudyTopKeys = {"format_version", "name",      "description",
-                                                "base",           "run_plots", "per_degree",
-                                                "windows",        "designs"};
-const std::vector<std::string> kStudyTopRequired = {"format_version", "name", "base", "designs"};
-const std::vector<std::string> kBaseKeys = {"scenario", "model",     "cylinder_model",
-                                            "set",      "speed_rpm", "fuel_mg"};
-/// A parameter of a sweep or grid factor, and its "range" of values.
-const std::vector<std::string> kParameterKeys = {"pointer", "values", "range",
-                                                 "scale",   "offset", "labels"};
-const std::vector<std::string> kValueRangeKeys = {"from", "to", "count", "log"};
-const std::vector<std::string> kValueRangeRequired = {"from", "to", "count"};
-/// Latin hypercube and Sobol designs, and the ranges they sample.
-const std::vector<std::string> kLatinHypercubeKeys = {"samples", "seed", "ranges"};
-const std::vector<std::string> kSobolKeys = {"samples", "ranges"};
-const std::vector<std::string> kSampledRequired = {"samples", "ranges"};
-const std::vector<std::string> kSampledRangeKeys = {"pointer", "from", "to", "log"};
-const std::vector<std::string> kSampledRangeRequired = {"pointer", "from", "to"};
-const std::vector<std::string> kEnsembleKeys = {"from",       "samples",       "seed",
-                                                "linearised", "fd_step_sigma", "parameters"};
-const std::vector<std::string> kRunKeys = {"name", "scenario", "set"};
-/// The design kinds; a design holds "name", optionally "set", and one of them.
-const std::vector<std::string> kKinds = {"sweep", "grid",     "latin_hypercube",
-                                         "sobol", "ensemble", "runs"};
+// The documents of a study file (io/document.h): keys, kinds, ranges and defaults. The values
+// that depend on the base run ("base", scale and offset of a base value) and the rules across
+// keys are the loader's, after reading.
 
-// Strict objects: every key known, the required ones present.
-void CheckKeys(const Json& obj, const std::string& at, const std::vector<std::string>& allowed,
-               const std::vector<std::string>& required = {}) {
-  if (!obj.is_object()) throw ConfigError(at + ": expected an object, got " + Got(obj));
-  for (auto it = obj.begin(); it != obj.end(); ++it) {
-    if (std::find(allowed.begin(), allowed.end(), it.key()) != allowed.end()) continue;
-    const std::string near = Suggest(it.key(), allowed);
-    std::string known;
-    for (const auto& a : allowed) known += (known.empty() ? "" : ", ") + a;
-    throw ConfigError(at + "/" + it.key() + ": unknown key" +
-                      (near.empty() ? "" : " (did you mean \"" + near + "\"?)") +
-                      "; allowed here: " + known);
+/// A set of model or scenario values {"/pointer": value}: checked by SetItems.
+using SetDoc = std::optional<Json>;
+
+struct ValueRangeDoc {
+  double from = 0, to = 0;
+  int count = 0;
+  bool log = false;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("from").Doc("first value"), &from);
+    a->Visit(Key("to").Doc("last value"), &to);
+    a->Visit(Key("count").Range(1, 1000000).Doc("number of values"), &count);
+    a->Visit(Key("log").Default(0).Doc("spaced evenly in log (from, to > 0)"), &log);
   }
-  for (const auto& r : required)
-    if (!obj.contains(r)) throw ConfigError(at + "/" + r + ": missing (required)");
-}
+};
 
-std::string String(const Json& obj, const std::string& key, const std::string& at) {
-  const Json& v = obj.at(key);
-  if (!v.is_string()) throw ConfigError(at + "/" + key + ": expected a string, got " + Got(v));
-  return v.get<std::string>();
-}
+/// A parameter of a sweep or grid factor: a pointer and one of values, range, scale, offset.
+struct ParameterDoc {
+  std::string pointer;
+  std::optional<std::vector<Json>> values;
+  std::optional<ValueRangeDoc> range;
+  std::optional<std::vector<double>> scale, offset;
+  std::optional<std::vector<std::string>> labels;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("pointer").Doc("a key of the base scenario or of its model"), &pointer);
+    a->Visit(Key("values").Doc("the values: numbers, strings, true/false or \"base\""), &values);
+    a->Visit(Key("range").Doc("evenly spaced values {from, to, count, log}"), &range);
+    a->Visit(Key("scale").Doc("factors on the base value"), &scale);
+    a->Visit(Key("offset").Doc("offsets to the base value"), &offset);
+    a->Visit(Key("labels").Doc("one run name per value"), &labels);
+  }
+};
 
-bool Bool(const Json& obj, const std::string& key, const std::string& at, bool def) {
-  if (!obj.contains(key)) return def;
-  const Json& v = obj.at(key);
-  if (!v.is_boolean())
-    throw ConfigError(at + "/" + key + ": expected true or false, got " + Got(v));
-  return v.get<bool>();
-}
+/// A factor: one parameter, or several moved together.
+using FactorDoc = std::variant<ParameterDoc, std::vector<ParameterDoc>>;
+
+struct SampledRangeDoc {
+  std::string pointer;
+  double from = 0, to = 0;
+  bool log = false;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("pointer").Doc("a key of the base scenario or of its model"), &pointer);
+    a->Visit(Key("from").Doc("lower end"), &from);
+    a->Visit(Key("to").Doc("upper end"), &to);
+    a->Visit(Key("log").Default(0).Doc("sampled uniformly in log (from > 0)"), &log);
+  }
+};
+
+struct SampledDoc {
+  long long samples = 0;
+  std::optional<long long> seed;
+  std::vector<SampledRangeDoc> ranges;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("samples").Range(0, 100000000).Doc("number of runs"), &samples);
+    a->Visit(Key("seed").Range(0, 9007199254740991.0).Doc("Latin hypercube: its seed (1)"), &seed);
+    a->Visit(Key("ranges").NonEmpty().Doc("the parameters and their ranges"), &ranges);
+  }
+};
+
+struct EnsembleDoc {
+  std::optional<std::string> from;
+  long long samples = 0;
+  std::optional<long long> seed;
+  bool linearised = true;
+  std::optional<double> fd_step_sigma;
+  std::optional<std::vector<std::string>> parameters;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("from").Doc("calibrated model file with /uncertainty (default: the base model)"),
+             &from);
+    a->Visit(Key("samples").Range(0, 10000000).Doc("draws (0, or at least 2)"), &samples);
+    a->Visit(Key("seed").Range(0, 9007199254740991.0).Doc("seed of the draws (1)"), &seed);
+    a->Visit(Key("linearised").Default(1).Doc("also the finite-difference runs and J Sigma J^T"),
+             &linearised);
+    a->Visit(Key("fd_step_sigma")
+                 .Above(0)
+                 .AtMost(3)
+                 .Doc("central-difference step in standard errors (1)"),
+             &fd_step_sigma);
+    a->Visit(Key("parameters").NonEmpty().Doc("the fitted parameters drawn (default: all)"),
+             &parameters);
+  }
+};
+
+struct RunDoc {
+  std::string name;
+  std::optional<std::string> scenario;
+  SetDoc set;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("name").Doc("the run's name (a directory name)"), &name);
+    a->Visit(Key("scenario").Doc("transient studies: this run's scenario"), &scenario);
+    a->Visit(Key("set").Doc("this run's values {\"/pointer\": value}"), &set);
+  }
+};
+
+struct DesignDoc {
+  std::string name;
+  SetDoc set;
+  std::optional<FactorDoc> sweep;
+  std::optional<std::vector<FactorDoc>> grid;
+  std::optional<SampledDoc> latin_hypercube, sobol;
+  std::optional<EnsembleDoc> ensemble;
+  std::optional<std::vector<RunDoc>> runs;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("name").Doc("the design's name (a directory name)"), &name);
+    a->Visit(Key("set").Doc("values of every run of the design {\"/pointer\": value}"), &set);
+    a->Visit(Key("sweep").Doc("one factor"), &sweep);
+    a->Visit(Key("grid").NonEmpty().Doc("factors crossed (the last varies fastest)"), &grid);
+    a->Visit(Key("latin_hypercube").Doc("a Latin-hypercube sample of ranges"), &latin_hypercube);
+    a->Visit(Key("sobol").Doc("a Sobol sequence over ranges"), &sobol);
+    a->Visit(Key("ensemble").Doc("draws from a calibration's covariance"), &ensemble);
+    a->Visit(Key("runs").NonEmpty().Doc("runs listed by name"), &runs);
+  }
+};
+
+struct BaseDoc {
+  std::optional<std::string> scenario, model, cylinder_model;
+  SetDoc set;
+  std::optional<double> speed_rpm, fuel_mg;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("scenario").Doc("transient runs: the scenario, relative to the study"), &scenario);
+    a->Visit(Key("model").Doc("steady runs: the model; transient: replaces the scenario's"),
+             &model);
+    a->Visit(Key("cylinder_model").Doc("multi-cylinder transients: replaces /cylinder_model"),
+             &cylinder_model);
+    a->Visit(Key("set").Doc("values of every run {\"/pointer\": value}"), &set);
+    a->Visit(Key("speed_rpm").Doc("steady runs: the speed [rpm]"), &speed_rpm);
+    a->Visit(Key("fuel_mg").Doc("steady runs: the fuel per cycle [mg]"), &fuel_mg);
+  }
+};
+
+struct StudyDoc {
+  int format_version = 0;
+  std::string name;
+  std::optional<std::string> description;
+  bool run_plots = false, per_degree = false;
+  std::optional<NamedList<std::vector<double>>> windows;
+  BaseDoc base;
+  std::vector<DesignDoc> designs;
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit(Key("format_version").Doc("study-file format version (1)"), &format_version);
+    a->Visit(Key("name").Doc("the study's name"), &name);
+    a->Visit(Key("description").Doc("what the study is for"), &description);
+    a->Visit(Key("run_plots").Default(0).Doc("each run's own plots"), &run_plots);
+    a->Visit(Key("per_degree").Default(0).Doc("transients: each run's per_degree.csv"),
+             &per_degree);
+    a->Visit(Key("windows").NonEmpty().Doc("{\"summary figure\": [lo, hi]}: within_windows in the "
+                                           "table"),
+             &windows);
+    a->Visit(Key("base").Doc("the base run every run starts from"), &base);
+    a->Visit(Key("designs").NonEmpty().Doc("the designs, run in order"), &designs);
+  }
+};
 
 double Number(const Json& v, const std::string& at) {
   if (!v.is_number()) throw ConfigError(at + ": expected a number, got " + Got(v));
   const double x = v.get<double>();
   if (!std::isfinite(x)) throw ConfigError(at + ": expected a finite number, got " + Got(v));
   return x;
-}
-
-long Integer(const Json& v, const std::string& at, long lo, long hi) {
-  if (!v.is_number_integer() &&
-      !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))
-    throw ConfigError(at + ": expected an integer, got " + Got(v));
-  const double x = v.get<double>();
-  if (!(x >= static_cast<double>(lo) && x <= static_cast<double>(hi)))
-    throw ConfigError(at + " = " + Got(v) + ": violated constraint " + std::to_string(lo) +
-                      " <= value <= " + std::to_string(hi));
-  return static_cast<long>(x);
 }
 
 std::string Resolve(const std::string& file, const std::string& relative_to) {
@@ -194,12 +294,10 @@ struct Ctx {
 };
 
 // {"pointer": P, one of "values" | "range" | "scale" | "offset", "labels"?}
-Factor ParseParameter(const Json& j, const std::string& at, const Ctx& c) {
-  CheckKeys(j, at, kParameterKeys, {"pointer"});
-  const std::string p = String(j, "pointer", at);
+Factor ParseParameter(const ParameterDoc& j, const std::string& at, const Ctx& c) {
+  const std::string& p = j.pointer;
   CheckPointer(p, at + "/pointer");
-  int forms = 0;
-  for (const char* k : {"values", "range", "scale", "offset"}) forms += j.contains(k) ? 1 : 0;
+  const int forms = (j.values ? 1 : 0) + (j.range ? 1 : 0) + (j.scale ? 1 : 0) + (j.offset ? 1 : 0);
   if (forms != 1)
     throw ConfigError(at + ": give exactly one of \"values\", \"range\", \"scale\", \"offset\" (" +
                       std::to_string(forms) + " given)");
@@ -207,9 +305,8 @@ Factor ParseParameter(const Json& j, const std::string& at, const Ctx& c) {
   f.pointers = {p};
   std::vector<Json> vals;
   std::vector<std::string> labels;
-  if (j.contains("values")) {
-    const Json& a = j.at("values");
-    if (!a.is_array()) throw ConfigError(at + "/values: expected an array, got " + Got(a));
+  if (j.values) {
+    const std::vector<Json>& a = *j.values;
     for (std::size_t k = 0; k < a.size(); ++k) {
       const std::string ak = at + "/values/" + std::to_string(k);
       if (a[k].is_string() && a[k].get<std::string>() == "base") {
@@ -224,52 +321,48 @@ Factor ParseParameter(const Json& j, const std::string& at, const Ctx& c) {
       vals.push_back(a[k]);
       labels.push_back(ValueLabel(a[k]));
     }
-  } else if (j.contains("range")) {
+  } else if (j.range) {
     const std::string ar = at + "/range";
-    const Json& r = j.at("range");
-    CheckKeys(r, ar, kValueRangeKeys, kValueRangeRequired);
-    const double a = Number(r.at("from"), ar + "/from"), b = Number(r.at("to"), ar + "/to");
-    const long n = Integer(r.at("count"), ar + "/count", 1, 1000000);
-    const bool log = Bool(r, "log", ar, false);
-    if (log && !(a > 0 && b > 0))
+    const ValueRangeDoc& r = *j.range;
+    const double a = r.from, b = r.to;
+    const long n = r.count;
+    if (r.log && !(a > 0 && b > 0))
       throw ConfigError(ar + ": a log range needs from > 0 and to > 0 (from " + FormatG(a, 12) +
                         ", to " + FormatG(b, 12) + ")");
     if (n == 1 && a != b)
       throw ConfigError(ar + "/count = 1: a range of one value needs from = to");
     for (long k = 0; k < n; ++k) {
       const double t = n == 1 ? 0.0 : static_cast<double>(k) / static_cast<double>(n - 1);
-      double v = log ? std::exp(std::log(a) + t * (std::log(b) - std::log(a))) : a + t * (b - a);
+      double v = r.log ? std::exp(std::log(a) + t * (std::log(b) - std::log(a))) : a + t * (b - a);
       if (k == n - 1) v = b;  // the end exactly
       vals.push_back(Json(v));
       labels.push_back(FormatG(v, 12));
     }
   } else {
-    const bool scale = j.contains("scale");
+    const bool scale = j.scale.has_value();
     const std::string key = scale ? "scale" : "offset";
-    const Json& a = j.at(key);
-    if (!a.is_array()) throw ConfigError(at + "/" + key + ": expected an array, got " + Got(a));
+    const std::vector<double>& a = scale ? *j.scale : *j.offset;
     const Json b = c.BaseValue(p, at + "/pointer");
     if (!b.is_number())
       throw ConfigError(at + "/" + key + ": the base value of " + p + " is " + Got(b) +
                         ", not a number");
-    for (std::size_t k = 0; k < a.size(); ++k) {
-      const double x = Number(a[k], at + "/" + key + "/" + std::to_string(k));
+    for (double x : a) {
       vals.push_back(Json(scale ? b.get<double>() * x : b.get<double>() + x));
       labels.push_back(scale ? "x" + FormatG(x, 12) : (x >= 0 ? "+" : "") + FormatG(x, 12));
     }
   }
   if (vals.empty()) throw ConfigError(at + ": empty design (no values)");
-  if (j.contains("labels")) {
-    const Json& l = j.at("labels");
-    if (!l.is_array() || l.size() != vals.size())
+  if (j.labels) {
+    const std::vector<std::string>& l = *j.labels;
+    if (l.size() != vals.size())
       throw ConfigError(at + "/labels: expected an array of " + std::to_string(vals.size()) +
-                        " strings (one per value), got " + Got(l));
+                        " strings (one per value), got " + std::to_string(l.size()));
     for (std::size_t k = 0; k < l.size(); ++k) {
-      if (!l[k].is_string() || !ValidName(l[k].get<std::string>()))
-        throw ConfigError(at + "/labels/" + std::to_string(k) + " = " + Got(l[k]) +
-                          ": expected a name of letters, digits, '_', '-', '.', '+' (not starting "
-                          "with '.' or '-')");
-      labels[k] = l[k].get<std::string>();
+      if (!ValidName(l[k]))
+        throw ConfigError(at + "/labels/" + std::to_string(k) + " = \"" + l[k] +
+                          "\": expected a name of letters, digits, '_', '-', '.', '+' (not "
+                          "starting with '.' or '-')");
+      labels[k] = l[k];
     }
   } else {
     for (auto& s : labels) s = SafeLabel(s);
@@ -280,17 +373,17 @@ Factor ParseParameter(const Json& j, const std::string& at, const Ctx& c) {
 }
 
 // A factor: one parameter object, or an array of them moved together (same number of values).
-Factor ParseFactor(const Json& j, const std::string& at, const Ctx& c) {
-  if (j.is_object()) return ParseParameter(j, at, c);
-  if (!j.is_array() || j.empty())
+Factor ParseFactor(const FactorDoc& j, const std::string& at, const Ctx& c) {
+  if (const auto* one = std::get_if<ParameterDoc>(&j)) return ParseParameter(*one, at, c);
+  const std::vector<ParameterDoc>& list = std::get<std::vector<ParameterDoc>>(j);
+  if (list.empty())
     throw ConfigError(at +
                       ": expected a parameter object {\"pointer\": ..., \"values\": [...]} or "
-                      "a non-empty array of them (moved together), got " +
-                      Got(j));
+                      "a non-empty array of them (moved together), got []");
   Factor f;
-  for (std::size_t i = 0; i < j.size(); ++i) {
+  for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string ai = at + "/" + std::to_string(i);
-    Factor g = ParseParameter(j[i], ai, c);
+    Factor g = ParseParameter(list[i], ai, c);
     if (i == 0) {
       f = g;
       continue;
@@ -304,7 +397,7 @@ Factor ParseFactor(const Json& j, const std::string& at, const Ctx& c) {
     f.pointers.push_back(g.pointers[0]);
     for (std::size_t k = 0; k < g.values.size(); ++k) {
       f.values[k].push_back(g.values[k][0]);
-      if (j[i].contains("labels") && !j[0].contains("labels")) f.labels[k] = g.labels[k];
+      if (list[i].labels && !list[0].labels) f.labels[k] = g.labels[k];
     }
   }
   return f;
@@ -320,20 +413,16 @@ struct Range {
   }
 };
 
-std::vector<Range> ParseRanges(const Json& j, const std::string& at) {
-  if (!j.is_array() || j.empty())
-    throw ConfigError(at + ": expected a non-empty array of {\"pointer\", \"from\", \"to\"}, got " +
-                      Got(j));
+std::vector<Range> ParseRanges(const std::vector<SampledRangeDoc>& j, const std::string& at) {
   std::vector<Range> out;
   for (std::size_t i = 0; i < j.size(); ++i) {
     const std::string ai = at + "/" + std::to_string(i);
-    CheckKeys(j[i], ai, kSampledRangeKeys, kSampledRangeRequired);
     Range r;
-    r.pointer = String(j[i], "pointer", ai);
+    r.pointer = j[i].pointer;
     CheckPointer(r.pointer, ai + "/pointer");
-    r.from = Number(j[i].at("from"), ai + "/from");
-    r.to = Number(j[i].at("to"), ai + "/to");
-    r.log = Bool(j[i], "log", ai, false);
+    r.from = j[i].from;
+    r.to = j[i].to;
+    r.log = j[i].log;
     if (!(r.from < r.to))
       throw ConfigError(ai + ": violated constraint from < to (from " + FormatG(r.from, 12) +
                         ", to " + FormatG(r.to, 12) + ")");
@@ -514,70 +603,68 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
   RefuseOtherFileKind(doc, path, "study");
   st.document = doc;
   const std::string& f = path;
-  CheckKeys(doc, f + ":", kStudyTopKeys, kStudyTopRequired);
   const std::string root = f + ": ";
+  if (!doc.is_object()) throw ConfigError(root + "expected an object, got " + Got(doc));
+  StudyDoc sd;
   {
-    const Json& v = doc.at("format_version");
-    if (!v.is_number_integer() || v.get<long>() != kStudyFormatVersion)
-      throw ConfigError(root + "/format_version = " + Got(v) +
-                        ": this idisim reads study files of "
-                        "format " +
-                        std::to_string(kStudyFormatVersion));
+    DocumentProblems pr(path);
+    DocumentReader reader(doc, &pr);
+    sd.Serialize(&reader);
+    reader.ReportUnknownKeys();
+    pr.ThrowIfAny();
   }
-  st.name = String(doc, "name", f + ": ");
-  if (doc.contains("description")) st.description = String(doc, "description", f + ": ");
-  st.run_plots = Bool(doc, "run_plots", f + ": ", false);
-  st.per_degree = Bool(doc, "per_degree", f + ": ", false);
-  if (doc.contains("windows")) {
-    const Json& wj = doc.at("windows");
-    const std::string aw = root + "/windows";
-    if (!wj.is_object() || wj.empty())
-      throw ConfigError(aw + ": expected an object {\"summary figure\": [lo, hi], ...}, got " +
-                        Got(wj));
-    for (auto it = wj.begin(); it != wj.end(); ++it) {
-      const std::string ai = aw + "/" + it.key();
-      const Json& v = it.value();
-      if (!v.is_array() || v.size() != 2)
-        throw ConfigError(ai + ": expected [lo, hi], got " + Got(v));
-      const double lo = Number(v[0], ai + "/0"), hi = Number(v[1], ai + "/1");
-      if (!(lo < hi)) throw ConfigError(ai + ": violated constraint lo < hi (" + Got(v) + ")");
-      st.windows.push_back({it.key(), {lo, hi}});
+  if (sd.format_version != kStudyFormatVersion)
+    throw ConfigError(root + "/format_version = " + std::to_string(sd.format_version) +
+                      ": this idisim reads study files of format " +
+                      std::to_string(kStudyFormatVersion));
+  st.name = sd.name;
+  st.description = sd.description.value_or("");
+  st.run_plots = sd.run_plots;
+  st.per_degree = sd.per_degree;
+  if (sd.windows) {
+    for (const auto& [figure, lohi] : *sd.windows) {
+      const std::string ai = root + "/windows/" + EscapeToken(figure);
+      if (lohi.size() != 2)
+        throw ConfigError(ai + ": expected [lo, hi], got " + std::to_string(lohi.size()) +
+                          " numbers");
+      if (!(lohi[0] < lohi[1]))
+        throw ConfigError(ai + ": violated constraint lo < hi ([" + FormatG(lohi[0], 12) + ", " +
+                          FormatG(lohi[1], 12) + "])");
+      st.windows.push_back({figure, {lohi[0], lohi[1]}});
     }
   }
 
   // The base run.
   Base base;
   const std::string ab = root + "/base";
-  const Json& b = doc.at("base");
-  CheckKeys(b, ab, kBaseKeys);
-  base.kind = b.contains("scenario") ? StudyRunKind::kTransient : StudyRunKind::kSimulate;
+  const BaseDoc& b = sd.base;
+  const Json& bj = doc.at("base");
+  base.kind = b.scenario ? StudyRunKind::kTransient : StudyRunKind::kSimulate;
   if (base.kind == StudyRunKind::kTransient) {
-    base.scenario = Resolve(String(b, "scenario", ab), path);
+    base.scenario = Resolve(*b.scenario, path);
     for (const char* k : {"speed_rpm", "fuel_mg"})
-      if (b.contains(k))
+      if (bj.contains(k))
         throw ConfigError(ab + "/" + k +
                           ": only for a steady base (a model without a scenario); "
                           "a transient's speed and load are in its scenario");
-  } else if (!b.contains("model")) {
+  } else if (!b.model) {
     throw ConfigError(ab + ": give \"scenario\" (transient runs) or \"model\" (steady runs)");
   }
-  if (b.contains("model")) base.model = Resolve(String(b, "model", ab), path);
+  if (b.model) base.model = Resolve(*b.model, path);
   if (!options.model_override.empty()) base.model = options.model_override;
-  if (b.contains("cylinder_model"))
-    base.cylinder_model = Resolve(String(b, "cylinder_model", ab), path);
+  if (b.cylinder_model) base.cylinder_model = Resolve(*b.cylinder_model, path);
   if (!options.cylinder_model_override.empty())
     base.cylinder_model = options.cylinder_model_override;
   if (base.kind == StudyRunKind::kSimulate && !base.cylinder_model.empty())
     throw ConfigError(ab + "/cylinder_model: only for transients of multi-cylinder models");
-  base.sets = SetItems(b.contains("set") ? &b.at("set") : nullptr, ab + "/set");
+  base.sets = SetItems(b.set ? &*b.set : nullptr, ab + "/set");
   if (base.kind == StudyRunKind::kSimulate) {
     for (const char* k : {"speed_rpm", "fuel_mg"})
-      if (b.contains(k)) {
-        (void)Number(b.at(k), ab + "/" + k);
+      if (bj.contains(k)) {
         for (const auto& item : base.sets)
           if (item.substr(0, item.find('=')) == std::string("/operating_point/") + k)
             throw ConfigError(ab + "/" + k + " and " + ab + "/set both set /operating_point/" + k);
-        base.sets.push_back(SetItem(std::string("/operating_point/") + k, b.at(k)));
+        base.sets.push_back(SetItem(std::string("/operating_point/") + k, bj.at(k)));
       }
   }
   try {
@@ -600,25 +687,19 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
         st.parameter_pointers.end())
       st.parameter_pointers.push_back(p);
   };
-  if (b.contains("set"))
-    for (auto it = b.at("set").begin(); it != b.at("set").end(); ++it) add_column(it.key());
+  if (b.set)
+    for (auto it = b.set->begin(); it != b.set->end(); ++it) add_column(it.key());
 
   // The designs.
-  const Json& ds = doc.at("designs");
-  if (!ds.is_array() || ds.empty())
-    throw ConfigError(root + "/designs: expected a non-empty array of designs, got " + Got(ds));
   std::set<std::string> design_names;
   long total = 0;
   std::vector<std::pair<std::string, long>> counts;
-  for (std::size_t di = 0; di < ds.size(); ++di) {
+  for (std::size_t di = 0; di < sd.designs.size(); ++di) {
     const std::string ad = root + "/designs/" + std::to_string(di);
-    const Json& d = ds[di];
-    std::vector<std::string> allowed = {"name", "set"};
-    allowed.insert(allowed.end(), kKinds.begin(), kKinds.end());
-    CheckKeys(d, ad, allowed, {"name"});
+    const DesignDoc& d = sd.designs[di];
     StudyDesign des;
     des.pointer = "/designs/" + std::to_string(di);
-    des.name = String(d, "name", ad);
+    des.name = d.name;
     if (!ValidName(des.name))
       throw ConfigError(ad + "/name = \"" + des.name +
                         "\": expected a name of letters, digits, '_', '-', '.', '+' (a directory "
@@ -626,8 +707,15 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
     if (!design_names.insert(des.name).second)
       throw ConfigError(ad + "/name = \"" + des.name + "\": another design has this name");
     int kinds = 0;
-    for (const auto& k : kKinds)
-      if (d.contains(k)) {
+    const std::pair<const char*, bool> given[] = {
+        {"sweep", d.sweep.has_value()},
+        {"grid", d.grid.has_value()},
+        {"latin_hypercube", d.latin_hypercube.has_value()},
+        {"sobol", d.sobol.has_value()},
+        {"ensemble", d.ensemble.has_value()},
+        {"runs", d.runs.has_value()}};
+    for (const auto& [k, present] : given)
+      if (present) {
         des.kind = k;
         ++kinds;
       }
@@ -636,11 +724,10 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
                         ": give exactly one of sweep, grid, latin_hypercube, sobol, ensemble, "
                         "runs (" +
                         std::to_string(kinds) + " given)");
-    const Json* dset = d.contains("set") ? &d.at("set") : nullptr;
+    const Json* dset = d.set ? &*d.set : nullptr;
     const std::vector<std::string> design_sets = SetItems(dset, ad + "/set");
     Ctx c{f, &base, dset};
     const std::string ak = ad + "/" + des.kind;
-    const Json& spec = d.at(des.kind);
 
     // Each run: its name, its own sets, its parameters, its label.
     struct Pending {
@@ -669,7 +756,7 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
                           "; give --yes to run them (or --max-runs N)");
     };
     if (des.kind == "sweep") {
-      const Factor fa = ParseFactor(spec, ak, c);
+      const Factor fa = ParseFactor(*d.sweep, ak, c);
       check_count(static_cast<long>(fa.values.size()));
       des.pointers = fa.pointers;
       for (std::size_t k = 0; k < fa.values.size(); ++k)
@@ -682,8 +769,7 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
                         {},
                         ""});
     } else if (des.kind == "grid") {
-      if (!spec.is_array() || spec.empty())
-        throw ConfigError(ak + ": expected a non-empty array of factors, got " + Got(spec));
+      const std::vector<FactorDoc>& spec = *d.grid;
       std::vector<Factor> fs;
       long n = 1;
       for (std::size_t i = 0; i < spec.size(); ++i) {
@@ -717,18 +803,16 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
       }
     } else if (des.kind == "latin_hypercube" || des.kind == "sobol") {
       const bool lhs = des.kind == "latin_hypercube";
-      CheckKeys(spec, ak, lhs ? kLatinHypercubeKeys : kSobolKeys, kSampledRequired);
-      const long n = Integer(spec.at("samples"), ak + "/samples", 0, 100000000);
-      const std::vector<Range> rs = ParseRanges(spec.at("ranges"), ak + "/ranges");
+      const SampledDoc& spec = lhs ? *d.latin_hypercube : *d.sobol;
+      if (!lhs && spec.seed) throw ConfigError(ak + "/seed: only for latin_hypercube");
+      const long n = static_cast<long>(spec.samples);
+      const std::vector<Range> rs = ParseRanges(spec.ranges, ak + "/ranges");
       check_count(n);
       if (!lhs && static_cast<int>(rs.size()) > study::kSobolMaxDimension)
         throw ConfigError(ak + "/ranges: " + std::to_string(rs.size()) +
                           " parameters; the Sobol design supports up to " +
                           std::to_string(study::kSobolMaxDimension) + " (use latin_hypercube)");
-      if (lhs)
-        des.seed = spec.contains("seed") ? static_cast<std::uint64_t>(Integer(
-                                               spec.at("seed"), ak + "/seed", 0, 9007199254740991L))
-                                         : 1;
+      if (lhs) des.seed = static_cast<std::uint64_t>(spec.seed.value_or(1));
       const auto u =
           lhs ? study::LatinHypercube(static_cast<int>(n), static_cast<int>(rs.size()), *des.seed)
               : study::Sobol(static_cast<int>(n), static_cast<int>(rs.size()));
@@ -745,28 +829,21 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
         pend.push_back(p);
       }
     } else if (des.kind == "ensemble") {
-      CheckKeys(spec, ak, kEnsembleKeys, {"samples"});
+      const EnsembleDoc& spec = *d.ensemble;
       EnsembleSpec& e = des.ensemble;
-      e.from = spec.contains("from") ? Resolve(String(spec, "from", ak), path) : base.model_file;
+      e.from = spec.from ? Resolve(*spec.from, path) : base.model_file;
       if (e.from.empty())
         throw ConfigError(ak + "/from: the base model is inline; name the calibrated model file");
-      e.samples = static_cast<int>(Integer(spec.at("samples"), ak + "/samples", 0, 10000000));
-      e.seed = spec.contains("seed") ? static_cast<std::uint64_t>(Integer(
-                                           spec.at("seed"), ak + "/seed", 0, 9007199254740991L))
-                                     : 1;
+      e.samples = static_cast<int>(spec.samples);
+      e.seed = static_cast<std::uint64_t>(spec.seed.value_or(1));
       des.seed = e.seed;
-      e.linearised = Bool(spec, "linearised", ak, true);
-      if (spec.contains("fd_step_sigma")) {
-        e.fd_step_sigma = Number(spec.at("fd_step_sigma"), ak + "/fd_step_sigma");
-        if (!(e.fd_step_sigma > 0 && e.fd_step_sigma <= 3))
-          throw ConfigError(ak + "/fd_step_sigma = " + FormatG(e.fd_step_sigma, 12) +
-                            ": violated constraint 0 < fd_step_sigma <= 3");
-      }
+      e.linearised = spec.linearised;
+      if (spec.fd_step_sigma) e.fd_step_sigma = *spec.fd_step_sigma;
       if (e.samples < 2 && e.samples != 0)
         throw ConfigError(ak + "/samples = " + std::to_string(e.samples) +
                           ": violated constraint samples >= 2 (a spread needs two draws)");
       if (e.samples == 0 && !e.linearised) throw ConfigError(ak + ": empty design (no runs)");
-      ReadEnsembleSource(&e, ak, spec.contains("parameters") ? spec.at("parameters") : Json());
+      ReadEnsembleSource(&e, ak, spec.parameters ? Json(*spec.parameters) : Json());
       const std::size_t np = e.parameters.size();
       check_count(1 + e.samples + (e.linearised ? 2 * static_cast<long>(np) : 0));
       try {
@@ -817,28 +894,25 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
                             ""});
           }
     } else {  // runs
-      if (!spec.is_array() || spec.empty())
-        throw ConfigError(ak + ": expected a non-empty array of runs {\"name\", \"set\"}, got " +
-                          Got(spec));
+      const std::vector<RunDoc>& spec = *d.runs;
       check_count(static_cast<long>(spec.size()));
       for (std::size_t i = 0; i < spec.size(); ++i) {
         const std::string ai = ak + "/" + std::to_string(i);
-        CheckKeys(spec[i], ai, kRunKeys, {"name"});
         Pending p;
-        p.name = String(spec[i], "name", ai);
+        p.name = spec[i].name;
         if (!ValidName(p.name))
           throw ConfigError(ai + "/name = \"" + p.name +
                             "\": expected a name of letters, digits, '_', '-', '.', '+'");
         p.label = p.name;
         p.where = ai;
-        if (spec[i].contains("scenario")) {
+        if (spec[i].scenario) {
           if (base.kind != StudyRunKind::kTransient)
             throw ConfigError(ai + "/scenario: only for transient studies");
-          p.scenario = Resolve(String(spec[i], "scenario", ai), path);
+          p.scenario = Resolve(*spec[i].scenario, path);
         }
-        if (spec[i].contains("set")) {
-          p.sets = SetItems(&spec[i].at("set"), ai + "/set");
-          for (auto it = spec[i].at("set").begin(); it != spec[i].at("set").end(); ++it) {
+        if (spec[i].set) {
+          p.sets = SetItems(&*spec[i].set, ai + "/set");
+          for (auto it = spec[i].set->begin(); it != spec[i].set->end(); ++it) {
             p.parameters.emplace_back(it.key(), it.value());
             if (std::find(des.pointers.begin(), des.pointers.end(), it.key()) == des.pointers.end())
               des.pointers.push_back(it.key());
@@ -895,60 +969,19 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
 }
 
 Json schema::StudyBody() {
-  // kStudyTopKeys, kBaseKeys, the design keys ("name", "set", one of kKinds) and each kind's key
-  // lists (kParameterKeys, kLatinHypercubeKeys, ...): the lists the loader checks.
-  Json root = ClosedObject(kStudyTopKeys, kStudyTopRequired);
-  Json& top = root["properties"];
-  top["format_version"] = Json{{"const", kStudyFormatVersion}};
-  top["name"] = String();
-  top["description"] = String();
-  top["run_plots"] = Json{{"type", "boolean"}};
-  top["per_degree"] = Json{{"type", "boolean"}};
-  top["windows"] = Json{{"type", "object"}};
-  Json base = ClosedObject(kBaseKeys);
-  for (const char* k : {"scenario", "model", "cylinder_model"}) base["properties"][k] = String();
-  base["properties"]["set"] = Json{{"type", "object"}, {"propertyNames", {{"pattern", "^/"}}}};
-  base["properties"]["speed_rpm"] = Json{{"type", "number"}};
-  base["properties"]["fuel_mg"] = Json{{"type", "number"}};
-  top["base"] = base;
-  std::vector<std::string> design_keys = {"name", "set"};
-  design_keys.insert(design_keys.end(), kKinds.begin(), kKinds.end());
-  Json design = ClosedObject(design_keys, {"name"});
-  design["properties"]["name"] = String();
-  design["properties"]["set"] = Json{{"type", "object"}};
-  // The kinds' own objects (their values' rules are the loader's).
-  Json parameter = ClosedObject(kParameterKeys, {"pointer"});
-  parameter["properties"]["pointer"] = String();
-  parameter["properties"]["values"] = Json{{"type", "array"}};
-  parameter["properties"]["range"] = ClosedObject(kValueRangeKeys, kValueRangeRequired);
-  parameter["properties"]["labels"] = Json{{"type", "array"}, {"items", {{"type", "string"}}}};
-  const Json factor = Json{
-      {"anyOf",
-       {Json{{"$ref", "#/$defs/parameter"}},
-        Json{{"type", "array"}, {"minItems", 1}, {"items", {{"$ref", "#/$defs/parameter"}}}}}}};
-  Json& kinds = design["properties"];
-  kinds["sweep"] = factor;
-  kinds["grid"] = Json{{"type", "array"}, {"minItems", 1}, {"items", factor}};
-  Json sampled_range = ClosedObject(kSampledRangeKeys, kSampledRangeRequired);
-  sampled_range["properties"]["pointer"] = String();
-  const Json ranges = Json{{"type", "array"}, {"minItems", 1}, {"items", sampled_range}};
-  kinds["latin_hypercube"] = ClosedObject(kLatinHypercubeKeys, kSampledRequired);
-  kinds["latin_hypercube"]["properties"]["ranges"] = ranges;
-  kinds["sobol"] = ClosedObject(kSobolKeys, kSampledRequired);
-  kinds["sobol"]["properties"]["ranges"] = ranges;
-  kinds["ensemble"] = ClosedObject(kEnsembleKeys, {"samples"});
-  Json run = ClosedObject(kRunKeys, {"name"});
-  run["properties"]["name"] = String();
-  run["properties"]["scenario"] = String();
-  run["properties"]["set"] = Json{{"type", "object"}};
-  kinds["runs"] = Json{{"type", "array"}, {"minItems", 1}, {"items", run}};
+  Json root = SchemaWriter::Of<StudyDoc>();
+  root["properties"]["format_version"]["const"] = kStudyFormatVersion;
+  // A design holds one kind; a window is [lo, hi].
   Json one_kind = Json::array();
-  for (const std::string& k : kKinds) one_kind.push_back(Json{{"required", {k}}});
-  design["oneOf"] = one_kind;
-  top["designs"] = Json{{"type", "array"}, {"minItems", 1}, {"items", design}};
-  // Last: a new key of root moves `top` (ordered_json objects are vectors).
-  root["$defs"]["parameter"] = parameter;
+  for (const char* k : {"sweep", "grid", "latin_hypercube", "sobol", "ensemble", "runs"})
+    one_kind.push_back(Json{{"required", {k}}});
+  root["properties"]["designs"]["items"]["oneOf"] = one_kind;
+  Json& window = root["properties"]["windows"]["additionalProperties"];
+  window["minItems"] = 2;
+  window["maxItems"] = 2;
   return root;
 }
+
+std::string schema::StudyKeyTable() { return KeyTableWriter::Of<StudyDoc>(); }
 
 }  // namespace idisim::io

@@ -37,8 +37,7 @@ struct Scenario {
   template <typename Archive>
   void Serialize(Archive* a) {
     a->Visit(Key("name").Doc("title of the run"), &name);
-    a->Visit(Key("model").NonEmpty().Doc(
-                 "engine model file, relative to the scenario (--model replaces it)"),
+    a->Visit(Key("model").Doc("engine model file, relative to the scenario (--model replaces it)"),
              &model_path);
     a->Visit(
         Key("speed_rpm").Si(units::kRadSPerRpm).Range(100, 10000).Doc("initial engine speed [rpm]"),

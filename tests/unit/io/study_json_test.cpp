@@ -220,7 +220,8 @@ TEST_CASE("study files: bad input names the file and the pointer and the rule", 
                    "study_json_bad"),
              Catch::Contains("s.json: /designs/0/sweep: empty design"));
   CHECK_THAT(Error(sweep({{"pointer", "/load/final_fraction"}, {"valeus", {1}}}), "study_json_bad"),
-             Catch::Contains("/designs/0/sweep/valeus: unknown key (did you mean \"values\"?)"));
+             Catch::Contains("s.json: unknown key /designs/0/sweep/valeus (did you mean "
+                             "/designs/0/sweep/values?)"));
   CHECK_THAT(Error(sweep({{"pointer", "/geometry/compression_rati"}, {"values", {"base"}}}),
                    "study_json_bad"),
              Catch::Contains("/designs/0/sweep/values/0: /geometry/compression_rati is neither"));
@@ -240,12 +241,15 @@ TEST_CASE("study files: bad input names the file and the pointer and the rule", 
       Error(sweep({{"pointer", "/load/final_fraction"}, {"values", {1, 2}}, {"labels", {"a"}}}),
             "study_json_bad"),
       Catch::Contains("/designs/0/sweep/labels: expected an array of 2 strings"));
-  Json two = Study(Json::array(
-      {{{"name", "d"}, {"sweep", {{"pointer", "/x"}, {"values", {1}}}}, {"grid", Json::array()}}}));
+  Json two = Study(Json::array({{{"name", "d"},
+                                 {"sweep", {{"pointer", "/x"}, {"values", {1}}}},
+                                 {"runs", Json::array({{{"name", "a"}}})}}}));
   CHECK_THAT(Error(two, "study_json_bad"),
              Catch::Contains("/designs/0: give exactly one of sweep"));
   Json v2 = Study(Json::array());
-  CHECK_THAT(Error(v2, "study_json_bad"), Catch::Contains("/designs: expected a non-empty array"));
+  CHECK_THAT(Error(v2, "study_json_bad"),
+             Catch::Contains("s.json: /designs = []: violated constraint designs is not empty"));
+  v2 = Study(Json::array({{{"name", "d"}, {"sweep", {{"pointer", "/x"}, {"values", {1}}}}}}));
   v2["format_version"] = 2;
   CHECK_THAT(Error(v2, "study_json_bad"), Catch::Contains("/format_version = 2"));
   Json bad_base = sweep({{"pointer", "/load/final_fraction"}, {"values", {1}}});
