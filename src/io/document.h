@@ -641,6 +641,14 @@ class KeyTableWriter {
   std::string text_;
 };
 
+/// Reads document `j` into `out` strictly: every row, then the unknown keys, into `problems`.
+template <typename S>
+void ReadDocument(const Json& j, S* out, DocumentProblems* problems) {
+  DocumentReader reader(j, problems);
+  out->Serialize(&reader);
+  reader.ReportUnknownKeys();
+}
+
 /// Before `--set` items are applied to a document of type S: each item whose pointer the document
 /// omits but whose row has a default gets that default written in, so that --set reaches every
 /// key with a default, as if the file gave it. Items of other pointers are left to ApplyOverrides.

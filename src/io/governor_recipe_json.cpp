@@ -304,9 +304,7 @@ calibration::GovernorRecipe LoadGovernorRecipe(const std::string& path,
   const SetOrigins origins = OriginsOf(sets);
   DocumentProblems pr(path, &origins);
   RecipeDoc d;
-  DocumentReader reader(j, &pr);
-  d.Serialize(&reader);
-  reader.ReportUnknownKeys();
+  ReadDocument(j, &d, &pr);
   pr.ThrowIfAny();
 
   // The rules across keys, on the finished document.

@@ -147,9 +147,7 @@ LoadedMultiModel MultiModelFromJson(const Json& j_in, const std::string& label,
   const SetOrigins own_origins = OriginsOf(own_sets);
   DocumentProblems pr(label, &own_origins);
   MultiModelDoc d;
-  DocumentReader reader(j, &pr);
-  d.Serialize(&reader);
-  reader.ReportUnknownKeys();
+  ReadDocument(j, &d, &pr);
   if (pr.Empty()) CheckMultiDocument(d, cylinder_model, &pr);
   LoadedMultiModel out;
   out.document = j;

@@ -724,9 +724,7 @@ Recipe ReadRecipe(const Json& doc, const std::string& label, const std::string& 
     pr.ThrowIfAny();
   }
   RecipeDoc d;
-  DocumentReader reader(doc, &pr);
-  d.Serialize(&reader);
-  reader.ReportUnknownKeys();
+  ReadDocument(doc, &d, &pr);
   pr.ThrowIfAny();
   Assemble(d, &rc, &pr);
   pr.ThrowIfAny();

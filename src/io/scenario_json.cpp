@@ -72,9 +72,7 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
   const SetOrigins origins = OriginsOf(scen_sets);
   DocumentProblems problems(path, &origins);
   ScenarioFile file;
-  DocumentReader reader(j, &problems);
-  file.Serialize(&reader);
-  reader.ReportUnknownKeys();
+  ReadDocument(j, &file, &problems);
   if (problems.Empty()) CheckScenario(file.scenario, &problems);
   if (model_override.empty() && file.scenario.model_path.empty())
     problems.Add("/model",

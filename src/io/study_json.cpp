@@ -608,9 +608,7 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
   StudyDoc sd;
   {
     DocumentProblems pr(path);
-    DocumentReader reader(doc, &pr);
-    sd.Serialize(&reader);
-    reader.ReportUnknownKeys();
+    ReadDocument(doc, &sd, &pr);
     pr.ThrowIfAny();
   }
   if (sd.format_version != kStudyFormatVersion)

@@ -87,9 +87,7 @@ const char* kGood = R"({
 
 Thing Read(const Json& j, DocumentProblems* pr) {
   Thing t;
-  DocumentReader r(j, pr);
-  t.Serialize(&r);
-  r.ReportUnknownKeys();
+  idisim::io::ReadDocument(j, &t, pr);
   return t;
 }
 
