@@ -563,18 +563,10 @@ std::string Resolve(const std::string& dir, const std::string& p) {
   return (fs::path(dir) / p).lexically_normal().string();
 }
 
-/// The rules across the recipe's keys, on the finished document, into `rc`.
-void Assemble(const RecipeDoc& d, Recipe* out, DocumentProblems* pr) {
+/// The free parameters and the nuisances, with their rules.
+void AssembleFree(const RecipeDoc& d, Recipe* out, const RuleProblems& fail) {
   Recipe& rc = *out;
-  const RuleProblems fail{pr};
-  rc.description = d.description.value_or("");
-  rc.model_path = Resolve(rc.dir, d.model);
-  rc.measurements_path = Resolve(rc.dir, d.measurements);
-  if (d.points) rc.points = *d.points;
-  rc.ivc_state = d.ivc_state == "model" ? IvcState::kModel : IvcState::kReference;
   const bool as_run = rc.ivc_state == IvcState::kModel;
-
-  // Free parameters.
   std::set<std::string> names, pointers;
   for (std::size_t i = 0; i < d.free.size(); ++i) {
     const std::string ptr = "/free/" + std::to_string(i);
@@ -607,8 +599,11 @@ void Assemble(const RecipeDoc& d, Recipe* out, DocumentProblems* pr) {
     for (const auto& n : rc.nuisance) any = any || n.enabled;
     if (!any) fail("/free", "nothing to fit: no free parameter and no nuisance");
   }
+}
 
-  // Window.
+/// The window, the weights, sigma, the loss and the solver.
+void AssembleResidual(const RecipeDoc& d, Recipe* out, const RuleProblems& fail) {
+  Recipe& rc = *out;
   if (d.window) {
     if (d.window->start_deg && std::holds_alternative<double>(*d.window->start_deg)) {
       rc.window_start_ivc = false;
@@ -653,10 +648,14 @@ void Assemble(const RecipeDoc& d, Recipe* out, DocumentProblems* pr) {
                    : d.derivatives == "numeric" ? Derivatives::kNumeric
                                                 : Derivatives::kAutomaticDynamic;
   rc.plots = d.plots;
+}
 
-  // Stages.
+/// The stages and the held-out points, whose names must be free parameters or nuisances.
+void AssembleStages(const RecipeDoc& d, Recipe* out, const RuleProblems& fail) {
+  Recipe& rc = *out;
   auto known = [&](const std::string& n) {
-    if (names.count(n)) return true;
+    for (const FreeSpec& f : rc.free)
+      if (f.name == n) return true;
     const auto nu = NuisanceByName(n);
     return nu.has_value() && rc.nuisance[static_cast<int>(*nu)].enabled;
   };
@@ -705,6 +704,20 @@ void Assemble(const RecipeDoc& d, Recipe* out, DocumentProblems* pr) {
       }
     }
   }
+}
+
+/// The rules across the recipe's keys, on the finished document, into `rc`.
+void Assemble(const RecipeDoc& d, Recipe* out, DocumentProblems* pr) {
+  Recipe& rc = *out;
+  const RuleProblems fail{pr};
+  rc.description = d.description.value_or("");
+  rc.model_path = Resolve(rc.dir, d.model);
+  rc.measurements_path = Resolve(rc.dir, d.measurements);
+  if (d.points) rc.points = *d.points;
+  rc.ivc_state = d.ivc_state == "model" ? IvcState::kModel : IvcState::kReference;
+  AssembleFree(d, out, fail);
+  AssembleResidual(d, out, fail);
+  AssembleStages(d, out, fail);
   rc.gates = d.gates.g;
   rc.multistart = d.multistart.m;
   if (d.cross_validate) rc.cross_validate_folds = d.cross_validate->folds;

@@ -596,47 +596,266 @@ std::string SetItem(const std::string& pointer, const Json& value) {
   return pointer + "=" + value.dump();
 }
 
-Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
-  Study st;
-  st.path = path;
-  const Json doc = LoadJsonFile(path);
-  RefuseOtherFileKind(doc, path, "study");
-  st.document = doc;
-  const std::string& f = path;
-  const std::string root = f + ": ";
-  if (!doc.is_object()) throw ConfigError(root + "expected an object, got " + Got(doc));
-  StudyDoc sd;
-  {
-    DocumentProblems pr(path);
-    ReadDocument(doc, &sd, &pr);
-    pr.ThrowIfAny();
-  }
-  if (sd.format_version != kStudyFormatVersion)
-    throw ConfigError(root + "/format_version = " + std::to_string(sd.format_version) +
-                      ": this idisim reads study files of format " +
-                      std::to_string(kStudyFormatVersion));
-  st.name = sd.name;
-  st.description = sd.description.value_or("");
-  st.run_plots = sd.run_plots;
-  st.per_degree = sd.per_degree;
-  if (sd.windows) {
-    for (const auto& [figure, lohi] : *sd.windows) {
-      const std::string ai = root + "/windows/" + EscapeToken(figure);
-      if (lohi.size() != 2)
-        throw ConfigError(ai + ": expected [lo, hi], got " + std::to_string(lohi.size()) +
-                          " numbers");
-      if (!(lohi[0] < lohi[1]))
-        throw ConfigError(ai + ": violated constraint lo < hi ([" + FormatG(lohi[0], 12) + ", " +
-                          FormatG(lohi[1], 12) + "])");
-      st.windows.push_back({figure, {lohi[0], lohi[1]}});
-    }
-  }
+/// A run of a design before it is a StudyRun: its name, its own sets, its parameters, its label.
+struct PendingRun {
+  std::string name, where, label, role;
+  int index = -1;
+  std::vector<std::pair<std::string, Json>> parameters;
+  std::vector<std::string> sets;
+  std::string scenario;
+};
 
-  // The base run.
+/// What expanding a design needs: the study file, the design's pointer, the base run, the limits.
+struct DesignContext {
+  const std::string& path;
+  const std::string& ak;  ///< "<file>: /designs/<k>/<kind>"
+  const Ctx& c;
+  const Base& base;
+  const StudyLoadOptions& options;
+};
+
+std::vector<std::pair<std::string, Json>> FromValues(const std::vector<std::string>& pointers,
+                                                     const std::vector<Json>& values) {
+  std::vector<std::pair<std::string, Json>> ps;
+  for (std::size_t i = 0; i < pointers.size(); ++i) ps.emplace_back(pointers[i], values[i]);
+  return ps;
+}
+
+/// A design's run count against the limits (--max-runs, the hard limit).
+void CheckRunCount(const DesignContext& x, long n) {
+  const std::string& ak = x.ak;
+  if (n <= 0) throw ConfigError(ak + ": empty design (no runs)");
+  if (n > kStudyHardMaxRuns)
+    throw ConfigError(ak + ": " + std::to_string(n) + " runs, more than the hard limit of " +
+                      std::to_string(kStudyHardMaxRuns) +
+                      " runs per study, with or without --yes (docs/input_limits.md)");
+  if (x.options.max_runs > 0 && n > x.options.max_runs)
+    throw ConfigError(ak + ": " + std::to_string(n) + " runs, more than the limit of " +
+                      std::to_string(x.options.max_runs) +
+                      "; give --yes to run them (or --max-runs N)");
+}
+
+/// The runs of a sweep: one per value of its factor.
+std::vector<PendingRun> ExpandSweep(const DesignDoc& d, const DesignContext& x, StudyDesign* out) {
+  StudyDesign& des = *out;
+  const std::string& ak = x.ak;
+  [[maybe_unused]] const Ctx& c = x.c;
+  [[maybe_unused]] const Base& base = x.base;
+  [[maybe_unused]] const std::string& path = x.path;
+  std::vector<PendingRun> pend;
+  const Factor fa = ParseFactor(*d.sweep, ak, c);
+  CheckRunCount(x, static_cast<long>(fa.values.size()));
+  des.pointers = fa.pointers;
+  for (std::size_t k = 0; k < fa.values.size(); ++k)
+    pend.push_back({fa.labels[k],
+                    ak + " (value " + std::to_string(k) + ")",
+                    fa.labels[k],
+                    "",
+                    -1,
+                    FromValues(fa.pointers, fa.values[k]),
+                    {},
+                    ""});
+  return pend;
+}
+
+/// The runs of a grid: every combination of its factors, the last varying fastest.
+std::vector<PendingRun> ExpandGrid(const DesignDoc& d, const DesignContext& x, StudyDesign* out) {
+  StudyDesign& des = *out;
+  const std::string& ak = x.ak;
+  [[maybe_unused]] const Ctx& c = x.c;
+  [[maybe_unused]] const Base& base = x.base;
+  [[maybe_unused]] const std::string& path = x.path;
+  std::vector<PendingRun> pend;
+  const std::vector<FactorDoc>& spec = *d.grid;
+  std::vector<Factor> fs;
+  long n = 1;
+  for (std::size_t i = 0; i < spec.size(); ++i) {
+    fs.push_back(ParseFactor(spec[i], ak + "/" + std::to_string(i), c));
+    for (const auto& p : fs.back().pointers) {
+      if (std::find(des.pointers.begin(), des.pointers.end(), p) != des.pointers.end())
+        throw ConfigError(ak + "/" + std::to_string(i) + ": " + p +
+                          " is already a factor of this grid");
+      des.pointers.push_back(p);
+    }
+    n *= static_cast<long>(fs.back().values.size());
+    if (n > kStudyHardMaxRuns) CheckRunCount(x, n);  // before the product overflows
+  }
+  CheckRunCount(x, n);
+  for (long r = 0; r < n; ++r) {
+    long rem = r;
+    PendingRun p;
+    std::vector<std::size_t> level(fs.size());
+    for (std::size_t i = fs.size(); i-- > 0;) {  // the last factor varies fastest
+      level[i] = static_cast<std::size_t>(rem % static_cast<long>(fs[i].values.size()));
+      rem /= static_cast<long>(fs[i].values.size());
+    }
+    for (std::size_t i = 0; i < fs.size(); ++i) {
+      p.name += (i ? "_" : "") + fs[i].labels[level[i]];
+      for (std::size_t q = 0; q < fs[i].pointers.size(); ++q)
+        p.parameters.emplace_back(fs[i].pointers[q], fs[i].values[level[i]][q]);
+    }
+    p.label = p.name;
+    p.where = ak + " (point " + std::to_string(r) + ")";
+    pend.push_back(p);
+  }
+  return pend;
+}
+
+/// The runs of a Latin-hypercube or Sobol design over its ranges.
+std::vector<PendingRun> ExpandSampled(const DesignDoc& d, const DesignContext& x,
+                                      StudyDesign* out) {
+  StudyDesign& des = *out;
+  const std::string& ak = x.ak;
+  [[maybe_unused]] const Ctx& c = x.c;
+  [[maybe_unused]] const Base& base = x.base;
+  [[maybe_unused]] const std::string& path = x.path;
+  std::vector<PendingRun> pend;
+  const bool lhs = des.kind == "latin_hypercube";
+  const SampledDoc& spec = lhs ? *d.latin_hypercube : *d.sobol;
+  if (!lhs && spec.seed) throw ConfigError(ak + "/seed: only for latin_hypercube");
+  const long n = static_cast<long>(spec.samples);
+  const std::vector<Range> rs = ParseRanges(spec.ranges, ak + "/ranges");
+  CheckRunCount(x, n);
+  if (!lhs && static_cast<int>(rs.size()) > study::kSobolMaxDimension)
+    throw ConfigError(ak + "/ranges: " + std::to_string(rs.size()) +
+                      " parameters; the Sobol design supports up to " +
+                      std::to_string(study::kSobolMaxDimension) + " (use latin_hypercube)");
+  if (lhs) des.seed = static_cast<std::uint64_t>(spec.seed.value_or(1));
+  const auto u =
+      lhs ? study::LatinHypercube(static_cast<int>(n), static_cast<int>(rs.size()), *des.seed)
+          : study::Sobol(static_cast<int>(n), static_cast<int>(rs.size()));
+  for (const auto& r : rs) des.pointers.push_back(r.pointer);
+  for (long i = 0; i < n; ++i) {
+    PendingRun p;
+    p.name = "s" + Padded(static_cast<int>(i + 1), static_cast<int>(n));
+    p.label = p.name;
+    p.index = static_cast<int>(i);
+    p.role = "sample";
+    p.where = ak + " (sample " + std::to_string(i + 1) + ")";
+    for (std::size_t k = 0; k < rs.size(); ++k)
+      p.parameters.emplace_back(rs[k].pointer, Json(rs[k].At(u[i][k])));
+    pend.push_back(p);
+  }
+  return pend;
+}
+
+/// The runs of an ensemble: the nominal run, the draws, the finite differences.
+std::vector<PendingRun> ExpandEnsemble(const DesignDoc& d, const DesignContext& x,
+                                       StudyDesign* out) {
+  StudyDesign& des = *out;
+  const std::string& ak = x.ak;
+  [[maybe_unused]] const Ctx& c = x.c;
+  [[maybe_unused]] const Base& base = x.base;
+  [[maybe_unused]] const std::string& path = x.path;
+  std::vector<PendingRun> pend;
+  const EnsembleDoc& spec = *d.ensemble;
+  EnsembleSpec& e = des.ensemble;
+  e.from = spec.from ? Resolve(*spec.from, path) : base.model_file;
+  if (e.from.empty())
+    throw ConfigError(ak + "/from: the base model is inline; name the calibrated model file");
+  e.samples = static_cast<int>(spec.samples);
+  e.seed = static_cast<std::uint64_t>(spec.seed.value_or(1));
+  des.seed = e.seed;
+  e.linearised = spec.linearised;
+  if (spec.fd_step_sigma) e.fd_step_sigma = *spec.fd_step_sigma;
+  if (e.samples < 2 && e.samples != 0)
+    throw ConfigError(ak + "/samples = " + std::to_string(e.samples) +
+                      ": violated constraint samples >= 2 (a spread needs two draws)");
+  if (e.samples == 0 && !e.linearised) throw ConfigError(ak + ": empty design (no runs)");
+  ReadEnsembleSource(&e, ak, spec.parameters ? Json(*spec.parameters) : Json());
+  const std::size_t np = e.parameters.size();
+  CheckRunCount(x, 1 + e.samples + (e.linearised ? 2 * static_cast<long>(np) : 0));
+  try {
+    std::vector<double> mean;
+    for (const auto& p : e.parameters) mean.push_back(p.value);
+    const study::NormalDraws nd =
+        study::DrawMultivariateNormal(mean, e.covariance, e.samples, e.seed);
+    e.draws = nd.samples;
+    e.factorization = nd.factorization;
+  } catch (const std::invalid_argument& err) {
+    throw ConfigError(ak + "/from: " + e.from + ": " + err.what());
+  }
+  for (const auto& p : e.parameters)
+    for (const auto& q : p.pointers) des.pointers.push_back(q);
+  auto params = [&](const std::vector<double>& v) {
+    std::vector<std::pair<std::string, Json>> ps;
+    for (std::size_t i = 0; i < np; ++i)
+      for (const auto& q : e.parameters[i].pointers) ps.emplace_back(q, Json(v[i]));
+    return ps;
+  };
+  std::vector<double> nominal;
+  for (const auto& p : e.parameters) nominal.push_back(p.value);
+  pend.push_back(
+      {"nominal", ak + " (nominal run)", "nominal", "nominal", -1, params(nominal), {}, ""});
+  for (int i = 0; i < e.samples; ++i)
+    pend.push_back({"s" + Padded(i + 1, e.samples),
+                    ak + " (sample " + std::to_string(i + 1) + ")",
+                    "s" + Padded(i + 1, e.samples),
+                    "sample",
+                    i,
+                    params(e.draws[i]),
+                    {},
+                    ""});
+  if (e.linearised)
+    for (std::size_t i = 0; i < np; ++i)
+      for (int sgn : {+1, -1}) {
+        std::vector<double> v = nominal;
+        v[i] += sgn * e.fd_step_sigma * e.parameters[i].sigma;
+        const std::string nm =
+            "fd_" + SafeLabel(e.parameters[i].name) + (sgn > 0 ? "_plus" : "_minus");
+        pend.push_back({nm,
+                        ak + " (finite difference of " + e.parameters[i].name + ")",
+                        nm,
+                        sgn > 0 ? "fd_plus" : "fd_minus",
+                        static_cast<int>(i),
+                        params(v),
+                        {},
+                        ""});
+      }
+  return pend;
+}
+
+/// The runs listed by name.
+std::vector<PendingRun> ExpandRuns(const DesignDoc& d, const DesignContext& x, StudyDesign* out) {
+  StudyDesign& des = *out;
+  const std::string& ak = x.ak;
+  [[maybe_unused]] const Ctx& c = x.c;
+  [[maybe_unused]] const Base& base = x.base;
+  [[maybe_unused]] const std::string& path = x.path;
+  std::vector<PendingRun> pend;
+  const std::vector<RunDoc>& spec = *d.runs;
+  CheckRunCount(x, static_cast<long>(spec.size()));
+  for (std::size_t i = 0; i < spec.size(); ++i) {
+    const std::string ai = ak + "/" + std::to_string(i);
+    PendingRun p;
+    p.name = spec[i].name;
+    if (!ValidName(p.name))
+      throw ConfigError(ai + "/name = \"" + p.name +
+                        "\": expected a name of letters, digits, '_', '-', '.', '+'");
+    p.label = p.name;
+    p.where = ai;
+    if (spec[i].scenario) {
+      if (base.kind != StudyRunKind::kTransient)
+        throw ConfigError(ai + "/scenario: only for transient studies");
+      p.scenario = Resolve(*spec[i].scenario, path);
+    }
+    if (spec[i].set) {
+      p.sets = SetItems(&*spec[i].set, ai + "/set");
+      for (auto it = spec[i].set->begin(); it != spec[i].set->end(); ++it) {
+        p.parameters.emplace_back(it.key(), it.value());
+        if (std::find(des.pointers.begin(), des.pointers.end(), it.key()) == des.pointers.end())
+          des.pointers.push_back(it.key());
+      }
+    }
+    pend.push_back(p);
+  }
+  return pend;
+}
+
+/// The base run of a study, loaded: for "base" values and to find bad base input before any run.
+Base LoadBase(const BaseDoc& b, const Json& bj, const std::string& path, const std::string& ab,
+              const StudyLoadOptions& options) {
   Base base;
-  const std::string ab = root + "/base";
-  const BaseDoc& b = sd.base;
-  const Json& bj = doc.at("base");
   base.kind = b.scenario ? StudyRunKind::kTransient : StudyRunKind::kSimulate;
   if (base.kind == StudyRunKind::kTransient) {
     base.scenario = Resolve(*b.scenario, path);
@@ -679,6 +898,79 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
   } catch (const ConfigError& e) {
     throw ConfigError(ab + ": the base run: " + e.what());
   }
+  return base;
+}
+
+/// The windows of summary figures, each [lo, hi] with lo < hi.
+std::vector<std::pair<std::string, std::pair<double, double>>> Windows(
+    const NamedList<std::vector<double>>& windows, const std::string& root) {
+  std::vector<std::pair<std::string, std::pair<double, double>>> out;
+  for (const auto& [figure, lohi] : windows) {
+    const std::string ai = root + "/windows/" + EscapeToken(figure);
+    if (lohi.size() != 2)
+      throw ConfigError(ai + ": expected [lo, hi], got " + std::to_string(lohi.size()) +
+                        " numbers");
+    if (!(lohi[0] < lohi[1]))
+      throw ConfigError(ai + ": violated constraint lo < hi ([" + FormatG(lohi[0], 12) + ", " +
+                        FormatG(lohi[1], 12) + "])");
+    out.push_back({figure, {lohi[0], lohi[1]}});
+  }
+  return out;
+}
+
+/// The study's runs of a design: the base's sets, the design's, then the run's own values.
+void AddRuns(std::vector<PendingRun>& pend, const Base& base,
+             const std::vector<std::string>& design_sets, StudyDesign* des, Study* st) {
+  for (auto& p : pend) {
+    StudyRun r;
+    r.design = des->name;
+    r.name = p.name;
+    r.where = p.where;
+    r.scenario = p.scenario.empty() ? base.scenario : p.scenario;
+    r.model = base.model;
+    r.cylinder_model = base.cylinder_model;
+    r.sets = base.sets;
+    r.sets.insert(r.sets.end(), design_sets.begin(), design_sets.end());
+    for (const auto& [ptr, v] : p.parameters) r.sets.push_back(SetItem(ptr, v));
+    r.sets.insert(r.sets.end(), p.sets.begin(), p.sets.end());
+    r.parameters = p.parameters;
+    r.label = p.label;
+    r.role = p.role;
+    r.index = p.index;
+    des->runs.push_back(st->runs.size());
+    st->runs.push_back(std::move(r));
+  }
+}
+
+Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
+  Study st;
+  st.path = path;
+  const Json doc = LoadJsonFile(path);
+  RefuseOtherFileKind(doc, path, "study");
+  st.document = doc;
+  const std::string& f = path;
+  const std::string root = f + ": ";
+  if (!doc.is_object()) throw ConfigError(root + "expected an object, got " + Got(doc));
+  StudyDoc sd;
+  {
+    DocumentProblems pr(path);
+    ReadDocument(doc, &sd, &pr);
+    pr.ThrowIfAny();
+  }
+  if (sd.format_version != kStudyFormatVersion)
+    throw ConfigError(root + "/format_version = " + std::to_string(sd.format_version) +
+                      ": this idisim reads study files of format " +
+                      std::to_string(kStudyFormatVersion));
+  st.name = sd.name;
+  st.description = sd.description.value_or("");
+  st.run_plots = sd.run_plots;
+  st.per_degree = sd.per_degree;
+  if (sd.windows) st.windows = Windows(*sd.windows, root);
+
+  // The base run.
+  const std::string ab = root + "/base";
+  const BaseDoc& b = sd.base;
+  const Base base = LoadBase(b, doc.at("base"), path, ab, options);
   st.kind = base.kind;
   auto add_column = [&](const std::string& p) {
     if (std::find(st.parameter_pointers.begin(), st.parameter_pointers.end(), p) ==
@@ -727,198 +1019,13 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
     Ctx c{f, &base, dset};
     const std::string ak = ad + "/" + des.kind;
 
-    // Each run: its name, its own sets, its parameters, its label.
-    struct Pending {
-      std::string name, where, label, role;
-      int index = -1;
-      std::vector<std::pair<std::string, Json>> parameters;
-      std::vector<std::string> sets;
-      std::string scenario;
-    };
-    std::vector<Pending> pend;
-    auto from_values = [&](const std::vector<std::string>& pointers,
-                           const std::vector<Json>& values) {
-      std::vector<std::pair<std::string, Json>> ps;
-      for (std::size_t i = 0; i < pointers.size(); ++i) ps.emplace_back(pointers[i], values[i]);
-      return ps;
-    };
-    auto check_count = [&](long n) {
-      if (n <= 0) throw ConfigError(ak + ": empty design (no runs)");
-      if (n > kStudyHardMaxRuns)
-        throw ConfigError(ak + ": " + std::to_string(n) + " runs, more than the hard limit of " +
-                          std::to_string(kStudyHardMaxRuns) +
-                          " runs per study, with or without --yes (docs/input_limits.md)");
-      if (options.max_runs > 0 && n > options.max_runs)
-        throw ConfigError(ak + ": " + std::to_string(n) + " runs, more than the limit of " +
-                          std::to_string(options.max_runs) +
-                          "; give --yes to run them (or --max-runs N)");
-    };
-    if (des.kind == "sweep") {
-      const Factor fa = ParseFactor(*d.sweep, ak, c);
-      check_count(static_cast<long>(fa.values.size()));
-      des.pointers = fa.pointers;
-      for (std::size_t k = 0; k < fa.values.size(); ++k)
-        pend.push_back({fa.labels[k],
-                        ak + " (value " + std::to_string(k) + ")",
-                        fa.labels[k],
-                        "",
-                        -1,
-                        from_values(fa.pointers, fa.values[k]),
-                        {},
-                        ""});
-    } else if (des.kind == "grid") {
-      const std::vector<FactorDoc>& spec = *d.grid;
-      std::vector<Factor> fs;
-      long n = 1;
-      for (std::size_t i = 0; i < spec.size(); ++i) {
-        fs.push_back(ParseFactor(spec[i], ak + "/" + std::to_string(i), c));
-        for (const auto& p : fs.back().pointers) {
-          if (std::find(des.pointers.begin(), des.pointers.end(), p) != des.pointers.end())
-            throw ConfigError(ak + "/" + std::to_string(i) + ": " + p +
-                              " is already a factor of this grid");
-          des.pointers.push_back(p);
-        }
-        n *= static_cast<long>(fs.back().values.size());
-        if (n > kStudyHardMaxRuns) check_count(n);  // before the product overflows
-      }
-      check_count(n);
-      for (long r = 0; r < n; ++r) {
-        long rem = r;
-        Pending p;
-        std::vector<std::size_t> level(fs.size());
-        for (std::size_t i = fs.size(); i-- > 0;) {  // the last factor varies fastest
-          level[i] = static_cast<std::size_t>(rem % static_cast<long>(fs[i].values.size()));
-          rem /= static_cast<long>(fs[i].values.size());
-        }
-        for (std::size_t i = 0; i < fs.size(); ++i) {
-          p.name += (i ? "_" : "") + fs[i].labels[level[i]];
-          for (std::size_t q = 0; q < fs[i].pointers.size(); ++q)
-            p.parameters.emplace_back(fs[i].pointers[q], fs[i].values[level[i]][q]);
-        }
-        p.label = p.name;
-        p.where = ak + " (point " + std::to_string(r) + ")";
-        pend.push_back(p);
-      }
-    } else if (des.kind == "latin_hypercube" || des.kind == "sobol") {
-      const bool lhs = des.kind == "latin_hypercube";
-      const SampledDoc& spec = lhs ? *d.latin_hypercube : *d.sobol;
-      if (!lhs && spec.seed) throw ConfigError(ak + "/seed: only for latin_hypercube");
-      const long n = static_cast<long>(spec.samples);
-      const std::vector<Range> rs = ParseRanges(spec.ranges, ak + "/ranges");
-      check_count(n);
-      if (!lhs && static_cast<int>(rs.size()) > study::kSobolMaxDimension)
-        throw ConfigError(ak + "/ranges: " + std::to_string(rs.size()) +
-                          " parameters; the Sobol design supports up to " +
-                          std::to_string(study::kSobolMaxDimension) + " (use latin_hypercube)");
-      if (lhs) des.seed = static_cast<std::uint64_t>(spec.seed.value_or(1));
-      const auto u =
-          lhs ? study::LatinHypercube(static_cast<int>(n), static_cast<int>(rs.size()), *des.seed)
-              : study::Sobol(static_cast<int>(n), static_cast<int>(rs.size()));
-      for (const auto& r : rs) des.pointers.push_back(r.pointer);
-      for (long i = 0; i < n; ++i) {
-        Pending p;
-        p.name = "s" + Padded(static_cast<int>(i + 1), static_cast<int>(n));
-        p.label = p.name;
-        p.index = static_cast<int>(i);
-        p.role = "sample";
-        p.where = ak + " (sample " + std::to_string(i + 1) + ")";
-        for (std::size_t k = 0; k < rs.size(); ++k)
-          p.parameters.emplace_back(rs[k].pointer, Json(rs[k].At(u[i][k])));
-        pend.push_back(p);
-      }
-    } else if (des.kind == "ensemble") {
-      const EnsembleDoc& spec = *d.ensemble;
-      EnsembleSpec& e = des.ensemble;
-      e.from = spec.from ? Resolve(*spec.from, path) : base.model_file;
-      if (e.from.empty())
-        throw ConfigError(ak + "/from: the base model is inline; name the calibrated model file");
-      e.samples = static_cast<int>(spec.samples);
-      e.seed = static_cast<std::uint64_t>(spec.seed.value_or(1));
-      des.seed = e.seed;
-      e.linearised = spec.linearised;
-      if (spec.fd_step_sigma) e.fd_step_sigma = *spec.fd_step_sigma;
-      if (e.samples < 2 && e.samples != 0)
-        throw ConfigError(ak + "/samples = " + std::to_string(e.samples) +
-                          ": violated constraint samples >= 2 (a spread needs two draws)");
-      if (e.samples == 0 && !e.linearised) throw ConfigError(ak + ": empty design (no runs)");
-      ReadEnsembleSource(&e, ak, spec.parameters ? Json(*spec.parameters) : Json());
-      const std::size_t np = e.parameters.size();
-      check_count(1 + e.samples + (e.linearised ? 2 * static_cast<long>(np) : 0));
-      try {
-        std::vector<double> mean;
-        for (const auto& p : e.parameters) mean.push_back(p.value);
-        const study::NormalDraws nd =
-            study::DrawMultivariateNormal(mean, e.covariance, e.samples, e.seed);
-        e.draws = nd.samples;
-        e.factorization = nd.factorization;
-      } catch (const std::invalid_argument& x) {
-        throw ConfigError(ak + "/from: " + e.from + ": " + x.what());
-      }
-      for (const auto& p : e.parameters)
-        for (const auto& q : p.pointers) des.pointers.push_back(q);
-      auto params = [&](const std::vector<double>& v) {
-        std::vector<std::pair<std::string, Json>> ps;
-        for (std::size_t i = 0; i < np; ++i)
-          for (const auto& q : e.parameters[i].pointers) ps.emplace_back(q, Json(v[i]));
-        return ps;
-      };
-      std::vector<double> nominal;
-      for (const auto& p : e.parameters) nominal.push_back(p.value);
-      pend.push_back(
-          {"nominal", ak + " (nominal run)", "nominal", "nominal", -1, params(nominal), {}, ""});
-      for (int i = 0; i < e.samples; ++i)
-        pend.push_back({"s" + Padded(i + 1, e.samples),
-                        ak + " (sample " + std::to_string(i + 1) + ")",
-                        "s" + Padded(i + 1, e.samples),
-                        "sample",
-                        i,
-                        params(e.draws[i]),
-                        {},
-                        ""});
-      if (e.linearised)
-        for (std::size_t i = 0; i < np; ++i)
-          for (int sgn : {+1, -1}) {
-            std::vector<double> v = nominal;
-            v[i] += sgn * e.fd_step_sigma * e.parameters[i].sigma;
-            const std::string nm =
-                "fd_" + SafeLabel(e.parameters[i].name) + (sgn > 0 ? "_plus" : "_minus");
-            pend.push_back({nm,
-                            ak + " (finite difference of " + e.parameters[i].name + ")",
-                            nm,
-                            sgn > 0 ? "fd_plus" : "fd_minus",
-                            static_cast<int>(i),
-                            params(v),
-                            {},
-                            ""});
-          }
-    } else {  // runs
-      const std::vector<RunDoc>& spec = *d.runs;
-      check_count(static_cast<long>(spec.size()));
-      for (std::size_t i = 0; i < spec.size(); ++i) {
-        const std::string ai = ak + "/" + std::to_string(i);
-        Pending p;
-        p.name = spec[i].name;
-        if (!ValidName(p.name))
-          throw ConfigError(ai + "/name = \"" + p.name +
-                            "\": expected a name of letters, digits, '_', '-', '.', '+'");
-        p.label = p.name;
-        p.where = ai;
-        if (spec[i].scenario) {
-          if (base.kind != StudyRunKind::kTransient)
-            throw ConfigError(ai + "/scenario: only for transient studies");
-          p.scenario = Resolve(*spec[i].scenario, path);
-        }
-        if (spec[i].set) {
-          p.sets = SetItems(&*spec[i].set, ai + "/set");
-          for (auto it = spec[i].set->begin(); it != spec[i].set->end(); ++it) {
-            p.parameters.emplace_back(it.key(), it.value());
-            if (std::find(des.pointers.begin(), des.pointers.end(), it.key()) == des.pointers.end())
-              des.pointers.push_back(it.key());
-          }
-        }
-        pend.push_back(p);
-      }
-    }
+    const DesignContext x{path, ak, c, base, options};
+    std::vector<PendingRun> pend;
+    if (d.sweep) pend = ExpandSweep(d, x, &des);
+    if (d.grid) pend = ExpandGrid(d, x, &des);
+    if (d.latin_hypercube || d.sobol) pend = ExpandSampled(d, x, &des);
+    if (d.ensemble) pend = ExpandEnsemble(d, x, &des);
+    if (d.runs) pend = ExpandRuns(d, x, &des);
     // Names unique within the design.
     std::set<std::string> names;
     for (const auto& p : pend)
@@ -927,25 +1034,7 @@ Study LoadStudy(const std::string& path, const StudyLoadOptions& options) {
                           "\" (give \"labels\" to tell the values apart)");
     total += static_cast<long>(pend.size());
     counts.emplace_back(des.name, static_cast<long>(pend.size()));
-    for (auto& p : pend) {
-      StudyRun r;
-      r.design = des.name;
-      r.name = p.name;
-      r.where = p.where;
-      r.scenario = p.scenario.empty() ? base.scenario : p.scenario;
-      r.model = base.model;
-      r.cylinder_model = base.cylinder_model;
-      r.sets = base.sets;
-      r.sets.insert(r.sets.end(), design_sets.begin(), design_sets.end());
-      for (const auto& [ptr, v] : p.parameters) r.sets.push_back(SetItem(ptr, v));
-      r.sets.insert(r.sets.end(), p.sets.begin(), p.sets.end());
-      r.parameters = p.parameters;
-      r.label = p.label;
-      r.role = p.role;
-      r.index = p.index;
-      des.runs.push_back(st.runs.size());
-      st.runs.push_back(std::move(r));
-    }
+    AddRuns(pend, base, design_sets, &des, &st);
     if (dset)
       for (auto it = dset->begin(); it != dset->end(); ++it) add_column(it.key());
     for (const auto& p : des.pointers) add_column(p);
