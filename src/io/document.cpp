@@ -35,20 +35,6 @@ std::vector<std::string> Tokens(const std::string& path) {
   return out;
 }
 
-/// RFC 6901: "~1" → "/", "~0" → "~".
-std::string Unescape(const std::string& token) {
-  std::string out;
-  for (std::size_t i = 0; i < token.size(); ++i) {
-    if (token[i] == '~' && i + 1 < token.size() && (token[i + 1] == '0' || token[i + 1] == '1')) {
-      out += token[i + 1] == '1' ? '/' : '~';
-      ++i;
-    } else {
-      out += token[i];
-    }
-  }
-  return out;
-}
-
 /// "x >= 1", "x < 2": a bound of a row in the model reader's grammar.
 std::string Bound(const std::string& name, const char* op, double v) {
   return name + " " + op + " " + document_detail::Num(v);
@@ -95,7 +81,7 @@ void DocumentReader::Declare(const std::string& pointer, bool descend) {
 const Json* DocumentReader::Find(const std::string& pointer) const {
   const Json* node = &root_;
   for (const std::string& escaped : Tokens(pointer)) {
-    const std::string token = Unescape(escaped);
+    const std::string token = UnescapeToken(escaped);
     if (node->is_array()) {  // an element of an array of objects
       std::size_t i = 0;
       for (char c : token)
@@ -377,7 +363,15 @@ void KeyTableWriter::Line(const DocRow& row, const std::string& pointer, const s
       def = "empty";
     }
   }
-  text_ += "| `" + pointer + "` | " + kind + " | " + range + " | " + def + " | " + row.doc + " |\n";
+  rows_.push_back({pointer, kind, range, def, row.doc});
+}
+
+std::string KeyTableMarkdown(const std::vector<KeyRow>& rows) {
+  std::string text = "| key | kind | range | default | meaning |\n|---|---|---|---|---|\n";
+  for (const KeyRow& r : rows)
+    text += "| `" + r.key + "` | " + r.kind + " | " + r.range + " | " + r.default_value + " | " +
+            r.meaning + " |\n";
+  return text;
 }
 
 }  // namespace idisim::io

@@ -541,7 +541,16 @@ class SchemaWriter {
   Json out_ = Json::object();
 };
 
-/// Writes the Markdown key table of a document type for docs/: key, kind, range, default, meaning.
+/// One line of a key table: the key's JSON pointer, its kind, range, default and meaning (the
+/// cells as docs/ shows them: choices and text defaults in backticks).
+struct KeyRow {
+  std::string key, kind, range, default_value, meaning;
+};
+
+/// The Markdown table of `rows` (header and one line per key, each ending in a newline).
+std::string KeyTableMarkdown(const std::vector<KeyRow>& rows);
+
+/// Collects the key table of a document type for docs/ and Python.
 class KeyTableWriter {
  public:
   template <typename T>
@@ -555,13 +564,18 @@ class KeyTableWriter {
     }
   }
 
-  /// The table of document type S (header and one line per key, each ending in a newline).
+  /// The key rows of document type S, in row order.
   template <typename S>
-  static std::string Of() {
+  static std::vector<KeyRow> RowsOf() {
     KeyTableWriter w;
     S s{};
     s.Serialize(&w);
-    return "| key | kind | range | default | meaning |\n|---|---|---|---|---|\n" + w.text_;
+    return w.rows_;
+  }
+  /// The Markdown table of document type S.
+  template <typename S>
+  static std::string Of() {
+    return KeyTableMarkdown(RowsOf<S>());
   }
 
  private:
@@ -638,7 +652,7 @@ class KeyTableWriter {
   }
 
   std::string prefix_;
-  std::string text_;
+  std::vector<KeyRow> rows_;
 };
 
 /// Reads document `j` into `out` strictly: every row, then the unknown keys, into `problems`.

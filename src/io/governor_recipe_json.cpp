@@ -358,6 +358,6 @@ Json schema::TargetsRecipeBody() {
   return root;
 }
 
-std::string schema::TargetsRecipeKeyTable() { return KeyTableWriter::Of<RecipeDoc>(); }
+std::vector<KeyRow> schema::TargetsRecipeKeys() { return KeyTableWriter::RowsOf<RecipeDoc>(); }
 
 }  // namespace idisim::io

@@ -43,6 +43,19 @@ std::string EscapeToken(const std::string& key) {
   return out;
 }
 
+std::string UnescapeToken(const std::string& token) {
+  std::string out;
+  for (std::size_t i = 0; i < token.size(); ++i) {
+    if (token[i] == '~' && i + 1 < token.size() && (token[i + 1] == '0' || token[i + 1] == '1')) {
+      out += token[i + 1] == '1' ? '/' : '~';
+      ++i;
+    } else {
+      out += token[i];
+    }
+  }
+  return out;
+}
+
 /// Compact JSON text of a value for messages (never throws on bad UTF-8; long values truncated).
 std::string JsonExcerpt(const Json& v) {
   std::string s = v.dump(-1, ' ', false, Json::error_handler_t::replace);

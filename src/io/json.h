@@ -79,6 +79,8 @@ void RefuseOtherFileKind(const Json& j, const std::string& label, const std::str
 // Message helpers, one wording for every reader.
 /// RFC 6901 escaping of one reference token ("a/b" → "a~1b").
 std::string EscapeToken(const std::string& key);
+/// The inverse: "~1" → "/", "~0" → "~".
+std::string UnescapeToken(const std::string& token);
 /// The kind of a value for type checks: "number" for every number, else nlohmann's type name.
 std::string JsonKind(const Json& v);
 /// Compact JSON text of a value for messages (never throws on bad UTF-8; over 60 characters

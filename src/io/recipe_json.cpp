@@ -24,7 +24,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Num(double v) { return FormatG(v, 10); }
+using document_detail::Num;
 
 // The documents of a recipe (io/document.h). A block's defaults are the calibration spec's own
 // member values (Default(current)), so each default is written once, in calibration/recipe.h.
@@ -774,6 +774,6 @@ Recipe LoadRecipe(const std::string& path, const std::vector<std::string>& sets)
 
 Json schema::RecipeBody() { return SchemaWriter::Of<RecipeDoc>(); }
 
-std::string schema::RecipeKeyTable() { return KeyTableWriter::Of<RecipeDoc>(); }
+std::vector<KeyRow> schema::RecipeKeys() { return KeyTableWriter::RowsOf<RecipeDoc>(); }
 
 }  // namespace idisim::io

@@ -136,6 +136,6 @@ Json schema::ScenarioBody() {
   return root;
 }
 
-std::string schema::ScenarioKeyTable() { return KeyTableWriter::Of<ScenarioFile>(); }
+std::vector<KeyRow> schema::ScenarioKeys() { return KeyTableWriter::RowsOf<ScenarioFile>(); }
 
 }  // namespace idisim::io

@@ -15,7 +15,7 @@ struct Kind {
   const char* title;
   const char* description;
   Json (*body)();
-  std::string (*keys)() = nullptr;  ///< its key table, for a kind on the document layer
+  std::vector<KeyRow> (*keys)() = nullptr;  ///< its key rows, for a kind on the document layer
 };
 
 const std::vector<Kind>& Kinds() {
@@ -36,17 +36,17 @@ const std::vector<Kind>& Kinds() {
       {"recipe", "idisim calibration recipe",
        "What a calibration frees, on which points, with which weights, loss and solver "
        "(docs/calibration.md).",
-       schema::RecipeBody, schema::RecipeKeyTable},
+       schema::RecipeBody, schema::RecipeKeys},
       {"scenario", "idisim transient scenario",
        "A load-acceptance transient of a model with its transient hardware (docs/transient.md).",
-       schema::ScenarioBody, schema::ScenarioKeyTable},
+       schema::ScenarioBody, schema::ScenarioKeys},
       {"study", "idisim study file",
        "Sweeps, grids, designs and ensembles run by idisim study (docs/studies.md).",
-       schema::StudyBody, schema::StudyKeyTable},
+       schema::StudyBody, schema::StudyKeys},
       {"targets-recipe", "idisim fit-targets (governor) recipe",
        "Constants fitted to steady and transient targets by idisim fit-targets "
        "(docs/transient.md, \"Fitting the governor\").",
-       schema::TargetsRecipeBody, schema::TargetsRecipeKeyTable},
+       schema::TargetsRecipeBody, schema::TargetsRecipeKeys},
   };
   return kinds;
 }
@@ -64,7 +64,7 @@ const std::vector<std::string>& SchemaKinds() {
 
 std::string SchemaFileName(const std::string& kind) { return kind + ".schema.json"; }
 
-std::string KeyTableFor(const std::string& kind) {
+std::vector<KeyRow> KeyRowsFor(const std::string& kind) {
   std::string layered;
   for (const Kind& k : Kinds()) {
     if (k.keys == nullptr) continue;
@@ -76,6 +76,8 @@ std::string KeyTableFor(const std::string& kind) {
                     "read by the document layer (" + layered + "); the keys of a " + kind +
                     " are in its JSON Schema and its page in docs/");
 }
+
+std::string KeyTableFor(const std::string& kind) { return KeyTableMarkdown(KeyRowsFor(kind)); }
 
 Json JsonSchemaFor(const std::string& kind) {
   for (const Kind& k : Kinds()) {

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "core/field.h"
+#include "io/document.h"
 #include "io/json.h"
 
 namespace idisim::io {
@@ -29,8 +30,10 @@ const std::vector<std::string>& SchemaKinds();
 /// an unknown kind, naming the kinds.
 Json JsonSchemaFor(const std::string& kind);
 
-/// The Markdown key table of a kind read by the document layer (io/document.h), as docs/ shows
-/// it. Throws ConfigError for another kind, naming the kinds that have one.
+/// The key rows of a kind read by the document layer (io/document.h). Throws ConfigError for
+/// another kind, naming the kinds that have them.
+std::vector<KeyRow> KeyRowsFor(const std::string& kind);
+/// The same as the Markdown table docs/ shows (`idisim schema KIND --keys`).
 std::string KeyTableFor(const std::string& kind);
 
 /// The file name of a kind's schema in docs/schema ("model.schema.json").
@@ -60,17 +63,17 @@ Json String(const std::vector<std::string>& values = {}, const std::string& doc 
 
 /// The schema bodies, each defined next to the loader whose tables it reads (without $schema,
 /// $id and title, which JsonSchemaFor adds).
-Json ModelFileBody();                 // model_json.cpp
-Json MultiModelBody();                // multi_model_json.cpp
-Json MeasurementSetBody();            // measurements.cpp
-Json RecipeBody();                    // recipe_json.cpp
-std::string RecipeKeyTable();         // recipe_json.cpp
-Json ScenarioBody();                  // scenario_json.cpp
-std::string ScenarioKeyTable();       // scenario_json.cpp
-Json StudyBody();                     // study_json.cpp
-std::string StudyKeyTable();          // study_json.cpp
-Json TargetsRecipeBody();             // governor_recipe_json.cpp
-std::string TargetsRecipeKeyTable();  // governor_recipe_json.cpp
+Json ModelFileBody();                     // model_json.cpp
+Json MultiModelBody();                    // multi_model_json.cpp
+Json MeasurementSetBody();                // measurements.cpp
+Json RecipeBody();                        // recipe_json.cpp
+std::vector<KeyRow> RecipeKeys();         // recipe_json.cpp
+Json ScenarioBody();                      // scenario_json.cpp
+std::vector<KeyRow> ScenarioKeys();       // scenario_json.cpp
+Json StudyBody();                         // study_json.cpp
+std::vector<KeyRow> StudyKeys();          // study_json.cpp
+Json TargetsRecipeBody();                 // governor_recipe_json.cpp
+std::vector<KeyRow> TargetsRecipeKeys();  // governor_recipe_json.cpp
 
 }  // namespace schema
 

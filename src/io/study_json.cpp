@@ -639,9 +639,7 @@ void CheckRunCount(const DesignContext& x, long n) {
 std::vector<PendingRun> ExpandSweep(const DesignDoc& d, const DesignContext& x, StudyDesign* out) {
   StudyDesign& des = *out;
   const std::string& ak = x.ak;
-  [[maybe_unused]] const Ctx& c = x.c;
-  [[maybe_unused]] const Base& base = x.base;
-  [[maybe_unused]] const std::string& path = x.path;
+  const Ctx& c = x.c;
   std::vector<PendingRun> pend;
   const Factor fa = ParseFactor(*d.sweep, ak, c);
   CheckRunCount(x, static_cast<long>(fa.values.size()));
@@ -662,9 +660,7 @@ std::vector<PendingRun> ExpandSweep(const DesignDoc& d, const DesignContext& x, 
 std::vector<PendingRun> ExpandGrid(const DesignDoc& d, const DesignContext& x, StudyDesign* out) {
   StudyDesign& des = *out;
   const std::string& ak = x.ak;
-  [[maybe_unused]] const Ctx& c = x.c;
-  [[maybe_unused]] const Base& base = x.base;
-  [[maybe_unused]] const std::string& path = x.path;
+  const Ctx& c = x.c;
   std::vector<PendingRun> pend;
   const std::vector<FactorDoc>& spec = *d.grid;
   std::vector<Factor> fs;
@@ -706,9 +702,6 @@ std::vector<PendingRun> ExpandSampled(const DesignDoc& d, const DesignContext& x
                                       StudyDesign* out) {
   StudyDesign& des = *out;
   const std::string& ak = x.ak;
-  [[maybe_unused]] const Ctx& c = x.c;
-  [[maybe_unused]] const Base& base = x.base;
-  [[maybe_unused]] const std::string& path = x.path;
   std::vector<PendingRun> pend;
   const bool lhs = des.kind == "latin_hypercube";
   const SampledDoc& spec = lhs ? *d.latin_hypercube : *d.sobol;
@@ -744,9 +737,8 @@ std::vector<PendingRun> ExpandEnsemble(const DesignDoc& d, const DesignContext& 
                                        StudyDesign* out) {
   StudyDesign& des = *out;
   const std::string& ak = x.ak;
-  [[maybe_unused]] const Ctx& c = x.c;
-  [[maybe_unused]] const Base& base = x.base;
-  [[maybe_unused]] const std::string& path = x.path;
+  const Base& base = x.base;
+  const std::string& path = x.path;
   std::vector<PendingRun> pend;
   const EnsembleDoc& spec = *d.ensemble;
   EnsembleSpec& e = des.ensemble;
@@ -819,9 +811,8 @@ std::vector<PendingRun> ExpandEnsemble(const DesignDoc& d, const DesignContext& 
 std::vector<PendingRun> ExpandRuns(const DesignDoc& d, const DesignContext& x, StudyDesign* out) {
   StudyDesign& des = *out;
   const std::string& ak = x.ak;
-  [[maybe_unused]] const Ctx& c = x.c;
-  [[maybe_unused]] const Base& base = x.base;
-  [[maybe_unused]] const std::string& path = x.path;
+  const Base& base = x.base;
+  const std::string& path = x.path;
   std::vector<PendingRun> pend;
   const std::vector<RunDoc>& spec = *d.runs;
   CheckRunCount(x, static_cast<long>(spec.size()));
@@ -1069,6 +1060,6 @@ Json schema::StudyBody() {
   return root;
 }
 
-std::string schema::StudyKeyTable() { return KeyTableWriter::Of<StudyDoc>(); }
+std::vector<KeyRow> schema::StudyKeys() { return KeyTableWriter::RowsOf<StudyDoc>(); }
 
 }  // namespace idisim::io

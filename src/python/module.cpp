@@ -276,33 +276,14 @@ PYBIND11_MODULE(idisim, m) {
   m.def(
       "keys",
       [](const std::string& kind) {
-        // Rows of the Markdown key table: key, kind, range, default, meaning.
-        const std::string table = io::KeyTableFor(kind);
         py::list rows;
-        std::size_t line_no = 0, pos = 0;
-        while (pos < table.size()) {
-          const std::size_t end = table.find('\n', pos);
-          const std::string line = table.substr(pos, end - pos);
-          pos = end == std::string::npos ? table.size() : end + 1;
-          if (line_no++ < 2) continue;  // header and rule
-          std::vector<std::string> cells;
-          std::size_t a = 1;
-          for (std::size_t b; (b = line.find(" | ", a)) != std::string::npos; a = b + 3)
-            cells.push_back(line.substr(a, b - a));
-          cells.push_back(line.substr(a, line.size() - a - 2));
-          for (auto& c : cells) {
-            while (!c.empty() && c.front() == ' ') c.erase(c.begin());
-            while (!c.empty() && c.back() == ' ') c.pop_back();
-          }
-          if (cells.size() != 5) continue;
+        for (const io::KeyRow& r : io::KeyRowsFor(kind)) {
           py::dict row;
-          const char* names[] = {"key", "kind", "range", "default", "meaning"};
-          for (int k = 0; k < 5; ++k) {
-            std::string c = cells[static_cast<std::size_t>(k)];
-            if (k == 0 && c.size() >= 2 && c.front() == '`' && c.back() == '`')
-              c = c.substr(1, c.size() - 2);
-            row[names[k]] = c;
-          }
+          row["key"] = r.key;
+          row["kind"] = r.kind;
+          row["range"] = r.range;
+          row["default"] = r.default_value;
+          row["meaning"] = r.meaning;
           rows.append(row);
         }
         return rows;
