@@ -99,7 +99,9 @@ def measure(build, item):
     run(build, args)
     wall = time.perf_counter() - t0
     if kind == "summary":
-        v = json.load(open(os.path.join(run_dir, "summary.json")))[key]
+        summary = json.load(open(os.path.join(run_dir, "summary.json")))
+        # Timing fields sit under "timing" since issue 30; a reference build may predate that.
+        v = summary["timing"][key] if key in summary.get("timing", {}) else summary[key]
     else:
         v = wall
     shutil.rmtree(run_dir, ignore_errors=True)

@@ -72,7 +72,7 @@ lines += ["## Nominal transient", "",
            f", final speed {num(t['final_speed_rpm'], '.1f')} rpm, final fuel {num(t['final_fuel_mg'], '.2f')} mg"),
           (f"- equilibrium (spec section 6 stop test met for good) at cycle {t['equilibrium_cycle']}, {t['equilibrium_time_s']:.2f} s"
            if t['equilibrium_cycle'] is not None else "- no equilibrium"),
-          f"- {t['cycles']} cycles simulated, {t['stop_reason']}, real-time factor {t['real_time_factor']:.1f}"]
+          f"- {t['cycles']} cycles simulated, {t['stop_reason']}, real-time factor {t['timing']['real_time_factor']:.1f}"]
 iso = t["iso8528_5"]
 if iso["graded"]:
     g1 = iso["classes"][0]

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "core/errors.h"
@@ -220,6 +221,8 @@ CycleResult AnalyseCycle(const std::vector<double>& theta_rad, const std::vector
   const bool periodic = std::fabs(th[n - 1] + step_end - (th[0] + 720.0)) < 0.5 * step_end;
 
   CycleResult r;
+  r.noise_pa = NoiseEstimate(p);
+  r.noise_pre_pa = two ? NoiseEstimate(p_pre) : 0.0;
   // Work.
   r.imep_gross_pa = WorkBetween(th, p, v, g, -180.0, 180.0) / vs;
   if (periodic) {
@@ -351,7 +354,20 @@ CycleResult AnalyseCycle(const std::vector<double>& theta_rad, const std::vector
     const double dq = q[jq] - q[jsoc];
     r.q_cum_max_j = dq;
     r.q_cum_end_j = q[j1];
-    r.combustion = dq >= s.combustion_min_fraction * std::fabs(r.compression_work_j) && dq > 0;
+    // The noise part of Q: the trapezoid of k V dp with central differences telescopes to
+    // k V (ε_j−1/4 + ε_j/2 + ε_j+1/4) at each end of the interval (the p dV term adds a small
+    // random walk), so ΔQ = Q(jq) − Q(jsoc) carries σ² = Σ_ends (3/8) k² (V_main² σ_main² +
+    // V_pre² σ_pre²).
+    auto end_var = [&](std::size_t j) {
+      const double k = 1.0 / (gam[j] - 1.0);
+      const double vm = two ? v[j] - g.prechamber_volume_m3 : v[j];
+      const double vp = two ? g.prechamber_volume_m3 : 0.0;
+      return 0.375 * k * k *
+             (vm * vm * r.noise_pa * r.noise_pa + vp * vp * r.noise_pre_pa * r.noise_pre_pa);
+    };
+    r.q_noise_j = std::sqrt(end_var(jsoc) + end_var(jq));
+    r.combustion = dq >= s.combustion_min_fraction * std::fabs(r.compression_work_j) && dq > 0 &&
+                   dq >= s.combustion_min_noise_sigmas * r.q_noise_j;
     if (r.combustion) {
       r.soc_deg = th[jsoc];
       for (std::size_t j = j0; j <= j1; ++j)
@@ -476,6 +492,70 @@ CycleResult AnalyseCycle(const std::vector<double>& theta_rad, const std::vector
     trace->q_gross_cum_j = q_g;
   }
   return r;
+}
+
+double NoiseEstimate(const std::vector<double>& p) {
+  if (p.size() < 5) return 0.0;
+  std::vector<double> d(p.size() - 2);
+  for (std::size_t j = 1; j + 1 < p.size(); ++j) d[j - 1] = p[j + 1] - 2.0 * p[j] + p[j - 1];
+  auto median = [](std::vector<double> x) {
+    const std::size_t m = x.size() / 2;
+    std::nth_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(m), x.end());
+    const double hi = x[m];
+    if (x.size() % 2) return hi;
+    return 0.5 * (hi + *std::max_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(m)));
+  };
+  const double med = median(d);
+  for (double& x : d) x = std::fabs(x - med);
+  return 1.4826 * median(d) / std::sqrt(6.0);
+}
+
+SignalQuality AssessSignal(const std::vector<std::vector<double>>& cycles,
+                           const std::vector<double>& mean_p, const Settings& s) {
+  SignalQuality q;
+  const std::vector<std::vector<double>>& raw =
+      cycles.empty() ? std::vector<std::vector<double>>{mean_p} : cycles;
+  std::vector<double> noise;
+  for (const auto& c : raw) {
+    noise.push_back(NoiseEstimate(c));
+    if (c.empty()) continue;
+    // The longest run of samples equal to the cycle's maximum.
+    const double mx = *std::max_element(c.begin(), c.end());
+    int run = 0;
+    for (double x : c) {
+      run = x == mx ? run + 1 : 0;
+      q.clipped_run = std::max(q.clipped_run, run);
+    }
+  }
+  std::sort(noise.begin(), noise.end());
+  const std::size_t m = noise.size();
+  q.noise_pa = m % 2 ? noise[m / 2] : 0.5 * (noise[m / 2 - 1] + noise[m / 2]);
+  q.mean_noise_pa = NoiseEstimate(mean_p);
+  const double peak = mean_p.empty() ? 0.0 : *std::max_element(mean_p.begin(), mean_p.end());
+  q.noise_fraction = peak > 0 ? q.noise_pa / peak : kNaN;
+  auto pct = [](double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.2g %%", 100.0 * x);
+    return std::string(b);
+  };
+  q.verdict = "good";
+  if (!(q.noise_fraction <= s.noise_unusable_fraction)) {
+    q.verdict = "unusable";
+    q.reasons.push_back("sample noise " + pct(q.noise_fraction) +
+                        " of the peak pressure (unusable above " + pct(s.noise_unusable_fraction) +
+                        ")");
+  } else if (q.noise_fraction > s.noise_marginal_fraction) {
+    q.verdict = "marginal";
+    q.reasons.push_back("sample noise " + pct(q.noise_fraction) +
+                        " of the peak pressure (marginal above " + pct(s.noise_marginal_fraction) +
+                        ")");
+  }
+  if (q.clipped_run >= s.clipped_run_samples) {
+    if (q.verdict == "good") q.verdict = "marginal";
+    q.reasons.push_back(std::to_string(q.clipped_run) +
+                        " equal samples at a cycle's maximum (a clipped sensor or ADC?)");
+  }
+  return q;
 }
 
 CycleStatistics Statistics(const std::vector<CycleResult>& c, const Settings& s) {

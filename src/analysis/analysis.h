@@ -61,9 +61,11 @@ struct Settings {
   double t_ivc_k = 298;                  ///< gas temperature at IVC for the trapped mass
   double tdc_search_deg = 10;            ///< compression peak searched within ±this of TDC
   double combustion_min_fraction = 0.1;  ///< burn figures need ΔQ ≥ this × compression work
-  double misfire_fraction = 0.1;         ///< cycle statistics: Q < this × median Q: misfire
-  double partial_burn_fraction = 0.7;    ///< … < this × median Q: partial burn
-  bool use_prechamber = true;            ///< use p_pre where given (two-chamber form)
+  /// … and ΔQ ≥ this × the heat release that the trace's sample noise makes (q_noise_j)
+  double combustion_min_noise_sigmas = 10;
+  double misfire_fraction = 0.1;       ///< cycle statistics: Q < this × median Q: misfire
+  double partial_burn_fraction = 0.7;  ///< … < this × median Q: partial burn
+  bool use_prechamber = true;          ///< use p_pre where given (two-chamber form)
   // Compression fit (thermodynamic TDC and effective compression ratio).
   WindowDeg compression_fit;  ///< samples fitted (default in DefaultSettings)
   bool compression_fit_cut_at_soc =
@@ -80,6 +82,10 @@ struct Settings {
   WindowDeg soc_range{-30, 40};                               ///< SOC outside this warns
   double tdc_tolerance_deg = 0.5;  ///< |thermodynamic TDC offset| above this (and 3 s.e.) warns
   double cr_tolerance = 1.0;       ///< |effective − geometric CR| above this (and 3 s.e.) warns
+  // Signal quality (AssessSignal): the raw cycles' sample noise over the mean cycle's peak, and
+  // the longest run of equal samples at a cycle's maximum (a clipped sensor or ADC).
+  double noise_marginal_fraction = 0.005, noise_unusable_fraction = 0.03;
+  int clipped_run_samples = 5;
 };
 
 /// Defaults: compression [max(IVC + 15°, −90°), min(−30°, SOI − 5°)], expansion
@@ -104,8 +110,13 @@ struct CycleResult {
   /// m_f LHV [-] (NaN without fuel or speed, or with WallHeat::kNone: gross = net then).
   double q_gross_max_j = 0, q_wall_j = 0, gross_release_fraction = 0;
   double hrr_max_j_deg = 0, hrr_max_deg = 0;
-  bool combustion = false;  ///< ΔQ above combustion_min_fraction × compression work
-  double soc_deg = 0;       ///< start of combustion: minimum of Q_cum before the HRR peak
+  /// Sample noise of p (NoiseEstimate; of p_pre too in the two-chamber form) [Pa], and the
+  /// standard deviation it gives the heat release between SOC and the largest Q [J].
+  double noise_pa = 0, noise_pre_pa = 0, q_noise_j = 0;
+  /// ΔQ above combustion_min_fraction × compression work and above combustion_min_noise_sigmas
+  /// × q_noise_j (no combustion found in noise)
+  bool combustion = false;
+  double soc_deg = 0;  ///< start of combustion: minimum of Q_cum before the HRR peak
   double ca5_deg = 0, ca10_deg = 0, ca50_deg = 0, ca90_deg = 0;
   double burn_0_10_deg = 0, burn_10_50_deg = 0, burn_10_90_deg = 0, burn_5_90_deg = 0;
   double ignition_delay_deg = 0;              ///< SOC − SOI (NaN without injection timing)
@@ -136,6 +147,12 @@ struct CycleTrace {
 CycleResult AnalyseCycle(const std::vector<double>& theta_rad, const std::vector<double>& p,
                          const std::vector<double>& p_pre, const EngineData& e,
                          const OperatingData& op, const Settings& s, CycleTrace* trace = nullptr);
+
+/// Sample noise σ [Pa] of a uniformly sampled trace: the robust spread of its second differences
+/// d_j = p_{j+1} − 2 p_j + p_{j−1} (var d = 6 σ² for white noise), σ = 1.4826 MAD(d) / √6. The
+/// median ignores the few samples where the signal itself bends (TDC, the start of combustion):
+/// a noise-free trace gives a value far below any sensor's noise. 0 with fewer than 5 samples.
+double NoiseEstimate(const std::vector<double>& p);
 
 /// Polytropic fit over a window: least squares of ln p = c − n ln V. Returns n (NaN with fewer
 /// than 3 samples, a non-positive pressure or no change of volume); *r2 the coefficient of
@@ -204,7 +221,7 @@ CompressionFit AnalyseCompression(const std::vector<double>& theta_rad,
 /// A plausibility warning (docs/analysis.md, "Warnings").
 struct Warning {
   std::string check;    ///< peg_methods_disagree, compression_exponent, start_of_combustion,
-                        ///< tdc_offset, compression_ratio
+                        ///< tdc_offset, compression_ratio, motored_combustion, signal_quality
   std::string message;  ///< one sentence with the value and the threshold
   double value = 0, limit = 0;
 };
@@ -212,6 +229,23 @@ struct Warning {
 /// The warnings of one analysed cycle and its compression fit.
 std::vector<Warning> Checks(const CycleResult& r, const CompressionFit& f, const EngineData& e,
                             const OperatingData& op, const Settings& s);
+
+/// The signal-quality verdict of a point (docs/analysis.md, "Signal quality").
+struct SignalQuality {
+  std::string verdict;               ///< "good", "marginal" or "unusable"
+  double noise_pa = 0;               ///< median over the cycles of NoiseEstimate of each raw cycle
+  double noise_fraction = 0;         ///< noise_pa over the mean cycle's p_max
+  double mean_noise_pa = 0;          ///< NoiseEstimate of the mean cycle
+  int clipped_run = 0;               ///< longest run of equal samples at a cycle's maximum
+  std::vector<std::string> reasons;  ///< one sentence each, empty when good
+};
+
+/// Grades the raw cycles `cycles` (main-chamber pressure, each on the same angles) and the mean
+/// cycle `mean_p`: noise above noise_unusable_fraction of the peak is unusable, above
+/// noise_marginal_fraction marginal; a run of clipped_run_samples equal samples at a cycle's
+/// maximum is marginal (a clipped sensor).
+SignalQuality AssessSignal(const std::vector<std::vector<double>>& cycles,
+                           const std::vector<double>& mean_p, const Settings& s);
 
 /// Statistics over the cycles of a point (stacked cycles).
 struct CycleStatistics {

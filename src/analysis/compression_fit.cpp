@@ -623,6 +623,12 @@ std::vector<Warning> Checks(const CycleResult& r, const CompressionFit& f, const
               Fmt("%+.0f", s.soc_range.hi) + " deg ATDC",
           r.soc_deg, r.soc_deg < s.soc_range.lo ? s.soc_range.lo : s.soc_range.hi);
   }
+  if (r.combustion && !(op.fuel_kg > 0))
+    add("motored_combustion",
+        "the trace shows combustion (apparent heat release " + Fmt("%.0f", r.q_cum_max_j) + " J, " +
+            Fmt("%.0f", r.q_noise_j > 0 ? r.q_cum_max_j / r.q_noise_j : 0.0) +
+            " times its noise) at a point given 0 mg of fuel",
+        r.q_cum_max_j, 0.0);
   // An estimate warns only where its deviation is also significant (more than 3 standard errors).
   if (f.ok && std::fabs(f.tdc_offset_deg) > s.tdc_tolerance_deg &&
       std::fabs(f.tdc_offset_deg) > 3.0 * f.tdc_offset_se_deg)

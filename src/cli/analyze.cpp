@@ -57,6 +57,8 @@ Json CycleJson(const analysis::CycleResult& r) {
   j["hrr_max_deg"] = NumberOrNull(r.hrr_max_deg);
   j["soc_deg"] = NumberOrNull(r.soc_deg);
   j["ignition_delay_deg"] = NumberOrNull(r.ignition_delay_deg);
+  j["noise_bar"] = PaToBar(r.noise_pa);
+  j["heat_release_noise_J"] = NumberOrNull(r.q_noise_j);
   j["ca5_deg"] = NumberOrNull(r.ca5_deg);
   j["ca10_deg"] = NumberOrNull(r.ca10_deg);
   j["ca50_deg"] = NumberOrNull(r.ca50_deg);
@@ -129,6 +131,15 @@ Json FitJson(const analysis::CompressionFit& f, const analysis::EngineData& e) {
                              {"peg_offset_bar", NumberOrNull(PaToBar(f.poly_peg_offset_pa))},
                              {"rms_bar", NumberOrNull(PaToBar(f.poly_rms_pa))}};
   return j;
+}
+
+Json SignalQualityJson(const analysis::SignalQuality& q) {
+  return {{"verdict", q.verdict},
+          {"noise_bar", PaToBar(q.noise_pa)},
+          {"noise_fraction_of_peak", NumberOrNull(q.noise_fraction)},
+          {"mean_cycle_noise_bar", PaToBar(q.mean_noise_pa)},
+          {"clipped_run_samples", q.clipped_run},
+          {"reasons", q.reasons}};
 }
 
 Json WarningsJson(const std::vector<analysis::Warning>& w) {
@@ -263,8 +274,7 @@ set y2label 'mass fraction burned [-] / cumulative [J] (scaled)'
 set y2range [-0.1:1.1]
 set y2tics
 set xrange [%XLO%:%XHI%]
-plot f using 1:8 with lines lw 2 title 'dQ/dtheta [J/deg]', \
-     f using 1:10 axes x1y2 with lines lw 2 dt 2 title 'MFB', \
+plot f using 1:8 with lines lw 2 title 'dQ/dtheta [J/deg]', \%MFB%
      f using 1:($9/%QSCALE%) axes x1y2 with lines lw 1 title 'Q cum / %QTEXT% J'
 )";
 
@@ -278,6 +288,7 @@ set grid
 set style fill solid 0.5
 set xlabel 'net IMEP [bar]'
 set ylabel 'cycles'
+set xrange %RANGE%
 w = %BIN%
 set boxwidth w
 bin(x) = w * floor(x / w) + w / 2
@@ -294,6 +305,8 @@ set grid
 set size square
 set xlabel 'net IMEP of cycle i [bar]'
 set ylabel 'net IMEP of cycle i+1 [bar]'
+set xrange %RANGE%
+set yrange %YRANGE%
 plot f using 2:3 with points pt 7 ps 1 title 'cycles', x with lines dt 2 title ''
 )";
 
@@ -361,8 +374,8 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
       throw ConfigError(o->out + "/plots: exists and is not a directory");
   }
   const std::string dir = stage.dir();
-  std::fprintf(stderr, "idisim analyze: %s: %zu points, model %s\n", o->set_path.c_str(),
-               set.points.size(), o->model.c_str());
+  std::fprintf(stderr, "idisim analyze: %s: %zu point%s, model %s\n", o->set_path.c_str(),
+               set.points.size(), set.points.size() == 1 ? "" : "s", o->model.c_str());
 
   Json points = Json::array();
   std::map<std::string, int> used;
@@ -412,7 +425,17 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
         analysis::AnalyseCycle(mp.theta_rad, mp.p_main_pa, mp.p_pre_pa, eng, op, s, &tr);
     const analysis::CompressionFit fit =
         analysis::AnalyseCompression(mp.theta_rad, mp.p_main_pa, eng, op, s, mean);
-    const std::vector<analysis::Warning> warns = analysis::Checks(mean, fit, eng, op, s);
+    std::vector<analysis::Warning> warns = analysis::Checks(mean, fit, eng, op, s);
+    const analysis::SignalQuality quality =
+        analysis::AssessSignal(mp.cycle_p_main_pa, mp.p_main_pa, s);
+    if (quality.verdict != "good") {
+      std::string why;
+      for (const auto& x : quality.reasons) why += (why.empty() ? "" : "; ") + x;
+      warns.push_back(
+          {"signal_quality", "the signal is " + quality.verdict + ": " + why,
+           quality.noise_fraction,
+           quality.verdict == "unusable" ? s.noise_unusable_fraction : s.noise_marginal_fraction});
+    }
     analysis_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - ta).count();
     Json pj;
     pj["name"] = mp.name;
@@ -440,6 +463,7 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
     pj["windows"] = sj;
     pj["mean_cycle"] = CycleJson(mean);
     pj["mean_cycle"]["compression_fit"] = FitJson(fit, eng);
+    pj["signal_quality"] = SignalQualityJson(quality);
     pj["warnings"] = WarningsJson(warns);
     for (const auto& w : warns) all_warnings.push_back(mp.name + ": " + w.message);
     pj["csv"] = base + ".csv";
@@ -547,6 +571,9 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
       plot("_heat_release", kHeatPlot, csv,
            {{"%XLO%", io::FormatG(std::max(s.heat_release.lo, -60.0), 6)},
             {"%XHI%", io::FormatG(s.heat_release.hi, 6)},
+            {"%MFB%", mean.combustion  // no MFB curve (an empty column) without combustion
+                          ? "\n     f using 1:10 axes x1y2 with lines lw 2 dt 2 title 'MFB', \\"
+                          : ""},
             {"%QSCALE%", io::FormatG(qs, 6)},
             {"%QTEXT%", io::FormatG(qs, 6)}});
       if (ncyc > 1) {
@@ -557,8 +584,14 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
             hi = std::max(hi, PaToBar(r.imep_net_pa));
           }
         const double bin = hi > lo ? (hi - lo) / 12.0 : 0.01;
-        plot("_imep_histogram", kHistPlot, ccsv, {{"%BIN%", io::FormatG(bin, 6)}});
-        plot("_return_map", kReturnPlot, ccsv, {});
+        // An explicit range: equal IMEPs (a motored or noise-free set) have none of their own.
+        const double pad = std::max(0.05 * (hi - lo), 0.05);
+        const std::string range =
+            hi >= lo ? "[" + io::FormatG(lo - pad, 6) + ":" + io::FormatG(hi + pad, 6) + "]"
+                     : "[*:*]";
+        plot("_imep_histogram", kHistPlot, ccsv,
+             {{"%BIN%", io::FormatG(bin, 6)}, {"%RANGE%", range}});
+        plot("_return_map", kReturnPlot, ccsv, {{"%RANGE%", range}, {"%YRANGE%", range}});
       }
     }
     {
@@ -648,9 +681,9 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
   j["idisim_version"] = IDISIM_VERSION;
   j["git_revision"] = io::GitRevision();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  j["wall_time_s"] = wall;
-  j["read_time_s"] = std::chrono::duration<double>(t_read - t0).count();
-  j["analysis_time_s"] = analysis_s;
+  j["timing"] = {{"wall_s", wall},
+                 {"read_s", std::chrono::duration<double>(t_read - t0).count()},
+                 {"analysis_s", analysis_s}};
   io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
   {
     using io::CellText;

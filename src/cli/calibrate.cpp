@@ -276,7 +276,7 @@ int RunCalibrate(const CalibrateArgs& args, CommandResult* result) {
   io::Json report = io::ReportJson(r, recipe, pngs);
   // When it ran: in the report only (a timing field), never in the calibrated file, whose bytes
   // and hash depend on its inputs alone.
-  report["date_utc"] = UtcNow();
+  report["timing"]["date_utc"] = UtcNow();
   for (std::size_t i = 0; i < overlays.size() && i < report["operating_points"].size(); ++i)
     if (overlays[i]) io::AddOverlayToReport(*overlays[i], &report["operating_points"][i]);
   if (failed || refuse) {

@@ -105,7 +105,7 @@ Runner RegisterFitGovernor(CLI::App& app) {
     j["final_cost"] = r.final_cost;
     j["iterations"] = r.iterations;
     j["simulations"] = r.simulations;
-    j["wall_time_s"] = r.wall_time_s;
+    j["timing"] = {{"wall_s", r.wall_time_s}};
     for (std::size_t i = 0; i < rec.free.size(); ++i)
       j["fitted"][rec.free[i].pointer] = r.values[i];
     if (!r.starts.empty()) {

@@ -240,7 +240,7 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
   j["steady_tolerance"] = p.numerics.steady_tolerance;
   j["step_deg"] = RadToDeg(s.step_rad);
   j["integrator"] = "ROS2 (Rosenbrock-W, order 2), fixed step";
-  j["wall_time_s"] = wall;
+  j["timing"] = {{"wall_s", wall}};
   Json inputs;
   inputs["model_file"] = o->model;
   inputs["model_sha256"] = io::Sha256File(o->model);

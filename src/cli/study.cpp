@@ -271,8 +271,8 @@ struct Table {
 // cyl<N>_<key>, the number of warnings), without the timing fields (which differ from run to
 // run) and the definitions (text).
 std::vector<std::pair<std::string, Json>> SummaryFigures(const Json& s) {
-  static const std::set<std::string> kSkip = {"wall_time_s", "real_time_factor", "idisim_version",
-                                              "git_revision", "integrator"};
+  static const std::set<std::string> kSkip = {"timing", "idisim_version", "git_revision",
+                                              "integrator"};
   std::vector<std::pair<std::string, Json>> out;
   for (auto it = s.begin(); it != s.end(); ++it) {
     const std::string& k = it.key();
@@ -1194,7 +1194,7 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
       sj["warnings"] = study_warnings;
       sj["jobs"] = jobs;
       sj["mpi_ranks"] = w.size;
-      sj["wall_time_s"] = wall;
+      sj["timing"] = {{"wall_s", wall}};
       sj["designs"] = designs;
       sj["parameter_columns"] = st.parameter_pointers;
       sj["table"] =
@@ -1217,6 +1217,16 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
                    "idisim study: %d runs (%d resumed, %d failed) in %.1f s; %sresults.csv\n", n,
                    resumed, failed, wall, (o->out + "/").c_str());
       rc = failed > 0 ? 3 : 0;
+    } catch (const Error& e) {
+      // Nothing of the study's own outputs is in place (they commit together); the runs that
+      // completed are, each in its own folder, and a second run resumes them.
+      int kept = 0;
+      for (const RunRecord& rec : recs) kept += rec.complete ? 1 : 0;
+      failure = std::make_exception_ptr(Error(
+          std::string(e.what()) + "; the study's tables, plots and report were not written (" +
+          std::to_string(kept) + " complete run" + (kept == 1 ? "" : "s") + " under " + o->out +
+          "/runs are kept: run the study again to resume them)"));
+      rc = 2;
     } catch (...) {
       failure = std::current_exception();
       rc = 70;

@@ -251,11 +251,20 @@ SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const Synthes
   prov["trace_sha256"] = io::Sha256Hex(csv);
   Json set;
   set["name"] = name;
-  set["description"] =
-      "Synthetic pressure trace written by idisim synthesize, not measured. The file is "
-      "deliberately unpegged (offset " +
-      ShortText(-spec.peg_bar) + " bar) and its TDC is off by " + ShortText(spec.tdc_deg) +
-      " deg; this set does not correct either (see provenance).";
+  // What the set leaves for a user to correct, only where it is there.
+  std::vector<std::string> faults;
+  if (spec.peg_bar != 0)
+    faults.push_back("deliberately unpegged (offset " + ShortText(-spec.peg_bar) + " bar)");
+  if (spec.tdc_deg != 0) faults.push_back("its TDC is off by " + ShortText(spec.tdc_deg) + " deg");
+  std::string description = "Synthetic pressure trace written by idisim synthesize, not measured.";
+  if (faults.size() == 2)
+    description += " The file is " + faults[0] + " and " + faults[1] +
+                   "; this set does not correct either (see provenance).";
+  else if (faults.size() == 1)
+    description += " The file is " + faults[0] + "; this set does not correct it (see provenance).";
+  else
+    description += " Absolute pressure on the model's own crank angle (see provenance).";
+  set["description"] = description;
   set["provenance"] = prov;
   set["sigma_floor_bar"] = floor_bar;
   set["points"] = Json::array({point});

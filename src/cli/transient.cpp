@@ -352,8 +352,8 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
       "converged_cycles - 1); time at the end of that cycle, from the start of the load change";
   j["thermo_settle_cycles"] = r.thermo_cycles;
   j["simulated_time_s"] = r.simulated_time_s;
-  j["wall_time_s"] = wall;
-  j["real_time_factor"] = wall > 0 ? r.simulated_time_s / wall : 0.0;
+  const double real_time_factor = wall > 0 ? r.simulated_time_s / wall : 0.0;
+  j["timing"] = {{"wall_s", wall}, {"real_time_factor", real_time_factor}};
   // Extrapolation check against the calibrated operating range (if the model has one).
   std::vector<std::string> warnings = r.warnings;
   if (range) {
@@ -567,7 +567,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
                "%d, final %.1f rpm, %.2f mg; real-time factor %.1f\n",
                r.stop_reason.c_str(), r.cycles.size(), eq, 100 * r.speed_droop,
                RadSToRpm(r.min_speed_rad_s), r.min_speed_cycle, RadSToRpm(r.final_speed_rad_s),
-               r.final_fuel_kg / kKgPerMg, j["real_time_factor"].get<double>());
+               r.final_fuel_kg / kKgPerMg, j["timing"]["real_time_factor"].get<double>());
   const Json& iso = j["iso8528_5"];
   if (iso["graded"].get<bool>())
     std::fprintf(stderr, "idisim transient: ISO 8528-5 class %s (summary.json /iso8528_5)\n",

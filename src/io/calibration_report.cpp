@@ -36,7 +36,7 @@ Json StageJson(const StageResult& s) {
   j["iterations"] = s.iterations;
   j["initial_cost"] = Num(s.initial_cost);
   j["final_cost"] = Num(s.final_cost);
-  j["wall_time_s"] = s.wall_s;
+  j["timing"] = {{"wall_s", s.wall_s}};
   j["residuals"] = s.num_residuals;
   j["free_parameters"] = s.num_free;
   j["usable"] = s.usable;
@@ -402,7 +402,7 @@ Json CalibratedModelJson(const CalibrationResult& r, const LoadedModel& base, co
   Json stages = Json::array();
   for (const auto& s : r.stages) {
     Json st = StageJson(s);
-    st.erase("wall_time_s");  // timing belongs to report.json
+    st.erase("timing");  // timing belongs to report.json
     stages.push_back(st);
   }
   prov["solver"] = stages;
@@ -501,7 +501,7 @@ Json ReportJson(const CalibrationResult& r, const Recipe& recipe,
   j["free_parameters"] = r.num_free;
   if (!r.starts.empty()) j["multistart"] = MultiStartJson(r, recipe);
   if (!r.folds.empty()) j["cross_validation"] = CrossValidationJson(r);
-  j["wall_time_s"] = r.wall_s;
+  j["timing"] = {{"wall_s", r.wall_s}};
   j["definitions"] = {
       {"as_run",
        "the point as idisim simulate runs the calibrated file: its own gas exchange and IVC "

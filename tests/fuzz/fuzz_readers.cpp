@@ -41,6 +41,8 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "engine/plausibility.h"
+#include "engine/steady.h"
 #include "io/governor_recipe_json.h"
 #include "io/measurements.h"
 #include "io/model_json.h"
@@ -48,6 +50,8 @@
 #include "io/recipe_json.h"
 #include "io/scenario_json.h"
 #include "io/study_json.h"
+#include "multicyl/multi_transient.h"
+#include "transient/transient.h"
 
 namespace fs = std::filesystem;
 
@@ -96,6 +100,38 @@ struct Reader {
   std::function<void(const std::string& mutant, const std::string& seed)> read;
 };
 
+// What an accepted input is then run as (a short run: the model reader's values must also
+// compute): a steady run of at most three cycles, or a transient of 30 ms after three cycles of
+// thermodynamic settling. A diverged or implausible result is a reported outcome (exit 3 in the
+// CLI); only an exception other than idisim::Error, a crash or a hang is a finding.
+void ShortSteady(const io::LoadedModel& m) {
+  engine::EngineModel model = m.model;
+  model.config.numerics.max_cycles = std::min(model.config.numerics.max_cycles, 3);
+  const engine::SteadyResult r = engine::RunSteady(model);
+  (void)engine::PlausibilityViolation(r.summary);
+}
+
+void ShortTransient(io::LoadedScenario ls) {
+  ls.scenario.max_time_s = std::min(ls.scenario.max_time_s, 0.03);
+  ls.scenario.thermo_cycles_max = std::min(ls.scenario.thermo_cycles_max, 3);
+  ls.scenario.dynamic_cycles = std::min(ls.scenario.dynamic_cycles, 1);
+  transient::TransientOptions opt;
+  opt.progress = false;
+  if (!ls.model.hardware) return;  // the loader refuses a transient without hardware
+  if (ls.multi_cylinder)
+    (void)multicyl::RunMultiTransient(ls.model.model, *ls.model.hardware, ls.multi, ls.scenario,
+                                      opt);
+  else
+    (void)transient::RunTransient(ls.model.model, *ls.model.hardware, ls.scenario, opt);
+}
+
+std::vector<std::string> Lines(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::vector<std::string> out;
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
 std::vector<Reader> Readers() {
   std::vector<Reader> r;
   // simulate, bench, synthesize: LoadModel; the summary and calibrate write the model back.
@@ -105,11 +141,28 @@ std::vector<Reader> Readers() {
                [](const std::string& mutant, const std::string&) {
                  const io::LoadedModel m = io::LoadModel(mutant);
                  (void)io::JsonDocumentText(io::ModelToJson(m));
+                 ShortSteady(m);
                }});
-  // transient (through the scenario) and model-fields: the multi-cylinder model.
-  r.push_back({"multi-model",
-               {"models/ricardo-e6-4cyl/engine.json"},
-               [](const std::string& mutant, const std::string&) { io::LoadMultiModel(mutant); }});
+  // --set: the overrides of a command line (one per line of the seed), on the E-6 model.
+  r.push_back({"set",
+               {"tests/fuzz/seeds/sets.txt"},
+               [](const std::string& mutant, const std::string& seed) {
+                 const fs::path model =
+                     fs::path(seed).parent_path().parent_path().parent_path().parent_path() /
+                     "models/ricardo-e6/engine.json";
+                 const io::LoadedModel m = io::LoadModel(model.string(), Lines(mutant));
+                 ShortSteady(m);
+               }});
+  // transient (through the scenario) and model-fields: the multi-cylinder model, then the
+  // four-cylinder nominal scenario on it.
+  r.push_back(
+      {"multi-model",
+       {"models/ricardo-e6-4cyl/engine.json"},
+       [](const std::string& mutant, const std::string& seed) {
+         io::LoadMultiModel(mutant);
+         ShortTransient(io::LoadScenario(
+             (fs::path(seed).parent_path() / "scenarios/nominal.json").string(), mutant, {}));
+       }});
   // transient: the scenario and the model it names.
   r.push_back(
       {"scenario",
@@ -117,7 +170,9 @@ std::vector<Reader> Readers() {
         "models/ricardo-e6-4cyl/scenarios/healthy_80_linear.json",
         "models/ricardo-e6-4cyl/scenarios/faulty_10btdc_100_rigid.json",
         "models/ricardo-e6-4cyl/scenarios/faulty_5atdc_80_linear.json"},
-       [](const std::string& mutant, const std::string&) { io::LoadScenario(mutant, "", {}); }});
+       [](const std::string& mutant, const std::string&) {
+         ShortTransient(io::LoadScenario(mutant, "", {}));
+       }});
   // calibrate: the recipe, then its model and measurement set.
   r.push_back({"recipe",
                {"calibration/ricardo-e6/steady.json", "calibration/tue-1d90/soi_sweep.json"},
@@ -142,6 +197,15 @@ std::vector<Reader> Readers() {
                 "models/ricardo-e6-4cyl/studies/faulty_injector.json"},
                [](const std::string& mutant, const std::string&) {
                  const io::Study st = io::LoadStudy(mutant, io::StudyLoadOptions{});
+                 // Its first run, short (the others differ from it only in values).
+                 if (!st.runs.empty()) {
+                   const io::StudyRun& run = st.runs.front();
+                   if (st.kind == io::StudyRunKind::kTransient)
+                     ShortTransient(
+                         io::LoadScenario(run.scenario, run.model, run.sets, run.cylinder_model));
+                   else
+                     ShortSteady(io::LoadModel(run.model, run.sets));
+                 }
                  for (const io::StudyRun& run : st.runs) {
                    if (st.kind == io::StudyRunKind::kTransient)
                      (void)io::ResolvedValues(
@@ -475,8 +539,10 @@ class Fuzzer {
             : o_.work;
     fs::remove_all(work_);
     fs::create_directories(work_);
-    for (const char* d : {"models", "calibration", "measurements"})
+    for (const char* d : {"models", "calibration", "measurements", "tests/fuzz/seeds"}) {
+      fs::create_directories((fs::path(work_) / d).parent_path());
       fs::copy(fs::path(o_.source) / d, fs::path(work_) / d, fs::copy_options::recursive);
+    }
     for (const Reader& r : readers_) {
       for (const std::string& s : r.seeds) {
         const std::string p = (fs::path(work_) / s).string();
@@ -694,7 +760,7 @@ const char* kUsage =
     "                   [--max-failures N] [--source DIR] [--work DIR] [--keep] [--verbose]\n"
     "Mutates the shipped model, scenario, recipe, measurement-set and trace files and reads each\n"
     "mutant with the CLI's loader; anything but success or idisim::Error is a failure.\n"
-    "Readers (KIND): model, multi-model, scenario, recipe, target-recipe, measurement-set,\n"
+    "Readers (KIND): model, set, multi-model, scenario, recipe, target-recipe, measurement-set,\n"
     "trace. Exit 0: no failure; 1: failures; 2: bad command line.\n";
 
 bool ParseInt(const char* s, std::int64_t* v) {

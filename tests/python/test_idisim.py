@@ -20,7 +20,7 @@ BINARY = os.environ.get("IDISIM_BINARY", idisim.executable())
 E6 = os.path.join(ROOT, "models/ricardo-e6/engine.json")
 NOMINAL = os.path.join(ROOT, "models/ricardo-e6/scenarios/nominal.json")
 LOAD100 = os.path.join(ROOT, "measurements/ricardo-e6/load100.set.json")
-TIMING = {"wall_time_s", "real_time_factor", "read_time_s", "analysis_time_s"}
+TIMING = {"timing"}
 
 
 def cli(*args):
@@ -352,3 +352,18 @@ def test_schema_and_keys_are_the_cli_tables():
         idisim.keys("model")
     with pytest.raises(idisim.ConfigError, match="unknown schema kind"):
         idisim.schema("modle")
+
+
+def test_fuzzed_arguments_give_a_result_or_an_idisim_error():
+    # tests/python/fuzz_module.py in a child interpreter (a crash ends the child, not the test):
+    # 300 seeded calls with odd paths, overrides and options; anything but a result,
+    # idisim.Error or TypeError (argument conversion) is a finding.
+    script = os.path.join(ROOT, "tests/python/fuzz_module.py")
+    done = subprocess.run([sys.executable, script, "--seed", "11", "--calls", "300"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode in (0, 1), f"the interpreter died: {done.returncode}\n{done.stderr}"
+    out = json.loads(done.stdout)
+    assert out["findings"] == []
+    counts = out["outcomes"]
+    assert sum(counts.values()) == 300
+    assert counts["result"] > 30 and counts["idisim.Error"] > 30

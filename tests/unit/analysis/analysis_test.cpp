@@ -1,8 +1,10 @@
 // Pressure-trace analysis (src/analysis, docs/analysis.md) against analytic traces and the model.
 #include "analysis/analysis.h"
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -287,4 +289,160 @@ TEST_CASE("gross heat release: net plus the wall heat, and the model's own burn 
     CHECK(g.q_gross_max_j == Approx(rel_evo).epsilon(0.15));
     CHECK(g.gross_release_fraction == Approx(g.q_gross_max_j / (op.fuel_kg * e.lhv_j_kg)));
   }
+}
+
+namespace {
+
+// The analytic polytrope of the first test (γ = n = 1.33, 0.2° samples) with white noise σ.
+std::vector<double> NoisyPolytrope(const an::EngineData& e, const std::vector<double>& th,
+                                   double sigma_pa, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> z(0.0, 1.0);
+  const double v_ivc = Volume(e, DegToRad(e.ivc_deg));
+  std::vector<double> p;
+  for (double t : th) p.push_back(1.0e5 * std::pow(v_ivc / Volume(e, t), 1.33) + sigma_pa * z(rng));
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("signal quality: the noise estimate recovers white noise and ignores the signal",
+          "[analysis]") {
+  const an::EngineData e = Engine(1.33);
+  const auto th = Grid(0.2);
+  const std::vector<double> clean = NoisyPolytrope(e, th, 0.0, 1);
+  const double pmax = *std::max_element(clean.begin(), clean.end());
+  CHECK(an::NoiseEstimate(clean) < 1e-5 * pmax);  // the polytrope's own bends are ignored
+  for (double sigma : {0.01e5, 0.05e5, 0.5e5}) {
+    INFO("sigma " << sigma << " Pa");
+    CHECK(an::NoiseEstimate(NoisyPolytrope(e, th, sigma, 7)) == Approx(sigma).epsilon(0.05));
+  }
+  CHECK(an::NoiseEstimate({1, 2, 3}) == 0.0);
+}
+
+TEST_CASE("signal quality: heat release noise as propagated, and no combustion found in noise",
+          "[analysis]") {
+  const an::EngineData e = Engine(1.33);
+  an::OperatingData op;
+  op.p_intake_pa = 1.0e5;
+  const auto th = Grid(0.2);
+  const an::Settings s = an::DefaultSettings(e, op);
+  // The spread over seeds of Q(+60°) − Q(−30°) is the propagated σ: (3/8) k² V² σ² at each end.
+  const double sigma = 0.1e5;
+  std::size_t ja = 0, jb = 0;
+  for (std::size_t j = 0; j < th.size(); ++j) {
+    if (std::fabs(idisim::units::RadToDeg(th[j]) + 30.0) < 1e-6) ja = j;
+    if (std::fabs(idisim::units::RadToDeg(th[j]) - 60.0) < 1e-6) jb = j;
+  }
+  REQUIRE(ja > 0);
+  REQUIRE(jb > ja);
+  double sum = 0, sum2 = 0, q_noise = 0;
+  const int seeds = 400;
+  for (int k = 0; k < seeds; ++k) {
+    an::CycleTrace tr;
+    const an::CycleResult r =
+        an::AnalyseCycle(th, NoisyPolytrope(e, th, sigma, 100 + k), {}, e, op, s, &tr);
+    const double dq = tr.q_cum_j[jb] - tr.q_cum_j[ja];
+    sum += dq;
+    sum2 += dq * dq;
+    const double kk = 1.0 / (1.33 - 1.0);
+    q_noise = kk * r.noise_pa *
+              std::sqrt(0.375 * (tr.volume_m3[ja] * tr.volume_m3[ja] +
+                                 tr.volume_m3[jb] * tr.volume_m3[jb]));
+    // Pure noise is never combustion, whatever its level.
+    CHECK_FALSE(r.combustion);
+  }
+  const double sd = std::sqrt(sum2 / seeds - (sum / seeds) * (sum / seeds));
+  CHECK(sd == Approx(q_noise).epsilon(0.08));
+  // A larger noise and a larger amplitude: still no combustion, and q_noise_j scales with σ.
+  for (double sig : {0.02e5, 0.3e5, 1.0e5}) {
+    for (unsigned seed = 1; seed <= 20; ++seed) {
+      const an::CycleResult r =
+          an::AnalyseCycle(th, NoisyPolytrope(e, th, sig, seed), {}, e, op, s);
+      INFO("sigma " << sig << " Pa, seed " << seed << ": dQ " << r.q_cum_max_j << " J, noise "
+                    << r.q_noise_j << " J");
+      CHECK_FALSE(r.combustion);
+      CHECK(std::isnan(r.ca50_deg));
+    }
+  }
+}
+
+TEST_CASE("signal quality: a 1 kJ burn under 0.1 bar of noise is still found", "[analysis]") {
+  // The first burn test's trace, rebuilt here by the polytrope plus the constant-γ burn's rise.
+  const double gamma = 1.35;
+  const an::EngineData e = Engine(gamma);
+  an::OperatingData op;
+  const auto th = Grid(0.2);
+  std::vector<double> p(th.size(), 1.0e5);
+  std::size_t jivc = 0;
+  while (idisim::units::RadToDeg(th[jivc]) < e.ivc_deg - 1e-9) ++jivc;
+  for (std::size_t j = jivc; j + 1 < th.size(); ++j) {  // explicit Euler on 100 substeps
+    double t = idisim::units::RadToDeg(th[j]), y = p[j];
+    for (int k = 0; k < 100; ++k, t += 0.002) {
+      const double dv = idisim::geometry::MainVolumeRate(e.geometry, DegToRad(t)) * DegToRad(1.0);
+      const double dq = 1000.0 * (Wiebe(t + 1e-4, -10, 50) - Wiebe(t - 1e-4, -10, 50)) / 2e-4;
+      y += 0.002 * ((gamma - 1.0) * dq - gamma * y * dv) / Volume(e, DegToRad(t));
+    }
+    p[j + 1] = y;
+  }
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> z(0.0, 0.1e5);
+  for (double& x : p) x += z(rng);
+  const an::CycleResult r = an::AnalyseCycle(th, p, {}, e, op, an::DefaultSettings(e, op));
+  INFO("dQ " << r.q_cum_max_j << " J, noise " << r.q_noise_j << " J");
+  CHECK(r.combustion);
+  CHECK(r.q_noise_j > 0);
+  CHECK(r.q_cum_max_j > 10 * r.q_noise_j);
+  CHECK(r.ca50_deg == Approx(-10 + 50 * std::cbrt(std::log(2.0) / 6.908)).margin(1.0));
+}
+
+TEST_CASE("signal quality: the verdict grades noise and a clipped peak", "[analysis]") {
+  const an::EngineData e = Engine(1.33);
+  const auto th = Grid(0.2);
+  const an::Settings s;
+  const std::vector<double> clean = NoisyPolytrope(e, th, 0.0, 1);
+  const double pmax = *std::max_element(clean.begin(), clean.end());
+  auto verdict = [&](double frac, unsigned seed = 3) {
+    std::vector<std::vector<double>> cycles;
+    for (unsigned k = 0; k < 5; ++k) cycles.push_back(NoisyPolytrope(e, th, frac * pmax, seed + k));
+    return an::AssessSignal(cycles, clean, s);
+  };
+  const an::SignalQuality good = verdict(0.001);
+  CHECK(good.verdict == "good");
+  CHECK(good.reasons.empty());
+  CHECK(good.noise_fraction == Approx(0.001).epsilon(0.1));
+  CHECK(verdict(0.01).verdict == "marginal");
+  const an::SignalQuality bad = verdict(0.05);
+  CHECK(bad.verdict == "unusable");
+  REQUIRE(bad.reasons.size() == 1);
+  CHECK(bad.reasons[0].find("of the peak pressure") != std::string::npos);
+  // A sensor clipped at 90 % of the peak: a run of equal samples at the maximum.
+  std::vector<double> clipped = clean;
+  for (double& x : clipped) x = std::min(x, 0.9 * pmax);
+  const an::SignalQuality c = an::AssessSignal({clipped}, clipped, s);
+  CHECK(c.verdict == "marginal");
+  CHECK(c.clipped_run >= s.clipped_run_samples);
+  CHECK(an::AssessSignal({clean}, clean, s).clipped_run < s.clipped_run_samples);
+}
+
+TEST_CASE("analysis warnings: combustion at a point given 0 mg of fuel", "[analysis]") {
+  an::CycleResult r;
+  r.combustion = true;
+  r.q_cum_max_j = 300;
+  r.q_noise_j = 3;
+  an::OperatingData op;
+  const an::EngineData e = Engine(1.35);
+  const an::Settings s = an::DefaultSettings(e, op);
+  an::CompressionFit f;
+  auto has = [](const std::vector<an::Warning>& w) {
+    for (const auto& x : w)
+      if (x.check == "motored_combustion") return true;
+    return false;
+  };
+  CHECK(has(an::Checks(r, f, e, op, s)));
+  op.fuel_kg = 10e-6;
+  CHECK_FALSE(has(an::Checks(r, f, e, op, s)));
+  op.fuel_kg = 0;
+  r.combustion = false;
+  CHECK_FALSE(has(an::Checks(r, f, e, op, s)));
 }

@@ -91,6 +91,7 @@ Run Make(const Case& c) {
   r.op.p_intake_pa = truth.config.boundary.p_intake_pa;
   r.op.t_intake_k = truth.config.boundary.t_intake_k;
   r.op.speed_rad_s = truth.config.operating.speed_rad_s;
+  r.op.fuel_kg = truth.config.operating.fuel_kg;
   if (c.fuel_mg > 0) {
     r.op.has_injection = true;
     r.op.injection_deg = idisim::units::RadToDeg(truth.config.injection.static_timing_rad);

@@ -42,8 +42,8 @@ TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plo
        {"idisim_version", "git_revision", "recipe", "inputs", "solver", "final_cost"})
     CHECK(prov.contains(k));
   // No wall clock in the calibrated file (its hash is an input's downstream); the report has it.
-  for (const char* k : {"date_utc", "wall_time_s"}) CHECK_FALSE(prov.contains(k));
-  CHECK(prov.dump().find("wall_time_s") == std::string::npos);
+  for (const char* k : {"date_utc", "timing"}) CHECK_FALSE(prov.contains(k));
+  CHECK(prov.dump().find("wall_s") == std::string::npos);
   CHECK(m.model.config.description.find(" on 20") == std::string::npos);
   CHECK(prov.at("inputs").size() == 3 + 5);  // recipe, model, set and the five traces
   for (const auto& f : prov.at("inputs")) CHECK(f.at("sha256").get<std::string>().size() == 64);
@@ -85,7 +85,7 @@ TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plo
   std::ifstream f(out / "report.json");
   const auto rep = nlohmann::json::parse(f);
   REQUIRE(rep.at("operating_points").size() == 5);
-  CHECK(rep.at("date_utc").get<std::string>().size() == 20);  // 2026-12-24T20:00:00Z
+  CHECK(rep.at("timing").at("date_utc").get<std::string>().size() == 20);  // 2026-12-24T20:00:00Z
   for (const auto& op : rep.at("operating_points"))
     for (const char* k :
          {"name", "rms_bar", "imep_error_pct", "pmax_error_bar", "pmax_angle_error_deg",

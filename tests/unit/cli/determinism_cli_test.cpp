@@ -28,9 +28,7 @@ nlohmann::json WithoutTimings(const fs::path& f) {
   nlohmann::json j = nlohmann::json::parse(Bytes(f));
   std::function<void(nlohmann::json&)> strip = [&](nlohmann::json& v) {
     if (v.is_object()) {
-      for (const char* k : {"wall_time_s", "real_time_factor", "date_utc", "wall_s",
-                            "steady_run_wall_s", "solver_report"})
-        v.erase(k);
+      for (const char* k : {"timing", "wall_s", "steady_run_wall_s", "solver_report"}) v.erase(k);
       for (auto& [k, x] : v.items()) strip(x);
     } else if (v.is_array()) {
       for (auto& x : v) strip(x);

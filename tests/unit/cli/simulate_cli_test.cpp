@@ -32,7 +32,7 @@ TEST_CASE("simulate writes summary, trace and plot script", "[cli]") {
        {"imep_gross_bar", "imep_net_bar", "bmep_bar", "fmep_bar", "pmax_main_bar", "pmax_main_deg",
         "pmax_pre_bar", "pmax_pre_deg", "ca50_deg", "indicated_efficiency", "bsfc_g_kwh",
         "volumetric_efficiency", "trapped_mass_mg", "cycles_to_converge", "cycles_simulated",
-        "wall_time_s", "inputs"})
+        "timing", "inputs"})
     CHECK(j.contains(key));
   CHECK(j["status"] == "converged");
   CHECK(j["imep_net_bar"].get<double>() > 5.0);

@@ -80,7 +80,7 @@ TEST_CASE("study: a sweep gives the same table with one and two threads and resu
         "diverged", "stalled", "speed_droop_pct", "recovery_period_s", "min_speed_cycle",
         "final_fuel_mg", "equilibrium_cycle"})
     CHECK(head.find(c) != std::string::npos);
-  CHECK(head.find("wall_time_s") == std::string::npos);  // timing differs from run to run
+  CHECK(head.find("timing") == std::string::npos);  // timing differs from run to run
   // Each row is the run's own summary.json (an ordinary transient run in its directory).
   const auto s0 = Json::parse(Read(dir / "a" / "runs" / "final_load" / "0.45" / "summary.json"));
   CHECK(rows[0].at("speed_droop_pct") == s0.at("speed_droop_pct"));
@@ -337,4 +337,71 @@ TEST_CASE("study: bad input exits 2 naming the file and pointer and writes nothi
                        {{"pointer", "/governor/servo_B"},
                         {"range", {{"from", 0.4}, {"to", 0.5}, {"count", 11}}}}}}}),
         {"11 runs, more than the limit of 10; give --yes"}, "--max-runs 10");
+}
+
+TEST_CASE("study on a full disk: its own outputs all or nothing, the complete runs resumed",
+          "[cli][study]") {
+  // A 3 MB tmpfs holds about ten of the twelve runs (260 kB of trace each): the last runs fail
+  // to write, and so do the study's tables. Needs the right to mount (the tests run as root in
+  // CI's container); skipped otherwise.
+  const fs::path dir = FreshDir("study_full_disk");
+  const fs::path disk = dir / "disk";
+  fs::create_directories(disk);
+  if (std::system(("mount -t tmpfs -o size=3m tmpfs " + disk.string() + " 2>/dev/null").c_str()) !=
+      0) {
+    WARN("cannot mount a tmpfs here: the full-disk study test is skipped");
+    return;
+  }
+  struct Unmount {
+    fs::path p;
+    ~Unmount() { (void)std::system(("umount " + p.string()).c_str()); }
+  } unmount{disk};
+  Json values = Json::array();
+  for (int f = 10; f <= 32; f += 2) values.push_back(f);
+  const Json study = {
+      {"format_version", 1},
+      {"name", "full disk"},
+      {"base", {{"model", kSrc + "/models/ricardo-e6/engine.json"}}},
+      {"designs",
+       {{{"name", "sweep"},
+         {"sweep", {{"pointer", "/operating_point/fuel_mg"}, {"values", values}}}}}}};
+  const fs::path file = dir / "study.json";
+  std::ofstream(file) << study.dump(2);
+  const fs::path out = disk / "out";
+  std::string err;
+  CHECK(RunCli("study " + file.string() + " --no-plot -j 2 --out " + out.string(), &err) == 2);
+  CHECK_THAT(err, Catch::Contains("No space left on device"));
+  CHECK_THAT(err, Catch::Contains("the study's tables, plots and report were not written"));
+  CHECK_THAT(err, Catch::Contains("run the study again to resume them"));
+  for (const char* f : {"results.csv", "results.json", "study.json", "report.html", "plots"})
+    CHECK_FALSE(fs::exists(out / f));
+  // No stage, temporary or half-moved run folder; every run folder has its record.
+  int complete = 0, runs = 0;
+  for (const auto& e : fs::recursive_directory_iterator(disk)) {
+    const std::string name = e.path().filename().string();
+    INFO(e.path());
+    CHECK(name.find(".part-") == std::string::npos);
+    CHECK(name.find(".old-") == std::string::npos);
+    CHECK(name.find("idisim-stage") == std::string::npos);
+    CHECK(name.find(".tmp.") == std::string::npos);
+  }
+  for (const auto& e : fs::directory_iterator(out / "runs" / "sweep")) {
+    ++runs;
+    REQUIRE(fs::is_regular_file(e.path() / "run.json"));
+    const Json rj = Json::parse(Read(e.path() / "run.json"));
+    if (rj.at("status") == "complete") {
+      ++complete;
+      CHECK(fs::is_regular_file(e.path() / "summary.json"));
+    }
+  }
+  CHECK(runs == 12);
+  CHECK(complete >= 1);
+  CHECK(complete < 12);
+  // With room again, the study resumes the complete runs and ends as on a roomy disk.
+  REQUIRE(std::system(("mount -o remount,size=64m " + disk.string()).c_str()) == 0);
+  CHECK(RunCli("study " + file.string() + " --no-plot -j 2 --out " + out.string(), &err) == 0);
+  CHECK_THAT(err, Catch::Contains("(" + std::to_string(complete) + " resumed, 0 failed)"));
+  const fs::path ref = dir / "reference";
+  REQUIRE(RunCli("study " + file.string() + " --no-plot -j 2 --out " + ref.string(), &err) == 0);
+  CHECK(Read(out / "results.csv") == Read(ref / "results.csv"));
 }

@@ -54,7 +54,7 @@ TEST_CASE("the nominal transient writes the documented summary and per-cycle col
        {"speed_droop_pct", "recovery_period_s", "recovery_period_definition", "min_speed_rpm",
         "min_speed_cycle", "final_speed_rpm", "final_fuel_mg", "final_load_pct", "cycles",
         "equilibrium_cycle", "equilibrium_time_s", "equilibrium_definition", "converged", "stalled",
-        "wall_time_s", "simulated_time_s", "real_time_factor", "provenance"}) {
+        "timing", "simulated_time_s", "provenance"}) {
     INFO(key);
     CHECK(j.contains(key));
   }
