@@ -7,10 +7,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # pybind11-dev python3-dev python3-numpy python3-pytest: the Python module and its tests
-# (docs/python.md); chromium: the headless-browser test of report.html (docs/testing.md).
+# (docs/python.md; python3-pandas: its optional to_dataframe); chromium: the headless-browser test of report.html (docs/testing.md).
 PKGS=(build-essential cmake pkg-config git libceres-dev libeigen3-dev catch2 nlohmann-json3-dev
       libcli11-dev libssl-dev gnuplot-nox clang-format python3-jsonschema
-      pybind11-dev python3-dev python3-numpy python3-pytest chromium)
+      pybind11-dev python3-dev python3-numpy python3-pytest python3-pandas chromium)
 MPI=${IDISIM_WITH_MPI:-}
 if [ "$MPI" = ON ]; then PKGS+=(libopenmpi-dev openmpi-bin); fi
 missing=()

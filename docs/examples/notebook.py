@@ -25,9 +25,11 @@ if cal["exit_code"] != 0:
     raise SystemExit("calibration failed; see " + cal["report_html"])
 for p in cal["report"]["parameters"]:
     print("%-40s %10.5g +- %.2g" % (p["name"], p["value"], p["std_error"] or 0.0))
+# The IMEP error is taken at the fitted TDC offset; "at the file's TDC" reads the trace on its own
+# crank angle, before that offset (a motored trace's IMEP is small, so its relative error is large).
 for p in cal["report"]["operating_points"]:
-    print("%-12s RMS %.3f bar, IMEP error at own TDC %+.2f %%" % (p["name"], p["rms_bar"],
-                                                                 p["imep_error_own_tdc_pct"]))
+    print("%-12s RMS %.3f bar, IMEP error %+.2f %% (at the file's TDC %+.2f %%)"
+          % (p["name"], p["rms_bar"], p["imep_error_pct"], p["imep_error_own_tdc_pct"]))
 
 # 1b. Validate (idisim validate): predict the set with the calibrated model, refitting nothing of
 #     the engine or the session (the session's TDC offset comes from the calibration).

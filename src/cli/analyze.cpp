@@ -152,7 +152,7 @@ Json WarningsJson(const std::vector<analysis::Warning>& w) {
   return a;
 }
 
-std::string TraceCsv(const analysis::CycleTrace& t) {
+io::CsvTable TraceTable(const analysis::CycleTrace& t) {
   io::CsvTable c({"theta_deg", "v_cm3", "p_main_bar", "p_pre_bar", "dp_dtheta_bar_deg", "T_mean_K",
                   "gamma", "hrr_J_deg", "q_cum_J", "mfb", "wall_heat_J_deg", "hrr_gross_J_deg",
                   "q_gross_cum_J"});
@@ -162,12 +162,12 @@ std::string TraceCsv(const analysis::CycleTrace& t) {
               t.p_pre_pa.empty() ? nan : PaToBar(t.p_pre_pa[j]), PaToBar(t.dpdtheta_pa_deg[j]),
               t.temperature_k[j], t.gamma[j], t.hrr_j_deg[j], t.q_cum_j[j], t.mfb[j],
               t.wall_heat_j_deg[j], t.hrr_gross_j_deg[j], t.q_gross_cum_j[j]});
-  return c.ToString();
+  return c;
 }
 
-std::string CyclesCsv(const std::vector<analysis::CycleResult>& c,
-                      const std::vector<analysis::CompressionFit>& fits,
-                      const analysis::CycleStatistics& st) {
+io::CsvTable CyclesTable(const std::vector<analysis::CycleResult>& c,
+                         const std::vector<analysis::CompressionFit>& fits,
+                         const analysis::CycleStatistics& st) {
   io::CsvTable t({"cycle",
                   "imep_net_bar",
                   "imep_net_next_bar",
@@ -213,7 +213,7 @@ std::string CyclesCsv(const std::vector<analysis::CycleResult>& c,
               ok ? fits[i].compression_ratio : nan,
               ok ? PaToBar(fits[i].peg_offset_pa) : nan});
   }
-  return t.ToString();
+  return t;
 }
 
 // Mean and σ (N − 1) over the cycles whose fit is ok.
@@ -267,15 +267,15 @@ set terminal pngcairo size 1000,700 noenhanced
 set output %PNG%
 set title %TITLE%
 set grid
-set key top left
+set key right center
 set xlabel 'crank angle [deg], 0 = firing TDC'
-set ylabel 'apparent heat-release rate [J/deg]'
-set y2label 'mass fraction burned [-] / cumulative [J] (scaled)'
+set ylabel 'heat-release rate [J/deg]'
+set y2label 'mass fraction burned [-]'
 set y2range [-0.1:1.1]
 set y2tics
 set xrange [%XLO%:%XHI%]
-plot f using 1:8 with lines lw 2 title 'dQ/dtheta [J/deg]', \%MFB%
-     f using 1:($9/%QSCALE%) axes x1y2 with lines lw 1 title 'Q cum / %QTEXT% J'
+%MARKERS%plot f using 1:8 with lines lw 2 title 'net (apparent) dQ/dtheta', \
+     f using 1:12 with lines lw 1.5 dt 3 lc rgb '#d95f02' title 'gross dQ/dtheta (net + wall heat)'%MFB%
 )";
 
 const char* kHistPlot = R"(# gnuplot script written by idisim analyze; data: %CSV%
@@ -467,7 +467,9 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
     pj["warnings"] = WarningsJson(warns);
     for (const auto& w : warns) all_warnings.push_back(mp.name + ": " + w.message);
     pj["csv"] = base + ".csv";
-    io::WriteFileAtomic(dir + base + ".csv", TraceCsv(tr));
+    const io::CsvTable trace_table = TraceTable(tr);
+    io::WriteFileAtomic(dir + base + ".csv", trace_table.ToString());
+    if (result) result->tables.emplace(base + ".csv", trace_table);
 
     std::vector<analysis::CycleResult> per;
     std::vector<analysis::CompressionFit> per_fit;
@@ -527,7 +529,9 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
       }
       cj["csv"] = base + "_cycles.csv";
       pj["cycle_statistics"] = cj;
-      io::WriteFileAtomic(dir + base + "_cycles.csv", CyclesCsv(per, per_fit, st));
+      const io::CsvTable cycles_table = CyclesTable(per, per_fit, st);
+      io::WriteFileAtomic(dir + base + "_cycles.csv", cycles_table.ToString());
+      if (result) result->tables.emplace(base + "_cycles.csv", cycles_table);
     } else {
       pj["cycle_statistics"] = nullptr;
       stage.RemoveAtCommit({base + "_cycles.csv"});
@@ -565,17 +569,28 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
                           ? std::string()
                           : ", f using 1:4 with lines lw 2 dt 2 title 'prechamber'"}});
       plot("_logp_logv", kLogPlot, csv, {});
-      const double qs = std::isfinite(mean.q_cum_max_j) && mean.q_cum_max_j > 1
-                            ? std::pow(10.0, std::ceil(std::log10(mean.q_cum_max_j)))
-                            : 1000.0;
+      // SOC and the burn angles as labelled vertical lines (where they are).
+      std::string markers;
+      for (const auto& [label, deg] : {std::pair{"SOC", mean.soc_deg},
+                                       {"CA10", mean.ca10_deg},
+                                       {"CA50", mean.ca50_deg},
+                                       {"CA90", mean.ca90_deg}}) {
+        if (!mean.combustion || !std::isfinite(deg)) continue;
+        const std::string x = io::FormatG(deg, 6);
+        markers += "set arrow from " + x + ", graph 0 to " + x +
+                   ", graph 1 nohead dt 4 lc rgb '#888888'\nset label '" + label + " " +
+                   io::FormatG(deg, 3) + "' at " + x +
+                   ", graph 0.97 rotate by 90 right font ',9'\n";
+      }
       plot("_heat_release", kHeatPlot, csv,
            {{"%XLO%", io::FormatG(std::max(s.heat_release.lo, -60.0), 6)},
             {"%XHI%", io::FormatG(s.heat_release.hi, 6)},
-            {"%MFB%", mean.combustion  // no MFB curve (an empty column) without combustion
-                          ? "\n     f using 1:10 axes x1y2 with lines lw 2 dt 2 title 'MFB', \\"
-                          : ""},
-            {"%QSCALE%", io::FormatG(qs, 6)},
-            {"%QTEXT%", io::FormatG(qs, 6)}});
+            // No MFB curve (an empty column) and no markers without combustion.
+            {"%MFB%",
+             mean.combustion
+                 ? ", \\\n     f using 1:10 axes x1y2 with lines lw 2 dt 2 title 'MFB (net)'"
+                 : ""},
+            {"%MARKERS%", markers}});
       if (ncyc > 1) {
         double lo = 1e300, hi = -1e300;
         for (const auto& r : per)
@@ -707,18 +722,32 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
     for (const auto& pj : points) {
       const Json& m = pj["mean_cycle"];
       const Json& cs = pj["cycle_statistics"];
-      rows.push_back({CellText(pj["name"]), CellText(pj["cycles"]), CellText(pj["fuel_mg"]),
-                      CellText(m["imep_net_bar"]), CellText(m["pmax_bar"]), CellText(m["pmax_deg"]),
-                      CellText(m["ca10_deg"]), CellText(m["ca50_deg"]), CellText(m["ca90_deg"]),
-                      CellText(m["polytropic_compression"]), CellText(m["polytropic_expansion"]),
-                      CellText(m["heat_release_J"]),
-                      cs.is_null() ? "n/a" : CellText(cs["imep_net_cov_pct"]),
-                      CellText(m["tdc_check"])});
+      const Json& q = pj["signal_quality"];
+      rows.push_back(
+          {CellText(pj["name"]), CellText(pj["cycles"]), CellText(pj["fuel_mg"]),
+           CellText(m["imep_net_bar"]), CellText(m["imep_gross_bar"]),
+           CellText(m["imep_pumping_bar"]), cs.is_null() ? "n/a" : CellText(cs["imep_net_cov_pct"]),
+           CellText(m["pmax_bar"]), CellText(m["pmax_deg"]), CellText(m["max_dp_dtheta_bar_deg"]),
+           CellText(q["verdict"]) + " (" + CellText(q["noise_bar"]) + " bar)"});
     }
-    h.Table({"point", "cycles", "fuel [mg]", "IMEP net [bar]", "p_max [bar]", "p_max angle [deg]",
-             "CA10 [deg]", "CA50 [deg]", "CA90 [deg]", "n compression", "n expansion",
-             "heat release [J]", "IMEP COV [%]", "TDC check"},
-            rows);
+    h.Table({"point", "cycles", "fuel [mg]", "IMEP net [bar]", "IMEP gross [bar]",
+             "IMEP pumping [bar]", "IMEP COV [%]", "p_max [bar]", "p_max angle [deg]",
+             "max dp/dθ [bar/deg]", "signal (noise σ)"},
+            rows, "Work and pressure");
+    rows.clear();
+    for (const auto& pj : points) {
+      const Json& m = pj["mean_cycle"];
+      rows.push_back({CellText(pj["name"]), m["combustion"].get<bool>() ? "yes" : "no",
+                      CellText(m["soc_deg"]), CellText(m["ignition_delay_deg"]),
+                      CellText(m["ca10_deg"]), CellText(m["ca50_deg"]), CellText(m["ca90_deg"]),
+                      CellText(m["heat_release_J"]), CellText(m["gross_heat_release_J"]),
+                      CellText(m["wall_heat_J"]), CellText(m["polytropic_compression"]),
+                      CellText(m["polytropic_expansion"]), CellText(m["tdc_check"])});
+    }
+    h.Table({"point", "burns", "SOC [deg]", "ignition delay [deg]", "CA10 [deg]", "CA50 [deg]",
+             "CA90 [deg]", "net heat release [J]", "gross heat release [J]",
+             "wall heat IVC-EVO [J]", "n compression", "n expansion", "TDC check"},
+            rows, "Combustion (net: apparent; gross: net plus the wall heat of --wall-heat)");
     h.Heading("Compression fit: thermodynamic TDC and effective compression ratio");
     rows.clear();
     for (const auto& pj : points) {

@@ -96,6 +96,7 @@ std::string CalibrationHtml(const Json& report, const calibration::Recipe& recip
            "IMEP error at the applied TDC [%]", "p_max error [bar]", "p_max angle error [deg]",
            "CA50 error [deg]", "combustion efficiency at EVO"},
           rows, "fit per operating point");
+  io::MeasuredAndModelTable(&h, report["operating_points"]);
   h.Heading("Parameters");
   rows.clear();
   for (const auto& p : report["parameters"])

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <map>
@@ -28,6 +29,32 @@ struct CommandResult {
   std::map<std::string, io::Json> documents;
   std::map<std::string, io::CsvTable> tables;
 };
+
+/// `idisim init --template idi|di --bore-mm B ... --out DIR` (docs/init.md). The boundary and
+/// the fuels are the template's where NaN.
+struct InitArgs {
+  std::string templ, out, name = "my-engine";
+  double bore = 0, stroke = 0, rod = 0, cr = 0, speed = 0;
+  double fuel = std::numeric_limits<double>::quiet_NaN();
+  double p_intake = std::numeric_limits<double>::quiet_NaN();
+  double t_intake = std::numeric_limits<double>::quiet_NaN();
+  double p_exhaust = std::numeric_limits<double>::quiet_NaN();
+  double full_load_fuel = std::numeric_limits<double>::quiet_NaN();
+  bool force = false;
+};
+int RunInit(const InitArgs& args, CommandResult* result = nullptr);
+
+/// `idisim synthesize MODEL --speed-rpm N --fuel-mg M --out TRACE.csv [...]`: the trace and
+/// TRACE.set.json beside it.
+struct SynthesizeArgs {
+  std::string model, out, name;
+  std::vector<std::string> sets;
+  double speed_rpm = 0, fuel_mg = 0;
+  int cycles = 10;
+  double noise_bar = 0, scatter_pct = 0, peg_bar = 0, tdc_deg = 0, res_deg = 0.2;
+  std::uint64_t seed = 1;
+};
+int RunSynthesize(const SynthesizeArgs& args, CommandResult* result = nullptr);
 
 /// `idisim simulate MODEL --out DIR [--speed-rpm N] [--fuel-mg M] [--set ...] [--no-plot]`.
 struct SimulateArgs {

@@ -15,11 +15,13 @@
 #include "cli/synthesize.h"
 #include "core/errors.h"
 #include "core/units.h"
+#include "engine/plausibility.h"
 #include "idisim_init_templates.h"
 #include "io/files.h"
 #include "io/model_json.h"
 #include "io/text.h"
 #include "io/utf8.h"
+#include "thermo/gas.h"
 
 namespace idisim::cli {
 namespace {
@@ -61,17 +63,7 @@ void Put(Json& j, const char* p, double v) { j[Pointer(p)] = std::stod(io::Forma
 /// A value the user gave, as given.
 void PutExact(Json& j, const char* p, double v) { j[Pointer(p)] = v; }
 
-struct Opts {
-  std::string templ, out, name = "my-engine";
-  double bore = 0, stroke = 0, rod = 0, cr = 0, speed = 0;
-  double fuel = std::numeric_limits<double>::quiet_NaN();
-  /// The test cell's boundary (NaN: the template's): a boosted engine's intake and exhaust.
-  double p_intake = std::numeric_limits<double>::quiet_NaN();
-  double t_intake = std::numeric_limits<double>::quiet_NaN();
-  double p_exhaust = std::numeric_limits<double>::quiet_NaN();
-  double full_load_fuel = std::numeric_limits<double>::quiet_NaN();
-  bool force = false;
-};
+using Opts = InitArgs;
 
 /// The model document for the user's engine: the template with the geometry replaced, the
 /// size-dependent values scaled, the transient hardware and the template's provenance dropped.
@@ -163,7 +155,8 @@ Json ScaledModel(const Opts& o, std::vector<std::string>* notes) {
 }
 
 std::string Readme(const Opts& o, const Json& model, const std::vector<std::string>& notes,
-                   const engine::SteadySummary& s, const std::string& template_path) {
+                   const engine::SteadySummary& s, const std::vector<std::string>& warnings,
+                   const std::string& template_path) {
   const bool idi = o.templ == "idi";
   std::string t;
   t += "# " + o.name + ": starting files written by `idisim init`\n\n";
@@ -199,6 +192,12 @@ std::string Readme(const Opts& o, const Json& model, const std::vector<std::stri
        Num(units::PaToBar(s.imep_net_pa)) + " bar, p_max " + Num(units::PaToBar(s.pmax_main_pa)) +
        " bar, " + (s.converged ? "periodic steady after " : "NOT periodic steady after ") +
        std::to_string(s.cycles_simulated) + " cycles.\n\n";
+  if (!warnings.empty()) {
+    t += "**Warnings of that run** (fix the operating point or the boundary before you calibrate):"
+         "\n\n";
+    for (const std::string& w : warnings) t += "- " + w + "\n";
+    t += "\n";
+  }
   t += "## What was taken from your engine, scaled, or left as a placeholder\n\n";
   t += "From the command line: `/geometry/*` (bore, stroke, con-rod, compression ratio), "
        "`/operating_point/speed_rpm`" +
@@ -227,8 +226,9 @@ std::string Readme(const Opts& o, const Json& model, const std::vector<std::stri
   t += "The transient hardware (`/mechanics`, `/governor`, `/fuel_pump`) is left out: a steady "
        "model and a calibration need none. `idisim transient` says which block is missing; copy "
        "them from `" +
-       template_path +
-       "` and adapt them to your engine first (docs/model_file.md, \"Transient "
+       std::string(idi ? template_path : "models/di-example/engine.json") + "` (the shipped " +
+       (idi ? "IDI" : "DI") +
+       " model that has them) and adapt them to your engine first (docs/model_file.md, \"Transient "
        "hardware\"; docs/transient.md).\n\n";
   t += "## Your traces\n\n";
   t += "Put your pressure-trace file beside `measurements/set.json` and edit the point `example` "
@@ -298,8 +298,136 @@ Json Recipe(bool idi, double p_intake_bar) {
 
 }  // namespace
 
+int RunInit(const InitArgs& args, CommandResult* result) {
+  const InitArgs* o = &args;
+  // Every check before anything is written.
+  for (const auto& [opt, v] :
+       std::vector<std::pair<std::string, double>>{{"--bore-mm", o->bore},
+                                                   {"--stroke-mm", o->stroke},
+                                                   {"--con-rod-mm", o->rod},
+                                                   {"--compression-ratio", o->cr},
+                                                   {"--speed-rpm", o->speed}})
+    if (!(std::isfinite(v) && v > 0)) Bad(opt, v, opt.substr(2) + " > 0");
+  CheckInRegistry("--bore-mm", o->bore, "/geometry/bore_mm");
+  CheckInRegistry("--stroke-mm", o->stroke, "/geometry/stroke_mm");
+  CheckInRegistry("--con-rod-mm", o->rod, "/geometry/con_rod_mm");
+  CheckInRegistry("--compression-ratio", o->cr, "/geometry/compression_ratio");
+  CheckInRegistry("--speed-rpm", o->speed, "/operating_point/speed_rpm");
+  if (!std::isnan(o->fuel)) {
+    if (!(std::isfinite(o->fuel) && o->fuel > 0))
+      Bad("--fuel-mg", o->fuel, "fuel-mg > 0 (a fired point: the recipe fits combustion)");
+    CheckInRegistry("--fuel-mg", o->fuel, "/operating_point/fuel_mg");
+  }
+  for (const auto& [opt, v, ptr] : std::vector<std::tuple<std::string, double, std::string>>{
+           {"--p-intake-bar", o->p_intake, "/boundary/p_intake_bar"},
+           {"--T-intake-K", o->t_intake, "/boundary/T_intake_K"},
+           {"--p-exhaust-bar", o->p_exhaust, "/boundary/p_exhaust_bar"},
+           {"--full-load-fuel-mg", o->full_load_fuel, "/injection/full_load_fuel_mg"}})
+    if (!std::isnan(v)) CheckInRegistry(opt, v, ptr);
+  const double rod_ratio = o->rod / (0.5 * o->stroke);
+  if (!(rod_ratio >= kMinRodRatio && rod_ratio <= kMaxRodRatio))
+    throw ConfigError("--con-rod-mm = " + Num(o->rod) + " with --stroke-mm " + Num(o->stroke) +
+                      ": violated constraint " + Num(kMinRodRatio) +
+                      " <= con-rod / crank radius <= " + Num(kMaxRodRatio) + " (got " +
+                      Num(rod_ratio) + "; the crank radius is stroke/2; engines have 3 to 4.5)");
+  const double bs = o->bore / o->stroke;
+  if (!(bs >= kMinBoreStroke && bs <= kMaxBoreStroke))
+    throw ConfigError("--bore-mm = " + Num(o->bore) + " with --stroke-mm " + Num(o->stroke) +
+                      ": violated constraint " + Num(kMinBoreStroke) +
+                      " <= bore / stroke <= " + Num(kMaxBoreStroke) + " (got " + Num(bs) + ")");
+  if (o->cr < kMinDieselCr)
+    Bad("--compression-ratio", o->cr,
+        "compression-ratio >= " + Num(kMinDieselCr) +
+            " (the templates are compression-ignition engines)");
+  const double piston_speed = 2.0 * o->stroke * 1e-3 * o->speed / 60.0;
+  if (piston_speed > kMaxPistonSpeed)
+    throw ConfigError("--speed-rpm = " + Num(o->speed) + " with --stroke-mm " + Num(o->stroke) +
+                      ": violated constraint mean piston speed 2 S n <= " + Num(kMaxPistonSpeed) +
+                      " m/s (got " + Num(piston_speed) + " m/s)");
+  io::RequireUtf8(o->name, "--name");
+  io::RequireUtf8(o->out, "--out");
+  if (o->name.empty()) throw ConfigError("--name: violated constraint name is not empty");
+  std::error_code ec;
+  if (fs::exists(o->out, ec) && !fs::is_directory(o->out, ec))
+    throw ConfigError("--out " + o->out + ": exists and is not a directory");
+  if (fs::is_directory(o->out, ec) && !fs::is_empty(o->out, ec) && !o->force)
+    throw ConfigError("--out " + o->out +
+                      ": the directory exists and is not empty; give another one, or --force "
+                      "to write init's files into it (replacing files of the same names)");
+
+  // The model, checked by the project's own loader, and its steady run.
+  std::vector<std::string> notes;
+  const Json model = ScaledModel(*o, &notes);
+  const std::string template_path = o->templ == "idi" ? kIdiTemplatePath : kDiTemplatePath;
+  const io::LoadedModel lm = io::ModelFromJson(model, "engine.json (written by idisim init)");
+  std::fprintf(stderr, "idisim init: %s from %s; running the model at %g rpm, %g mg/cycle\n",
+               o->name.c_str(), template_path.c_str(), o->speed,
+               At(model, "/operating_point/fuel_mg"));
+  const std::string model_text = io::JsonDocumentText(model);
+  SynthesisSpec spec;
+  spec.speed_rpm = o->speed;
+  spec.fuel_mg = At(model, "/operating_point/fuel_mg");
+  spec.cycles = kExampleCycles;
+  spec.noise_bar = kExampleNoiseBar;
+  spec.peg_bar = kExamplePegBar;
+  spec.res_deg = kExampleResDeg;
+  spec.name = "example";
+  spec.trace_file = "example.csv";
+  spec.model_label = "../engine.json";
+  spec.model_sha256 = io::Sha256Hex(model_text);
+  const SynthesizedTrace trace = SynthesizeTrace(lm.model, spec);
+  Json set = trace.set;
+  set["name"] = o->name;
+  set["description"] =
+      "Measurement set of " + o->name +
+      " written by idisim init. Its one point, \"example\", reads example.csv: a SYNTHETIC trace "
+      "of engine.json itself (idisim synthesize), not a measurement; replace file, format, "
+      "operating and processing with your trace's (README.md beside engine.json; "
+      "docs/measurements.md).";
+  set["provenance"]["generator"] = "idisim init (idisim synthesize)";
+  set["points"][0]["description"] = "SYNTHETIC example (engine.json at " + Num(o->speed) +
+                                    " rpm, " + Num(spec.fuel_mg) +
+                                    " mg/cycle): replace with your own trace";
+  // The first run's warnings (simulate's), on stderr and in README.md.
+  const std::vector<std::string> warnings = engine::SteadyRunWarnings(
+      lm.model.config.operating.fuel_kg, thermo::GasModel(lm.model.config.gas).StoichiometricAfr(),
+      trace.fired);
+  for (const std::string& w : warnings)
+    std::fprintf(stderr, "idisim init: warning: %s\n", w.c_str());
+  if (!trace.fired.converged)
+    std::fprintf(stderr,
+                 "idisim init: warning: the model did not reach a periodic steady state in %d "
+                 "cycles (check the operating point)\n",
+                 trace.fired.cycles_simulated);
+  const Json recipe = Recipe(o->templ == "idi", At(model, "/boundary/p_intake_bar"));
+
+  io::OutputStage stage(o->out);
+  fs::create_directories(stage.dir() + "measurements");
+  io::WriteFileAtomic(stage.dir() + "engine.json", model_text);
+  io::WriteFileAtomic(stage.dir() + "measurements/example.csv", trace.csv);
+  io::WriteFileAtomic(stage.dir() + "measurements/set.json", set.dump(2) + "\n");
+  io::WriteFileAtomic(stage.dir() + "calibration.json", recipe.dump(2) + "\n");
+  io::WriteFileAtomic(stage.dir() + "README.md",
+                      Readme(*o, model, notes, trace.fired, warnings, template_path));
+  stage.Commit();
+  std::fprintf(stderr,
+               "idisim init: model IMEP %.3f bar, p_max %.2f bar (%s after %d cycles)\n"
+               "idisim init: wrote %sengine.json, measurements/set.json, "
+               "measurements/example.csv (synthetic), calibration.json, README.md\n",
+               units::PaToBar(trace.fired.imep_net_pa), units::PaToBar(trace.fired.pmax_main_pa),
+               trace.fired.converged ? "converged" : "NOT converged", trace.fired.cycles_simulated,
+               stage.final_dir().c_str());
+  if (result) {
+    result->out = stage.final_dir();
+    result->documents.emplace("engine.json", model);
+    result->documents.emplace("measurements/set.json", set);
+    result->documents.emplace("calibration.json", recipe);
+  }
+  return 0;
+}
+
 Runner RegisterInit(CLI::App& app) {
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<InitArgs>();
   auto* cmd = app.add_subcommand(
       "init",
       "starting model, measurement set (with a synthetic example trace) and calibration recipe "
@@ -328,115 +456,7 @@ Runner RegisterInit(CLI::App& app) {
   cmd->add_option("--name", o->name, "engine name (default my-engine)");
   cmd->add_option("--out", o->out, "directory to write (new or empty)")->required();
   cmd->add_flag("--force", o->force, "write into a non-empty --out (replacing init's files)");
-  return [o]() -> int {
-    // Every check before anything is written.
-    for (const auto& [opt, v] :
-         std::vector<std::pair<std::string, double>>{{"--bore-mm", o->bore},
-                                                     {"--stroke-mm", o->stroke},
-                                                     {"--con-rod-mm", o->rod},
-                                                     {"--compression-ratio", o->cr},
-                                                     {"--speed-rpm", o->speed}})
-      if (!(std::isfinite(v) && v > 0)) Bad(opt, v, opt.substr(2) + " > 0");
-    CheckInRegistry("--bore-mm", o->bore, "/geometry/bore_mm");
-    CheckInRegistry("--stroke-mm", o->stroke, "/geometry/stroke_mm");
-    CheckInRegistry("--con-rod-mm", o->rod, "/geometry/con_rod_mm");
-    CheckInRegistry("--compression-ratio", o->cr, "/geometry/compression_ratio");
-    CheckInRegistry("--speed-rpm", o->speed, "/operating_point/speed_rpm");
-    if (!std::isnan(o->fuel)) {
-      if (!(std::isfinite(o->fuel) && o->fuel > 0))
-        Bad("--fuel-mg", o->fuel, "fuel-mg > 0 (a fired point: the recipe fits combustion)");
-      CheckInRegistry("--fuel-mg", o->fuel, "/operating_point/fuel_mg");
-    }
-    for (const auto& [opt, v, ptr] : std::vector<std::tuple<std::string, double, std::string>>{
-             {"--p-intake-bar", o->p_intake, "/boundary/p_intake_bar"},
-             {"--T-intake-K", o->t_intake, "/boundary/T_intake_K"},
-             {"--p-exhaust-bar", o->p_exhaust, "/boundary/p_exhaust_bar"},
-             {"--full-load-fuel-mg", o->full_load_fuel, "/injection/full_load_fuel_mg"}})
-      if (!std::isnan(v)) CheckInRegistry(opt, v, ptr);
-    const double rod_ratio = o->rod / (0.5 * o->stroke);
-    if (!(rod_ratio >= kMinRodRatio && rod_ratio <= kMaxRodRatio))
-      throw ConfigError("--con-rod-mm = " + Num(o->rod) + " with --stroke-mm " + Num(o->stroke) +
-                        ": violated constraint " + Num(kMinRodRatio) +
-                        " <= con-rod / crank radius <= " + Num(kMaxRodRatio) + " (got " +
-                        Num(rod_ratio) + "; the crank radius is stroke/2; engines have 3 to 4.5)");
-    const double bs = o->bore / o->stroke;
-    if (!(bs >= kMinBoreStroke && bs <= kMaxBoreStroke))
-      throw ConfigError("--bore-mm = " + Num(o->bore) + " with --stroke-mm " + Num(o->stroke) +
-                        ": violated constraint " + Num(kMinBoreStroke) +
-                        " <= bore / stroke <= " + Num(kMaxBoreStroke) + " (got " + Num(bs) + ")");
-    if (o->cr < kMinDieselCr)
-      Bad("--compression-ratio", o->cr,
-          "compression-ratio >= " + Num(kMinDieselCr) +
-              " (the templates are compression-ignition engines)");
-    const double piston_speed = 2.0 * o->stroke * 1e-3 * o->speed / 60.0;
-    if (piston_speed > kMaxPistonSpeed)
-      throw ConfigError("--speed-rpm = " + Num(o->speed) + " with --stroke-mm " + Num(o->stroke) +
-                        ": violated constraint mean piston speed 2 S n <= " + Num(kMaxPistonSpeed) +
-                        " m/s (got " + Num(piston_speed) + " m/s)");
-    io::RequireUtf8(o->name, "--name");
-    io::RequireUtf8(o->out, "--out");
-    if (o->name.empty()) throw ConfigError("--name: violated constraint name is not empty");
-    std::error_code ec;
-    if (fs::exists(o->out, ec) && !fs::is_directory(o->out, ec))
-      throw ConfigError("--out " + o->out + ": exists and is not a directory");
-    if (fs::is_directory(o->out, ec) && !fs::is_empty(o->out, ec) && !o->force)
-      throw ConfigError("--out " + o->out +
-                        ": the directory exists and is not empty; give another one, or --force "
-                        "to write init's files into it (replacing files of the same names)");
-
-    // The model, checked by the project's own loader, and its steady run.
-    std::vector<std::string> notes;
-    const Json model = ScaledModel(*o, &notes);
-    const std::string template_path = o->templ == "idi" ? kIdiTemplatePath : kDiTemplatePath;
-    const io::LoadedModel lm = io::ModelFromJson(model, "engine.json (written by idisim init)");
-    std::fprintf(stderr, "idisim init: %s from %s; running the model at %g rpm, %g mg/cycle\n",
-                 o->name.c_str(), template_path.c_str(), o->speed,
-                 At(model, "/operating_point/fuel_mg"));
-    const std::string model_text = io::JsonDocumentText(model);
-    SynthesisSpec spec;
-    spec.speed_rpm = o->speed;
-    spec.fuel_mg = At(model, "/operating_point/fuel_mg");
-    spec.cycles = kExampleCycles;
-    spec.noise_bar = kExampleNoiseBar;
-    spec.peg_bar = kExamplePegBar;
-    spec.res_deg = kExampleResDeg;
-    spec.name = "example";
-    spec.trace_file = "example.csv";
-    spec.model_label = "../engine.json";
-    spec.model_sha256 = io::Sha256Hex(model_text);
-    const SynthesizedTrace trace = SynthesizeTrace(lm.model, spec);
-    Json set = trace.set;
-    set["name"] = o->name;
-    set["description"] =
-        "Measurement set of " + o->name +
-        " written by idisim init. Its one point, \"example\", reads example.csv: a SYNTHETIC trace "
-        "of engine.json itself (idisim synthesize), not a measurement; replace file, format, "
-        "operating and processing with your trace's (README.md beside engine.json; "
-        "docs/measurements.md).";
-    set["provenance"]["generator"] = "idisim init (idisim synthesize)";
-    set["points"][0]["description"] = "SYNTHETIC example (engine.json at " + Num(o->speed) +
-                                      " rpm, " + Num(spec.fuel_mg) +
-                                      " mg/cycle): replace with your own trace";
-    const Json recipe = Recipe(o->templ == "idi", At(model, "/boundary/p_intake_bar"));
-
-    io::OutputStage stage(o->out);
-    fs::create_directories(stage.dir() + "measurements");
-    io::WriteFileAtomic(stage.dir() + "engine.json", model_text);
-    io::WriteFileAtomic(stage.dir() + "measurements/example.csv", trace.csv);
-    io::WriteFileAtomic(stage.dir() + "measurements/set.json", set.dump(2) + "\n");
-    io::WriteFileAtomic(stage.dir() + "calibration.json", recipe.dump(2) + "\n");
-    io::WriteFileAtomic(stage.dir() + "README.md",
-                        Readme(*o, model, notes, trace.fired, template_path));
-    stage.Commit();
-    std::fprintf(stderr,
-                 "idisim init: model IMEP %.3f bar, p_max %.2f bar (%s after %d cycles)\n"
-                 "idisim init: wrote %sengine.json, measurements/set.json, "
-                 "measurements/example.csv (synthetic), calibration.json, README.md\n",
-                 units::PaToBar(trace.fired.imep_net_pa), units::PaToBar(trace.fired.pmax_main_pa),
-                 trace.fired.converged ? "converged" : "NOT converged",
-                 trace.fired.cycles_simulated, stage.final_dir().c_str());
-    return 0;
-  };
+  return [o]() -> int { return RunInit(*o); };
 }
 
 }  // namespace idisim::cli

@@ -1,5 +1,6 @@
 // `idisim simulate`: steady-state cycle of one cylinder at one operating point.
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -103,6 +104,25 @@ io::CsvTable TraceCsv(const engine::SteadyResult& r, bool prechamber) {
   return t;
 }
 
+// The indicator diagram of the main chamber: p–V and log p–log V (columns by name).
+const char* kPvScript = R"(# gnuplot script written by idisim simulate; data: trace.csv
+set datafile separator ','
+set terminal pngcairo size 1100,520 noenhanced
+set output 'pv.png'
+set multiplot layout 1,2 title %TITLE%
+set grid
+set key top right
+set xlabel 'main-chamber volume [cm3]'
+set ylabel 'main-chamber pressure [bar]'
+plot 'trace.csv' using "v_main_cm3":"p_main_bar" with lines lw 2 title 'p-V'
+set logscale xy
+set key bottom left
+set xlabel 'volume [cm3] (log)'
+set ylabel 'pressure [bar] (log)'
+plot 'trace.csv' using "v_main_cm3":"p_main_bar" with lines lw 2 title 'log p - log V'
+unset multiplot
+)";
+
 const char* kPlotScript = R"(# gnuplot script written by idisim simulate; data: trace.csv
 set datafile separator ','
 set terminal pngcairo size 1000,800 noenhanced
@@ -154,7 +174,8 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
   }();
   io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
   // No output may be the model this run reads (a model named summary.json in --out).
-  for (const char* f : {"summary.json", "trace.csv", "cycle.gp", "cycle.png", "report.html"})
+  for (const char* f :
+       {"summary.json", "trace.csv", "cycle.gp", "cycle.png", "pv.gp", "pv.png", "report.html"})
     io::RefuseOverwritingInput(o->out + "/" + f, o->model, "model");
   const auto& p = m.model.config;
   const bool idi = m.model.HasPrechamber();
@@ -219,21 +240,10 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
   if (cyl.main.blow_by_area_m2 != 0) j["blow_by_mg"] = NumberOrNull(s.blow_by_kg / kKgPerMg);
   // Overall fuel-air equivalence ratio on the fresh charge (trapped mass less residual).
   const double afr_st = thermo::GasModel(p.gas).StoichiometricAfr();
-  const double air_kg = s.trapped_mass_kg * (1.0 - s.residual_fraction);
-  const double phi = air_kg > 0 ? p.operating.fuel_kg * afr_st / air_kg : kNaN;
-  j["equivalence_ratio"] = NumberOrNull(phi);
-  std::vector<std::string> warnings;
-  if (std::isfinite(phi) && phi > 1.0) {
-    char w[240];
-    std::snprintf(w, sizeof w,
-                  "fuel-air equivalence ratio %.2f > 1 (%.1f mg fuel for %.1f mg fresh air): "
-                  "richer than stoichiometric, far outside a diesel's operating range; the "
-                  "combustion burns only what the oxygen allows",
-                  phi, p.operating.fuel_kg / kKgPerMg, air_kg / kKgPerMg);
-    warnings.push_back(w);
-  }
-  if (const auto w = engine::CombustionWarning(s.combustion_efficiency_evo); !w.empty())
-    warnings.push_back(w);
+  j["equivalence_ratio"] =
+      NumberOrNull(engine::FreshChargeEquivalenceRatio(p.operating.fuel_kg, afr_st, s));
+  const std::vector<std::string> warnings =
+      engine::SteadyRunWarnings(p.operating.fuel_kg, afr_st, s);
   j["warnings"] = warnings;
   j["cycles_to_converge"] = s.converged ? Json(s.cycles_to_converge) : Json(nullptr);
   j["cycles_simulated"] = s.cycles_simulated;
@@ -259,7 +269,7 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
     stage.RemoveAtCommit({"trace.csv"});
   }
   io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
-  if (!finite || o->no_plot) stage.RemoveAtCommit({"cycle.gp", "cycle.png"});
+  if (!finite || o->no_plot) stage.RemoveAtCommit({"cycle.gp", "cycle.png", "pv.gp", "pv.png"});
   if (finite && !o->no_plot) {
     // A DI engine has no prechamber curves (their columns are empty).
     const auto pre_curve = [&](const char* col) {
@@ -273,7 +283,11 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
     const std::string script = io::FillTemplate(kPlotScript, {{"%TITLE%", io::GnuplotQuoted(title)},
                                                               {"%PRE_P%", pre_curve("4")},
                                                               {"%PRE_HRR%", pre_curve("18")}});
-    const std::string warn = io::WritePlot(dir, "cycle.gp", script, "cycle.png");
+    std::string warn = io::WritePlot(dir, "cycle.gp", script, "cycle.png");
+    if (warn.empty())
+      warn = io::WritePlot(dir, "pv.gp",
+                           io::FillTemplate(kPvScript, {{"%TITLE%", io::GnuplotQuoted(title)}}),
+                           "pv.png");
     if (!warn.empty())
       std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
   }
@@ -293,24 +307,31 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
     h.KeyValues(kv);
     h.Inputs({{"model", o->model, inputs["model_sha256"].get<std::string>()}});
     h.Heading("Key figures");
-    h.Figures(j, {{"imep_net_bar", "IMEP net [bar]"},
-                  {"imep_gross_bar", "IMEP gross [bar]"},
-                  {"bmep_bar", "bmep [bar]"},
-                  {"fmep_bar", "fmep [bar]"},
-                  {"pmax_main_bar", "p_max main chamber [bar]"},
-                  {"pmax_main_deg", "angle of p_max main [deg]"},
-                  {"pmax_pre_bar", "p_max prechamber [bar]"},
-                  {"ca10_deg", "CA10 [deg]"},
-                  {"ca50_deg", "CA50 [deg]"},
-                  {"ca90_deg", "CA90 [deg]"},
-                  {"max_dp_dtheta_bar_deg", "max dp/dtheta [bar/deg]"},
-                  {"indicated_efficiency", "indicated efficiency [-]"},
-                  {"bsfc_g_kwh", "bsfc [g/kWh]"},
-                  {"volumetric_efficiency", "volumetric efficiency [-]"},
-                  {"equivalence_ratio", "equivalence ratio [-]"},
-                  {"combustion_efficiency_evo", "combustion efficiency at EVO [-]"},
-                  {"cycles_simulated", "cycles simulated"},
-                  {"cycles_to_converge", "cycles to converge"}});
+    std::vector<io::HtmlReport::KeyValue> figures{
+        {"imep_net_bar", "IMEP net [bar]"},
+        {"imep_gross_bar", "IMEP gross [bar]"},
+        {"bmep_bar", "bmep [bar]"},
+        {"fmep_bar", "fmep [bar]"},
+        {"pmax_main_bar", "p_max main chamber [bar]"},
+        {"pmax_main_deg", "angle of p_max main [deg]"},
+        {"pmax_pre_bar", "p_max prechamber [bar]"},
+        {"ca10_deg", "CA10 [deg]"},
+        {"ca50_deg", "CA50 [deg]"},
+        {"ca90_deg", "CA90 [deg]"},
+        {"max_dp_dtheta_bar_deg", "max dp/dtheta [bar/deg]"},
+        {"indicated_efficiency", "indicated efficiency [-]"},
+        {"bsfc_g_kwh", "bsfc [g/kWh]"},
+        {"volumetric_efficiency", "volumetric efficiency [-]"},
+        {"equivalence_ratio", "equivalence ratio [-]"},
+        {"combustion_efficiency_evo", "combustion efficiency at EVO [-]"},
+        {"cycles_simulated", "cycles simulated"},
+        {"cycles_to_converge", "cycles to converge"}};
+    // A DI engine has no prechamber: no row for it.
+    if (!idi)
+      figures.erase(std::remove_if(figures.begin(), figures.end(),
+                                   [](const auto& f) { return f.first == "pmax_pre_bar"; }),
+                    figures.end());
+    h.Figures(j, figures);
     h.Heading("Warnings");
     h.Warnings(warnings);
     h.Heading("Plots");
@@ -318,10 +339,13 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
       h.Note("no plots: the run was made with --no-plot");
     else if (!finite)
       h.Note("no plots: the cycle diverged");
-    else
+    else {
       h.Image(dir + "cycle.png",
               idi ? "cycle.png: pressures and heat-release rates of both chambers"
                   : "cycle.png: cylinder pressure and heat-release rate");
+      h.Image(dir + "pv.png", idi ? "pv.png: the main chamber's p-V and log p-log V diagrams"
+                                  : "pv.png: p-V and log p-log V diagrams");
+    }
     io::WriteFileAtomic(dir + "report.html", h.ToString());
   }
   stage.Commit();

@@ -760,6 +760,21 @@ std::string StudyHtml(const io::Study& st, const StudyArgs& o, const Json& sj, c
       rows.push_back({CellText(f["run"]), CellText(f["exit_code"]), CellText(f["error"])});
     h.Table({"run", "exit code", "error"}, rows);
   }
+  h.Heading("Warnings");
+  {
+    std::vector<std::string> warnings;
+    for (const auto& w : sj["warnings"]) warnings.push_back(w.get<std::string>());
+    // The runs' own warnings are counted per run in the table (warnings_count).
+    int runs_warned = 0;
+    for (const auto& row : table.rows)
+      for (const auto& [k, v] : row)
+        if (k == "warnings_count" && v.is_number() && v.get<double>() > 0) ++runs_warned;
+    if (runs_warned > 0)
+      warnings.push_back(std::to_string(runs_warned) +
+                         " run(s) warned (results.csv: warnings_count; each run's summary.json "
+                         "and run.log say what)");
+    h.Warnings(warnings);
+  }
   h.Heading("Key figures");
   for (const auto& d : st.designs) {
     if (d.kind != "ensemble") continue;

@@ -279,16 +279,134 @@ SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const Synthes
   return out;
 }
 
+int RunSynthesize(const SynthesizeArgs& args, CommandResult* result) {
+  const SynthesizeArgs* o = &args;
+  using namespace units;
+  // Options first (nothing is written on bad input).
+  if (o->cycles < 1 || o->cycles > 10000) BadOption("--cycles", o->cycles, "1 <= cycles <= 10000");
+  if (!(o->noise_bar >= 0.0 && o->noise_bar <= 10.0))
+    BadOption("--noise-bar", o->noise_bar, "0 <= noise-bar <= 10");
+  if (!(o->scatter_pct >= 0.0 && o->scatter_pct <= 20.0))
+    BadOption("--cycle-scatter-pct", o->scatter_pct, "0 <= cycle-scatter-pct <= 20");
+  if (!(std::fabs(o->peg_bar) <= 10.0))
+    BadOption("--peg-offset-bar", o->peg_bar, "|peg-offset-bar| <= 10");
+  if (!(std::fabs(o->tdc_deg) <= 10.0))
+    BadOption("--tdc-offset-deg", o->tdc_deg, "|tdc-offset-deg| <= 10");
+  if (!(o->res_deg >= 0.01 && o->res_deg <= 5.0))
+    BadOption("--resolution-deg", o->res_deg, "0.01 <= resolution-deg <= 5");
+  const long m_long = std::lround(720.0 / o->res_deg);
+  if (std::fabs(static_cast<double>(m_long) * o->res_deg - 720.0) > 1e-9 * 720.0)
+    BadOption("--resolution-deg", o->res_deg, "720 / resolution-deg is an integer");
+  const std::size_t m = static_cast<std::size_t>(m_long);
+  // Both go into the set file (JSON, UTF-8).
+  io::RequireUtf8(o->name, "--name");
+  io::RequireUtf8(o->out, "--out");
+  const fs::path out(o->out);
+  if (out.filename().empty() || fs::is_directory(out))
+    throw ConfigError("--out " + o->out + ": expected a file name, not a directory");
+  const std::string stem = out.stem().string();
+  const fs::path set_path = out.parent_path() / (stem + ".set.json");
+  if (set_path == out)
+    throw ConfigError("--out " + o->out +
+                      ": the trace file would be its own set file; use "
+                      "another name, e.g. " +
+                      stem + ".csv");
+  // Neither output may be the model this run reads.
+  io::RefuseOverwritingInput(out.string(), o->model, "model");
+  io::RefuseOverwritingInput(set_path.string(), o->model, "model");
+  const std::string name = o->name.empty() ? stem : o->name;
+  if (!out.parent_path().empty() && !fs::is_directory(out.parent_path()))
+    throw ConfigError("--out " + o->out + ": directory " + out.parent_path().string() +
+                      " does not exist");
+
+  RefuseFlagAndSet(o->sets, "/operating_point/speed_rpm", "--speed-rpm");
+  RefuseFlagAndSet(o->sets, "/operating_point/fuel_mg", "--fuel-mg");
+  std::vector<std::string> sets = o->sets;
+  sets.push_back("/operating_point/speed_rpm=" + NumText(o->speed_rpm));
+  sets.push_back("/operating_point/fuel_mg=" + NumText(o->fuel_mg));
+  const io::LoadedModel lm = io::LoadModel(o->model, sets);
+  const auto& p = lm.model.config;
+  std::fprintf(
+      stderr, "idisim synthesize: %s at %g rpm, %g mg/cycle%s\n", p.name.c_str(), o->speed_rpm,
+      o->fuel_mg,
+      o->sets.empty() ? "" : (", " + std::to_string(o->sets.size()) + " overrides").c_str());
+
+  SynthesisSpec spec;
+  spec.speed_rpm = o->speed_rpm;
+  spec.fuel_mg = o->fuel_mg;
+  spec.cycles = o->cycles;
+  spec.noise_bar = o->noise_bar;
+  spec.scatter_pct = o->scatter_pct;
+  spec.peg_bar = o->peg_bar;
+  spec.tdc_deg = o->tdc_deg;
+  spec.res_deg = o->res_deg;
+  spec.seed = o->seed;
+  spec.name = name;
+  spec.trace_file = out.filename().string();
+  spec.model_label = o->model;
+  spec.model_sha256 = io::Sha256File(o->model);
+  spec.overrides = o->sets;
+  const SynthesizedTrace t = SynthesizeTrace(lm.model, spec);
+  const std::string& csv = t.csv;
+  const Json& set = t.set;
+  const engine::SteadySummary& fired_summary = t.fired;
+  const auto& factors = t.factors;
+  const bool scatter_on = t.scatter_on;
+  // Both files or neither: each is written in full under a temporary name first (a full disk
+  // fails here, and both temporaries go), then both are renamed into place (no space needed;
+  // only a kill between the two renames could pair the new trace with an old set file).
+  {
+    const std::string tag = ".synthesize-" + std::to_string(::getpid());
+    const std::string csv_tmp = out.string() + tag, set_tmp = set_path.string() + tag;
+    auto drop = [&] {
+      std::error_code ec;
+      fs::remove(csv_tmp, ec);
+      fs::remove(set_tmp, ec);
+    };
+    try {
+      io::WriteFileAtomic(csv_tmp, csv);
+      io::WriteFileAtomic(set_tmp, set.dump(2) + "\n");
+    } catch (...) {
+      drop();
+      throw;
+    }
+    std::error_code ec;
+    fs::rename(csv_tmp, out, ec);
+    if (!ec) fs::rename(set_tmp, set_path, ec);
+    if (ec) {
+      drop();
+      throw Error(out.string() +
+                  ": cannot move the written trace and set file into place: " + ec.message());
+    }
+  }
+  double fmin = 1, fmax = 1;
+  for (double f : factors) {
+    fmin = std::min(fmin, f);
+    fmax = std::max(fmax, f);
+  }
+  std::fprintf(
+      stderr, "idisim synthesize: model IMEP %.3f bar, p_max %.2f bar (%s after %d cycles)\n",
+      PaToBar(fired_summary.imep_net_pa), PaToBar(fired_summary.pmax_main_pa),
+      fired_summary.converged ? "converged" : "NOT converged", fired_summary.cycles_simulated);
+  std::fprintf(stderr,
+               "idisim synthesize: %d cycle%s x %zu samples at %g deg; noise %g bar; scatter "
+               "%g %% of the combustion rise%s (factors %.4f..%.4f); peg offset -%g bar; TDC "
+               "offset %+g deg (true = file - D); seed %" PRIu64 "\n",
+               o->cycles, o->cycles == 1 ? "" : "s", m, o->res_deg, o->noise_bar, o->scatter_pct,
+               scatter_on ? "" : " (none: motored or 0)", fmin, fmax, o->peg_bar, o->tdc_deg,
+               o->seed);
+  std::fprintf(stderr, "idisim synthesize: wrote %s and %s\n", out.string().c_str(),
+               set_path.string().c_str());
+  if (result) {
+    result->out = out.string();
+    result->documents.emplace("set.json", set);
+    result->documents.emplace("set_path", Json(set_path.string()));
+  }
+  return 0;
+}
+
 Runner RegisterSynthesize(CLI::App& app) {
-  struct Opts {
-    std::string model, out, name;
-    std::vector<std::string> sets;
-    double speed_rpm = 0, fuel_mg = 0;
-    int cycles = 10;
-    double noise_bar = 0, scatter_pct = 0, peg_bar = 0, tdc_deg = 0, res_deg = 0.2;
-    std::uint64_t seed = 1;
-  };
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<SynthesizeArgs>();
   auto* cmd = app.add_subcommand(
       "synthesize",
       "synthetic pressure trace (both chambers) with noise, scatter and offsets, "
@@ -325,126 +443,7 @@ Runner RegisterSynthesize(CLI::App& app) {
   cmd->add_option("--name", o->name, "operating-point and set name (default: the file stem)");
   cmd->add_option("--resolution-deg", o->res_deg,
                   "crank-angle step of the file [deg] (default 0.2)");
-  return [o]() -> int {
-    using namespace units;
-    // Options first (nothing is written on bad input).
-    if (o->cycles < 1 || o->cycles > 10000)
-      BadOption("--cycles", o->cycles, "1 <= cycles <= 10000");
-    if (!(o->noise_bar >= 0.0 && o->noise_bar <= 10.0))
-      BadOption("--noise-bar", o->noise_bar, "0 <= noise-bar <= 10");
-    if (!(o->scatter_pct >= 0.0 && o->scatter_pct <= 20.0))
-      BadOption("--cycle-scatter-pct", o->scatter_pct, "0 <= cycle-scatter-pct <= 20");
-    if (!(std::fabs(o->peg_bar) <= 10.0))
-      BadOption("--peg-offset-bar", o->peg_bar, "|peg-offset-bar| <= 10");
-    if (!(std::fabs(o->tdc_deg) <= 10.0))
-      BadOption("--tdc-offset-deg", o->tdc_deg, "|tdc-offset-deg| <= 10");
-    if (!(o->res_deg >= 0.01 && o->res_deg <= 5.0))
-      BadOption("--resolution-deg", o->res_deg, "0.01 <= resolution-deg <= 5");
-    const long m_long = std::lround(720.0 / o->res_deg);
-    if (std::fabs(static_cast<double>(m_long) * o->res_deg - 720.0) > 1e-9 * 720.0)
-      BadOption("--resolution-deg", o->res_deg, "720 / resolution-deg is an integer");
-    const std::size_t m = static_cast<std::size_t>(m_long);
-    // Both go into the set file (JSON, UTF-8).
-    io::RequireUtf8(o->name, "--name");
-    io::RequireUtf8(o->out, "--out");
-    const fs::path out(o->out);
-    if (out.filename().empty() || fs::is_directory(out))
-      throw ConfigError("--out " + o->out + ": expected a file name, not a directory");
-    const std::string stem = out.stem().string();
-    const fs::path set_path = out.parent_path() / (stem + ".set.json");
-    if (set_path == out)
-      throw ConfigError("--out " + o->out +
-                        ": the trace file would be its own set file; use "
-                        "another name, e.g. " +
-                        stem + ".csv");
-    // Neither output may be the model this run reads.
-    io::RefuseOverwritingInput(out.string(), o->model, "model");
-    io::RefuseOverwritingInput(set_path.string(), o->model, "model");
-    const std::string name = o->name.empty() ? stem : o->name;
-    if (!out.parent_path().empty() && !fs::is_directory(out.parent_path()))
-      throw ConfigError("--out " + o->out + ": directory " + out.parent_path().string() +
-                        " does not exist");
-
-    RefuseFlagAndSet(o->sets, "/operating_point/speed_rpm", "--speed-rpm");
-    RefuseFlagAndSet(o->sets, "/operating_point/fuel_mg", "--fuel-mg");
-    std::vector<std::string> sets = o->sets;
-    sets.push_back("/operating_point/speed_rpm=" + NumText(o->speed_rpm));
-    sets.push_back("/operating_point/fuel_mg=" + NumText(o->fuel_mg));
-    const io::LoadedModel lm = io::LoadModel(o->model, sets);
-    const auto& p = lm.model.config;
-    std::fprintf(
-        stderr, "idisim synthesize: %s at %g rpm, %g mg/cycle%s\n", p.name.c_str(), o->speed_rpm,
-        o->fuel_mg,
-        o->sets.empty() ? "" : (", " + std::to_string(o->sets.size()) + " overrides").c_str());
-
-    SynthesisSpec spec;
-    spec.speed_rpm = o->speed_rpm;
-    spec.fuel_mg = o->fuel_mg;
-    spec.cycles = o->cycles;
-    spec.noise_bar = o->noise_bar;
-    spec.scatter_pct = o->scatter_pct;
-    spec.peg_bar = o->peg_bar;
-    spec.tdc_deg = o->tdc_deg;
-    spec.res_deg = o->res_deg;
-    spec.seed = o->seed;
-    spec.name = name;
-    spec.trace_file = out.filename().string();
-    spec.model_label = o->model;
-    spec.model_sha256 = io::Sha256File(o->model);
-    spec.overrides = o->sets;
-    const SynthesizedTrace t = SynthesizeTrace(lm.model, spec);
-    const std::string& csv = t.csv;
-    const Json& set = t.set;
-    const engine::SteadySummary& fired_summary = t.fired;
-    const auto& factors = t.factors;
-    const bool scatter_on = t.scatter_on;
-    // Both files or neither: each is written in full under a temporary name first (a full disk
-    // fails here, and both temporaries go), then both are renamed into place (no space needed;
-    // only a kill between the two renames could pair the new trace with an old set file).
-    {
-      const std::string tag = ".synthesize-" + std::to_string(::getpid());
-      const std::string csv_tmp = out.string() + tag, set_tmp = set_path.string() + tag;
-      auto drop = [&] {
-        std::error_code ec;
-        fs::remove(csv_tmp, ec);
-        fs::remove(set_tmp, ec);
-      };
-      try {
-        io::WriteFileAtomic(csv_tmp, csv);
-        io::WriteFileAtomic(set_tmp, set.dump(2) + "\n");
-      } catch (...) {
-        drop();
-        throw;
-      }
-      std::error_code ec;
-      fs::rename(csv_tmp, out, ec);
-      if (!ec) fs::rename(set_tmp, set_path, ec);
-      if (ec) {
-        drop();
-        throw Error(out.string() +
-                    ": cannot move the written trace and set file into place: " + ec.message());
-      }
-    }
-    double fmin = 1, fmax = 1;
-    for (double f : factors) {
-      fmin = std::min(fmin, f);
-      fmax = std::max(fmax, f);
-    }
-    std::fprintf(
-        stderr, "idisim synthesize: model IMEP %.3f bar, p_max %.2f bar (%s after %d cycles)\n",
-        PaToBar(fired_summary.imep_net_pa), PaToBar(fired_summary.pmax_main_pa),
-        fired_summary.converged ? "converged" : "NOT converged", fired_summary.cycles_simulated);
-    std::fprintf(stderr,
-                 "idisim synthesize: %d cycle%s x %zu samples at %g deg; noise %g bar; scatter "
-                 "%g %% of the combustion rise%s (factors %.4f..%.4f); peg offset -%g bar; TDC "
-                 "offset %+g deg (true = file - D); seed %" PRIu64 "\n",
-                 o->cycles, o->cycles == 1 ? "" : "s", m, o->res_deg, o->noise_bar, o->scatter_pct,
-                 scatter_on ? "" : " (none: motored or 0)", fmin, fmax, o->peg_bar, o->tdc_deg,
-                 o->seed);
-    std::fprintf(stderr, "idisim synthesize: wrote %s and %s\n", out.string().c_str(),
-                 set_path.string().c_str());
-    return 0;
-  };
+  return [o]() -> int { return RunSynthesize(*o); };
 }
 
 }  // namespace idisim::cli

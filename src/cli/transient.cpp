@@ -409,6 +409,25 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
       warnings.push_back(engine::CombustionWarning(worst, where));
     }
   }
+  // The publication's windows of this case (the scenario's /published): inside or not.
+  if (ls.scenario.published) {
+    Json pub = Json::array();
+    for (const auto& [figure, w] : *ls.scenario.published) {
+      const Json v = j.contains(figure) ? j[figure] : Json();
+      if (!v.is_number()) {
+        warnings.push_back("/published/" + figure + ": the summary has no number " + figure +
+                           (j.contains(figure) ? " (it is null)" : " (no such figure)"));
+      }
+      const bool inside = v.is_number() && w.low <= v.get<double>() && v.get<double>() <= w.high;
+      pub.push_back({{"figure", figure},
+                     {"value", v},
+                     {"low", w.low},
+                     {"high", w.high},
+                     {"within", inside},
+                     {"source", w.source}});
+    }
+    j["published_windows"] = pub;
+  }
   j["warnings"] = warnings;
   Json prov;
   prov["scenario_file"] = o->scenario;
@@ -510,6 +529,21 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
       }
       h.Note(iso["definition"].get<std::string>());
     }
+    if (j.contains("published_windows")) {
+      h.Heading("Published windows");
+      std::vector<std::vector<std::string>> rows;
+      int inside = 0;
+      for (const auto& w : j["published_windows"]) {
+        inside += w["within"].get<bool>() ? 1 : 0;
+        rows.push_back({w["figure"].get<std::string>(), io::CellText(w["value"]),
+                        io::CellText(w["low"]) + " … " + io::CellText(w["high"]),
+                        w["within"].get<bool>() ? "yes" : "NO", w["source"].get<std::string>()});
+      }
+      h.Status(std::to_string(inside) + " of " + std::to_string(j["published_windows"].size()) +
+                   " published windows met",
+               inside == static_cast<int>(j["published_windows"].size()));
+      h.Table({"figure", "this run", "window", "inside", "source"}, rows);
+    }
     if (ls.multi_cylinder && j.contains("cylinders")) {
       std::vector<std::vector<std::string>> rows;
       for (const auto& c : j["cylinders"])
@@ -575,6 +609,19 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
   else
     std::fprintf(stderr, "idisim transient: ISO 8528-5 not graded: %s\n",
                  iso["reason"].get<std::string>().c_str());
+  if (j.contains("published_windows")) {
+    std::string out;
+    int inside = 0;
+    for (const auto& w : j["published_windows"]) {
+      inside += w["within"].get<bool>() ? 1 : 0;
+      if (!w["within"].get<bool>())
+        out += (out.empty() ? "; outside: " : ", ") + w["figure"].get<std::string>();
+    }
+    std::fprintf(
+        stderr,
+        "idisim transient: %d of %zu published windows met%s (summary.json /published_windows)\n",
+        inside, j["published_windows"].size(), out.c_str());
+  }
   return 0;
 }
 

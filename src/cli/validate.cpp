@@ -297,7 +297,7 @@ int RunValidate(const ValidateArgs& args, CommandResult* result) {
   std::vector<io::HtmlReport::KeyValue> kv{
       {"model", o->model},
       {"measurement set", o->set},
-      {"refitted (on the compression, to " + std::to_string(o->window_end_deg) + " deg)",
+      {"refitted (on the compression, to " + io::FormatG(o->window_end_deg, 6) + " deg)",
        o->free.empty() ? "nothing" : report["refitted"].dump()}};
   for (const auto& b : io::BuildRows()) kv.push_back(b);
   h.KeyValues(kv);
@@ -315,7 +315,13 @@ int RunValidate(const ValidateArgs& args, CommandResult* result) {
            "IMEP error at own TDC [%]", "p_max error [bar]", "p_max angle error [deg]",
            "CA50 error [deg]", "combustion efficiency at EVO", "TDC offset applied [deg]",
            "meets targets"},
-          rows, "targets: " + report["targets"].dump());
+          rows,
+          "targets: RMS <= " + io::CellText(report["targets"]["rms_bar"]) +
+              " bar, |IMEP error| <= " + io::CellText(report["targets"]["abs_imep_error_pct"]) +
+              " %, |p_max error| <= " + io::CellText(report["targets"]["abs_pmax_error_bar"]) +
+              " bar, |CA50 error| <= " + io::CellText(report["targets"]["abs_ca50_error_deg"]) +
+              " deg");
+  io::MeasuredAndModelTable(&h, pts);
   h.Heading("Nuisances");
   rows.clear();
   for (const auto& n : nus)

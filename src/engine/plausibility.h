@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
+#include "engine/combustion_check.h"
 #include "engine/steady.h"
 
 namespace idisim::engine {
@@ -70,6 +72,33 @@ inline std::string PlausibilityViolation(const SteadySummary& s) {
     return buf;
   }
   return "";
+}
+
+/// Overall fuel-air equivalence ratio of a steady run on its fresh charge (trapped mass less the
+/// residual), NaN without air; afr_st is the gas law's stoichiometric air-fuel ratio.
+inline double FreshChargeEquivalenceRatio(double fuel_kg, double afr_st, const SteadySummary& s) {
+  const double air_kg = s.trapped_mass_kg * (1.0 - s.residual_fraction);
+  return air_kg > 0 ? fuel_kg * afr_st / air_kg : std::nan("");
+}
+
+/// The warnings of a steady run at its operating point (simulate's, passed on by init): richer
+/// than stoichiometric, and the fuel not burned by EVO (combustion_check.h).
+inline std::vector<std::string> SteadyRunWarnings(double fuel_kg, double afr_st,
+                                                  const SteadySummary& s) {
+  std::vector<std::string> warnings;
+  const double phi = FreshChargeEquivalenceRatio(fuel_kg, afr_st, s);
+  if (std::isfinite(phi) && phi > 1.0) {
+    char w[240];
+    std::snprintf(w, sizeof w,
+                  "fuel-air equivalence ratio %.2f > 1 (%.1f mg fuel for %.1f mg fresh air): "
+                  "richer than stoichiometric, far outside a diesel's operating range; the "
+                  "combustion burns only what the oxygen allows",
+                  phi, fuel_kg * 1e6, s.trapped_mass_kg * (1.0 - s.residual_fraction) * 1e6);
+    warnings.push_back(w);
+  }
+  if (const auto w = CombustionWarning(s.combustion_efficiency_evo); !w.empty())
+    warnings.push_back(w);
+  return warnings;
 }
 
 }  // namespace idisim::engine

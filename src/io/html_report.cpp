@@ -55,7 +55,11 @@ std::string CellText(const Json& v) {
   if (v.is_number_integer() || v.is_number_unsigned()) return v.dump();
   // Four significant figures: what a figure in a report means (8.152 %, 1376 rpm, 0.5812°);
   // the JSON files keep every digit.
-  if (v.is_number()) return FormatG(v.get<double>(), 4);
+  // A round-off residue (|x| < 1e-9: a peg of 1e-15 bar) reads as the zero it is.
+  if (v.is_number()) {
+    const double x = v.get<double>();
+    return std::fabs(x) < 1e-9 ? "0" : FormatG(x, 4);
+  }
   if (v.is_string()) return v.get<std::string>();
   return v.dump();
 }
@@ -80,7 +84,7 @@ void HtmlReport::Status(const std::string& text, bool good) {
 }
 
 void HtmlReport::KeyValues(const std::vector<KeyValue>& rows) {
-  body_ += "<table class=\"kv\">\n";
+  body_ += "<table class=\"kv\" style=\"max-width:100%\">\n";
   for (const auto& [k, v] : rows)
     body_ += "<tr><th>" + HtmlEscape(k) + "</th><td>" + HtmlEscape(v) + "</td></tr>\n";
   body_ += "</table>\n";
@@ -89,7 +93,9 @@ void HtmlReport::KeyValues(const std::vector<KeyValue>& rows) {
 void HtmlReport::Table(const std::vector<std::string>& header,
                        const std::vector<std::vector<std::string>>& rows,
                        const std::string& caption) {
-  body_ += "<table>\n";
+  // In a box of the page's width: a table wider than the page (many columns) scrolls inside it
+  // and the page itself never does (1280 px, tests/report/check_reports.py).
+  body_ += "<div class=\"wide\"><table>\n";
   if (!caption.empty()) body_ += "<caption>" + HtmlEscape(caption) + "</caption>\n";
   body_ += "<tr>";
   for (const auto& h : header) body_ += "<th>" + HtmlEscape(h) + "</th>";
@@ -99,7 +105,7 @@ void HtmlReport::Table(const std::vector<std::string>& header,
     for (const auto& c : r) body_ += "<td>" + HtmlEscape(c) + "</td>";
     body_ += "</tr>\n";
   }
-  body_ += "</table>\n";
+  body_ += "</table></div>\n";
 }
 
 void HtmlReport::Figures(const Json& doc, const std::vector<KeyValue>& key_labels,
@@ -141,6 +147,22 @@ void HtmlReport::Image(const std::string& png_path, const std::string& caption) 
            Base64(data) + "\"><figcaption>" + HtmlEscape(caption) + "</figcaption></figure>\n";
 }
 
+void MeasuredAndModelTable(HtmlReport* h, const Json& points) {
+  std::vector<std::vector<std::string>> rows;
+  auto cell = [](const Json& p, const char* key) {
+    return CellText(p.contains(key) ? p[key] : Json());
+  };
+  for (const auto& p : points)
+    rows.push_back({cell(p, "name"), cell(p, "imep_measured_bar"), cell(p, "imep_model_bar"),
+                    cell(p, "pmax_measured_bar"), cell(p, "pmax_model_bar"),
+                    cell(p, "pmax_angle_measured_deg"), cell(p, "pmax_angle_model_deg"),
+                    cell(p, "ca50_measured_deg"), cell(p, "ca50_model_deg")});
+  h->Table({"point", "IMEP measured [bar]", "IMEP model [bar]", "p_max measured [bar]",
+            "p_max model [bar]", "p_max angle measured [deg]", "p_max angle model [deg]",
+            "CA50 measured [deg]", "CA50 model [deg]"},
+           rows, "measured and model, side by side (the IMEP at the applied TDC)");
+}
+
 std::string HtmlReport::ToString() const {
   return "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
          "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
@@ -154,7 +176,8 @@ std::string HtmlReport::ToString() const {
          "th,td{border:1px solid #ccc;padding:0.2em 0.5em;text-align:left;vertical-align:top}\n"
          "th{background:#f2f2f2}table.kv th{width:18em}caption{text-align:left;"
          "font-weight:bold;padding:0.3em 0}\n"
-         "td{font-variant-numeric:tabular-nums;overflow-wrap:break-word}th{white-space:nowrap}\n"
+         "td{font-variant-numeric:tabular-nums;overflow-wrap:break-word}\n"
+         "div.wide{max-width:100%;overflow-x:auto}\n"
          "figure{margin:1em 0}img{max-width:100%;height:auto;border:1px solid #ddd}\n"
          "figcaption{font-size:0.9em;color:#555}\n"
          ".note{color:#666;font-style:italic}.status{font-weight:bold;padding:0.3em 0.6em}\n"

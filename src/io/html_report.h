@@ -62,6 +62,10 @@ class HtmlReport {
   int images_ = 0;
 };
 
+/// The measured and the model values of each operating point side by side (report.json's or
+/// validation.json's `operating_points`: IMEP, p_max and its angle, CA50).
+void MeasuredAndModelTable(HtmlReport* h, const Json& points);
+
 /// The "idisim" key-value rows every report has: version and git revision of the build.
 std::vector<HtmlReport::KeyValue> BuildRows();
 

@@ -42,6 +42,12 @@ void CheckScenario(const transient::Scenario& s, DocumentProblems* pr) {
             "/stop/stall_speed_rpm = " + rpm(s.stall_speed_rad_s) +
                 ": violated constraint stall_speed_rpm < /speed_rpm = " + rpm(s.speed_rad_s));
   }
+  if (s.published)
+    for (const auto& [figure, w] : *s.published)
+      if (!(w.low <= w.high))
+        pr->Add("/published/" + EscapeToken(figure) + "/high",
+                "/published/" + figure + "/high = " + FormatG(w.high, 12) +
+                    ": violated constraint high >= low = " + FormatG(w.low, 12));
 }
 
 }  // namespace

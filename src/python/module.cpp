@@ -550,7 +550,23 @@ PYBIND11_MODULE(idisim, m) {
         a.no_plot = !plot || dir.in_memory();
         const cli::CommandResult r = Run(&cli::RunAnalyze, a, quiet);
         py::dict d = Common(r, dir);
-        d["summary"] = ToPython(r.documents.at("summary.json"));
+        const io::Json& summary = r.documents.at("summary.json");
+        d["summary"] = ToPython(summary);
+        // Per point: the mean cycle per sample and, for stacked cycles, one row per cycle.
+        py::dict points;
+        for (const io::Json& p : summary.at("points")) {
+          py::dict q;
+          const auto t = r.tables.find(p.at("csv").get<std::string>());
+          q["trace"] =
+              t == r.tables.end() ? py::object(py::none()) : py::object(TableToPython(t->second));
+          const io::Json& cs = p.at("cycle_statistics");
+          const auto c =
+              cs.is_object() ? r.tables.find(cs.at("csv").get<std::string>()) : r.tables.end();
+          q["cycles"] =
+              c == r.tables.end() ? py::object(py::none()) : py::object(TableToPython(c->second));
+          points[py::str(p.at("name").get<std::string>())] = q;
+        }
+        d["points"] = points;
         return d;
       },
       py::arg("measurement_set"), py::arg("model"), py::arg("out") = py::none(), py::kw_only(),
@@ -561,7 +577,123 @@ PYBIND11_MODULE(idisim, m) {
       "Pressure-trace analysis (idisim analyze). Windows in degrees (0 = firing TDC), t_ivc_k "
       "[K]; wall_heat: the gross heat release's wall-heat correlation ('woschni', 'hohenberg', "
       "'none'); out=None runs in memory; quiet silences stderr. Returns {'exit_code', 'out', "
-      "'report_html' (None in memory), 'summary': dict}.");
+      "'report_html' (None in memory), 'summary': dict, 'points': {name: {'trace': {column: "
+      "array} of the mean cycle (theta_deg, p_main_bar, hrr_J_deg, mfb, ...), 'cycles': {column: "
+      "array}, one row per stacked cycle, or None}}}.");
+
+  m.def(
+      "init",
+      [](const py::object& out, const std::string& templ, double bore_mm, double stroke_mm,
+         double con_rod_mm, double compression_ratio, double speed_rpm,
+         std::optional<double> fuel_mg, std::optional<double> p_intake_bar,
+         std::optional<double> t_intake_k, std::optional<double> p_exhaust_bar,
+         std::optional<double> full_load_fuel_mg, const std::string& name, bool force, bool quiet) {
+        if (templ != "idi" && templ != "di")
+          throw ConfigError("template = \"" + templ + "\": must be \"idi\" or \"di\"");
+        cli::InitArgs a;
+        a.out = PathOf(out);
+        a.templ = templ;
+        a.bore = bore_mm;
+        a.stroke = stroke_mm;
+        a.rod = con_rod_mm;
+        a.cr = compression_ratio;
+        a.speed = speed_rpm;
+        const double nan = std::numeric_limits<double>::quiet_NaN();
+        a.fuel = fuel_mg.value_or(nan);
+        a.p_intake = p_intake_bar.value_or(nan);
+        a.t_intake = t_intake_k.value_or(nan);
+        a.p_exhaust = p_exhaust_bar.value_or(nan);
+        a.full_load_fuel = full_load_fuel_mg.value_or(nan);
+        a.name = name;
+        a.force = force;
+        const cli::CommandResult r = Run(&cli::RunInit, a, quiet);
+        const fs::path dir(r.out);
+        py::dict d;
+        d["exit_code"] = r.exit_code;
+        d["out"] = r.out;
+        d["model"] = (dir / "engine.json").string();
+        d["measurement_set"] = (dir / "measurements/set.json").string();
+        d["recipe"] = (dir / "calibration.json").string();
+        d["readme"] = (dir / "README.md").string();
+        d["model_document"] = ToPython(r.documents.at("engine.json"));
+        return d;
+      },
+      py::arg("out"), py::kw_only(), py::arg("template"), py::arg("bore_mm"), py::arg("stroke_mm"),
+      py::arg("con_rod_mm"), py::arg("compression_ratio"), py::arg("speed_rpm"),
+      py::arg("fuel_mg") = py::none(), py::arg("p_intake_bar") = py::none(),
+      py::arg("T_intake_K") = py::none(), py::arg("p_exhaust_bar") = py::none(),
+      py::arg("full_load_fuel_mg") = py::none(), py::arg("name") = "my-engine",
+      py::arg("force") = false, py::arg("quiet") = false,
+      "A starting model, measurement set (with a synthetic example trace) and calibration recipe "
+      "for your own engine (idisim init, docs/init.md): template 'idi' or 'di'; bore_mm, "
+      "stroke_mm, con_rod_mm [mm]; speed_rpm [rpm]; fuel_mg, full_load_fuel_mg [mg/cycle]; "
+      "p_intake_bar, p_exhaust_bar [bar abs]; T_intake_K [K] (None: the template's). Writes into "
+      "out (new or empty unless force). Returns {'exit_code', 'out', 'model', "
+      "'measurement_set', 'recipe', 'readme' (paths), 'model_document': dict}.");
+
+  m.def(
+      "synthesize",
+      [](const py::object& model, const py::object& out, double speed_rpm, double fuel_mg,
+         int cycles, double noise_bar, double cycle_scatter_pct, double peg_offset_bar,
+         double tdc_offset_deg, std::uint64_t seed, const py::object& overrides,
+         const std::string& name, double resolution_deg, bool quiet) {
+        cli::SynthesizeArgs a;
+        ModelArg(model, overrides, &a.model, &a.sets);
+        a.out = PathOf(out);
+        a.speed_rpm = speed_rpm;
+        a.fuel_mg = fuel_mg;
+        a.cycles = cycles;
+        a.noise_bar = noise_bar;
+        a.scatter_pct = cycle_scatter_pct;
+        a.peg_bar = peg_offset_bar;
+        a.tdc_deg = tdc_offset_deg;
+        a.seed = seed;
+        a.name = name;
+        a.res_deg = resolution_deg;
+        const cli::CommandResult r = Run(&cli::RunSynthesize, a, quiet);
+        py::dict d;
+        d["exit_code"] = r.exit_code;
+        d["trace_file"] = r.out;
+        d["set_file"] = r.documents.at("set_path").get<std::string>();
+        d["set"] = ToPython(r.documents.at("set.json"));
+        return d;
+      },
+      py::arg("model"), py::arg("out"), py::kw_only(), py::arg("speed_rpm"), py::arg("fuel_mg"),
+      py::arg("cycles") = 10, py::arg("noise_bar") = 0.0, py::arg("cycle_scatter_pct") = 0.0,
+      py::arg("peg_offset_bar") = 0.0, py::arg("tdc_offset_deg") = 0.0, py::arg("seed") = 1,
+      py::arg("overrides") = py::none(), py::arg("name") = "", py::arg("resolution_deg") = 0.2,
+      py::arg("quiet") = false,
+      "A synthetic pressure trace of the model and the measurement set that reads it (idisim "
+      "synthesize): out is the trace file (CSV), the set goes beside it as <stem>.set.json. "
+      "speed_rpm [rpm], fuel_mg [mg/cycle] (0: motored), noise_bar [bar] per sample, "
+      "cycle_scatter_pct [%] of the combustion rise, peg_offset_bar [bar] subtracted, "
+      "tdc_offset_deg [deg] (true angle = file angle - D), resolution_deg [deg]. Returns "
+      "{'exit_code', 'trace_file', 'set_file', 'set': dict}.");
+
+  m.def(
+      "to_dataframe",
+      [](const py::object& table) {
+        py::object pandas;
+        try {
+          pandas = py::module_::import("pandas");
+        } catch (const py::error_already_set&) {
+          throw py::import_error(
+              "to_dataframe needs pandas (optional: apt-get install python3-pandas, or pip "
+              "install pandas)");
+        }
+        // A study's columns, a trace or cycle table ({column: array}) or a list of records.
+        if (py::isinstance<py::dict>(table) || py::isinstance<py::list>(table))
+          return pandas.attr("DataFrame")(table);
+        throw py::type_error(
+            "to_dataframe: a table {column: array} (e.g. simulate(...)['trace']) or a list of "
+            "records, got " +
+            py::repr(table).cast<std::string>().substr(0, 80));
+      },
+      py::arg("table"),
+      "A pandas DataFrame of a table that a run returned ({column: numpy array}: simulate's "
+      "'trace', transient's 'cycles' and 'per_degree', analyze's points' 'trace' and 'cycles', "
+      "study's 'results') or of a list of records. Column names carry their units "
+      "(theta_deg, p_main_bar). Needs pandas, an optional dependency.");
 
   m.def(
       "validate",

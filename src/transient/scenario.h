@@ -2,6 +2,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "core/document.h"
@@ -11,6 +12,20 @@ namespace idisim::transient {
 
 /// Load law T_l = τ + k ω^s (11).
 enum class LoadKind { kRigid, kLinear, kQuadratic };
+
+/// A published figure of the case and its window: the transient summary and report compare the
+/// run with it.
+struct PublishedWindow {
+  double low = 0, high = 0;  ///< in the unit of the summary figure the entry is named by
+  std::string source;
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    a->Visit(Key("low").Doc("lower end of the window, in the summary figure's unit"), &low);
+    a->Visit(Key("high").Doc("upper end of the window"), &high);
+    a->Visit(Key("source").NonEmpty().Doc("where the window comes from"), &source);
+  }
+};
 
 /// A load-acceptance scenario. Fractions are of the full-load brake torque at the initial speed.
 struct Scenario {
@@ -31,6 +46,8 @@ struct Scenario {
   double speed_tolerance = 2e-4;     ///< convergence: cycle-mean speed and torques, relative
   double governor_tolerance = 1e-3;  ///< convergence: governor positions, relative
   int converged_cycles = 3;          ///< consecutive cycles that must meet the tolerances
+  /// Windows of summary figures (speed_droop_pct, ...) that a publication gives for this case.
+  std::optional<NamedList<PublishedWindow>> published;
 
   /// The keys of a scenario file (io/document.h; docs/transient.md's key table is generated from
   /// them). `model` is read as written; the loader resolves it against the scenario's folder.
@@ -110,6 +127,11 @@ struct Scenario {
                  .Default(2)
                  .Doc("cycles with the dynamics on before the load change"),
              &dynamic_cycles);
+    a->Visit(Key("published")
+                 .Doc("published windows of summary figures, by figure name "
+                      "(speed_droop_pct: {low, high, source}); the summary and the "
+                      "report say whether the run is inside each"),
+             &published);
   }
 };
 

@@ -367,3 +367,60 @@ def test_fuzzed_arguments_give_a_result_or_an_idisim_error():
     counts = out["outcomes"]
     assert sum(counts.values()) == 300
     assert counts["result"] > 30 and counts["idisim.Error"] > 30
+
+
+def test_analyze_returns_per_sample_arrays_of_each_point():
+    r = idisim.analyze(LOAD100, E6, quiet=True)
+    pts = r["points"]
+    assert list(pts) == [p["name"] for p in r["summary"]["points"]]
+    tr = pts["load100"]["trace"]
+    assert tr["theta_deg"].shape == tr["p_main_bar"].shape
+    assert tr["theta_deg"].size == r["summary"]["points"][0]["samples_per_cycle"]
+    # The arrays are the CSV's columns: the peak is the summary's.
+    assert np.nanmax(tr["p_main_bar"]) == pytest.approx(
+        r["summary"]["points"][0]["mean_cycle"]["pmax_bar"], rel=1e-6)
+    cyc = pts["load100"]["cycles"]
+    assert cyc["cycle"].size == r["summary"]["points"][0]["cycles"]
+
+
+def test_init_and_synthesize_bindings_write_what_the_command_line_writes(tmp_path):
+    args = dict(template="di", bore_mm=108, stroke_mm=130, con_rod_mm=216,
+                compression_ratio=17.0, speed_rpm=1500, p_intake_bar=1.8, T_intake_K=320,
+                p_exhaust_bar=1.9)
+    r = idisim.init(tmp_path / "py", quiet=True, **args)
+    assert r["exit_code"] == 0
+    done = cli("init", "--template", "di", "--bore-mm", 108, "--stroke-mm", 130, "--con-rod-mm",
+               216, "--compression-ratio", 17.0, "--speed-rpm", 1500, "--p-intake-bar", 1.8,
+               "--T-intake-K", 320, "--p-exhaust-bar", 1.9, "--out", tmp_path / "cli")
+    assert done.returncode == 0, done.stderr
+    for f in ("engine.json", "measurements/set.json", "measurements/example.csv",
+              "calibration.json", "README.md"):
+        assert (tmp_path / "py" / f).read_bytes() == (tmp_path / "cli" / f).read_bytes(), f
+    assert r["model_document"]["boundary"]["p_intake_bar"] == 1.8
+    with pytest.raises(idisim.ConfigError, match="template"):
+        idisim.init(tmp_path / "bad", quiet=True, **dict(args, template="si"))
+    s = idisim.synthesize(r["model"], tmp_path / "t.csv", speed_rpm=1500, fuel_mg=40,
+                          cycles=2, noise_bar=0.02, seed=4, quiet=True)
+    assert s["set_file"] == str(tmp_path / "t.set.json")
+    assert s["set"]["points"][0]["file"] == "t.csv"
+    done = cli("synthesize", r["model"], "--speed-rpm", 1500, "--fuel-mg", 40, "--cycles", 2,
+               "--noise-bar", 0.02, "--seed", 4, "--out", tmp_path / "u.csv")
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "t.csv").read_bytes() == (tmp_path / "u.csv").read_bytes()
+    with pytest.raises(idisim.ConfigError, match="--cycles"):
+        idisim.synthesize(r["model"], tmp_path / "v.csv", speed_rpm=1500, fuel_mg=40, cycles=0,
+                          quiet=True)
+    assert not (tmp_path / "v.csv").exists()
+
+
+def test_to_dataframe_of_a_trace_and_of_records():
+    pd = pytest.importorskip("pandas")
+    r = idisim.simulate(E6, quiet=True)
+    df = idisim.to_dataframe(r["trace"])
+    assert isinstance(df, pd.DataFrame)
+    assert list(df.columns) == list(r["trace"])
+    assert len(df) == r["trace"]["theta_deg"].size
+    assert df["p_main_bar"].max() == pytest.approx(r["summary"]["pmax_main_bar"], rel=1e-3)
+    assert len(idisim.to_dataframe([{"a": 1}, {"a": 2}])) == 2
+    with pytest.raises(TypeError, match="to_dataframe"):
+        idisim.to_dataframe(3)

@@ -8,7 +8,8 @@ For each report:
      the script records script errors (window 'error' events, also failed resource loads) and
      console.error calls, and at 'load' writes every image's natural size into the DOM, which
      this script reads back; Chromium's own log (--enable-logging=stderr) must hold no console
-     message of the page either;
+     message of the page either; the page must not be wider than the 1280 px window
+     (document scrollWidth);
   3. the report itself is rendered to a PNG screenshot (--screenshot), which must be a PNG of
      the window's size.
 Standard library only. Exit 0 when every report passes, 1 otherwise, 77 (skip) without Chromium.
@@ -45,7 +46,9 @@ window.addEventListener('load', function () {
   }
   var pre = document.createElement('pre');
   pre.id = 'idisim-check';
-  pre.textContent = JSON.stringify({images: images, errors: window.__idisimErrors});
+  pre.textContent = JSON.stringify({images: images, errors: window.__idisimErrors,
+                                    width: document.documentElement.scrollWidth,
+                                    window: window.innerWidth});
   document.body.appendChild(pre);
 });
 </script>
@@ -109,7 +112,8 @@ def check(report, chromium, shots, expect_images, timeout):
         with open(copy, "w", encoding="utf-8") as f:
             f.write(text[:at + 6] + "\n" + CHECK_SCRIPT + text[at + 6:])
         cmd = chromium_args(chromium, os.path.join(work, "profile1")) + [
-            "--enable-logging=stderr", "--v=0", "--virtual-time-budget=10000", "--dump-dom",
+            "--enable-logging=stderr", "--v=0", "--virtual-time-budget=10000",
+            "--hide-scrollbars", "--window-size=%d,%d" % (WIDTH, HEIGHT), "--dump-dom",
             "file://" + copy]
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
         m = re.search(r'<pre id="idisim-check">(.*?)</pre>', r.stdout, re.S)
@@ -120,6 +124,10 @@ def check(report, chromium, shots, expect_images, timeout):
             result = json.loads(html.unescape(m.group(1)))
             for e in result["errors"]:
                 problems.append("page error: " + e)
+            # The page fits the window: no horizontal scrolling at 1280 px (issue 29).
+            if result["width"] > result["window"]:
+                problems.append("the page is %d px wide at a %d px window (horizontal overflow)"
+                                % (result["width"], result["window"]))
             if len(result["images"]) != n_img:
                 problems.append("the browser sees %d images, the file has %d" %
                                 (len(result["images"]), n_img))

@@ -40,6 +40,6 @@ done
 grep -q "report &lt;check&gt; &amp; &quot;quotes&quot;" "$tmp/study/report.html" ||
   { echo "report_html_test: the study name is not escaped" >&2; exit 1; }
 "$py" tests/report/check_reports.py --chromium "$chromium" --shots "$shots" \
-  "$tmp/simulate/report.html:1" "$tmp/simulate_no_plot/report.html:0" \
+  "$tmp/simulate/report.html:2" "$tmp/simulate_no_plot/report.html:0" \
   "$tmp/transient/report.html:1" "$tmp/calibrate/report.html:+" "$tmp/validate/report.html:+" \
   "$tmp/analyze/report.html:+" "$tmp/analyze_no_plot/report.html:0" "$tmp/study/report.html:+"

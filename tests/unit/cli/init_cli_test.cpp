@@ -7,6 +7,7 @@
 #include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <tuple>
 
 #include "io/measurements.h"
 #include "io/model_json.h"
@@ -119,6 +120,80 @@ TEST_CASE("init takes a boosted engine's boundary, full-load fuel and IVC-pressu
                &err) == 2);
   CHECK_THAT(err, Contains("--p-intake-bar = 0: violated constraint within"));
   CHECK_FALSE(fs::exists(bad));
+}
+
+TEST_CASE(
+    "init to an as-run-checked calibration of a boosted DI engine with the documented commands",
+    "[cli][init]") {
+  // issue 29's path for a user's own engine (docs/init.md), on synthetic traces of a turbocharged
+  // 6-cylinder DI: init with the test cell's boundary; two traces of a "true" engine (other
+  // combustion and heat-transfer constants, unpegged by 0.4 bar, TDC 0.3 deg off, noise and
+  // cycle scatter) replace the example point; calibrate fits one, validate runs the calibrated
+  // file as simulate runs it on both (the other held out) and meets the targets.
+  const fs::path out = FreshDir("init_to_validate");
+  std::string err;
+  REQUIRE(RunCli("init --template di --bore-mm 108 --stroke-mm 130 --con-rod-mm 209.7 "
+                 "--compression-ratio 16 --speed-rpm 1500 --fuel-mg 100.6 --p-intake-bar 1.727 "
+                 "--T-intake-K 304 --p-exhaust-bar 1.9 --name six --out " +
+                     out.string(),
+                 &err) == 0);
+  const std::string truth =
+      " --set /combustion/main/K1=0.07 --set /heat_transfer/main/a=0.42 "
+      "--set /combustion/main/act_K=8000 --noise-bar 0.03 --cycle-scatter-pct 1 "
+      "--peg-offset-bar 0.4 --tdc-offset-deg 0.3";
+  const fs::path meas = out / "measurements";
+  for (const auto& [name, fuel, seed] :
+       {std::tuple{"full", "100.6", "11"}, std::tuple{"part", "70", "12"}})
+    REQUIRE(RunCli("synthesize " + (out / "engine.json").string() + " --speed-rpm 1500 --fuel-mg " +
+                       fuel + truth + " --seed " + seed + " --name " + name + " --out " +
+                       (meas / (std::string(name) + ".csv")).string(),
+                   &err) == 0);
+  // The set of init with its example point replaced by the two traces' points; fit on "full".
+  nlohmann::json set, full, part, recipe;
+  std::ifstream(meas / "set.json") >> set;
+  std::ifstream(meas / "full.set.json") >> full;
+  std::ifstream(meas / "part.set.json") >> part;
+  set["points"] = {full["points"][0], part["points"][0]};
+  std::ofstream(meas / "set.json") << set.dump(2);
+  std::ifstream(out / "calibration.json") >> recipe;
+  recipe["points"] = {"full"};
+  std::ofstream(out / "calibration.json") << recipe.dump(2);
+  REQUIRE(RunCli("calibrate " + (out / "calibration.json").string() + " --no-plot --out " +
+                     (out / "cal").string(),
+                 &err) == 0);
+  CHECK_THAT(err, Contains("status ok"));
+  nlohmann::json rep;
+  std::ifstream(out / "cal/report.json") >> rep;
+  CHECK(rep["status"] == "ok");
+  REQUIRE(RunCli("validate " + (out / "cal/calibrated.json").string() + " " +
+                     (meas / "set.json").string() + " --no-plot --out " + (out / "val").string(),
+                 &err) == 0);
+  CHECK_THAT(err, Contains("2 of 2 fired points meet the targets"));
+  nlohmann::json val;
+  std::ifstream(out / "val/validation.json") >> val;
+  INFO(val.dump().substr(0, 1500));
+  REQUIRE(val["operating_points"].size() == 2);
+  CHECK(val["operating_points"][0]["role"] == "fitted");
+  CHECK(val["operating_points"][1]["role"] == "not in the calibration");
+  CHECK(val["points_meeting_targets"] == 2);
+}
+
+TEST_CASE("init passes on the warnings of its first run", "[cli][init]") {
+  // 300 mg in a 1.2 l cylinder: far richer than stoichiometric; simulate's warnings, on stderr
+  // and in README.md, and none for the template's own fuel.
+  const fs::path out = FreshDir("init_rich");
+  std::string err;
+  REQUIRE(RunCli("init --template di --bore-mm 108 --stroke-mm 130 --con-rod-mm 216 "
+                 "--compression-ratio 17 --speed-rpm 1500 --fuel-mg 300 --out " +
+                     out.string(),
+                 &err) == 0);
+  CHECK_THAT(err, Contains("idisim init: warning: fuel-air equivalence ratio"));
+  std::ifstream readme(out / "README.md");
+  const std::string text((std::istreambuf_iterator<char>(readme)), {});
+  CHECK_THAT(text, Contains("**Warnings of that run**") && Contains("richer than stoichiometric"));
+  const fs::path ok = FreshDir("init_not_rich");
+  REQUIRE(RunCli(kDiArgs + " --out " + ok.string(), &err) == 0);
+  CHECK_THAT(err, !Contains("warning"));
 }
 
 TEST_CASE("a calibration runs on the files of init", "[cli][init]") {

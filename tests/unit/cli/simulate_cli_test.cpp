@@ -103,7 +103,8 @@ TEST_CASE("command-line errors exit 2 and an unknown command is named", "[cli]")
 TEST_CASE("a diverged cycle exits 3: summary of nulls, no trace or plot (nor old ones)", "[cli]") {
   const fs::path out = FreshDir("simulate_diverged");
   fs::create_directories(out);
-  for (const char* f : {"trace.csv", "cycle.png", "cycle.gp"}) std::ofstream(out / f) << "old";
+  for (const char* f : {"trace.csv", "cycle.png", "cycle.gp", "pv.png", "pv.gp"})
+    std::ofstream(out / f) << "old";
   std::string err;
   REQUIRE(RunCli("simulate " + Model() +
                      " --set /numerics/step_deg=5 --set /numerics/coarse_step_deg=5 --out " +
@@ -119,7 +120,7 @@ TEST_CASE("a diverged cycle exits 3: summary of nulls, no trace or plot (nor old
     INFO(k);
     CHECK(j[k].is_null());
   }
-  for (const char* f : {"trace.csv", "cycle.png", "cycle.gp"}) {
+  for (const char* f : {"trace.csv", "cycle.png", "cycle.gp", "pv.png", "pv.gp"}) {
     INFO(f);
     CHECK_FALSE(fs::exists(out / f));
   }

@@ -67,6 +67,17 @@ TEST_CASE("the nominal transient writes the documented summary and per-cycle col
   CHECK(iso["frequency_dip_pct"].get<double>() == Approx(-j["speed_droop_pct"].get<double>()));
   CHECK(iso["classes"].size() == 3);
   CHECK(err.find("ISO 8528-5 class " + iso["class"].get<std::string>()) != std::string::npos);
+  // The scenario's published windows (spec 7), each compared with the run's figure.
+  const auto& pub = j["published_windows"];
+  REQUIRE(pub.size() == 4);
+  for (const auto& w : pub) {
+    INFO(w.dump());
+    const double v = j[w["figure"].get<std::string>()].get<double>();
+    CHECK(w["value"].get<double>() == v);
+    CHECK(w["within"] == (w["low"].get<double>() <= v && v <= w["high"].get<double>()));
+  }
+  CHECK(pub[0]["figure"] == "speed_droop_pct");
+  CHECK_THAT(err, Catch::Contains("published windows met"));
   const int cycles = j["cycles"].get<int>();
   const int cc = j["scenario_document"]["stop"]["converged_cycles"].get<int>();
   // The equilibrium is the first cycle of the converged run that stopped the simulation.
@@ -158,6 +169,36 @@ TEST_CASE("a stall floor at or above the start speed is refused", "[cli][transie
   CHECK(err.find("/stop/stall_speed_rpm = 1500: violated constraint stall_speed_rpm < "
                  "/speed_rpm = 1500") != std::string::npos);
   CHECK_FALSE(fs::exists(bad));
+}
+
+TEST_CASE("published windows: an empty window is refused, a figure outside or unknown is said",
+          "[cli][transient]") {
+  const fs::path bad = FreshDir("transient_published_bad");
+  std::string err;
+  CHECK(RunCli("transient " + kScenario + " --set /published/final_fuel_mg/low=30 --out " +
+                   bad.string(),
+               &err) == 2);
+  CHECK_THAT(err, Catch::Contains("/published/final_fuel_mg/high = 29: violated constraint high "
+                                  ">= low = 30"));
+  CHECK_FALSE(fs::exists(bad));
+  // A window the run misses, and one naming a figure the summary does not have (short runs).
+  const fs::path out = FreshDir("transient_published_outside");
+  const fs::path scen = out.parent_path() / "transient_published_scenario.json";
+  nlohmann::json s;
+  std::ifstream(kScenario) >> s;
+  s["model"] = std::string(IDISIM_SOURCE_DIR) + "/models/ricardo-e6/engine.json";
+  s["max_time_s"] = 0.5;
+  s["published"] = {{"final_fuel_mg", {{"low", 1}, {"high", 2}, {"source", "a test"}}},
+                    {"speed_droop", {{"low", 1}, {"high", 2}, {"source", "misspelled"}}}};
+  std::ofstream(scen) << s.dump(2);
+  REQUIRE(RunCli("transient " + scen.string() + " --no-plot --out " + out.string(), &err) == 0);
+  CHECK_THAT(err, Catch::Contains("0 of 2 published windows met; outside: final_fuel_mg, "
+                                  "speed_droop"));
+  CHECK_THAT(err, Catch::Contains("/published/speed_droop: the summary has no number speed_droop "
+                                  "(no such figure)"));
+  const auto j = Summary(out);
+  CHECK(j["published_windows"][1]["value"].is_null());
+  CHECK(j["published_windows"][1]["within"] == false);
 }
 
 TEST_CASE("a diverged transient exits 3 with a summary of nulls and no NaN row",

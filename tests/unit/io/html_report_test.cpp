@@ -74,7 +74,10 @@ TEST_CASE("report cells round a number to four significant figures", "[io][repor
   CHECK(CellText(Json(8.15212)) == "8.152");
   CHECK(CellText(Json(1376.23)) == "1376");
   CHECK(CellText(Json(-0.000123456)) == "-0.0001235");
-  CHECK(CellText(Json(28)) == "28");  // an integer as it is
+  CHECK(CellText(Json(28)) == "28");        // an integer as it is
+  CHECK(CellText(Json(1.019e-15)) == "0");  // a round-off residue is the zero it is
+  CHECK(CellText(Json(-3e-12)) == "0");
+  CHECK(CellText(Json(2e-9)) == "2e-09");
   CHECK(CellText(Json(nullptr)) == "n/a");
   CHECK(CellText(Json(true)) == "yes");
 }
