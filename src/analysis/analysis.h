@@ -221,7 +221,8 @@ CompressionFit AnalyseCompression(const std::vector<double>& theta_rad,
 /// A plausibility warning (docs/analysis.md, "Warnings").
 struct Warning {
   std::string check;    ///< peg_methods_disagree, compression_exponent, start_of_combustion,
-                        ///< tdc_offset, compression_ratio, motored_combustion, signal_quality
+                        ///< tdc_offset, compression_ratio, motored_combustion, no_combustion,
+                        ///< signal_quality
   std::string message;  ///< one sentence with the value and the threshold
   double value = 0, limit = 0;
 };

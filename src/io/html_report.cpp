@@ -4,7 +4,9 @@
 
 #include <openssl/evp.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -58,7 +60,19 @@ std::string CellText(const Json& v) {
   // A round-off residue (|x| < 1e-9: a peg of 1e-15 bar) reads as the zero it is.
   if (v.is_number()) {
     const double x = v.get<double>();
-    return std::fabs(x) < 1e-9 ? "0" : FormatG(x, 4);
+    if (std::fabs(x) < 1e-9) return "0";
+    // Plain decimals from 1e-4 to 1e7 (16000, not 1.6e+04), trailing zeros dropped; beyond, %g.
+    if (!(std::fabs(x) >= 1e-4 && std::fabs(x) < 1e7)) return FormatG(x, 4);
+    const int digits = static_cast<int>(std::floor(std::log10(std::fabs(x))));
+    const int decimals = std::max(0, 3 - digits);
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f", decimals, x);
+    std::string t = buf;
+    if (t.find('.') != std::string::npos) {
+      while (t.back() == '0') t.pop_back();
+      if (t.back() == '.') t.pop_back();
+    }
+    return t == "-0" ? "0" : t;
   }
   if (v.is_string()) return v.get<std::string>();
   return v.dump();

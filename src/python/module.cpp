@@ -438,15 +438,13 @@ PYBIND11_MODULE(idisim, m) {
       "calibrate",
       [](const py::object& recipe, const py::object& out, const py::object& overrides, bool plot,
          std::optional<int> starts, std::optional<int> cross_validate, std::optional<int> threads,
-         bool allow_failed) {
+         bool allow_failed, bool quiet) {
         cli::CalibrateArgs a;
         a.recipe = PathOf(recipe);
-        if (out.is_none())
-          throw ConfigError("out = None: calibrate writes the calibrated model file; give out");
         const OutDir dir(out);
         a.out = dir.path();
         a.sets = SetItems(overrides);
-        a.no_plot = !plot;
+        a.no_plot = !plot || dir.in_memory();
         if (starts && (*starts < 1 || *starts > 4096))
           throw ConfigError("starts " + std::to_string(*starts) + ": must lie in [1, 4096]");
         if (cross_validate && (*cross_validate < 0 || *cross_validate == 1))
@@ -458,26 +456,27 @@ PYBIND11_MODULE(idisim, m) {
         if (cross_validate) a.folds = *cross_validate;
         if (threads) a.threads = *threads;
         a.allow_failed = allow_failed;
-        const cli::CommandResult r = Run(&cli::RunCalibrate, a);
+        const cli::CommandResult r = Run(&cli::RunCalibrate, a, quiet);
         py::dict d = Common(r, dir);
         d["report"] = ToPython(r.documents.at("report.json"));
         const auto c = r.documents.find("calibrated.json");
         d["calibrated"] = c == r.documents.end() ? py::object(py::none()) : ToPython(c->second);
         d["calibrated_model"] =
-            c == r.documents.end()
+            c == r.documents.end() || dir.in_memory()
                 ? py::object(py::none())
                 : py::object(py::str((fs::path(r.out) / "calibrated.json").string()));
         return d;
       },
-      py::arg("recipe"), py::arg("out"), py::kw_only(), py::arg("overrides") = py::none(),
-      py::arg("plot") = true, py::arg("starts") = py::none(),
+      py::arg("recipe"), py::arg("out") = py::none(), py::kw_only(),
+      py::arg("overrides") = py::none(), py::arg("plot") = true, py::arg("starts") = py::none(),
       py::arg("cross_validate") = py::none(), py::arg("threads") = py::none(),
-      py::arg("allow_failed") = false,
+      py::arg("allow_failed") = false, py::arg("quiet") = false,
       "Calibration (idisim calibrate; starts, cross_validate, threads and allow_failed as its "
-      "--starts, --cross-validate, -j and --allow-failed). Returns {'exit_code' (3: a stage or a "
-      "gate failed), 'out', "
-      "'report_html', 'report': dict, 'calibrated': dict or None, 'calibrated_model': path of "
-      "calibrated.json or None}.");
+      "--starts, --cross-validate, -j and --allow-failed). out=None runs in memory (no files: "
+      "write 'calibrated' with json.dump to keep it); quiet silences stderr. Returns "
+      "{'exit_code' (3: a stage or a gate failed), 'out', 'report_html', 'report': dict, "
+      "'calibrated': dict or None, 'calibrated_model': path of calibrated.json or None (also "
+      "in memory)}.");
 
   m.def(
       "study",
@@ -486,8 +485,7 @@ PYBIND11_MODULE(idisim, m) {
          bool force, bool quiet, bool plot, const py::object& executable) {
         cli::StudyArgs a;
         a.study = PathOf(study);
-        if (out.is_none()) throw ConfigError("out = None: a study writes its runs; give out");
-        const OutDir dir(out);
+        const OutDir dir(out);  // None: the runs in a temporary directory, removed afterwards
         a.out = dir.path();
         // The CLI's checks (-j 1..1024, --max-runs 1..1e8); None is the CLI's default (all cores).
         a.jobs = jobs.value_or(0);
@@ -504,7 +502,7 @@ PYBIND11_MODULE(idisim, m) {
         a.yes = yes;
         a.force = force;
         a.quiet = quiet;
-        a.no_plot = !plot;
+        a.no_plot = !plot || dir.in_memory();
         a.idisim_exe = executable.is_none() ? Executable() : PathOf(executable);
         a.allow_mpi = false;
         const cli::CommandResult r = Run(&cli::RunStudy, a);
@@ -513,12 +511,13 @@ PYBIND11_MODULE(idisim, m) {
         d["results"] = RecordsToColumns(r.documents.at("results.json"));
         return d;
       },
-      py::arg("study"), py::arg("out"), py::kw_only(), py::arg("jobs") = py::none(),
+      py::arg("study"), py::arg("out") = py::none(), py::kw_only(), py::arg("jobs") = py::none(),
       py::arg("model") = py::none(), py::arg("cylinder_model") = py::none(),
       py::arg("max_runs") = static_cast<long>(io::kStudyDefaultMaxRuns), py::arg("yes") = false,
       py::arg("force") = false, py::arg("quiet") = true, py::arg("plot") = true,
       py::arg("executable") = py::none(),
-      "Study (idisim study): every run is the idisim binary (executable()). Returns "
+      "Study (idisim study): every run is the idisim binary (executable()); out=None runs in a "
+      "temporary directory removed afterwards (no plots). Returns "
       "{'exit_code' (3: a run failed), 'out', 'report_html', 'study': dict, 'results': "
       "{column: numpy array or list}}.");
 

@@ -133,9 +133,17 @@ def test_runs_in_memory_without_an_output_directory():
     assert r["summary"]["status"] == "converged" and len(r["trace"]["theta_deg"]) > 100
     a = idisim.analyze(LOAD100, E6, quiet=True)
     assert a["exit_code"] == 0 and a["summary"]["points"][0]["mean_cycle"]["imep_net_bar"] > 1
+    # A calibration and a study in memory too: the calibrated model comes back as a dict.
+    c = idisim.calibrate(os.path.join(ROOT, "calibration/ricardo-e6/steady.json"),
+                         overrides={"/solver/max_iterations": 3}, allow_failed=True, quiet=True)
+    assert c["out"] is None and c["calibrated_model"] is None
+    assert c["calibrated"]["geometry"]["bore_mm"] > 0
+    assert c["report"]["operating_points"]
+    s = idisim.study(os.path.join(ROOT, "models/ricardo-e6/studies/publication.json"), jobs=2,
+                     max_runs=100)
+    assert s["out"] is None and s["exit_code"] in (0, 3)
+    assert len(s["results"]["run"]) == s["study"]["runs"]
     assert set(glob.glob(os.path.join(tempfile.gettempdir(), "idisim-py-*"))) == before
-    with pytest.raises(idisim.ConfigError, match="out = None"):
-        idisim.calibrate(os.path.join(ROOT, "calibration/ricardo-e6/steady.json"), None)
 
 
 def test_quiet_silences_stderr(tmp_path):

@@ -425,7 +425,8 @@ TEST_CASE("signal quality: the verdict grades noise and a clipped peak", "[analy
   CHECK(an::AssessSignal({clean}, clean, s).clipped_run < s.clipped_run_samples);
 }
 
-TEST_CASE("analysis warnings: combustion at a point given 0 mg of fuel", "[analysis]") {
+TEST_CASE("analysis warnings: combustion at a point given 0 mg of fuel, and none at a fired one",
+          "[analysis]") {
   an::CycleResult r;
   r.combustion = true;
   r.q_cum_max_j = 300;
@@ -445,4 +446,15 @@ TEST_CASE("analysis warnings: combustion at a point given 0 mg of fuel", "[analy
   op.fuel_kg = 0;
   r.combustion = false;
   CHECK_FALSE(has(an::Checks(r, f, e, op, s)));
+  // The other way round: fuel given and no combustion found.
+  auto has_none = [](const std::vector<an::Warning>& w) {
+    for (const auto& x : w)
+      if (x.check == "no_combustion") return true;
+    return false;
+  };
+  CHECK_FALSE(has_none(an::Checks(r, f, e, op, s)));
+  op.fuel_kg = 10e-6;
+  CHECK(has_none(an::Checks(r, f, e, op, s)));
+  r.combustion = true;
+  CHECK_FALSE(has_none(an::Checks(r, f, e, op, s)));
 }

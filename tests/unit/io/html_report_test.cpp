@@ -78,6 +78,11 @@ TEST_CASE("report cells round a number to four significant figures", "[io][repor
   CHECK(CellText(Json(1.019e-15)) == "0");  // a round-off residue is the zero it is
   CHECK(CellText(Json(-3e-12)) == "0");
   CHECK(CellText(Json(2e-9)) == "2e-09");
+  CHECK(CellText(Json(16000.0)) == "16000");  // no exponent within 1e-4 … 1e7
+  CHECK(CellText(Json(0.5)) == "0.5");
+  CHECK(CellText(Json(-2.0)) == "-2");
+  CHECK(CellText(Json(9.9996)) == "10");
+  CHECK(CellText(Json(2.5e7)) == "2.5e+07");
   CHECK(CellText(Json(nullptr)) == "n/a");
   CHECK(CellText(Json(true)) == "yes");
 }
