@@ -462,14 +462,16 @@ void VisitModel(CylinderParams<T>* c, ModelConfig* m, F&& f) {
                                  "fuel per cycle [mg] (0 = motored)"));
     auto& nm = m->numerics;
     auto n = fix("/numerics");
+    // Steps below 0.01° (72 000 per cycle) buy nothing: the second-order step's error there is
+    // near the round-off of a cycle's sums, and a run costs 80 times the default's or more.
     n(nm.step_rad, Field("step_deg")
                        .Si(d2r)
-                       .AtLeast(0.001)
+                       .AtLeast(0.01)
                        .AtMost(5)
                        .Doc("fixed integration step in the combustion window [°CA]"));
     n(nm.coarse_step_rad, Field("coarse_step_deg")
                               .Si(d2r)
-                              .AtLeast(0.001)
+                              .AtLeast(0.01)
                               .AtMost(5)
                               .Doc("fixed integration step outside the combustion window [°CA]"));
     n(nm.window_start_rad, Field("fine_window_start_deg")
