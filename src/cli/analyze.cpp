@@ -243,7 +243,7 @@ set key top right
 set xlabel 'crank angle [deg], 0 = firing TDC'
 set ylabel 'pressure [bar]'
 set xrange [-180:180]
-plot f using 1:3 with lines lw 2 title 'main chamber'%PRE%
+plot f using "theta_deg":"p_main_bar" with lines lw 2 title 'main chamber'%PRE%
 )";
 
 const char* kLogPlot = R"(# gnuplot script written by idisim analyze; data: %CSV%
@@ -257,7 +257,7 @@ set logscale xy
 set key bottom left
 set xlabel 'volume [cm3] (log)'
 set ylabel 'pressure [bar] (log)'
-plot f using 2:3 with lines lw 2 title 'cycle'
+plot f using "v_cm3":"p_main_bar" with lines lw 2 title 'cycle'
 )";
 
 const char* kHeatPlot = R"(# gnuplot script written by idisim analyze; data: %CSV%
@@ -274,8 +274,8 @@ set y2label 'mass fraction burned [-]'
 set y2range [-0.1:1.1]
 set y2tics
 set xrange [%XLO%:%XHI%]
-%MARKERS%plot f using 1:8 with lines lw 2 title 'net (apparent) dQ/dtheta', \
-     f using 1:12 with lines lw 1.5 dt 3 lc rgb '#d95f02' title 'gross dQ/dtheta (net + wall heat)'%MFB%
+%MARKERS%plot f using "theta_deg":"hrr_J_deg" with lines lw 2 title 'net (apparent) dQ/dtheta', \
+     f using "theta_deg":"hrr_gross_J_deg" with lines lw 1.5 dt 3 lc rgb '#d95f02' title 'gross dQ/dtheta (net + wall heat)'%MFB%
 )";
 
 const char* kHistPlot = R"(# gnuplot script written by idisim analyze; data: %CSV%
@@ -292,7 +292,7 @@ set xrange %RANGE%
 w = %BIN%
 set boxwidth w
 bin(x) = w * floor(x / w) + w / 2
-plot f using (bin($2)):(1.0) smooth freq with boxes title 'cycles'
+plot f using (bin(column("imep_net_bar"))):(1.0) smooth freq with boxes title 'cycles'
 )";
 
 const char* kReturnPlot = R"(# gnuplot script written by idisim analyze; data: %CSV%
@@ -307,7 +307,7 @@ set xlabel 'net IMEP of cycle i [bar]'
 set ylabel 'net IMEP of cycle i+1 [bar]'
 set xrange %RANGE%
 set yrange %YRANGE%
-plot f using 2:3 with points pt 7 ps 1 title 'cycles', x with lines dt 2 title ''
+plot f using "imep_net_bar":"imep_net_next_bar" with points pt 7 ps 1 title 'cycles', x with lines dt 2 title ''
 )";
 
 }  // namespace
@@ -565,9 +565,9 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
           plot_warning = w;
       };
       plot("_p_theta", kPressurePlot, csv,
-           {{"%PRE%", mp.p_pre_pa.empty()
-                          ? std::string()
-                          : ", f using 1:4 with lines lw 2 dt 2 title 'prechamber'"}});
+           {{"%PRE%", mp.p_pre_pa.empty() ? std::string()
+                                          : ", f using \"theta_deg\":\"p_pre_bar\" with lines lw 2 "
+                                            "dt 2 title 'prechamber'"}});
       plot("_logp_logv", kLogPlot, csv, {});
       // SOC and the burn angles as labelled vertical lines (where they are).
       std::string markers;
@@ -586,10 +586,9 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
            {{"%XLO%", io::FormatG(std::max(s.heat_release.lo, -60.0), 6)},
             {"%XHI%", io::FormatG(s.heat_release.hi, 6)},
             // No MFB curve (an empty column) and no markers without combustion.
-            {"%MFB%",
-             mean.combustion
-                 ? ", \\\n     f using 1:10 axes x1y2 with lines lw 2 dt 2 title 'MFB (net)'"
-                 : ""},
+            {"%MFB%", mean.combustion ? ", \\\n     f using \"theta_deg\":\"mfb\" axes x1y2 with "
+                                        "lines lw 2 dt 2 title 'MFB (net)'"
+                                      : ""},
             {"%MARKERS%", markers}});
       if (ncyc > 1) {
         double lo = 1e300, hi = -1e300;

@@ -132,10 +132,10 @@ set key top right
 set grid
 set xrange [-90:120]
 set ylabel 'pressure [bar]'
-plot 'trace.csv' using 1:3 with lines lw 2 title 'main chamber'%PRE_P%
+plot 'trace.csv' using "theta_deg":"p_main_bar" with lines lw 2 title 'main chamber'%PRE_P%
 set xlabel 'crank angle [deg], 0 = firing TDC'
 set ylabel 'heat-release rate [J/deg]'
-plot 'trace.csv' using 1:17 with lines lw 2 title 'main chamber'%PRE_HRR%
+plot 'trace.csv' using "theta_deg":"hrr_main_J_deg" with lines lw 2 title 'main chamber'%PRE_HRR%
 unset multiplot
 )";
 
@@ -273,16 +273,17 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
   if (finite && !o->no_plot) {
     // A DI engine has no prechamber curves (their columns are empty).
     const auto pre_curve = [&](const char* col) {
-      return idi ? std::string(", 'trace.csv' using 1:") + col +
-                       " with lines lw 2 dt 2 title 'prechamber'"
+      return idi ? std::string(", 'trace.csv' using \"theta_deg\":\"") + col +
+                       "\" with lines lw 2 dt 2 title 'prechamber'"
                  : std::string();
     };
     const std::string title =
         p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) +
         " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
-    const std::string script = io::FillTemplate(kPlotScript, {{"%TITLE%", io::GnuplotQuoted(title)},
-                                                              {"%PRE_P%", pre_curve("4")},
-                                                              {"%PRE_HRR%", pre_curve("18")}});
+    const std::string script =
+        io::FillTemplate(kPlotScript, {{"%TITLE%", io::GnuplotQuoted(title)},
+                                       {"%PRE_P%", pre_curve("p_pre_bar")},
+                                       {"%PRE_HRR%", pre_curve("hrr_pre_J_deg")}});
     std::string warn = io::WritePlot(dir, "cycle.gp", script, "cycle.png");
     if (warn.empty())
       warn = io::WritePlot(dir, "pv.gp",

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <string>
 
 #include "io/files.h"
@@ -252,6 +253,21 @@ TEST_CASE("simulate takes a model name that looks like a plot placeholder", "[cl
   const std::string script((std::istreambuf_iterator<char>(gp)), std::istreambuf_iterator<char>());
   CHECK_THAT(script, Catch::Contains("%PRE_P% %PRE_PMAX% %TITLE%"));
   CHECK(fs::exists(out / "summary.json"));
+}
+
+TEST_CASE("simulate's plot scripts name the columns they plot", "[cli]") {
+  // By name, not position (issue 26 item 4): a column added to trace.csv cannot move a curve.
+  const fs::path out = FreshDir("simulate_named_columns");
+  std::string err;
+  REQUIRE(RunCli("simulate " + Model() + " --out " + out.string(), &err) == 0);
+  for (const char* f : {"cycle.gp", "pv.gp"}) {
+    std::ifstream gp(out / f);
+    const std::string script((std::istreambuf_iterator<char>(gp)), {});
+    INFO(f);
+    CHECK_THAT(script,
+               Catch::Contains("using \"theta_deg\"") || Catch::Contains("using \"v_main_cm3\""));
+    CHECK_FALSE(std::regex_search(script, std::regex("using [0-9]")));
+  }
 }
 
 TEST_CASE("simulate transient and synthesize refuse to write over the file they read", "[cli]") {
