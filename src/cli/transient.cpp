@@ -162,26 +162,26 @@ set grid
 set key top right
 set xlabel 'cycle (0 = load change)'
 set ylabel 'speed [rpm]'
-plot 'cycles.csv' using 1:3 with linespoints pt 7 ps 0.4 title 'mean speed'
+plot 'cycles.csv' using "cycle":"speed_rpm" with linespoints pt 7 ps 0.4 title 'mean speed'
 set key bottom right
 set ylabel 'fuel [mg/cycle]'
-plot 'cycles.csv' using 1:5 with linespoints pt 7 ps 0.4 title 'fuel'
+plot 'cycles.csv' using "cycle":"fuel_mg" with linespoints pt 7 ps 0.4 title 'fuel'
 set ylabel 'torque [N m]'
-plot 'cycles.csv' using 1:6 with lines lw 2 title 'engine (brake)', 'cycles.csv' using 1:8 with lines lw 2 dt 2 title 'load'
+plot 'cycles.csv' using "cycle":"engine_torque_Nm" with lines lw 2 title 'engine (brake)', 'cycles.csv' using "cycle":"load_torque_Nm" with lines lw 2 dt 2 title 'load'
 set ylabel 'bmep [bar]'
-plot 'cycles.csv' using 1:9 with lines lw 2 title 'bmep'
+plot 'cycles.csv' using "cycle":"bmep_bar" with lines lw 2 title 'bmep'
 set key top right
 set ylabel 'governor [mm]'
-plot 'cycles.csv' using 1:10 with lines lw 2 title 'sleeve z', 'cycles.csv' using 1:11 with lines lw 2 title 'servo y', 'cycles.csv' using 1:12 with lines lw 2 title 'rack h'
+plot 'cycles.csv' using "cycle":"sleeve_z_mm" with lines lw 2 title 'sleeve z', 'cycles.csv' using "cycle":"servo_y_mm" with lines lw 2 title 'servo y', 'cycles.csv' using "cycle":"rack_mm" with lines lw 2 title 'rack h'
 set ylabel 'mean angular acceleration [rad/s^2]'
-plot 'cycles.csv' using 1:13 with lines lw 2 title 'epsilon'
+plot 'cycles.csv' using "cycle":"mean_accel_rad_s2" with lines lw 2 title 'epsilon'
 set ylabel 'bsfc [g/kWh]'
 set yrange [0:1000]
-plot 'cycles.csv' using 1:14 with lines lw 2 title 'bsfc'
+plot 'cycles.csv' using "cycle":"bsfc_g_kWh" with lines lw 2 title 'bsfc'
 set autoscale y
 set key bottom right
 set ylabel 'p_max [bar]'
-plot 'cycles.csv' using 1:15 with lines lw 2 title 'main'%PRE_PMAX%
+plot 'cycles.csv' using "cycle":"pmax_main_bar" with lines lw 2 title 'main'%PRE_PMAX%
 unset multiplot
 )";
 
@@ -461,7 +461,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
         ls.multi_cylinder
             ? MultiPlot(ls.scenario.name, cyl_names)
             : io::FillTemplate(kPlot, {{"%TITLE%", io::GnuplotQuoted(ls.scenario.name)},
-                                       {"%PRE_PMAX%", idi ? ", 'cycles.csv' using 1:16 with "
+                                       {"%PRE_PMAX%", idi ? ", 'cycles.csv' using \"cycle\":\"pmax_pre_bar\" with "
                                                             "lines lw 2 dt 2 title 'prechamber'"
                                                           : ""}});
     const std::string warn = io::WritePlot(dir, "transient.gp", script, "transient.png");
