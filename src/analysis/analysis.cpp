@@ -221,8 +221,8 @@ CycleResult AnalyseCycle(const std::vector<double>& theta_rad, const std::vector
   const bool periodic = std::fabs(th[n - 1] + step_end - (th[0] + 720.0)) < 0.5 * step_end;
 
   CycleResult r;
-  r.noise_pa = NoiseEstimate(p);
-  r.noise_pre_pa = two ? NoiseEstimate(p_pre) : 0.0;
+  r.noise_pa = std::max(NoiseEstimate(p), op.noise_floor_pa);
+  r.noise_pre_pa = two ? std::max(NoiseEstimate(p_pre), op.noise_floor_pre_pa) : 0.0;
   // Work.
   r.imep_gross_pa = WorkBetween(th, p, v, g, -180.0, 180.0) / vs;
   if (periodic) {
@@ -511,7 +511,8 @@ double NoiseEstimate(const std::vector<double>& p) {
 }
 
 SignalQuality AssessSignal(const std::vector<std::vector<double>>& cycles,
-                           const std::vector<double>& mean_p, const Settings& s) {
+                           const std::vector<double>& mean_p, const Settings& s, double step_deg,
+                           double raw_noise_pa) {
   SignalQuality q;
   const std::vector<std::vector<double>>& raw =
       cycles.empty() ? std::vector<std::vector<double>>{mean_p} : cycles;
@@ -529,7 +530,9 @@ SignalQuality AssessSignal(const std::vector<std::vector<double>>& cycles,
   }
   std::sort(noise.begin(), noise.end());
   const std::size_t m = noise.size();
-  q.noise_pa = m % 2 ? noise[m / 2] : 0.5 * (noise[m / 2 - 1] + noise[m / 2]);
+  q.noise_pa =
+      std::max(m % 2 ? noise[m / 2] : 0.5 * (noise[m / 2 - 1] + noise[m / 2]), raw_noise_pa);
+  q.clipped_run_deg = q.clipped_run > 1 ? (q.clipped_run - 1) * step_deg : 0.0;
   q.mean_noise_pa = NoiseEstimate(mean_p);
   const double peak = mean_p.empty() ? 0.0 : *std::max_element(mean_p.begin(), mean_p.end());
   q.noise_fraction = peak > 0 ? q.noise_pa / peak : kNaN;
@@ -550,15 +553,17 @@ SignalQuality AssessSignal(const std::vector<std::vector<double>>& cycles,
                         " of the peak pressure (marginal above " + pct(s.noise_marginal_fraction) +
                         ")");
   }
-  if (q.clipped_run >= s.clipped_run_samples) {
+  if (q.clipped_run >= s.clipped_run_samples && q.clipped_run_deg >= s.clipped_run_deg) {
     if (q.verdict == "good") q.verdict = "marginal";
-    q.reasons.push_back(std::to_string(q.clipped_run) +
-                        " equal samples at a cycle's maximum (a clipped sensor or ADC?)");
+    char deg[32];
+    std::snprintf(deg, sizeof deg, "%.3g", q.clipped_run_deg);
+    q.reasons.push_back(std::to_string(q.clipped_run) + " equal samples (" + deg +
+                        " deg) at a cycle's maximum (a clipped sensor or ADC?)");
   }
   return q;
 }
 
-CycleStatistics Statistics(const std::vector<CycleResult>& c, const Settings& s) {
+CycleStatistics Statistics(const std::vector<CycleResult>& c, const Settings& s, bool mean_burns) {
   CycleStatistics st;
   st.cycles = static_cast<int>(c.size());
   if (c.empty()) return st;
@@ -599,7 +604,7 @@ CycleStatistics Statistics(const std::vector<CycleResult>& c, const Settings& s)
   std::sort(sorted.begin(), sorted.end());
   const std::size_t m = sorted.size();
   st.q_median_j = m % 2 ? sorted[m / 2] : 0.5 * (sorted[m / 2 - 1] + sorted[m / 2]);
-  st.fired = 2 * burning > st.cycles;
+  st.fired = mean_burns || 2 * burning > st.cycles;
   st.cycle_class.assign(c.size(), 0);
   if (st.fired) {
     for (std::size_t i = 0; i < c.size(); ++i) {

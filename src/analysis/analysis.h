@@ -40,6 +40,9 @@ struct OperatingData {
   bool has_injection = false;
   double injection_deg = 0;  ///< start of injection, firing-TDC frame (−15 = 15° BTDC)
   double speed_rad_s = 0;    ///< engine speed (the compression fit's heat loss; 0 = unknown)
+  /// Sample noise known from before a smoothing of the trace [Pa] (0: none): a smoothed trace
+  /// hides its noise from NoiseEstimate, so the noise test takes the larger of the two.
+  double noise_floor_pa = 0, noise_floor_pre_pa = 0;
 };
 
 /// The wall-heat correlation of the gross heat release (docs/analysis.md, "Gross heat release").
@@ -85,7 +88,8 @@ struct Settings {
   // Signal quality (AssessSignal): the raw cycles' sample noise over the mean cycle's peak, and
   // the longest run of equal samples at a cycle's maximum (a clipped sensor or ADC).
   double noise_marginal_fraction = 0.005, noise_unusable_fraction = 0.03;
-  int clipped_run_samples = 5;
+  int clipped_run_samples = 5;   ///< a clip: at least this many equal samples at the maximum
+  double clipped_run_deg = 2.0;  ///< … spanning at least this many degrees (not quantisation)
 };
 
 /// Defaults: compression [max(IVC + 15°, −90°), min(−30°, SOI − 5°)], expansion
@@ -238,15 +242,19 @@ struct SignalQuality {
   double noise_fraction = 0;         ///< noise_pa over the mean cycle's p_max
   double mean_noise_pa = 0;          ///< NoiseEstimate of the mean cycle
   int clipped_run = 0;               ///< longest run of equal samples at a cycle's maximum
+  double clipped_run_deg = 0;        ///< its width [deg]
   std::vector<std::string> reasons;  ///< one sentence each, empty when good
 };
 
-/// Grades the raw cycles `cycles` (main-chamber pressure, each on the same angles) and the mean
-/// cycle `mean_p`: noise above noise_unusable_fraction of the peak is unusable, above
-/// noise_marginal_fraction marginal; a run of clipped_run_samples equal samples at a cycle's
-/// maximum is marginal (a clipped sensor).
+/// Grades the cycles `cycles` (main-chamber pressure, each on the same angles, `step_deg` apart)
+/// and the mean cycle `mean_p`: noise above noise_unusable_fraction of the peak is unusable,
+/// above noise_marginal_fraction marginal; a run of equal samples at a cycle's maximum of at
+/// least clipped_run_samples and clipped_run_deg is marginal (a clipped sensor; a shorter run is
+/// the file's quantisation). `raw_noise_pa`: one cycle's noise before a smoothing (the larger
+/// of it and the cycles' own is graded).
 SignalQuality AssessSignal(const std::vector<std::vector<double>>& cycles,
-                           const std::vector<double>& mean_p, const Settings& s);
+                           const std::vector<double>& mean_p, const Settings& s, double step_deg,
+                           double raw_noise_pa = 0);
 
 /// Statistics over the cycles of a point (stacked cycles).
 struct CycleStatistics {
@@ -262,7 +270,10 @@ struct CycleStatistics {
   std::vector<int> cycle_class;         ///< per cycle: 0 normal, 1 partial burn, 2 misfire
 };
 
-CycleStatistics Statistics(const std::vector<CycleResult>& cycles, const Settings& s);
+/// `mean_burns`: the mean cycle burns (a noisy single cycle may fail the noise test while the
+/// mean of many passes it); the point is fired if it does or most cycles do.
+CycleStatistics Statistics(const std::vector<CycleResult>& cycles, const Settings& s,
+                           bool mean_burns = false);
 
 /// Combustion efficiency from an exhaust-gas analysis by the carbon balance: the fuel's carbon
 /// leaves as CO2, CO and unburned hydrocarbons (volume fractions co2, co, hc of an analyser

@@ -627,16 +627,20 @@ std::vector<Warning> Checks(const CycleResult& r, const CompressionFit& f, const
     add("motored_combustion",
         "the trace shows combustion (apparent heat release " + Fmt("%.0f", r.q_cum_max_j) + " J, " +
             Fmt("%.0f", r.q_noise_j > 0 ? r.q_cum_max_j / r.q_noise_j : 0.0) +
-            " times its noise) at a point given 0 mg of fuel",
+            " times its noise) at a point given 0 mg of fuel: a motored point that burns, or a "
+            "fired one whose fuel the set does not know",
         r.q_cum_max_j, 0.0);
   if (!r.combustion && op.fuel_kg > 0 && std::isfinite(r.q_cum_max_j))
     add("no_combustion",
         "no combustion found at a point given " + Fmt("%.3g", op.fuel_kg * 1e6) +
             " mg of fuel (apparent heat release " + Fmt("%.0f", r.q_cum_max_j) + " J, " +
             Fmt("%.1f", r.q_noise_j > 0 ? r.q_cum_max_j / r.q_noise_j : 0.0) +
-            " times its noise; needs 10 and " + Fmt("%.2g", s.combustion_min_fraction) +
+            " times its noise; needs " + Fmt("%.3g", s.combustion_min_noise_sigmas) + " and " +
+            Fmt("%.2g", s.combustion_min_fraction) +
             " of the compression work): a misfire, a motored trace, or one too noisy",
-        r.q_cum_max_j, s.combustion_min_fraction * std::fabs(r.compression_work_j));
+        r.q_cum_max_j,
+        std::max(s.combustion_min_fraction * std::fabs(r.compression_work_j),
+                 s.combustion_min_noise_sigmas * r.q_noise_j));
   // An estimate warns only where its deviation is also significant (more than 3 standard errors).
   if (f.ok && std::fabs(f.tdc_offset_deg) > s.tdc_tolerance_deg &&
       std::fabs(f.tdc_offset_deg) > 3.0 * f.tdc_offset_se_deg)

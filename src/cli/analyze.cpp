@@ -138,7 +138,8 @@ Json SignalQualityJson(const analysis::SignalQuality& q) {
           {"noise_bar", PaToBar(q.noise_pa)},
           {"noise_fraction_of_peak", NumberOrNull(q.noise_fraction)},
           {"mean_cycle_noise_bar", PaToBar(q.mean_noise_pa)},
-          {"clipped_run_samples", q.clipped_run},
+          {"longest_run_at_maximum_samples", q.clipped_run},
+          {"longest_run_at_maximum_deg", q.clipped_run_deg},
           {"reasons", q.reasons}};
 }
 
@@ -426,15 +427,22 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
     const analysis::CompressionFit fit =
         analysis::AnalyseCompression(mp.theta_rad, mp.p_main_pa, eng, op, s, mean);
     std::vector<analysis::Warning> warns = analysis::Checks(mean, fit, eng, op, s);
+    const double step_deg = mp.theta_rad.size() > 1
+                                ? units::RadToDeg(mp.theta_rad.back() - mp.theta_rad.front()) /
+                                      static_cast<double>(mp.theta_rad.size() - 1)
+                                : 0.0;
     const analysis::SignalQuality quality =
-        analysis::AssessSignal(mp.cycle_p_main_pa, mp.p_main_pa, s);
+        analysis::AssessSignal(mp.cycle_p_main_pa, mp.p_main_pa, s, step_deg, mp.raw_noise_pa);
     if (quality.verdict != "good") {
       std::string why;
       for (const auto& x : quality.reasons) why += (why.empty() ? "" : "; ") + x;
-      warns.push_back(
-          {"signal_quality", "the signal is " + quality.verdict + ": " + why,
-           quality.noise_fraction,
-           quality.verdict == "unusable" ? s.noise_unusable_fraction : s.noise_marginal_fraction});
+      // Value and limit of the noise where it decides, else of the clipped run [deg].
+      const bool noisy = quality.noise_fraction > s.noise_marginal_fraction;
+      warns.push_back({"signal_quality", "the signal is " + quality.verdict + ": " + why,
+                       noisy ? quality.noise_fraction : quality.clipped_run_deg,
+                       !noisy                          ? s.clipped_run_deg
+                       : quality.verdict == "unusable" ? s.noise_unusable_fraction
+                                                       : s.noise_marginal_fraction});
     }
     analysis_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - ta).count();
     Json pj;
@@ -481,15 +489,19 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
       analysis::Settings sc = s;
       sc.compression_fit = fit.window;
       sc.compression_fit_cut_at_soc = false;
+      analysis::OperatingData op_cycle = op;  // one cycle carries the whole noise of a cycle
+      op_cycle.noise_floor_pa = mp.raw_noise_pa;
+      op_cycle.noise_floor_pre_pa = mp.raw_noise_pre_pa;
       for (std::size_t k = 0; k < ncyc; ++k) {
         per.push_back(analysis::AnalyseCycle(
             mp.theta_rad, mp.cycle_p_main_pa[k],
-            mp.cycle_p_pre_pa.empty() ? std::vector<double>() : mp.cycle_p_pre_pa[k], eng, op, s));
+            mp.cycle_p_pre_pa.empty() ? std::vector<double>() : mp.cycle_p_pre_pa[k], eng, op_cycle,
+            s));
         if (fit.ok)
           per_fit.push_back(analysis::AnalyseCompression(mp.theta_rad, mp.cycle_p_main_pa[k], eng,
                                                          op, sc, per.back(), &fit.parameters));
       }
-      st = analysis::Statistics(per, s);
+      st = analysis::Statistics(per, s, mean.combustion);
     }
     analysis_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count();
     if (ncyc > 1) {
@@ -683,7 +695,13 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
         {"max_ignition_delay_deg", d.max_ignition_delay_deg},
         {"soc_range_deg", Window(d.soc_range)},
         {"tdc_tolerance_deg", d.tdc_tolerance_deg},
-        {"cr_tolerance", d.cr_tolerance}};
+        {"cr_tolerance", d.cr_tolerance},
+        {"noise_marginal_fraction_of_peak", d.noise_marginal_fraction},
+        {"noise_unusable_fraction_of_peak", d.noise_unusable_fraction},
+        {"clipped_run_min_samples", d.clipped_run_samples},
+        {"clipped_run_min_deg", d.clipped_run_deg},
+        {"combustion_min_fraction_of_compression_work", d.combustion_min_fraction},
+        {"combustion_min_noise_sigmas", d.combustion_min_noise_sigmas}};
   }
   j["warnings"] = all_warnings.size();
   j["points"] = points;

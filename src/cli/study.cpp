@@ -1234,13 +1234,20 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
       rc = failed > 0 ? 3 : 0;
     } catch (const Error& e) {
       // Nothing of the study's own outputs is in place (they commit together); the runs that
-      // completed are, each in its own folder, and a second run resumes them.
+      // completed are, each in its own folder, and a second run resumes them. The same error
+      // type (ConfigError, DataError) with that said.
       int kept = 0;
       for (const RunRecord& rec : recs) kept += rec.complete ? 1 : 0;
-      failure = std::make_exception_ptr(Error(
+      const std::string what =
           std::string(e.what()) + "; the study's tables, plots and report were not written (" +
           std::to_string(kept) + " complete run" + (kept == 1 ? "" : "s") + " under " + o->out +
-          "/runs are kept: run the study again to resume them)"));
+          "/runs are kept: run the study again to resume them)";
+      if (dynamic_cast<const ConfigError*>(&e))
+        failure = std::make_exception_ptr(ConfigError(what));
+      else if (dynamic_cast<const DataError*>(&e))
+        failure = std::make_exception_ptr(DataError(what));
+      else
+        failure = std::make_exception_ptr(Error(what));
       rc = 2;
     } catch (...) {
       failure = std::current_exception();

@@ -410,14 +410,18 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
     }
   }
   // The publication's windows of this case (the scenario's /published): inside or not.
+  // With overrides (--set, --model) the run is not the published case: compared all the same,
+  // and said so.
+  const bool as_published = o->sets.empty() && o->model.empty() && o->cylinder_model.empty();
   if (ls.scenario.published) {
     Json pub = Json::array();
     for (const auto& [figure, w] : *ls.scenario.published) {
       const Json v = j.contains(figure) ? j[figure] : Json();
-      if (!v.is_number()) {
+      // A misspelled figure is a warning; one that is null in this run (no equilibrium) is not.
+      if (!j.contains(figure) || !(v.is_number() || v.is_null()))
         warnings.push_back("/published/" + figure + ": the summary has no number " + figure +
-                           (j.contains(figure) ? " (it is null)" : " (no such figure)"));
-      }
+                           (j.contains(figure) ? " (it is " + std::string(v.type_name()) + ")"
+                                               : " (no such figure)"));
       const bool inside = v.is_number() && w.low <= v.get<double>() && v.get<double>() <= w.high;
       pub.push_back({{"figure", figure},
                      {"value", v},
@@ -427,6 +431,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
                      {"source", w.source}});
     }
     j["published_windows"] = pub;
+    j["published_case"] = as_published;
   }
   j["warnings"] = warnings;
   Json prov;
@@ -460,10 +465,12 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
     const std::string script =
         ls.multi_cylinder
             ? MultiPlot(ls.scenario.name, cyl_names)
-            : io::FillTemplate(kPlot, {{"%TITLE%", io::GnuplotQuoted(ls.scenario.name)},
-                                       {"%PRE_PMAX%", idi ? ", 'cycles.csv' using \"cycle\":\"pmax_pre_bar\" with "
-                                                            "lines lw 2 dt 2 title 'prechamber'"
-                                                          : ""}});
+            : io::FillTemplate(
+                  kPlot,
+                  {{"%TITLE%", io::GnuplotQuoted(ls.scenario.name)},
+                   {"%PRE_PMAX%", idi ? ", 'cycles.csv' using \"cycle\":\"pmax_pre_bar\" with "
+                                        "lines lw 2 dt 2 title 'prechamber'"
+                                      : ""}});
     const std::string warn = io::WritePlot(dir, "transient.gp", script, "transient.png");
     if (!warn.empty())
       std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
@@ -543,6 +550,10 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
                    " published windows met",
                inside == static_cast<int>(j["published_windows"].size()));
       h.Table({"figure", "this run", "window", "inside", "source"}, rows);
+      if (!j["published_case"].get<bool>())
+        h.Note(
+            "the run has overrides (--set, --model): it is not the published case, so the "
+            "windows say how far it is from it, not whether it reproduces it");
     }
     if (ls.multi_cylinder && j.contains("cylinders")) {
       std::vector<std::vector<std::string>> rows;
@@ -617,10 +628,13 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
       if (!w["within"].get<bool>())
         out += (out.empty() ? "; outside: " : ", ") + w["figure"].get<std::string>();
     }
-    std::fprintf(
-        stderr,
-        "idisim transient: %d of %zu published windows met%s (summary.json /published_windows)\n",
-        inside, j["published_windows"].size(), out.c_str());
+    std::fprintf(stderr,
+                 "idisim transient: %d of %zu published windows met%s (summary.json "
+                 "/published_windows%s)\n",
+                 inside, j["published_windows"].size(), out.c_str(),
+                 j["published_case"].get<bool>()
+                     ? ""
+                     : "; the run has overrides, so it is not the published case");
   }
   return 0;
 }

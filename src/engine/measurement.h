@@ -44,6 +44,10 @@ struct MeasuredPoint {
   /// model trace through the same filter before it compares the two.
   double applied_filter_window_rad = 0;
   int applied_filter_order = 0;
+  /// Sample noise of one cycle as read, before the set's own smoothing [Pa] (the median over the
+  /// cycles of analysis' second-difference estimate; the analysis' noise test needs the noise a
+  /// smoothing hides). 0 if not estimated.
+  double raw_noise_pa = 0, raw_noise_pre_pa = 0;
   /// Each cycle after pre-processing (shift, smoothing, peg), in the order of theta_rad: one
   /// vector per cycle (one for an averaged file); p_main_pa is their mean. For cycle analysis.
   std::vector<std::vector<double>> cycle_p_main_pa;

@@ -2,6 +2,7 @@
 // SPDX-License-Identifier: MIT
 #include "io/analysis_overlay.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -28,6 +29,11 @@ analysis::OperatingData AnalysisOperating(const engine::MeasuredPoint& mp) {
   op.fuel_kg = mp.fuel_kg;
   op.has_injection = mp.has_injection_timing;
   op.injection_deg = units::RadToDeg(mp.static_injection_rad);
+  // The mean of N stacked cycles carries 1/√N of one cycle's noise.
+  const double root_n =
+      std::sqrt(static_cast<double>(std::max<std::size_t>(1, mp.cycle_p_main_pa.size())));
+  op.noise_floor_pa = mp.raw_noise_pa / root_n;
+  op.noise_floor_pre_pa = mp.raw_noise_pre_pa / root_n;
   return op;
 }
 

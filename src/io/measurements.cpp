@@ -15,6 +15,7 @@
 #include <system_error>
 #include <utility>
 
+#include "analysis/analysis.h"
 #include "core/errors.h"
 #include "core/units.h"
 #include "geometry/slider_crank.h"
@@ -1254,6 +1255,19 @@ engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
       pm[k][j] = main.v[1][row] * f.pa_per_unit + add;
       if (has_pre) pp[k][j] = raw_pre[row] * f.pa_per_unit + add;
     }
+  }
+
+  // The sample noise as read, before any smoothing (for analysis' noise test).
+  {
+    auto median_noise = [](const std::vector<std::vector<double>>& cycles) {
+      std::vector<double> v;
+      for (const auto& c : cycles) v.push_back(analysis::NoiseEstimate(c));
+      if (v.empty()) return 0.0;
+      std::sort(v.begin(), v.end());
+      return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+    };
+    mp.raw_noise_pa = median_noise(pm);
+    mp.raw_noise_pre_pa = median_noise(pp);
   }
 
   // 4. Smoothing (per cycle).

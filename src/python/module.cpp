@@ -240,8 +240,8 @@ PYBIND11_MODULE(idisim, m) {
   using namespace idisim::python;
   m.doc() =
       "idisim: IDI diesel cycle model, calibration and transient toolkit (docs/python.md). "
-      "Every run writes the files of the command line into `out` and returns them as Python "
-      "objects.";
+      "Every run returns its results as Python objects; with out=DIR it also writes the files "
+      "of the command line there (out=None, the default, runs in memory).";
   // numpy's C API now, under the import's GIL: pybind11 would load it lazily at the first array,
   // and two threads that reach that point first in a fresh process deadlock (issue 30 item 5).
   py::module_::import("numpy");
@@ -475,8 +475,8 @@ PYBIND11_MODULE(idisim, m) {
       "--starts, --cross-validate, -j and --allow-failed). out=None runs in memory (no files: "
       "write 'calibrated' with json.dump to keep it); quiet silences stderr. Returns "
       "{'exit_code' (3: a stage or a gate failed), 'out', 'report_html', 'report': dict, "
-      "'calibrated': dict or None, 'calibrated_model': path of calibrated.json or None (also "
-      "in memory)}.");
+      "'calibrated': dict or None, 'calibrated_model': path of calibrated.json, or None (always "
+      "None in memory)}.");
 
   m.def(
       "study",

@@ -103,7 +103,7 @@ def call(rng):
         return fn, lambda: idisim.simulate(path(rng, "model"), **kw)
     if fn == "transient":
         # Short: the scenario's stop at 30 ms unless the draw overrides it with an odd value.
-        ov = {"/max_time_s": 0.03, "/stop/thermo_cycles_max": 3}
+        ov = {"/max_time_s": 0.03, "/settle/thermo_cycles_max": 3}
         extra = overrides(rng)
         if isinstance(extra, dict):
             ov.update(extra)
@@ -128,24 +128,30 @@ def call(rng):
 
 def run(seed, calls, only=None):
     counts = {"result": 0, "idisim.Error": 0, "TypeError": 0}
+    by_function = {}
     findings = []
     for i in range(calls) if only is None else [only]:
         rng = random.Random(f"{seed}:{i}")
         name, thunk = call(rng)
+        outcome = "result"
         try:
             thunk()
-            counts["result"] += 1
         except idisim.Error:
-            counts["idisim.Error"] += 1
+            outcome = "idisim.Error"
         except TypeError:
-            counts["TypeError"] += 1
+            outcome = "TypeError"
         except Exception as e:  # an internal error or an unexpected type: a finding
             findings.append({"call": i, "function": name, "type": type(e).__name__,
                              "message": str(e)[:300]})
             if only is not None:
                 traceback.print_exc()
+            outcome = "finding"
+        if outcome in counts:
+            counts[outcome] += 1
+        by_function.setdefault(name, {}).setdefault(outcome, 0)
+        by_function[name][outcome] += 1
     return {"seed": seed, "calls": calls if only is None else 1, "outcomes": counts,
-            "findings": findings}
+            "by_function": by_function, "findings": findings}
 
 
 def main():

@@ -367,6 +367,36 @@ TEST_CASE("signal quality: heat release noise as propagated, and no combustion f
   }
 }
 
+TEST_CASE("signal quality: a smoothed noisy trace shows no combustion with the noise from before",
+          "[analysis]") {
+  // A 21-sample moving average of 0.3 bar noise on the polytrope: the second differences see
+  // little of it, so without the noise known from before the smoothing noise reads as a burn.
+  const an::EngineData e = Engine(1.33);
+  an::OperatingData op;
+  op.p_intake_pa = 1.0e5;
+  const auto th = Grid(0.2);
+  const an::Settings s = an::DefaultSettings(e, op);
+  int burns_without_floor = 0;
+  for (unsigned seed = 1; seed <= 10; ++seed) {
+    const std::vector<double> raw = NoisyPolytrope(e, th, 0.3e5, seed);
+    std::vector<double> smooth(raw.size());
+    const int n = static_cast<int>(raw.size()), w = 10;
+    for (int j = 0; j < n; ++j) {
+      double sum = 0;
+      for (int k = -w; k <= w; ++k) sum += raw[static_cast<std::size_t>((j + k + n) % n)];
+      smooth[static_cast<std::size_t>(j)] = sum / (2 * w + 1);
+    }
+    burns_without_floor += an::AnalyseCycle(th, smooth, {}, e, op, s).combustion ? 1 : 0;
+    an::OperatingData known = op;
+    known.noise_floor_pa = an::NoiseEstimate(raw);
+    const an::CycleResult r = an::AnalyseCycle(th, smooth, {}, e, known, s);
+    INFO("seed " << seed << ": dQ " << r.q_cum_max_j << " J, noise " << r.q_noise_j << " J");
+    CHECK_FALSE(r.combustion);
+    CHECK(r.noise_pa == Approx(0.3e5).epsilon(0.05));
+  }
+  CHECK(burns_without_floor > 0);  // the case this guards against
+}
+
 TEST_CASE("signal quality: a 1 kJ burn under 0.1 bar of noise is still found", "[analysis]") {
   // The first burn test's trace, rebuilt here by the polytrope plus the constant-γ burn's rise.
   const double gamma = 1.35;
@@ -405,7 +435,7 @@ TEST_CASE("signal quality: the verdict grades noise and a clipped peak", "[analy
   auto verdict = [&](double frac, unsigned seed = 3) {
     std::vector<std::vector<double>> cycles;
     for (unsigned k = 0; k < 5; ++k) cycles.push_back(NoisyPolytrope(e, th, frac * pmax, seed + k));
-    return an::AssessSignal(cycles, clean, s);
+    return an::AssessSignal(cycles, clean, s, 0.2);
   };
   const an::SignalQuality good = verdict(0.001);
   CHECK(good.verdict == "good");
@@ -419,10 +449,20 @@ TEST_CASE("signal quality: the verdict grades noise and a clipped peak", "[analy
   // A sensor clipped at 90 % of the peak: a run of equal samples at the maximum.
   std::vector<double> clipped = clean;
   for (double& x : clipped) x = std::min(x, 0.9 * pmax);
-  const an::SignalQuality c = an::AssessSignal({clipped}, clipped, s);
+  const an::SignalQuality c = an::AssessSignal({clipped}, clipped, s, 0.2);
   CHECK(c.verdict == "marginal");
   CHECK(c.clipped_run >= s.clipped_run_samples);
-  CHECK(an::AssessSignal({clean}, clean, s).clipped_run < s.clipped_run_samples);
+  CHECK(c.clipped_run_deg >= s.clipped_run_deg);
+  CHECK(an::AssessSignal({clean}, clean, s, 0.2).clipped_run < s.clipped_run_samples);
+  // A file rounded to 0.1 bar repeats its maximum over a few samples: quantisation, not a clip.
+  std::vector<double> rounded = clean;
+  for (double& x : rounded) x = std::round(x / 1e4) * 1e4;
+  const an::SignalQuality qz = an::AssessSignal({rounded}, rounded, s, 0.2);
+  INFO("run " << qz.clipped_run << " samples, " << qz.clipped_run_deg << " deg");
+  CHECK(qz.clipped_run >= 2);
+  CHECK(qz.verdict == "good");
+  // A smoothed cycle hides its noise; the noise known from before the smoothing is graded.
+  CHECK(an::AssessSignal({clean}, clean, s, 0.2, 0.05 * pmax).verdict == "unusable");
 }
 
 TEST_CASE("analysis warnings: combustion at a point given 0 mg of fuel, and none at a fired one",

@@ -77,6 +77,7 @@ TEST_CASE("the nominal transient writes the documented summary and per-cycle col
     CHECK(w["within"] == (w["low"].get<double>() <= v && v <= w["high"].get<double>()));
   }
   CHECK(pub[0]["figure"] == "speed_droop_pct");
+  CHECK(j["published_case"] == true);  // no override: the case as published
   CHECK_THAT(err, Catch::Contains("published windows met"));
   const int cycles = j["cycles"].get<int>();
   const int cc = j["scenario_document"]["stop"]["converged_cycles"].get<int>();
@@ -198,6 +199,12 @@ TEST_CASE("published windows: an empty window is refused, a figure outside or un
                                   "(no such figure)"));
   const auto j = Summary(out);
   CHECK(j["published_windows"][1]["value"].is_null());
+  const fs::path over = FreshDir("transient_published_override");
+  REQUIRE(RunCli("transient " + scen.string() + " --no-plot --set /load/final_fraction=0.9 --out " +
+                     over.string(),
+                 &err) == 0);
+  CHECK(Summary(over)["published_case"] == false);
+  CHECK_THAT(err, Catch::Contains("the run has overrides, so it is not the published case"));
   CHECK(j["published_windows"][1]["within"] == false);
 }
 
