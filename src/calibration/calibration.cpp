@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
@@ -291,12 +292,129 @@ ceres::LinearSolverType LinearSolver(const std::string& s) {
   return s == "DENSE_NORMAL_CHOLESKY" ? ceres::DENSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
 }
 
+/// Early stop of a multi-start search (MultiStartSpec::stop_early): the starts of one search
+/// (the fit, or one fold) share a registry. A start stops at the first accepted iterate of a
+/// fitting stage whose parameters (model and nuisance) all lie within stop_tolerance of their
+/// bound span (stored space: ln v on a log scale; no finite bounds: of max(1, |v|)) of where a
+/// completed earlier start ended the same stage by convergence, with a cost between that start's
+/// cost there and kStopCostRatio times it.
+/// The rule is applied in start order to each start's recorded iterates once every earlier start
+/// is decided, so which starts stop, where and on whose minimum does not depend on the threads or
+/// their timing; a running start stops at once when the rule already holds against a decided one.
+
+class StartRegistry {
+ public:
+  /// One accepted iterate: the fitting stage (its index among the solves), the Ceres iteration,
+  /// the model blocks' stored values and spans, the file values of Recipe::free, and the cost.
+  struct Iterate {
+    int stage = 0;
+    std::string stage_name;
+    int iteration = 0;
+    std::vector<double> x, span, file;
+    double cost = 0;
+    bool converged = false;  ///< the end of a stage that Ceres ended by convergence
+  };
+  struct Decision {
+    bool stopped = false;
+    int joins = -1;  ///< the completed start whose minimum it was heading for
+    Iterate at;      ///< where it stopped
+  };
+
+  StartRegistry(int starts, double tolerance) : tol_(tolerance), runs_(starts) {}
+
+  /// Start s's accepted iterate; true when the rule holds against a start already decided.
+  bool Record(int s, Iterate it) {
+    std::lock_guard<std::mutex> lock(mu_);
+    Run& r = runs_[s];
+    if (static_cast<int>(r.stage_end.size()) <= it.stage) r.stage_end.resize(it.stage + 1);
+    r.stage_end[it.stage] = it;  // the last accepted iterate of a stage is where it ended
+    r.iterates.push_back(std::move(it));
+    return Joins(s, r.iterates.back(), true) >= 0;
+  }
+
+  /// Start s's stage ended; `converged`: by Ceres' convergence (only such an end is a minimum
+  /// found).
+  void EndStage(int s, int stage, bool converged) {
+    std::lock_guard<std::mutex> lock(mu_);
+    Run& r = runs_[s];
+    if (stage < static_cast<int>(r.stage_end.size())) r.stage_end[stage].converged = converged;
+  }
+
+  /// Start s has finished (run to its end or stopped): decides every start that can be.
+  void Finish(int s) {
+    std::lock_guard<std::mutex> lock(mu_);
+    runs_[s].finished = true;
+    while (next_ < static_cast<int>(runs_.size()) && runs_[next_].finished) {
+      Run& r = runs_[next_];
+      for (const Iterate& it : r.iterates) {
+        const int j = Joins(next_, it, false);
+        if (j >= 0) {
+          r.decision.stopped = true;
+          r.decision.joins = j;
+          r.decision.at = it;
+          break;
+        }
+      }
+      r.decided = true;
+      ++next_;
+    }
+  }
+
+  /// After every start has finished.
+  const Decision& Of(int s) const { return runs_[s].decision; }
+
+ private:
+  struct Run {
+    std::vector<Iterate> iterates;
+    std::vector<Iterate> stage_end;
+    bool finished = false, decided = false;
+    Decision decision;
+  };
+
+  /// The lowest completed start j < s whose end of it.stage the iterate is heading for (−1: none).
+  /// Live: only starts decided so far; after the fact every earlier start is decided.
+  int Joins(int s, const Iterate& it, bool live) const {
+    for (int j = 0; j < s; ++j) {
+      const Run& o = runs_[j];
+      if (!o.decided) {
+        if (live) continue;
+        throw std::logic_error("StartRegistry: start " + std::to_string(j) + " undecided");
+      }
+      if (o.decision.stopped || static_cast<int>(o.stage_end.size()) <= it.stage) continue;
+      const Iterate& e = o.stage_end[it.stage];
+      // Below that start's cost it is already past its minimum, not heading for it.
+      if (!e.converged || e.x.size() != it.x.size() || !(it.cost >= e.cost) ||
+          !(it.cost <= kStopCostRatio * e.cost))
+        continue;
+      bool near = true;
+      for (size_t b = 0; b < it.x.size() && near; ++b) {
+        const double span =
+            std::isfinite(it.span[b]) ? it.span[b] : std::max(1.0, std::fabs(e.x[b]));
+        near = std::fabs(it.x[b] - e.x[b]) <= tol_ * span;
+      }
+      if (near) return j;
+    }
+    return -1;
+  }
+
+  double tol_;
+  std::mutex mu_;
+  std::vector<Run> runs_;
+  int next_ = 0;
+};
+
+/// A start's place in its search (null registry: a single run, nothing stops).
+struct StartSlot {
+  StartRegistry* registry = nullptr;
+  int index = 0;
+};
+
 /// The whole state of one calibration run.
 class Calibrator {
  public:
   Calibrator(const Recipe& r, const engine::EngineModel& model, const engine::MeasurementSet& set,
-             const CalibrationOptions& opt)
-      : r_(r), model_(model), set_(set), opt_(opt) {}
+             const CalibrationOptions& opt, StartSlot slot = {})
+      : r_(r), model_(model), set_(set), opt_(opt), slot_(slot) {}
 
   CalibrationResult Run();
   PointJacobian Jacobian(const std::string& point, int repetitions);
@@ -348,6 +466,55 @@ class Calibrator {
   std::unique_ptr<ceres::Problem> final_problem_;
   std::vector<int> final_free_;  ///< block indices free in the final stage (order of covariance)
   int num_fields_ = 0;
+  // Early stop of a multi-start search: the start's slot, whether a fitting stage is solving
+  // (its index among the solves), and whether the start stopped.
+  StartSlot slot_;
+  int fitting_stage_ = -1;
+  bool stopped_ = false;
+  StartRegistry::Iterate CurrentIterate(int iteration, double cost) const;
+  /// The result of a start that stopped: its stages so far and its parameter table (the initial
+  /// values); the search records where it stopped (StartRegistry::Decision).
+  CalibrationResult Stopped() {
+    fitting_stage_ = -1;
+    FinishFitting();
+    ParameterTable();
+    result_.status = "stopped";
+    return result_;
+  }
+  void FinishFitting() {
+    if (slot_.registry) slot_.registry->Finish(slot_.index);
+  }
+};
+
+/// The blocks' values of an accepted iterate (after Ceres has copied it into the blocks).
+StartRegistry::Iterate Calibrator::CurrentIterate(int iteration, double cost) const {
+  StartRegistry::Iterate it;
+  it.stage = fitting_stage_;
+  it.iteration = iteration;
+  it.cost = cost;
+  for (const Block& b : blocks_) {
+    if (b.predicted || b.from_calibration) continue;
+    it.x.push_back(b.value);
+    it.span.push_back(b.upper - b.lower);
+  }
+  for (size_t i = 0; i < r_.free.size(); ++i)
+    it.file.push_back(FreeValueFile(static_cast<int>(i), -2));
+  return it;
+}
+
+/// Hands every accepted iterate of a fitting stage to the start's registry and ends the solve when
+/// the start is heading for a minimum an earlier start found.
+class StopCallback : public ceres::IterationCallback {
+ public:
+  explicit StopCallback(std::function<bool(int, double)> record) : record_(std::move(record)) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (s.iteration > 0 && !s.step_is_successful) return ceres::SOLVER_CONTINUE;
+    return record_(s.iteration, s.cost) ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
+                                        : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  std::function<bool(int, double)> record_;
 };
 
 void Calibrator::Validate() {
@@ -906,6 +1073,18 @@ StageResult Calibrator::Solve(const std::string& name, const std::vector<int>& p
   so.max_solver_time_in_seconds = r_.solver.max_time_s;
   ProgressCallback cb(opt_.progress, name);
   so.callbacks.push_back(&cb);
+  const bool watch = slot_.registry && fitting_stage_ >= 0;
+  StopCallback stop([&](int iteration, double cost) {
+    StartRegistry::Iterate it = CurrentIterate(iteration, cost);
+    it.stage_name = name;
+    if (!slot_.registry->Record(slot_.index, std::move(it))) return false;
+    stopped_ = true;
+    return true;
+  });
+  if (watch) {
+    so.update_state_every_iteration = true;
+    so.callbacks.push_back(&stop);
+  }
   if (opt_.progress)
     std::fprintf(opt_.progress,
                  "idisim calibrate: stage \"%s\": %zu points, %d free, %d residuals\n",
@@ -913,6 +1092,9 @@ StageResult Calibrator::Solve(const std::string& name, const std::vector<int>& p
   ceres::Solver::Summary summary;
   if (sr.num_free > 0) {
     ceres::Solve(so, problem.get(), &summary);
+    if (watch && !stopped_)
+      slot_.registry->EndStage(slot_.index, fitting_stage_,
+                               summary.termination_type == ceres::CONVERGENCE);
     sr.termination = ceres::TerminationTypeToString(summary.termination_type);
     sr.message = summary.message;
     sr.iterations = static_cast<int>(summary.iterations.size()) - 1;
@@ -1371,8 +1553,10 @@ CalibrationResult Calibrator::Run() {
     window.reset();
     if (plans[s].window_end_rad)
       window.emplace(&points_, plans[s].points, *plans[s].window_end_rad);
+    fitting_stage_ = static_cast<int>(s);
     result_.stages.push_back(Solve(plans[s].name, plans[s].points, plans[s].free,
                                    plans[s].max_iterations, last && updates == 0));
+    if (stopped_) return Stopped();
   }
   // Reference updates: the fixed part of the IVC state (chamber ratios, residual products) from a
   // steady run with the fitted values, then the last stage again from where it stopped.
@@ -1381,9 +1565,13 @@ CalibrationResult Calibrator::Run() {
     for (int k : pl.points) RefreshReference(&points_[k], false);
     window.reset();
     if (pl.window_end_rad) window.emplace(&points_, pl.points, *pl.window_end_rad);
+    fitting_stage_ = static_cast<int>(plans.size()) + u - 1;
     result_.stages.push_back(Solve(pl.name + " (reference update " + std::to_string(u) + ")",
                                    pl.points, pl.free, pl.max_iterations, u == updates));
+    if (stopped_) return Stopped();
   }
+  fitting_stage_ = -1;
+  FinishFitting();
 
   ParameterTable();
   if (!r_.validate_only) {
@@ -1649,9 +1837,11 @@ std::vector<Recipe> StartRecipes(const Recipe& r) {
   return out;
 }
 
-/// Runs every recipe (silently) on `threads` threads; results in the order of `recipes`. The
-/// first exception (in that order) is rethrown after all have stopped.
+/// Runs every recipe (silently) on `threads` threads, each in its slot of a multi-start search;
+/// results in the order of `recipes`. The first exception (in that order) is rethrown after all
+/// have stopped.
 std::vector<CalibrationResult> RunAll(const std::vector<Recipe>& recipes,
+                                      const std::vector<StartSlot>& slots,
                                       const engine::EngineModel& model,
                                       const engine::MeasurementSet& set, int threads,
                                       std::FILE* progress, const std::vector<std::string>& labels) {
@@ -1667,9 +1857,10 @@ std::vector<CalibrationResult> RunAll(const std::vector<Recipe>& recipes,
       try {
         CalibrationOptions o;
         o.progress = nullptr;
-        Calibrator c(recipes[i], model, set, o);
+        Calibrator c(recipes[i], model, set, o, slots[i]);
         out[i] = c.Run();
       } catch (...) {
+        if (slots[i].registry) slots[i].registry->Finish(slots[i].index);
         errors[i] = std::current_exception();
         next = n;  // an input error is the same for every run: stop handing out work
       }
@@ -1720,11 +1911,14 @@ bool AllUsable(const CalibrationResult& r) {
 }
 
 /// The best of the starts (lowest final cost of a run whose stages are all usable; ties to the
-/// lower index), with every start's record and the warning about distinct minima.
+/// lower index; a start that stopped early is none), with every start's record and the warning
+/// about distinct minima. `registry`: the search's early stops (null: none).
 CalibrationResult PickBest(std::vector<CalibrationResult> runs, const std::vector<Recipe>& recipes,
-                           std::FILE* progress) {
-  int best = 0;
+                           const StartRegistry* registry, std::FILE* progress) {
+  auto stopped = [&](int i) { return registry && registry->Of(i).stopped; };
+  int best = 0;  // start 0 never stops
   for (int i = 1; i < static_cast<int>(runs.size()); ++i) {
+    if (stopped(i)) continue;
     const bool ui = AllUsable(runs[i]), ub = AllUsable(runs[best]);
     if ((ui && !ub) || (ui == ub && runs[i].final_cost < runs[best].final_cost)) best = i;
   }
@@ -1741,7 +1935,7 @@ CalibrationResult PickBest(std::vector<CalibrationResult> runs, const std::vecto
       ++nf;
     }
   noise = nf ? noise / nf : 0;
-  int distinct_close = 0;
+  int distinct_close = 0, stopped_count = 0;
   for (int i = 0; i < static_cast<int>(runs.size()); ++i) {
     const CalibrationResult& ri = i == best ? out : runs[i];
     StartResult sr;
@@ -1756,6 +1950,15 @@ CalibrationResult PickBest(std::vector<CalibrationResult> runs, const std::vecto
     sr.final_cost = ri.final_cost;
     sr.usable = AllUsable(ri);
     sr.status = !sr.usable ? "unusable" : ri.status;
+    if (stopped(i)) {
+      const StartRegistry::Decision& d = registry->Of(i);
+      sr.values = d.at.file;
+      sr.final_cost = d.at.cost;
+      sr.usable = false;
+      sr.status = "stopped";
+      sr.stopped = StartResult::Stop{d.joins, d.at.stage_name, d.at.iteration};
+      ++stopped_count;
+    }
     if (i != best && sr.usable) {
       for (size_t k = 0; k < vb.size(); ++k) {
         double se = 0;
@@ -1792,8 +1995,10 @@ CalibrationResult PickBest(std::vector<CalibrationResult> runs, const std::vecto
     out.warnings.push_back(w);
   }
   if (progress) {
-    std::fprintf(progress, "idisim calibrate: best of %zu starts: start %d, cost %.6e\n",
-                 runs.size(), best, out.final_cost);
+    std::fprintf(progress,
+                 "idisim calibrate: best of %zu starts: start %d, cost %.6e (%d stopped early, "
+                 "heading for an earlier start's minimum)\n",
+                 runs.size(), best, out.final_cost, stopped_count);
     for (const auto& w : out.warnings)
       std::fprintf(progress, "idisim calibrate: warning: %s\n", w.c_str());
   }
@@ -1856,16 +2061,24 @@ CalibrationResult Calibrate(const Recipe& recipe, const engine::EngineModel& mod
                         std::to_string(fired.size()) + ")");
     for (size_t i = 0; i < fired.size(); ++i) fold_points[i % folds].push_back(fired[i]);
   }
-  // Every run (start × fold) in one pool.
+  // Every run (start × fold) in one pool; the starts of each search share a registry for the
+  // early stop.
   std::vector<Recipe> jobs;
   std::vector<std::string> labels;
+  std::vector<StartSlot> slots;
   std::vector<std::pair<size_t, size_t>> chunks;  // [begin, end) of each fold's starts
+  std::vector<std::unique_ptr<StartRegistry>> registries;
   auto add = [&](const Recipe& base, const std::string& what) {
     const auto rs = StartRecipes(base);
     chunks.emplace_back(jobs.size(), jobs.size() + rs.size());
+    registries.push_back(rs.size() > 1 && recipe.multistart.stop_early
+                             ? std::make_unique<StartRegistry>(static_cast<int>(rs.size()),
+                                                               recipe.multistart.stop_tolerance)
+                             : nullptr);
     for (size_t s = 0; s < rs.size(); ++s) {
       jobs.push_back(rs[s]);
       labels.push_back(what + (rs.size() > 1 ? " start " + std::to_string(s) : ""));
+      slots.push_back({registries.back().get(), static_cast<int>(s)});
     }
   };
   add(recipe, "fit");
@@ -1879,7 +2092,8 @@ CalibrationResult Calibrate(const Recipe& recipe, const engine::EngineModel& mod
                  jobs.size(), std::max(1, recipe.multistart.starts),
                  folds ? (", " + std::to_string(folds) + "-fold cross-validation").c_str() : "",
                  std::min<int>(threads, static_cast<int>(jobs.size())));
-  std::vector<CalibrationResult> all = RunAll(jobs, model, set, threads, options.progress, labels);
+  std::vector<CalibrationResult> all =
+      RunAll(jobs, slots, model, set, threads, options.progress, labels);
   auto chunk = [&](size_t c) {
     std::vector<CalibrationResult> rs;
     std::vector<Recipe> rc;
@@ -1890,10 +2104,11 @@ CalibrationResult Calibrate(const Recipe& recipe, const engine::EngineModel& mod
     return std::make_pair(std::move(rs), std::move(rc));
   };
   auto [main_runs, main_recipes] = chunk(0);
-  CalibrationResult out = PickBest(std::move(main_runs), main_recipes, options.progress);
+  CalibrationResult out =
+      PickBest(std::move(main_runs), main_recipes, registries[0].get(), options.progress);
   for (int f = 0; f < folds; ++f) {
     auto [runs, recipes] = chunk(f + 1);
-    CalibrationResult rf = PickBest(std::move(runs), recipes, nullptr);
+    CalibrationResult rf = PickBest(std::move(runs), recipes, registries[f + 1].get(), nullptr);
     FoldResult fr;
     fr.fold = f + 1;
     fr.held_out = fold_points[f];

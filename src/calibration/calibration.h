@@ -121,9 +121,17 @@ struct StartResult {
   std::vector<double> values;   ///< fitted, file units
   double final_cost = 0;
   bool usable = false;
-  std::string status;     ///< "ok", "failed" (a gate) or "unusable" (a stage failed)
+  /// "ok", "failed" (a gate), "unusable" (a stage failed) or "stopped" (early stop: heading for
+  /// the minimum of an earlier start; `values` and `final_cost` are where it stopped)
+  std::string status;
   bool distinct = false;  ///< another minimum: parameters > 3 σ of the best from the best's
   double prediction_rms_bar = 0;  ///< RMS of its model traces − the best's, fitted points
+  struct Stop {
+    int joins = -1;     ///< the earlier start whose minimum it was heading for
+    std::string stage;  ///< the stage it stopped in
+    int iteration = 0;  ///< the Ceres iteration of that stage
+  };
+  std::optional<Stop> stopped;
 };
 
 /// One fold of a cross-validation: the points held out and their figures (predicted).

@@ -118,6 +118,10 @@ struct GateSpec {
   double max_relative_sigma = 0.5;
 };
 
+/// Early stop of a multi-start search: the cost of a stopping iterate lies between the earlier
+/// start's cost at the end of the same stage and this multiple of it.
+inline constexpr double kStopCostRatio = 1.05;
+
 /// Multi-start global search: the staged fit from `starts` points of a design over the free
 /// parameters' bounds (start 0 is the recipe's own initial values).
 struct MultiStartSpec {
@@ -125,6 +129,11 @@ struct MultiStartSpec {
   std::string design = "sobol";  ///< "sobol" or "lhs"
   unsigned long long seed = 1;
   int threads = 0;  ///< 0: all cores
+  /// Early stop: a start stops when every parameter (nuisances too) lies within stop_tolerance of
+  /// its bound span of where an earlier, completed start ended the same stage (calibration.cpp,
+  /// StartRegistry; docs/calibration.md).
+  bool stop_early = true;
+  double stop_tolerance = 0.01;
 };
 
 /// Where a point's closed cycle starts: kReference, the state at IVC of a steady run made once per

@@ -13,6 +13,7 @@
 #include "core/errors.h"
 #include "core/units.h"
 #include "io/outputs.h"
+#include "io/text.h"
 #include "io/version.h"
 
 namespace idisim::io {
@@ -220,22 +221,44 @@ Json MultiStartJson(const CalibrationResult& r, const Recipe& recipe) {
   for (const auto& f : recipe.free) names.push_back(f.name);
   j["parameters"] = names;
   Json runs = Json::array();
-  int distinct = 0;
+  int distinct = 0, stopped = 0;
   for (const auto& s : r.starts) {
     Json init = Json::array(), val = Json::array();
     for (double x : s.initial) init.push_back(Num(x));
     for (double x : s.values) val.push_back(Num(x));
-    runs.push_back({{"start", s.index},
-                    {"final_cost", Num(s.final_cost)},
-                    {"status", s.status},
-                    {"initial", init},
-                    {"values", val},
-                    {"distinct_minimum", s.distinct},
-                    {"prediction_rms_vs_best_bar", Num(s.prediction_rms_bar)}});
+    Json run = {{"start", s.index},
+                {"final_cost", Num(s.final_cost)},
+                {"status", s.status},
+                {"initial", init},
+                {"values", val},
+                {"distinct_minimum", s.distinct},
+                {"prediction_rms_vs_best_bar", Num(s.prediction_rms_bar)}};
+    if (s.stopped) {
+      run["stopped"] = {{"joins_start", s.stopped->joins},
+                        {"stage", s.stopped->stage},
+                        {"iteration", s.stopped->iteration},
+                        {"cost", Num(s.final_cost)}};
+      run.erase("final_cost");
+      run.erase("prediction_rms_vs_best_bar");
+      ++stopped;
+    }
+    runs.push_back(run);
     distinct += s.distinct ? 1 : 0;
   }
   j["runs"] = runs;
   j["distinct_minima"] = distinct;
+  j["stopped_early"] = stopped;
+  if (recipe.multistart.stop_early)
+    j["stop_rule"] =
+        "a start stops at the first accepted iterate of a fitting stage whose parameters "
+        "(nuisances included) all lie within " +
+        FormatG(recipe.multistart.stop_tolerance, 10) +
+        " of their bound span (ln v on a log scale; without finite bounds of max(1, |v|)) of "
+        "where a completed earlier start ended the same stage by convergence, at a cost between "
+        "that start's cost there and " +
+        FormatG(calibration::kStopCostRatio, 10) +
+        " times it; applied in start order, whatever the threads. The "
+        "values of a stopped start and its stopped/cost are where it stopped (a stage's cost)";
   j["definition"] =
       "start 0: the recipe's initial values; start s: point s of the design over the free "
       "parameters' bounds (log scale: uniform in ln v). distinct_minimum: some parameter more "

@@ -318,6 +318,16 @@ struct MultiStartDoc {
              &m.seed);
     a->Visit(Key("threads").Range(0, 256).Default(m.threads).Doc("threads (0: all cores)"),
              &m.threads);
+    a->Visit(Key("stop_early")
+                 .Default(m.stop_early)
+                 .Doc("stop a start heading for the minimum of an earlier, completed start"),
+             &m.stop_early);
+    a->Visit(Key("stop_tolerance")
+                 .Range(1e-6, 0.5)
+                 .Default(m.stop_tolerance)
+                 .Doc("early stop: every parameter within this share of its bound span "
+                      "(ln v on a log scale) of the earlier start's end of the same stage"),
+             &m.stop_tolerance);
   }
 };
 

@@ -34,8 +34,8 @@ idisim::engine::EngineModel Truth() {
 }
 
 /// One session: every trace with the same TDC shift (+0.5°, a whole sample) and its own sensor
-/// offset; noise-free.
-idisim::engine::MeasurementSet SessionSet() {
+/// offset; noise-free, or with white noise of `noise_bar`.
+idisim::engine::MeasurementSet SessionSet(double noise_bar = 0) {
   const auto truth = Truth();
   idisim::engine::MeasurementSet set;
   set.name = "synthetic";
@@ -45,8 +45,10 @@ idisim::engine::MeasurementSet SessionSet() {
   const std::pair<const char*, double> pts[] = {
       {"motored", 0.0}, {"12mg", 12e-6}, {"20mg", 20e-6}, {"30mg", 30e-6}};
   double offset = 0.3;
+  so.noise_bar = noise_bar;
   for (const auto& [name, fuel] : pts) {
     so.sensor_offset_bar = offset;
+    ++so.seed;
     offset -= 0.2;
     set.points.push_back(idisim::test::SyntheticPoint(truth, name, fuel, so));
     set.points.back().session = "bench-1";
@@ -245,8 +247,70 @@ TEST_CASE("multi-start: every start is reported and the result is the same on 1 
     CHECK(r1.starts[i].initial[0] <= 1);
     CHECK(r1.starts[i].initial[0] != r1.starts[i - 1].initial[0]);
   }
-  // The best is the lowest cost of the starts.
-  for (const auto& s : r1.starts) CHECK(r1.final_cost <= s.final_cost);
+  // The best is the lowest cost of the starts that ran to their end.
+  for (const auto& s : r1.starts)
+    if (!s.stopped) CHECK(r1.final_cost <= s.final_cost);
+}
+
+TEST_CASE(
+    "multi-start early stop: starts heading for an earlier start's minimum stop, in start order "
+    "whatever the threads, and the best fit is the one without the stop",
+    "[calibration][predict][multistart]") {
+  // Noisy traces: the minimum's cost is the noise's, and every start reaches it.
+  auto set = SessionSet(0.05);
+  set.points.erase(set.points.begin() + 1, set.points.begin() + 3);
+  const std::string recipe = std::string(R"({"model": "m", "measurements": "s", "free": [
+          {"pointer": "/combustion/prechamber/K1", "lower": 0.005, "upper": 0.05, "scale": "log"},
+          {"pointer": "/heat_transfer/main/a", "lower": 0.2, "upper": 0.8}],
+          "multistart": {"starts": 6, "threads": THREADS, "stop_early": STOP},
+          "solver": {"max_iterations": 100, "reference_updates": 0}})");
+  auto with = [&](const char* t, const char* stop) {
+    std::string s = recipe;
+    s.replace(s.find("THREADS"), 7, t);
+    s.replace(s.find("STOP"), 4, stop);
+    return Fit(set, s);
+  };
+  const auto full = with("2", "false"), r1 = with("1", "true"), r2 = with("2", "true");
+  REQUIRE(full.starts.size() == 6);
+  REQUIRE(r1.starts.size() == 6);
+  REQUIRE(r2.starts.size() == 6);
+  // Without the stop every start runs to its end; these all reach one minimum, so with it the
+  // later starts stop on an earlier one (start 0 never stops).
+  for (const auto& s : full.starts) CHECK_FALSE(s.stopped);
+  CHECK_FALSE(r1.starts[0].stopped);
+  int stopped = 0;
+  for (int i = 0; i < 6; ++i) {
+    const auto& a = r1.starts[i];
+    const auto& b = r2.starts[i];
+    REQUIRE(a.stopped.has_value() == b.stopped.has_value());
+    // Bit for bit on 1 or 2 threads: who stops, where, on whose minimum, at which values.
+    CHECK(a.status == b.status);
+    CHECK(a.values == b.values);
+    CHECK(a.final_cost == b.final_cost);
+    if (!a.stopped) continue;
+    ++stopped;
+    CHECK(a.status == "stopped");
+    CHECK(a.stopped->joins == b.stopped->joins);
+    CHECK(a.stopped->iteration == b.stopped->iteration);
+    REQUIRE(a.stopped->joins >= 0);
+    REQUIRE(a.stopped->joins < i);
+    const auto& j = r1.starts[a.stopped->joins];
+    CHECK_FALSE(j.stopped);
+    // Within 1 % of the span of ln K1 (0.005-0.05) and of a (0.2-0.8) of where that start ended,
+    // at a cost between its and 1.05 times its.
+    CHECK(std::fabs(std::log(a.values[0] / j.values[0])) <= 0.01 * std::log(10.0) + 1e-12);
+    CHECK(std::fabs(a.values[1] - j.values[1]) <= 0.01 * 0.6 + 1e-12);
+    CHECK(a.final_cost >= j.final_cost);
+    CHECK(a.final_cost <= 1.05 * j.final_cost);
+  }
+  CHECK(stopped >= 3);
+  // The best is a start that ran to its end, and the same fit as without the stop.
+  CHECK_FALSE(r1.starts[r1.best_start].stopped);
+  CHECK(r1.best_start == full.best_start);
+  CHECK(r1.final_cost == full.final_cost);
+  CHECK(r1.parameters.size() == full.parameters.size());
+  for (size_t k = 0; k < r1.parameters.size() && k < full.parameters.size(); ++k)
+    CHECK(r1.parameters[k].value == full.parameters[k].value);
 }
 
 TEST_CASE("cross-validation predicts every fired fitted point once", "[calibration][predict][cv]") {
