@@ -296,8 +296,8 @@ ceres::LinearSolverType LinearSolver(const std::string& s) {
 /// (the fit, or one fold) share a registry. A start stops at the first accepted iterate of a
 /// fitting stage whose parameters (model and nuisance) all lie within stop_tolerance of their
 /// bound span (stored space: ln v on a log scale; no finite bounds: of max(1, |v|)) of where a
-/// completed earlier start ended the same stage by convergence, with a cost between that start's
-/// cost there and kStopCostRatio times it.
+/// completed earlier start ended the same stage by convergence, with a cost within kStopCostShare
+/// of that start's cost there.
 /// The rule is applied in start order to each start's recorded iterates once every earlier start
 /// is decided, so which starts stop, where and on whose minimum does not depend on the threads or
 /// their timing; a running start stops at once when the rule already holds against a decided one.
@@ -382,9 +382,9 @@ class StartRegistry {
       }
       if (o.decision.stopped || static_cast<int>(o.stage_end.size()) <= it.stage) continue;
       const Iterate& e = o.stage_end[it.stage];
-      // Below that start's cost it is already past its minimum, not heading for it.
-      if (!e.converged || e.x.size() != it.x.size() || !(it.cost >= e.cost) ||
-          !(it.cost <= kStopCostRatio * e.cost))
+      // Far below that start's cost it is past its minimum, not heading for it.
+      if (!e.converged || e.x.size() != it.x.size() ||
+          !(std::fabs(it.cost - e.cost) <= kStopCostShare * e.cost))
         continue;
       bool near = true;
       for (size_t b = 0; b < it.x.size() && near; ++b) {

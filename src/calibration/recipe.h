@@ -118,9 +118,9 @@ struct GateSpec {
   double max_relative_sigma = 0.5;
 };
 
-/// Early stop of a multi-start search: the cost of a stopping iterate lies between the earlier
-/// start's cost at the end of the same stage and this multiple of it.
-inline constexpr double kStopCostRatio = 1.05;
+/// Early stop of a multi-start search: the cost of a stopping iterate lies within this share of
+/// the earlier start's cost at the end of the same stage.
+inline constexpr double kStopCostShare = 0.05;
 
 /// Multi-start global search: the staged fit from `starts` points of a design over the free
 /// parameters' bounds (start 0 is the recipe's own initial values).

@@ -254,10 +254,9 @@ Json MultiStartJson(const CalibrationResult& r, const Recipe& recipe) {
         "(nuisances included) all lie within " +
         FormatG(recipe.multistart.stop_tolerance, 10) +
         " of their bound span (ln v on a log scale; without finite bounds of max(1, |v|)) of "
-        "where a completed earlier start ended the same stage by convergence, at a cost between "
-        "that start's cost there and " +
-        FormatG(calibration::kStopCostRatio, 10) +
-        " times it; applied in start order, whatever the threads. The "
+        "where a completed earlier start ended the same stage by convergence, at a cost within " +
+        FormatG(calibration::kStopCostShare, 10) +
+        " of that start's cost there; applied in start order, whatever the threads. The "
         "values of a stopped start and its stopped/cost are where it stopped (a stage's cost)";
   j["definition"] =
       "start 0: the recipe's initial values; start s: point s of the design over the free "
