@@ -40,6 +40,32 @@ std::string UtcNow() {
 using io::CellText;
 using io::Json;
 
+// report.html's table of a multi-start search: every start's status, cost and, for one that
+// stopped early, whose minimum it was heading for.
+void MultiStartTable(io::HtmlReport* h, const Json& report) {
+  if (!report.contains("multistart")) return;
+  const Json& ms = report["multistart"];
+  h->Heading("Multi-start search");
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& run : ms["runs"]) {
+    const bool stopped = run.contains("stopped");
+    const Json none;
+    rows.push_back({CellText(run["start"]), CellText(run["status"]),
+                    CellText(stopped ? run["stopped"]["cost"] : run["final_cost"]),
+                    stopped ? CellText(run["stopped"]["joins_start"]) : "",
+                    stopped ? CellText(run["stopped"]["stage"]) + ", iteration " +
+                                  CellText(run["stopped"]["iteration"])
+                            : "",
+                    CellText(run.value("distinct_minimum", none))});
+  }
+  h->Table({"start", "status", "cost (stopped: where it stopped)", "heading for start's minimum",
+            "stopped in", "distinct minimum"},
+           rows,
+           "best: start " + CellText(ms["best_start"]) + "; " + CellText(ms["stopped_early"]) +
+               " stopped early" +
+               (ms.contains("stop_rule") ? " (" + ms["stop_rule"].get<std::string>() + ")" : ""));
+}
+
 // report.html of a calibration: the verdict, the inputs, the per-point fit with its plots, the
 // parameters with sigma and their correlations, identifiability warnings and the stages.
 std::string CalibrationHtml(const Json& report, const calibration::Recipe& recipe,
@@ -153,6 +179,7 @@ std::string CalibrationHtml(const Json& report, const calibration::Recipe& recip
                     CellText(st["usable"]), CellText(st["message"])});
   h.Table({"stage", "termination", "iterations", "initial cost", "final cost", "usable", "message"},
           rows);
+  MultiStartTable(&h, report);
   h.Heading("Fit of each point");
   if (no_plot) {
     h.Note("no plots: the run was made with --no-plot");

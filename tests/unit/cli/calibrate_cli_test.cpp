@@ -258,3 +258,42 @@ TEST_CASE("calibrate: a fit that fails a gate exits 3 with the report only",
   CHECK(cal.at("provenance").at("status") == "failed");
   CHECK_FALSE(cal.at("provenance").at("failures").empty());
 }
+
+TEST_CASE(
+    "calibrate --starts: report.json and report.html give every start, the early stops "
+    "with whose minimum they were heading for",
+    "[cli][calibration][multistart]") {
+  const fs::path out = FreshDir("calibrate_e6_starts");
+  std::string err;
+  REQUIRE(RunCli("calibrate calibration/ricardo-e6/steady.json --starts 4 -j 2 --no-plot --out " +
+                     out.string(),
+                 &err) == 0);
+  INFO(err);
+  const auto report = ReadJson(out / "report.json");
+  const auto& ms = report.at("multistart");
+  REQUIRE(ms.at("runs").size() == 4);
+  CHECK(ms.at("stop_rule").get<std::string>().find("within 0.01 of their bound span") !=
+        std::string::npos);
+  int stopped = 0;
+  for (const auto& run : ms.at("runs")) {
+    if (!run.contains("stopped")) {
+      CHECK(run.at("status") != "stopped");
+      continue;
+    }
+    ++stopped;
+    CHECK(run.at("status") == "stopped");
+    CHECK_FALSE(run.contains("final_cost"));  // its cost is where it stopped, a stage's
+    const int j = run.at("stopped").at("joins_start").get<int>();
+    REQUIRE(j >= 0);
+    REQUIRE(j < run.at("start").get<int>());
+    CHECK_FALSE(ms.at("runs").at(j).contains("stopped"));
+  }
+  // The E-6 starts reach one minimum (docs/performance.md): the later ones stop.
+  CHECK(stopped >= 1);
+  CHECK(ms.at("stopped_early") == stopped);
+  CHECK_FALSE(ms.at("runs").at(ms.at("best_start").get<int>()).contains("stopped"));
+  std::ifstream html(out / "report.html");
+  const std::string page((std::istreambuf_iterator<char>(html)), std::istreambuf_iterator<char>());
+  CHECK(page.find("Multi-start search") != std::string::npos);
+  CHECK(page.find("heading for start") != std::string::npos);
+}
