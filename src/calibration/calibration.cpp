@@ -340,10 +340,14 @@ class StartRegistry {
     if (stage < static_cast<int>(r.stage_end.size())) r.stage_end[stage].converged = converged;
   }
 
-  /// Start s has finished (run to its end or stopped): decides every start that can be.
-  void Finish(int s) {
+  /// Start s has finished (run to its end, stopped, or failed with an exception; `usable`: every
+  /// fitting stage usable, so that its stage ends are minima others may join): decides every
+  /// start that can be, and drops the iterates of those decided.
+  void Finish(int s, bool usable) {
     std::lock_guard<std::mutex> lock(mu_);
+    if (runs_[s].finished) return;
     runs_[s].finished = true;
+    runs_[s].usable = usable;
     while (next_ < static_cast<int>(runs_.size()) && runs_[next_].finished) {
       Run& r = runs_[next_];
       for (const Iterate& it : r.iterates) {
@@ -356,6 +360,7 @@ class StartRegistry {
         }
       }
       r.decided = true;
+      std::vector<Iterate>().swap(r.iterates);
       ++next_;
     }
   }
@@ -367,7 +372,7 @@ class StartRegistry {
   struct Run {
     std::vector<Iterate> iterates;
     std::vector<Iterate> stage_end;
-    bool finished = false, decided = false;
+    bool finished = false, decided = false, usable = false;
     Decision decision;
   };
 
@@ -380,7 +385,8 @@ class StartRegistry {
         if (live) continue;
         throw std::logic_error("StartRegistry: start " + std::to_string(j) + " undecided");
       }
-      if (o.decision.stopped || static_cast<int>(o.stage_end.size()) <= it.stage) continue;
+      if (o.decision.stopped || !o.usable || static_cast<int>(o.stage_end.size()) <= it.stage)
+        continue;
       const Iterate& e = o.stage_end[it.stage];
       // Far below that start's cost it is past its minimum, not heading for it.
       if (!e.converged || e.x.size() != it.x.size() ||
@@ -479,10 +485,14 @@ class Calibrator {
     FinishFitting();
     ParameterTable();
     result_.status = "stopped";
+    result_.final_cost = kInf;  // no result: never the best
     return result_;
   }
   void FinishFitting() {
-    if (slot_.registry) slot_.registry->Finish(slot_.index);
+    if (!slot_.registry) return;
+    bool usable = true;
+    for (const auto& st : result_.stages) usable = usable && st.usable;
+    slot_.registry->Finish(slot_.index, usable && !stopped_);
   }
 };
 
@@ -1860,7 +1870,7 @@ std::vector<CalibrationResult> RunAll(const std::vector<Recipe>& recipes,
         Calibrator c(recipes[i], model, set, o, slots[i]);
         out[i] = c.Run();
       } catch (...) {
-        if (slots[i].registry) slots[i].registry->Finish(slots[i].index);
+        if (slots[i].registry) slots[i].registry->Finish(slots[i].index, false);
         errors[i] = std::current_exception();
         next = n;  // an input error is the same for every run: stop handing out work
       }
@@ -1886,6 +1896,9 @@ std::vector<CalibrationResult> RunAll(const std::vector<Recipe>& recipes,
   for (int t = 1; t < nt; ++t) pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
+  // (An exception a start meets after its decided stop point, running on while the start it
+  // joins was undecided, fails the run here where one thread would not have met it; the
+  // exceptions raised today are input errors, before the first stage.)
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
   return out;
@@ -1918,7 +1931,7 @@ CalibrationResult PickBest(std::vector<CalibrationResult> runs, const std::vecto
   auto stopped = [&](int i) { return registry && registry->Of(i).stopped; };
   int best = 0;  // start 0 never stops
   for (int i = 1; i < static_cast<int>(runs.size()); ++i) {
-    if (stopped(i)) continue;
+    if (stopped(i) || runs[i].status == "stopped") continue;
     const bool ui = AllUsable(runs[i]), ub = AllUsable(runs[best]);
     if ((ui && !ub) || (ui == ub && runs[i].final_cost < runs[best].final_cost)) best = i;
   }

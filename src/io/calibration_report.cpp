@@ -253,10 +253,11 @@ Json MultiStartJson(const CalibrationResult& r, const Recipe& recipe) {
         "a start stops at the first accepted iterate of a fitting stage whose parameters "
         "(nuisances included) all lie within " +
         FormatG(recipe.multistart.stop_tolerance, 10) +
-        " of their bound span (ln v on a log scale; without finite bounds of max(1, |v|)) of "
-        "where a completed earlier start ended the same stage by convergence, at a cost within " +
-        FormatG(calibration::kStopCostShare, 10) +
-        " of that start's cost there; applied in start order, whatever the threads. The "
+        " of their bound span (ln v on a log scale; without two finite bounds, of max(1, |v|) of "
+        "the other start's value) of where an earlier start whose fitting stages were all usable "
+        "ended the same stage by convergence, at a cost within " +
+        FormatG(100 * calibration::kStopCostShare, 10) +
+        " % of that start's cost there; applied in start order, whatever the threads. The "
         "values of a stopped start and its stopped/cost are where it stopped (a stage's cost)";
   j["definition"] =
       "start 0: the recipe's initial values; start s: point s of the design over the free "

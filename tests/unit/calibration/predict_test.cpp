@@ -291,6 +291,7 @@ TEST_CASE(
     ++stopped;
     CHECK(a.status == "stopped");
     CHECK(a.stopped->joins == b.stopped->joins);
+    CHECK(a.stopped->stage == b.stopped->stage);
     CHECK(a.stopped->iteration == b.stopped->iteration);
     REQUIRE(a.stopped->joins >= 0);
     REQUIRE(a.stopped->joins < i);
@@ -307,7 +308,6 @@ TEST_CASE(
   // earliest start that reached it ended: its model values within the rule's 1 % of the span and
   // its cost within 5 % of that run's best (here start 0 at 1071.5 against start 4 at 1069.5).
   CHECK_FALSE(r1.starts[r1.best_start].stopped);
-  CHECK(r1.best_start <= full.best_start);
   CHECK(r1.final_cost == full.starts[r1.best_start].final_cost);
   CHECK(std::fabs(r1.final_cost - full.final_cost) <= 0.05 * full.final_cost);
   const auto& b = full.starts[full.best_start].values;

@@ -296,4 +296,11 @@ TEST_CASE(
   const std::string page((std::istreambuf_iterator<char>(html)), std::istreambuf_iterator<char>());
   CHECK(page.find("Multi-start search") != std::string::npos);
   CHECK(page.find("heading for start") != std::string::npos);
+  // On one thread the same starts stop at the same iterates of the same stages (three stages
+  // and a reference update here), with the same values: the stops are decided in start order.
+  const fs::path one = FreshDir("calibrate_e6_starts_j1");
+  REQUIRE(RunCli("calibrate calibration/ricardo-e6/steady.json --starts 4 -j 1 --no-plot --out " +
+                     one.string(),
+                 &err) == 0);
+  CHECK(ReadJson(one / "report.json").at("multistart") == ms);
 }
