@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The benchmarks of docs/performance.md in one command: cycles per second of the cycle model
 # (double and Jet), real-time factor of the nominal single- and four-cylinder transients, and the
-# wall time of the E-6 calibration and of the warm governor fit. Each timed run is repeated REPS
-# times (default 3); the table gives the best and the worst (wall-clock time on a shared machine is
+# wall time of the E-6 calibration (one start, and 16 starts on two threads) and of the warm
+# governor fit. Each timed run is repeated REPS times (default 3); the table gives the best and the worst (wall-clock time on a shared machine is
 # noisy upwards only). Benchmarks, not tests: nothing here passes or fails on a time.
 #
 # With --against REV a reference build of git revision REV (a worktree and a Release build of the
@@ -14,7 +14,7 @@
 # Usage: scripts/benchmark.sh [OUT] [REPS] [--against REV]
 #   OUT default results/benchmark in the repository (a relative OUT is taken from the current
 #   directory). Writes OUT/benchmark.json and prints a Markdown table. Needs the built CLI
-#   (scripts/setup.sh). About 30 s with REPS = 3, twice that with --against (plus the reference
+#   (scripts/setup.sh). About 75 s with REPS = 3, twice that with --against (plus the reference
 #   build the first time, about 6 min on 2 cores).
 set -euo pipefail
 CALLER=$PWD  # relative paths given on the command line are taken from the caller's directory
@@ -123,6 +123,9 @@ items = [
     {"label": "calibration wall time, E-6 (5 points), s", "kind": "wall",
      "args": ["calibrate", "calibration/ricardo-e6/steady.json", "--no-plot", "--out", "DIR"], "higher": False,
      "command": "idisim calibrate calibration/ricardo-e6/steady.json --no-plot --out DIR"},
+    {"label": "calibration wall time, E-6, 16 starts, -j 2, s", "kind": "wall",
+     "args": ["calibrate", "calibration/ricardo-e6/steady.json", "--starts", "16", "-j", "2", "--no-plot", "--out", "DIR"], "higher": False,
+     "command": "idisim calibrate calibration/ricardo-e6/steady.json --starts 16 -j 2 --no-plot --out DIR"},
     {"label": "governor fit wall time, warm start, s", "kind": "wall",
      "args": ["fit-governor", "calibration/ricardo-e6/governor.json", "--starts", "1", "--out", "DIR"], "higher": False,
      "command": "idisim fit-governor calibration/ricardo-e6/governor.json --starts 1 --out DIR"},
