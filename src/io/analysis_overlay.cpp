@@ -94,13 +94,15 @@ f = %CSV%
 set key top left
 set xrange [-40:100]
 set ylabel 'apparent heat-release rate [J/deg]'
-plot f using 1:2 with lines lw 2 title 'measured', f using 1:3 with lines lw 2 dt 2 title 'model'
+plot f using "theta_deg":"hrr_measured_J_deg" with lines lw 2 title 'measured', \
+     f using "theta_deg":"hrr_model_J_deg" with lines lw 2 dt 2 title 'model'
 )";
   if (with_mfb)
     tmpl += R"(set xlabel 'crank angle [deg], 0 = firing TDC'
 set ylabel 'mass fraction burned [-]'
 set yrange [-0.05:1.05]
-plot f using 1:6 with lines lw 2 title 'measured', f using 1:7 with lines lw 2 dt 2 title 'model'
+plot f using "theta_deg":"mfb_measured" with lines lw 2 title 'measured', \
+     f using "theta_deg":"mfb_model" with lines lw 2 dt 2 title 'model'
 unset multiplot
 )";
   return FillTemplate(tmpl, {{"%PNG%", GnuplotQuoted(png_name)},

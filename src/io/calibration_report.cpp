@@ -634,17 +634,19 @@ std::string PointPlotScript(const PointMetrics& p, const std::string& csv_name,
   s += "set output '" + png_name + "'\n";
   s += "set multiplot layout 2,1 title " + GnuplotQuoted(title) + "\n";
   s += "set grid\nset key top right\nset ylabel 'pressure [bar]'\n";
-  s += "plot '" + csv_name +
-       "' using 1:2 with lines lw 2 title 'measured (pegged, TDC-corrected)', \\\n";
-  s += "     '" + csv_name + "' using 1:3 with lines lw 2 dt 2 title 'model'";
-  if (pre) {
-    s +=
-        ", \\\n     '" + csv_name + "' using 1:5 with lines lw 1 title 'measured prechamber', \\\n";
-    s += "     '" + csv_name + "' using 1:6 with lines lw 1 dt 2 title 'model prechamber'";
-  }
+  // Columns by their PointCsv names.
+  const auto curve = [&](const char* col, const char* style, const char* what) {
+    return "'" + csv_name + "' using \"theta_deg\":\"" + col + "\" with lines " + style +
+           " title '" + what + "'";
+  };
+  s += "plot " + curve("p_measured_bar", "lw 2", "measured (pegged, TDC-corrected)") +
+       ", \\\n     " + curve("p_model_bar", "lw 2 dt 2", "model");
+  if (pre)
+    s += ", \\\n     " + curve("p_pre_measured_bar", "lw 1", "measured prechamber") +
+         ", \\\n     " + curve("p_pre_model_bar", "lw 1 dt 2", "model prechamber");
   s += "\nset xlabel 'crank angle [deg], 0 = firing TDC'\nset ylabel 'model - measured [bar]'\n";
-  s += "plot '" + csv_name + "' using 1:4 with lines lw 2 title 'main chamber'";
-  if (pre) s += ", \\\n     '" + csv_name + "' using 1:7 with lines lw 1 title 'prechamber'";
+  s += "plot " + curve("residual_bar", "lw 2", "main chamber");
+  if (pre) s += ", \\\n     " + curve("residual_pre_bar", "lw 1", "prechamber");
   s += "\nunset multiplot\n";
   return s;
 }

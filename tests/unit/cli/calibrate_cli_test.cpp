@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <regex>
 #include <string>
 
 #include "engine/steady.h"
@@ -31,6 +32,17 @@ TEST_CASE("calibrate: the E-6 recipe writes a calibrated model, a report and plo
   REQUIRE(fs::exists(out / "report.json"));
   CHECK(fs::exists(out / "plots" / "load100.csv"));
   CHECK(fs::exists(out / "plots" / "load100.gp"));
+  // The plot scripts name the columns they plot (issue 26 item 4), both chambers' pressures and
+  // residuals and the heat-release overlay.
+  for (const char* f : {"load100.gp", "load100_heat_release.gp"}) {
+    std::ifstream gp(out / "plots" / f);
+    const std::string script((std::istreambuf_iterator<char>(gp)), {});
+    INFO(f);
+    CHECK(script.find("using \"theta_deg\":\"") != std::string::npos);
+    CHECK_FALSE(std::regex_search(script, std::regex("using [0-9]")));
+    if (std::string(f) == "load100.gp")
+      CHECK(script.find("\"residual_pre_bar\"") != std::string::npos);
+  }
 
   // The calibrated model loads and runs.
   const auto m = idisim::io::LoadModel((out / "calibrated.json").string());
