@@ -106,7 +106,10 @@ io::CsvTable CyclesCsv(const transient::TransientResult& r, bool prechamber) {
 // differs from the model's base values are drawn thick and named in the key.
 std::string MultiPlot(const std::string& title, const std::vector<std::string>& names) {
   const int n = static_cast<int>(names.size());
-  const int base = 22;  // first per-cylinder column (1-based) in cycles.csv
+  // Columns of cycles.csv by name (CyclesCsv).
+  const auto curve = [](const std::string& col, const std::string& style, const std::string& what) {
+    return "'cycles.csv' using \"cycle\":\"" + col + "\" with " + style + " title '" + what + "'";
+  };
   std::string s =
       "# gnuplot script written by idisim transient; data: cycles.csv\n"
       "set datafile separator ','\nset terminal pngcairo size 1200,1400 noenhanced\n"
@@ -114,27 +117,27 @@ std::string MultiPlot(const std::string& title, const std::vector<std::string>& 
       io::GnuplotQuoted(title) +
       "\n"
       "set grid\nset key top right\nset xlabel 'cycle (0 = load change)'\n"
-      "set ylabel 'speed [rpm]'\nplot 'cycles.csv' using 1:3 with linespoints pt 7 ps 0.4 "
-      "title 'mean speed'\n"
-      "set ylabel 'torque [N m]'\nplot 'cycles.csv' using 1:6 with lines lw 2 title 'engine "
-      "(brake)', 'cycles.csv' using 1:8 with lines lw 2 dt 2 title 'load'\n"
-      "set ylabel 'fuel, all cylinders [mg/cycle]'\nplot 'cycles.csv' using 1:19 with lines lw 2 "
-      "title 'total fuel'\n"
-      "set ylabel 'governor [mm]'\nplot 'cycles.csv' using 1:10 with lines lw 2 title 'sleeve z', "
-      "'cycles.csv' using 1:11 with lines lw 2 title 'servo y', 'cycles.csv' using 1:12 with "
-      "lines lw 2 title 'rack h'\n";
-  const char* panels[][2] = {{"0", "fuel per cylinder [mg]"},
-                             {"1", "bmep per cylinder [bar]"},
-                             {"2", "brake efficiency per cylinder [-]"},
-                             {"3", "p_max main chamber per cylinder [bar]"}};
+      "set ylabel 'speed [rpm]'\nplot " +
+      curve("speed_rpm", "linespoints pt 7 ps 0.4", "mean speed") +
+      "\nset ylabel 'torque [N m]'\nplot " +
+      curve("engine_torque_Nm", "lines lw 2", "engine (brake)") + ", " +
+      curve("load_torque_Nm", "lines lw 2 dt 2", "load") +
+      "\nset ylabel 'fuel, all cylinders [mg/cycle]'\nplot " +
+      curve("total_fuel_mg", "lines lw 2", "total fuel") + "\nset ylabel 'governor [mm]'\nplot " +
+      curve("sleeve_z_mm", "lines lw 2", "sleeve z") + ", " +
+      curve("servo_y_mm", "lines lw 2", "servo y") + ", " +
+      curve("rack_mm", "lines lw 2", "rack h") + "\n";
+  const char* panels[][2] = {{"fuel_mg", "fuel per cylinder [mg]"},
+                             {"bmep_bar", "bmep per cylinder [bar]"},
+                             {"brake_efficiency", "brake efficiency per cylinder [-]"},
+                             {"pmax_main_bar", "p_max main chamber per cylinder [bar]"}};
   s += "set key bottom right font ',9' spacing 0.9\n";
   for (const auto& pn : panels) {
     s += std::string("set ylabel '") + pn[1] + "'\nplot ";
     for (int i = 0; i < n; ++i) {
-      const int col = base + 5 * i + std::stoi(pn[0]);
       const bool odd = names[i].find('*') != std::string::npos;
-      s += (i ? ", " : "") + std::string("'cycles.csv' using 1:") + std::to_string(col) +
-           " with lines lw " + (odd ? "3" : "1") + " title '" + names[i] + "'";
+      s += (i ? ", " : "") + curve("cyl" + std::to_string(i + 1) + "_" + pn[0],
+                                   std::string("lines lw ") + (odd ? "3" : "1"), names[i]);
     }
     s += "\n";
   }

@@ -4,7 +4,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <string>
 
 #include "support/cli.h"
@@ -61,6 +63,34 @@ TEST_CASE("four-cylinder transient writes per-cylinder columns and final values"
                       w.get<std::string>().find("burn incompletely") != std::string::npos);
   CHECK(named);
   CHECK_THAT(err, Catch::Contains("burn incompletely"));
+}
+
+TEST_CASE("four-cylinder transient: the plot script names columns that cycles.csv has",
+          "[cli][multicyl]") {
+  // By name, not position (issue 26 item 4): a column added to cycles.csv cannot move a curve.
+  const fs::path out = FreshDir("transient_multi_named_columns");
+  std::string err;
+  REQUIRE(RunCli("transient " + Scenario("healthy_80_linear.json") +
+                     " --set /cylinders/2/static_injection_deg_btdc=10 --set /max_time_s=0.3"
+                     " --out " +
+                     out.string(),
+                 &err) == 0);
+  std::ifstream csv(out / "cycles.csv");
+  std::string header;
+  std::getline(csv, header);
+  std::ifstream gp(out / "transient.gp");
+  const std::string script((std::istreambuf_iterator<char>(gp)), {});
+  CHECK_FALSE(std::regex_search(script, std::regex("using [0-9]")));
+  int named = 0;
+  const std::regex col("using \"cycle\":\"([A-Za-z0-9_]+)\"");
+  for (auto it = std::sregex_iterator(script.begin(), script.end(), col);
+       it != std::sregex_iterator(); ++it, ++named) {
+    const std::string name = (*it)[1];
+    INFO(name);
+    CHECK(("," + header + ",").find("," + name + ",") != std::string::npos);
+  }
+  CHECK(named == 7 + 4 * 4);  // engine panels and four per-cylinder panels
+  CHECK(script.find("cyl4_pmax_main_bar") != std::string::npos);
 }
 
 TEST_CASE("bad four-cylinder input stops with an error and writes nothing", "[cli][multicyl]") {
