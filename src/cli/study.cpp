@@ -681,28 +681,32 @@ void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
                    "set style fill transparent solid 0.3 noborder\n";
   const std::string f = "'" + d.name + "_band.csv'";
   // Left the traces, right their deviation from the nominal run (a narrow band shows there).
-  // Columns of a quantity: 5 %, median, 95 %, nominal.
-  const auto panels = [&](const std::string& what, int col_lo, int col_med, int col_hi, int col_nom,
+  // Columns of a quantity q by name: q_q05, q_q50, q_q95, q_nominal (with its unit).
+  const auto panels = [&](const std::string& what, const std::string& q, const std::string& unit,
                           const std::string& colour) {
     const std::string lc = " lc rgb '" + colour + "' title ";
-    return "set ylabel '" + what + "'\nplot " + f + " using 1:" + std::to_string(col_lo) + ":" +
-           std::to_string(col_hi) + " with filledcurves" + lc + "'5-95 %', " + f +
-           " using 1:" + std::to_string(col_med) + " with lines lw 2" + lc + "'median', " + f +
-           " using 1:" + std::to_string(col_nom) +
+    const auto c = [&](const char* k) { return "\"" + q + "_" + k + "_" + unit + "\""; };
+    return "set ylabel '" + what + "'\nplot " + f + " using \"cycle\":" + c("q05") + ":" +
+           c("q95") + " with filledcurves" + lc + "'5-95 %', " + f +
+           " using \"cycle\":" + c("q50") + " with lines lw 2" + lc + "'median', " + f +
+           " using \"cycle\":" + c("nominal") +
            " with lines lw 2 dt 2 lc rgb 'black' title 'nominal'\n";
   };
-  const auto deviation = [&](const std::string& what, int col_lo, int col_med, int col_hi,
-                             int col_nom, const std::string& colour) {
-    const std::string lc = " lc rgb '" + colour + "' title ",
-                      minus = "-$" + std::to_string(col_nom) + ")";
-    return "set ylabel '" + what + "'\nplot " + f + " using 1:($" + std::to_string(col_lo) + minus +
-           ":($" + std::to_string(col_hi) + minus + " with filledcurves" + lc + "'5-95 %', " + f +
-           " using 1:($" + std::to_string(col_med) + minus + " with lines lw 2" + lc + "'median'\n";
+  const auto deviation = [&](const std::string& what, const std::string& q, const std::string& unit,
+                             const std::string& colour) {
+    const std::string lc = " lc rgb '" + colour + "' title ";
+    const auto dev = [&](const char* k) {
+      return "(column(\"" + q + "_" + k + "_" + unit + "\")-column(\"" + q + "_nominal_" + unit +
+             "\"))";
+    };
+    return "set ylabel '" + what + "'\nplot " + f + " using \"cycle\":" + dev("q05") + ":" +
+           dev("q95") + " with filledcurves" + lc + "'5-95 %', " + f +
+           " using \"cycle\":" + dev("q50") + " with lines lw 2" + lc + "'median'\n";
   };
-  gp += panels("speed [rpm]", 2, 3, 4, 5, "#4477aa");
-  gp += deviation("speed - nominal [rpm]", 2, 3, 4, 5, "#4477aa");
-  gp += "set key bottom right\n" + panels("fuel [mg/cycle]", 6, 7, 8, 9, "#cc6677");
-  gp += "set key top right\n" + deviation("fuel - nominal [mg/cycle]", 6, 7, 8, 9, "#cc6677");
+  gp += panels("speed [rpm]", "speed", "rpm", "#4477aa");
+  gp += deviation("speed - nominal [rpm]", "speed", "rpm", "#4477aa");
+  gp += "set key bottom right\n" + panels("fuel [mg/cycle]", "fuel", "mg", "#cc6677");
+  gp += "set key top right\n" + deviation("fuel - nominal [mg/cycle]", "fuel", "mg", "#cc6677");
   gp += "unset multiplot\n";
   out->Plot("plots/", d.name + "_band.gp", gp, d.name + "_band.png");
 }

@@ -239,6 +239,11 @@ TEST_CASE("study: an ensemble records its draws and reports the spread of the KP
   CHECK(fs::exists(out / "ensembles" / "cal_kpis.csv"));
   CHECK(fs::exists(out / "plots" / "cal_band.csv"));
   CHECK(fs::exists(out / "plots" / "cal_band.png"));
+  // The band's script plots its columns by name (issue 26 item 4), the deviations too.
+  const std::string band = Read(out / "plots" / "cal_band.gp");
+  CHECK(band.find("using \"cycle\":\"speed_q05_rpm\":\"speed_q95_rpm\"") != std::string::npos);
+  CHECK(band.find("column(\"fuel_q50_mg\")-column(\"fuel_nominal_mg\")") != std::string::npos);
+  CHECK(band.find("using 1:") == std::string::npos);
   // report.html shows the spread (Monte Carlo and linearised) of every figure, and the band.
   const std::string html = Read(out / "report.html");
   CHECK(html.find("<caption>ensemble cal: spread of the figures</caption>") != std::string::npos);
