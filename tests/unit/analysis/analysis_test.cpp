@@ -475,11 +475,13 @@ TEST_CASE("analysis warnings: combustion at a point given 0 mg of fuel, and none
   const an::EngineData e = Engine(1.35);
   const an::Settings s = an::DefaultSettings(e, op);
   an::CompressionFit f;
-  auto has = [](const std::vector<an::Warning>& w) {
+  // Whether the checks raise the warning `check`.
+  auto raised = [](const std::vector<an::Warning>& w, const std::string& check) {
     for (const auto& x : w)
-      if (x.check == "motored_combustion") return true;
+      if (x.check == check) return true;
     return false;
   };
+  auto has = [&](const std::vector<an::Warning>& w) { return raised(w, "motored_combustion"); };
   CHECK(has(an::Checks(r, f, e, op, s)));
   op.fuel_kg = 10e-6;
   CHECK_FALSE(has(an::Checks(r, f, e, op, s)));
@@ -487,11 +489,7 @@ TEST_CASE("analysis warnings: combustion at a point given 0 mg of fuel, and none
   r.combustion = false;
   CHECK_FALSE(has(an::Checks(r, f, e, op, s)));
   // The other way round: fuel given and no combustion found.
-  auto has_none = [](const std::vector<an::Warning>& w) {
-    for (const auto& x : w)
-      if (x.check == "no_combustion") return true;
-    return false;
-  };
+  auto has_none = [&](const std::vector<an::Warning>& w) { return raised(w, "no_combustion"); };
   CHECK_FALSE(has_none(an::Checks(r, f, e, op, s)));
   op.fuel_kg = 10e-6;
   CHECK(has_none(an::Checks(r, f, e, op, s)));
