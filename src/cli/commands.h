@@ -112,7 +112,10 @@ struct StudyArgs {
   int jobs = 0;  ///< 0: all cores (under MPI: 1 per rank)
   long max_runs = io::kStudyDefaultMaxRuns;
   bool quiet = false, force = false, yes = false, no_plot = false;
-  /// The idisim binary each run executes; empty: this process's own (/proc/self/exe).
+  /// Every run a child process of the idisim binary (`--isolate`) instead of a call on one of
+  /// this process's threads; the outputs are the same.
+  bool isolate = false;
+  /// With `isolate`: the binary each run executes; empty: this process's own (/proc/self/exe).
   std::string idisim_exe;
   /// Whether to join an MPI launcher's world when the build has MPI (the command line does).
   bool allow_mpi = true;

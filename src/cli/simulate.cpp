@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "cli/commands.h"
+#include "core/console.h"
 #include "core/errors.h"
 #include "core/units.h"
 #include "engine/combustion_check.h"
@@ -179,7 +180,7 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
     io::RefuseOverwritingInput(o->out + "/" + f, o->model, "model");
   const auto& p = m.model.config;
   const bool idi = m.model.HasPrechamber();
-  std::fprintf(stderr, "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
+  std::fprintf(Console(), "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
                units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
   const auto t0 = std::chrono::steady_clock::now();
   const engine::SteadyResult r = engine::RunSteady(m.model);
@@ -290,7 +291,7 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
                            io::FillTemplate(kPvScript, {{"%TITLE%", io::GnuplotQuoted(title)}}),
                            "pv.png");
     if (!warn.empty())
-      std::fprintf(stderr, "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
+      std::fprintf(Console(), "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
   }
   {
     io::HtmlReport h("idisim simulate: " + p.name);
@@ -357,24 +358,25 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
     if (trace) result->tables.emplace("trace.csv", *trace);
   }
   if (!finite) {
-    std::fprintf(stderr,
+    std::fprintf(Console(),
                  "idisim simulate: the cycle diverged (non-finite state) in cycle %d; no trace "
                  "written, see summary.json\n",
                  s.cycles_simulated);
     return 3;
   }
-  for (const auto& w : warnings) std::fprintf(stderr, "idisim simulate: warning: %s\n", w.c_str());
+  for (const auto& w : warnings)
+    std::fprintf(Console(), "idisim simulate: warning: %s\n", w.c_str());
   if (!violation.empty()) {
-    std::fprintf(stderr, "idisim simulate: error: physically impossible result: %s\n",
+    std::fprintf(Console(), "idisim simulate: error: physically impossible result: %s\n",
                  violation.c_str());
     return 3;
   }
   if (s.converged)
-    std::fprintf(stderr, "idisim simulate: converged after %d cycles", s.cycles_to_converge);
+    std::fprintf(Console(), "idisim simulate: converged after %d cycles", s.cycles_to_converge);
   else
-    std::fprintf(stderr, "idisim simulate: not converged within %d cycles (see summary.json)",
+    std::fprintf(Console(), "idisim simulate: not converged within %d cycles (see summary.json)",
                  s.cycles_simulated);
-  std::fprintf(stderr, ": IMEP %.3f bar, p_max %.1f bar, %.3f s\n", PaToBar(s.imep_net_pa),
+  std::fprintf(Console(), ": IMEP %.3f bar, p_max %.1f bar, %.3f s\n", PaToBar(s.imep_net_pa),
                PaToBar(s.pmax_main_pa), wall);
   return 0;
 }

@@ -1,7 +1,8 @@
 // `idisim study STUDY.json --out DIR [-j N]`: parametric studies, designs and ensembles
-// (docs/studies.md). Every run is an ordinary `idisim transient` (or `simulate`) run of this
-// binary in its own directory; the table, the plots and the ensemble statistics are made from
-// what the runs wrote, so they are the same whatever -j, the MPI ranks or a resume.
+// (docs/studies.md). Every run is an ordinary `idisim transient` (or `simulate`) run in its own
+// directory, called on one of this process's threads (or, with --isolate, a child process of the
+// binary); the table, the plots and the ensemble statistics are made from what the runs wrote, so
+// they are the same whatever -j, the MPI ranks, the isolation or a resume.
 // SPDX-License-Identifier: MIT
 #include <fcntl.h>
 #include <signal.h>
@@ -15,12 +16,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
@@ -28,6 +32,7 @@
 
 #include "cli/commands.h"
 #include "cli/study_exec.h"
+#include "core/console.h"
 #include "core/errors.h"
 #include "io/files.h"
 #include "io/html_report.h"
@@ -132,6 +137,30 @@ int Spawn(const std::vector<std::string>& args, const std::string& log) {
   if (WIFEXITED(status)) return WEXITSTATUS(status);
   if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
   return -1;
+}
+
+// Runs one study run in this process, on the calling thread, as `idisim transient` (or `simulate`)
+// would run it: its messages (and gnuplot's) into `log`, an input error as the command line's
+// exit 2 with main()'s wording, any other exception as 70. Returns the exit status.
+int RunHere(const std::function<int()>& command, const std::string& log) {
+  std::FILE* f = std::fopen(log.c_str(), "w");
+  if (!f) throw Error(log + ": cannot create the run's log: " + std::strerror(errno));
+  std::setvbuf(f, nullptr, _IOLBF, BUFSIZ);  // whole lines before gnuplot appends its own
+  int rc = 70;
+  {
+    const ConsoleScope scope(f, log);
+    try {
+      rc = command();
+    } catch (const Error& e) {
+      std::fprintf(f, "idisim: error: %s\n", e.what());
+      rc = 2;
+    } catch (const std::exception& e) {
+      std::fprintf(f, "idisim: internal error: %s\n", e.what());
+      rc = 70;
+    }
+  }
+  if (std::fclose(f) != 0) throw Error(log + ": cannot write the run's log");
+  return rc;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -993,7 +1022,7 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
         stderr, "idisim study: %s: %d runs in %zu designs, %d thread%s%s\n", st.name.c_str(), n,
         st.designs.size(), jobs, jobs == 1 ? "" : "s",
         w.size > 1 ? (" on each of " + std::to_string(w.size) + " MPI ranks").c_str() : "");
-  const std::string exe = o->idisim_exe.empty() ? SelfExe() : o->idisim_exe;
+  const std::string exe = !o->isolate || !o->idisim_exe.empty() ? o->idisim_exe : SelfExe();
 
   auto read_result = [&](const fs::path& dir, RunRecord* rec) {
     std::error_code ec;
@@ -1059,7 +1088,27 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
       args.insert(args.end(), {"--out", part.string()});
       if (!plot) args.push_back("--no-plot");
       if (transient && st.per_degree) args.push_back("--per-degree");
-      const int rc = Spawn(args, (part / "run.log").string());
+      int rc = 0;
+      if (o->isolate) {
+        rc = Spawn(args, (part / "run.log").string());
+      } else if (transient) {
+        TransientArgs a;
+        a.scenario = r.scenario;
+        a.model = r.model;
+        a.cylinder_model = r.cylinder_model;
+        a.sets = r.sets;
+        a.out = part.string();
+        a.no_plot = !plot;
+        a.per_degree = st.per_degree;
+        rc = RunHere([&] { return RunTransient(a); }, (part / "run.log").string());
+      } else {
+        SimulateArgs a;
+        a.model = r.model;
+        a.sets = r.sets;
+        a.out = part.string();
+        a.no_plot = !plot;
+        rc = RunHere([&] { return RunSimulate(a); }, (part / "run.log").string());
+      }
       rec.exit_code = rc;
       rec.complete = (rc == 0 || rc == 3) && fs::is_regular_file(part / "summary.json", ec);
       Json rj;
@@ -1096,6 +1145,8 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
   };
   std::unique_ptr<Progress> progress;
   if (root) progress = std::make_unique<Progress>(n, o->quiet);
+  std::optional<io::JsonFileCache> run_cache;  // in-process runs read the same few files
+  if (!o->isolate) run_cache.emplace();
   const std::vector<RunRecord> recs = ExecuteRuns(
       mpi, n, jobs, execute, [&](int i) { return st.runs[i].design + "/" + st.runs[i].name; },
       progress.get());
@@ -1280,6 +1331,9 @@ Runner RegisterStudy(CLI::App& app) {
   cmd->add_flag("--yes", o->yes, "run however many runs the study has");
   cmd->add_flag("--force", o->force, "rerun runs whose directory already holds their result");
   cmd->add_flag("--quiet", o->quiet, "no progress on stderr");
+  cmd->add_flag("--isolate", o->isolate,
+                "run every run as a child process of the idisim binary (default: on this "
+                "process's threads; the outputs are the same)");
   cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot (the scripts are written)");
   return [o]() -> int { return RunStudy(*o); };
 }

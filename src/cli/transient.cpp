@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "cli/commands.h"
+#include "core/console.h"
 #include "core/errors.h"
 #include "core/units.h"
 #include "engine/combustion_check.h"
@@ -206,7 +207,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
           ? io::ReadOperatingRange(ls.cylinder_provenance, ls.cylinder_model_path)
           : io::ReadOperatingRange(ls.model.provenance, ls.scenario.model_path);
   const bool idi = ls.model.model.HasPrechamber();
-  std::fprintf(stderr, "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
+  std::fprintf(Console(), "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
                ls.scenario.model_path.c_str());
   transient::TransientOptions opt;
   opt.record_per_degree = o->per_degree;
@@ -476,7 +477,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
                                       : ""}});
     const std::string warn = io::WritePlot(dir, "transient.gp", script, "transient.png");
     if (!warn.empty())
-      std::fprintf(stderr, "idisim transient: warning: plot skipped: %s\n", warn.c_str());
+      std::fprintf(Console(), "idisim transient: warning: plot skipped: %s\n", warn.c_str());
   }
   {
     io::HtmlReport h("idisim transient: " + ls.scenario.name);
@@ -589,18 +590,19 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
     result->tables.emplace("cycles.csv", cycles);
     if (samples) result->tables.emplace("per_degree.csv", *samples);
   }
-  for (const auto& w : warnings) std::fprintf(stderr, "idisim transient: warning: %s\n", w.c_str());
+  for (const auto& w : warnings)
+    std::fprintf(Console(), "idisim transient: warning: %s\n", w.c_str());
   if (!violation.empty()) {
-    std::fprintf(stderr, "idisim transient: error: physically impossible result: %s\n",
+    std::fprintf(Console(), "idisim transient: error: physically impossible result: %s\n",
                  violation.c_str());
     return 3;
   }
   if (r.diverged) {
     if (r.cycles.empty())
-      std::fprintf(stderr, "idisim transient: %s; no cycle to report, see summary.json\n",
+      std::fprintf(Console(), "idisim transient: %s; no cycle to report, see summary.json\n",
                    r.stop_reason.c_str());
     else
-      std::fprintf(stderr,
+      std::fprintf(Console(),
                    "idisim transient: %s after %zu cycles; outputs written up to the last finite "
                    "cycle, see summary.json\n",
                    r.stop_reason.c_str(), r.cycles.size());
@@ -610,7 +612,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
   if (r.converged)
     std::snprintf(eq, sizeof eq, " (equilibrium at cycle %d, %.2f s)", r.equilibrium_cycle,
                   r.equilibrium_time_s);
-  std::fprintf(stderr,
+  std::fprintf(Console(),
                "idisim transient: %s after %zu cycles%s: droop %.2f %%, min %.1f rpm at cycle "
                "%d, final %.1f rpm, %.2f mg; real-time factor %.1f\n",
                r.stop_reason.c_str(), r.cycles.size(), eq, 100 * r.speed_droop,
@@ -618,10 +620,10 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
                r.final_fuel_kg / kKgPerMg, j["timing"]["real_time_factor"].get<double>());
   const Json& iso = j["iso8528_5"];
   if (iso["graded"].get<bool>())
-    std::fprintf(stderr, "idisim transient: ISO 8528-5 class %s (summary.json /iso8528_5)\n",
+    std::fprintf(Console(), "idisim transient: ISO 8528-5 class %s (summary.json /iso8528_5)\n",
                  iso["class"].get<std::string>().c_str());
   else
-    std::fprintf(stderr, "idisim transient: ISO 8528-5 not graded: %s\n",
+    std::fprintf(Console(), "idisim transient: ISO 8528-5 not graded: %s\n",
                  iso["reason"].get<std::string>().c_str());
   if (j.contains("published_windows")) {
     std::string out;
@@ -631,7 +633,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
       if (!w["within"].get<bool>())
         out += (out.empty() ? "; outside: " : ", ") + w["figure"].get<std::string>();
     }
-    std::fprintf(stderr,
+    std::fprintf(Console(),
                  "idisim transient: %d of %zu published windows met%s (summary.json "
                  "/published_windows%s)\n",
                  inside, j["published_windows"].size(), out.c_str(),

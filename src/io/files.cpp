@@ -24,6 +24,7 @@
 #include <system_error>
 #include <vector>
 
+#include "core/console.h"
 #include "core/errors.h"
 
 namespace idisim::io {
@@ -511,7 +512,11 @@ OutputStage::OutputStage(const std::string& out) : out_dir_(out + "/") {
     throw Error(out + ": cannot create the staging directory " + stage.string() + ": " + msg);
   }
   stage_dir_ = stage.string() + "/";
-  ArmSignalCleanup(stage.string(), lock_path_, out_);
+  // A run that shares the process with others (a study's in-process run) leaves the signal
+  // handlers to the study: its stage sits inside the study's hidden run folder, which the study
+  // removes at its next start.
+  armed_ = ConsoleOwnsSignals();
+  if (armed_) ArmSignalCleanup(stage.string(), lock_path_, out_);
 }
 
 OutputStage::~OutputStage() { Release(); }
@@ -525,7 +530,8 @@ void OutputStage::ProtectInputs(const std::vector<std::string>& paths) {
 }
 
 void OutputStage::Release() {
-  DisarmSignalCleanup();
+  if (armed_) DisarmSignalCleanup();
+  armed_ = false;
   std::error_code ec;
   if (!stage_dir_.empty()) fs::remove_all(stage_dir_, ec);
   stage_dir_.clear();
@@ -592,11 +598,11 @@ void OutputStage::Commit() {
           fs::path(out_).parent_path() /
           ("." + fs::path(out_).filename().string() + kOldInfix + std::to_string(::getpid()));
       fs::remove_all(old, ec);
-      CopyPath(g_old_path, sizeof g_old_path, old.string());
-      g_swapping = true;
+      if (armed_) CopyPath(g_old_path, sizeof g_old_path, old.string());
+      if (armed_) g_swapping = true;
       fs::rename(out_, old, ec);
       if (ec) {
-        g_swapping = false;
+        if (armed_) g_swapping = false;
         fail("cannot move the previous outputs aside to " + old.string(), ec);
       }
       MaybeFault(CommitPoint::kBetweenRenames);
@@ -604,11 +610,11 @@ void OutputStage::Commit() {
       if (ec) {
         std::error_code back;
         fs::rename(old, out_, back);
-        g_swapping = false;
+        if (armed_) g_swapping = false;
         fail("cannot move the staged outputs from " + stage.string() + " into place", ec);
       }
       MaybeFault(CommitPoint::kAfterSwap);
-      g_swapping = false;
+      if (armed_) g_swapping = false;
       fs::remove_all(old, ec);
     }
   } else {

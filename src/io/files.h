@@ -124,6 +124,7 @@ class OutputStage {
   int lock_fd_ = -1;
   bool committed_ = false;
   bool inside_ = false;  // lock and stage inside an existing `out` (its parent not writable)
+  bool armed_ = false;   // the signal clean-up is this stage's (ConsoleOwnsSignals)
 
  public:
   /// Tests only: commit an existing `out` by two renames as where RENAME_EXCHANGE is missing.

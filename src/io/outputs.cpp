@@ -13,6 +13,7 @@
 #include <system_error>
 #include <utility>
 
+#include "core/console.h"
 #include "core/errors.h"
 #include "io/files.h"
 
@@ -90,7 +91,9 @@ std::string RunGnuplot(const std::string& script_path) {
   const fs::path p(script_path);
   const std::string dir = p.has_parent_path() ? p.parent_path().string() : std::string(".");
   const std::string cmd =
-      "cd " + ShellQuote(dir) + " && gnuplot " + ShellQuote(p.filename().string()) + " </dev/null";
+      "cd " + ShellQuote(dir) + " && gnuplot " + ShellQuote(p.filename().string()) + " </dev/null" +
+      // gnuplot's messages go where this thread's do (a study's in-process run: its run.log)
+      (ConsoleLogPath().empty() ? std::string() : " >>" + ShellQuote(ConsoleLogPath()) + " 2>&1");
   const int rc = std::system(cmd.c_str());
   if (rc == -1) return "could not start gnuplot for " + script_path;
   if (WIFEXITED(rc)) {

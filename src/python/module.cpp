@@ -482,7 +482,7 @@ PYBIND11_MODULE(idisim, m) {
       "study",
       [](const py::object& study, const py::object& out, std::optional<int> jobs,
          const py::object& model, const py::object& cylinder_model, long max_runs, bool yes,
-         bool force, bool quiet, bool plot, const py::object& executable) {
+         bool force, bool quiet, bool plot, bool isolate, const py::object& executable) {
         cli::StudyArgs a;
         a.study = PathOf(study);
         const OutDir dir(out);  // None: the runs in a temporary directory, removed afterwards
@@ -503,7 +503,8 @@ PYBIND11_MODULE(idisim, m) {
         a.force = force;
         a.quiet = quiet;
         a.no_plot = !plot || dir.in_memory();
-        a.idisim_exe = executable.is_none() ? Executable() : PathOf(executable);
+        a.isolate = isolate || !executable.is_none();
+        if (a.isolate) a.idisim_exe = executable.is_none() ? Executable() : PathOf(executable);
         a.allow_mpi = false;
         const cli::CommandResult r = Run(&cli::RunStudy, a);
         py::dict d = Common(r, dir);
@@ -515,8 +516,9 @@ PYBIND11_MODULE(idisim, m) {
       py::arg("model") = py::none(), py::arg("cylinder_model") = py::none(),
       py::arg("max_runs") = static_cast<long>(io::kStudyDefaultMaxRuns), py::arg("yes") = false,
       py::arg("force") = false, py::arg("quiet") = true, py::arg("plot") = true,
-      py::arg("executable") = py::none(),
-      "Study (idisim study): every run is the idisim binary (executable()); out=None runs in a "
+      py::arg("isolate") = false, py::arg("executable") = py::none(),
+      "Study (idisim study): every run on a thread of this process (isolate=True or an "
+      "executable: a child process of the idisim binary, executable()); out=None runs in a "
       "temporary directory removed afterwards (no plots). Returns "
       "{'exit_code' (3: a run failed), 'out', 'report_html', 'study': dict, 'results': "
       "{column: numpy array or list}}.");

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "core/console.h"
 #include "core/units.h"
 
 namespace idisim::transient {
@@ -174,8 +175,8 @@ TransientResult DivergedStart(const std::string& where, double initial_speed,
 
 void ReportProgress(const CycleRecord& rec, double t_s) {
   if (rec.cycle % 10 != 0) return;
-  std::fprintf(stderr, "transient: cycle %d, t = %.2f s, speed %.1f rpm, fuel %.2f mg\n", rec.cycle,
-               t_s, units::RadSToRpm(rec.speed_rad_s), rec.fuel_kg / units::kKgPerMg);
+  std::fprintf(Console(), "transient: cycle %d, t = %.2f s, speed %.1f rpm, fuel %.2f mg\n",
+               rec.cycle, t_s, units::RadSToRpm(rec.speed_rad_s), rec.fuel_kg / units::kKgPerMg);
 }
 
 }  // namespace idisim::transient

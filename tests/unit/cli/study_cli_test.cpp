@@ -126,6 +126,98 @@ TEST_CASE("study: a sweep gives the same table with one and two threads and resu
   CHECK(err.find("4 runs (2 resumed, 0 failed)") != std::string::npos);
 }
 
+// A run's summary without its wall time and output paths (the only differences between two runs
+// of the same inputs).
+Json WithoutTiming(const fs::path& summary) {
+  Json j = Json::parse(Read(summary));
+  j.erase("timing");
+  j.erase("outputs");
+  return j;
+}
+
+TEST_CASE("study: runs on threads and as child processes (--isolate) write the same outputs",
+          "[cli][study]") {
+  const fs::path dir = FreshDir("study_isolate");
+  const fs::path study = WriteStudy(dir, kSweep, {{"run_plots", true}, {"per_degree", true}});
+  std::string err_threads, err_isolated;
+  REQUIRE(RunCli("study " + study.string() + " -j 2 --out " + (dir / "threads").string(),
+                 &err_threads) == 0);
+  REQUIRE(RunCli("study " + study.string() + " -j 2 --isolate --out " + (dir / "isolated").string(),
+                 &err_isolated) == 0);
+  INFO(err_threads << err_isolated);
+  CHECK(Read(dir / "threads" / "results.csv") == Read(dir / "isolated" / "results.csv"));
+  CHECK(Read(dir / "threads" / "results.json") == Read(dir / "isolated" / "results.json"));
+  int runs = 0;
+  for (const char* run :
+       {"final_load/0.45", "final_load/0.6", "load_type/rigid", "load_type/quadratic"}) {
+    const fs::path a = dir / "threads" / "runs" / run, b = dir / "isolated" / "runs" / run;
+    INFO(run);
+    CHECK(Read(a / "cycles.csv") == Read(b / "cycles.csv"));
+    CHECK(Read(a / "per_degree.csv") == Read(b / "per_degree.csv"));
+    CHECK(WithoutTiming(a / "summary.json") == WithoutTiming(b / "summary.json"));
+    CHECK(fs::exists(a / "transient.png"));  // gnuplot ran for the in-process run
+    // The run's messages are in its own log, not on the study's stderr.
+    const std::string log = Read(a / "run.log");
+    CHECK(log.find("idisim transient: ") != std::string::npos);
+    CHECK(log.find("converged after") != std::string::npos);
+    CHECK(log.substr(0, log.find('\n')) ==
+          Read(b / "run.log").substr(0, Read(b / "run.log").find('\n')));
+    ++runs;
+  }
+  CHECK(runs == 4);
+  CHECK(err_threads.find("idisim transient:") == std::string::npos);
+  CHECK(err_threads.find("transient: cycle") == std::string::npos);
+}
+
+TEST_CASE("study on threads: SIGTERM removes the study's stage and a rerun resumes",
+          "[cli][study]") {
+  const fs::path dir = FreshDir("study_sigterm");
+  const fs::path study =
+      WriteStudy(dir, Json::array({{{"name", "b"},
+                                    {"sweep",
+                                     {{"pointer", "/governor/servo_B"},
+                                      {"range", {{"from", 0.40}, {"to", 0.47}, {"count", 8}}}}}}}));
+  const fs::path out = dir / "out";
+  const std::string cmd = std::string(IDISIM_BINARY) + " study " + study.string() +
+                          " -j 2 --no-plot --quiet --out " + out.string() + " 2>/dev/null";
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  auto done = [&] {
+    int n = 0;
+    std::error_code ec;
+    if (fs::is_directory(out / "runs" / "b", ec))
+      for (const auto& e : fs::directory_iterator(out / "runs" / "b", ec))
+        n += e.path().filename().string()[0] != '.' && fs::exists(e.path() / "run.json") ? 1 : 0;
+    return n;
+  };
+  while (done() < 1 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  // The study's own handler ran (the in-process runs' stages did not take it over): killed by the
+  // signal, and no stage of the study's outputs left beside --out.
+  CHECK(WIFSIGNALED(status));
+  if (WIFSIGNALED(status)) CHECK(WTERMSIG(status) == SIGTERM);
+  for (const auto& e : fs::directory_iterator(dir))
+    CHECK(e.path().filename().string().find(".idisim-stage-") == std::string::npos);
+  CHECK_FALSE(fs::exists(out / "results.csv"));
+  const int before = done();
+  CHECK(before >= 1);
+  std::string err;
+  REQUIRE(RunCli("study " + study.string() + " -j 2 --no-plot --out " + out.string(), &err) == 0);
+  INFO(err);
+  CHECK(err.find("8 runs (" + std::to_string(before) + " resumed, 0 failed)") != std::string::npos);
+  for (const auto& e : fs::directory_iterator(out / "runs" / "b"))
+    CHECK(e.path().filename().string()[0] != '.');
+  CHECK(Json::parse(Read(out / "results.json")).size() == 8);
+}
+
 TEST_CASE("study: an interrupted study continues where it stopped", "[cli][study]") {
   const fs::path dir = FreshDir("study_resume");
   const fs::path study =
