@@ -50,6 +50,25 @@ void CheckScenario(const transient::Scenario& s, DocumentProblems* pr) {
                     ": violated constraint high >= low = " + FormatG(w.low, 12));
 }
 
+/// The transient constants c_fr and c_comb live in the model (/friction/c_fr, /combustion/c_comb:
+/// one home, which every run reads); a scenario that still gives them is told where they went, and
+/// the keys are taken out so that the reader does not call them unknown as well.
+void RefuseMovedKeys(Json* j, DocumentProblems* pr) {
+  const auto it = j->find("transient");
+  if (it == j->end() || !it->is_object()) return;
+  const std::pair<const char*, const char*> moved[] = {{"c_fr", "/friction/c_fr"},
+                                                       {"c_comb", "/combustion/c_comb"}};
+  for (const auto& [key, home] : moved) {
+    if (!it->contains(key)) continue;
+    pr->Add(std::string("/transient/") + key,
+            std::string("/transient/") + key + ": the scenario no longer has this key; it is the " +
+                "model's " + home + " (give it in the model file, in /model_overrides or as " +
+                "--set " + home + "=VALUE)");
+    it->erase(key);
+  }
+  if (it->empty()) j->erase(it);
+}
+
 }  // namespace
 
 LoadedScenario LoadScenario(const std::string& path, const std::string& model_override,
@@ -77,6 +96,7 @@ LoadedScenario LoadScenario(const std::string& path, const std::string& model_ov
 
   const SetOrigins origins = OriginsOf(scen_sets);
   DocumentProblems problems(path, &origins);
+  RefuseMovedKeys(&j, &problems);
   ScenarioFile file;
   ReadDocument(j, &file, &problems);
   if (problems.Empty()) CheckScenario(file.scenario, &problems);

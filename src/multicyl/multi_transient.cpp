@@ -80,8 +80,6 @@ transient::TransientResult RunMultiTransient(const engine::EngineModel& model,
                                              const transient::TransientOptions& opt) {
   using transient::CycleRecord;
   engine::EngineModel p = model;
-  p.config.injection.c_comb = sc.c_comb;
-  p.cylinder.friction.c_fr = sc.c_fr;
   const auto& g = p.cylinder.geometry;
   const double w0 = sc.speed_rad_s;
   const double g_tot = sc.inertia_kg_m2;

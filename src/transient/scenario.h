@@ -1,4 +1,5 @@
-// Transient scenario: the load change, inertia, transient constants and stop criteria (SI).
+// Transient scenario: the load change, inertia and stop criteria (SI). The transient constants
+// c_fr and c_comb are the model's (/friction/c_fr, /combustion/c_comb).
 // SPDX-License-Identifier: MIT
 #pragma once
 
@@ -37,8 +38,6 @@ struct Scenario {
   double final_fraction = 1.0;       ///< load after the change [-]
   double schedule_s = 0.2;           ///< ramp time of the change, 0 = step [s]
   double inertia_kg_m2 = 1.5;        ///< G_tot [kg m²]
-  double c_fr = 0.0;                 ///< transient friction constant of (8)
-  double c_comb = 0.0;               ///< transient combustion constant of (5)
   double max_time_s = 8.0;           ///< stop after this simulated time from the load change
   double stall_speed_rad_s = 31.4;   ///< stall floor
   int thermo_cycles_max = 30;        ///< limit of the initial thermodynamic equilibrium
@@ -79,16 +78,6 @@ struct Scenario {
                  .Range(1e-3, 1e3)
                  .Doc("total inertia G_tot of engine, flywheel and load [kg m^2]"),
              &inertia_kg_m2);
-    a->Visit(Key("transient/c_fr")
-                 .Range(0, 100)
-                 .Default(0)
-                 .Doc("transient friction constant c_fr of (8)"),
-             &c_fr);
-    a->Visit(Key("transient/c_comb")
-                 .Range(0, 100)
-                 .Default(0)
-                 .Doc("transient combustion constant c_comb of (5)"),
-             &c_comb);
     a->Visit(Key("max_time_s")
                  .Range(0.01, 1000)
                  .Default(8)

@@ -90,8 +90,6 @@ double RecoveryPeriod(const std::vector<CycleRecord>& c, double initial_speed) {
 TransientResult RunTransient(const engine::EngineModel& model, const Hardware& hw,
                              const Scenario& sc, const TransientOptions& opt) {
   engine::EngineModel p = model;
-  p.config.injection.c_comb = sc.c_comb;
-  p.cylinder.friction.c_fr = sc.c_fr;
   p.config.numerics.max_cycles = sc.thermo_cycles_max;
   p.config.boundary.p_crankcase_pa = hw.crankcase_pressure_pa;  // the blow-by's too
   const engine::ModelConfig& cfg = p.config;

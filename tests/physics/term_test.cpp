@@ -836,10 +836,12 @@ TEST_CASE("friction (Millington-Hartless eq. 7, transient eq. 8): the fmep of ev
     idisim::transient::Scenario sc;
     sc.speed_rad_s = 1500.0 * kPi / 30.0;
     sc.max_time_s = 0.6;
-    sc.c_fr = 0.8;
+    const double c_fr = 0.8;  // the model's /friction/c_fr
+    idisim::engine::EngineModel with_c_fr = p;
+    with_c_fr.cylinder.friction.c_fr = c_fr;
     idisim::transient::TransientOptions opt;
     opt.progress = false;
-    const auto r = idisim::transient::RunTransient(p, idisim::test::E6Hardware(), sc, opt);
+    const auto r = idisim::transient::RunTransient(with_c_fr, idisim::test::E6Hardware(), sc, opt);
     REQUIRE(r.cycles.size() > 5);
     std::vector<idisim::transient::CycleRecord> all = r.settle_cycles;
     all.insert(all.end(), r.cycles.begin(), r.cycles.end());
@@ -851,7 +853,7 @@ TEST_CASE("friction (Millington-Hartless eq. 7, transient eq. 8): the fmep of ev
     for (size_t i = 1; i < all.size(); ++i) {
       const double rpm = all[i - 1].speed_rad_s * 30.0 / kPi;
       const double want = ref::FmepBar(c0_bar, c1_bar_rpm, 21.29, rpm) *
-                          (1.0 + sc.c_fr * std::fabs(all[i - 1].mean_accel_rad_s2 / eps_max));
+                          (1.0 + c_fr * std::fabs(all[i - 1].mean_accel_rad_s2 / eps_max));
       worst = std::max(worst, std::fabs(all[i].fmep_pa / 1e5 - want) / want);
       moved = moved || std::fabs(all[i - 1].mean_accel_rad_s2) > 1.0;
     }

@@ -68,7 +68,7 @@ TEST_CASE("study files: sweeps expand values and ranges and scales of the base v
          {{"pointer", "/governor/servo_B"},
           {"range", {{"from", 0.4}, {"to", 0.5}, {"count", 3}}}}}},
        {{"name", "friction"},
-        {"set", {{"/transient/c_fr", 1}}},
+        {"set", {{"/friction/c_fr", 1}}},
         {"sweep", Json::array({{{"pointer", "/friction/cr_coefficient_bar"}, {"scale", {1, 0.5}}},
                                {{"pointer", "/friction/speed_coefficient_bar_per_rpm"},
                                 {"scale", {1, 0.5}}}})}}});
@@ -92,11 +92,11 @@ TEST_CASE("study files: sweeps expand values and ranges and scales of the base v
   REQUIRE(fr.parameters.size() == 2);
   CHECK(fr.parameters[0].second.get<double>() == Approx(0.123 * 0.5));
   CHECK(fr.parameters[1].second.get<double>() == Approx(4.774e-4 * 0.5));
-  CHECK(fr.sets[0] == "/transient/c_fr=1");
+  CHECK(fr.sets[0] == "/friction/c_fr=1");
   // The table's parameter columns: the design's set, then what each design varies.
   CHECK(st.parameter_pointers ==
         std::vector<std::string>{"/load/final_fraction", "/geometry/compression_ratio",
-                                 "/governor/servo_B", "/transient/c_fr",
+                                 "/governor/servo_B", "/friction/c_fr",
                                  "/friction/cr_coefficient_bar",
                                  "/friction/speed_coefficient_bar_per_rpm"});
 }

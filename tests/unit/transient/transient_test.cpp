@@ -97,7 +97,7 @@ TEST_CASE("bad scenario input gets a clear error", "[transient][io]") {
   REQUIRE_NOTHROW(idisim::io::LoadScenario(Nominal(), "", {"/geometry/compression_ratio=18"}));
   const fs::path f = idisim::test::ScratchPath("bad_scenario.json");
   std::ofstream(f)
-      << R"({"name": "x", "model": "../engine.json", "speed_rpm": 1500, "load": {"type": "linear", "initial_fraction": 0.15, "final_fraction": 1, "schedule_s": 0.2}, "inertia_kg_m2": 1.5, "transient": {"c_fr": 0, "c_comb": 0}, "max_time_s": 8, "stop": {"stall_speed_rpm": 300, "speed_tolerance": 0.0002, "governor_tolerance": 0.001, "converged_cycles": 3}, "settle": {"thermo_cycles_max": 30, "dynamic_cycles": 2}, "extra": 1})";
+      << R"({"name": "x", "model": "../engine.json", "speed_rpm": 1500, "load": {"type": "linear", "initial_fraction": 0.15, "final_fraction": 1, "schedule_s": 0.2}, "inertia_kg_m2": 1.5, "max_time_s": 8, "stop": {"stall_speed_rpm": 300, "speed_tolerance": 0.0002, "governor_tolerance": 0.001, "converged_cycles": 3}, "settle": {"thermo_cycles_max": 30, "dynamic_cycles": 2}, "extra": 1})";
   REQUIRE_THROWS_WITH(idisim::io::LoadScenario(f.string(), "", {}), Contains("unknown key /extra"));
   REQUIRE_THROWS_WITH(idisim::io::LoadScenario(f.string(), "", {}), Contains(f.string()));
 }
