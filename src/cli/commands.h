@@ -134,6 +134,31 @@ struct ValidateArgs {
 };
 int RunValidate(const ValidateArgs& args, CommandResult* result = nullptr);
 
+/// `idisim diagnose MODEL SIGNAL --inertia-kg-m2 G --out DIR` (docs/diagnose.md).
+struct DiagnoseArgs {
+  std::string model, signal, out;
+  std::vector<std::string> sets;
+  double inertia_kg_m2 = 0;
+  double fuel_mg = std::numeric_limits<double>::quiet_NaN();  ///< NaN: the model's
+  double noise_rpm = 0;                                       ///< 0: from the residual
+  bool multistart = false, no_plot = false;
+  int threads = 0;  ///< 0: 2
+};
+int RunDiagnose(const DiagnoseArgs& args, CommandResult* result = nullptr);
+
+/// `idisim synthesize-speed MODEL --inertia-kg-m2 G --out SIGNAL.csv [...]`.
+struct SynthesizeSpeedArgs {
+  std::string model, out;
+  std::vector<std::string> sets;
+  double inertia_kg_m2 = 0;
+  double speed_rpm = std::numeric_limits<double>::quiet_NaN();  ///< NaN: the model's
+  double fuel_mg = std::numeric_limits<double>::quiet_NaN();    ///< NaN: the model's
+  int teeth = 60, missing = 2, cycles = 1;
+  double noise_pct = 0, tooth_error_deg = 0, jitter_us = 0;
+  std::uint64_t seed = 1;
+};
+int RunSynthesizeSpeed(const SynthesizeSpeedArgs& args, CommandResult* result = nullptr);
+
 /// Each Register* adds a subcommand to `app` and returns the function that runs it (returns the
 /// process exit code) once parsing succeeded.
 using Runner = std::function<int()>;
@@ -149,8 +174,10 @@ Runner RegisterAnalyze(CLI::App& app);       // cli/analyze.cpp (issue 14)
 Runner RegisterStudy(CLI::App& app);         // cli/study.cpp (issue 15)
 Runner RegisterValidate(CLI::App& app);      // cli/validate.cpp (issue 13)
 
-Runner RegisterInit(CLI::App& app);    // cli/init.cpp (issue 13)
-Runner RegisterSchema(CLI::App& app);  // cli/schema.cpp (issue 13)
+Runner RegisterInit(CLI::App& app);             // cli/init.cpp (issue 13)
+Runner RegisterSchema(CLI::App& app);           // cli/schema.cpp (issue 13)
+Runner RegisterDiagnose(CLI::App& app);         // cli/diagnose.cpp (issue 28)
+Runner RegisterSynthesizeSpeed(CLI::App& app);  // cli/diagnose.cpp (issue 28)
 
 /// Throws ConfigError if a --set item sets `pointer`, which the flag `flag` (given) also sets: one
 /// would silently win over the other.

@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   runners["validate"] = idisim::cli::RegisterValidate(app);
   runners["init"] = idisim::cli::RegisterInit(app);
   runners["schema"] = idisim::cli::RegisterSchema(app);
+  runners["diagnose"] = idisim::cli::RegisterDiagnose(app);
+  runners["synthesize-speed"] = idisim::cli::RegisterSynthesizeSpeed(app);
   if (argc >= 2 && argv[1][0] != '-' && !runners.count(argv[1]) &&
       std::string(argv[1]) != "fit-governor") {  // the alias of fit-targets
     std::string names;

@@ -296,6 +296,11 @@ double MultiCylinderEngine::GasTorque(int j) const {
   return t;
 }
 
+double MultiCylinderEngine::CylinderGasTorque(int i, int j) const {
+  return (cyl_[i]->p_sub[j] - hw_.crankcase_pressure_pa) *
+         tab_.lever[LocalStep(i) * (n_sub_ + 1) + j];
+}
+
 dynamics::InertiaTorqueTerms<double> MultiCylinderEngine::Inertia(int j, double omega) const {
   const int w = n_sub_ + 1;
   double jt = 0, djt = 0;

@@ -101,6 +101,8 @@ class MultiCylinderEngine {
   /// Gas torque of all cylinders at substep point j ∈ [0, substeps] of the step just advanced
   /// (pressures at the end of ThermoStep), Σ (p_i − p_cc) A_p r R_1(ψ_i) [N m].
   double GasTorque(int j) const;
+  /// Cylinder i's part of GasTorque(j) [N m].
+  double CylinderGasTorque(int i, int j) const;
   /// Inertia torque terms of all cylinders' pistons and rods at substep point j at ω.
   dynamics::InertiaTorqueTerms<double> Inertia(int j, double omega) const;
   /// Ends the base step (k → k + 1). Returns true when the engine cycle is complete.

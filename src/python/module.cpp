@@ -672,6 +672,77 @@ PYBIND11_MODULE(idisim, m) {
       "{'exit_code', 'trace_file', 'set_file', 'set': dict}.");
 
   m.def(
+      "diagnose",
+      [](const py::object& model, const py::object& signal, const py::object& out,
+         double inertia_kg_m2, std::optional<double> fuel_mg, double noise_rpm,
+         const py::object& overrides, bool multistart, int threads, bool plot, bool quiet) {
+        cli::DiagnoseArgs a;
+        ModelArg(model, overrides, &a.model, &a.sets);
+        a.signal = PathOf(signal);
+        const OutDir dir(out);
+        a.out = dir.path();
+        a.inertia_kg_m2 = inertia_kg_m2;
+        if (fuel_mg) a.fuel_mg = *fuel_mg;
+        a.noise_rpm = noise_rpm;
+        a.multistart = multistart;
+        if (threads < 1 || threads > 64)
+          throw ConfigError("threads = " + std::to_string(threads) +
+                            ": violated constraint 1 <= threads <= 64");
+        a.threads = threads;
+        a.no_plot = !plot || dir.in_memory();
+        const cli::CommandResult r = Run(&cli::RunDiagnose, a, quiet);
+        py::dict d = Common(r, dir);
+        d["diagnosis"] = ToPython(r.documents.at("diagnosis.json"));
+        d["speed"] = TableToPython(r.tables.at("speed.csv"));
+        d["torque"] = TableToPython(r.tables.at("torque.csv"));
+        return d;
+      },
+      py::arg("model"), py::arg("signal"), py::arg("out") = py::none(), py::kw_only(),
+      py::arg("inertia_kg_m2"), py::arg("fuel_mg") = py::none(), py::arg("noise_rpm") = 0.0,
+      py::arg("overrides") = py::none(), py::arg("multistart") = false, py::arg("threads") = 2,
+      py::arg("plot") = true, py::arg("quiet") = true,
+      "Which cylinder is at fault (idisim diagnose): a multi-cylinder model and a speed signal "
+      "CSV (tooth_angle_deg,time_s or crank_angle_deg,speed_rpm); inertia_kg_m2 [kg m^2] what "
+      "the crank speed sees, fuel_mg [mg] where the fit starts (None: the model's), noise_rpm "
+      "[rpm] per sample (0: from the residual). out=None runs in memory. Returns {'exit_code', "
+      "'out', 'report_html', 'diagnosis': dict, 'speed', 'torque': {column: ndarray}}.");
+
+  m.def(
+      "synthesize_speed",
+      [](const py::object& model, const py::object& out, double inertia_kg_m2,
+         std::optional<double> speed_rpm, std::optional<double> fuel_mg, int teeth, int missing,
+         int cycles, double speed_noise_pct, double tooth_error_deg, double jitter_us,
+         std::uint64_t seed, const py::object& overrides, bool quiet) {
+        cli::SynthesizeSpeedArgs a;
+        ModelArg(model, overrides, &a.model, &a.sets);
+        a.out = PathOf(out);
+        a.inertia_kg_m2 = inertia_kg_m2;
+        if (speed_rpm) a.speed_rpm = *speed_rpm;
+        if (fuel_mg) a.fuel_mg = *fuel_mg;
+        a.teeth = teeth;
+        a.missing = missing;
+        a.cycles = cycles;
+        a.noise_pct = speed_noise_pct;
+        a.tooth_error_deg = tooth_error_deg;
+        a.jitter_us = jitter_us;
+        a.seed = seed;
+        const cli::CommandResult r = Run(&cli::RunSynthesizeSpeed, a, quiet);
+        py::dict d;
+        d["exit_code"] = r.exit_code;
+        d["signal_file"] = r.out;
+        d["truth"] = ToPython(r.documents.at("truth"));
+        return d;
+      },
+      py::arg("model"), py::arg("out"), py::kw_only(), py::arg("inertia_kg_m2"),
+      py::arg("speed_rpm") = py::none(), py::arg("fuel_mg") = py::none(), py::arg("teeth") = 60,
+      py::arg("missing") = 2, py::arg("cycles") = 1, py::arg("speed_noise_pct") = 0.0,
+      py::arg("tooth_error_deg") = 0.0, py::arg("jitter_us") = 0.0, py::arg("seed") = 1,
+      py::arg("overrides") = py::none(), py::arg("quiet") = true,
+      "The crank-speed signal of a multi-cylinder model at a steady point (idisim "
+      "synthesize-speed): out is the CSV (tooth edges; teeth=0: one angular speed a degree), "
+      "its truth beside it as <out>.json. Returns {'exit_code', 'signal_file', 'truth': dict}.");
+
+  m.def(
       "to_dataframe",
       [](const py::object& table) {
         py::object pandas;

@@ -432,3 +432,21 @@ def test_to_dataframe_of_a_trace_and_of_records():
     assert len(idisim.to_dataframe([{"a": 1}, {"a": 2}])) == 2
     with pytest.raises(TypeError, match="to_dataframe"):
         idisim.to_dataframe(3)
+
+
+def test_diagnose_finds_the_faulty_cylinder_in_memory(tmp_path):
+    model = os.path.join(ROOT, "models", "ricardo-e6-4cyl", "engine.json")
+    s = idisim.synthesize_speed(model, tmp_path / "signal.csv", inertia_kg_m2=0.8,
+                                speed_rpm=1500, fuel_mg=25.4, speed_noise_pct=0.05, seed=2,
+                                overrides=["/cylinders/2/static_injection_deg_btdc=10"])
+    assert s["exit_code"] == 0
+    assert s["truth"]["teeth"] == 60
+    r = idisim.diagnose(model, s["signal_file"], inertia_kg_m2=0.8, fuel_mg=24)
+    assert r["exit_code"] == 0 and r["out"] is None
+    d = r["diagnosis"]
+    assert d["faulty_cylinder"] == 3
+    assert abs(d["cylinders"][2]["timing_offset_deg"] - 28) < 2
+    assert isinstance(r["speed"]["measured_rpm"], np.ndarray)
+    assert len(r["torque"]["torque_cyl3_Nm"]) == len(r["torque"]["angle_deg"])
+    with pytest.raises(idisim.ConfigError, match="inertia_kg_m2"):
+        idisim.diagnose(model, s["signal_file"], inertia_kg_m2=-1)

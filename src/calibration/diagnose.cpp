@@ -1,0 +1,374 @@
+// The faulty-cylinder fit (see diagnose.h).
+// SPDX-License-Identifier: MIT
+#include "calibration/diagnose.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <thread>
+
+#include "core/errors.h"
+#include "core/units.h"
+
+namespace idisim::calibration {
+namespace {
+
+constexpr double kCycle = 4.0 * kPi;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string Fmt(const char* f, double a, double b = 0) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, f, a, b);
+  return buf;
+}
+
+/// The model of the signal for parameters x = [δ_1..δ_n (deg), q_1..q_n (mg)].
+class SignalModel {
+ public:
+  SignalModel(const engine::EngineModel& base, const transient::Hardware& hw,
+              const multicyl::EngineConfig& cfg, const SpeedSignal& sig, const DiagnoseOptions& o,
+              const multicyl::MultiCylinderEngine& warm, double mean_speed)
+      : base_(base), hw_(hw), cfg_(cfg), sig_(sig), o_(o), warm_(warm), w_(mean_speed) {}
+
+  int cylinders() const { return cfg_.CylinderCount(); }
+
+  multicyl::SpeedRipple Ripple(const double* x) const {
+    multicyl::EngineConfig c = cfg_;
+    const int n = cylinders();
+    for (int i = 0; i < n; ++i) {
+      c.cylinders[i].static_timing_rad += x[i] * units::kRadPerDeg;
+      c.cylinders[i].fuel_delivery_factor = x[n + i] * units::kKgPerMg / o_.fuel_kg;
+    }
+    multicyl::MultiCylinderEngine e(base_, hw_, c);
+    e.CopyStateFrom(warm_);
+    return multicyl::SteadySpeedRipple(&e, w_, o_.fuel_kg, o_.cycles, o_.inertia_kg_m2);
+  }
+
+  /// Model speeds at the signal's intervals or angles.
+  std::vector<double> Speeds(const multicyl::SpeedRipple& r) const {
+    std::vector<double> out(sig_.speed_rad_s.size());
+    for (std::size_t k = 0; k < out.size(); ++k)
+      out[k] = r.MeanSpeed(sig_.from_rad[k], sig_.to_rad[k]);
+    return out;
+  }
+
+ private:
+  const engine::EngineModel& base_;
+  const transient::Hardware& hw_;
+  const multicyl::EngineConfig& cfg_;
+  const SpeedSignal& sig_;
+  const DiagnoseOptions& o_;
+  const multicyl::MultiCylinderEngine& warm_;
+  double w_;
+};
+
+/// Residuals: (model − measured)/scale per signal sample, then δ_i / prior σ.
+struct Residual {
+  const SignalModel* model;
+  const SpeedSignal* sig;
+  double scale, prior_deg;
+  bool common_fuel;  ///< one parameter: the fuel of every cylinder, timing 0
+  bool operator()(double const* const* p, double* r) const {
+    const int n = model->cylinders();
+    std::vector<double> x(2 * n, 0.0);
+    if (common_fuel) {
+      for (int i = 0; i < n; ++i) x[n + i] = p[0][0];
+    } else {
+      std::copy(p[0], p[0] + 2 * n, x.begin());
+    }
+    const std::vector<double> s = model->Speeds(model->Ripple(x.data()));
+    for (std::size_t k = 0; k < s.size(); ++k) {
+      if (!std::isfinite(s[k])) return false;
+      r[k] = (s[k] - sig->speed_rad_s[k]) / scale;
+    }
+    if (!common_fuel)
+      for (int i = 0; i < n; ++i) r[s.size() + i] = x[i] / prior_deg;
+    return true;
+  }
+};
+
+struct StartResult {
+  std::string name;
+  std::vector<double> x;
+  ceres::Solver::Summary summary;
+};
+
+ceres::Solver::Options SolverOptions(const DiagnoseOptions& o) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = o.max_iterations;
+  so.function_tolerance = 1e-7;
+  so.parameter_tolerance = 1e-7;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  return so;
+}
+
+ceres::CostFunction* MakeCost(const Residual& r, int params, int residuals) {
+  ceres::NumericDiffOptions nd;
+  nd.relative_step_size = 1e-3;  // δ in degrees (0.001° at 0), q in mg (0.1 %)
+  auto* c = new ceres::DynamicNumericDiffCostFunction<Residual, ceres::FORWARD>(
+      new Residual(r), ceres::TAKE_OWNERSHIP, nd);
+  c->AddParameterBlock(params);
+  c->SetNumResiduals(residuals);
+  return c;
+}
+
+}  // namespace
+
+double SpeedSignal::MeanSpeed() const {
+  double angle = 0, time = 0;
+  const std::size_t m = speed_rad_s.size();
+  for (std::size_t k = 0; k < m; ++k) {
+    double d = 0;
+    if (intervals) {
+      d = to_rad[k] - from_rad[k];
+    } else {  // the half-way angles between samples bound each sample's share
+      const double lo = k > 0 ? 0.5 * (from_rad[k] - from_rad[k - 1]) : 0.0;
+      const double hi = k + 1 < m ? 0.5 * (from_rad[k + 1] - from_rad[k]) : 0.0;
+      d = lo + hi;
+    }
+    angle += d;
+    time += d / speed_rad_s[k];
+  }
+  return angle / time;
+}
+
+SpeedSignal ModelSignal(const multicyl::SpeedRipple& ripple, int teeth, int missing, int cycles) {
+  SpeedSignal s;
+  if (teeth <= 0) {
+    for (int d = 0; d < 720 * cycles; ++d) {
+      const double a = d * units::kRadPerDeg;
+      s.from_rad.push_back(a);
+      s.to_rad.push_back(a);
+      s.speed_rad_s.push_back(ripple.MeanSpeed(a, a));
+    }
+    return s;
+  }
+  s.intervals = true;
+  const double pitch = 2.0 * kPi / teeth;
+  std::vector<double> edges;
+  for (int rev = 0; rev < 2 * cycles; ++rev)
+    for (int t = 0; t < teeth - missing; ++t) edges.push_back(rev * 2.0 * kPi + t * pitch);
+  edges.push_back(2.0 * cycles * 2.0 * kPi);  // the first edge of the next cycle closes it
+  for (std::size_t j = 0; j + 1 < edges.size(); ++j) {
+    s.from_rad.push_back(edges[j]);
+    s.to_rad.push_back(edges[j + 1]);
+    s.speed_rad_s.push_back(ripple.MeanSpeed(edges[j], edges[j + 1]));
+  }
+  return s;
+}
+
+Diagnosis Diagnose(const engine::EngineModel& base, const transient::Hardware& hw,
+                   const multicyl::EngineConfig& cfg, const SpeedSignal& sig,
+                   const DiagnoseOptions& o) {
+  const std::size_t m = sig.speed_rad_s.size();
+  if (m < 8) throw Error("the speed signal has " + std::to_string(m) + " samples; at least 8");
+  // Samples at angles cover their spacing beyond the last one.
+  double span = sig.to_rad.back() - sig.from_rad.front();
+  if (!sig.intervals) span *= static_cast<double>(m) / static_cast<double>(m - 1);
+  if (span < kCycle * (1 - 1e-6))
+    throw Error("the speed signal covers " + Fmt("%.1f", span / units::kRadPerDeg) +
+                "° of crank angle; diagnose needs at least one engine cycle (720°)");
+  const int n = cfg.CylinderCount();
+  Diagnosis d;
+  d.mean_speed_rad_s = sig.MeanSpeed();
+  const double w = d.mean_speed_rad_s;
+
+  // The healthy engine's equilibrium at the start fuel: where every evaluation starts.
+  multicyl::MultiCylinderEngine warm(base, hw, cfg);
+  warm.Initialize(w);
+  warm.SetPreviousFuel(o.fuel_kg);
+  multicyl::RunFixedSpeed(&warm, w, o.fuel_kg, 40, 1e-7);
+
+  const SignalModel model(base, hw, cfg, sig, o, warm, w);
+  const double scale = o.noise_rad_s > 0 ? o.noise_rad_s : 1e-4 * w;
+  const double q0 = o.fuel_kg / units::kKgPerMg;
+
+  // Stage 1: one fuel for all cylinders (the level of the ripple), timing as the file says.
+  double q_common = q0;
+  {
+    ceres::Problem pb;
+    pb.AddResidualBlock(
+        MakeCost({&model, &sig, scale, o.timing_prior_deg, true}, 1, static_cast<int>(m)), nullptr,
+        &q_common);
+    pb.SetParameterLowerBound(&q_common, 0, 0.05 * q0);
+    pb.SetParameterUpperBound(&q_common, 0, 3.0 * q0);
+    ceres::Solver::Summary s;
+    ceres::Solve(SolverOptions(o), &pb, &s);
+  }
+
+  // Stage 2: every cylinder's timing and fuel, from several starts.
+  std::vector<StartResult> starts;
+  {
+    StartResult s0;
+    s0.name = "equal cylinders";
+    s0.x.assign(2 * n, 0.0);
+    for (int i = 0; i < n; ++i) s0.x[n + i] = q_common;
+    starts.push_back(s0);
+    if (o.multistart)
+      for (int i = 0; i < n; ++i) {
+        StartResult s = s0;
+        s.name = "cylinder " + std::to_string(i + 1) + " retarded 25°";
+        s.x[i] = 25.0;
+        starts.push_back(s);
+      }
+  }
+  const int residuals = static_cast<int>(m) + n;
+  std::vector<std::unique_ptr<ceres::Problem>> problems(starts.size());
+  auto run = [&](std::size_t k) {
+    auto& st = starts[k];
+    problems[k] = std::make_unique<ceres::Problem>();
+    ceres::Problem& pb = *problems[k];
+    pb.AddResidualBlock(
+        MakeCost({&model, &sig, scale, o.timing_prior_deg, false}, 2 * n, residuals), nullptr,
+        st.x.data());
+    for (int i = 0; i < n; ++i) {
+      pb.SetParameterLowerBound(st.x.data(), i, -20.0);
+      pb.SetParameterUpperBound(st.x.data(), i, o.timing_bound_deg);
+      pb.SetParameterLowerBound(st.x.data(), n + i, 0.0);
+      pb.SetParameterUpperBound(st.x.data(), n + i, 3.0 * q0);
+    }
+    ceres::Solve(SolverOptions(o), &pb, &st.summary);
+  };
+  {
+    const int threads = std::max(1, std::min<int>(o.threads, static_cast<int>(starts.size())));
+    std::vector<std::thread> pool;
+    std::atomic<std::size_t> next{0};
+    for (int t = 0; t < threads; ++t)
+      pool.emplace_back([&] {
+        for (std::size_t k = next++; k < starts.size(); k = next++) run(k);
+      });
+    for (auto& t : pool) t.join();
+  }
+  std::size_t best = 0;
+  for (std::size_t k = 0; k < starts.size(); ++k) {
+    d.starts.push_back({starts[k].name, starts[k].summary.final_cost,
+                        static_cast<int>(starts[k].summary.iterations.size()),
+                        ceres::TerminationTypeToString(starts[k].summary.termination_type)});
+    if (starts[k].summary.final_cost < starts[best].summary.final_cost) best = k;
+  }
+  d.best_start = static_cast<int>(best);
+  const StartResult& b = starts[best];
+  d.converged = b.summary.termination_type == ceres::CONVERGENCE;
+  if (!d.converged)
+    d.warnings.push_back("the fit ended by " +
+                         std::string(ceres::TerminationTypeToString(b.summary.termination_type)) +
+                         ", not by convergence");
+  d.cost = b.summary.final_cost;
+  d.residuals = residuals;
+
+  // Figures of the optimum.
+  d.model = model.Ripple(b.x.data());
+  d.model_speed = model.Speeds(d.model);
+  double ss = 0;
+  for (std::size_t k = 0; k < m; ++k) ss += std::pow(d.model_speed[k] - sig.speed_rad_s[k], 2);
+  d.rms_rad_s = std::sqrt(ss / static_cast<double>(m));
+  const int p = 2 * n;
+  const double s2 = o.noise_rad_s > 0
+                        ? 1.0
+                        : (m > static_cast<std::size_t>(p) ? ss / (m - p) : kNaN) / (scale * scale);
+  d.noise_rad_s = scale * std::sqrt(s2);
+  std::vector<double> cov(static_cast<std::size_t>(p) * p, kNaN);
+  {
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.null_space_rank = -1;
+    co.min_reciprocal_condition_number = 1e-14;
+    ceres::Covariance c(co);
+    std::vector<std::pair<const double*, const double*>> blocks{{b.x.data(), b.x.data()}};
+    if (!c.Compute(blocks, problems[best].get()) ||
+        !c.GetCovarianceBlock(b.x.data(), b.x.data(), cov.data())) {
+      d.warnings.push_back("the covariance could not be computed (rank-deficient Jacobian)");
+      std::fill(cov.begin(), cov.end(), kNaN);
+    }
+  }
+  std::vector<double> q(b.x.begin() + n, b.x.end());
+  std::vector<double> sorted = q;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+  for (int i = 0; i < n; ++i) {
+    CylinderDiagnosis c;
+    c.cylinder = i + 1;
+    c.timing_offset_deg = b.x[i];
+    c.timing_sigma_deg = std::sqrt(std::max(0.0, cov[i * p + i] * s2));
+    c.fuel_mg = q[i];
+    c.fuel_sigma_mg = std::sqrt(std::max(0.0, cov[(n + i) * p + n + i] * s2));
+    c.fuel_ratio = median > 0 ? q[i] / median : kNaN;
+    c.fuel_ratio_sigma = median > 0 ? c.fuel_sigma_mg / median : kNaN;
+    double torque = 0;
+    for (double t : d.model.cylinder_torque_nm[i]) torque += t;
+    c.indicated_torque_nm = torque / static_cast<double>(d.model.cylinder_torque_nm[i].size());
+    const double st = std::fabs(c.timing_offset_deg) / o.timing_threshold_deg;
+    const double sf = std::fabs(c.fuel_ratio - 1.0) / o.fuel_threshold;
+    const double zt = std::fabs(c.timing_offset_deg) / c.timing_sigma_deg;
+    const double zf = std::fabs(c.fuel_ratio - 1.0) / c.fuel_ratio_sigma;
+    c.score = std::max(st, sf);
+    c.z = st >= sf ? zt : zf;
+    std::vector<std::string> parts;
+    if (c.fuel_ratio < 0.1 && zf >= o.z_threshold)  // its timing is then not seen at all
+      parts.push_back(Fmt("does not fire (fuel %.1f ± %.1f mg: ", c.fuel_mg, c.fuel_sigma_mg) +
+                      Fmt("%.0f %% less than the median cylinder)", (1 - c.fuel_ratio) * 100));
+    else if (st >= 1 && zt >= o.z_threshold)
+      parts.push_back(std::string("timing ") + (c.timing_offset_deg > 0 ? "retarded" : "advanced") +
+                      " by " +
+                      Fmt("%.1f° ± %.1f°", std::fabs(c.timing_offset_deg), c.timing_sigma_deg));
+    if (sf >= 1 && zf >= o.z_threshold && c.fuel_ratio >= 0.1)
+      parts.push_back(Fmt("%.0f %% ", std::fabs(c.fuel_ratio - 1.0) * 100) +
+                      (c.fuel_ratio < 1 ? "less" : "more") +
+                      Fmt(" fuel than the median cylinder (± %.0f %%)", c.fuel_ratio_sigma * 100));
+    c.flagged = !parts.empty();
+    if (c.flagged) {
+      c.finding = parts[0];
+      for (std::size_t k = 1; k < parts.size(); ++k) c.finding += ", " + parts[k];
+    } else {
+      c.finding = "healthy";
+    }
+    d.cylinders.push_back(c);
+  }
+  for (int i = 0; i < n; ++i) d.ranking.push_back(i + 1);
+  std::stable_sort(d.ranking.begin(), d.ranking.end(), [&](int a, int c) {
+    return d.cylinders[a - 1].score > d.cylinders[c - 1].score;
+  });
+  for (int c : d.ranking)
+    if (d.cylinders[c - 1].flagged) {
+      d.faulty_cylinder = c;
+      break;
+    }
+  if (d.faulty_cylinder == 0) {
+    const auto& top = d.cylinders[d.ranking[0] - 1];
+    d.verdict = "healthy: no cylinder departs by " + Fmt("%g°", o.timing_threshold_deg) +
+                " of timing or " + Fmt("%g %%", o.fuel_threshold * 100) +
+                " of fuel with confidence (most suspect: cylinder " + std::to_string(top.cylinder) +
+                Fmt(", score %.2f, z %.1f)", top.score, top.z);
+  } else {
+    const auto& f = d.cylinders[d.faulty_cylinder - 1];
+    d.verdict =
+        "cylinder " + std::to_string(f.cylinder) + ": " + f.finding + Fmt(" (z = %.1f)", f.z);
+    for (int c : d.ranking)
+      if (c != d.faulty_cylinder && d.cylinders[c - 1].flagged)
+        d.verdict += "; also cylinder " + std::to_string(c) + ": " + d.cylinders[c - 1].finding;
+  }
+  for (int i = 0; i < n; ++i) {
+    if (b.x[i] >= o.timing_bound_deg - 1e-6)
+      d.warnings.push_back("cylinder " + std::to_string(i + 1) +
+                           ": its timing offset is at the bound " + Fmt("%g°", o.timing_bound_deg) +
+                           " (a cylinder that does not fire?)");
+    if (b.x[n + i] <= 1e-9)
+      d.warnings.push_back("cylinder " + std::to_string(i + 1) +
+                           ": its fuel is at 0 (a cylinder that does not fire)");
+  }
+  if (d.noise_rad_s > 0 && o.noise_rad_s > 0 && d.rms_rad_s > 3 * o.noise_rad_s)
+    d.warnings.push_back(
+        Fmt("the residual RMS %.3g rad/s is %.1f times the given noise: the "
+            "model does not explain the signal",
+            d.rms_rad_s, d.rms_rad_s / o.noise_rad_s));
+  return d;
+}
+
+}  // namespace idisim::calibration
