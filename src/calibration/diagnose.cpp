@@ -98,6 +98,20 @@ struct StartResult {
   ceres::Solver::Summary summary;
 };
 
+/// The normal deviate z with the tail probability P(|N(0,1)| > z) of a χ² with 2 degrees of
+/// freedom above `chi2`, exp(−χ²/2): a likelihood ratio of two parameters on the scale of a σ.
+double NormalDeviateOfChi2Dof2(double chi2) {
+  if (!(chi2 > 0)) return 0.0;
+  const double log_p = -0.5 * chi2;
+  if (log_p < -650) return std::sqrt(chi2);  // erfc underflows; the deviates agree to < 2 %
+  double lo = 0, hi = 40;
+  for (int it = 0; it < 100; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (std::log(std::erfc(mid / std::sqrt(2.0))) > log_p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 ceres::Solver::Options SolverOptions(const DiagnoseOptions& o) {
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
@@ -292,6 +306,21 @@ Diagnosis Diagnose(const engine::EngineModel& base, const transient::Hardware& h
   std::vector<double> sorted = q;
   std::sort(sorted.begin(), sorted.end());
   const double median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+  // How much worse the fit is with cylinder i healthy (timing as the file says, the median
+  // cylinder's fuel), the others as fitted: a likelihood ratio of two parameters, as the normal
+  // deviate of the same tail probability (NormalDeviateOfChi2Dof2). It holds where the
+  // local σ does not: a cylinder that does not fire sits on the fuel's bound, where its fuel has
+  // no effect on the speed.
+  const Residual full{&model, &sig, scale, o.timing_prior_deg, false};
+  auto chi2 = [&](const std::vector<double>& x) {
+    std::vector<double> r(static_cast<std::size_t>(residuals));
+    const double* px = x.data();
+    if (!full(&px, r.data())) return kNaN;
+    double c2 = 0;
+    for (double v : r) c2 += v * v;
+    return c2 / s2;
+  };
+  const double chi2_best = chi2(b.x);
   for (int i = 0; i < n; ++i) {
     CylinderDiagnosis c;
     c.cylinder = i + 1;
@@ -308,17 +337,26 @@ Diagnosis Diagnose(const engine::EngineModel& base, const transient::Hardware& h
     const double sf = std::fabs(c.fuel_ratio - 1.0) / o.fuel_threshold;
     const double zt = std::fabs(c.timing_offset_deg) / c.timing_sigma_deg;
     const double zf = std::fabs(c.fuel_ratio - 1.0) / c.fuel_ratio_sigma;
+    std::vector<double> healthy = b.x;
+    healthy[i] = 0.0;
+    healthy[n + i] = median;
+    c.z_healthy = NormalDeviateOfChi2Dof2(chi2(healthy) - chi2_best);
     c.score = std::max(st, sf);
-    c.z = st >= sf ? zt : zf;
+    c.z = std::max(st >= sf ? zt : zf, c.z_healthy);
+    // A component is named where it departs by its threshold with confidence: by its own σ, or,
+    // as the larger departure, by the likelihood ratio.
+    const bool timing =
+        st >= 1 && (zt >= o.z_threshold || (st >= sf && c.z_healthy >= o.z_threshold));
+    const bool fuel = sf >= 1 && (zf >= o.z_threshold || (sf > st && c.z_healthy >= o.z_threshold));
     std::vector<std::string> parts;
-    if (c.fuel_ratio < 0.1 && zf >= o.z_threshold)  // its timing is then not seen at all
+    if (c.fuel_ratio < 0.1 && fuel)  // its timing is then not seen at all
       parts.push_back(Fmt("does not fire (fuel %.1f ± %.1f mg: ", c.fuel_mg, c.fuel_sigma_mg) +
                       Fmt("%.0f %% less than the median cylinder)", (1 - c.fuel_ratio) * 100));
-    else if (st >= 1 && zt >= o.z_threshold)
+    else if (timing)
       parts.push_back(std::string("timing ") + (c.timing_offset_deg > 0 ? "retarded" : "advanced") +
                       " by " +
                       Fmt("%.1f° ± %.1f°", std::fabs(c.timing_offset_deg), c.timing_sigma_deg));
-    if (sf >= 1 && zf >= o.z_threshold && c.fuel_ratio >= 0.1)
+    if (fuel && c.fuel_ratio >= 0.1)
       parts.push_back(Fmt("%.0f %% ", std::fabs(c.fuel_ratio - 1.0) * 100) +
                       (c.fuel_ratio < 1 ? "less" : "more") +
                       Fmt(" fuel than the median cylinder (± %.0f %%)", c.fuel_ratio_sigma * 100));

@@ -56,7 +56,11 @@ struct CylinderDiagnosis {
   double fuel_ratio = 1, fuel_ratio_sigma = 0;  ///< relative to the median cylinder
   double indicated_torque_nm = 0;               ///< its mean gas torque over the cycle
   double score = 0;  ///< max(|δ|/threshold, |ratio − 1|/threshold): ≥ 1 is a departure
-  double z = 0;      ///< that departure over its σ
+  double z = 0;      ///< confidence of that departure: the larger of |departure|/σ and z_healthy
+  /// The likelihood ratio of the fit with this cylinder healthy (file timing, median fuel), the
+  /// others as fitted: Δχ² of 2 degrees of freedom as the normal deviate of the same tail
+  /// probability; valid also at a bound
+  double z_healthy = 0;
   bool flagged = false;
   std::string finding;  ///< "healthy", "timing retarded by 5.1° ± 0.3°", ...
 };

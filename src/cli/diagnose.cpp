@@ -120,6 +120,7 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
                    {"indicated_torque_Nm", io::NumberOrNull(c.indicated_torque_nm)},
                    {"score", io::NumberOrNull(c.score)},
                    {"z", io::NumberOrNull(c.z)},
+                   {"z_healthy", io::NumberOrNull(c.z_healthy)},
                    {"flagged", c.flagged},
                    {"finding", c.finding}});
   j["cylinders"] = cyl;

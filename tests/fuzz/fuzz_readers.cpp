@@ -49,8 +49,10 @@
 #include "io/multi_model_json.h"
 #include "io/recipe_json.h"
 #include "io/scenario_json.h"
+#include "io/speed_signal.h"
 #include "io/study_json.h"
 #include "multicyl/multi_transient.h"
+#include "multicyl/speed_ripple.h"
 #include "transient/transient.h"
 
 namespace fs = std::filesystem;
@@ -190,6 +192,24 @@ std::vector<Reader> Readers() {
                    io::LoadScenario(rec.scenario, rec.model, rec.scenario_sets);
                  else
                    io::LoadModel(rec.model);
+               }});
+  // diagnose: the speed signal, then the four-cylinder engine at its mean speed (3 cycles) and
+  // the model's speed at the signal's intervals.
+  r.push_back({"speed-signal",
+               {"models/ricardo-e6-4cyl/signals/cyl3_10btdc_60-2.csv",
+                "models/ricardo-e6-4cyl/signals/healthy_60-2.csv"},
+               [](const std::string& mutant, const std::string& seed) {
+                 const calibration::SpeedSignal sig = io::LoadSpeedSignal(mutant);
+                 const double w = sig.MeanSpeed();
+                 if (!(w > 0 && std::isfinite(w)))
+                   throw std::logic_error("accepted signal has mean speed " + std::to_string(w));
+                 const io::LoadedMultiModel m = io::LoadMultiModel(
+                     (fs::path(seed).parent_path().parent_path() / "engine.json").string());
+                 multicyl::MultiCylinderEngine e(m.base.model, *m.base.hardware, m.config);
+                 e.Initialize(w);
+                 const auto ripple = multicyl::SteadySpeedRipple(&e, w, 25e-6, 3, 0.8);
+                 for (std::size_t k = 0; k < sig.speed_rad_s.size(); ++k)
+                   (void)ripple.MeanSpeed(sig.from_rad[k], sig.to_rad[k]);
                }});
   // study: the study file, then every run as the command loads it before the first starts.
   r.push_back({"study",

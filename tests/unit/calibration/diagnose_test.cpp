@@ -137,7 +137,11 @@ TEST_CASE("diagnose: cylinder 3 at 10 deg BTDC is found with its retard from a 6
   CHECK(d.ranking.front() == 3);
   CHECK(d.cylinders[2].timing_offset_deg == Approx(28.0).margin(1.5));
   CHECK(std::fabs(d.cylinders[2].timing_offset_deg - 28.0) < 3 * d.cylinders[2].timing_sigma_deg);
-  for (int i : {0, 1, 3}) CHECK_FALSE(d.cylinders[i].flagged);
+  for (int i : {0, 1, 3}) {
+    CHECK_FALSE(d.cylinders[i].flagged);
+    CHECK(d.cylinders[i].z_healthy < 3);
+  }
+  CHECK(d.cylinders[2].z_healthy > 10);
   CHECK(d.verdict.rfind("cylinder 3: timing retarded by 28", 0) == 0);
 }
 
