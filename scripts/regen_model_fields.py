@@ -36,7 +36,8 @@ print("regen_model_fields: rewrote", doc.relative_to(root))
 
 # Formats on the document layer: (kind, page).
 for kind, page in (("scenario", "transient.md"), ("targets-recipe", "calibration.md"),
-                   ("recipe", "calibration.md"), ("study", "studies.md")):
+                   ("recipe", "calibration.md"), ("study", "studies.md"),
+                   ("measurement-set", "measurements.md")):
     table = subprocess.run([str(exe), "schema", kind, "--keys"], check=True, capture_output=True,
                            text=True).stdout
     doc = root / "docs" / page

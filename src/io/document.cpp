@@ -2,6 +2,7 @@
 // SPDX-License-Identifier: MIT
 #include "io/document.h"
 
+#include <algorithm>
 #include <limits>
 
 #include "core/errors.h"
@@ -42,8 +43,19 @@ std::string Bound(const std::string& name, const char* op, double v) {
 
 }  // namespace
 
+std::string AliasedPointer(const std::string& pointer, const PointerAliases* aliases) {
+  if (aliases == nullptr || aliases->empty()) return pointer;
+  for (std::string p = pointer; !p.empty(); p = Parent(p)) {
+    const auto it = aliases->find(p);
+    if (it != aliases->end()) return it->second + pointer.substr(p.size());
+  }
+  return pointer;
+}
+
 void DocumentProblems::Add(const std::string& pointer, const std::string& message) {
-  lines_.push_back(label_ + ": " + message + OriginNote(pointer, origins_));
+  std::string line = label_ + ": " + message + OriginNote(pointer, origins_);
+  if (std::find(lines_.begin(), lines_.end(), line) == lines_.end())
+    lines_.push_back(std::move(line));
 }
 
 void DocumentProblems::ThrowIfAny() const {
@@ -104,23 +116,24 @@ bool DocumentReader::BlockedByParent(const std::string& p) {
     const Json* up = Find(q);
     if (up == nullptr) continue;
     if (up->is_object()) return false;
-    if (opaque_.insert(q).second) Problem(q, q + ": expected an object, got " + JsonGot(*up));
+    if (opaque_.insert(q).second)
+      Problem(q, Shown(q) + ": expected an object, got " + JsonGot(*up));
     return true;
   }
   return false;
 }
 
 void DocumentReader::Missing(const DocRow& row, const std::string& p) {
-  Problem(p, "missing key " + p + (row.doc.empty() ? "" : " (" + row.doc + ")"));
+  Problem(p, "missing key " + Shown(p) + (row.doc.empty() ? "" : " (" + row.doc + ")"));
 }
 
 void DocumentReader::Violation(const std::string& p, const Json& v, const std::string& rule) {
-  Problem(p, p + " = " + JsonExcerpt(v) + ": violated constraint " + rule);
+  Problem(p, Shown(p) + " = " + JsonExcerpt(v) + ": violated constraint " + rule);
 }
 
 bool DocumentReader::Expect(const std::string& p, const Json& v, bool ok, const char* what) {
   if (!ok) {
-    Problem(p, p + ": expected " + what + ", got " + JsonGot(v));
+    Problem(p, Shown(p) + ": expected " + what + ", got " + JsonGot(v));
     opaque_.insert(p);  // no unknown keys below a value of the wrong kind
   }
   return ok;
@@ -206,10 +219,11 @@ void DocumentReader::ReportUnknownKeys() {
             const auto siblings = known.find(at);
             const std::string hint =
                 siblings == known.end() ? std::string() : Suggest(it.key(), siblings->second);
-            r.Problem(
-                q,
-                "unknown key " + q +
-                    (hint.empty() ? "" : " (did you mean " + at + "/" + EscapeToken(hint) + "?)"));
+            const std::string shown = r.Shown(q);  // a merged key: where the file has it
+            r.Problem(q, "unknown key " + shown +
+                             (hint.empty() ? ""
+                                           : " (did you mean " + Parent(shown) + "/" +
+                                                 EscapeToken(hint) + "?)"));
           } else if (d->second) {
             Walk(*it, q);
           }
@@ -336,7 +350,12 @@ void KeyTableWriter::Line(const DocRow& row, const std::string& pointer, const s
                           bool optional) {
   std::string range;
   if (!row.choices.empty()) {
-    for (const std::string& c : row.choices) range += (range.empty() ? "" : ", ") + ("`" + c + "`");
+    for (const std::string& c : row.choices) {
+      // A choice with a control character (a tab delimiter) as its JSON text: "\t".
+      const bool control = std::any_of(
+          c.begin(), c.end(), [](char ch) { return static_cast<unsigned char>(ch) < 0x20; });
+      range += (range.empty() ? "" : ", ") + ("`" + (control ? Json(c).dump() : c) + "`");
+    }
   } else if (std::isfinite(row.min) || std::isfinite(row.max)) {
     if (std::isfinite(row.min) && std::isfinite(row.max) && row.min_inclusive &&
         row.max_inclusive) {

@@ -29,8 +29,16 @@
 
 namespace idisim::io {
 
+/// Where the values of a document that was put together before reading came from (a measurement
+/// set's points merged over its /defaults): a pointer of the read document → the pointer of the
+/// file that holds its value. Messages name the file's pointer; one below an alias maps with it.
+using PointerAliases = std::map<std::string, std::string>;
+/// The pointer of the file `pointer` of the read document stands for (itself without an alias).
+std::string AliasedPointer(const std::string& pointer, const PointerAliases* aliases);
+
 /// The problems of one document, so that a user sees all of them at once: each line is
-/// "<label>: <message>[ (value from --set ...)]"; ThrowIfAny lists at most 20 of them.
+/// "<label>: <message>[ (value from --set ...)]", each only once (a merged value read in several
+/// places has one problem); ThrowIfAny lists at most 20 of them.
 class DocumentProblems {
  public:
   explicit DocumentProblems(std::string label, const SetOrigins* origins = nullptr)
@@ -148,9 +156,13 @@ class DefaultFiller {
 /// Reads a document strictly into a struct. Visit every row (Serialize), then ReportUnknownKeys.
 class DocumentReader {
  public:
-  DocumentReader(const Json& root, DocumentProblems* problems) : root_(root), pr_(problems) {}
+  /// `aliases`: the file's pointers of values the document took from elsewhere, for messages.
+  DocumentReader(const Json& root, DocumentProblems* problems,
+                 const PointerAliases* aliases = nullptr)
+      : root_(root), pr_(problems), aliases_(aliases) {}
   /// The reader keeps a reference to the document: a temporary would not outlive it.
-  DocumentReader(Json&& root, DocumentProblems* problems) = delete;
+  DocumentReader(Json&& root, DocumentProblems* problems,
+                 const PointerAliases* aliases = nullptr) = delete;
 
   template <typename T>
   void Visit(const DocRow& row, T* value) {
@@ -205,7 +217,9 @@ class DocumentReader {
   void Missing(const DocRow& row, const std::string& p);
   /// True (and the problem named once) when a parent of `p` is in the document but no object.
   bool BlockedByParent(const std::string& p);
-  void Problem(const std::string& p, const std::string& message) { pr_->Add(p, message); }
+  /// The pointer a message names for `p` (the file's, io::AliasedPointer).
+  std::string Shown(const std::string& p) const { return AliasedPointer(p, aliases_); }
+  void Problem(const std::string& p, const std::string& message) { pr_->Add(Shown(p), message); }
   void Violation(const std::string& p, const Json& v, const std::string& rule);
   bool Expect(const std::string& p, const Json& v, bool ok, const char* what);
   /// A number in the row's range (file units); false after a problem.
@@ -368,6 +382,7 @@ class DocumentReader {
 
   const Json& root_;
   DocumentProblems* pr_;
+  const PointerAliases* aliases_;
   std::string prefix_;                    ///< pointer of the object being read
   std::map<std::string, bool> declared_;  ///< pointer → its members are checked
   std::set<std::string> opaque_;          ///< pointers whose content is not checked
@@ -655,10 +670,12 @@ class KeyTableWriter {
   std::vector<KeyRow> rows_;
 };
 
-/// Reads document `j` into `out` strictly: every row, then the unknown keys, into `problems`.
+/// Reads document `j` into `out` strictly: every row, then the unknown keys, into `problems`
+/// (naming the file's pointers of `aliases`).
 template <typename S>
-void ReadDocument(const Json& j, S* out, DocumentProblems* problems) {
-  DocumentReader reader(j, problems);
+void ReadDocument(const Json& j, S* out, DocumentProblems* problems,
+                  const PointerAliases* aliases = nullptr) {
+  DocumentReader reader(j, problems, aliases);
   out->Serialize(&reader);
   reader.ReportUnknownKeys();
 }

@@ -20,8 +20,7 @@
 #include "core/units.h"
 #include "geometry/slider_crank.h"
 #include "io/files.h"
-#include "io/key_suggest.h"
-#include "io/schema.h"
+#include "io/measurement_set_json.h"
 #include "io/text.h"
 #include "io/utf8.h"
 
@@ -31,12 +30,22 @@ namespace {
 namespace fs = std::filesystem;
 
 // ------------------------------------------------------------------------------------------------
-// Limits and defaults (documented in docs/measurements.md).
+// Limits and defaults (documented in docs/measurements.md; those of the set file's keys are in
+// io/measurement_set_json.h).
 
-constexpr double kDefaultSigmaFloorBar = 0.05;
-constexpr int kMinRows = 100;         ///< a trace needs at least this many data rows
-constexpr double kMinCoverage = 0.9;  ///< … and must cover 90 % of the 720° cycle
-constexpr double kCycleDeg = 720.0;
+// The parsed spec of the set file.
+using measurement_set::Delimiter;
+using measurement_set::Format;
+using measurement_set::FuelKind;
+using measurement_set::kCycleDeg;
+using measurement_set::kMinRows;
+using measurement_set::PaPerUnit;
+using measurement_set::Pegging;
+using measurement_set::PegMethod;
+using measurement_set::PointSpec;
+using measurement_set::Reference;
+
+constexpr double kMinCoverage = 0.9;        ///< a trace must cover 90 % of the 720° cycle
 constexpr double kAngleMatchTolDeg = 1e-3;  ///< stacked cycles must repeat the angles this well
 constexpr double kPeakMinBar = 2.0;         ///< plausible peak cylinder pressure [bar] …
 constexpr double kPeakMaxBar = 400.0;       ///< … for the unit check
@@ -47,10 +56,6 @@ constexpr double kPeakMaxBar = 400.0;       ///< … for the unit check
 /// pegging offset; format/check_pressure_rise = false switches it off.
 constexpr double kMinRiseOverIntake = 10.0;
 constexpr double kRangeSlackDeg = 30.0;  ///< tolerance of the convention's angle range
-constexpr double kMaxTdcOffsetDeg = 30.0;
-constexpr double kDefaultPolytropicExponent = 1.35;
-constexpr double kPaPerPsi =
-    6894.757293168;  ///< 1 psi = 0.45359237 kg · 9.80665 m/s² / (0.0254 m)²
 constexpr int kMinPegSamples = 3;
 
 // ------------------------------------------------------------------------------------------------
@@ -70,596 +75,6 @@ std::string Signed(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%+.*f", digits, v);
   return buf;
-}
-
-std::string Join(const std::vector<std::string>& v) {
-  std::string s;
-  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + v[i];
-  return s;
-}
-
-// ------------------------------------------------------------------------------------------------
-// Strict JSON reading of the set file. Every message: "<set>: <pointer>...".
-
-class SetReader {
- public:
-  explicit SetReader(std::string label) : label_(std::move(label)) {}
-  const std::string& label() const { return label_; }
-
-  [[noreturn]] void Fail(const std::string& ptr, const std::string& msg) const {
-    throw ConfigError(label_ + ": " + (ptr.empty() ? std::string("(root)") : ptr) + ": " + msg);
-  }
-  [[noreturn]] void Violated(const std::string& ptr, const Json& v, const std::string& rule) const {
-    throw ConfigError(label_ + ": " + ptr + " = " + JsonExcerpt(v) + ": violated constraint " +
-                      rule);
-  }
-
-  void RequireObject(const Json& v, const std::string& ptr) const {
-    if (!v.is_object()) Fail(ptr, "expected an object, got " + JsonGot(v));
-  }
-
-  /// Unknown keys are errors (with a suggestion).
-  void CheckKeys(const Json& obj, const std::string& ptr,
-                 const std::vector<std::string>& allowed) const {
-    RequireObject(obj, ptr);
-    for (auto it = obj.begin(); it != obj.end(); ++it) {
-      if (std::find(allowed.begin(), allowed.end(), it.key()) != allowed.end()) continue;
-      const std::string hint = Suggest(it.key(), allowed);
-      Fail(ptr, "unknown key \"" + it.key() + "\"" +
-                    (hint.empty() ? "" : " (did you mean \"" + hint + "\"?)") +
-                    "; allowed keys: " + Join(allowed));
-    }
-  }
-
-  double Number(const Json& v, const std::string& ptr) const {
-    if (!v.is_number()) Fail(ptr, "expected a number, got " + JsonGot(v));
-    const double x = v.get<double>();
-    if (!std::isfinite(x)) Fail(ptr, "expected a finite number");
-    return x;
-  }
-
-  int Integer(const Json& v, const std::string& ptr) const {
-    const double x = Number(v, ptr);
-    if (x != std::floor(x) || std::fabs(x) > 1e9) Violated(ptr, v, "value is an integer");
-    return static_cast<int>(x);
-  }
-
-  std::string String(const Json& v, const std::string& ptr) const {
-    if (!v.is_string()) Fail(ptr, "expected a string, got " + JsonGot(v));
-    return v.get<std::string>();
-  }
-
-  std::string OneOf(const Json& v, const std::string& ptr,
-                    const std::vector<std::string>& allowed) const {
-    const std::string s = String(v, ptr);
-    if (std::find(allowed.begin(), allowed.end(), s) == allowed.end()) {
-      std::vector<std::string> quoted;
-      for (const auto& a : allowed) quoted.push_back(Json(a).dump());
-      Violated(ptr, v, "one of " + Join(quoted));
-    }
-    return s;
-  }
-
- private:
-  std::string label_;
-};
-
-/// One section of a point ("format", "operating", "processing"): the point's own object and the
-/// same section of the set's "defaults". Keys of the point win.
-struct Section {
-  const SetReader* r = nullptr;
-  const Json* own = nullptr;
-  std::string own_ptr;
-  const Json* dflt = nullptr;
-  std::string dflt_ptr;
-
-  const Json* Find(const std::string& key, std::string* ptr) const {
-    if (own != nullptr && own->contains(key)) {
-      *ptr = own_ptr + "/" + key;
-      return &own->at(key);
-    }
-    if (dflt != nullptr && dflt->contains(key)) {
-      *ptr = dflt_ptr + "/" + key;
-      return &dflt->at(key);
-    }
-    return nullptr;
-  }
-  bool OwnHas(const std::string& key) const { return own != nullptr && own->contains(key); }
-
-  const Json& Require(const std::string& key, std::string* ptr) const {
-    const Json* v = Find(key, ptr);
-    if (v == nullptr) {
-      r->Fail(own_ptr, "missing key \"" + key + "\" (required" +
-                           (dflt != nullptr ? "; not in " + dflt_ptr + " either" : std::string()) +
-                           ")");
-    }
-    return *v;
-  }
-};
-
-// ------------------------------------------------------------------------------------------------
-// The parsed description of one point.
-
-enum class Delimiter { kComma, kSemicolon, kTab, kWhitespace };
-enum class Reference { kAbsolute, kGauge, kUnpegged };
-enum class PegMethod { kNone, kIntakePressure, kOffset, kPolytropic };
-enum class FuelKind { kMg, kGramPerSecond, kColumn };
-
-struct Format {
-  Delimiter delimiter = Delimiter::kComma;
-  std::string delimiter_text;
-  int header_lines = 0;
-  int col_angle = 0, col_main = 0, col_pre = 0;  ///< 1-based; 0 = none
-  std::string ptr_col_angle, ptr_col_main, ptr_col_pre;
-  std::string unit = "bar";
-  std::string ptr_unit;
-  double pa_per_unit = units::kPaPerBar;
-  bool check_rise = true;  ///< the rise check of CheckUnit (format/check_pressure_rise)
-  Reference reference = Reference::kAbsolute;
-  std::string reference_text;
-  double ambient_pa = 0;
-  bool zero_to_720 = false;
-  double firing_tdc_deg = 0;
-  bool stacked = false;
-  int cycles = 1;
-  std::string ptr_layout;
-  int samples_per_cycle = 0;  ///< 0 = not checked
-  std::string ptr_samples;
-};
-
-struct Pegging {
-  PegMethod method = PegMethod::kNone;
-  std::string ptr;
-  double window_lo_deg = 0, window_hi_deg = 0;
-  double offset_pa = 0;
-  double exponent = kDefaultPolytropicExponent;
-  double compression_ratio = 0, stroke_m = 0, con_rod_m = 0;
-};
-
-struct Smoothing {
-  bool on = false;
-  int window = 0, order = 0;
-  std::string ptr;
-};
-
-/// A filter the trace went through before it reached the set (applied to the model, not to it).
-struct AppliedFilter {
-  double window_deg = 0;
-  int order = 0;
-};
-
-struct PointSpec {
-  std::string ptr;  ///< /points/i
-  std::string name, description, session;
-  std::string file, pre_file;  ///< resolved paths ("" = none)
-  std::string ptr_file, ptr_pre_file;
-  Format fmt;
-  double speed_rpm = 0;
-  FuelKind fuel_kind = FuelKind::kMg;
-  double fuel_value = 0;
-  int fuel_column = 0;
-  std::string ptr_fuel;
-  double p_intake_bar = 0, t_intake_k = 0;
-  bool has_injection = false;
-  double injection_deg_btdc = 0;
-  bool has_exhaust = false;
-  double co_pct = 0, hc_ppm = 0, co2_pct = 0;
-  int hc_carbon_atoms = 0;
-  Pegging peg;
-  Smoothing smooth;
-  AppliedFilter applied;
-  double tdc_offset_deg = 0;
-};
-
-const std::vector<std::string> kTopKeys = {
-    "name", "description", "session", "provenance", "sigma_floor_bar", "defaults", "points"};
-const std::vector<std::string> kSectionKeys = {"format", "operating", "processing"};
-const std::vector<std::string> kPointKeys = {"name",      "description",     "session",
-                                             "file",      "prechamber_file", "format",
-                                             "operating", "processing"};
-const std::vector<std::string> kFormatKeys = {
-    "delimiter",   "header_lines", "columns",      "pressure_unit",     "pressure_reference",
-    "ambient_bar", "crank_angle",  "cycle_layout", "samples_per_cycle", "check_pressure_rise"};
-const std::vector<std::string> kColumnKeys = {"crank_angle", "p_main", "p_pre"};
-const std::vector<std::string> kOperatingKeys = {"speed_rpm",
-                                                 "fuel_mg",
-                                                 "fuel_g_s",
-                                                 "fuel_g_s_from_column",
-                                                 "p_intake_bar",
-                                                 "T_intake_K",
-                                                 "static_injection_deg_btdc",
-                                                 "exhaust"};
-const std::vector<std::string> kExhaustKeys = {"CO_pct", "HC_ppm", "HC_carbon_atoms", "CO2_pct",
-                                               "source"};
-const std::vector<std::string> kFuelKeys = {"fuel_mg", "fuel_g_s", "fuel_g_s_from_column"};
-const std::vector<std::string> kProcessingKeys = {"smoothing", "pegging", "tdc_offset_deg",
-                                                  "applied_filter"};
-
-double PaPerUnit(const std::string& unit) {
-  if (unit == "bar") return units::kPaPerBar;
-  if (unit == "kPa") return 1e3;
-  if (unit == "Pa") return 1.0;
-  if (unit == "MPa") return units::kPaPerMPa;
-  return kPaPerPsi;  // "psi"
-}
-
-Format ParseFormat(const Section& s, bool has_pre_file) {
-  const SetReader& r = *s.r;
-  if (s.own != nullptr) r.CheckKeys(*s.own, s.own_ptr, kFormatKeys);
-  if (s.dflt != nullptr) r.CheckKeys(*s.dflt, s.dflt_ptr, kFormatKeys);
-  Format f;
-  std::string p;
-  {
-    const Json& v = s.Require("delimiter", &p);
-    f.delimiter_text = r.OneOf(v, p, {",", ";", "\t", "whitespace"});
-    f.delimiter = f.delimiter_text == ","    ? Delimiter::kComma
-                  : f.delimiter_text == ";"  ? Delimiter::kSemicolon
-                  : f.delimiter_text == "\t" ? Delimiter::kTab
-                                             : Delimiter::kWhitespace;
-    if (f.delimiter == Delimiter::kTab) f.delimiter_text = "\\t";
-  }
-  if (const Json* v = s.Find("header_lines", &p)) {
-    f.header_lines = r.Integer(*v, p);
-    if (f.header_lines < 0) r.Violated(p, *v, "header_lines >= 0");
-  }
-  {
-    const Json& c = s.Require("columns", &p);
-    const std::string cp = p;
-    r.CheckKeys(c, cp, kColumnKeys);
-    auto col = [&](const char* key, bool required, int* out, std::string* ptr_out) {
-      const std::string kp = cp + "/" + key;
-      if (!c.contains(key)) {
-        if (required) r.Fail(cp, std::string("missing key \"") + key + "\" (required)");
-        return;
-      }
-      *out = r.Integer(c.at(key), kp);
-      if (*out < 1) r.Violated(kp, c.at(key), std::string(key) + " >= 1 (columns are 1-based)");
-      *ptr_out = kp;
-    };
-    col("crank_angle", true, &f.col_angle, &f.ptr_col_angle);
-    col("p_main", true, &f.col_main, &f.ptr_col_main);
-    col("p_pre", has_pre_file, &f.col_pre, &f.ptr_col_pre);
-    if (f.col_main == f.col_angle)
-      r.Violated(cp + "/p_main", c.at("p_main"), "p_main != crank_angle");
-    if (f.col_pre != 0 && f.col_pre == f.col_angle)
-      r.Violated(cp + "/p_pre", c.at("p_pre"), "p_pre != crank_angle");
-    if (f.col_pre != 0 && f.col_pre == f.col_main && !has_pre_file)
-      r.Violated(cp + "/p_pre", c.at("p_pre"),
-                 "p_pre != p_main (unless the prechamber pressure is in prechamber_file)");
-  }
-  {
-    const Json& v = s.Require("pressure_unit", &p);
-    f.unit = r.OneOf(v, p, {"bar", "kPa", "Pa", "MPa", "psi"});
-    f.ptr_unit = p;
-    f.pa_per_unit = PaPerUnit(f.unit);
-  }
-  if (const Json* v = s.Find("check_pressure_rise", &p)) {
-    if (!v->is_boolean()) r.Fail(p, "expected true or false, got " + v->dump());
-    f.check_rise = v->get<bool>();
-  }
-  {
-    const Json& v = s.Require("pressure_reference", &p);
-    f.reference_text = r.OneOf(v, p, {"absolute", "gauge", "unpegged"});
-    f.reference = f.reference_text == "absolute" ? Reference::kAbsolute
-                  : f.reference_text == "gauge"  ? Reference::kGauge
-                                                 : Reference::kUnpegged;
-    std::string pa;
-    const Json* amb = s.Find("ambient_bar", &pa);
-    if (f.reference == Reference::kGauge) {
-      if (amb == nullptr)
-        r.Fail(s.own_ptr,
-               "missing key \"ambient_bar\" (required with pressure_reference "
-               "\"gauge\": absolute = gauge + ambient)");
-      const double a = r.Number(*amb, pa);
-      if (!(a > 0.0 && a < 10.0)) r.Violated(pa, *amb, "0 < ambient_bar < 10");
-      f.ambient_pa = units::BarToPa(a);
-    } else if (amb != nullptr) {
-      r.Fail(pa, "ambient_bar is only used with pressure_reference \"gauge\" (here \"" +
-                     f.reference_text + "\"); remove it");
-    }
-  }
-  {
-    const Json& ca = s.Require("crank_angle", &p);
-    const std::string cp = p;
-    r.RequireObject(ca, cp);
-    if (!ca.contains("convention"))
-      r.Fail(cp,
-             "missing key \"convention\" (\"tdc0_pm360\" or \"zero_to_720\"; it is never "
-             "guessed)");
-    const std::string conv =
-        r.OneOf(ca.at("convention"), cp + "/convention", {"tdc0_pm360", "zero_to_720"});
-    if (conv == "tdc0_pm360") {
-      r.CheckKeys(ca, cp, {"convention"});
-    } else {
-      r.CheckKeys(ca, cp, {"convention", "firing_tdc_deg"});
-      if (!ca.contains("firing_tdc_deg"))
-        r.Fail(cp,
-               "missing key \"firing_tdc_deg\" (required with convention \"zero_to_720\": "
-               "the file angle of firing TDC)");
-      f.zero_to_720 = true;
-      f.firing_tdc_deg = r.Number(ca.at("firing_tdc_deg"), cp + "/firing_tdc_deg");
-      if (!(f.firing_tdc_deg >= 0.0 && f.firing_tdc_deg < kCycleDeg))
-        r.Violated(cp + "/firing_tdc_deg", ca.at("firing_tdc_deg"), "0 <= firing_tdc_deg < 720");
-    }
-  }
-  {
-    const Json& cl = s.Require("cycle_layout", &p);
-    f.ptr_layout = p;
-    r.RequireObject(cl, p);
-    if (!cl.contains("type")) r.Fail(p, "missing key \"type\" (\"averaged\" or \"stacked\")");
-    const std::string type = r.OneOf(cl.at("type"), p + "/type", {"averaged", "stacked"});
-    if (type == "averaged") {
-      r.CheckKeys(cl, p, {"type"});
-    } else {
-      r.CheckKeys(cl, p, {"type", "cycles"});
-      if (!cl.contains("cycles"))
-        r.Fail(p, "missing key \"cycles\" (required with type \"stacked\": the number of cycles)");
-      f.stacked = true;
-      f.cycles = r.Integer(cl.at("cycles"), p + "/cycles");
-      if (f.cycles < 1 || f.cycles > 100000)
-        r.Violated(p + "/cycles", cl.at("cycles"), "1 <= cycles <= 100000");
-    }
-  }
-  if (const Json* v = s.Find("samples_per_cycle", &p)) {
-    f.samples_per_cycle = r.Integer(*v, p);
-    f.ptr_samples = p;
-    if (f.samples_per_cycle < kMinRows)
-      r.Violated(p, *v, "samples_per_cycle >= " + std::to_string(kMinRows));
-  }
-  return f;
-}
-
-void ParseOperating(const Section& s, PointSpec* pt) {
-  const SetReader& r = *s.r;
-  if (s.own != nullptr) r.CheckKeys(*s.own, s.own_ptr, kOperatingKeys);
-  if (s.dflt != nullptr) r.CheckKeys(*s.dflt, s.dflt_ptr, kOperatingKeys);
-  std::string p;
-  {
-    const Json& v = s.Require("speed_rpm", &p);
-    pt->speed_rpm = r.Number(v, p);
-    if (!(pt->speed_rpm > 0.0 && pt->speed_rpm <= 20000.0))
-      r.Violated(p, v, "0 < speed_rpm <= 20000");
-  }
-  // Fuel: exactly one of three keys. If the point gives any of them, the defaults' are ignored.
-  {
-    std::vector<std::pair<std::string, const Json*>> found;
-    const Json* scope = nullptr;
-    std::string scope_ptr;
-    bool own_any = false;
-    for (const auto& k : kFuelKeys) own_any = own_any || s.OwnHas(k);
-    if (own_any) {
-      scope = s.own;
-      scope_ptr = s.own_ptr;
-    } else if (s.dflt != nullptr) {
-      scope = s.dflt;
-      scope_ptr = s.dflt_ptr;
-    }
-    if (scope != nullptr)
-      for (const auto& k : kFuelKeys)
-        if (scope->contains(k)) found.emplace_back(scope_ptr + "/" + k, &scope->at(k));
-    if (found.empty())
-      r.Fail(s.own_ptr,
-             "missing key \"fuel_mg\" (required: fuel per cycle; or \"fuel_g_s\", or "
-             "\"fuel_g_s_from_column\"; 0 = motored)");
-    if (found.size() > 1)
-      r.Fail(found[1].first, "give only one of fuel_mg, fuel_g_s, fuel_g_s_from_column (also " +
-                                 found[0].first + ")");
-    const std::string& fp = found[0].first;
-    const Json& fv = *found[0].second;
-    pt->ptr_fuel = fp;
-    const std::string key = fp.substr(fp.rfind('/') + 1);
-    if (key == "fuel_g_s_from_column") {
-      pt->fuel_kind = FuelKind::kColumn;
-      pt->fuel_column = r.Integer(fv, fp);
-      if (pt->fuel_column < 1) r.Violated(fp, fv, "fuel_g_s_from_column >= 1 (1-based)");
-    } else {
-      pt->fuel_kind = key == "fuel_mg" ? FuelKind::kMg : FuelKind::kGramPerSecond;
-      pt->fuel_value = r.Number(fv, fp);
-      if (!(pt->fuel_value >= 0.0)) r.Violated(fp, fv, key + " >= 0");
-      if (key == "fuel_mg" && pt->fuel_value > 10000.0) r.Violated(fp, fv, "fuel_mg <= 10000");
-    }
-  }
-  {
-    const Json& v = s.Require("p_intake_bar", &p);
-    pt->p_intake_bar = r.Number(v, p);
-    if (!(pt->p_intake_bar > 0.0 && pt->p_intake_bar < 20.0))
-      r.Violated(p, v, "0 < p_intake_bar < 20");
-  }
-  {
-    const Json& v = s.Require("T_intake_K", &p);
-    pt->t_intake_k = r.Number(v, p);
-    if (!(pt->t_intake_k >= 150.0 && pt->t_intake_k <= 600.0))
-      r.Violated(p, v, "150 <= T_intake_K <= 600");
-  }
-  if (const Json* v = s.Find("static_injection_deg_btdc", &p)) {
-    pt->has_injection = true;
-    pt->injection_deg_btdc = r.Number(*v, p);
-    if (!(pt->injection_deg_btdc >= -90.0 && pt->injection_deg_btdc <= 90.0))
-      r.Violated(p, *v, "-90 <= static_injection_deg_btdc <= 90");
-  }
-  if (const Json* v = s.Find("exhaust", &p); v != nullptr && !v->is_null()) {
-    r.RequireObject(*v, p);
-    r.CheckKeys(*v, p, kExhaustKeys);
-    for (const char* k : {"CO_pct", "HC_ppm", "HC_carbon_atoms", "CO2_pct"})
-      if (!v->contains(k))
-        r.Fail(p, std::string("missing key \"") + k +
-                      "\" (required: the exhaust analysis gives CO [%], HC [ppm] with the carbon "
-                      "atoms of its equivalent, CO2 [%])");
-    pt->has_exhaust = true;
-    pt->co_pct = r.Number(v->at("CO_pct"), p + "/CO_pct");
-    if (!(pt->co_pct >= 0 && pt->co_pct <= 15))
-      r.Violated(p + "/CO_pct", v->at("CO_pct"), "0 <= CO_pct <= 15");
-    pt->hc_ppm = r.Number(v->at("HC_ppm"), p + "/HC_ppm");
-    if (!(pt->hc_ppm >= 0 && pt->hc_ppm <= 1e5))
-      r.Violated(p + "/HC_ppm", v->at("HC_ppm"), "0 <= HC_ppm <= 100000");
-    pt->hc_carbon_atoms = r.Integer(v->at("HC_carbon_atoms"), p + "/HC_carbon_atoms");
-    if (pt->hc_carbon_atoms < 1 || pt->hc_carbon_atoms > 20)
-      r.Violated(p + "/HC_carbon_atoms", v->at("HC_carbon_atoms"),
-                 "1 <= HC_carbon_atoms <= 20 (6: n-hexane, 3: propane, 1: C1)");
-    pt->co2_pct = r.Number(v->at("CO2_pct"), p + "/CO2_pct");
-    if (!(pt->co2_pct > 0 && pt->co2_pct <= 20))
-      r.Violated(p + "/CO2_pct", v->at("CO2_pct"), "0 < CO2_pct <= 20");
-    if (v->contains("source") && !v->at("source").is_string())
-      r.Fail(p + "/source", "expected a string, got " + JsonGot(v->at("source")));
-  }
-}
-
-void ParseWindow(const SetReader& r, const Json& peg, const std::string& pp, Pegging* g) {
-  if (!peg.contains("window_deg")) r.Fail(pp, "missing key \"window_deg\" ([from, to] in °CA)");
-  const Json& w = peg.at("window_deg");
-  const std::string wp = pp + "/window_deg";
-  if (!w.is_array() || w.size() != 2) r.Fail(wp, "expected [from_deg, to_deg], got " + JsonGot(w));
-  g->window_lo_deg = r.Number(w.at(0), wp + "/0");
-  g->window_hi_deg = r.Number(w.at(1), wp + "/1");
-  if (!(g->window_lo_deg < g->window_hi_deg)) r.Violated(wp, w, "from < to");
-  if (g->window_lo_deg < -360.0 || g->window_hi_deg > 360.0)
-    r.Violated(wp, w, "-360 <= from < to <= 360 (0 = firing TDC)");
-}
-
-void ParseProcessing(const Section& s, const Format& fmt, PointSpec* pt) {
-  const SetReader& r = *s.r;
-  if (s.own != nullptr) r.CheckKeys(*s.own, s.own_ptr, kProcessingKeys);
-  if (s.dflt != nullptr) r.CheckKeys(*s.dflt, s.dflt_ptr, kProcessingKeys);
-  std::string p;
-  if (const Json* v = s.Find("tdc_offset_deg", &p)) {
-    pt->tdc_offset_deg = r.Number(*v, p);
-    if (std::fabs(pt->tdc_offset_deg) > kMaxTdcOffsetDeg)
-      r.Violated(p, *v, "|tdc_offset_deg| <= " + Num(kMaxTdcOffsetDeg));
-  }
-  if (const Json* v = s.Find("smoothing", &p); v != nullptr && !v->is_null()) {
-    r.CheckKeys(*v, p, {"method", "window", "order"});
-    for (const char* k : {"method", "window", "order"})
-      if (!v->contains(k)) r.Fail(p, std::string("missing key \"") + k + "\" (required)");
-    r.OneOf(v->at("method"), p + "/method", {"savitzky_golay"});
-    pt->smooth.on = true;
-    pt->smooth.ptr = p;
-    pt->smooth.window = r.Integer(v->at("window"), p + "/window");
-    pt->smooth.order = r.Integer(v->at("order"), p + "/order");
-    if (pt->smooth.window < 3 || pt->smooth.window % 2 == 0 || pt->smooth.window > 10001)
-      r.Violated(p + "/window", v->at("window"), "window is odd, 3 <= window <= 10001 (samples)");
-    if (pt->smooth.order < 0 || pt->smooth.order >= pt->smooth.window - 1 || pt->smooth.order > 10)
-      r.Violated(p + "/order", v->at("order"), "0 <= order < window - 1 and order <= 10");
-  }
-  if (const Json* v = s.Find("applied_filter", &p); v != nullptr && !v->is_null()) {
-    r.CheckKeys(*v, p, {"method", "window_deg", "order"});
-    for (const char* k : {"method", "window_deg", "order"})
-      if (!v->contains(k)) r.Fail(p, std::string("missing key \"") + k + "\" (required)");
-    r.OneOf(v->at("method"), p + "/method", {"savitzky_golay"});
-    pt->applied.window_deg = r.Number(v->at("window_deg"), p + "/window_deg");
-    pt->applied.order = r.Integer(v->at("order"), p + "/order");
-    if (!(pt->applied.window_deg > 0 && pt->applied.window_deg <= 90))
-      r.Violated(p + "/window_deg", v->at("window_deg"),
-                 "0 < window_deg <= 90 (crank-angle degrees)");
-    if (pt->applied.order < 0 || pt->applied.order > 6)
-      r.Violated(p + "/order", v->at("order"), "0 <= order <= 6");
-  }
-  const Json* peg = s.Find("pegging", &p);
-  if (peg != nullptr && !peg->is_null()) {
-    Pegging& g = pt->peg;
-    g.ptr = p;
-    r.RequireObject(*peg, p);
-    if (!peg->contains("method"))
-      r.Fail(p, "missing key \"method\" (\"intake_pressure\", \"offset_bar\" or \"polytropic\")");
-    const std::string m =
-        r.OneOf(peg->at("method"), p + "/method", {"intake_pressure", "offset_bar", "polytropic"});
-    if (m == "intake_pressure") {
-      r.CheckKeys(*peg, p, {"method", "window_deg"});
-      g.method = PegMethod::kIntakePressure;
-      ParseWindow(r, *peg, p, &g);
-    } else if (m == "offset_bar") {
-      r.CheckKeys(*peg, p, {"method", "value"});
-      if (!peg->contains("value")) r.Fail(p, "missing key \"value\" (bar, added to the trace)");
-      g.method = PegMethod::kOffset;
-      const double x = r.Number(peg->at("value"), p + "/value");
-      if (std::fabs(x) > 100.0) r.Violated(p + "/value", peg->at("value"), "|value| <= 100 bar");
-      g.offset_pa = units::BarToPa(x);
-    } else {
-      r.CheckKeys(
-          *peg, p,
-          {"method", "window_deg", "exponent", "compression_ratio", "stroke_mm", "con_rod_mm"});
-      g.method = PegMethod::kPolytropic;
-      ParseWindow(r, *peg, p, &g);
-      for (const char* k : {"compression_ratio", "stroke_mm", "con_rod_mm"})
-        if (!peg->contains(k))
-          r.Fail(p, std::string("missing key \"") + k +
-                        "\" (polytropic pegging needs the volume: compression_ratio, stroke_mm, "
-                        "con_rod_mm)");
-      if (peg->contains("exponent")) {
-        g.exponent = r.Number(peg->at("exponent"), p + "/exponent");
-        if (!(g.exponent > 1.0 && g.exponent < 1.7))
-          r.Violated(p + "/exponent", peg->at("exponent"), "1 < exponent < 1.7");
-      }
-      g.compression_ratio = r.Number(peg->at("compression_ratio"), p + "/compression_ratio");
-      if (!(g.compression_ratio > 1.0 && g.compression_ratio < 100.0))
-        r.Violated(p + "/compression_ratio", peg->at("compression_ratio"),
-                   "1 < compression_ratio < 100");
-      const double stroke = r.Number(peg->at("stroke_mm"), p + "/stroke_mm");
-      if (!(stroke > 0.0)) r.Violated(p + "/stroke_mm", peg->at("stroke_mm"), "stroke_mm > 0");
-      const double rod = r.Number(peg->at("con_rod_mm"), p + "/con_rod_mm");
-      if (!(rod > 0.5 * stroke))
-        r.Violated(p + "/con_rod_mm", peg->at("con_rod_mm"), "con_rod_mm > stroke_mm / 2");
-      g.stroke_m = stroke * units::kMPerMm;
-      g.con_rod_m = rod * units::kMPerMm;
-    }
-  }
-  if (fmt.reference == Reference::kUnpegged && pt->peg.method == PegMethod::kNone) {
-    r.Fail(s.own_ptr,
-           "missing key \"pegging\": pressure_reference \"unpegged\" requires a peg "
-           "(\"intake_pressure\", \"offset_bar\" or \"polytropic\")");
-  }
-}
-
-std::string ResolvePath(const std::string& set_path, const std::string& rel) {
-  fs::path p(rel);
-  if (p.is_absolute()) return p.lexically_normal().string();
-  const fs::path dir = fs::path(set_path).parent_path();
-  return (dir / p).lexically_normal().string();
-}
-
-PointSpec ParsePoint(const SetReader& r, const Json& pj, const std::string& ptr,
-                     const Json* defaults) {
-  r.CheckKeys(pj, ptr, kPointKeys);
-  PointSpec pt;
-  pt.ptr = ptr;
-  if (!pj.contains("name")) r.Fail(ptr, "missing key \"name\" (required)");
-  pt.name = r.String(pj.at("name"), ptr + "/name");
-  if (pt.name.empty()) r.Violated(ptr + "/name", pj.at("name"), "name is not empty");
-  if (pj.contains("description"))
-    pt.description = r.String(pj.at("description"), ptr + "/description");
-  if (pj.contains("session")) {
-    pt.session = r.String(pj.at("session"), ptr + "/session");
-    if (pt.session.empty()) r.Violated(ptr + "/session", pj.at("session"), "session is not empty");
-  }
-  if (!pj.contains("file"))
-    r.Fail(ptr, "missing key \"file\" (the trace file, relative to the set)");
-  pt.ptr_file = ptr + "/file";
-  const std::string file = r.String(pj.at("file"), pt.ptr_file);
-  if (file.empty()) r.Violated(pt.ptr_file, pj.at("file"), "file is not empty");
-  pt.file = ResolvePath(r.label(), file);
-  if (pj.contains("prechamber_file")) {
-    pt.ptr_pre_file = ptr + "/prechamber_file";
-    const std::string pf = r.String(pj.at("prechamber_file"), pt.ptr_pre_file);
-    if (pf.empty()) r.Violated(pt.ptr_pre_file, pj.at("prechamber_file"), "not empty");
-    pt.pre_file = ResolvePath(r.label(), pf);
-  }
-  auto section = [&](const std::string& key) {
-    Section s;
-    s.r = &r;
-    s.own_ptr = ptr + "/" + key;
-    if (pj.contains(key)) {
-      s.own = &pj.at(key);
-      r.RequireObject(*s.own, s.own_ptr);
-    }
-    if (defaults != nullptr && defaults->contains(key)) {
-      s.dflt = &defaults->at(key);
-      s.dflt_ptr = "/defaults/" + key;
-    }
-    return s;
-  };
-  pt.fmt = ParseFormat(section("format"), !pt.pre_file.empty());
-  ParseOperating(section("operating"), &pt);
-  ParseProcessing(section("processing"), pt.fmt, &pt);
-  return pt;
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -1466,123 +881,34 @@ engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
 
 }  // namespace
 
-engine::MeasurementSet MeasurementSetFromJson(const Json& j, const std::string& path) {
-  const SetReader r(path);
-  RefuseOtherFileKind(j, path, "measurement set");
-  r.CheckKeys(j, "", kTopKeys);
+namespace {
+
+engine::MeasurementSet SetFromJson(const Json& j, const std::string& path,
+                                   const SetOrigins* origins) {
+  const measurement_set::SetSpec spec = measurement_set::ReadSetFile(j, path, origins);
   engine::MeasurementSet set;
   set.path = path;
-  if (!j.contains("name")) r.Fail("", "missing key \"name\" (required)");
-  set.name = r.String(j.at("name"), "/name");
-  if (j.contains("description")) set.description = r.String(j.at("description"), "/description");
-  // The measurement session of the points that do not name their own (default: the set's name):
-  // the points of one session share the session-scope nuisances of a calibration (TDC offset).
-  std::string session = set.name;
-  if (j.contains("session")) {
-    session = r.String(j.at("session"), "/session");
-    if (session.empty()) r.Violated("/session", j.at("session"), "session is not empty");
-  }
-  if (j.contains("provenance") && !j.at("provenance").is_object())
-    r.Fail("/provenance", "expected an object, got " + JsonGot(j.at("provenance")));
-  double floor_bar = kDefaultSigmaFloorBar;
-  if (j.contains("sigma_floor_bar")) {
-    floor_bar = r.Number(j.at("sigma_floor_bar"), "/sigma_floor_bar");
-    if (!(floor_bar > 0.0 && floor_bar <= 10.0))
-      r.Violated("/sigma_floor_bar", j.at("sigma_floor_bar"), "0 < sigma_floor_bar <= 10");
-  }
-  const Json* defaults = nullptr;
-  if (j.contains("defaults")) {
-    defaults = &j.at("defaults");
-    r.CheckKeys(*defaults, "/defaults", kSectionKeys);
-    for (auto it = defaults->begin(); it != defaults->end(); ++it)
-      r.RequireObject(*it, "/defaults/" + it.key());
-  }
-  if (!j.contains("points")) r.Fail("", "missing key \"points\" (required: the operating points)");
-  const Json& points = j.at("points");
-  if (!points.is_array()) r.Fail("/points", "expected an array, got " + JsonGot(points));
-  if (points.empty()) r.Violated("/points", points, "at least one point");
-  std::vector<PointSpec> specs;
-  std::map<std::string, std::string> names;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const std::string ptr = "/points/" + std::to_string(i);
-    PointSpec pt = ParsePoint(r, points.at(i), ptr, defaults);
-    const auto [it, inserted] = names.emplace(pt.name, ptr + "/name");
-    if (!inserted)
-      r.Fail(ptr + "/name", "duplicate point name \"" + pt.name + "\" (also " + it->second +
-                                "); names must be unique within the set");
-    specs.push_back(std::move(pt));
-  }
-  for (const PointSpec& pt : specs) {
-    set.points.push_back(LoadPoint(pt, units::BarToPa(floor_bar), path));
-    set.points.back().session = pt.session.empty() ? session : pt.session;
+  set.name = spec.name;
+  set.description = spec.description;
+  for (const PointSpec& pt : spec.points) {
+    set.points.push_back(LoadPoint(pt, units::BarToPa(spec.sigma_floor_bar), path));
+    set.points.back().session = pt.session.empty() ? spec.session : pt.session;
   }
   return set;
+}
+
+}  // namespace
+
+engine::MeasurementSet MeasurementSetFromJson(const Json& j, const std::string& path) {
+  return SetFromJson(j, path, nullptr);
 }
 
 engine::MeasurementSet LoadMeasurementSet(const std::string& path,
                                           const std::vector<std::string>& sets) {
   Json j = LoadJsonFile(path);
   ApplyOverrides(j, sets, path);
-  return MeasurementSetFromJson(j, path);
-}
-
-Json schema::MeasurementSetBody() {
-  // The key lists the loader checks (kTopKeys, ...), with the types of their values and the
-  // limits it keeps in named constants; the other value rules, and the keys of the sub-objects
-  // that depend on a "convention", "type" or "method" (crank_angle, cycle_layout, smoothing,
-  // pegging), are the loader's only.
-  const Json any_number = Json{{"type", "number"}};
-  const Json any_integer = Json{{"type", "integer"}};
-  const Json any_string = Json{{"type", "string"}};
-  const Json object = Json{{"type", "object"}};
-  Json root = ClosedObject(kTopKeys, {"name", "points"});
-  Json& top = root["properties"];
-  top["name"] = any_string;
-  top["description"] = any_string;
-  top["provenance"] = object;
-  top["sigma_floor_bar"] = any_number;
-  top["sigma_floor_bar"]["default"] = kDefaultSigmaFloorBar;
-  Json format = ClosedObject(kFormatKeys);
-  Json& fp = format["properties"];
-  for (const char* k : {"delimiter", "pressure_unit", "pressure_reference"}) fp[k] = any_string;
-  fp["header_lines"] = any_integer;
-  fp["columns"] = ClosedObject(kColumnKeys, {"crank_angle", "p_main"});
-  for (const std::string& c : kColumnKeys) fp["columns"]["properties"][c] = any_integer;
-  fp["ambient_bar"] = any_number;
-  fp["crank_angle"] = object;
-  fp["cycle_layout"] = object;
-  fp["samples_per_cycle"] = Integer(kMinRows, std::numeric_limits<int>::max(), "");
-  fp["check_pressure_rise"] = Json{{"type", "boolean"}};
-  Json operating = ClosedObject(kOperatingKeys);
-  for (const std::string& k : kOperatingKeys) operating["properties"][k] = any_number;
-  operating["properties"]["fuel_g_s_from_column"] = any_integer;
-  Json exhaust = ClosedObject(kExhaustKeys, {"CO_pct", "HC_ppm", "HC_carbon_atoms", "CO2_pct"});
-  for (const char* k : {"CO_pct", "HC_ppm", "CO2_pct"}) exhaust["properties"][k] = any_number;
-  exhaust["properties"]["HC_carbon_atoms"] = any_integer;
-  exhaust["properties"]["source"] = any_string;
-  operating["properties"]["exhaust"] = exhaust;
-  Json processing = ClosedObject(kProcessingKeys);
-  Json& pp = processing["properties"];
-  pp["smoothing"] = Json{{"type", {"object", "null"}}};
-  pp["pegging"] = Json{{"type", {"object", "null"}}};
-  pp["applied_filter"] = Json{{"type", {"object", "null"}}};
-  pp["tdc_offset_deg"] = Number(-kMaxTdcOffsetDeg, kMaxTdcOffsetDeg, "TDC offset D [deg]");
-  Json sections = ClosedObject(kSectionKeys);
-  for (const std::string& k : kSectionKeys)
-    sections["properties"][k] = Json{{"$ref", "#/$defs/" + k}};
-  top["defaults"] = sections;
-  Json point = ClosedObject(kPointKeys, {"name", "file"});
-  for (const char* k : {"name", "description", "file", "prechamber_file"})
-    point["properties"][k] = any_string;
-  for (const std::string& k : kSectionKeys) point["properties"][k] = Json{{"$ref", "#/$defs/" + k}};
-  top["points"] = Json{{"type", "array"}, {"minItems", 1}, {"items", point}};
-  // Last: a new key of root moves `top` (ordered_json objects are vectors).
-  Json defs = Json::object();
-  defs["format"] = format;
-  defs["operating"] = operating;
-  defs["processing"] = processing;
-  root["$defs"] = defs;
-  return root;
+  const SetOrigins origins = OriginsOf(sets);
+  return SetFromJson(j, path, &origins);
 }
 
 }  // namespace idisim::io

@@ -32,7 +32,7 @@ const std::vector<Kind>& Kinds() {
       {"measurement-set", "idisim measurement set",
        "Operating points with their pressure-trace files and how to read them "
        "(docs/measurements.md).",
-       schema::MeasurementSetBody},
+       schema::MeasurementSetBody, schema::MeasurementSetKeys},
       {"recipe", "idisim calibration recipe",
        "What a calibration frees, on which points, with which weights, loss and solver "
        "(docs/calibration.md).",

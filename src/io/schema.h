@@ -4,9 +4,9 @@
 //
 // Each loader builds the schema of its file kind from the tables it checks files against: the
 // model's from the field registry and the explicit keys (model_json.cpp); the formats on the
-// document layer (scenario, targets recipe, multi-cylinder file, calibration recipe, study) from
-// their rows (io/document.h); measurements.cpp from its key lists. A key added to a
-// loader thus appears in the schema. A schema says less than the loader (cross-field rules, files
+// document layer (scenario, targets recipe, multi-cylinder file, calibration recipe, study,
+// measurement set) from their rows (io/document.h). A key added to a loader thus appears in the
+// schema. A schema says less than the loader (cross-field rules, files
 // on disk, conditional sections are the loader's): a file that fails the schema fails the loader,
 // not necessarily the other way round.
 #pragma once
@@ -63,17 +63,18 @@ Json String(const std::vector<std::string>& values = {}, const std::string& doc 
 
 /// The schema bodies, each defined next to the loader whose tables it reads (without $schema,
 /// $id and title, which JsonSchemaFor adds).
-Json ModelFileBody();                     // model_json.cpp
-Json MultiModelBody();                    // multi_model_json.cpp
-Json MeasurementSetBody();                // measurements.cpp
-Json RecipeBody();                        // recipe_json.cpp
-std::vector<KeyRow> RecipeKeys();         // recipe_json.cpp
-Json ScenarioBody();                      // scenario_json.cpp
-std::vector<KeyRow> ScenarioKeys();       // scenario_json.cpp
-Json StudyBody();                         // study_json.cpp
-std::vector<KeyRow> StudyKeys();          // study_json.cpp
-Json TargetsRecipeBody();                 // governor_recipe_json.cpp
-std::vector<KeyRow> TargetsRecipeKeys();  // governor_recipe_json.cpp
+Json ModelFileBody();                      // model_json.cpp
+Json MultiModelBody();                     // multi_model_json.cpp
+Json MeasurementSetBody();                 // measurement_set_json.cpp
+std::vector<KeyRow> MeasurementSetKeys();  // measurement_set_json.cpp
+Json RecipeBody();                         // recipe_json.cpp
+std::vector<KeyRow> RecipeKeys();          // recipe_json.cpp
+Json ScenarioBody();                       // scenario_json.cpp
+std::vector<KeyRow> ScenarioKeys();        // scenario_json.cpp
+Json StudyBody();                          // study_json.cpp
+std::vector<KeyRow> StudyKeys();           // study_json.cpp
+Json TargetsRecipeBody();                  // governor_recipe_json.cpp
+std::vector<KeyRow> TargetsRecipeKeys();   // governor_recipe_json.cpp
 
 }  // namespace schema
 

@@ -290,7 +290,8 @@ PYBIND11_MODULE(idisim, m) {
       },
       py::arg("kind"),
       "Every key of a file kind read by the document layer ('scenario', 'targets-recipe', "
-      "'recipe') as a list of dicts {key, kind, range, default, meaning}, the table of "
+      "'recipe', 'study', 'measurement-set') as a list of dicts {key, kind, range, default, "
+      "meaning}, the table of "
       "`idisim schema KIND --keys`. Another kind raises ConfigError.");
 
   m.def("executable", &Executable,

@@ -527,7 +527,8 @@ TEST_CASE("bad trace content gives a DataError naming file and line", "[io]") {
     REQUIRE_NOTHROW(LoadFixture(d, off, t));
     off["points"][0]["format"]["check_pressure_rise"] = 1;
     REQUIRE_THROWS_WITH(LoadFixture(d, off, t),
-                        Catch::Contains("check_pressure_rise: expected true or false, got 1"));
+                        Catch::Contains("/points/0/format/check_pressure_rise: expected a boolean "
+                                        "(true or false), got number 1"));
   }
   {
     // bar declared as psi: 61 psi peaks at 4.2 bar and rises 4.1 bar.
@@ -621,13 +622,13 @@ TEST_CASE("bad set files give a ConfigError naming the JSON pointer", "[io]") {
   };
   Json s = BaseSet();
   s["points"][0]["operating"].erase("speed_rpm");
-  expect(s, "/points/0/operating: missing key \"speed_rpm\"");
+  expect(s, "missing key /points/0/operating/speed_rpm (engine speed [rpm])");
   s = BaseSet();
   s["points"][0]["operating"].erase("T_intake_K");
-  expect(s, "/points/0/operating: missing key \"T_intake_K\"");
+  expect(s, "missing key /points/0/operating/T_intake_K");
   s = BaseSet();
   s["points"][0]["operating"].erase("fuel_mg");
-  expect(s, "/points/0/operating: missing key \"fuel_mg\"");
+  expect(s, "missing key /points/0/operating/fuel_mg (fuel per cycle, 0 = motored; or fuel_g_s");
   s = BaseSet();
   s["points"][0]["operating"]["fuel_g_s"] = 0.1;
   expect(s, "/points/0/operating/fuel_g_s: give only one of fuel_mg, fuel_g_s");
@@ -636,28 +637,32 @@ TEST_CASE("bad set files give a ConfigError naming the JSON pointer", "[io]") {
   expect(s, "/points/1/name: duplicate point name \"p1\" (also /points/0/name)");
   s = BaseSet();
   s["points"][0]["format"]["delimter"] = ",";
-  expect(s, "/points/0/format: unknown key \"delimter\" (did you mean \"delimiter\"?)");
+  expect(s, "unknown key /points/0/format/delimter (did you mean /points/0/format/delimiter?)");
   s = BaseSet();
   s["points"][0]["format"]["pressure_unit"] = "atm";
-  expect(s, "/points/0/format/pressure_unit = \"atm\": violated constraint one of \"bar\"");
+  expect(s,
+         "/points/0/format/pressure_unit = \"atm\": violated constraint pressure_unit in {\"bar\", "
+         "\"kPa\", \"Pa\", \"MPa\", \"psi\"}");
   s = BaseSet();
   s["points"][0]["format"]["pressure_reference"] = "unpegged";
-  expect(s, "/points/0/processing: missing key \"pegging\": pressure_reference \"unpegged\"");
+  expect(s,
+         "missing key /points/0/processing/pegging (required with pressure_reference "
+         "\"unpegged\"");
   s = BaseSet();
   s["points"][0]["format"]["pressure_reference"] = "gauge";
-  expect(s, "/points/0/format: missing key \"ambient_bar\"");
+  expect(s, "missing key /points/0/format/ambient_bar (required with pressure_reference \"gauge\"");
   s = BaseSet();
   s["points"][0]["format"]["crank_angle"] = {{"convention", "zero_to_720"}};
-  expect(s, "/points/0/format/crank_angle: missing key \"firing_tdc_deg\"");
+  expect(s, "missing key /points/0/format/crank_angle/firing_tdc_deg (required with convention");
   s = BaseSet();
   s["points"][0]["format"]["crank_angle"] = Json::object();
-  expect(s, "/points/0/format/crank_angle: missing key \"convention\"");
+  expect(s, "missing key /points/0/format/crank_angle/convention");
   s = BaseSet();
   s["points"][0]["format"]["cycle_layout"] = {{"type", "stacked"}};
-  expect(s, "/points/0/format/cycle_layout: missing key \"cycles\"");
+  expect(s, "missing key /points/0/format/cycle_layout/cycles (required with type \"stacked\"");
   s = BaseSet();
   s["points"][0]["operating"]["speed_rpm"] = -5;
-  expect(s, "/points/0/operating/speed_rpm = -5: violated constraint 0 < speed_rpm");
+  expect(s, "/points/0/operating/speed_rpm = -5: violated constraint speed_rpm > 0");
   s = BaseSet();
   s["points"][0]["format"]["columns"]["crank_angle"] = 0;
   expect(s, "/points/0/format/columns/crank_angle = 0: violated constraint crank_angle >= 1");
@@ -674,25 +679,151 @@ TEST_CASE("bad set files give a ConfigError naming the JSON pointer", "[io]") {
   expect(s, "/points/0/file: cannot open " + (d / "missing.csv").string() + ": no such file");
   s = BaseSet();
   s["points"][0]["operating"]["exhaust"] = {{"CO_pct", 0.1}, {"HC_ppm", 5}, {"CO2_pct", 4.7}};
-  expect(s, "/points/0/operating/exhaust: missing key \"HC_carbon_atoms\"");
+  expect(s, "missing key /points/0/operating/exhaust/HC_carbon_atoms");
   s = BaseSet();
   s["points"][0]["operating"]["exhaust"] = {
       {"CO_pct", -0.1}, {"HC_ppm", 5}, {"HC_carbon_atoms", 6}, {"CO2_pct", 4.7}};
-  expect(s, "/points/0/operating/exhaust/CO_pct = -0.1: violated constraint 0 <= CO_pct <= 15");
+  expect(s, "/points/0/operating/exhaust/CO_pct = -0.1: violated constraint CO_pct >= 0");
   s = BaseSet();
   s["points"][0]["operating"]["exhaust"] = {
       {"CO_pct", 0}, {"HC_ppm", 5}, {"HC_carbon_atoms", 6}, {"CO2_pct", 4.7}, {"NOx_ppm", 300}};
-  expect(s, "/points/0/operating/exhaust: unknown key \"NOx_ppm\"");
+  expect(s, "unknown key /points/0/operating/exhaust/NOx_ppm");
   s = BaseSet();
   s["extra"] = 1;
-  expect(s, "(root): unknown key \"extra\"");
+  expect(s, "unknown key /extra");
   s = BaseSet();
   s["points"] = Json::array();
-  expect(s, "/points = []: violated constraint at least one point");
+  expect(s, "/points = []: violated constraint points is not empty");
   // --set overrides are checked like the file.
   WriteText(d / "set.json", BaseSet().dump());
   REQUIRE_THROWS_WITH(LoadMeasurementSet(label, {"/points/0/operating/speed_rpn=1"}),
                       Catch::Contains("no such key"));
+}
+
+TEST_CASE("a set's problems are listed at once, each at the pointer its value came from", "[io]") {
+  const TempDir tmp("set_problems");
+  const fs::path& d = tmp.path();
+  const std::string good = OneCycle(0.5);
+  const std::string label = (d / "set.json").string();
+  auto message = [&](const Json& s, const std::vector<std::string>& sets = {}) {
+    WriteText(d / "trace.csv", good);
+    WriteText(d / "set.json", s.dump(2));
+    try {
+      LoadMeasurementSet(label, sets);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    FAIL("no ConfigError");
+    return std::string();
+  };
+  auto count = [](const std::string& text, const std::string& part) {
+    int n = 0;
+    for (auto at = text.find(part); at != std::string::npos; at = text.find(part, at + 1)) ++n;
+    return n;
+  };
+  // A set of two points whose format comes from /defaults.
+  Json s = BaseSet();
+  s["defaults"] = {{"format", s["points"][0]["format"]}};
+  s["points"][0].erase("format");
+  s["points"].push_back(s["points"][0]);
+  s["points"][1]["name"] = "p2";
+  REQUIRE_NOTHROW(LoadFixture(d, s, good));
+  {
+    // Three problems in three places: all of them, one per line.
+    Json b = s;
+    b["defaults"]["format"]["pressure_unit"] = "atm";
+    b["points"][0]["operating"]["speed_rpm"] = "fast";
+    b["points"][1]["operating"]["T_intake_K"] = 1000;
+    const std::string m = message(b);
+    INFO(m);
+    CHECK(count(m, "\n") == 2);
+    // The unit came from /defaults: named there, once for both points that read it.
+    CHECK(count(m, label + ": /defaults/format/pressure_unit = \"atm\": violated constraint") == 1);
+    CHECK_THAT(m, Catch::Contains(label + ": /points/0/operating/speed_rpm: expected a number, got "
+                                          "string \"fast\""));
+    CHECK_THAT(
+        m, Catch::Contains(label + ": /points/1/operating/T_intake_K = 1000: violated constraint "
+                                   "T_intake_K <= 600"));
+  }
+  {
+    // A point's own key wins over the default's, and is named at the point.
+    Json b = s;
+    b["points"][1]["format"] = {{"pressure_unit", "atm"}};
+    const std::string m = message(b);
+    CHECK_THAT(m, Catch::Contains(label + ": /points/1/format/pressure_unit = \"atm\""));
+    CHECK_THAT(m, !Catch::Contains("/defaults/format/pressure_unit"));
+  }
+  {
+    // Unknown keys of /defaults, with the nearest known key there.
+    Json b = s;
+    b["defaults"]["format"]["delimter"] = ",";
+    b["defaults"]["operatng"] = Json::object();
+    const std::string m = message(b);
+    CHECK(count(m,
+                "unknown key /defaults/format/delimter (did you mean "
+                "/defaults/format/delimiter?)") == 1);
+    CHECK_THAT(m, Catch::Contains("unknown key /defaults/operatng (did you mean "
+                                  "/defaults/operating?)"));
+  }
+  {
+    // A rule on a value from /defaults names /defaults, once; the --set item of a value is noted.
+    Json b = s;
+    b["defaults"]["format"]["ambient_bar"] = 1.0;
+    CHECK(message(b) == label +
+                            ": /defaults/format/ambient_bar: only used with pressure_reference "
+                            "\"gauge\" (here \"absolute\"); remove it");
+    CHECK_THAT(message(s, {"/defaults/format/pressure_unit=\"atm\""}),
+               Catch::Contains("/defaults/format/pressure_unit = \"atm\": violated constraint "
+                               "pressure_unit in {\"bar\", \"kPa\", \"Pa\", \"MPa\", "
+                               "\"psi\"} (value from --set "
+                               "/defaults/format/pressure_unit=\"atm\")"));
+  }
+  {
+    // A key of another pegging method, polytropic without its volume, a fuel key twice.
+    Json b = s;
+    b["points"][0]["processing"] = {
+        {"pegging", {{"method", "offset_bar"}, {"value", 0.1}, {"window_deg", {-190, -170}}}}};
+    b["points"][1]["processing"] = {
+        {"pegging", {{"method", "polytropic"}, {"window_deg", {-100, -65}}, {"stroke_mm", 85}}}};
+    b["points"][1]["operating"]["fuel_g_s"] = 0.1;
+    const std::string m = message(b);
+    INFO(m);
+    CHECK_THAT(m, Catch::Contains("/points/0/processing/pegging/window_deg: not a key of method "
+                                  "\"offset_bar\" (its keys: method, value); remove it"));
+    CHECK_THAT(m, Catch::Contains("missing key /points/1/processing/pegging/compression_ratio "
+                                  "(polytropic pegging needs"));
+    CHECK_THAT(m, Catch::Contains("missing key /points/1/processing/pegging/con_rod_mm"));
+    CHECK_THAT(m, Catch::Contains("/points/1/operating/fuel_g_s: give only one of fuel_mg, "
+                                  "fuel_g_s, fuel_g_s_from_column (also "
+                                  "/points/1/operating/fuel_mg)"));
+  }
+  {
+    // A point with a fuel key takes none of the defaults'; null switches a default block off.
+    Json b = s;
+    b["defaults"]["operating"] = {{"fuel_g_s", 0.3}};
+    b["defaults"]["processing"] = {
+        {"smoothing", {{"method", "savitzky_golay"}, {"window", 5}, {"order", 2}}}};
+    b["points"][1]["processing"] = {{"smoothing", nullptr}};
+    b["points"][1]["operating"].erase("fuel_mg");
+    WriteText(d / "trace.csv", good);
+    WriteText(d / "set.json", b.dump(2));
+    const auto set = LoadMeasurementSet(label);
+    REQUIRE(set.points.size() == 2);
+    CHECK(set.points[0].fuel_kg == Approx(10e-6));
+    CHECK(set.points[1].fuel_kg == Approx(0.3e-3 / (1500.0 / 120.0)));  // 0.3 g/s at 1500 rpm
+    bool smoothed0 = false, smoothed1 = false;
+    for (const auto& step : set.points[0].processing)
+      smoothed0 = smoothed0 || step.name == "smooth_savitzky_golay";
+    for (const auto& step : set.points[1].processing)
+      smoothed1 = smoothed1 || step.name == "smooth_savitzky_golay";
+    CHECK(smoothed0);
+    CHECK_FALSE(smoothed1);
+  }
+  {
+    // A file of another kind keeps its message.
+    Json recipe = {{"model", "m.json"}, {"measurements", "set.json"}, {"free", Json::array()}};
+    CHECK_THAT(message(recipe), Catch::Contains(label + ": this is a calibration recipe file"));
+  }
 }
 
 TEST_CASE("an exhaust analysis is read as volume fractions", "[io]") {

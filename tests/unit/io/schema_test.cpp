@@ -51,9 +51,16 @@ TEST_CASE("the schemas come from the loaders' tables", "[io][schema]") {
   for (const char* k : {"model", "measurements", "free", "per_point", "solver", "stages"})
     CHECK(recipe.at("properties").contains(k));
   CHECK(recipe.at("properties").at("solver").at("properties").contains("max_iterations"));
-  // The measurement set's key lists.
+  // The measurement set's rows; a point's section keys may come from /defaults (none required).
   const Json set = idisim::io::JsonSchemaFor("measurement-set");
-  CHECK(set.at("$defs").at("operating").at("properties").contains("T_intake_K"));
+  const Json& operating = set.at("$defs").at("operating");
+  CHECK(operating.at("properties").at("T_intake_K").at("maximum") == 600);
+  CHECK_FALSE(operating.contains("required"));
+  CHECK(operating.at("properties").at("exhaust").at("required").size() == 4);
+  CHECK(set.at("properties").at("defaults").at("properties").at("operating").at("$ref") ==
+        "#/$defs/operating");
+  CHECK(set.at("$defs").at("processing").at("properties").at("pegging").at("type") ==
+        Json::array({"object", "null"}));
   REQUIRE_THROWS_WITH(idisim::io::JsonSchemaFor("modle"),
                       Catch::Contains("unknown schema kind \"modle\" (kinds: model, multi-model"));
 }
