@@ -142,9 +142,10 @@ bool ParseDouble(std::string_view s, double* x) {
   return res.ec == std::errc() && res.ptr == s.data() + s.size();
 }
 
-Columns ReadColumns(const std::string& file, const PointSpec& pt, const std::string& ptr_file,
-                    const std::vector<int>& cols, const std::vector<std::string>& col_ptrs,
-                    const std::string& suffix, const std::string& set_label) {
+/// The text of a trace file, checked (a regular file of at most kMaxTraceFileBytes, no gzip, no
+/// NUL byte) and without a UTF-8 byte-order mark.
+std::string TraceText(const std::string& file, const std::string& ptr_file,
+                      const std::string& suffix, const std::string& set_label) {
   std::error_code ec;
   if (!fs::exists(file, ec))
     throw ConfigError(set_label + ": " + ptr_file + ": cannot open " + file + ": " +
@@ -174,7 +175,13 @@ Columns ReadColumns(const std::string& file, const PointSpec& pt, const std::str
       throw DataError(file + ": binary file (NUL byte at offset " + std::to_string(i) +
                       "); expected delimited text" + suffix);
   }
+  return text;
+}
 
+Columns ReadColumns(const std::string& file, const PointSpec& pt, const std::string& ptr_file,
+                    const std::vector<int>& cols, const std::vector<std::string>& col_ptrs,
+                    const std::string& suffix, const std::string& set_label) {
+  const std::string text = TraceText(file, ptr_file, suffix, set_label);
   const Format& f = pt.fmt;
   Columns out;
   out.file = file;
@@ -326,6 +333,88 @@ struct CycleSplit {
   std::vector<double> shift_deg;  ///< per cycle: 720·k for a continuous angle, else 0
 };
 
+/// The reference cycle the others must repeat, chosen so that a missing or extra row is blamed on
+/// the cycle that has it: among the cycles with the declared samples_per_cycle (else with the most
+/// common sample count, all counts that tie), the one with the most even steps (smallest
+/// largest/smallest step: a missing row doubles a step, an extra one splits it).
+std::size_t ReferenceCycle(const CycleSplit& out, const std::vector<double>& a, const Format& f) {
+  std::size_t ref = 0;
+  std::map<std::size_t, int> count;
+  for (const auto& r : out.rows) ++count[r.size()];
+  int best_c = 0;
+  for (const auto& [size, cnt] : count) best_c = std::max(best_c, cnt);
+  auto candidate = [&](std::size_t k) {
+    const std::size_t sz = out.rows[k].size();
+    if (f.samples_per_cycle > 0 && count.count(static_cast<std::size_t>(f.samples_per_cycle)))
+      return static_cast<int>(sz) == f.samples_per_cycle;
+    return count[sz] == best_c;
+  };
+  auto unevenness = [&](std::size_t k) {
+    const auto& r = out.rows[k];
+    double st_min = std::numeric_limits<double>::infinity(), st_max = 0;
+    for (std::size_t j = 1; j < r.size(); ++j) {
+      const double st = a[r[j]] - a[r[j - 1]];
+      st_min = std::min(st_min, st);
+      st_max = std::max(st_max, st);
+    }
+    return r.size() > 1 && st_min > 0 ? st_max / st_min : std::numeric_limits<double>::infinity();
+  };
+  double best_u = std::numeric_limits<double>::infinity();
+  bool found = false;
+  for (std::size_t k = 0; k < out.rows.size(); ++k) {
+    if (!candidate(k)) continue;
+    const double u = unevenness(k);
+    if (!found || u < best_u - 1e-12) ref = k, best_u = u, found = true;
+  }
+  return ref;
+}
+
+/// Every cycle repeats the angle sequence of cycle `ref` (its cycle-local angles `local`).
+void CheckCyclesMatch(const Columns& c, const CycleSplit& out, std::size_t ref,
+                      const std::vector<double>& local, const std::string& suffix) {
+  const auto& a = c.v[0];
+  auto where = [&](std::size_t row) { return c.file + ":" + std::to_string(c.line[row]) + ": "; };
+  const auto local_of = [&](std::size_t k, std::size_t j) {
+    return a[out.rows[k][j]] - out.shift_deg[k];
+  };
+  const std::size_t n = local.size();
+  const std::string ref_name = "cycle " + std::to_string(ref + 1);
+  for (std::size_t k = 0; k < out.rows.size(); ++k) {
+    if (k == ref) continue;
+    const auto& rk = out.rows[k];
+    const std::string name = "cycle " + std::to_string(k + 1);
+    std::size_t j = 0;  // first sample that differs from the reference
+    while (j < rk.size() && j < n &&
+           std::fabs(local_of(k, j) - local[j]) <= kAngleMatchTolDeg + 1e-9 * std::fabs(local[j]))
+      ++j;
+    if (rk.size() < n) {
+      const bool last = k + 1 == out.rows.size();
+      if (j == rk.size()) {  // the first rk.size() samples agree: the end is missing
+        throw DataError(where(rk.back()) + name + " ends after " + std::to_string(rk.size()) +
+                        " of the " + std::to_string(n) + " samples of " + ref_name +
+                        (last ? " (too short: truncated file?)" : " (rows missing at its end?)") +
+                        suffix);
+      }
+      throw DataError(where(rk[j]) + name + " has " + std::to_string(rk.size()) + " samples, " +
+                      ref_name + " has " + std::to_string(n) + ": the sample at crank angle " +
+                      Num(a[out.rows[ref][j]] - out.shift_deg[ref] + out.shift_deg[k]) +
+                      " is missing before this line (it has " + Num(a[rk[j]]) + ")" + suffix);
+    }
+    if (rk.size() > n) {
+      throw DataError(where(rk[std::min(j, n)]) + name + " has " + std::to_string(rk.size()) +
+                      " samples, " + ref_name + " has " + std::to_string(n) +
+                      ": an extra row here (crank angle " + Num(a[rk[std::min(j, n)]]) + ")?" +
+                      suffix);
+    }
+    if (j < n) {
+      throw DataError(where(rk[j]) + name + " sample " + std::to_string(j + 1) +
+                      " is at crank angle " + Num(a[rk[j]]) + ", " + ref_name + " has " +
+                      Num(a[out.rows[ref][j]]) +
+                      " there; stacked cycles must share one angle sequence" + suffix);
+    }
+  }
+}
+
 CycleSplit SplitCycles(const Columns& c, const PointSpec& pt, const std::string& suffix) {
   const Format& f = pt.fmt;
   const auto& a = c.v[0];
@@ -393,82 +482,15 @@ CycleSplit SplitCycles(const Columns& c, const PointSpec& pt, const std::string&
   out.shift_deg.push_back(shift);
   if (out.rows.size() == 1) local = cur_local;
 
-  // Every cycle must repeat one angle sequence. The reference is chosen so that a missing or
-  // extra row is blamed on the cycle that has it: among the cycles with the declared
-  // samples_per_cycle (else with the most common sample count, all counts that tie), the one
-  // with the most even steps (smallest largest/smallest step: a missing row doubles a step, an
-  // extra one splits it).
-  std::size_t ref = 0;
-  {
-    std::map<std::size_t, int> count;
-    for (const auto& r : out.rows) ++count[r.size()];
-    int best_c = 0;
-    for (const auto& [size, cnt] : count) best_c = std::max(best_c, cnt);
-    auto candidate = [&](std::size_t k) {
-      const std::size_t sz = out.rows[k].size();
-      if (f.samples_per_cycle > 0 && count.count(static_cast<std::size_t>(f.samples_per_cycle)))
-        return static_cast<int>(sz) == f.samples_per_cycle;
-      return count[sz] == best_c;
-    };
-    auto unevenness = [&](std::size_t k) {
-      const auto& r = out.rows[k];
-      double st_min = std::numeric_limits<double>::infinity(), st_max = 0;
-      for (std::size_t j = 1; j < r.size(); ++j) {
-        const double st = a[r[j]] - a[r[j - 1]];
-        st_min = std::min(st_min, st);
-        st_max = std::max(st_max, st);
-      }
-      return r.size() > 1 && st_min > 0 ? st_max / st_min : std::numeric_limits<double>::infinity();
-    };
-    double best_u = std::numeric_limits<double>::infinity();
-    bool found = false;
-    for (std::size_t k = 0; k < out.rows.size(); ++k) {
-      if (!candidate(k)) continue;
-      const double u = unevenness(k);
-      if (!found || u < best_u - 1e-12) ref = k, best_u = u, found = true;
-    }
-  }
+  // Every cycle must repeat one angle sequence, that of the reference cycle.
+  const std::size_t ref = ReferenceCycle(out, a, f);
   const auto local_of = [&](std::size_t k, std::size_t j) {
     return a[out.rows[k][j]] - out.shift_deg[k];
   };
   local.clear();
   for (std::size_t j = 0; j < out.rows[ref].size(); ++j) local.push_back(local_of(ref, j));
   const std::size_t n = local.size();
-  const std::string ref_name = "cycle " + std::to_string(ref + 1);
-  for (std::size_t k = 0; k < out.rows.size(); ++k) {
-    if (k == ref) continue;
-    const auto& rk = out.rows[k];
-    const std::string name = "cycle " + std::to_string(k + 1);
-    std::size_t j = 0;  // first sample that differs from the reference
-    while (j < rk.size() && j < n &&
-           std::fabs(local_of(k, j) - local[j]) <= kAngleMatchTolDeg + 1e-9 * std::fabs(local[j]))
-      ++j;
-    if (rk.size() < n) {
-      const bool last = k + 1 == out.rows.size();
-      if (j == rk.size()) {  // the first rk.size() samples agree: the end is missing
-        throw DataError(where(rk.back()) + name + " ends after " + std::to_string(rk.size()) +
-                        " of the " + std::to_string(n) + " samples of " + ref_name +
-                        (last ? " (too short: truncated file?)" : " (rows missing at its end?)") +
-                        suffix);
-      }
-      throw DataError(where(rk[j]) + name + " has " + std::to_string(rk.size()) + " samples, " +
-                      ref_name + " has " + std::to_string(n) + ": the sample at crank angle " +
-                      Num(a[out.rows[ref][j]] - out.shift_deg[ref] + out.shift_deg[k]) +
-                      " is missing before this line (it has " + Num(a[rk[j]]) + ")" + suffix);
-    }
-    if (rk.size() > n) {
-      throw DataError(where(rk[std::min(j, n)]) + name + " has " + std::to_string(rk.size()) +
-                      " samples, " + ref_name + " has " + std::to_string(n) +
-                      ": an extra row here (crank angle " + Num(a[rk[std::min(j, n)]]) + ")?" +
-                      suffix);
-    }
-    if (j < n) {
-      throw DataError(where(rk[j]) + name + " sample " + std::to_string(j + 1) +
-                      " is at crank angle " + Num(a[rk[j]]) + ", " + ref_name + " has " +
-                      Num(a[out.rows[ref][j]]) +
-                      " there; stacked cycles must share one angle sequence" + suffix);
-    }
-  }
+  CheckCyclesMatch(c, out, ref, local, suffix);
   if (static_cast<int>(out.rows.size()) < f.cycles) {
     throw DataError(c.file + ": too short: " + std::to_string(out.rows.size()) + " cycle" +
                     (out.rows.size() == 1 ? "" : "s") + " of " + std::to_string(n) +
@@ -563,36 +585,47 @@ std::string OffsetText(const std::vector<double>& offsets_pa) {
   return t;
 }
 
-engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
-                                const std::string& set_label) {
-  const std::string suffix = " (point '" + pt.name + "' of " + set_label + ")";
-  const Format& f = pt.fmt;
-  engine::MeasuredPoint mp;
-  mp.name = pt.name;
+/// The trace file(s) of a point as read: the main file's requested columns (crank angle, p_main,
+/// then p_pre when it is in the main file, then the fuel column) and a prechamber file's.
+struct Traces {
+  Columns main, pre;
+  bool has_pre = false;      ///< a prechamber pressure, in the main file or its own
+  bool pre_in_main = false;  ///< … in the main file, column i_pre
+  std::size_t i_pre = 0, i_fuel = 0;
+  /// The raw prechamber column (the main pressure's when there is none).
+  const std::vector<double>& RawPre() const {
+    return !has_pre ? main.v[1] : pre_in_main ? main.v[i_pre] : pre.v[1];
+  }
+};
 
-  // 1. Read.
-  const bool pre_in_main = f.col_pre != 0 && pt.pre_file.empty();
+/// 1. Read: the columns of the trace file(s), their units checked; the files into `mp`.
+Traces ReadTraces(const PointSpec& pt, const std::string& suffix, const std::string& set_label,
+                  engine::MeasuredPoint* mp) {
+  const Format& f = pt.fmt;
+  Traces t;
+  t.pre_in_main = f.col_pre != 0 && pt.pre_file.empty();
   std::vector<int> cols = {f.col_angle, f.col_main};
   std::vector<std::string> col_ptrs = {f.ptr_col_angle, f.ptr_col_main};
-  const std::size_t i_pre = cols.size();
-  if (pre_in_main) {
+  t.i_pre = cols.size();
+  if (t.pre_in_main) {
     cols.push_back(f.col_pre);
     col_ptrs.push_back(f.ptr_col_pre);
   }
-  const std::size_t i_fuel = cols.size();
+  t.i_fuel = cols.size();
   if (pt.fuel_kind == FuelKind::kColumn) {
     cols.push_back(pt.fuel_column);
     col_ptrs.push_back(pt.ptr_fuel);
   }
-  Columns main = ReadColumns(pt.file, pt, pt.ptr_file, cols, col_ptrs, suffix, set_label);
-  mp.source_files.push_back(pt.file);
-  CheckUnit(main, 1, f.col_main, pt, suffix);
-  Columns pre;
-  const bool has_pre = f.col_pre != 0;
-  if (has_pre && !pt.pre_file.empty()) {
-    pre = ReadColumns(pt.pre_file, pt, pt.ptr_pre_file, {f.col_angle, f.col_pre},
-                      {f.ptr_col_angle, f.ptr_col_pre}, suffix, set_label);
-    mp.source_files.push_back(pt.pre_file);
+  t.main = ReadColumns(pt.file, pt, pt.ptr_file, cols, col_ptrs, suffix, set_label);
+  mp->source_files.push_back(pt.file);
+  CheckUnit(t.main, 1, f.col_main, pt, suffix);
+  t.has_pre = f.col_pre != 0;
+  if (t.has_pre && !pt.pre_file.empty()) {
+    t.pre = ReadColumns(pt.pre_file, pt, pt.ptr_pre_file, {f.col_angle, f.col_pre},
+                        {f.ptr_col_angle, f.ptr_col_pre}, suffix, set_label);
+    mp->source_files.push_back(pt.pre_file);
+    const Columns& main = t.main;
+    const Columns& pre = t.pre;
     if (pre.line.size() != main.line.size()) {
       throw DataError(pt.pre_file + ": " + std::to_string(pre.line.size()) + " data rows, but " +
                       pt.file + " has " + std::to_string(main.line.size()) +
@@ -607,37 +640,38 @@ engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
       }
     }
     CheckUnit(pre, 1, f.col_pre, pt, suffix);
-  } else if (pre_in_main) {
-    CheckUnit(main, i_pre, f.col_pre, pt, suffix);
+  } else if (t.pre_in_main) {
+    CheckUnit(t.main, t.i_pre, f.col_pre, pt, suffix);
   }
-  const std::vector<double>& raw_pre = !has_pre      ? main.v[1]
-                                       : pre_in_main ? main.v[i_pre]
-                                                     : pre.v[1];
+  return t;
+}
 
-  // 2. Cycles.
-  const CycleSplit cs = SplitCycles(main, pt, suffix);
+/// The detail of the "read" step.
+std::string ReadDetail(const PointSpec& pt, const Traces& t, std::size_t ncyc, std::size_t n) {
+  const Format& f = pt.fmt;
+  std::string d = pt.file + ": " + std::to_string(t.main.line.size()) + " rows × " +
+                  std::to_string(t.main.num_columns) + " columns (delimiter \"" + f.delimiter_text +
+                  "\", " + std::to_string(f.header_lines) + " header lines); crank angle col " +
+                  std::to_string(f.col_angle) + ", p_main col " + std::to_string(f.col_main);
+  if (t.has_pre)
+    d += ", p_pre col " + std::to_string(f.col_pre) +
+         (pt.pre_file.empty() ? std::string() : " of " + pt.pre_file);
+  d += "; " + f.unit + " → Pa, " + f.reference_text;
+  if (f.reference == Reference::kGauge)
+    d += " (+ ambient " + Num(units::PaToBar(f.ambient_pa)) + " bar)";
+  d += "; " +
+       std::string(f.zero_to_720 ? "zero_to_720 (firing TDC at " + Num(f.firing_tdc_deg) + "°)"
+                                 : "tdc0_pm360") +
+       "; " + std::to_string(ncyc) + " cycle" + (ncyc == 1 ? "" : "s") + " × " + std::to_string(n) +
+       " samples";
+  return d;
+}
+
+/// 3. TDC shift and wrap into [−360°, 360°); rotated so that θ increases: θ in degrees, and in
+/// `order` the sample of cycle 1 each θ is.
+std::vector<double> ShiftedAngles(const CycleSplit& cs, const PointSpec& pt,
+                                  std::vector<std::size_t>* order) {
   const std::size_t n = cs.theta_deg.size();
-  const std::size_t ncyc = cs.rows.size();
-  {
-    std::string d = pt.file + ": " + std::to_string(main.line.size()) + " rows × " +
-                    std::to_string(main.num_columns) + " columns (delimiter \"" + f.delimiter_text +
-                    "\", " + std::to_string(f.header_lines) + " header lines); crank angle col " +
-                    std::to_string(f.col_angle) + ", p_main col " + std::to_string(f.col_main);
-    if (has_pre)
-      d += ", p_pre col " + std::to_string(f.col_pre) +
-           (pt.pre_file.empty() ? std::string() : " of " + pt.pre_file);
-    d += "; " + f.unit + " → Pa, " + f.reference_text;
-    if (f.reference == Reference::kGauge)
-      d += " (+ ambient " + Num(units::PaToBar(f.ambient_pa)) + " bar)";
-    d += "; " +
-         std::string(f.zero_to_720 ? "zero_to_720 (firing TDC at " + Num(f.firing_tdc_deg) + "°)"
-                                   : "tdc0_pm360") +
-         "; " + std::to_string(ncyc) + " cycle" + (ncyc == 1 ? "" : "s") + " × " +
-         std::to_string(n) + " samples";
-    mp.processing.push_back({"read", d});
-  }
-
-  // 3. TDC shift and wrap into [−360°, 360°); rotate so that θ increases.
   std::vector<double> w(n);
   for (std::size_t j = 0; j < n; ++j) {
     const double t = cs.theta_deg[j] - pt.tdc_offset_deg;
@@ -649,11 +683,223 @@ engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
       rot = j;
       break;
     }
-  std::vector<std::size_t> order(n);
-  for (std::size_t j = 0; j < n; ++j) order[j] = (j + rot) % n;
+  order->assign(n, 0);
+  for (std::size_t j = 0; j < n; ++j) (*order)[j] = (j + rot) % n;
   std::vector<double> theta_deg(n);
-  for (std::size_t j = 0; j < n; ++j) theta_deg[j] = w[order[j]];
+  for (std::size_t j = 0; j < n; ++j) theta_deg[j] = w[(*order)[j]];
   for (std::size_t j = 1; j < n; ++j) IDISIM_DEMAND(theta_deg[j] > theta_deg[j - 1]);
+  return theta_deg;
+}
+
+using Cycles = std::vector<std::vector<double>>;  ///< [cycle][sample] pressures [Pa]
+
+/// 4. Smoothing (per cycle) of `pm` and `pp`, recorded in `mp`.
+void Smooth(const PointSpec& pt, const std::vector<double>& theta_deg, const std::string& suffix,
+            Cycles* pm, Cycles* pp, engine::MeasuredPoint* mp) {
+  const std::size_t n = theta_deg.size();
+  double smin = std::numeric_limits<double>::infinity(), smax = 0;
+  for (std::size_t j = 1; j < n; ++j) {
+    smin = std::min(smin, theta_deg[j] - theta_deg[j - 1]);
+    smax = std::max(smax, theta_deg[j] - theta_deg[j - 1]);
+  }
+  if (smax - smin > 1e-3 * smax + 1e-6) {
+    throw DataError(pt.file + ": smoothing (" + pt.smooth.ptr +
+                    ") needs a uniform crank-angle step; the steps are " + Num4(smin) + "…" +
+                    Num4(smax) + "°" + suffix);
+  }
+  if (static_cast<std::size_t>(pt.smooth.window) > n) {
+    throw DataError(pt.file + ": the smoothing window (" + std::to_string(pt.smooth.window) +
+                    " samples, " + pt.smooth.ptr + "/window) is longer than the cycle (" +
+                    std::to_string(n) + " samples)" + suffix);
+  }
+  const double step = (theta_deg.back() - theta_deg.front()) / static_cast<double>(n - 1);
+  const bool periodic = std::fabs(step * static_cast<double>(n) - kCycleDeg) < 0.5 * step;
+  for (auto& c : *pm) c = SmoothSavitzkyGolay(c, pt.smooth.window, pt.smooth.order, periodic);
+  for (auto& c : *pp) c = SmoothSavitzkyGolay(c, pt.smooth.window, pt.smooth.order, periodic);
+  mp->processing.push_back(
+      {"smooth_savitzky_golay",
+       "order " + std::to_string(pt.smooth.order) + ", window " + std::to_string(pt.smooth.window) +
+           " samples (" + Num4(step * pt.smooth.window) +
+           "°), symmetric weights (zero phase), each cycle" +
+           (pp->empty() ? "" : ", both chambers") +
+           (periodic ? "; periodic over the cycle" : "; ends: fit of the first/last window")});
+}
+
+/// 5. Pegging (per cycle, each chamber) of `pm` and `pp`, recorded in `mp`.
+void Peg(const PointSpec& pt, const std::vector<double>& theta_deg, const std::string& suffix,
+         Cycles* pm, Cycles* pp, engine::MeasuredPoint* mp) {
+  const Pegging& g = pt.peg;
+  std::vector<double> off_main, off_pre;
+  const std::string window = "[" + Num(g.window_lo_deg) + "°, " + Num(g.window_hi_deg) + "°]";
+  auto offset_of = [&](const std::vector<double>& p, const char* chamber) {
+    if (g.method == PegMethod::kOffset) return g.offset_pa;
+    double off = 0;
+    int count = 0;
+    if (g.method == PegMethod::kIntakePressure) {
+      const double mean = WindowMean(theta_deg, p, g.window_lo_deg, g.window_hi_deg, &count);
+      off = units::BarToPa(pt.p_intake_bar) - mean;
+    } else {
+      WindowMean(theta_deg, p, g.window_lo_deg, g.window_hi_deg, &count);
+      if (count >= kMinPegSamples && !PolytropicOffset(theta_deg, p, g, &off)) {
+        throw DataError(pt.file + ": polytropic pegging over " + window + " (" + g.ptr +
+                        ") failed for the " + chamber +
+                        " pressure: the volume hardly changes there or the fit is singular; "
+                        "use a compression window such as [-100, -60]" +
+                        suffix);
+      }
+    }
+    if (count < kMinPegSamples) {
+      throw DataError(pt.file + ": the pegging window " + window + " (" + g.ptr +
+                      "/window_deg) holds " + std::to_string(count) + " sample" +
+                      (count == 1 ? "" : "s") + " (after the TDC shift, θ " +
+                      Fixed(theta_deg.front(), 2) + "…" + Fixed(theta_deg.back(), 2) +
+                      "°); at least " + std::to_string(kMinPegSamples) + " are needed" + suffix);
+    }
+    return off;
+  };
+  for (auto& c : *pm) {
+    const double off = offset_of(c, "main-chamber");
+    off_main.push_back(off);
+    for (double& x : c) x += off;
+  }
+  for (auto& c : *pp) {
+    const double off = offset_of(c, "prechamber");
+    off_pre.push_back(off);
+    for (double& x : c) x += off;
+  }
+  std::string d = g.method == PegMethod::kIntakePressure
+                      ? "intake_pressure: mean over " + window + " set to p_intake " +
+                            Num(pt.p_intake_bar) + " bar"
+                  : g.method == PegMethod::kOffset
+                      ? "offset_bar: " + Signed(units::PaToBar(g.offset_pa), 4) + " bar added"
+                      : "polytropic: p + Δ = C V^−" + Num(g.exponent) + " over " + window +
+                            " (CR " + Num(g.compression_ratio) + ")";
+  if (g.method != PegMethod::kOffset) {
+    d += "; offset main " + OffsetText(off_main);
+    if (!pp->empty()) d += ", prechamber " + OffsetText(off_pre);
+  }
+  d += "; each cycle";
+  mp->processing.push_back({"peg", d});
+}
+
+/// Mean over the cycles per sample, σ = max(standard deviation, floor), the standard deviation.
+void Average(const Cycles& c, double sigma_floor_pa, std::vector<double>* mean,
+             std::vector<double>* sigma, std::vector<double>* std_raw) {
+  const std::size_t ncyc = c.size(), n = c[0].size();
+  mean->assign(n, 0.0);
+  sigma->assign(n, sigma_floor_pa);
+  std_raw->assign(n, 0.0);
+  for (std::size_t j = 0; j < n; ++j) {
+    double s = 0;
+    for (std::size_t k = 0; k < ncyc; ++k) s += c[k][j];
+    const double m = s / static_cast<double>(ncyc);
+    (*mean)[j] = m;
+    if (ncyc > 1) {
+      double q = 0;
+      for (std::size_t k = 0; k < ncyc; ++k) q += (c[k][j] - m) * (c[k][j] - m);
+      const double sd = std::sqrt(q / static_cast<double>(ncyc - 1));
+      (*std_raw)[j] = sd;
+      (*sigma)[j] = std::max(sd, sigma_floor_pa);
+    }
+  }
+}
+
+/// 6. Average and σ of `pm` and `pp` into `mp` (which keeps the cycles), recorded.
+void AverageCycles(double sigma_floor_pa, Cycles pm, Cycles pp, engine::MeasuredPoint* mp) {
+  const std::size_t ncyc = pm.size();
+  const bool has_pre = !pp.empty();
+  std::vector<double> sd_main, sd_pre;
+  Average(pm, sigma_floor_pa, &mp->p_main_pa, &mp->sigma_pa, &sd_main);
+  if (has_pre) Average(pp, sigma_floor_pa, &mp->p_pre_pa, &mp->sigma_pre_pa, &sd_pre);
+  mp->cycles_averaged = static_cast<int>(ncyc);
+  mp->cycle_p_main_pa = std::move(pm);  // kept for the cycle analysis
+  mp->cycle_p_pre_pa = std::move(pp);
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  std::string d;
+  if (ncyc > 1) {
+    d = std::to_string(ncyc) +
+        " cycles: mean per crank angle; σ = max(standard deviation over "
+        "the cycles, floor " +
+        Num(units::PaToBar(sigma_floor_pa)) + " bar); std median " +
+        Num4(units::PaToBar(median(sd_main))) + " bar, max " +
+        Num4(units::PaToBar(*std::max_element(sd_main.begin(), sd_main.end()))) + " bar (main)";
+    if (has_pre)
+      d += ", median " + Num4(units::PaToBar(median(sd_pre))) + " bar, max " +
+           Num4(units::PaToBar(*std::max_element(sd_pre.begin(), sd_pre.end()))) +
+           " bar (prechamber)";
+  } else {
+    d = "1 cycle (already averaged): σ = sigma_floor_bar " + Num(units::PaToBar(sigma_floor_pa)) +
+        " bar";
+  }
+  mp->processing.push_back({"average", d});
+}
+
+/// The operating data of the point into `mp` (the fuel from its column of the main file).
+void OperatingData(const PointSpec& pt, const Traces& t, const std::string& suffix,
+                   engine::MeasuredPoint* mp) {
+  mp->speed_rad_s = units::RpmToRadS(pt.speed_rpm);
+  const double cycles_per_s = pt.speed_rpm / 120.0;
+  if (pt.fuel_kind == FuelKind::kMg) {
+    mp->fuel_kg = pt.fuel_value * units::kKgPerMg;
+  } else {
+    double g_s = pt.fuel_value;
+    if (pt.fuel_kind == FuelKind::kColumn) {
+      g_s = 0;
+      for (double x : t.main.v[t.i_fuel]) g_s += x;
+      g_s /= static_cast<double>(t.main.v[t.i_fuel].size());
+      if (!(g_s >= 0.0)) {
+        throw DataError(pt.file + ": the fuel column " + std::to_string(pt.fuel_column) + " (" +
+                        pt.ptr_fuel + ") has a negative mean " + Num4(g_s) + " g/s" + suffix);
+      }
+    }
+    mp->fuel_kg = g_s / cycles_per_s * units::kKgPerG;
+    mp->processing.push_back(
+        {"fuel", "fuel per cycle " + Fixed(mp->fuel_kg / units::kKgPerMg, 3) +
+                     " mg = " + Num4(g_s) + " g/s" +
+                     (pt.fuel_kind == FuelKind::kColumn
+                          ? " (mean of column " + std::to_string(pt.fuel_column) + ")"
+                          : std::string()) +
+                     " ÷ (" + Num(pt.speed_rpm) + " rpm / 120)"});
+  }
+  mp->p_intake_pa = units::BarToPa(pt.p_intake_bar);
+  mp->t_intake_k = pt.t_intake_k;
+  mp->applied_filter_window_rad = units::DegToRad(pt.applied.window_deg);
+  mp->applied_filter_order = pt.applied.order;
+  if (pt.applied.window_deg > 0)
+    mp->processing.push_back(
+        {"applied_filter", "Savitzky-Golay filter of the source (window " +
+                               Num(pt.applied.window_deg) + " deg, order " +
+                               std::to_string(pt.applied.order) +
+                               "): applied to the model trace before comparison"});
+  mp->has_injection_timing = pt.has_injection;
+  mp->static_injection_rad = pt.has_injection ? -units::DegToRad(pt.injection_deg_btdc) : 0.0;
+  mp->has_exhaust = pt.has_exhaust;
+  mp->exhaust_co = pt.co_pct * 1e-2;
+  mp->exhaust_co2 = pt.co2_pct * 1e-2;
+  mp->exhaust_hc = pt.hc_ppm * 1e-6;
+  mp->exhaust_hc_carbon_atoms = pt.hc_carbon_atoms;
+}
+
+engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
+                                const std::string& set_label) {
+  const std::string suffix = " (point '" + pt.name + "' of " + set_label + ")";
+  const Format& f = pt.fmt;
+  engine::MeasuredPoint mp;
+  mp.name = pt.name;
+
+  // 1. Read; 2. Cycles.
+  const Traces t = ReadTraces(pt, suffix, set_label, &mp);
+  const CycleSplit cs = SplitCycles(t.main, pt, suffix);
+  const std::size_t n = cs.theta_deg.size();
+  const std::size_t ncyc = cs.rows.size();
+  mp.processing.push_back({"read", ReadDetail(pt, t, ncyc, n)});
+
+  // 3. TDC shift.
+  std::vector<std::size_t> order;
+  const std::vector<double> theta_deg = ShiftedAngles(cs, pt, &order);
   mp.processing.push_back(
       {"tdc_shift", "θ = θ_file − (" + Num(pt.tdc_offset_deg) + "°) (tdc_offset_deg" +
                         (pt.tdc_offset_deg == 0 ? ": none" : "") +
@@ -662,163 +908,32 @@ engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
 
   // Per-cycle pressures in Pa absolute (before pegging), in the order of θ.
   const double add = f.reference == Reference::kGauge ? f.ambient_pa : 0.0;
-  std::vector<std::vector<double>> pm(ncyc, std::vector<double>(n)), pp;
-  if (has_pre) pp.assign(ncyc, std::vector<double>(n));
+  const std::vector<double>& raw_pre = t.RawPre();
+  Cycles pm(ncyc, std::vector<double>(n)), pp;
+  if (t.has_pre) pp.assign(ncyc, std::vector<double>(n));
   for (std::size_t k = 0; k < ncyc; ++k) {
     for (std::size_t j = 0; j < n; ++j) {
       const std::size_t row = cs.rows[k][order[j]];
-      pm[k][j] = main.v[1][row] * f.pa_per_unit + add;
-      if (has_pre) pp[k][j] = raw_pre[row] * f.pa_per_unit + add;
+      pm[k][j] = t.main.v[1][row] * f.pa_per_unit + add;
+      if (t.has_pre) pp[k][j] = raw_pre[row] * f.pa_per_unit + add;
     }
   }
 
   // The sample noise as read, before any smoothing (for analysis' noise test).
-  {
-    auto median_noise = [](const std::vector<std::vector<double>>& cycles) {
-      std::vector<double> v;
-      for (const auto& c : cycles) v.push_back(analysis::NoiseEstimate(c));
-      if (v.empty()) return 0.0;
-      std::sort(v.begin(), v.end());
-      return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-    };
-    mp.raw_noise_pa = median_noise(pm);
-    mp.raw_noise_pre_pa = median_noise(pp);
-  }
-
-  // 4. Smoothing (per cycle).
-  if (pt.smooth.on) {
-    double smin = std::numeric_limits<double>::infinity(), smax = 0;
-    for (std::size_t j = 1; j < n; ++j) {
-      smin = std::min(smin, theta_deg[j] - theta_deg[j - 1]);
-      smax = std::max(smax, theta_deg[j] - theta_deg[j - 1]);
-    }
-    if (smax - smin > 1e-3 * smax + 1e-6) {
-      throw DataError(pt.file + ": smoothing (" + pt.smooth.ptr +
-                      ") needs a uniform crank-angle step; the steps are " + Num4(smin) + "…" +
-                      Num4(smax) + "°" + suffix);
-    }
-    if (static_cast<std::size_t>(pt.smooth.window) > n) {
-      throw DataError(pt.file + ": the smoothing window (" + std::to_string(pt.smooth.window) +
-                      " samples, " + pt.smooth.ptr + "/window) is longer than the cycle (" +
-                      std::to_string(n) + " samples)" + suffix);
-    }
-    const double step = (theta_deg.back() - theta_deg.front()) / static_cast<double>(n - 1);
-    const bool periodic = std::fabs(step * static_cast<double>(n) - kCycleDeg) < 0.5 * step;
-    for (auto& c : pm) c = SmoothSavitzkyGolay(c, pt.smooth.window, pt.smooth.order, periodic);
-    for (auto& c : pp) c = SmoothSavitzkyGolay(c, pt.smooth.window, pt.smooth.order, periodic);
-    mp.processing.push_back(
-        {"smooth_savitzky_golay",
-         "order " + std::to_string(pt.smooth.order) + ", window " +
-             std::to_string(pt.smooth.window) + " samples (" + Num4(step * pt.smooth.window) +
-             "°), symmetric weights (zero phase), each cycle" + (has_pre ? ", both chambers" : "") +
-             (periodic ? "; periodic over the cycle" : "; ends: fit of the first/last window")});
-  }
-
-  // 5. Pegging (per cycle, each chamber).
-  if (pt.peg.method != PegMethod::kNone) {
-    const Pegging& g = pt.peg;
-    std::vector<double> off_main, off_pre;
-    const std::string window = "[" + Num(g.window_lo_deg) + "°, " + Num(g.window_hi_deg) + "°]";
-    auto offset_of = [&](const std::vector<double>& p, const char* chamber) {
-      if (g.method == PegMethod::kOffset) return g.offset_pa;
-      double off = 0;
-      int count = 0;
-      if (g.method == PegMethod::kIntakePressure) {
-        const double mean = WindowMean(theta_deg, p, g.window_lo_deg, g.window_hi_deg, &count);
-        off = units::BarToPa(pt.p_intake_bar) - mean;
-      } else {
-        WindowMean(theta_deg, p, g.window_lo_deg, g.window_hi_deg, &count);
-        if (count >= kMinPegSamples && !PolytropicOffset(theta_deg, p, g, &off)) {
-          throw DataError(pt.file + ": polytropic pegging over " + window + " (" + g.ptr +
-                          ") failed for the " + chamber +
-                          " pressure: the volume hardly changes there or the fit is singular; "
-                          "use a compression window such as [-100, -60]" +
-                          suffix);
-        }
-      }
-      if (count < kMinPegSamples) {
-        throw DataError(pt.file + ": the pegging window " + window + " (" + g.ptr +
-                        "/window_deg) holds " + std::to_string(count) + " sample" +
-                        (count == 1 ? "" : "s") + " (after the TDC shift, θ " +
-                        Fixed(theta_deg.front(), 2) + "…" + Fixed(theta_deg.back(), 2) +
-                        "°); at least " + std::to_string(kMinPegSamples) + " are needed" + suffix);
-      }
-      return off;
-    };
-    for (auto& c : pm) {
-      const double off = offset_of(c, "main-chamber");
-      off_main.push_back(off);
-      for (double& x : c) x += off;
-    }
-    for (auto& c : pp) {
-      const double off = offset_of(c, "prechamber");
-      off_pre.push_back(off);
-      for (double& x : c) x += off;
-    }
-    std::string d = g.method == PegMethod::kIntakePressure
-                        ? "intake_pressure: mean over " + window + " set to p_intake " +
-                              Num(pt.p_intake_bar) + " bar"
-                    : g.method == PegMethod::kOffset
-                        ? "offset_bar: " + Signed(units::PaToBar(g.offset_pa), 4) + " bar added"
-                        : "polytropic: p + Δ = C V^−" + Num(g.exponent) + " over " + window +
-                              " (CR " + Num(g.compression_ratio) + ")";
-    if (g.method != PegMethod::kOffset) {
-      d += "; offset main " + OffsetText(off_main);
-      if (has_pre) d += ", prechamber " + OffsetText(off_pre);
-    }
-    d += "; each cycle";
-    mp.processing.push_back({"peg", d});
-  }
-
-  // 6. Average and σ.
-  auto average = [&](const std::vector<std::vector<double>>& c, std::vector<double>* mean,
-                     std::vector<double>* sigma, std::vector<double>* std_raw) {
-    mean->assign(n, 0.0);
-    sigma->assign(n, sigma_floor_pa);
-    std_raw->assign(n, 0.0);
-    for (std::size_t j = 0; j < n; ++j) {
-      double s = 0;
-      for (std::size_t k = 0; k < ncyc; ++k) s += c[k][j];
-      const double m = s / static_cast<double>(ncyc);
-      (*mean)[j] = m;
-      if (ncyc > 1) {
-        double q = 0;
-        for (std::size_t k = 0; k < ncyc; ++k) q += (c[k][j] - m) * (c[k][j] - m);
-        const double sd = std::sqrt(q / static_cast<double>(ncyc - 1));
-        (*std_raw)[j] = sd;
-        (*sigma)[j] = std::max(sd, sigma_floor_pa);
-      }
-    }
+  auto median_noise = [](const Cycles& cycles) {
+    std::vector<double> v;
+    for (const auto& c : cycles) v.push_back(analysis::NoiseEstimate(c));
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
   };
-  std::vector<double> sd_main, sd_pre;
-  average(pm, &mp.p_main_pa, &mp.sigma_pa, &sd_main);
-  if (has_pre) average(pp, &mp.p_pre_pa, &mp.sigma_pre_pa, &sd_pre);
-  mp.cycles_averaged = static_cast<int>(ncyc);
-  mp.cycle_p_main_pa = std::move(pm);  // not used below; kept for the cycle analysis
-  mp.cycle_p_pre_pa = std::move(pp);
-  {
-    auto median = [](std::vector<double> v) {
-      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-      return v[v.size() / 2];
-    };
-    std::string d;
-    if (ncyc > 1) {
-      d = std::to_string(ncyc) +
-          " cycles: mean per crank angle; σ = max(standard deviation over "
-          "the cycles, floor " +
-          Num(units::PaToBar(sigma_floor_pa)) + " bar); std median " +
-          Num4(units::PaToBar(median(sd_main))) + " bar, max " +
-          Num4(units::PaToBar(*std::max_element(sd_main.begin(), sd_main.end()))) + " bar (main)";
-      if (has_pre)
-        d += ", median " + Num4(units::PaToBar(median(sd_pre))) + " bar, max " +
-             Num4(units::PaToBar(*std::max_element(sd_pre.begin(), sd_pre.end()))) +
-             " bar (prechamber)";
-    } else {
-      d = "1 cycle (already averaged): σ = sigma_floor_bar " + Num(units::PaToBar(sigma_floor_pa)) +
-          " bar";
-    }
-    mp.processing.push_back({"average", d});
-  }
+  mp.raw_noise_pa = median_noise(pm);
+  mp.raw_noise_pre_pa = median_noise(pp);
+
+  // 4. Smoothing; 5. pegging; 6. average and σ.
+  if (pt.smooth.on) Smooth(pt, theta_deg, suffix, &pm, &pp, &mp);
+  if (pt.peg.method != PegMethod::kNone) Peg(pt, theta_deg, suffix, &pm, &pp, &mp);
+  AverageCycles(sigma_floor_pa, std::move(pm), std::move(pp), &mp);
   auto check_positive = [&](const std::vector<double>& p, const char* chamber) {
     for (std::size_t j = 0; j < n; ++j) {
       if (!(p[j] > 0.0)) {
@@ -830,58 +945,12 @@ engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
     }
   };
   check_positive(mp.p_main_pa, "main-chamber");
-  if (has_pre) check_positive(mp.p_pre_pa, "prechamber");
+  if (t.has_pre) check_positive(mp.p_pre_pa, "prechamber");
   mp.theta_rad.resize(n);
   for (std::size_t j = 0; j < n; ++j) mp.theta_rad[j] = units::DegToRad(theta_deg[j]);
-
-  // Operating data.
-  mp.speed_rad_s = units::RpmToRadS(pt.speed_rpm);
-  const double cycles_per_s = pt.speed_rpm / 120.0;
-  if (pt.fuel_kind == FuelKind::kMg) {
-    mp.fuel_kg = pt.fuel_value * units::kKgPerMg;
-  } else {
-    double g_s = pt.fuel_value;
-    if (pt.fuel_kind == FuelKind::kColumn) {
-      g_s = 0;
-      for (double x : main.v[i_fuel]) g_s += x;
-      g_s /= static_cast<double>(main.v[i_fuel].size());
-      if (!(g_s >= 0.0)) {
-        throw DataError(pt.file + ": the fuel column " + std::to_string(pt.fuel_column) + " (" +
-                        pt.ptr_fuel + ") has a negative mean " + Num4(g_s) + " g/s" + suffix);
-      }
-    }
-    mp.fuel_kg = g_s / cycles_per_s * units::kKgPerG;
-    mp.processing.push_back(
-        {"fuel", "fuel per cycle " + Fixed(mp.fuel_kg / units::kKgPerMg, 3) + " mg = " + Num4(g_s) +
-                     " g/s" +
-                     (pt.fuel_kind == FuelKind::kColumn
-                          ? " (mean of column " + std::to_string(pt.fuel_column) + ")"
-                          : std::string()) +
-                     " ÷ (" + Num(pt.speed_rpm) + " rpm / 120)"});
-  }
-  mp.p_intake_pa = units::BarToPa(pt.p_intake_bar);
-  mp.t_intake_k = pt.t_intake_k;
-  mp.applied_filter_window_rad = units::DegToRad(pt.applied.window_deg);
-  mp.applied_filter_order = pt.applied.order;
-  if (pt.applied.window_deg > 0)
-    mp.processing.push_back(
-        {"applied_filter", "Savitzky-Golay filter of the source (window " +
-                               Num(pt.applied.window_deg) + " deg, order " +
-                               std::to_string(pt.applied.order) +
-                               "): applied to the model trace before comparison"});
-  mp.has_injection_timing = pt.has_injection;
-  mp.static_injection_rad = pt.has_injection ? -units::DegToRad(pt.injection_deg_btdc) : 0.0;
-  mp.has_exhaust = pt.has_exhaust;
-  mp.exhaust_co = pt.co_pct * 1e-2;
-  mp.exhaust_co2 = pt.co2_pct * 1e-2;
-  mp.exhaust_hc = pt.hc_ppm * 1e-6;
-  mp.exhaust_hc_carbon_atoms = pt.hc_carbon_atoms;
+  OperatingData(pt, t, suffix, &mp);
   return mp;
 }
-
-}  // namespace
-
-namespace {
 
 engine::MeasurementSet SetFromJson(const Json& j, const std::string& path,
                                    const SetOrigins* origins) {
