@@ -11,6 +11,7 @@
 // uses the relative value: most cylinders of an engine are healthy).
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -50,17 +51,21 @@ struct DiagnoseOptions {
 };
 
 struct CylinderDiagnosis {
-  int cylinder = 0;  ///< 1-based
-  double timing_offset_deg = 0, timing_sigma_deg = 0;
+  int cylinder = 0;                                    ///< 1-based
+  double timing_offset_deg = 0, timing_sigma_deg = 0;  ///< from the file's static timing
+  /// Against the median cylinder's offset (what the verdict reads: a common offset, e.g. an error
+  /// of the signal's TDC reference, is no cylinder's fault)
+  double timing_relative_deg = 0, timing_relative_sigma_deg = 0;
   double fuel_mg = 0, fuel_sigma_mg = 0;
   double fuel_ratio = 1, fuel_ratio_sigma = 0;  ///< relative to the median cylinder
   double indicated_torque_nm = 0;               ///< its mean gas torque over the cycle
   double score = 0;  ///< max(|δ|/threshold, |ratio − 1|/threshold): ≥ 1 is a departure
   double z = 0;      ///< confidence of that departure: the larger of |departure|/σ and z_healthy
-  /// The likelihood ratio of the fit with this cylinder healthy (file timing, median fuel), the
-  /// others as fitted: Δχ² of 2 degrees of freedom as the normal deviate of the same tail
-  /// probability; valid also at a bound
-  double z_healthy = 0;
+  /// The profile likelihood ratio of the fit with this cylinder held healthy (the other cylinders'
+  /// median timing and fuel) and the others refitted: Δχ² of 2 degrees of freedom as the normal
+  /// deviate of the same tail probability; valid also at a bound. Computed only for a cylinder with
+  /// score ≥ 1 whose local departure/σ is below twice the z threshold (NaN otherwise)
+  double z_healthy = std::numeric_limits<double>::quiet_NaN();
   bool flagged = false;
   std::string finding;  ///< "healthy", "timing retarded by 5.1° ± 0.3°", ...
 };

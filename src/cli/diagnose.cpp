@@ -113,6 +113,8 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
     cyl.push_back({{"cylinder", c.cylinder},
                    {"timing_offset_deg", io::NumberOrNull(c.timing_offset_deg)},
                    {"timing_sigma_deg", io::NumberOrNull(c.timing_sigma_deg)},
+                   {"timing_relative_deg", io::NumberOrNull(c.timing_relative_deg)},
+                   {"timing_relative_sigma_deg", io::NumberOrNull(c.timing_relative_sigma_deg)},
                    {"fuel_mg", io::NumberOrNull(c.fuel_mg)},
                    {"fuel_sigma_mg", io::NumberOrNull(c.fuel_sigma_mg)},
                    {"fuel_ratio", io::NumberOrNull(c.fuel_ratio)},
@@ -128,9 +130,11 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
                {"fuel_threshold", opt.fuel_threshold},
                {"z_threshold", opt.z_threshold},
                {"text",
-                "a cylinder is flagged when its timing offset departs by at least "
-                "timing_threshold_deg, or its fuel from the median cylinder's by at least "
-                "fuel_threshold, by at least z_threshold of its sigma"}};
+                "a cylinder is flagged when its timing departs from the median cylinder's by at "
+                "least timing_threshold_deg, or its fuel by at least fuel_threshold of the "
+                "median's, with a confidence z of at least z_threshold: the departure over its "
+                "sigma, or z_healthy (the profile likelihood ratio of the fit with the cylinder "
+                "held healthy)"}};
   Json starts = Json::array();
   for (const auto& s : d.starts)
     starts.push_back({{"start", s.name},
@@ -202,13 +206,14 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
     h.Heading("Cylinders");
     std::vector<std::vector<std::string>> rows;
     for (const auto& c : d.cylinders)
-      rows.push_back(
-          {std::to_string(c.cylinder),
-           io::FormatG(c.timing_offset_deg, 3) + " ± " + io::FormatG(c.timing_sigma_deg, 2),
-           io::FormatG(c.fuel_mg, 4) + " ± " + io::FormatG(c.fuel_sigma_mg, 2),
-           io::FormatG(c.fuel_ratio, 3) + " ± " + io::FormatG(c.fuel_ratio_sigma, 2),
-           io::FormatG(c.z, 3), c.finding});
-    h.Table({"cylinder", "timing offset [deg]", "fuel [mg]", "fuel / median", "z", "finding"},
+      rows.push_back({std::to_string(c.cylinder),
+                      io::FormatG(c.timing_relative_deg, 3) + " ± " +
+                          io::FormatG(c.timing_relative_sigma_deg, 2),
+                      io::FormatG(c.fuel_mg, 4) + " ± " + io::FormatG(c.fuel_sigma_mg, 2),
+                      io::FormatG(c.fuel_ratio, 3) + " ± " + io::FormatG(c.fuel_ratio_sigma, 2),
+                      io::FormatG(c.z, 3), c.finding});
+    h.Table({"cylinder", "timing against the median [deg]", "fuel [mg]", "fuel / median", "z",
+             "finding"},
             rows);
     h.Heading("Warnings");
     h.Warnings(d.warnings);
@@ -226,10 +231,10 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
     std::fprintf(Console(), "idisim diagnose: warning: %s\n", w.c_str());
   for (const auto& c : d.cylinders)
     std::fprintf(Console(),
-                 "idisim diagnose: cylinder %d: timing %+.2f ± %.2f deg, fuel %.2f ± %.2f mg "
-                 "(%.3f of the median), %s\n",
-                 c.cylinder, c.timing_offset_deg, c.timing_sigma_deg, c.fuel_mg, c.fuel_sigma_mg,
-                 c.fuel_ratio, c.finding.c_str());
+                 "idisim diagnose: cylinder %d: timing %+.2f ± %.2f deg against the median "
+                 "cylinder, fuel %.2f ± %.2f mg (%.3f of the median), %s\n",
+                 c.cylinder, c.timing_relative_deg, c.timing_relative_sigma_deg, c.fuel_mg,
+                 c.fuel_sigma_mg, c.fuel_ratio, c.finding.c_str());
   std::fprintf(Console(), "idisim diagnose: %s; %.1f s; wrote %s/diagnosis.json\n",
                d.verdict.c_str(), wall, o->out.c_str());
   if (result) {
@@ -286,7 +291,8 @@ int RunSynthesizeSpeed(const SynthesizeSpeedArgs& args, CommandResult* result) {
     const double pitch = 2 * kPi / o->teeth;
     std::vector<double> err(o->teeth);
     for (double& x : err) x = o->tooth_error_deg * kRadPerDeg * g(rng);
-    const double sigma_t = o->jitter_us * 1e-6 + 0.01 * o->noise_pct * (pitch / w) / std::sqrt(2.0);
+    const double sigma_t =
+        std::hypot(o->jitter_us * 1e-6, 0.01 * o->noise_pct * (pitch / w) / std::sqrt(2.0));
     std::vector<double> a, t;
     for (int rev = 0; rev < 2 * o->cycles; ++rev)
       for (int k = 0; k < o->teeth - o->missing; ++k) {

@@ -113,7 +113,8 @@ SpeedRipple SteadySpeedRipple(MultiCylinderEngine* e, double mean_speed_rad_s, d
   double jm = std::accumulate(jt.begin(), jt.end(), 0.0) / static_cast<double>(m);
   double e0 = 0.5 * jm * w * w;
   r.speed_rad_s.assign(m, 0.0);
-  for (int it = 0; it < 8; ++it) {
+  bool feasible = true;  // the speed stays above zero over the cycle
+  for (int it = 0; it < 8 && feasible; ++it) {
     for (std::size_t k = 0; k < m; ++k) {
       const double ek = e0 + wk[k];
       r.speed_rad_s[k] = ek > 0 ? std::sqrt(2.0 * ek / jt[k]) : 0.0;
@@ -126,17 +127,16 @@ SpeedRipple SteadySpeedRipple(MultiCylinderEngine* e, double mean_speed_rad_s, d
       t += 0.5 * (1.0 / r.speed_rad_s[k] + 1.0 / r.speed_rad_s[k1]) * d;
     }
     const double wt = kCycle / t;
-    if (!std::isfinite(wt) || wt <= 0) {
-      std::fill(r.speed_rad_s.begin(), r.speed_rad_s.end(),
-                std::numeric_limits<double>::quiet_NaN());
-      break;
-    }
-    e0 *= (w / wt) * (w / wt);
+    feasible = std::isfinite(wt) && wt > 0;
+    if (feasible) e0 *= (w / wt) * (w / wt);
   }
   for (std::size_t k = 0; k < m; ++k) {
     const double ek = e0 + wk[k];
-    r.speed_rad_s[k] = ek > 0 ? std::sqrt(2.0 * ek / jt[k]) : 0.0;
+    feasible = feasible && ek > 0;
+    r.speed_rad_s[k] = std::sqrt(2.0 * ek / jt[k]);
   }
+  if (!feasible)  // the crankshaft would stop within the cycle: no steady point
+    std::fill(r.speed_rad_s.begin(), r.speed_rad_s.end(), std::numeric_limits<double>::quiet_NaN());
   r.mean_speed_rad_s = w;
   // Time at every sample from the first, with 1/ω linear between samples.
   r.time_s.assign(m, 0.0);

@@ -41,7 +41,8 @@ struct SpeedRipple {
 /// Runs `engine` at ω̄ = `mean_speed_rad_s` with the pump delivery `fuel_kg` (times each cylinder's
 /// delivery factor) for `cycles` engine cycles from its present state (a fixed count: the result is
 /// smooth in the engine's parameters), and returns the speed and torques of the last cycle for a
-/// total inertia `inertia_kg_m2` (engine, flywheel and load).
+/// total inertia `inertia_kg_m2` (engine, flywheel and load). The speeds are NaN where no steady
+/// point exists (the crankshaft would stop within the cycle).
 SpeedRipple SteadySpeedRipple(MultiCylinderEngine* engine, double mean_speed_rad_s, double fuel_kg,
                               int cycles, double inertia_kg_m2);
 

@@ -31,6 +31,8 @@ def kind_of(rel: pathlib.PurePosixPath, doc) -> str:
             return "scenario"
         if len(parts) >= 3 and parts[2] == "studies":
             return "study"
+        if len(parts) >= 3 and parts[2] == "signals" and rel.name.endswith(".csv.json"):
+            return ""  # the record idisim synthesize-speed writes beside a signal: not an input
         if rel.name == "engine.json":
             return "multi-model" if isinstance(doc, dict) and "cylinders" in doc else "model"
     if parts[0] == "measurements" and rel.name.endswith(".json"):
@@ -87,6 +89,8 @@ def positive(root, binary, vs) -> int:
             rel = pathlib.PurePosixPath(f.relative_to(root).as_posix())
             doc = json.loads(f.read_text())
             k = kind_of(rel, doc)
+            if not k:
+                continue
             n += 1
             if not check(vs[k], f"{rel} ({k})", doc):
                 bad += 1

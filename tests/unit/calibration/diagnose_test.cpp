@@ -107,7 +107,47 @@ TEST_CASE("speed ripple: the crankshaft's equation of motion holds along the cyc
   CHECK(worst < 0.02 * scale);
   // The time-mean speed is the speed it was run at.
   CHECK(r.cycle_time_s == Approx(4 * idisim::kPi / kW).epsilon(1e-12));
-  CHECK(r.MeanSpeed(0.3, 0.3 + 4 * idisim::kPi) == Approx(kW).epsilon(1e-12));
+}
+
+TEST_CASE("speed ripple: times and mean speeds over any interval are the integral of 1/omega",
+          "[diagnose]") {
+  const auto m = idisim::io::LoadMultiModel(ModelPath());
+  MultiCylinderEngine e(m.base.model, *m.base.hardware, m.config);
+  e.Initialize(kW);
+  idisim::multicyl::RunFixedSpeed(&e, kW, kFuel, 20, 1e-6);
+  const auto r = idisim::multicyl::SteadySpeedRipple(&e, kW, kFuel, 1, kInertia);
+  const double cyc = 4 * idisim::kPi;
+  // ∫ dφ/ω by the midpoint rule on a fine grid of the samples' linear interpolation of ω
+  // (independent of TimeAt's closed form for 1/ω linear: agree to the interpolation's order).
+  auto speed_at = [&](double x) {
+    x = std::fmod(x, cyc);
+    if (x < 0) x += cyc;
+    const std::size_t n = r.angle_rad.size();
+    std::size_t k =
+        std::upper_bound(r.angle_rad.begin(), r.angle_rad.end(), x) - r.angle_rad.begin();
+    const std::size_t lo = k == 0 ? n - 1 : k - 1, hi = k % n;
+    double x0 = r.angle_rad[lo], x1 = r.angle_rad[hi];
+    if (x1 <= x0) x1 += cyc;
+    double xx = x < x0 ? x + cyc : x;
+    return r.speed_rad_s[lo] + (xx - x0) / (x1 - x0) * (r.speed_rad_s[hi] - r.speed_rad_s[lo]);
+  };
+  auto integral = [&](double a, double b) {
+    const int steps = 20000;
+    double t = 0;
+    for (int i = 0; i < steps; ++i)
+      t += (b - a) / steps / speed_at(a + (i + 0.5) * (b - a) / steps);
+    return t;
+  };
+  for (const auto& [a, b] : std::vector<std::pair<double, double>>{{0.1, 0.2},
+                                                                   {cyc - 0.05, cyc + 0.05},
+                                                                   {-0.3, 0.4},
+                                                                   {2.0, 2.0 + 2.5 * cyc},
+                                                                   {5.0, 12.0}}) {
+    INFO("interval [" << a << ", " << b << "]");
+    CHECK(r.TimeAt(b) - r.TimeAt(a) == Approx(integral(a, b)).epsilon(1e-7));
+    CHECK(r.MeanSpeed(a, b) == Approx((b - a) / integral(a, b)).epsilon(1e-7));
+  }
+  CHECK(r.MeanSpeed(0.7, 0.7) == Approx(speed_at(0.7)).epsilon(1e-9));
 }
 
 TEST_CASE("speed ripple: twice the inertia halves the ripple", "[diagnose][physics]") {
@@ -137,12 +177,11 @@ TEST_CASE("diagnose: cylinder 3 at 10 deg BTDC is found with its retard from a 6
   CHECK(d.ranking.front() == 3);
   CHECK(d.cylinders[2].timing_offset_deg == Approx(28.0).margin(1.5));
   CHECK(std::fabs(d.cylinders[2].timing_offset_deg - 28.0) < 3 * d.cylinders[2].timing_sigma_deg);
-  for (int i : {0, 1, 3}) {
-    CHECK_FALSE(d.cylinders[i].flagged);
-    CHECK(d.cylinders[i].z_healthy < 3);
-  }
-  CHECK(d.cylinders[2].z_healthy > 10);
-  CHECK(d.verdict.rfind("cylinder 3: timing retarded by 28", 0) == 0);
+  CHECK(std::fabs(d.cylinders[2].timing_relative_deg - 28.0) <
+        2 * d.cylinders[2].timing_relative_sigma_deg);
+  for (int i : {0, 1, 3}) CHECK_FALSE(d.cylinders[i].flagged);
+  CHECK(d.cylinders[2].z > 6);
+  CHECK(d.verdict.rfind("cylinder 3: timing retarded by ", 0) == 0);
 }
 
 TEST_CASE("diagnose: a healthy engine is healthy, a cylinder short of fuel is found",
@@ -152,8 +191,17 @@ TEST_CASE("diagnose: a healthy engine is healthy, a cylinder short of fuel is fo
   CHECK(h.faulty_cylinder == 0);
   CHECK(h.verdict.rfind("healthy", 0) == 0);
   for (const auto& c : h.cylinders) {
-    CHECK(std::fabs(c.timing_offset_deg) < 3 * c.timing_sigma_deg + 0.5);
+    CHECK(std::fabs(c.timing_relative_deg) < 3 * c.timing_relative_sigma_deg + 0.5);
     CHECK(c.fuel_ratio == Approx(1.0).margin(0.05));
+  }
+  // An error of the signal's TDC reference is no cylinder's fault: every cylinder moves together.
+  {
+    SpeedSignal shifted = Synthetic({}, 60, 5e-4, 2);
+    for (auto& a : shifted.from_rad) a += 3.0 * idisim::units::kRadPerDeg;
+    for (auto& a : shifted.to_rad) a += 3.0 * idisim::units::kRadPerDeg;
+    const auto sd = Run(shifted);
+    INFO(sd.verdict);
+    CHECK(sd.faulty_cylinder == 0);
   }
   // The fuel the fit finds is the pump delivery the signal was made with (24 mg), not the 20 mg
   // it started from.
@@ -163,4 +211,25 @@ TEST_CASE("diagnose: a healthy engine is healthy, a cylinder short of fuel is fo
   CHECK(f.cylinders[1].fuel_ratio == Approx(0.85).margin(0.05));
   CHECK(f.cylinders[0].fuel_mg == Approx(24.0).margin(1.0));
   CHECK(f.verdict.find("less fuel than the median cylinder") != std::string::npos);
+}
+
+TEST_CASE("diagnose: too short a signal or too few cylinders is an error, not a verdict",
+          "[diagnose]") {
+  const auto m = idisim::io::LoadMultiModel(ModelPath());
+  DiagnoseOptions o;
+  o.inertia_kg_m2 = kInertia;
+  o.fuel_kg = kFuel;
+  SpeedSignal s;
+  for (int k = 0; k < 12; ++k) {  // 12 samples over the cycle: fewer than 2n + 10 = 18
+    s.from_rad.push_back(k * 60.0 * idisim::units::kRadPerDeg);
+    s.to_rad.push_back(s.from_rad.back());
+    s.speed_rad_s.push_back(kW);
+  }
+  REQUIRE_THROWS_WITH(Diagnose(m.base.model, *m.base.hardware, m.config, s, o),
+                      Catch::Contains("12 samples") && Catch::Contains("at least 18"));
+  auto two = m.config;
+  two.cylinders.resize(2);
+  two.firing_order = {1, 2};
+  REQUIRE_THROWS_WITH(Diagnose(m.base.model, *m.base.hardware, two, s, o),
+                      Catch::Contains("at least 3 cylinders"));
 }
