@@ -3,7 +3,8 @@
 # from the crank speed"): for each case and seed, `idisim synthesize-speed` makes the signal of the
 # four-cylinder E-6 with the fault (60-2 wheel, one cycle, 0.05 % speed noise, 1500 rpm, 25.4 mg:
 # 80 % of the healthy full-load torque) and `idisim diagnose` fits it from 24 mg and no fault.
-# Usage: scripts/diagnose_rates.sh [OUT] [SEEDS] [JOBS]. A benchmark, not a test.
+# Usage: scripts/diagnose_rates.sh [OUT] [SEEDS] [JOBS] (SUMMARY_ONLY=1: only the table of what
+# OUT holds). A benchmark, not a test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-/tmp/idisim-diagnose-rates}
@@ -32,14 +33,19 @@ run_one() {
 export -f run_one
 export out bin model inertia
 start=$(date +%s)
-xargs -P "$jobs" -L 1 bash -c 'run_one "$0" "$1"' < "$jobsfile"
-echo "wall $(( $(date +%s) - start )) s for $(wc -l < "$jobsfile") diagnoses on $jobs jobs" >&2
+if [ -z "${SUMMARY_ONLY:-}" ]; then  # SUMMARY_ONLY=1: the table of the diagnoses OUT holds
+  xargs -P "$jobs" -L 1 bash -c 'run_one "$0" "$1"' < "$jobsfile"
+  echo "wall $(( $(date +%s) - start )) s for $(wc -l < "$jobsfile") diagnoses on $jobs jobs" >&2
+fi
 /usr/bin/python3 - "$out" "$seeds" <<'PY'
 import json, os, sys, statistics
 out, seeds = sys.argv[1], int(sys.argv[2])
 truth = {"healthy": None, "10btdc": 28.0, "5atdc": 43.0, "retard5": 5.0, "retard3": 3.0, "fuel90": None}
-print("| case | truth | found cylinder 3 | flagged another | timing offset of cyl. 3 (median, 5-95 %) | |error| <= 1.5 deg | 2 sigma covers | wall s (median) |")
-print("|---|---|---|---|---|---|---|---|")
+label = {"healthy": "no fault", "10btdc": "cyl. 3 at 10° BTDC (28° retard)",
+         "5atdc": "cyl. 3 at 5° ATDC (43° retard: does not fire)", "retard5": "cyl. 3 retarded 5°",
+         "retard3": "cyl. 3 retarded 3°", "fuel90": "cyl. 3 delivers 10 % less"}
+print("| case | cyl. 3 identified | another flagged | cyl. 3 timing from the file [°]: median (5–95 %) | within 1.5° | 2σ covers | against the median cylinder [°] | 2σ covers | wall [s] median |")
+print("|---|---|---|---|---|---|---|---|---|")
 for case, t in truth.items():
     rows = []
     for s in range(1, seeds + 1):
@@ -49,19 +55,21 @@ for case, t in truth.items():
     n = len(rows)
     if n == 0:
         continue
+    c3 = [r["cylinders"][2] for r in rows]
     hit = sum(1 for r in rows if r["faulty_cylinder"] == 3)
     other = sum(1 for r in rows if any(c["flagged"] and c["cylinder"] != 3 for c in r["cylinders"]))
-    off = sorted(r["cylinders"][2]["timing_offset_deg"] for r in rows)
-    q = lambda f: off[min(n - 1, int(f * n))]
-    wall = statistics.median(r["timing"]["wall_s"] for r in rows)
+    def band(key):
+        v = sorted(c[key] for c in c3)
+        return f"{statistics.median(v):+.2f} ({v[int(0.05 * n)]:+.2f} … {v[min(n - 1, int(0.95 * n))]:+.2f})"
+    def frac(ok):
+        return f"{sum(1 for c in c3 if ok(c))}/{n}"
     if t is not None and case != "5atdc":
-        within = sum(1 for r in rows if abs(r["cylinders"][2]["timing_offset_deg"] - t) <= 1.5)
-        cover = sum(1 for r in rows if abs(r["cylinders"][2]["timing_offset_deg"] - t) <= 2 * r["cylinders"][2]["timing_sigma_deg"])
-        w, c = f"{within}/{n}", f"{cover}/{n}"
+        within = frac(lambda c: abs(c["timing_offset_deg"] - t) <= 1.5)
+        cover = frac(lambda c: abs(c["timing_offset_deg"] - t) <= 2 * c["timing_sigma_deg"])
+        rcover = frac(lambda c: abs(c["timing_relative_deg"] - t) <= 2 * c["timing_relative_sigma_deg"])
     else:
-        w = c = "-"
-    label = {"healthy": "no fault", "10btdc": "cyl. 3 at 10 deg BTDC (28 deg retard)", "5atdc": "cyl. 3 at 5 deg ATDC (43 deg)",
-             "retard5": "cyl. 3 retarded 5 deg", "retard3": "cyl. 3 retarded 3 deg", "fuel90": "cyl. 3 delivers 10 % less"}[case]
-    found = f"{hit}/{n}" if case != "healthy" else f"(false alarm) {sum(1 for r in rows if r['faulty_cylinder'])}/{n}"
-    print(f"| {case} | {label} | {found} | {other}/{n} | {statistics.median(off):+.2f} ({q(0.05):+.2f} .. {q(0.95):+.2f}) | {w} | {c} | {wall:.1f} |")
+        within = cover = rcover = "–"
+    found = f"{hit}/{n}" if case != "healthy" else f"false alarm {sum(1 for r in rows if r['faulty_cylinder'])}/{n}"
+    wall = statistics.median(r["timing"]["wall_s"] for r in rows)
+    print(f"| {label[case]} | {found} | {other}/{n} | {band('timing_offset_deg')} | {within} | {cover} | {band('timing_relative_deg')} | {rcover} | {wall:.1f} |")
 PY

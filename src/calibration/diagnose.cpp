@@ -537,7 +537,15 @@ Diagnosis Diagnose(const engine::EngineModel& base, const transient::Hardware& h
       d.faulty_cylinder = c;
       break;
     }
-  if (d.faulty_cylinder == 0) {
+  if (!(q_med >= 0.1 * q_common)) {
+    d.conclusive = false;
+    d.faulty_cylinder = 0;
+    d.verdict = "inconclusive: at the optimum the median cylinder gets " + Fmt("%.2f mg", q_med) +
+                " of fuel (no cylinder fires): the signal does not look like this engine at " +
+                Fmt("%.0f rpm", w / units::kRadSPerRpm) + " with " +
+                Fmt("%g kg m2", o.inertia_kg_m2) + "; check the speed signal and the inertia";
+    d.warnings.push_back(d.verdict);
+  } else if (d.faulty_cylinder == 0) {
     const auto& top = d.cylinders[d.ranking[0] - 1];
     d.verdict = "healthy: no cylinder departs by " + Fmt("%g°", o.timing_threshold_deg) +
                 " of timing or " + Fmt("%g %%", o.fuel_threshold * 100) +

@@ -90,6 +90,9 @@ struct Diagnosis {
   std::vector<DiagnoseStart> starts;
   int best_start = 0;
   bool converged = false;
+  /// False when the fit explains nothing a verdict could rest on (no cylinder fires at the
+  /// optimum): the verdict then says "inconclusive"
+  bool conclusive = true;
   multicyl::SpeedRipple model;      ///< the fitted engine's speed and torques
   std::vector<double> model_speed;  ///< at the signal's intervals or angles
   std::vector<std::string> warnings;

@@ -100,7 +100,7 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   Json j;
-  j["status"] = d.converged ? "ok" : "not_converged";
+  j["status"] = !d.conclusive ? "inconclusive" : d.converged ? "ok" : "not_converged";
   j["verdict"] = d.verdict;
   j["faulty_cylinder"] = d.faulty_cylinder == 0 ? Json(nullptr) : Json(d.faulty_cylinder);
   j["ranking"] = d.ranking;
@@ -195,7 +195,7 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
   }
   {
     io::HtmlReport h("idisim diagnose: " + m.base.model.config.name);
-    h.Status("verdict: " + d.verdict, d.converged);
+    h.Status("verdict: " + d.verdict, d.converged && d.conclusive);
     h.Heading("Inputs");
     h.KeyValues({{"model", o->model},
                  {"speed signal", o->signal},
@@ -238,13 +238,13 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
   std::fprintf(Console(), "idisim diagnose: %s; %.1f s; wrote %s/diagnosis.json\n",
                d.verdict.c_str(), wall, o->out.c_str());
   if (result) {
-    result->exit_code = d.converged ? 0 : 3;
+    result->exit_code = d.converged && d.conclusive ? 0 : 3;
     result->out = o->out;
     result->documents.emplace("diagnosis.json", j);
     result->tables.emplace("speed.csv", speed);
     result->tables.emplace("torque.csv", torque);
   }
-  return d.converged ? 0 : 3;
+  return d.converged && d.conclusive ? 0 : 3;
 }
 
 int RunSynthesizeSpeed(const SynthesizeSpeedArgs& args, CommandResult* result) {

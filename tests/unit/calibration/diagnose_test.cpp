@@ -104,7 +104,7 @@ TEST_CASE("speed ripple: the crankshaft's equation of motion holds along the cyc
     scale = std::max(scale, std::fabs(rhs));
   }
   INFO("worst |J w dw/dphi + 1/2 J' w^2 - (T - mean T)| = " << worst << " N m of " << scale);
-  CHECK(worst < 0.02 * scale);
+  CHECK(worst < 0.002 * scale);
   // The time-mean speed is the speed it was run at.
   CHECK(r.cycle_time_s == Approx(4 * idisim::kPi / kW).epsilon(1e-12));
 }
