@@ -4,7 +4,7 @@
 # four-cylinder E-6 with the fault (60-2 wheel, one cycle, 0.05 % speed noise, 1500 rpm, 25.4 mg:
 # 80 % of the healthy full-load torque) and `idisim diagnose` fits it from 24 mg and no fault.
 # Usage: scripts/diagnose_rates.sh [OUT] [SEEDS] [JOBS] (SUMMARY_ONLY=1: only the table of what
-# OUT holds). A benchmark, not a test.
+# OUT holds; ONLY="case ...", FROM=N: some cases, seeds N..SEEDS). A benchmark, not a test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-/tmp/idisim-diagnose-rates}
@@ -15,10 +15,13 @@ model=models/ricardo-e6-4cyl/engine.json
 inertia=${INERTIA:-0.8}
 mkdir -p "$out"
 cases="healthy: 10btdc:/cylinders/2/static_injection_deg_btdc=10 5atdc:/cylinders/2/static_injection_deg_btdc=-5 retard5:/cylinders/2/static_injection_deg_btdc=33 retard3:/cylinders/2/static_injection_deg_btdc=35 fuel90:/cylinders/2/fuel_delivery_factor=0.9"
-jobsfile="$out/jobs.txt"
+jobsfile=$(mktemp "$out/jobs.XXXXXX")
+trap 'rm -f "$jobsfile"' EXIT
 : > "$jobsfile"
 for c in $cases; do
-  for s in $(seq 1 "$seeds"); do echo "$c $s" >> "$jobsfile"; done
+  # ONLY="retard5 fuel90": those cases; FROM=N: seeds N..SEEDS (to continue a run)
+  if [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" ${c%%:*} "* ]]; then continue; fi
+  for s in $(seq "${FROM:-1}" "$seeds"); do echo "$c $s" >> "$jobsfile"; done
 done
 run_one() {
   local name=${1%%:*} set=${1#*:} seed=$2 d="$out/${1%%:*}/$2"
