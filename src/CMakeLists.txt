@@ -63,7 +63,7 @@ idisim_module(heat_transfer DEPS core)
 idisim_module(combustion DEPS core)
 idisim_module(friction DEPS core)
 idisim_module(numerics DEPS core)
-idisim_module(engine SOURCES engine/cycle.cpp
+idisim_module(engine SOURCES engine/cycle.cpp engine/synthetic_trace.cpp
   DEPS thermo geometry gas_exchange heat_transfer combustion friction numerics)
 idisim_module(dynamics DEPS geometry)
 idisim_module(governor DEPS core)

@@ -2,14 +2,14 @@
 // cycle scatter and sensor offsets, plus a measurement-set JSON that reads it
 // (docs/measurements.md). SPDX-License-Identifier: MIT
 //
-// Per operating point: engine::RunSteady (and, for the scatter, the same model motored), both
-// chambers resampled to a uniform grid θ_j = −360° + j·res by periodic linear interpolation, then
-// for cycle k = 1…N and sample j:
+// Per operating point: engine::RunSteady (and, for the scatter, the same model motored), then
+// engine::TraceSynthesizer (engine/synthetic_trace.h; periodic linear interpolation) for cycle
+// k = 1…N and sample j at the file angle a_j = −360° + j·res:
 //   p_k(a_j) = p_mot(a_j − D) + f_k [p(a_j − D) − p_mot(a_j − D)] + S z_kj − P,
 //   f_k = 1 + (C/100) z_k,
-// written at the file angle a_j (so the file's TDC is off by D: true θ = a − D), with z standard
-// normals from std::mt19937_64(seed) by Box–Muller (bit-for-bit reproducible; the draw order is
-// z_k, then z_kj for the main chamber and the prechamber, sample by sample).
+// (so the file's TDC is off by D: true θ = a − D), with z standard normals from
+// std::mt19937_64(seed) by Box–Muller (engine::StandardNormal, bit-for-bit reproducible; the draw
+// order is z_k, then z_kj for the main chamber and the prechamber, sample by sample).
 #include "cli/synthesize.h"
 
 #include <unistd.h>
@@ -21,15 +21,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "cli/commands.h"
-#include "core/cycle_angle.h"
 #include "core/errors.h"
 #include "core/units.h"
 #include "engine/steady.h"
+#include "engine/synthetic_trace.h"
 #include "io/files.h"
 #include "io/model_json.h"
 #include "io/text.h"
@@ -44,59 +43,6 @@ using io::Json;
 /// Window of the intake-pressure peg written into the set (BDC of the intake stroke).
 constexpr int kPegWindowLoDeg = -190;
 constexpr int kPegWindowHiDeg = -170;
-
-/// Standard normal deviates by the Box–Muller transform (the standard library's
-/// std::normal_distribution is not specified bit for bit).
-class BoxMuller {
- public:
-  explicit BoxMuller(std::uint64_t seed) : gen_(seed) {}
-  double operator()() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
-    }
-    const double u1 = static_cast<double>((gen_() >> 11) + 1) * 0x1.0p-53;  // (0, 1]
-    const double u2 = static_cast<double>(gen_() >> 11) * 0x1.0p-53;        // [0, 1)
-    const double r = std::sqrt(-2.0 * std::log(u1));
-    const double t = 2.0 * kPi * u2;
-    spare_ = r * std::sin(t);
-    has_spare_ = true;
-    return r * std::cos(t);
-  }
-
- private:
-  std::mt19937_64 gen_;
-  bool has_spare_ = false;
-  double spare_ = 0;
-};
-
-/// Periodic linear interpolation of a trace (θ sorted in [θ_0, θ_0 + 4π)).
-class PeriodicTrace {
- public:
-  PeriodicTrace(const engine::SteadyResult& r, bool pre) {
-    for (const auto& row : r.trace) {
-      theta_.push_back(row.theta_rad);
-      p_.push_back(pre ? row.d.p_pre : row.d.p_main);
-    }
-  }
-  double operator()(double theta_rad) const {
-    const double period = kCycleRad;
-    const double t = WrapToCycle(theta_rad, theta_.front());
-    const std::size_t n = theta_.size();
-    // Segment i: [θ_i, θ_{i+1}], the last one wraps to θ_0 + period.
-    std::size_t hi = static_cast<std::size_t>(std::upper_bound(theta_.begin(), theta_.end(), t) -
-                                              theta_.begin());
-    const std::size_t i = hi - 1;  // hi ≥ 1 since t ≥ θ_0
-    const double t0 = theta_[i];
-    const double t1 = i + 1 < n ? theta_[i + 1] : theta_[0] + period;
-    const double p1 = i + 1 < n ? p_[i + 1] : p_[0];
-    const double w = (t - t0) / (t1 - t0);
-    return p_[i] + w * (p1 - p_[i]);
-  }
-
- private:
-  std::vector<double> theta_, p_;
-};
 
 bool Finite(const engine::SteadyResult& r) {
   if (r.trace.empty()) return false;
@@ -137,7 +83,6 @@ SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const Synthes
   const std::string& name = spec.name;
   const auto& p = model.config;
   const bool idi = model.HasPrechamber();
-  const std::size_t m = static_cast<std::size_t>(std::lround(720.0 / spec.res_deg));
   const engine::SteadyResult fired = engine::RunSteady(model);
   if (!Finite(fired))
     throw Error("the model diverged at this operating point (non-finite state); nothing written");
@@ -154,40 +99,33 @@ SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const Synthes
     motored = engine::RunSteady(pm);
     if (!Finite(motored)) throw Error("the motored baseline diverged; nothing written");
   }
-  const PeriodicTrace f_main(fired, false), f_pre(fired, true);
-  const PeriodicTrace m_main(scatter_on ? motored : fired, false),
-      m_pre(scatter_on ? motored : fired, true);
+  engine::SyntheticTraceOptions so;
+  so.step_deg = spec.res_deg;
+  so.tdc_shift_deg = spec.tdc_deg;
+  so.offset_pa = -BarToPa(spec.peg_bar);
+  so.noise_pa = BarToPa(spec.noise_bar);
+  so.interpolation = engine::TraceInterpolation::kLinear;
+  const engine::TraceSynthesizer synth(fired, scatter_on ? &motored : nullptr, so);
+  const std::vector<double>& a_deg = synth.angles_deg();
+  const std::size_t m = synth.samples();
 
-  // Noise-free model values at the true angle of each file sample.
-  std::vector<double> a_deg(m), fm(m), fp(m), bm(m), bp(m);
-  for (std::size_t j = 0; j < m; ++j) {
-    a_deg[j] = -360.0 + static_cast<double>(j) * spec.res_deg;
-    const double th = DegToRad(a_deg[j] - spec.tdc_deg);
-    fm[j] = f_main(th);
-    fp[j] = f_pre(th);
-    bm[j] = m_main(th);
-    bp[j] = m_pre(th);
-  }
-
-  BoxMuller normal(spec.seed);
+  engine::StandardNormal normal(spec.seed, engine::StandardNormal::Sequence::kBoxMuller);
   const int adec = DecimalsFor(spec.res_deg);
-  const double noise_pa = BarToPa(spec.noise_bar), peg_pa = BarToPa(spec.peg_bar);
   // One header line with the units (the set's header_lines skips it).
   std::string csv = idi ? "crank_angle_deg,p_main_bar,p_pre_bar\n" : "crank_angle_deg,p_main_bar\n";
   csv.reserve(static_cast<std::size_t>(spec.cycles) * m * 28);
   char line[128];
   std::vector<double> factors;
   for (int k = 0; k < spec.cycles; ++k) {
-    const double fk = 1.0 + 0.01 * spec.scatter_pct * normal();
+    const double fk = 1.0 + 0.01 * spec.scatter_pct * normal();  // drawn also without scatter
     factors.push_back(fk);
+    const engine::SyntheticCycle c = synth.Cycle(fk, normal);
     for (std::size_t j = 0; j < m; ++j) {
-      const double pm = bm[j] + fk * (fm[j] - bm[j]) + noise_pa * normal() - peg_pa;
-      const double pp = bp[j] + fk * (fp[j] - bp[j]) + noise_pa * normal() - peg_pa;
       if (idi) {
-        std::snprintf(line, sizeof line, "%.*f,%.4f,%.4f\n", adec, a_deg[j], PaToBar(pm),
-                      PaToBar(pp));
+        std::snprintf(line, sizeof line, "%.*f,%.4f,%.4f\n", adec, a_deg[j],
+                      PaToBar(c.p_main_pa[j]), PaToBar(c.p_pre_pa[j]));
       } else {
-        std::snprintf(line, sizeof line, "%.*f,%.4f\n", adec, a_deg[j], PaToBar(pm));
+        std::snprintf(line, sizeof line, "%.*f,%.4f\n", adec, a_deg[j], PaToBar(c.p_main_pa[j]));
       }
       csv += line;
     }

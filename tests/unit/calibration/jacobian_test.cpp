@@ -24,7 +24,8 @@ using idisim::io::Json;
 // model defaults against a different truth), so every column is non-trivial.
 PointJacobian Jacobian(const std::string& derivatives) {
   auto model = idisim::test::E6Params();
-  auto truth = model;
+  auto truth =
+      idisim::test::FastE6();  // the same engine on uniform trace rows (synthetic_points.h)
   idisim::test::PreWw(truth).k1_per_deg = 0.016;
   idisim::test::MainAnnand(truth).a = 0.4;
   idisim::engine::MeasurementSet set;

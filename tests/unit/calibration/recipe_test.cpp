@@ -162,7 +162,7 @@ TEST_CASE("missing model or measurement files are named", "[calibration][recipe]
 TEST_CASE("model- and set-dependent checks name the recipe pointer", "[calibration][recipe]") {
   idisim::engine::MeasurementSet set;
   set.name = "synthetic";
-  set.points.push_back(idisim::test::SyntheticPoint(idisim::test::E6Params(), "motored", 0.0));
+  set.points.push_back(idisim::test::SyntheticPoint(idisim::test::FastE6(), "motored", 0.0));
   idisim::calibration::CalibrationOptions o;
   o.progress = nullptr;
   // An IDI-only parameter for a DI model.
