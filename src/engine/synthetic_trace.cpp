@@ -33,7 +33,9 @@ double StandardNormal::operator()() {
 PeriodicPressure::PeriodicPressure(const SteadyResult& run, bool prechamber, TraceInterpolation how)
     : how_(how) {
   const auto& tr = run.trace;
-  if (tr.size() < 4) throw Error("synthetic trace: the run recorded fewer than 4 trace rows");
+  if (tr.size() < (how_ == TraceInterpolation::kLinear ? 1u : 4u))
+    throw Error("synthetic trace: the run recorded too few trace rows (" +
+                std::to_string(tr.size()) + ")");
   for (const auto& row : tr) theta_.push_back(row.theta_rad);
   if (how_ == TraceInterpolation::kLinear) {
     for (const auto& row : tr) p_.push_back(prechamber ? row.d.p_pre : row.d.p_main);
