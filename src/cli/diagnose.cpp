@@ -8,7 +8,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -16,6 +15,7 @@
 #include "core/console.h"
 #include "core/errors.h"
 #include "core/units.h"
+#include "engine/synthetic_trace.h"
 #include "io/files.h"
 #include "io/html_report.h"
 #include "io/multi_model_json.h"
@@ -275,14 +275,14 @@ int RunSynthesizeSpeed(const SynthesizeSpeedArgs& args, CommandResult* result) {
   e.SetPreviousFuel(fuel);
   const auto steady = multicyl::RunFixedSpeed(&e, w, fuel, 60, 1e-8);
   const multicyl::SpeedRipple r = multicyl::SteadySpeedRipple(&e, w, fuel, 2, o->inertia_kg_m2);
-  std::mt19937_64 rng(o->seed);
-  std::normal_distribution<double> g(0.0, 1.0);
+  // The Box-Muller sequence of idisim synthesize: the same numbers on every standard library.
+  engine::StandardNormal g(o->seed);
   std::string csv;
   if (o->teeth == 0) {
     std::vector<double> a, s;
     for (int d = 0; d < 720 * o->cycles; ++d) {
       a.push_back(d * kRadPerDeg);
-      s.push_back(r.MeanSpeed(a.back(), a.back()) * (1.0 + 0.01 * o->noise_pct * g(rng)));
+      s.push_back(r.MeanSpeed(a.back(), a.back()) * (1.0 + 0.01 * o->noise_pct * g()));
     }
     csv = io::EncoderSignalCsv(a, s);
   } else {
@@ -290,7 +290,7 @@ int RunSynthesizeSpeed(const SynthesizeSpeedArgs& args, CommandResult* result) {
     // noise of x % is an edge-time noise of x % of a tooth period / sqrt(2).
     const double pitch = 2 * kPi / o->teeth;
     std::vector<double> err(o->teeth);
-    for (double& x : err) x = o->tooth_error_deg * kRadPerDeg * g(rng);
+    for (double& x : err) x = o->tooth_error_deg * kRadPerDeg * g();
     const double sigma_t =
         std::hypot(o->jitter_us * 1e-6, 0.01 * o->noise_pct * (pitch / w) / std::sqrt(2.0));
     std::vector<double> a, t;
@@ -298,10 +298,10 @@ int RunSynthesizeSpeed(const SynthesizeSpeedArgs& args, CommandResult* result) {
       for (int k = 0; k < o->teeth - o->missing; ++k) {
         const double nominal = rev * 2 * kPi + k * pitch;
         a.push_back(nominal);
-        t.push_back(r.TimeAt(nominal + err[k]) + sigma_t * g(rng));
+        t.push_back(r.TimeAt(nominal + err[k]) + sigma_t * g());
       }
     a.push_back(2 * o->cycles * 2 * kPi);
-    t.push_back(r.TimeAt(a.back() + err[0]) + sigma_t * g(rng));
+    t.push_back(r.TimeAt(a.back() + err[0]) + sigma_t * g());
     csv = io::ToothSignalCsv(a, t);
   }
   io::WriteFileAtomic(o->out, csv);
