@@ -28,10 +28,22 @@ double RelChange(double a, double b, double scale) { return std::fabs(a - b) / s
 
 }  // namespace
 
+void CycleTotals(const MultiCylinderEngine& e, double omega, FixedSpeedResult* r) {
+  const auto& p = e.base_model();
+  const auto& g = p.cylinder.geometry;
+  r->cylinders = e.cylinder_totals();
+  r->intake = e.intake_totals();
+  r->exhaust = e.exhaust_totals();
+  double work = 0;
+  for (const auto& c : r->cylinders) work += c.work_j;
+  r->fmep_pa = engine::SteadyFmep(p.cylinder.friction, g.compression_ratio, omega);
+  r->indicated_torque_nm = work / (4.0 * kPi);
+  r->brake_torque_nm =
+      r->indicated_torque_nm - dynamics::FrictionTorque(r->fmep_pa, g, e.cylinders());
+}
+
 FixedSpeedResult RunFixedSpeed(MultiCylinderEngine* e, double omega, double fuel_kg, int max_cycles,
                                double tolerance) {
-  const auto& p = e->base_model();
-  const auto& g = p.cylinder.geometry;
   const int n = e->cylinders();
   const double dt = e->base_step_rad() / omega;
   const auto fuel = [&](int, double) { return fuel_kg; };
@@ -46,9 +58,7 @@ FixedSpeedResult RunFixedSpeed(MultiCylinderEngine* e, double omega, double fuel
       e->ThermoStep(omega, dt, fuel);
     } while (!e->FinishStep());
     r.cycles = cycle;
-    r.cylinders = e->cylinder_totals();
-    r.intake = e->intake_totals();
-    r.exhaust = e->exhaust_totals();
+    CycleTotals(*e, omega, &r);
     bool ok = !prev.empty();
     for (int i = 0; ok && i < n; ++i) {
       const auto& a = r.cylinders[i];
@@ -66,11 +76,6 @@ FixedSpeedResult RunFixedSpeed(MultiCylinderEngine* e, double omega, double fuel
       break;
     }
   }
-  double work = 0;
-  for (const auto& c : r.cylinders) work += c.work_j;
-  r.fmep_pa = engine::SteadyFmep(p.cylinder.friction, g.compression_ratio, omega);
-  r.indicated_torque_nm = work / (4.0 * kPi);
-  r.brake_torque_nm = r.indicated_torque_nm - dynamics::FrictionTorque(r.fmep_pa, g, n);
   return r;
 }
 

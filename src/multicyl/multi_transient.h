@@ -30,6 +30,10 @@ struct FixedSpeedResult {
 FixedSpeedResult RunFixedSpeed(MultiCylinderEngine* engine, double omega, double fuel_kg,
                                int max_cycles, double tolerance);
 
+/// The figures of the engine cycle `engine` has just completed at ω (its totals, fmep, indicated
+/// and brake torque) into `r`.
+void CycleTotals(const MultiCylinderEngine& engine, double omega, FixedSpeedResult* r);
+
 /// The load-acceptance transient of the scenario on the multi-cylinder engine. Load fractions are
 /// of the full-load brake torque of the healthy engine (every cylinder at the model's base values),
 /// so that a faulty cylinder faces the same load as the healthy engine. The initial point holds

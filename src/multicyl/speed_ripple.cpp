@@ -78,18 +78,8 @@ SpeedRipple SteadySpeedRipple(MultiCylinderEngine* e, double mean_speed_rad_s, d
   std::sort(s.begin(), s.end(), [](const Sample& a, const Sample& b) { return a.angle < b.angle; });
 
   // The steady figures of the cycle just run.
-  const auto& p = e->base_model();
-  const auto& g = p.cylinder.geometry;
   r.steady.cycles += 1;
-  r.steady.cylinders = e->cylinder_totals();
-  r.steady.intake = e->intake_totals();
-  r.steady.exhaust = e->exhaust_totals();
-  double work = 0;
-  for (const auto& c : r.steady.cylinders) work += c.work_j;
-  r.steady.fmep_pa = engine::SteadyFmep(p.cylinder.friction, g.compression_ratio, w);
-  r.steady.indicated_torque_nm = work / kCycle;
-  r.steady.brake_torque_nm =
-      r.steady.indicated_torque_nm - dynamics::FrictionTorque(r.steady.fmep_pa, g, n);
+  CycleTotals(*e, w, &r.steady);
 
   const std::size_t m = s.size();
   r.angle_rad.resize(m);

@@ -54,6 +54,44 @@ const Json kSweep =
                   {"set", {{"/load/final_fraction", 0.45}}},
                   {"sweep", {{"pointer", "/load/type"}, {"values", {"rigid", "quadratic"}}}}}});
 
+// An 8-run sweep of the servo gain (quick runs, one design "b").
+fs::path WriteServoSweep(const fs::path& dir) {
+  return WriteStudy(dir,
+                    Json::array({{{"name", "b"},
+                                  {"sweep",
+                                   {{"pointer", "/governor/servo_B"},
+                                    {"range", {{"from", 0.40}, {"to", 0.47}, {"count", 8}}}}}}}));
+}
+
+// Starts `idisim study STUDY ARGS --out OUT` in the background (its own process group if asked).
+pid_t StartStudy(const fs::path& study, const std::string& args, const fs::path& out,
+                 bool own_group) {
+  const std::string cmd = std::string(IDISIM_BINARY) + " study " + study.string() + " " + args +
+                          " --no-plot --quiet --out " + out.string() + " 2>/dev/null";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (own_group) ::setpgid(0, 0);
+    ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// Complete runs of design "b" under OUT (not the private directories), waiting up to a minute
+// for at least `want` of them.
+int CompleteRuns(const fs::path& out, int want = 0) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  for (;;) {
+    int n = 0;
+    std::error_code ec;
+    if (fs::is_directory(out / "runs" / "b", ec))
+      for (const auto& e : fs::directory_iterator(out / "runs" / "b", ec))
+        n += e.path().filename().string()[0] != '.' && fs::exists(e.path() / "run.json") ? 1 : 0;
+    if (n >= want || std::chrono::steady_clock::now() >= deadline) return n;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
 }  // namespace
 
 TEST_CASE("study: a sweep gives the same table with one and two threads and resumes",
@@ -172,31 +210,11 @@ TEST_CASE("study: runs on threads and as child processes (--isolate) write the s
 TEST_CASE("study on threads: SIGTERM removes the study's stage and a rerun resumes",
           "[cli][study]") {
   const fs::path dir = FreshDir("study_sigterm");
-  const fs::path study =
-      WriteStudy(dir, Json::array({{{"name", "b"},
-                                    {"sweep",
-                                     {{"pointer", "/governor/servo_B"},
-                                      {"range", {{"from", 0.40}, {"to", 0.47}, {"count", 8}}}}}}}));
+  const fs::path study = WriteServoSweep(dir);
   const fs::path out = dir / "out";
-  const std::string cmd = std::string(IDISIM_BINARY) + " study " + study.string() +
-                          " -j 2 --no-plot --quiet --out " + out.string() + " 2>/dev/null";
-  const pid_t pid = ::fork();
+  const pid_t pid = StartStudy(study, "-j 2", out, false);
   REQUIRE(pid >= 0);
-  if (pid == 0) {
-    ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  auto done = [&] {
-    int n = 0;
-    std::error_code ec;
-    if (fs::is_directory(out / "runs" / "b", ec))
-      for (const auto& e : fs::directory_iterator(out / "runs" / "b", ec))
-        n += e.path().filename().string()[0] != '.' && fs::exists(e.path() / "run.json") ? 1 : 0;
-    return n;
-  };
-  while (done() < 1 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  CompleteRuns(out, 1);
   ::kill(pid, SIGTERM);
   int status = 0;
   ::waitpid(pid, &status, 0);
@@ -207,7 +225,7 @@ TEST_CASE("study on threads: SIGTERM removes the study's stage and a rerun resum
   for (const auto& e : fs::directory_iterator(dir))
     CHECK(e.path().filename().string().find(".idisim-stage-") == std::string::npos);
   CHECK_FALSE(fs::exists(out / "results.csv"));
-  const int before = done();
+  const int before = CompleteRuns(out);
   CHECK(before >= 1);
   std::string err;
   REQUIRE(RunCli("study " + study.string() + " -j 2 --no-plot --out " + out.string(), &err) == 0);
@@ -220,37 +238,16 @@ TEST_CASE("study on threads: SIGTERM removes the study's stage and a rerun resum
 
 TEST_CASE("study: an interrupted study continues where it stopped", "[cli][study]") {
   const fs::path dir = FreshDir("study_resume");
-  const fs::path study =
-      WriteStudy(dir, Json::array({{{"name", "b"},
-                                    {"sweep",
-                                     {{"pointer", "/governor/servo_B"},
-                                      {"range", {{"from", 0.40}, {"to", 0.47}, {"count", 8}}}}}}}));
+  const fs::path study = WriteServoSweep(dir);
   const fs::path out = dir / "out";
-  const std::string cmd = std::string(IDISIM_BINARY) + " study " + study.string() +
-                          " -j 1 --no-plot --quiet --out " + out.string() + " 2>/dev/null";
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    ::setpgid(0, 0);
-    ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   // Killed (SIGKILL: no clean-up) once two runs are complete.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  auto done = [&] {
-    int n = 0;
-    std::error_code ec;
-    if (fs::is_directory(out / "runs" / "b", ec))
-      for (const auto& e : fs::directory_iterator(out / "runs" / "b", ec))  // not private dirs
-        n += e.path().filename().string()[0] != '.' && fs::exists(e.path() / "run.json") ? 1 : 0;
-    return n;
-  };
-  while (done() < 2 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const pid_t pid = StartStudy(study, "-j 1", out, true);
+  REQUIRE(pid >= 0);
+  CompleteRuns(out, 2);
   ::kill(-pid, SIGKILL);
   int status = 0;
   ::waitpid(pid, &status, 0);
-  const int before = done();
+  const int before = CompleteRuns(out);
   REQUIRE(before >= 2);
   REQUIRE(before < 8);  // interrupted, not finished
   CHECK_FALSE(fs::exists(out / "results.csv"));
