@@ -1049,6 +1049,7 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
     RunRecord rec;
     rec.index = i;
     rec.rank = w.rank;
+    fs::path part;  // the run's hidden folder, until it is moved into place
     try {
       std::error_code ec;
       const fs::path ddir = fs::path(o->out) / "runs" / r.design;
@@ -1070,7 +1071,7 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
       }
       fs::create_directories(ddir, ec);
       const std::string tag = std::to_string(w.rank) + "-" + std::to_string(::getpid());
-      const fs::path part = ddir / ("." + r.name + ".part-" + tag);
+      part = ddir / ("." + r.name + ".part-" + tag);
       fs::remove_all(part, ec);
       if (!fs::create_directories(part, ec))
         throw Error(part.string() + ": cannot create: " + ec.message());
@@ -1140,6 +1141,10 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
     } catch (const std::exception& e) {
       rec.complete = false;
       rec.error = e.what();
+      // A run that could not be recorded (a full disk) leaves no half-written folder: it is
+      // simply not there, and the next study runs it.
+      std::error_code ec;
+      if (!part.empty()) fs::remove_all(part, ec);
     }
     return rec;
   };
