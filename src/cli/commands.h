@@ -70,6 +70,8 @@ struct TransientArgs {
   std::string scenario, model, cylinder_model, out;
   std::vector<std::string> sets;
   bool per_degree = false, no_plot = false;
+  std::string speed_signal;     ///< "" (none), "60-2", "encoder", ...
+  int speed_signal_cycles = 0;  ///< the last N whole cycles (0: all)
 };
 int RunTransient(const TransientArgs& args, CommandResult* result = nullptr);
 

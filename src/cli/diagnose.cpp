@@ -23,6 +23,7 @@
 #include "io/speed_signal.h"
 #include "io/text.h"
 #include "io/version.h"
+#include "transient/wheel_signal.h"
 
 namespace idisim::cli {
 namespace {
@@ -294,14 +295,11 @@ int RunSynthesizeSpeed(const SynthesizeSpeedArgs& args, CommandResult* result) {
     const double sigma_t =
         std::hypot(o->jitter_us * 1e-6, 0.01 * o->noise_pct * (pitch / w) / std::sqrt(2.0));
     std::vector<double> a, t;
-    for (int rev = 0; rev < 2 * o->cycles; ++rev)
-      for (int k = 0; k < o->teeth - o->missing; ++k) {
-        const double nominal = rev * 2 * kPi + k * pitch;
-        a.push_back(nominal);
-        t.push_back(r.TimeAt(nominal + err[k]) + sigma_t * g());
-      }
-    a.push_back(2 * o->cycles * 2 * kPi);
-    t.push_back(r.TimeAt(a.back() + err[0]) + sigma_t * g());
+    for (const transient::ToothEdge& edge :
+         transient::WheelEdges(transient::Wheel{o->teeth, o->missing}, o->cycles)) {
+      a.push_back(edge.angle_rad);
+      t.push_back(r.TimeAt(edge.angle_rad + err[edge.tooth]) + sigma_t * g());
+    }
     csv = io::ToothSignalCsv(a, t);
   }
   io::WriteFileAtomic(o->out, csv);

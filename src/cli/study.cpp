@@ -940,11 +940,6 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
             if (st.kind == io::StudyRunKind::kTransient) {
               const io::LoadedScenario ls =
                   io::LoadScenario(r.scenario, r.model, r.sets, r.cylinder_model);
-              if (ls.multi_cylinder && st.per_degree)
-                throw ConfigError(
-                    "/per_degree: per_degree.csv is not available for "
-                    "multi-cylinder models (" +
-                    ls.scenario.model_path + ")");
               h["command"] = "transient";
               h["scenario_sha256"] = sha_of(r.scenario);
               h["model_sha256"] = sha_of(ls.scenario.model_path);

@@ -25,10 +25,12 @@
 #include "io/multi_model_json.h"
 #include "io/outputs.h"
 #include "io/scenario_json.h"
+#include "io/speed_signal.h"
 #include "io/text.h"
 #include "io/version.h"
 #include "multicyl/multi_transient.h"
 #include "transient/iso8528.h"
+#include "transient/wheel_signal.h"
 
 namespace idisim::cli {
 namespace {
@@ -146,14 +148,56 @@ std::string MultiPlot(const std::string& title, const std::vector<std::string>& 
   return s;
 }
 
-io::CsvTable SamplesCsv(const transient::TransientResult& r) {
+io::CsvTable SamplesCsv(const transient::TransientResult& r, int cylinders) {
   using namespace units;
-  io::CsvTable t({"time_s", "theta_deg", "speed_rpm", "p_main_bar", "p_pre_bar", "gas_torque_Nm",
-                  "inertia_torque_Nm", "load_torque_Nm", "injection_rate_mg_deg"});
-  for (const auto& s : r.samples)
-    t.AddRow({s.t_s, RadToDeg(s.theta_rad), RadSToRpm(s.omega), PaToBar(s.p_main), PaToBar(s.p_pre),
-              s.gas_torque, s.inertia_torque, s.load_torque, s.fuel_rate * kRadPerDeg / kKgPerMg});
+  if (cylinders == 0) {
+    io::CsvTable t({"time_s", "theta_deg", "speed_rpm", "p_main_bar", "p_pre_bar", "gas_torque_Nm",
+                    "inertia_torque_Nm", "load_torque_Nm", "injection_rate_mg_deg"});
+    for (const auto& s : r.samples)
+      t.AddRow({s.t_s, RadToDeg(s.theta_rad), RadSToRpm(s.omega), PaToBar(s.p_main),
+                PaToBar(s.p_pre), s.gas_torque, s.inertia_torque, s.load_torque,
+                s.fuel_rate * kRadPerDeg / kKgPerMg});
+    return t;
+  }
+  // Multi-cylinder: θ of the first cylinder of the firing order, every cylinder's pressure,
+  // the torques summed over the cylinders.
+  std::vector<std::string> cols{"time_s", "theta_deg", "speed_rpm"};
+  for (int i = 1; i <= cylinders; ++i) cols.push_back("p_cyl" + std::to_string(i) + "_bar");
+  for (const char* c : {"gas_torque_Nm", "inertia_torque_Nm", "load_torque_Nm"}) cols.push_back(c);
+  io::CsvTable t(cols);
+  const auto n = static_cast<std::size_t>(cylinders);
+  for (std::size_t k = 0; k < r.samples.size(); ++k) {
+    const auto& s = r.samples[k];
+    std::vector<double> row{s.t_s, RadToDeg(s.theta_rad), RadSToRpm(s.omega)};
+    for (std::size_t i = 0; i < n; ++i)
+      row.push_back(PaToBar(r.sample_cylinder_pressures[k * n + i]));
+    for (double v : {s.gas_torque, s.inertia_torque, s.load_torque}) row.push_back(v);
+    t.AddRow(row);
+  }
   return t;
+}
+
+// The speed signal of the run's last whole engine cycles (transient --speed-signal): empty
+// `csv` when the run holds no whole cycle after the load change.
+struct RunSignal {
+  std::string csv;
+  transient::WheelSignal signal;
+};
+RunSignal SpeedSignalOfRun(const transient::TransientResult& r, const transient::Wheel& wheel,
+                           int cycles) {
+  RunSignal out;
+  if (r.samples.size() < 2) return out;
+  std::vector<double> a, t, w;
+  for (const auto& s : r.samples) {
+    a.push_back(s.theta_rad);
+    t.push_back(s.t_s);
+    w.push_back(s.omega);
+  }
+  out.signal = transient::SampleWheel(transient::AngleTimeRecord(a, t, w), wheel, cycles);
+  if (out.signal.cycles == 0) return out;
+  out.csv = wheel.encoder() ? io::EncoderSignalCsv(out.signal.angle_rad, out.signal.value)
+                            : io::ToothSignalCsv(out.signal.angle_rad, out.signal.value);
+  return out;
 }
 
 // Multi-panel plot in the manner of the publication's Fig. 1 (columns of cycles.csv).
@@ -210,15 +254,18 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
   std::fprintf(Console(), "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
                ls.scenario.model_path.c_str());
   transient::TransientOptions opt;
-  opt.record_per_degree = o->per_degree;
+  const bool want_signal = !o->speed_signal.empty();
+  const transient::Wheel wheel =
+      want_signal ? transient::ParseWheel(o->speed_signal, "--speed-signal") : transient::Wheel{};
+  if (o->speed_signal_cycles < 0 || o->speed_signal_cycles > 100000)
+    throw ConfigError("--speed-signal-cycles " + std::to_string(o->speed_signal_cycles) +
+                      ": violated constraint 0 <= cycles <= 100000 (0: every whole cycle)");
+  opt.record_per_degree = o->per_degree || want_signal;
   const auto t0 = std::chrono::steady_clock::now();
-  if (ls.multi_cylinder && o->per_degree)
-    throw ConfigError("--per-degree is not available for multi-cylinder models (" +
-                      ls.scenario.model_path + ")");
   io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
   // No output may be a file this run reads (a scenario or model named summary.json in --out).
-  for (const char* f : {"summary.json", "cycles.csv", "per_degree.csv", "transient.gp",
-                        "transient.png", "report.html"}) {
+  for (const char* f : {"summary.json", "cycles.csv", "per_degree.csv", "speed_signal.csv",
+                        "transient.gp", "transient.png", "report.html"}) {
     const std::string path = o->out + "/" + f;
     io::RefuseOverwritingInput(path, o->scenario, "scenario");
     io::RefuseOverwritingInput(path, ls.scenario.model_path, "model");
@@ -457,10 +504,44 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
   io::WriteFileAtomic(dir + "cycles.csv", cycles.ToString());
   std::optional<io::CsvTable> samples;
   if (o->per_degree) {
-    samples = SamplesCsv(r);
+    samples = SamplesCsv(r, ls.multi_cylinder ? ls.multi.CylinderCount() : 0);
     io::WriteFileAtomic(dir + "per_degree.csv", samples->ToString());
   } else {
     stage.RemoveAtCommit({"per_degree.csv"});
+  }
+  std::optional<io::CsvTable> signal_table;
+  if (want_signal) {
+    const RunSignal sig = SpeedSignalOfRun(r, wheel, o->speed_signal_cycles);
+    Json js;
+    js["file"] = sig.csv.empty() ? Json(nullptr) : Json("speed_signal.csv");
+    js["wheel"] = o->speed_signal;
+    js["cycles"] = sig.signal.cycles;
+    js["definition"] =
+        "the last whole engine cycles of the run, angles from a firing TDC of the first cylinder "
+        "of the firing order, times from the load change (docs/diagnose.md)";
+    if (!sig.csv.empty()) {
+      js["start_time_s"] = sig.signal.start_time_s;
+      js["end_time_s"] = sig.signal.end_time_s;
+      js["mean_speed_rpm"] = RadSToRpm(sig.signal.cycles * 4 * kPi /
+                                       (sig.signal.end_time_s - sig.signal.start_time_s));
+      io::WriteFileAtomic(dir + "speed_signal.csv", sig.csv);
+      signal_table.emplace(
+          std::vector<std::string>{wheel.encoder() ? "crank_angle_deg" : "tooth_angle_deg",
+                                   wheel.encoder() ? "speed_rpm" : "time_s"});
+      for (std::size_t k = 0; k < sig.signal.angle_rad.size(); ++k)
+        signal_table->AddRow(
+            {RadToDeg(sig.signal.angle_rad[k]),
+             wheel.encoder() ? RadSToRpm(sig.signal.value[k]) : sig.signal.value[k]});
+    } else {
+      stage.RemoveAtCommit({"speed_signal.csv"});
+      warnings.push_back(
+          "--speed-signal: the run holds no whole engine cycle after the load "
+          "change; no speed_signal.csv");
+      j["warnings"] = warnings;
+    }
+    j["speed_signal"] = js;
+  } else {
+    stage.RemoveAtCommit({"speed_signal.csv"});
   }
   io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
   if (o->no_plot || r.cycles.empty()) stage.RemoveAtCommit({"transient.gp", "transient.png"});
@@ -589,6 +670,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
     result->documents.emplace("summary.json", j);
     result->tables.emplace("cycles.csv", cycles);
     if (samples) result->tables.emplace("per_degree.csv", *samples);
+    if (signal_table) result->tables.emplace("speed_signal.csv", *signal_table);
   }
   for (const auto& w : warnings)
     std::fprintf(Console(), "idisim transient: warning: %s\n", w.c_str());
@@ -657,6 +739,12 @@ Runner RegisterTransient(CLI::App& app) {
                   "override: /pointer=value, in the scenario if it has the key, else in the model");
   cmd->add_option("--out", o->out, "output directory")->required();
   cmd->add_flag("--per-degree", o->per_degree, "also write per-crank-angle samples");
+  cmd->add_option(
+      "--speed-signal", o->speed_signal,
+      "also write speed_signal.csv, the crank-speed signal of a wheel (e.g. 60-2: tooth "
+      "times) or 'encoder' (speed every degree), the format idisim diagnose reads");
+  cmd->add_option("--speed-signal-cycles", o->speed_signal_cycles,
+                  "the last N whole engine cycles in speed_signal.csv (0: all)");
   cmd->add_flag("--no-plot", o->no_plot, "do not run gnuplot");
   return [o]() -> int { return RunTransient(*o); };
 }

@@ -167,7 +167,10 @@ transient::TransientResult RunMultiTransient(const engine::EngineModel& model,
       return e;
     };
     bool stop = false;
+    const int ref_cyl = cfg.ReferenceCylinder();
+    const std::size_t samples_before = res.samples.size();
     do {
+      const double phi = eng.Angle(eng.step());
       eng.ThermoStep(omega, eng.base_step_rad() / omega, pump);
       double tg_n = eng.GasTorque(0);
       for (int j = 0; j < n_sub && !stop; ++j) {
@@ -182,6 +185,12 @@ transient::TransientResult RunMultiTransient(const engine::EngineModel& model,
         }
         if (!settling) tt += cs.dt;
         tg_n = tg_1;
+        if (opt.record_per_degree && !settling) {
+          res.samples.push_back({tt, phi + (j + 1) * hs, omega, eng.Pressure(ref_cyl, j + 1), kNaN,
+                                 tg_1, cs.t_in_end, cs.t_l_end, kNaN});
+          for (int i = 0; i < n_cyl; ++i)
+            res.sample_cylinder_pressures.push_back(eng.Pressure(i, j + 1));
+        }
         if (omega < sc.stall_speed_rad_s) stop = true;
       }
       if (stop) break;
@@ -225,6 +234,10 @@ transient::TransientResult RunMultiTransient(const engine::EngineModel& model,
     const char* nonfinite = transient::NonFinitePart(omega, torque, gs, rec.total_fuel_kg);
     const bool finite = nonfinite == nullptr;
     if (finite) (settling ? res.settle_cycles : res.cycles).push_back(rec);  // not a NaN row
+    if (!finite) {  // per degree, too: up to the last finite cycle
+      res.samples.resize(samples_before);
+      res.sample_cylinder_pressures.resize(samples_before * static_cast<std::size_t>(n_cyl));
+    }
 
     if (stop_rules.Failed(nonfinite, omega, &res)) break;
     fmep = engine::TransientFmep(p.cylinder.friction, g.compression_ratio, rec.speed_rad_s,

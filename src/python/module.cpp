@@ -362,8 +362,8 @@ PYBIND11_MODULE(idisim, m) {
   m.def(
       "transient",
       [](const py::object& scenario, const py::object& out, const py::object& model,
-         const py::object& cylinder_model, const py::object& overrides, bool per_degree, bool plot,
-         bool quiet) {
+         const py::object& cylinder_model, const py::object& overrides, bool per_degree,
+         const std::string& speed_signal, int speed_signal_cycles, bool plot, bool quiet) {
         cli::TransientArgs a;
         a.scenario = PathOf(scenario);
         const OutDir dir(out);
@@ -372,6 +372,8 @@ PYBIND11_MODULE(idisim, m) {
         a.cylinder_model = OptionalPath(cylinder_model);
         a.sets = SetItems(overrides);
         a.per_degree = per_degree;
+        a.speed_signal = speed_signal;
+        a.speed_signal_cycles = speed_signal_cycles;
         a.no_plot = !plot || dir.in_memory();
         const cli::CommandResult r = Run(&cli::RunTransient, a, quiet);
         py::dict d = Common(r, dir);
@@ -380,15 +382,21 @@ PYBIND11_MODULE(idisim, m) {
         const auto t = r.tables.find("per_degree.csv");
         d["per_degree"] =
             t == r.tables.end() ? py::object(py::none()) : py::object(TableToPython(t->second));
+        const auto sig = r.tables.find("speed_signal.csv");
+        d["speed_signal"] =
+            sig == r.tables.end() ? py::object(py::none()) : py::object(TableToPython(sig->second));
         return d;
       },
       py::arg("scenario"), py::arg("out") = py::none(), py::kw_only(),
       py::arg("model") = py::none(), py::arg("cylinder_model") = py::none(),
-      py::arg("overrides") = py::none(), py::arg("per_degree") = false, py::arg("plot") = true,
+      py::arg("overrides") = py::none(), py::arg("per_degree") = false,
+      py::arg("speed_signal") = "", py::arg("speed_signal_cycles") = 0, py::arg("plot") = true,
       py::arg("quiet") = false,
       "Load-acceptance transient (idisim transient). out=None runs in memory; quiet silences "
-      "stderr. Returns {'exit_code', 'out', 'report_html' (None in memory), 'summary', "
-      "'cycles': {column: array}, 'per_degree': {column: array} or None}.");
+      "stderr. speed_signal='60-2' (a wheel) or 'encoder' adds the crank-speed signal of the "
+      "last speed_signal_cycles whole cycles (0: all). Returns {'exit_code', 'out', "
+      "'report_html' (None in memory), 'summary', 'cycles': {column: array}, 'per_degree': "
+      "{column: array} or None, 'speed_signal': {column: array} or None}.");
 
   m.def(
       "load_measurements",

@@ -81,11 +81,17 @@ struct TransientResult {
   double simulated_time_s = 0;        ///< from the load change to the end
   int thermo_cycles = 0;              ///< cycles of the initial thermodynamic equilibrium
   std::vector<std::string> warnings;  ///< e.g. leaving the pump-map range
-  /// Per-crank-angle record (only with record_per_degree): t, θ, ω, p_main, p_pre, torques.
+  /// Per-crank-angle record (only with record_per_degree), at the end of every crank step after
+  /// the settling cycles: t, θ (the reference cylinder's cycle angle, 0 at its firing TDC; the
+  /// grid restarts each cycle), ω, p_main, p_pre, torques (multi-cylinder: summed), fuel rate.
   struct Sample {
     double t_s, theta_rad, omega, p_main, p_pre, gas_torque, inertia_torque, load_torque, fuel_rate;
   };
   std::vector<Sample> samples;
+  /// Multi-cylinder runs: the main-chamber pressure of every cylinder (by number) at each sample
+  /// [Pa], samples.size() × cylinders, row by row. Sample::p_main is the reference cylinder's (the
+  /// first of the firing order), whose frame θ is.
+  std::vector<double> sample_cylinder_pressures;
 };
 
 struct TransientOptions {

@@ -450,3 +450,19 @@ def test_diagnose_finds_the_faulty_cylinder_in_memory(tmp_path):
     assert len(r["torque"]["torque_cyl3_Nm"]) == len(r["torque"]["angle_deg"])
     with pytest.raises(idisim.ConfigError, match="inertia_kg_m2"):
         idisim.diagnose(model, s["signal_file"], inertia_kg_m2=-1)
+
+
+def test_transient_returns_its_speed_signal_in_memory():
+    scen = os.path.join(ROOT, "models", "ricardo-e6-4cyl", "scenarios", "healthy_80_linear.json")
+    r = idisim.transient(scen, speed_signal="60-2", speed_signal_cycles=1, per_degree=True,
+                         quiet=True)
+    assert r["exit_code"] == 0 and r["out"] is None
+    sig = r["speed_signal"]
+    assert len(sig["tooth_angle_deg"]) == 2 * 58 + 1
+    assert sig["tooth_angle_deg"][0] == 0 and sig["tooth_angle_deg"][-1] == 720
+    assert np.all(np.diff(sig["time_s"]) > 0)
+    assert r["summary"]["speed_signal"]["cycles"] == 1
+    assert "p_cyl4_bar" in r["per_degree"]
+    assert idisim.transient(scen, quiet=True)["speed_signal"] is None
+    with pytest.raises(idisim.ConfigError, match="speed-signal"):
+        idisim.transient(scen, speed_signal="6-2", quiet=True)

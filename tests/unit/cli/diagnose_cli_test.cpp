@@ -2,6 +2,7 @@
 // with a faulty cylinder, `idisim diagnose` finds it and writes its report; the encoder format; a
 // speed signal that is not one exits 2 naming the file and line.
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -168,4 +169,50 @@ TEST_CASE("diagnose: a file that is not a speed signal exits 2 naming the file a
                    (dir / "out").string(),
                &err) == 2);
   CHECK(err.find("not a multi-cylinder model file") != std::string::npos);
+}
+
+// Two independent computations of the crank speed agree: the transient's crankshaft (Heun steps
+// of the equation of motion, with the governor and the load) writes the tooth times of its last
+// cycle, and diagnose's steady ripple (the energy form at the mean speed) finds the fault in them.
+TEST_CASE("diagnose: the speed signal a four-cylinder transient writes shows its faulty cylinder",
+          "[cli][diagnose][multicyl]") {
+  const fs::path dir = FreshDir("diagnose_transient");
+  const std::string scen = std::string(IDISIM_SOURCE_DIR) +
+                           "/models/ricardo-e6-4cyl/scenarios/faulty_10btdc_80_linear.json";
+  std::string err;
+  REQUIRE(RunCli("transient " + scen +
+                     " --speed-signal 60-2 --speed-signal-cycles 1 --per-degree --no-plot --out " +
+                     (dir / "run").string(),
+                 &err) == 0);
+  INFO(err);
+  const auto sum = nlohmann::json::parse(Read(dir / "run" / "summary.json"));
+  const auto& sig = sum.at("speed_signal");
+  CHECK(sig.at("cycles") == 1);
+  CHECK(sig.at("file") == "speed_signal.csv");
+  // Its mean speed is the run's final speed (the last cycle, IVC to IVC, against TDC to TDC).
+  CHECK(sig.at("mean_speed_rpm").get<double>() ==
+        Approx(sum.at("final_speed_rpm").get<double>()).epsilon(2e-4));
+  const std::string csv = Read(dir / "run" / "speed_signal.csv");
+  CHECK(csv.rfind("tooth_angle_deg,time_s\n0.000000,", 0) == 0);
+  CHECK(std::count(csv.begin(), csv.end(), '\n') == 1 + 2 * 58 + 1);
+  // per_degree.csv of a multi-cylinder run: every cylinder's pressure.
+  CHECK(Read(dir / "run" / "per_degree.csv")
+            .rfind("time_s,theta_deg,speed_rpm,p_cyl1_bar,p_cyl2_bar,p_cyl3_bar,p_cyl4_bar,"
+                   "gas_torque_Nm,inertia_torque_Nm,load_torque_Nm\n",
+                   0) == 0);
+
+  REQUIRE(RunCli("diagnose " + kModel + " " + (dir / "run" / "speed_signal.csv").string() +
+                     " --inertia-kg-m2 4.0 --no-plot --out " + (dir / "diag").string(),
+                 &err) == 0);
+  const auto d = nlohmann::json::parse(Read(dir / "diag" / "diagnosis.json"));
+  CHECK(d.at("faulty_cylinder") == 3);
+  // 10° instead of 38° BTDC: a retard of 28°.
+  CHECK(d.at("cylinders").at(2).at("timing_relative_deg").get<double>() == Approx(28).margin(1.5));
+  for (int i : {0, 1, 3}) CHECK_FALSE(d.at("cylinders").at(i).at("flagged").get<bool>());
+
+  // A wheel that is not one: exit 2 before the run, nothing written.
+  CHECK(RunCli("transient " + scen + " --speed-signal 60-40 --out " + (dir / "bad").string(),
+               &err) == 2);
+  CHECK(err.find("--speed-signal \"60-40\": violated constraint") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "bad" / "summary.json"));
 }

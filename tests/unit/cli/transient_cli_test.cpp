@@ -121,9 +121,10 @@ TEST_CASE("bad four-cylinder input stops with an error and writes nothing", "[cl
                &err) == 2);
   CHECK(err.find("(value from --set /geometry/bore_mm=-5)") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
-  CHECK(RunCli("transient " + Scenario("nominal.json") + " --per-degree --out " + out.string(),
+  CHECK(RunCli("transient " + Scenario("nominal.json") +
+                   " --speed-signal 60-2 --speed-signal-cycles -1 --out " + out.string(),
                &err) == 2);
-  CHECK(err.find("per-degree") != std::string::npos);
+  CHECK(err.find("--speed-signal-cycles -1: violated constraint") != std::string::npos);
   CHECK_FALSE(fs::exists(out));
 }
 
