@@ -16,9 +16,9 @@
 #include <utility>
 
 #include "analysis/analysis.h"
+#include "analysis/trace_processing.h"
 #include "core/errors.h"
 #include "core/units.h"
-#include "geometry/slider_crank.h"
 #include "io/files.h"
 #include "io/measurement_set_json.h"
 #include "io/text.h"
@@ -56,7 +56,7 @@ constexpr double kPeakMaxBar = 400.0;       ///< … for the unit check
 /// pegging offset; format/check_pressure_rise = false switches it off.
 constexpr double kMinRiseOverIntake = 10.0;
 constexpr double kRangeSlackDeg = 30.0;  ///< tolerance of the convention's angle range
-constexpr int kMinPegSamples = 3;
+using analysis::kMinPegSamples;
 
 // ------------------------------------------------------------------------------------------------
 // Small text helpers.
@@ -521,48 +521,6 @@ CycleSplit SplitCycles(const Columns& c, const PointSpec& pt, const std::string&
   return out;
 }
 
-/// Mean of p over samples with lo ≤ θ ≤ hi; *count gets their number.
-double WindowMean(const std::vector<double>& theta_deg, const std::vector<double>& p, double lo,
-                  double hi, int* count) {
-  double s = 0;
-  int n = 0;
-  for (std::size_t j = 0; j < p.size(); ++j) {
-    if (theta_deg[j] >= lo - 1e-9 && theta_deg[j] <= hi + 1e-9) {
-      s += p[j];
-      ++n;
-    }
-  }
-  *count = n;
-  return n > 0 ? s / n : 0.0;
-}
-
-/// Offset Δ of p + Δ = C V^−n over the window (linear least squares in C and Δ).
-bool PolytropicOffset(const std::vector<double>& theta_deg, const std::vector<double>& p,
-                      const Pegging& g, double* offset) {
-  geometry::CylinderGeometry<double> geo{0.1, g.stroke_m, g.con_rod_m, g.compression_ratio, 0.0};
-  double sxx = 0, sx = 0, sxp = 0, sp = 0;
-  int n = 0;
-  double vmin = std::numeric_limits<double>::infinity(), vmax = 0;
-  for (std::size_t j = 0; j < p.size(); ++j) {
-    if (theta_deg[j] < g.window_lo_deg - 1e-9 || theta_deg[j] > g.window_hi_deg + 1e-9) continue;
-    const double v = geometry::MainVolume(geo, units::DegToRad(theta_deg[j]));
-    vmin = std::min(vmin, v);
-    vmax = std::max(vmax, v);
-    const double x = std::pow(v / geo.ClearanceVolume(), -g.exponent);
-    sxx += x * x;
-    sx += x;
-    sxp += x * p[j];
-    sp += p[j];
-    ++n;
-  }
-  if (n < kMinPegSamples || vmax < 1.05 * vmin) return false;
-  // Minimise Σ (C x − Δ − p)²:  [Σx² −Σx; −Σx n] [C; Δ] = [Σxp; −Σp].
-  const double det = sxx * n - sx * sx;
-  if (!(std::fabs(det) > 1e-12 * sxx * n)) return false;
-  *offset = (sxx * (-sp) + sx * sxp) / det;
-  return std::isfinite(*offset);
-}
-
 struct Stats {
   double mean = 0, lo = 0, hi = 0;
 };
@@ -667,45 +625,17 @@ std::string ReadDetail(const PointSpec& pt, const Traces& t, std::size_t ncyc, s
   return d;
 }
 
-/// 3. TDC shift and wrap into [−360°, 360°); rotated so that θ increases: θ in degrees, and in
-/// `order` the sample of cycle 1 each θ is.
-std::vector<double> ShiftedAngles(const CycleSplit& cs, const PointSpec& pt,
-                                  std::vector<std::size_t>* order) {
-  const std::size_t n = cs.theta_deg.size();
-  std::vector<double> w(n);
-  for (std::size_t j = 0; j < n; ++j) {
-    const double t = cs.theta_deg[j] - pt.tdc_offset_deg;
-    w[j] = t - kCycleDeg * std::floor((t + 360.0) / kCycleDeg);
-  }
-  std::size_t rot = 0;
-  for (std::size_t j = 1; j < n; ++j)
-    if (w[j] < w[j - 1]) {
-      rot = j;
-      break;
-    }
-  order->assign(n, 0);
-  for (std::size_t j = 0; j < n; ++j) (*order)[j] = (j + rot) % n;
-  std::vector<double> theta_deg(n);
-  for (std::size_t j = 0; j < n; ++j) theta_deg[j] = w[(*order)[j]];
-  for (std::size_t j = 1; j < n; ++j) IDISIM_DEMAND(theta_deg[j] > theta_deg[j - 1]);
-  return theta_deg;
-}
-
-using Cycles = std::vector<std::vector<double>>;  ///< [cycle][sample] pressures [Pa]
+using analysis::Cycles;
 
 /// 4. Smoothing (per cycle) of `pm` and `pp`, recorded in `mp`.
 void Smooth(const PointSpec& pt, const std::vector<double>& theta_deg, const std::string& suffix,
             Cycles* pm, Cycles* pp, engine::MeasuredPoint* mp) {
   const std::size_t n = theta_deg.size();
-  double smin = std::numeric_limits<double>::infinity(), smax = 0;
-  for (std::size_t j = 1; j < n; ++j) {
-    smin = std::min(smin, theta_deg[j] - theta_deg[j - 1]);
-    smax = std::max(smax, theta_deg[j] - theta_deg[j - 1]);
-  }
-  if (smax - smin > 1e-3 * smax + 1e-6) {
+  const analysis::GridSteps steps = analysis::StepsOf(theta_deg);
+  if (!steps.Uniform()) {
     throw DataError(pt.file + ": smoothing (" + pt.smooth.ptr +
-                    ") needs a uniform crank-angle step; the steps are " + Num4(smin) + "…" +
-                    Num4(smax) + "°" + suffix);
+                    ") needs a uniform crank-angle step; the steps are " + Num4(steps.min_deg) +
+                    "…" + Num4(steps.max_deg) + "°" + suffix);
   }
   if (static_cast<std::size_t>(pt.smooth.window) > n) {
     throw DataError(pt.file + ": the smoothing window (" + std::to_string(pt.smooth.window) +
@@ -713,9 +643,9 @@ void Smooth(const PointSpec& pt, const std::vector<double>& theta_deg, const std
                     std::to_string(n) + " samples)" + suffix);
   }
   const double step = (theta_deg.back() - theta_deg.front()) / static_cast<double>(n - 1);
-  const bool periodic = std::fabs(step * static_cast<double>(n) - kCycleDeg) < 0.5 * step;
-  for (auto& c : *pm) c = SmoothSavitzkyGolay(c, pt.smooth.window, pt.smooth.order, periodic);
-  for (auto& c : *pp) c = SmoothSavitzkyGolay(c, pt.smooth.window, pt.smooth.order, periodic);
+  const bool periodic = analysis::CoversCycle(theta_deg);
+  analysis::SmoothCycles(pt.smooth.window, pt.smooth.order, periodic, pm);
+  analysis::SmoothCycles(pt.smooth.window, pt.smooth.order, periodic, pp);
   mp->processing.push_back(
       {"smooth_savitzky_golay",
        "order " + std::to_string(pt.smooth.order) + ", window " + std::to_string(pt.smooth.window) +
@@ -736,11 +666,14 @@ void Peg(const PointSpec& pt, const std::vector<double>& theta_deg, const std::s
     double off = 0;
     int count = 0;
     if (g.method == PegMethod::kIntakePressure) {
-      const double mean = WindowMean(theta_deg, p, g.window_lo_deg, g.window_hi_deg, &count);
+      const double mean =
+          analysis::WindowMean(theta_deg, p, g.window_lo_deg, g.window_hi_deg, &count);
       off = units::BarToPa(pt.p_intake_bar) - mean;
     } else {
-      WindowMean(theta_deg, p, g.window_lo_deg, g.window_hi_deg, &count);
-      if (count >= kMinPegSamples && !PolytropicOffset(theta_deg, p, g, &off)) {
+      analysis::WindowMean(theta_deg, p, g.window_lo_deg, g.window_hi_deg, &count);
+      const analysis::PolytropicPeg poly{g.stroke_m, g.con_rod_m,     g.compression_ratio,
+                                         g.exponent, g.window_lo_deg, g.window_hi_deg};
+      if (count >= kMinPegSamples && !analysis::FixedExponentPegOffset(theta_deg, p, poly, &off)) {
         throw DataError(pt.file + ": polytropic pegging over " + window + " (" + g.ptr +
                         ") failed for the " + chamber +
                         " pressure: the volume hardly changes there or the fit is singular; "
@@ -782,35 +715,21 @@ void Peg(const PointSpec& pt, const std::vector<double>& theta_deg, const std::s
   mp->processing.push_back({"peg", d});
 }
 
-/// Mean over the cycles per sample, σ = max(standard deviation, floor), the standard deviation.
-void Average(const Cycles& c, double sigma_floor_pa, std::vector<double>* mean,
-             std::vector<double>* sigma, std::vector<double>* std_raw) {
-  const std::size_t ncyc = c.size(), n = c[0].size();
-  mean->assign(n, 0.0);
-  sigma->assign(n, sigma_floor_pa);
-  std_raw->assign(n, 0.0);
-  for (std::size_t j = 0; j < n; ++j) {
-    double s = 0;
-    for (std::size_t k = 0; k < ncyc; ++k) s += c[k][j];
-    const double m = s / static_cast<double>(ncyc);
-    (*mean)[j] = m;
-    if (ncyc > 1) {
-      double q = 0;
-      for (std::size_t k = 0; k < ncyc; ++k) q += (c[k][j] - m) * (c[k][j] - m);
-      const double sd = std::sqrt(q / static_cast<double>(ncyc - 1));
-      (*std_raw)[j] = sd;
-      (*sigma)[j] = std::max(sd, sigma_floor_pa);
-    }
-  }
-}
-
 /// 6. Average and σ of `pm` and `pp` into `mp` (which keeps the cycles), recorded.
 void AverageCycles(double sigma_floor_pa, Cycles pm, Cycles pp, engine::MeasuredPoint* mp) {
   const std::size_t ncyc = pm.size();
   const bool has_pre = !pp.empty();
   std::vector<double> sd_main, sd_pre;
-  Average(pm, sigma_floor_pa, &mp->p_main_pa, &mp->sigma_pa, &sd_main);
-  if (has_pre) Average(pp, sigma_floor_pa, &mp->p_pre_pa, &mp->sigma_pre_pa, &sd_pre);
+  analysis::CycleMean m = analysis::MeanOverCycles(pm, sigma_floor_pa);
+  mp->p_main_pa = std::move(m.mean);
+  mp->sigma_pa = std::move(m.sigma);
+  sd_main = std::move(m.std_dev);
+  if (has_pre) {
+    m = analysis::MeanOverCycles(pp, sigma_floor_pa);
+    mp->p_pre_pa = std::move(m.mean);
+    mp->sigma_pre_pa = std::move(m.sigma);
+    sd_pre = std::move(m.std_dev);
+  }
   mp->cycles_averaged = static_cast<int>(ncyc);
   mp->cycle_p_main_pa = std::move(pm);  // kept for the cycle analysis
   mp->cycle_p_pre_pa = std::move(pp);
@@ -899,7 +818,8 @@ engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
 
   // 3. TDC shift.
   std::vector<std::size_t> order;
-  const std::vector<double> theta_deg = ShiftedAngles(cs, pt, &order);
+  const std::vector<double> theta_deg =
+      analysis::TdcFrameAngles(cs.theta_deg, pt.tdc_offset_deg, &order);
   mp.processing.push_back(
       {"tdc_shift", "θ = θ_file − (" + Num(pt.tdc_offset_deg) + "°) (tdc_offset_deg" +
                         (pt.tdc_offset_deg == 0 ? ": none" : "") +
@@ -920,15 +840,8 @@ engine::MeasuredPoint LoadPoint(const PointSpec& pt, double sigma_floor_pa,
   }
 
   // The sample noise as read, before any smoothing (for analysis' noise test).
-  auto median_noise = [](const Cycles& cycles) {
-    std::vector<double> v;
-    for (const auto& c : cycles) v.push_back(analysis::NoiseEstimate(c));
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-  };
-  mp.raw_noise_pa = median_noise(pm);
-  mp.raw_noise_pre_pa = median_noise(pp);
+  mp.raw_noise_pa = analysis::MedianNoise(pm);
+  mp.raw_noise_pre_pa = analysis::MedianNoise(pp);
 
   // 4. Smoothing; 5. pegging; 6. average and σ.
   if (pt.smooth.on) Smooth(pt, theta_deg, suffix, &pm, &pp, &mp);
