@@ -233,53 +233,9 @@ plot 'cycles.csv' using "cycle":"pmax_main_bar" with lines lw 2 title 'main'%PRE
 unset multiplot
 )";
 
-}  // namespace
-
-int RunTransient(const TransientArgs& args, CommandResult* result) {
-  const TransientArgs* o = &args;
-  const io::LoadedScenario ls = io::LoadScenario(o->scenario, o->model, o->sets, o->cylinder_model);
-  io::Json cylinder_provenance;
-  if (ls.multi_cylinder && !ls.cylinder_model_path.empty()) {
-    cylinder_provenance["file"] = ls.cylinder_model_path;
-    cylinder_provenance["sha256"] = io::Sha256File(ls.cylinder_model_path);
-    if (!ls.cylinder_provenance.is_null())
-      cylinder_provenance["provenance"] = ls.cylinder_provenance;
-  }
-  // The calibrated operating range (extrapolation warning), checked now, not after the run.
-  const std::optional<io::OperatingRange> range =
-      cylinder_provenance.contains("provenance")
-          ? io::ReadOperatingRange(ls.cylinder_provenance, ls.cylinder_model_path)
-          : io::ReadOperatingRange(ls.model.provenance, ls.scenario.model_path);
-  const bool idi = ls.model.model.HasPrechamber();
-  std::fprintf(Console(), "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
-               ls.scenario.model_path.c_str());
-  transient::TransientOptions opt;
-  const bool want_signal = !o->speed_signal.empty();
-  const transient::Wheel wheel =
-      want_signal ? transient::ParseWheel(o->speed_signal, "--speed-signal") : transient::Wheel{};
-  if (o->speed_signal_cycles < 0 || o->speed_signal_cycles > 100000)
-    throw ConfigError("--speed-signal-cycles " + std::to_string(o->speed_signal_cycles) +
-                      ": violated constraint 0 <= cycles <= 100000 (0: every whole cycle)");
-  opt.record_per_degree = o->per_degree || want_signal;
-  const auto t0 = std::chrono::steady_clock::now();
-  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
-  // No output may be a file this run reads (a scenario or model named summary.json in --out).
-  for (const char* f : {"summary.json", "cycles.csv", "per_degree.csv", "speed_signal.csv",
-                        "transient.gp", "transient.png", "report.html"}) {
-    const std::string path = o->out + "/" + f;
-    io::RefuseOverwritingInput(path, o->scenario, "scenario");
-    io::RefuseOverwritingInput(path, ls.scenario.model_path, "model");
-    if (!o->cylinder_model.empty())
-      io::RefuseOverwritingInput(path, o->cylinder_model, "cylinder model");
-  }
-  const transient::TransientResult r =
-      ls.multi_cylinder
-          ? multicyl::RunMultiTransient(ls.model.model, *ls.model.hardware, ls.multi, ls.scenario,
-                                        opt)
-          : transient::RunTransient(ls.model.model, *ls.model.hardware, ls.scenario, opt);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  using namespace units;
-  // A cycle (or a cylinder of it) that burns more fuel than it injects is a failed run (exit 3).
+// A cycle (or a cylinder of it) that burns more fuel than it injects is a failed run (exit 3):
+// the first such violation, or "".
+std::string CombustionViolation(const transient::TransientResult& r) {
   std::string violation;
   for (const auto& c : r.cycles) {
     const std::string at = "cycle " + std::to_string(c.cycle) + ": combustion efficiency at EVO";
@@ -292,73 +248,59 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
     }
     if (!violation.empty()) break;
   }
-  const bool failed = r.diverged || !violation.empty();
-  Json j;
-  j["scenario"] = ls.scenario.name;
-  j["stop_reason"] = r.stop_reason;
-  j["invariant_violated"] = violation.empty() ? Json(nullptr) : Json(violation);
-  j["converged"] = r.converged;
-  j["stalled"] = r.stalled;
-  j["diverged"] = r.diverged;
-  j["speed_droop_pct"] = NumberOrNull(100.0 * r.speed_droop);
-  j["recovery_period_s"] = NumberOrNull(r.recovery_period_s);
-  j["recovery_period_definition"] =
-      "time from the start of the load change to the first instant after the speed minimum at "
-      "which the speed has made up 98 % of the difference between its minimum and its final "
-      "value (cycle-mean speeds at the cycle mid-times, linear interpolation); without "
-      "undershoot, the time at which 98 % of the total speed change is complete";
-  {
-    const transient::Iso8528Grade g =
-        transient::GradeIso8528(r, ls.scenario.initial_fraction, ls.scenario.final_fraction);
-    Json iso;
-    iso["graded"] = g.graded;
-    iso["reason"] = g.graded ? Json(nullptr) : Json(g.reason);
-    iso["class"] = g.graded ? Json(g.class_reached) : Json(nullptr);
-    iso["load_change"] = g.load_increase ? "increase" : "decrease";
-    iso["frequency_dip_pct"] = NumberOrNull(g.dip_pct);
-    iso["frequency_rise_pct"] = NumberOrNull(g.rise_pct);
-    iso["steady_state_change_pct"] = NumberOrNull(g.steady_change_pct);
-    Json classes = Json::array();
-    for (std::size_t k = 0; k < transient::kIso8528Classes.size(); ++k) {
-      const auto& c = transient::kIso8528Classes[k];
-      Json jc;
-      jc["class"] = c.name;
-      jc["met"] = g.graded ? Json(static_cast<bool>(g.meets[k])) : Json(nullptr);
-      jc["recovery_time_s"] = NumberOrNull(g.recovery_s[k]);
-      jc["limit_dip_pct"] = c.dip_pct;
-      jc["limit_rise_pct"] = c.rise_pct;
-      jc["limit_recovery_s"] = c.recovery_s;
-      jc["limit_band_pct"] = c.band_pct;
-      jc["limit_steady_change_pct"] = c.droop_pct;
-      classes.push_back(jc);
-    }
-    iso["classes"] = classes;
-    iso["definition"] =
-        "speed stands for frequency (cycle-mean speeds at the cycle mid-times); reference: the "
-        "speed before the load change. Dip/rise: the lowest/highest speed's deviation from it; "
-        "steady-state change: the final speed's (ISO's droop refers to no load -> rated load); "
-        "recovery time: from the start of the load change until the speed stays within +-band/2 "
-        "of the final speed, band the class's steady-state band. Limits: physics.md (G1 recovery "
-        "and the G1/G3 droop estimated there). Class: the strictest whose every limit is met";
-    j["iso8528_5"] = iso;
+  return violation;
+}
+
+// The ISO 8528-5 grading of the run (summary.json /iso8528_5).
+Json Iso8528Json(const transient::TransientResult& r, const transient::Scenario& sc) {
+  const transient::Iso8528Grade g =
+      transient::GradeIso8528(r, sc.initial_fraction, sc.final_fraction);
+  Json iso;
+  iso["graded"] = g.graded;
+  iso["reason"] = g.graded ? Json(nullptr) : Json(g.reason);
+  iso["class"] = g.graded ? Json(g.class_reached) : Json(nullptr);
+  iso["load_change"] = g.load_increase ? "increase" : "decrease";
+  iso["frequency_dip_pct"] = NumberOrNull(g.dip_pct);
+  iso["frequency_rise_pct"] = NumberOrNull(g.rise_pct);
+  iso["steady_state_change_pct"] = NumberOrNull(g.steady_change_pct);
+  Json classes = Json::array();
+  for (std::size_t k = 0; k < transient::kIso8528Classes.size(); ++k) {
+    const auto& c = transient::kIso8528Classes[k];
+    Json jc;
+    jc["class"] = c.name;
+    jc["met"] = g.graded ? Json(static_cast<bool>(g.meets[k])) : Json(nullptr);
+    jc["recovery_time_s"] = NumberOrNull(g.recovery_s[k]);
+    jc["limit_dip_pct"] = c.dip_pct;
+    jc["limit_rise_pct"] = c.rise_pct;
+    jc["limit_recovery_s"] = c.recovery_s;
+    jc["limit_band_pct"] = c.band_pct;
+    jc["limit_steady_change_pct"] = c.droop_pct;
+    classes.push_back(jc);
   }
-  j["min_speed_rpm"] = NumberOrNull(RadSToRpm(r.min_speed_rad_s));
-  j["min_speed_cycle"] = r.cycles.empty() ? Json(nullptr) : Json(r.min_speed_cycle);
-  j["initial_speed_rpm"] = io::RoundSignificant(RadSToRpm(r.initial_speed_rad_s), 12);
-  j["final_speed_rpm"] = NumberOrNull(RadSToRpm(r.final_speed_rad_s));
-  j["initial_fuel_mg"] = NumberOrNull(r.initial_fuel_kg / kKgPerMg);
-  j["final_fuel_mg"] = NumberOrNull(r.final_fuel_kg / kKgPerMg);
-  j["final_load_pct"] = NumberOrNull(100.0 * r.final_load_fraction);
-  std::vector<std::string> cyl_names;
+  iso["classes"] = classes;
+  iso["definition"] =
+      "speed stands for frequency (cycle-mean speeds at the cycle mid-times); reference: the "
+      "speed before the load change. Dip/rise: the lowest/highest speed's deviation from it; "
+      "steady-state change: the final speed's (ISO's droop refers to no load -> rated load); "
+      "recovery time: from the start of the load change until the speed stays within +-band/2 "
+      "of the final speed, band the class's steady-state band. Limits: physics.md (G1 recovery "
+      "and the G1/G3 droop estimated there). Class: the strictest whose every limit is met";
+  return iso;
+}
+
+// The multi-cylinder keys of summary.json; `names` gets the cylinders' plot labels.
+void AddCylinders(const io::LoadedScenario& ls, const transient::TransientResult& r, bool idi,
+                  Json* j, std::vector<std::string>* names) {
+  using namespace units;
   if (ls.multi_cylinder) {
     const auto& mc = ls.multi;
     const auto& p = ls.model.model.config;
     const double base_soi = p.injection.static_timing_rad;
-    j["cylinder_count"] = mc.CylinderCount();
-    j["firing_order"] = mc.firing_order;
-    j["single_cylinder_philosophy"] = mc.single_cylinder_philosophy;
-    j["final_total_fuel_mg"] = NumberOrNull(r.final_total_fuel_kg / kKgPerMg);
-    j["fuel_mg_definition"] = "fuel per cylinder and cycle, mean over the cylinders";
+    (*j)["cylinder_count"] = mc.CylinderCount();
+    (*j)["firing_order"] = mc.firing_order;
+    (*j)["single_cylinder_philosophy"] = mc.single_cylinder_philosophy;
+    (*j)["final_total_fuel_mg"] = NumberOrNull(r.final_total_fuel_kg / kKgPerMg);
+    (*j)["fuel_mg_definition"] = "fuel per cylinder and cycle, mean over the cylinders";
     Json cyls = Json::array();
     for (int i = 0; i < mc.CylinderCount(); ++i) {
       const auto& ov = mc.cylinders[i];
@@ -369,7 +311,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
       char name[96];
       std::snprintf(name, sizeof name, "cyl %d (SOI %g deg BTDC)%s", i + 1, soi_deg,
                     odd ? " *" : "");
-      cyl_names.push_back(name);
+      names->push_back(name);
       Json c;
       c["cylinder"] = i + 1;
       c["static_injection_deg_btdc"] = soi_deg;
@@ -385,28 +327,17 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
       }
       cyls.push_back(c);
     }
-    j["cylinders"] = cyls;
+    (*j)["cylinders"] = cyls;
   }
-  j["full_load_torque_Nm"] = NumberOrNull(r.full_load_torque_nm);
-  j["cycles"] = static_cast<int>(r.cycles.size());
-  if (r.converged) {
-    j["equilibrium_cycle"] = r.equilibrium_cycle;
-    j["equilibrium_time_s"] = r.equilibrium_time_s;
-  } else {
-    j["equilibrium_cycle"] = nullptr;
-    j["equilibrium_time_s"] = nullptr;
-  }
-  j["equilibrium_definition"] =
-      "first cycle from which every cycle-to-cycle change of the spec section 6 stop test "
-      "(mean speed and torques, governor positions) stays within its tolerance; the run stops "
-      "after /stop/converged_cycles such cycles (cycles = equilibrium_cycle + "
-      "converged_cycles - 1); time at the end of that cycle, from the start of the load change";
-  j["thermo_settle_cycles"] = r.thermo_cycles;
-  j["simulated_time_s"] = r.simulated_time_s;
-  const double real_time_factor = wall > 0 ? r.simulated_time_s / wall : 0.0;
-  j["timing"] = {{"wall_s", wall}, {"real_time_factor", real_time_factor}};
-  // Extrapolation check against the calibrated operating range (if the model has one).
+}
+
+// The run's warnings: its own, leaving the calibrated operating range (if the model has one),
+// cycles that did not ignite or burned incompletely by EVO.
+std::vector<std::string> RunWarnings(const transient::TransientResult& r,
+                                     const std::optional<io::OperatingRange>& range) {
+  using namespace units;
   std::vector<std::string> warnings = r.warnings;
+  // Extrapolation check against the calibrated operating range (if the model has one).
   if (range) {
     double s_lo = 1e300, s_hi = 0, f_lo = 1e300, f_hi = 0;
     for (const auto& c : r.cycles) {
@@ -460,6 +391,12 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
       warnings.push_back(engine::CombustionWarning(worst, where));
     }
   }
+  return warnings;
+}
+
+// The publication's windows of the scenario (/published) against the summary's figures.
+void AddPublishedWindows(const TransientArgs* o, const io::LoadedScenario& ls, Json* j,
+                         std::vector<std::string>* warnings) {
   // The publication's windows of this case (the scenario's /published): inside or not.
   // With overrides (--set, --model) the run is not the published case: compared all the same,
   // and said so.
@@ -467,12 +404,12 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
   if (ls.scenario.published) {
     Json pub = Json::array();
     for (const auto& [figure, w] : *ls.scenario.published) {
-      const Json v = j.contains(figure) ? j[figure] : Json();
+      const Json v = j->contains(figure) ? (*j)[figure] : Json();
       // A misspelled figure is a warning; one that is null in this run (no equilibrium) is not.
-      if (!j.contains(figure) || !(v.is_number() || v.is_null()))
-        warnings.push_back("/published/" + figure + ": the summary has no number " + figure +
-                           (j.contains(figure) ? " (it is " + std::string(v.type_name()) + ")"
-                                               : " (no such figure)"));
+      if (!j->contains(figure) || !(v.is_number() || v.is_null()))
+        warnings->push_back("/published/" + figure + ": the summary has no number " + figure +
+                            (j->contains(figure) ? " (it is " + std::string(v.type_name()) + ")"
+                                                 : " (no such figure)"));
       const bool inside = v.is_number() && w.low <= v.get<double>() && v.get<double>() <= w.high;
       pub.push_back({{"figure", figure},
                      {"value", v},
@@ -481,10 +418,13 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
                      {"within", inside},
                      {"source", w.source}});
     }
-    j["published_windows"] = pub;
-    j["published_case"] = as_published;
+    (*j)["published_windows"] = pub;
+    (*j)["published_case"] = as_published;
   }
-  j["warnings"] = warnings;
+}
+
+Json ProvenanceJson(const TransientArgs* o, const io::LoadedScenario& ls,
+                    const Json& cylinder_provenance) {
   Json prov;
   prov["scenario_file"] = o->scenario;
   prov["scenario_sha256"] = io::Sha256File(o->scenario);
@@ -496,182 +436,160 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
   if (!ls.model.provenance.is_null()) prov["model_provenance"] = ls.model.provenance;
   prov["idisim_version"] = IDISIM_VERSION;
   prov["git_revision"] = io::GitRevision();
-  j["provenance"] = prov;
-  j["scenario_document"] = ls.scenario_json;
+  return prov;
+}
 
-  const std::string dir = stage.dir();
-  const io::CsvTable cycles = CyclesCsv(r, idi);
-  io::WriteFileAtomic(dir + "cycles.csv", cycles.ToString());
-  std::optional<io::CsvTable> samples;
-  if (o->per_degree) {
-    samples = SamplesCsv(r, ls.multi_cylinder ? ls.multi.CylinderCount() : 0);
-    io::WriteFileAtomic(dir + "per_degree.csv", samples->ToString());
-  } else {
-    stage.RemoveAtCommit({"per_degree.csv"});
-  }
+// speed_signal.csv (--speed-signal) into `dir` and summary.json /speed_signal; its table, or none
+// (and a warning) when the run holds no whole cycle.
+std::optional<io::CsvTable> WriteSpeedSignal(const TransientArgs* o, const transient::Wheel& wheel,
+                                             const transient::TransientResult& r,
+                                             const std::string& dir, io::OutputStage* stage,
+                                             Json* j, std::vector<std::string>* warnings) {
+  using namespace units;
   std::optional<io::CsvTable> signal_table;
-  if (want_signal) {
-    const RunSignal sig = SpeedSignalOfRun(r, wheel, o->speed_signal_cycles);
-    Json js;
-    js["file"] = sig.csv.empty() ? Json(nullptr) : Json("speed_signal.csv");
-    js["wheel"] = o->speed_signal;
-    js["cycles"] = sig.signal.cycles;
-    js["definition"] =
-        "the last whole engine cycles of the run, angles from a firing TDC of the first cylinder "
-        "of the firing order, times from the load change (docs/diagnose.md)";
-    if (!sig.csv.empty()) {
-      js["start_time_s"] = sig.signal.start_time_s;
-      js["end_time_s"] = sig.signal.end_time_s;
-      js["mean_speed_rpm"] = RadSToRpm(sig.signal.cycles * 4 * kPi /
-                                       (sig.signal.end_time_s - sig.signal.start_time_s));
-      io::WriteFileAtomic(dir + "speed_signal.csv", sig.csv);
-      signal_table.emplace(
-          std::vector<std::string>{wheel.encoder() ? "crank_angle_deg" : "tooth_angle_deg",
-                                   wheel.encoder() ? "speed_rpm" : "time_s"});
-      for (std::size_t k = 0; k < sig.signal.angle_rad.size(); ++k)
-        signal_table->AddRow(
-            {RadToDeg(sig.signal.angle_rad[k]),
-             wheel.encoder() ? RadSToRpm(sig.signal.value[k]) : sig.signal.value[k]});
-    } else {
-      stage.RemoveAtCommit({"speed_signal.csv"});
-      warnings.push_back(
-          "--speed-signal: the run holds no whole engine cycle after the load "
-          "change; no speed_signal.csv");
-      j["warnings"] = warnings;
-    }
-    j["speed_signal"] = js;
+  const RunSignal sig = SpeedSignalOfRun(r, wheel, o->speed_signal_cycles);
+  Json js;
+  js["file"] = sig.csv.empty() ? Json(nullptr) : Json("speed_signal.csv");
+  js["wheel"] = o->speed_signal;
+  js["cycles"] = sig.signal.cycles;
+  js["definition"] =
+      "the last whole engine cycles of the run, angles from a firing TDC of the first cylinder "
+      "of the firing order, times from the load change (docs/diagnose.md)";
+  if (!sig.csv.empty()) {
+    js["start_time_s"] = sig.signal.start_time_s;
+    js["end_time_s"] = sig.signal.end_time_s;
+    js["mean_speed_rpm"] =
+        RadSToRpm(sig.signal.cycles * 4 * kPi / (sig.signal.end_time_s - sig.signal.start_time_s));
+    io::WriteFileAtomic(dir + "speed_signal.csv", sig.csv);
+    signal_table.emplace(
+        std::vector<std::string>{wheel.encoder() ? "crank_angle_deg" : "tooth_angle_deg",
+                                 wheel.encoder() ? "speed_rpm" : "time_s"});
+    for (std::size_t k = 0; k < sig.signal.angle_rad.size(); ++k)
+      signal_table->AddRow({RadToDeg(sig.signal.angle_rad[k]), wheel.encoder()
+                                                                   ? RadSToRpm(sig.signal.value[k])
+                                                                   : sig.signal.value[k]});
   } else {
-    stage.RemoveAtCommit({"speed_signal.csv"});
+    stage->RemoveAtCommit({"speed_signal.csv"});
+    warnings->push_back(
+        "--speed-signal: the run holds no whole engine cycle after the load "
+        "change; no speed_signal.csv");
+    (*j)["warnings"] = *warnings;
   }
-  io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
-  if (o->no_plot || r.cycles.empty()) stage.RemoveAtCommit({"transient.gp", "transient.png"});
-  if (!o->no_plot && !r.cycles.empty()) {
-    // A DI engine has no prechamber p_max (an empty column).
-    const std::string script =
-        ls.multi_cylinder
-            ? MultiPlot(ls.scenario.name, cyl_names)
-            : io::FillTemplate(
-                  kPlot,
-                  {{"%TITLE%", io::GnuplotQuoted(ls.scenario.name)},
-                   {"%PRE_PMAX%", idi ? ", 'cycles.csv' using \"cycle\":\"pmax_pre_bar\" with "
-                                        "lines lw 2 dt 2 title 'prechamber'"
-                                      : ""}});
-    const std::string warn = io::WritePlot(dir, "transient.gp", script, "transient.png");
-    if (!warn.empty())
-      std::fprintf(Console(), "idisim transient: warning: plot skipped: %s\n", warn.c_str());
-  }
+  (*j)["speed_signal"] = js;
+  return signal_table;
+}
+
+std::string TransientHtml(const TransientArgs* o, const io::LoadedScenario& ls,
+                          const transient::TransientResult& r, const Json& j,
+                          const Json& cylinder_provenance, const std::vector<std::string>& warnings,
+                          const std::string& dir) {
+  io::HtmlReport h("idisim transient: " + ls.scenario.name);
+  h.Status(std::string("stop reason: ") + r.stop_reason + (r.stalled ? " (stalled)" : "") +
+               (r.diverged ? " (diverged)" : ""),
+           !r.diverged && !r.stalled && r.converged);
+  h.Heading("Inputs");
+  std::string overrides;
+  for (const auto& item : o->sets) overrides += (overrides.empty() ? "" : "; ") + item;
+  std::vector<io::HtmlReport::KeyValue> kv{{"scenario", ls.scenario.name},
+                                           {"model", ls.model.model.config.name},
+                                           {"overrides", overrides.empty() ? "none" : overrides}};
+  if (ls.multi_cylinder) kv.push_back({"cylinders", std::to_string(ls.multi.CylinderCount())});
+  for (const auto& b : io::BuildRows()) kv.push_back(b);
+  h.KeyValues(kv);
+  std::vector<io::InputFile> files{
+      {"scenario", o->scenario, j["provenance"]["scenario_sha256"].get<std::string>()},
+      {"model", ls.scenario.model_path, j["provenance"]["model_sha256"].get<std::string>()}};
+  if (!cylinder_provenance.is_null())
+    files.push_back({"cylinder model", cylinder_provenance["file"].get<std::string>(),
+                     cylinder_provenance["sha256"].get<std::string>()});
+  h.Inputs(files);
+  h.Heading("Key figures");
+  h.Figures(j, {{"speed_droop_pct", "speed droop [%]"},
+                {"min_speed_rpm", "minimum speed [rpm]"},
+                {"min_speed_cycle", "cycle of the minimum"},
+                {"initial_speed_rpm", "initial speed [rpm]"},
+                {"final_speed_rpm", "final speed [rpm]"},
+                {"recovery_period_s", "recovery period [s]"},
+                {"equilibrium_cycle", "equilibrium cycle"},
+                {"initial_fuel_mg", "initial fuel [mg/cycle]"},
+                {"final_fuel_mg", "final fuel [mg/cycle]"},
+                {"final_total_fuel_mg", "final fuel, all cylinders [mg/cycle]"},
+                {"final_load_pct", "final load [%]"},
+                {"cycles", "cycles"},
+                {"converged", "converged"},
+                {"stalled", "stalled"},
+                {"diverged", "diverged"}});
   {
-    io::HtmlReport h("idisim transient: " + ls.scenario.name);
-    h.Status(std::string("stop reason: ") + r.stop_reason + (r.stalled ? " (stalled)" : "") +
-                 (r.diverged ? " (diverged)" : ""),
-             !r.diverged && !r.stalled && r.converged);
-    h.Heading("Inputs");
-    std::string overrides;
-    for (const auto& item : o->sets) overrides += (overrides.empty() ? "" : "; ") + item;
-    std::vector<io::HtmlReport::KeyValue> kv{{"scenario", ls.scenario.name},
-                                             {"model", ls.model.model.config.name},
-                                             {"overrides", overrides.empty() ? "none" : overrides}};
-    if (ls.multi_cylinder) kv.push_back({"cylinders", std::to_string(ls.multi.CylinderCount())});
-    for (const auto& b : io::BuildRows()) kv.push_back(b);
-    h.KeyValues(kv);
-    std::vector<io::InputFile> files{
-        {"scenario", o->scenario, prov["scenario_sha256"].get<std::string>()},
-        {"model", ls.scenario.model_path, prov["model_sha256"].get<std::string>()}};
-    if (!cylinder_provenance.is_null())
-      files.push_back({"cylinder model", cylinder_provenance["file"].get<std::string>(),
-                       cylinder_provenance["sha256"].get<std::string>()});
-    h.Inputs(files);
-    h.Heading("Key figures");
-    h.Figures(j, {{"speed_droop_pct", "speed droop [%]"},
-                  {"min_speed_rpm", "minimum speed [rpm]"},
-                  {"min_speed_cycle", "cycle of the minimum"},
-                  {"initial_speed_rpm", "initial speed [rpm]"},
-                  {"final_speed_rpm", "final speed [rpm]"},
-                  {"recovery_period_s", "recovery period [s]"},
-                  {"equilibrium_cycle", "equilibrium cycle"},
-                  {"initial_fuel_mg", "initial fuel [mg/cycle]"},
-                  {"final_fuel_mg", "final fuel [mg/cycle]"},
-                  {"final_total_fuel_mg", "final fuel, all cylinders [mg/cycle]"},
-                  {"final_load_pct", "final load [%]"},
-                  {"cycles", "cycles"},
-                  {"converged", "converged"},
-                  {"stalled", "stalled"},
-                  {"diverged", "diverged"}});
-    {
-      const Json& iso = j["iso8528_5"];
-      h.Heading("ISO 8528-5 performance class");
-      if (!iso["graded"].get<bool>()) {
-        h.Note("not graded: " + iso["reason"].get<std::string>());
-      } else {
-        const bool up = iso["load_change"] == "increase";
-        h.KeyValues({{"class reached", iso["class"].get<std::string>()},
-                     {up ? "frequency dip [%]" : "frequency rise [%]",
-                      io::CellText(iso[up ? "frequency_dip_pct" : "frequency_rise_pct"])},
-                     {"steady-state change [%]", io::CellText(iso["steady_state_change_pct"])}});
-        std::vector<std::vector<std::string>> rows;
-        for (const auto& c : iso["classes"])
-          rows.push_back({c["class"].get<std::string>(), c["met"].get<bool>() ? "yes" : "no",
-                          io::CellText(c[up ? "limit_dip_pct" : "limit_rise_pct"]),
-                          io::CellText(c["recovery_time_s"]), io::CellText(c["limit_recovery_s"]),
-                          io::CellText(c["limit_band_pct"]),
-                          io::CellText(c["limit_steady_change_pct"])});
-        h.Table({"class", "met", up ? "dip limit [%]" : "rise limit [%]", "recovery [s]",
-                 "recovery limit [s]", "band [%]", "steady change limit [%]"},
-                rows, "iso8528");
-      }
-      h.Note(iso["definition"].get<std::string>());
-    }
-    if (j.contains("published_windows")) {
-      h.Heading("Published windows");
+    const Json& iso = j["iso8528_5"];
+    h.Heading("ISO 8528-5 performance class");
+    if (!iso["graded"].get<bool>()) {
+      h.Note("not graded: " + iso["reason"].get<std::string>());
+    } else {
+      const bool up = iso["load_change"] == "increase";
+      h.KeyValues({{"class reached", iso["class"].get<std::string>()},
+                   {up ? "frequency dip [%]" : "frequency rise [%]",
+                    io::CellText(iso[up ? "frequency_dip_pct" : "frequency_rise_pct"])},
+                   {"steady-state change [%]", io::CellText(iso["steady_state_change_pct"])}});
       std::vector<std::vector<std::string>> rows;
-      int inside = 0;
-      for (const auto& w : j["published_windows"]) {
-        inside += w["within"].get<bool>() ? 1 : 0;
-        rows.push_back({w["figure"].get<std::string>(), io::CellText(w["value"]),
-                        io::CellText(w["low"]) + " … " + io::CellText(w["high"]),
-                        w["within"].get<bool>() ? "yes" : "NO", w["source"].get<std::string>()});
-      }
-      h.Status(std::to_string(inside) + " of " + std::to_string(j["published_windows"].size()) +
-                   " published windows met",
-               inside == static_cast<int>(j["published_windows"].size()));
-      h.Table({"figure", "this run", "window", "inside", "source"}, rows);
-      if (!j["published_case"].get<bool>())
-        h.Note(
-            "the run has overrides (--set, --model): it is not the published case, so the "
-            "windows say how far it is from it, not whether it reproduces it");
+      for (const auto& c : iso["classes"])
+        rows.push_back({c["class"].get<std::string>(), c["met"].get<bool>() ? "yes" : "no",
+                        io::CellText(c[up ? "limit_dip_pct" : "limit_rise_pct"]),
+                        io::CellText(c["recovery_time_s"]), io::CellText(c["limit_recovery_s"]),
+                        io::CellText(c["limit_band_pct"]),
+                        io::CellText(c["limit_steady_change_pct"])});
+      h.Table({"class", "met", up ? "dip limit [%]" : "rise limit [%]", "recovery [s]",
+               "recovery limit [s]", "band [%]", "steady change limit [%]"},
+              rows, "iso8528");
     }
-    if (ls.multi_cylinder && j.contains("cylinders")) {
-      std::vector<std::vector<std::string>> rows;
-      for (const auto& c : j["cylinders"])
-        rows.push_back({io::CellText(c["cylinder"]), io::CellText(c["static_injection_deg_btdc"]),
-                        io::CellText(c["differs_from_base"]),
-                        io::CellText(c.value("final_fuel_mg", Json())),
-                        io::CellText(c.value("final_bmep_bar", Json())),
-                        io::CellText(c.value("final_pmax_main_bar", Json()))});
-      h.Table({"cylinder", "static injection [deg BTDC]", "differs from base", "final fuel [mg]",
-               "final bmep [bar]", "final p_max main [bar]"},
-              rows, "cylinders");
+    h.Note(iso["definition"].get<std::string>());
+  }
+  if (j.contains("published_windows")) {
+    h.Heading("Published windows");
+    std::vector<std::vector<std::string>> rows;
+    int inside = 0;
+    for (const auto& w : j["published_windows"]) {
+      inside += w["within"].get<bool>() ? 1 : 0;
+      rows.push_back({w["figure"].get<std::string>(), io::CellText(w["value"]),
+                      io::CellText(w["low"]) + " … " + io::CellText(w["high"]),
+                      w["within"].get<bool>() ? "yes" : "NO", w["source"].get<std::string>()});
     }
-    h.Heading("Warnings");
-    h.Warnings(warnings);
-    h.Heading("Plots");
-    if (o->no_plot)
-      h.Note("no plots: the run was made with --no-plot");
-    else if (r.cycles.empty())
-      h.Note("no plots: no cycle to plot");
-    else
-      h.Image(dir + "transient.png", "transient.png: speed, fuel, torques, governor per cycle");
-    io::WriteFileAtomic(dir + "report.html", h.ToString());
+    h.Status(std::to_string(inside) + " of " + std::to_string(j["published_windows"].size()) +
+                 " published windows met",
+             inside == static_cast<int>(j["published_windows"].size()));
+    h.Table({"figure", "this run", "window", "inside", "source"}, rows);
+    if (!j["published_case"].get<bool>())
+      h.Note(
+          "the run has overrides (--set, --model): it is not the published case, so the "
+          "windows say how far it is from it, not whether it reproduces it");
   }
-  stage.Commit();
-  if (result) {
-    result->exit_code = failed ? 3 : 0;
-    result->out = o->out;
-    result->documents.emplace("summary.json", j);
-    result->tables.emplace("cycles.csv", cycles);
-    if (samples) result->tables.emplace("per_degree.csv", *samples);
-    if (signal_table) result->tables.emplace("speed_signal.csv", *signal_table);
+  if (ls.multi_cylinder && j.contains("cylinders")) {
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& c : j["cylinders"])
+      rows.push_back({io::CellText(c["cylinder"]), io::CellText(c["static_injection_deg_btdc"]),
+                      io::CellText(c["differs_from_base"]),
+                      io::CellText(c.value("final_fuel_mg", Json())),
+                      io::CellText(c.value("final_bmep_bar", Json())),
+                      io::CellText(c.value("final_pmax_main_bar", Json()))});
+    h.Table({"cylinder", "static injection [deg BTDC]", "differs from base", "final fuel [mg]",
+             "final bmep [bar]", "final p_max main [bar]"},
+            rows, "cylinders");
   }
+  h.Heading("Warnings");
+  h.Warnings(warnings);
+  h.Heading("Plots");
+  if (o->no_plot)
+    h.Note("no plots: the run was made with --no-plot");
+  else if (r.cycles.empty())
+    h.Note("no plots: no cycle to plot");
+  else
+    h.Image(dir + "transient.png", "transient.png: speed, fuel, torques, governor per cycle");
+  return h.ToString();
+}
+
+// The console's account of the run and the exit code.
+int ReportOutcome(const transient::TransientResult& r, const Json& j,
+                  const std::vector<std::string>& warnings, const std::string& violation) {
+  using namespace units;
   for (const auto& w : warnings)
     std::fprintf(Console(), "idisim transient: warning: %s\n", w.c_str());
   if (!violation.empty()) {
@@ -724,6 +642,161 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
                      : "; the run has overrides, so it is not the published case");
   }
   return 0;
+}
+
+// summary.json of the run (before its speed signal); `cyl_names` gets the cylinders' plot labels
+// and `warnings` the run's warnings.
+Json SummaryJson(const TransientArgs* o, const io::LoadedScenario& ls,
+                 const transient::TransientResult& r, double wall, const std::string& violation,
+                 const std::optional<io::OperatingRange>& range, const Json& cylinder_provenance,
+                 std::vector<std::string>* cyl_names, std::vector<std::string>* warnings) {
+  using namespace units;
+  const bool idi = ls.model.model.HasPrechamber();
+  Json j;
+  j["scenario"] = ls.scenario.name;
+  j["stop_reason"] = r.stop_reason;
+  j["invariant_violated"] = violation.empty() ? Json(nullptr) : Json(violation);
+  j["converged"] = r.converged;
+  j["stalled"] = r.stalled;
+  j["diverged"] = r.diverged;
+  j["speed_droop_pct"] = NumberOrNull(100.0 * r.speed_droop);
+  j["recovery_period_s"] = NumberOrNull(r.recovery_period_s);
+  j["recovery_period_definition"] =
+      "time from the start of the load change to the first instant after the speed minimum at "
+      "which the speed has made up 98 % of the difference between its minimum and its final "
+      "value (cycle-mean speeds at the cycle mid-times, linear interpolation); without "
+      "undershoot, the time at which 98 % of the total speed change is complete";
+  j["iso8528_5"] = Iso8528Json(r, ls.scenario);
+  j["min_speed_rpm"] = NumberOrNull(RadSToRpm(r.min_speed_rad_s));
+  j["min_speed_cycle"] = r.cycles.empty() ? Json(nullptr) : Json(r.min_speed_cycle);
+  j["initial_speed_rpm"] = io::RoundSignificant(RadSToRpm(r.initial_speed_rad_s), 12);
+  j["final_speed_rpm"] = NumberOrNull(RadSToRpm(r.final_speed_rad_s));
+  j["initial_fuel_mg"] = NumberOrNull(r.initial_fuel_kg / kKgPerMg);
+  j["final_fuel_mg"] = NumberOrNull(r.final_fuel_kg / kKgPerMg);
+  j["final_load_pct"] = NumberOrNull(100.0 * r.final_load_fraction);
+  if (ls.multi_cylinder) AddCylinders(ls, r, idi, &j, cyl_names);
+  j["full_load_torque_Nm"] = NumberOrNull(r.full_load_torque_nm);
+  j["cycles"] = static_cast<int>(r.cycles.size());
+  if (r.converged) {
+    j["equilibrium_cycle"] = r.equilibrium_cycle;
+    j["equilibrium_time_s"] = r.equilibrium_time_s;
+  } else {
+    j["equilibrium_cycle"] = nullptr;
+    j["equilibrium_time_s"] = nullptr;
+  }
+  j["equilibrium_definition"] =
+      "first cycle from which every cycle-to-cycle change of the spec section 6 stop test "
+      "(mean speed and torques, governor positions) stays within its tolerance; the run stops "
+      "after /stop/converged_cycles such cycles (cycles = equilibrium_cycle + "
+      "converged_cycles - 1); time at the end of that cycle, from the start of the load change";
+  j["thermo_settle_cycles"] = r.thermo_cycles;
+  j["simulated_time_s"] = r.simulated_time_s;
+  const double real_time_factor = wall > 0 ? r.simulated_time_s / wall : 0.0;
+  j["timing"] = {{"wall_s", wall}, {"real_time_factor", real_time_factor}};
+  *warnings = RunWarnings(r, range);
+  AddPublishedWindows(o, ls, &j, warnings);
+  j["warnings"] = *warnings;
+  j["provenance"] = ProvenanceJson(o, ls, cylinder_provenance);
+  j["scenario_document"] = ls.scenario_json;
+  return j;
+}
+
+}  // namespace
+
+int RunTransient(const TransientArgs& args, CommandResult* result) {
+  const TransientArgs* o = &args;
+  const io::LoadedScenario ls = io::LoadScenario(o->scenario, o->model, o->sets, o->cylinder_model);
+  io::Json cylinder_provenance;
+  if (ls.multi_cylinder && !ls.cylinder_model_path.empty()) {
+    cylinder_provenance["file"] = ls.cylinder_model_path;
+    cylinder_provenance["sha256"] = io::Sha256File(ls.cylinder_model_path);
+    if (!ls.cylinder_provenance.is_null())
+      cylinder_provenance["provenance"] = ls.cylinder_provenance;
+  }
+  // The calibrated operating range (extrapolation warning), checked now, not after the run.
+  const std::optional<io::OperatingRange> range =
+      cylinder_provenance.contains("provenance")
+          ? io::ReadOperatingRange(ls.cylinder_provenance, ls.cylinder_model_path)
+          : io::ReadOperatingRange(ls.model.provenance, ls.scenario.model_path);
+  const bool idi = ls.model.model.HasPrechamber();
+  std::fprintf(Console(), "idisim transient: %s with %s\n", ls.scenario.name.c_str(),
+               ls.scenario.model_path.c_str());
+  transient::TransientOptions opt;
+  const bool want_signal = !o->speed_signal.empty();
+  const transient::Wheel wheel =
+      want_signal ? transient::ParseWheel(o->speed_signal, "--speed-signal") : transient::Wheel{};
+  if (o->speed_signal_cycles < 0 || o->speed_signal_cycles > 100000)
+    throw ConfigError("--speed-signal-cycles " + std::to_string(o->speed_signal_cycles) +
+                      ": violated constraint 0 <= cycles <= 100000 (0: every whole cycle)");
+  opt.record_per_degree = o->per_degree || want_signal;
+  const auto t0 = std::chrono::steady_clock::now();
+  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
+  // No output may be a file this run reads (a scenario or model named summary.json in --out).
+  for (const char* f : {"summary.json", "cycles.csv", "per_degree.csv", "speed_signal.csv",
+                        "transient.gp", "transient.png", "report.html"}) {
+    const std::string path = o->out + "/" + f;
+    io::RefuseOverwritingInput(path, o->scenario, "scenario");
+    io::RefuseOverwritingInput(path, ls.scenario.model_path, "model");
+    if (!o->cylinder_model.empty())
+      io::RefuseOverwritingInput(path, o->cylinder_model, "cylinder model");
+  }
+  const transient::TransientResult r =
+      ls.multi_cylinder
+          ? multicyl::RunMultiTransient(ls.model.model, *ls.model.hardware, ls.multi, ls.scenario,
+                                        opt)
+          : transient::RunTransient(ls.model.model, *ls.model.hardware, ls.scenario, opt);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  using namespace units;
+  const std::string violation = CombustionViolation(r);
+  const bool failed = r.diverged || !violation.empty();
+  std::vector<std::string> cyl_names, warnings;
+  Json j =
+      SummaryJson(o, ls, r, wall, violation, range, cylinder_provenance, &cyl_names, &warnings);
+
+  const std::string dir = stage.dir();
+  const io::CsvTable cycles = CyclesCsv(r, idi);
+  io::WriteFileAtomic(dir + "cycles.csv", cycles.ToString());
+  std::optional<io::CsvTable> samples;
+  if (o->per_degree) {
+    samples = SamplesCsv(r, ls.multi_cylinder ? ls.multi.CylinderCount() : 0);
+    io::WriteFileAtomic(dir + "per_degree.csv", samples->ToString());
+  } else {
+    stage.RemoveAtCommit({"per_degree.csv"});
+  }
+  std::optional<io::CsvTable> signal_table;
+  if (want_signal)
+    signal_table = WriteSpeedSignal(o, wheel, r, dir, &stage, &j, &warnings);
+  else
+    stage.RemoveAtCommit({"speed_signal.csv"});
+  io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
+  if (o->no_plot || r.cycles.empty()) stage.RemoveAtCommit({"transient.gp", "transient.png"});
+  if (!o->no_plot && !r.cycles.empty()) {
+    // A DI engine has no prechamber p_max (an empty column).
+    const std::string script =
+        ls.multi_cylinder
+            ? MultiPlot(ls.scenario.name, cyl_names)
+            : io::FillTemplate(
+                  kPlot,
+                  {{"%TITLE%", io::GnuplotQuoted(ls.scenario.name)},
+                   {"%PRE_PMAX%", idi ? ", 'cycles.csv' using \"cycle\":\"pmax_pre_bar\" with "
+                                        "lines lw 2 dt 2 title 'prechamber'"
+                                      : ""}});
+    const std::string warn = io::WritePlot(dir, "transient.gp", script, "transient.png");
+    if (!warn.empty())
+      std::fprintf(Console(), "idisim transient: warning: plot skipped: %s\n", warn.c_str());
+  }
+  io::WriteFileAtomic(dir + "report.html",
+                      TransientHtml(o, ls, r, j, cylinder_provenance, warnings, dir));
+  stage.Commit();
+  if (result) {
+    result->exit_code = failed ? 3 : 0;
+    result->out = o->out;
+    result->documents.emplace("summary.json", j);
+    result->tables.emplace("cycles.csv", cycles);
+    if (samples) result->tables.emplace("per_degree.csv", *samples);
+    if (signal_table) result->tables.emplace("speed_signal.csv", *signal_table);
+  }
+  return ReportOutcome(r, j, warnings, violation);
 }
 
 Runner RegisterTransient(CLI::App& app) {
