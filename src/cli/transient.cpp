@@ -486,7 +486,7 @@ std::string TransientHtml(const TransientArgs* o, const io::LoadedScenario& ls,
   io::HtmlReport h("idisim transient: " + ls.scenario.name);
   h.Status(std::string("stop reason: ") + r.stop_reason + (r.stalled ? " (stalled)" : "") +
                (r.diverged ? " (diverged)" : ""),
-           !r.diverged && !r.stalled && r.converged);
+           !r.diverged && !r.cannot_start && !r.stalled && r.converged);
   h.Heading("Inputs");
   std::string overrides;
   for (const auto& item : o->sets) overrides += (overrides.empty() ? "" : "; ") + item;
@@ -597,6 +597,10 @@ int ReportOutcome(const transient::TransientResult& r, const Json& j,
                  violation.c_str());
     return 3;
   }
+  if (r.cannot_start) {
+    std::fprintf(Console(), "idisim transient: %s; see summary.json\n", r.stop_reason.c_str());
+    return 3;
+  }
   if (r.diverged) {
     if (r.cycles.empty())
       std::fprintf(Console(), "idisim transient: %s; no cycle to report, see summary.json\n",
@@ -659,6 +663,7 @@ Json SummaryJson(const TransientArgs* o, const io::LoadedScenario& ls,
   j["converged"] = r.converged;
   j["stalled"] = r.stalled;
   j["diverged"] = r.diverged;
+  j["cannot_start"] = r.cannot_start;
   j["speed_droop_pct"] = NumberOrNull(100.0 * r.speed_droop);
   j["recovery_period_s"] = NumberOrNull(r.recovery_period_s);
   j["recovery_period_definition"] =
@@ -748,7 +753,7 @@ int RunTransient(const TransientArgs& args, CommandResult* result) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   using namespace units;
   const std::string violation = CombustionViolation(r);
-  const bool failed = r.diverged || !violation.empty();
+  const bool failed = r.diverged || r.cannot_start || !violation.empty();
   std::vector<std::string> cyl_names, warnings;
   Json j =
       SummaryJson(o, ls, r, wall, violation, range, cylinder_provenance, &cyl_names, &warnings);

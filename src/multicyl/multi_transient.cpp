@@ -103,6 +103,7 @@ transient::TransientResult RunMultiTransient(const engine::EngineModel& model,
   res.full_load_torque_nm = t_full;
   if (!std::isfinite(t_full))
     return transient::DivergedStart("the steady full-load cycle at the initial speed", w0, &res);
+  if (!(t_full > 0)) return transient::CannotStart(t_full, m_full, w0, &res);
 
   // The engine as configured (full model for the initial equilibrium), started from the reference
   // engine's full-load state; fuel for the initial torque.

@@ -173,6 +173,21 @@ TransientResult DivergedStart(const std::string& where, double initial_speed,
   return std::move(*res);
 }
 
+TransientResult CannotStart(double t_full, double m_full_kg, double initial_speed,
+                            TransientResult* res) {
+  res->cannot_start = true;
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "no load acceptance: the brake torque at the full-load fuel (%.2f mg) and the "
+                "initial speed (%.1f rpm) is %.1f N m, not positive (the engine does not fire, or "
+                "friction exceeds its work), so the load fractions have no scale",
+                m_full_kg / units::kKgPerMg, units::RadSToRpm(initial_speed), t_full);
+  res->stop_reason = buf;
+  res->initial_fuel_kg = std::numeric_limits<double>::quiet_NaN();
+  FinishResult(initial_speed, res);
+  return std::move(*res);
+}
+
 void ReportProgress(const CycleRecord& rec, double t_s) {
   if (rec.cycle % 10 != 0) return;
   std::fprintf(Console(), "transient: cycle %d, t = %.2f s, speed %.1f rpm, fuel %.2f mg\n",

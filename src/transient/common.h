@@ -150,6 +150,11 @@ void FinishResult(double ref, TransientResult* res);
 /// NaN. Returns *res (moved).
 TransientResult DivergedStart(const std::string& where, double initial_speed, TransientResult* res);
 
+/// The result of a run whose engine gives no positive brake torque `t_full` at full-load fuel at
+/// the initial speed: cannot_start, no cycles, every figure NaN. Returns *res (moved).
+TransientResult CannotStart(double t_full, double m_full_kg, double initial_speed,
+                            TransientResult* res);
+
 /// Progress line on stderr every tenth cycle.
 void ReportProgress(const CycleRecord& rec, double t_s);
 

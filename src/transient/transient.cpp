@@ -107,6 +107,7 @@ TransientResult RunTransient(const engine::EngineModel& model, const Hardware& h
   res.full_load_torque_nm = t_full;
   if (full.summary.diverged || !std::isfinite(t_full))
     return DivergedStart("the steady full-load cycle at the initial speed", w0, &res);
+  if (!(t_full > 0)) return CannotStart(t_full, m_full, w0, &res);
   const double t_init = sc.initial_fraction * t_full;
   // Fuel for the initial torque; the last steady run is the initial state.
   engine::SteadyResult init = full;

@@ -74,6 +74,10 @@ struct TransientResult {
   int equilibrium_cycle = 0;
   double equilibrium_time_s = 0;
   bool stalled = false;
+  /// No load acceptance to compute: the engine gives no positive brake torque at its full-load
+  /// fuel at the initial speed (it does not fire, or friction exceeds its work), so the load
+  /// fractions have no scale; stop_reason says so. No cycles, every figure NaN.
+  bool cannot_start = false;
   bool diverged =
       false;  ///< a non-finite state (in the steady start or a cycle); stop_reason says where
   bool time_limit = false;

@@ -235,6 +235,29 @@ TEST_CASE("a diverged transient exits 3 with a summary of nulls and no NaN row",
   CHECK_FALSE(fs::exists(out / "transient.png"));
 }
 
+TEST_CASE("an engine that does not fire at full load cannot start a load acceptance: exit 3",
+          "[cli][transient]") {
+  // Injection at 20 deg ATDC: the charge does not ignite, the full-load brake torque is negative
+  // (the friction), so the load fractions have no scale. Said as such, not as a divergence.
+  const fs::path out = FreshDir("transient_single_no_fire");
+  std::string err;
+  REQUIRE(RunCli("transient " + kScenario +
+                     " --set /injection/static_timing_deg_btdc=-20 --no-plot --out " + out.string(),
+                 &err) == 3);
+  CHECK(err.find("no load acceptance: the brake torque at the full-load fuel") !=
+        std::string::npos);
+  const auto j = Summary(out);
+  CHECK(j["cannot_start"] == true);
+  CHECK(j["diverged"] == false);
+  CHECK(j["cycles"] == 0);
+  CHECK(j["full_load_torque_Nm"].get<double>() < 0);
+  CHECK(j["stop_reason"].get<std::string>().find("does not fire") != std::string::npos);
+  CHECK(j["iso8528_5"]["graded"] == false);
+  int rows = -1;
+  CsvHeader(out / "cycles.csv", &rows);
+  CHECK(rows == 0);
+}
+
 TEST_CASE("a re-run into the same directory leaves no file of the earlier run",
           "[cli][transient]") {
   const fs::path out = FreshDir("transient_single_rerun");
