@@ -140,18 +140,16 @@ plot 'trace.csv' using "theta_deg":"hrr_main_J_deg" with lines lw 2 title 'main 
 unset multiplot
 )";
 
-}  // namespace
-
-int RunSimulate(const SimulateArgs& args, CommandResult* result) {
-  const SimulateArgs* o = &args;
-  std::vector<std::string> sets = o->sets;
-  // The flags are overrides of the operating point, validated like any other value; an error
-  // about one names the flag as typed, not the --set item it became.
+// The model with the operating-point flags applied as overrides (`sets` gets every override). The
+// flags are validated like any other value; an error about one names the flag as typed, not the
+// --set item it became.
+io::LoadedModel LoadWithFlags(const SimulateArgs* o, std::vector<std::string>* sets) {
+  *sets = o->sets;
   std::vector<std::pair<std::string, std::string>> flag_items;  // --set item, flag
   auto flag = [&](const char* ptr, const char* name, double v) {
     flag_items.push_back({std::string(ptr) + "=" + io::FormatG(v, 17),
                           std::string(name) + " " + io::FormatG(v, 17)});
-    sets.push_back(flag_items.back().first);
+    sets->push_back(flag_items.back().first);
   };
   if (o->speed_rpm) {
     RefuseFlagAndSet(o->sets, "/operating_point/speed_rpm", "--speed-rpm");
@@ -161,35 +159,27 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
     RefuseFlagAndSet(o->sets, "/operating_point/fuel_mg", "--fuel-mg");
     flag("/operating_point/fuel_mg", "--fuel-mg", *o->fuel_mg);
   }
-  const io::LoadedModel m = [&] {
-    try {
-      return io::LoadModel(o->model, sets);
-    } catch (const ConfigError& e) {
-      std::string msg = e.what();
-      for (const auto& [item, as_typed] : flag_items)
-        for (auto at = msg.find("--set " + item); at != std::string::npos;
-             at = msg.find("--set " + item, at))
-          msg.replace(at, 6 + item.size(), as_typed);
-      throw ConfigError(msg);
-    }
-  }();
-  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
-  // No output may be the model this run reads (a model named summary.json in --out).
-  for (const char* f :
-       {"summary.json", "trace.csv", "cycle.gp", "cycle.png", "pv.gp", "pv.png", "report.html"})
-    io::RefuseOverwritingInput(o->out + "/" + f, o->model, "model");
+  try {
+    return io::LoadModel(o->model, *sets);
+  } catch (const ConfigError& e) {
+    std::string msg = e.what();
+    for (const auto& [item, as_typed] : flag_items)
+      for (auto at = msg.find("--set " + item); at != std::string::npos;
+           at = msg.find("--set " + item, at))
+        msg.replace(at, 6 + item.size(), as_typed);
+    throw ConfigError(msg);
+  }
+}
+
+// summary.json of the run; `warnings` gets its warnings.
+Json SimulateSummary(const SimulateArgs* o, const io::LoadedModel& m,
+                     const std::vector<std::string>& sets, const engine::SteadyResult& r,
+                     bool finite, const std::string& violation, double wall,
+                     std::vector<std::string>* warnings_out) {
+  using namespace units;
   const auto& p = m.model.config;
   const bool idi = m.model.HasPrechamber();
-  std::fprintf(Console(), "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
-               units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
-  const auto t0 = std::chrono::steady_clock::now();
-  const engine::SteadyResult r = engine::RunSteady(m.model);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto& s = r.summary;
-  const bool finite = !s.diverged && TraceFinite(r) && std::isfinite(s.imep_net_pa);
-  // A finite result that breaks a plausibility invariant is a failed run (exit 3).
-  const std::string violation = finite ? engine::PlausibilityViolation(s) : std::string();
-  using namespace units;
   Json j;
   j["status"] = !finite              ? "diverged"
                 : !violation.empty() ? "implausible"
@@ -245,6 +235,7 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
       NumberOrNull(engine::FreshChargeEquivalenceRatio(p.operating.fuel_kg, afr_st, s));
   const std::vector<std::string> warnings =
       engine::SteadyRunWarnings(p.operating.fuel_kg, afr_st, s);
+  *warnings_out = warnings;
   j["warnings"] = warnings;
   j["cycles_to_converge"] = s.converged ? Json(s.cycles_to_converge) : Json(nullptr);
   j["cycles_simulated"] = s.cycles_simulated;
@@ -261,102 +252,98 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
   j["idisim_version"] = IDISIM_VERSION;
   j["git_revision"] = io::GitRevision();
 
-  const std::string dir = stage.dir();
-  std::optional<io::CsvTable> trace;
-  if (finite) {
-    trace = TraceCsv(r, idi);
-    io::WriteFileAtomic(dir + "trace.csv", trace->ToString());
-  } else {
-    stage.RemoveAtCommit({"trace.csv"});
+  return j;
+}
+
+// cycle.gp/png and pv.gp/png (a finite run without --no-plot).
+void SimulatePlots(const engine::ModelConfig& p, bool idi, const std::string& dir) {
+  using namespace units;
+  // A DI engine has no prechamber curves (their columns are empty).
+  const auto pre_curve = [&](const char* col) {
+    return idi ? std::string(", 'trace.csv' using \"theta_deg\":\"") + col +
+                     "\" with lines lw 2 dt 2 title 'prechamber'"
+               : std::string();
+  };
+  const std::string title =
+      p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) +
+      " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
+  const std::string script =
+      io::FillTemplate(kPlotScript, {{"%TITLE%", io::GnuplotQuoted(title)},
+                                     {"%PRE_P%", pre_curve("p_pre_bar")},
+                                     {"%PRE_HRR%", pre_curve("hrr_pre_J_deg")}});
+  std::string warn = io::WritePlot(dir, "cycle.gp", script, "cycle.png");
+  if (warn.empty())
+    warn = io::WritePlot(dir, "pv.gp",
+                         io::FillTemplate(kPvScript, {{"%TITLE%", io::GnuplotQuoted(title)}}),
+                         "pv.png");
+  if (!warn.empty())
+    std::fprintf(Console(), "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
+}
+
+std::string SimulateHtml(const SimulateArgs* o, const engine::ModelConfig& p, bool idi,
+                         const Json& j, const std::vector<std::string>& sets, bool finite,
+                         bool converged, const std::string& violation,
+                         const std::vector<std::string>& warnings, const std::string& dir) {
+  io::HtmlReport h("idisim simulate: " + p.name);
+  h.Status(std::string("status: ") + j["status"].get<std::string>() +
+               (violation.empty() ? "" : ": " + violation),
+           finite && converged && violation.empty());
+  h.Heading("Inputs");
+  std::string overrides;
+  for (const auto& item : sets) overrides += (overrides.empty() ? "" : "; ") + item;
+  std::vector<io::HtmlReport::KeyValue> kv{{"model", p.name},
+                                           {"speed [rpm]", io::CellText(j["speed_rpm"])},
+                                           {"fuel [mg/cycle]", io::CellText(j["fuel_mg"])},
+                                           {"overrides", overrides.empty() ? "none" : overrides}};
+  for (const auto& b : io::BuildRows()) kv.push_back(b);
+  h.KeyValues(kv);
+  h.Inputs({{"model", o->model, j["inputs"]["model_sha256"].get<std::string>()}});
+  h.Heading("Key figures");
+  std::vector<io::HtmlReport::KeyValue> figures{
+      {"imep_net_bar", "IMEP net [bar]"},
+      {"imep_gross_bar", "IMEP gross [bar]"},
+      {"bmep_bar", "bmep [bar]"},
+      {"fmep_bar", "fmep [bar]"},
+      {"pmax_main_bar", "p_max main chamber [bar]"},
+      {"pmax_main_deg", "angle of p_max main [deg]"},
+      {"pmax_pre_bar", "p_max prechamber [bar]"},
+      {"ca10_deg", "CA10 [deg]"},
+      {"ca50_deg", "CA50 [deg]"},
+      {"ca90_deg", "CA90 [deg]"},
+      {"max_dp_dtheta_bar_deg", "max dp/dtheta [bar/deg]"},
+      {"indicated_efficiency", "indicated efficiency [-]"},
+      {"bsfc_g_kwh", "bsfc [g/kWh]"},
+      {"volumetric_efficiency", "volumetric efficiency [-]"},
+      {"equivalence_ratio", "equivalence ratio [-]"},
+      {"combustion_efficiency_evo", "combustion efficiency at EVO [-]"},
+      {"cycles_simulated", "cycles simulated"},
+      {"cycles_to_converge", "cycles to converge"}};
+  // A DI engine has no prechamber: no row for it.
+  if (!idi)
+    figures.erase(std::remove_if(figures.begin(), figures.end(),
+                                 [](const auto& f) { return f.first == "pmax_pre_bar"; }),
+                  figures.end());
+  h.Figures(j, figures);
+  h.Heading("Warnings");
+  h.Warnings(warnings);
+  h.Heading("Plots");
+  if (o->no_plot)
+    h.Note("no plots: the run was made with --no-plot");
+  else if (!finite)
+    h.Note("no plots: the cycle diverged");
+  else {
+    h.Image(dir + "cycle.png", idi ? "cycle.png: pressures and heat-release rates of both chambers"
+                                   : "cycle.png: cylinder pressure and heat-release rate");
+    h.Image(dir + "pv.png", idi ? "pv.png: the main chamber's p-V and log p-log V diagrams"
+                                : "pv.png: p-V and log p-log V diagrams");
   }
-  io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
-  if (!finite || o->no_plot) stage.RemoveAtCommit({"cycle.gp", "cycle.png", "pv.gp", "pv.png"});
-  if (finite && !o->no_plot) {
-    // A DI engine has no prechamber curves (their columns are empty).
-    const auto pre_curve = [&](const char* col) {
-      return idi ? std::string(", 'trace.csv' using \"theta_deg\":\"") + col +
-                       "\" with lines lw 2 dt 2 title 'prechamber'"
-                 : std::string();
-    };
-    const std::string title =
-        p.name + " at " + std::to_string(int(std::lround(RadSToRpm(p.operating.speed_rad_s)))) +
-        " rpm, " + std::to_string(p.operating.fuel_kg / kKgPerMg).substr(0, 5) + " mg";
-    const std::string script =
-        io::FillTemplate(kPlotScript, {{"%TITLE%", io::GnuplotQuoted(title)},
-                                       {"%PRE_P%", pre_curve("p_pre_bar")},
-                                       {"%PRE_HRR%", pre_curve("hrr_pre_J_deg")}});
-    std::string warn = io::WritePlot(dir, "cycle.gp", script, "cycle.png");
-    if (warn.empty())
-      warn = io::WritePlot(dir, "pv.gp",
-                           io::FillTemplate(kPvScript, {{"%TITLE%", io::GnuplotQuoted(title)}}),
-                           "pv.png");
-    if (!warn.empty())
-      std::fprintf(Console(), "idisim simulate: warning: plot skipped: %s\n", warn.c_str());
-  }
-  {
-    io::HtmlReport h("idisim simulate: " + p.name);
-    h.Status(std::string("status: ") + j["status"].get<std::string>() +
-                 (violation.empty() ? "" : ": " + violation),
-             finite && s.converged && violation.empty());
-    h.Heading("Inputs");
-    std::string overrides;
-    for (const auto& item : sets) overrides += (overrides.empty() ? "" : "; ") + item;
-    std::vector<io::HtmlReport::KeyValue> kv{{"model", p.name},
-                                             {"speed [rpm]", io::CellText(j["speed_rpm"])},
-                                             {"fuel [mg/cycle]", io::CellText(j["fuel_mg"])},
-                                             {"overrides", overrides.empty() ? "none" : overrides}};
-    for (const auto& b : io::BuildRows()) kv.push_back(b);
-    h.KeyValues(kv);
-    h.Inputs({{"model", o->model, inputs["model_sha256"].get<std::string>()}});
-    h.Heading("Key figures");
-    std::vector<io::HtmlReport::KeyValue> figures{
-        {"imep_net_bar", "IMEP net [bar]"},
-        {"imep_gross_bar", "IMEP gross [bar]"},
-        {"bmep_bar", "bmep [bar]"},
-        {"fmep_bar", "fmep [bar]"},
-        {"pmax_main_bar", "p_max main chamber [bar]"},
-        {"pmax_main_deg", "angle of p_max main [deg]"},
-        {"pmax_pre_bar", "p_max prechamber [bar]"},
-        {"ca10_deg", "CA10 [deg]"},
-        {"ca50_deg", "CA50 [deg]"},
-        {"ca90_deg", "CA90 [deg]"},
-        {"max_dp_dtheta_bar_deg", "max dp/dtheta [bar/deg]"},
-        {"indicated_efficiency", "indicated efficiency [-]"},
-        {"bsfc_g_kwh", "bsfc [g/kWh]"},
-        {"volumetric_efficiency", "volumetric efficiency [-]"},
-        {"equivalence_ratio", "equivalence ratio [-]"},
-        {"combustion_efficiency_evo", "combustion efficiency at EVO [-]"},
-        {"cycles_simulated", "cycles simulated"},
-        {"cycles_to_converge", "cycles to converge"}};
-    // A DI engine has no prechamber: no row for it.
-    if (!idi)
-      figures.erase(std::remove_if(figures.begin(), figures.end(),
-                                   [](const auto& f) { return f.first == "pmax_pre_bar"; }),
-                    figures.end());
-    h.Figures(j, figures);
-    h.Heading("Warnings");
-    h.Warnings(warnings);
-    h.Heading("Plots");
-    if (o->no_plot)
-      h.Note("no plots: the run was made with --no-plot");
-    else if (!finite)
-      h.Note("no plots: the cycle diverged");
-    else {
-      h.Image(dir + "cycle.png",
-              idi ? "cycle.png: pressures and heat-release rates of both chambers"
-                  : "cycle.png: cylinder pressure and heat-release rate");
-      h.Image(dir + "pv.png", idi ? "pv.png: the main chamber's p-V and log p-log V diagrams"
-                                  : "pv.png: p-V and log p-log V diagrams");
-    }
-    io::WriteFileAtomic(dir + "report.html", h.ToString());
-  }
-  stage.Commit();
-  if (result) {
-    result->exit_code = finite && violation.empty() ? 0 : 3;
-    result->out = o->out;
-    result->documents.emplace("summary.json", j);
-    if (trace) result->tables.emplace("trace.csv", *trace);
-  }
+  return h.ToString();
+}
+
+// The console's account of the run and the exit code.
+int ReportSimulate(const engine::SteadySummary& s, bool finite, const std::string& violation,
+                   const std::vector<std::string>& warnings, double wall) {
+  using namespace units;
   if (!finite) {
     std::fprintf(Console(),
                  "idisim simulate: the cycle diverged (non-finite state) in cycle %d; no trace "
@@ -379,6 +366,54 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
   std::fprintf(Console(), ": IMEP %.3f bar, p_max %.1f bar, %.3f s\n", PaToBar(s.imep_net_pa),
                PaToBar(s.pmax_main_pa), wall);
   return 0;
+}
+
+}  // namespace
+
+int RunSimulate(const SimulateArgs& args, CommandResult* result) {
+  const SimulateArgs* o = &args;
+  std::vector<std::string> sets;
+  const io::LoadedModel m = LoadWithFlags(o, &sets);
+  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
+  // No output may be the model this run reads (a model named summary.json in --out).
+  for (const char* f :
+       {"summary.json", "trace.csv", "cycle.gp", "cycle.png", "pv.gp", "pv.png", "report.html"})
+    io::RefuseOverwritingInput(o->out + "/" + f, o->model, "model");
+  const auto& p = m.model.config;
+  const bool idi = m.model.HasPrechamber();
+  std::fprintf(Console(), "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
+               units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
+  const auto t0 = std::chrono::steady_clock::now();
+  const engine::SteadyResult r = engine::RunSteady(m.model);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto& s = r.summary;
+  const bool finite = !s.diverged && TraceFinite(r) && std::isfinite(s.imep_net_pa);
+  // A finite result that breaks a plausibility invariant is a failed run (exit 3).
+  const std::string violation = finite ? engine::PlausibilityViolation(s) : std::string();
+  using namespace units;
+  std::vector<std::string> warnings;
+  const Json j = SimulateSummary(o, m, sets, r, finite, violation, wall, &warnings);
+  const std::string dir = stage.dir();
+  std::optional<io::CsvTable> trace;
+  if (finite) {
+    trace = TraceCsv(r, idi);
+    io::WriteFileAtomic(dir + "trace.csv", trace->ToString());
+  } else {
+    stage.RemoveAtCommit({"trace.csv"});
+  }
+  io::WriteFileAtomic(dir + "summary.json", j.dump(2) + "\n");
+  if (!finite || o->no_plot) stage.RemoveAtCommit({"cycle.gp", "cycle.png", "pv.gp", "pv.png"});
+  if (finite && !o->no_plot) SimulatePlots(p, idi, dir);
+  io::WriteFileAtomic(dir + "report.html", SimulateHtml(o, p, idi, j, sets, finite, s.converged,
+                                                        violation, warnings, dir));
+  stage.Commit();
+  if (result) {
+    result->exit_code = finite && violation.empty() ? 0 : 3;
+    result->out = o->out;
+    result->documents.emplace("summary.json", j);
+    if (trace) result->tables.emplace("trace.csv", *trace);
+  }
+  return ReportSimulate(s, finite, violation, warnings, wall);
 }
 
 Runner RegisterSimulate(CLI::App& app) {
