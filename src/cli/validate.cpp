@@ -86,23 +86,10 @@ calibration::Recipe ValidationRecipe(const io::LoadedModel& model, const std::st
   return r;
 }
 
-}  // namespace
-
-int RunValidate(const ValidateArgs& args, CommandResult* result) {
-  const ValidateArgs* o = &args;
-  // Everything read and checked before the prediction, the prediction before any file.
-  if (!(o->window_end_deg > -180 && o->window_end_deg <= 180))
-    throw ConfigError("--refit-window-end-deg " + std::to_string(o->window_end_deg) +
-                      ": must lie in (-180, 180]");
-  for (const auto& [opt, v] : {std::pair{"--target-rms-bar", o->target_rms_bar},
-                               std::pair{"--target-imep-pct", o->target_imep_pct},
-                               std::pair{"--target-pmax-bar", o->target_pmax_bar},
-                               std::pair{"--target-ca50-deg", o->target_ca50_deg}})
-    if (!(std::isfinite(v) && v > 0))
-      throw ConfigError(std::string(opt) + " " + io::FormatG(v, 6) +
-                        ": violated constraint > 0 (a target is a bound on an error's size)");
-  io::LoadedModel model = io::LoadModel(o->model, o->model_sets);
-  const engine::MeasurementSet set = io::LoadMeasurementSet(o->set, o->set_sets);
+// The prediction recipe of the calibrated file on the set: its nuisances, the --free ones refitted,
+// the --points (every point of the set by default).
+calibration::Recipe PredictionRecipe(const ValidateArgs* o, const io::LoadedModel& model,
+                                     const engine::MeasurementSet& set) {
   calibration::Recipe recipe = ValidationRecipe(model, o->model, o->set);
   recipe.overrides = o->model_sets;
   recipe.predict.window_end_rad = units::DegToRad(o->window_end_deg);
@@ -133,6 +120,209 @@ int RunValidate(const ValidateArgs& args, CommandResult* result) {
     for (const auto& p : set.points) points.push_back(p.name);
   recipe.points = points;
   recipe.predict.points = points;
+  return recipe;
+}
+
+// validation.json /nuisances: each nuisance's value and where it came from.
+Json NuisancesJson(const ValidateArgs* o, const calibration::CalibrationResult& r) {
+  Json nus = Json::array();
+  for (const auto& p : r.parameters)
+    nus.push_back(
+        {{"name", p.name},
+         {"nuisance", p.quantity},
+         {"scope", calibration::ScopeName(p.scope)},
+         {"value", Num(p.value)},
+         {"source", p.from_calibration ? "calibration (this session)"
+                    : std::find(o->free.begin(), o->free.end(), p.quantity) != o->free.end()
+                        ? "refitted on the compression"
+                        : "default (not refitted)"},
+         {"points", p.points}});
+  return nus;
+}
+
+// Which points the calibration fitted and which it held out (its provenance).
+struct PointRoles {
+  std::set<std::string> fitted_names, held_names;
+  const char* operator()(const std::string& name) const {
+    return fitted_names.count(name) ? "fitted"
+           : held_names.count(name) ? "held out"
+                                    : "not in the calibration";
+  }
+};
+PointRoles RolesOf(const Json& prov) {
+  PointRoles roles;
+  std::set<std::string>& fitted_names = roles.fitted_names;
+  std::set<std::string>& held_names = roles.held_names;
+  for (const auto& [key, names] :
+       {std::pair<const char*, std::set<std::string>*>{"fitted_points", &fitted_names},
+        {"held_out_points", &held_names}})
+    if (prov.is_object() && prov.contains(key) && prov.at(key).is_array())
+      for (const auto& n : prov.at(key))
+        if (n.is_string()) names->insert(n.get<std::string>());
+  return roles;
+}
+
+Json DefinitionsJson() {
+  return Json{
+      {"operating_points",
+       "each point as run: the model's own gas exchange and IVC state, the session's TDC offset, "
+       "only the pegging fitted by least squares on the samples up to refit_window_end_deg; "
+       "with_refit: the same with the --free nuisances refitted on the compression"},
+      {"role", "fitted or held out by the calibration (its provenance), or not in the calibration"},
+      {"imep_error_pct",
+       "net IMEP of a full-cycle steady run of the model at the point's operating data vs the "
+       "net IMEP of the whole measured trace at the session's TDC offset (the target's figure)"},
+      {"imep_error_own_tdc_pct", "the same against the trace at its own TDC (offset 0)"},
+      {"rms_bar, pmax_error_bar, ca50_error_deg",
+       "as in calibrate's report.json, with the measured trace read at the session's TDC "
+       "offset of the calibration (0 for a session it does not know, unless refitted)"}};
+}
+
+// report.html: the same figures and plots, one self-contained page.
+std::string ValidateHtml(const ValidateArgs* o, const Json& report, const Json& pts,
+                         const Json& nus, int met, int fired,
+                         const std::vector<io::InputFile>& inputs,
+                         const calibration::CalibrationResult& r, bool plots,
+                         const std::string& dir) {
+  std::vector<std::vector<std::string>> rows;
+  io::HtmlReport h("idisim validate: " + o->model + " on " + o->set);
+  h.Status(std::to_string(met) + " of " + std::to_string(fired) +
+               " fired points meet the targets (nothing of the engine or a known session "
+               "refitted)",
+           fired > 0 && met == fired);
+  h.Heading("Inputs");
+  std::vector<io::HtmlReport::KeyValue> kv{
+      {"model", o->model},
+      {"measurement set", o->set},
+      {"refitted (on the compression, to " + io::FormatG(o->window_end_deg, 6) + " deg)",
+       o->free.empty() ? "nothing" : report["refitted"].dump()}};
+  for (const auto& b : io::BuildRows()) kv.push_back(b);
+  h.KeyValues(kv);
+  h.Inputs(inputs);
+  h.Heading("Prediction per operating point, as run");
+  for (const auto& p : pts)
+    rows.push_back({io::CellText(p["name"]), io::CellText(p["role"]), io::CellText(p["session"]),
+                    io::CellText(p["rms_bar"]), io::CellText(p["imep_error_pct"]),
+                    io::CellText(p["imep_error_own_tdc_pct"]), io::CellText(p["pmax_error_bar"]),
+                    io::CellText(p["pmax_angle_error_deg"]), io::CellText(p["ca50_error_deg"]),
+                    io::CellText(p["combustion_efficiency_evo"]), io::CellText(p["tdc_offset_deg"]),
+                    io::CellText(p["meets_targets"])});
+  h.Table({"point", "role", "session", "RMS [bar]", "IMEP error at the session TDC [%]",
+           "IMEP error at own TDC [%]", "p_max error [bar]", "p_max angle error [deg]",
+           "CA50 error [deg]", "combustion efficiency at EVO", "TDC offset applied [deg]",
+           "meets targets"},
+          rows,
+          "targets: RMS <= " + io::CellText(report["targets"]["rms_bar"]) +
+              " bar, |IMEP error| <= " + io::CellText(report["targets"]["abs_imep_error_pct"]) +
+              " %, |p_max error| <= " + io::CellText(report["targets"]["abs_pmax_error_bar"]) +
+              " bar, |CA50 error| <= " + io::CellText(report["targets"]["abs_ca50_error_deg"]) +
+              " deg");
+  io::MeasuredAndModelTable(&h, pts);
+  h.Heading("Nuisances");
+  rows.clear();
+  for (const auto& n : nus)
+    rows.push_back({io::CellText(n["name"]), io::CellText(n["scope"]), io::CellText(n["value"]),
+                    io::CellText(n["source"])});
+  h.Table({"nuisance", "scope", "value", "source"}, rows);
+  h.Heading("Warnings");
+  h.Warnings(r.warnings);
+  h.Heading("Plots");
+  if (!plots) h.Note("no plots: the run was made with --no-plot");
+  for (const auto& p : pts)
+    if (p["plot"].is_string()) {
+      const std::string base = p["plot"].get<std::string>();
+      h.Image(dir + base, p["name"].get<std::string>() + ": measured and predicted pressure");
+      const std::string hr = base.substr(0, base.size() - 4) + "_heat_release.png";
+      if (std::filesystem::exists(dir + hr))
+        h.Image(dir + hr, p["name"].get<std::string>() + ": apparent heat release");
+    }
+  return h.ToString();
+}
+
+// Point i as run (and with the --free nuisances refitted): its entry of validation.json, its row of
+// validation.csv and its plots; counts the fired points and those meeting the targets.
+Json PointEntry(const ValidateArgs* o, const calibration::CalibrationResult& r, std::size_t i,
+                const PointRoles& role, const engine::MeasurementSet& set, bool plots,
+                const std::string& dir, std::map<std::string, int>* used, int* met, int* fired,
+                std::string* csv) {
+  auto fmt = [](double x) {
+    if (!std::isfinite(x)) return std::string("");
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", x);
+    return std::string(b);
+  };
+  const calibration::PointMetrics& p = r.as_run[i];
+  Json jp = io::PointMetricsJson(p);
+  jp.erase("used_for");
+  jp["role"] = role(p.name);
+  if (!o->free.empty() && i < r.points.size()) {
+    Json jr = io::PointMetricsJson(r.points[i]);
+    jr.erase("used_for");
+    jp["with_refit"] = jr;
+  }
+  const bool ok = !p.motored && p.rms_bar <= o->target_rms_bar &&
+                  std::fabs(p.imep_error_pct) <= o->target_imep_pct &&
+                  std::fabs(p.pmax_error_bar) <= o->target_pmax_bar &&
+                  std::fabs(p.ca50_error_deg) <= o->target_ca50_deg;
+  if (!p.motored) {
+    ++*fired;
+    *met += ok ? 1 : 0;
+  }
+  jp["meets_targets"] = p.motored ? Json(nullptr) : Json(ok);
+  std::string base = io::SafeFileName(p.name);
+  if ((*used)[base]++) base += "_" + std::to_string((*used)[base]);
+  jp["plot"] = nullptr;
+  if (plots) {
+    io::EnsureDirectory(dir + "plots");
+    io::WriteFileAtomic(dir + "plots/" + base + ".csv", io::PointCsv(p));
+    const std::string w = io::WritePlot(
+        dir + "plots", base + ".gp",
+        io::PointPlotScript(p, base + ".csv", base + ".png", role(p.name)), base + ".png");
+    if (w.empty()) jp["plot"] = "plots/" + base + ".png";
+    for (const auto& mp : set.points)
+      if (mp.name == p.name && !p.motored && p.feasible) {
+        const auto ov = io::OverlayOf(p, r.fitted, mp);
+        io::WriteFileAtomic(dir + "plots/" + base + "_heat_release.csv", io::OverlayCsv(ov));
+        io::WritePlot(dir + "plots", base + "_heat_release.gp",
+                      io::OverlayPlotScript(p.name + ": apparent heat release",
+                                            base + "_heat_release.csv", base + "_heat_release.png"),
+                      base + "_heat_release.png");
+        io::AddOverlayToReport(ov, &jp);
+      }
+  }
+  *csv += p.name + "," + role(p.name) + "," + p.session + "," + fmt(p.rms_bar) + "," +
+          fmt(p.imep_measured_tdc0_bar) + "," + fmt(p.imep_model_bar) + "," +
+          fmt(p.imep_error_own_tdc_pct) + "," + fmt(p.imep_error_pct) + "," +
+          fmt(p.pmax_measured_bar) + "," + fmt(p.pmax_model_bar) + "," + fmt(p.pmax_error_bar) +
+          "," + fmt(p.pmax_angle_error_deg) + "," + fmt(p.ca50_measured_deg) + "," +
+          fmt(p.ca50_model_deg) + "," + fmt(p.ca50_error_deg) + "," +
+          fmt(p.combustion_efficiency_evo) + "," + fmt(p.tdc_offset_deg) + "," +
+          (p.motored ? ""
+           : ok      ? "true"
+                     : "false") +
+          "\n";
+  return jp;
+}
+
+}  // namespace
+
+int RunValidate(const ValidateArgs& args, CommandResult* result) {
+  const ValidateArgs* o = &args;
+  // Everything read and checked before the prediction, the prediction before any file.
+  if (!(o->window_end_deg > -180 && o->window_end_deg <= 180))
+    throw ConfigError("--refit-window-end-deg " + std::to_string(o->window_end_deg) +
+                      ": must lie in (-180, 180]");
+  for (const auto& [opt, v] : {std::pair{"--target-rms-bar", o->target_rms_bar},
+                               std::pair{"--target-imep-pct", o->target_imep_pct},
+                               std::pair{"--target-pmax-bar", o->target_pmax_bar},
+                               std::pair{"--target-ca50-deg", o->target_ca50_deg}})
+    if (!(std::isfinite(v) && v > 0))
+      throw ConfigError(std::string(opt) + " " + io::FormatG(v, 6) +
+                        ": violated constraint > 0 (a target is a bound on an error's size)");
+  io::LoadedModel model = io::LoadModel(o->model, o->model_sets);
+  const engine::MeasurementSet set = io::LoadMeasurementSet(o->set, o->set_sets);
+  const calibration::Recipe recipe = PredictionRecipe(o, model, set);
+  const std::vector<std::string>& points = recipe.points;
   std::fprintf(stderr, "idisim validate: %s on %s (%zu points), refitted: %s\n", o->model.c_str(),
                o->set.c_str(), points.size(), o->free.empty() ? "nothing" : "the --free nuisances");
 
@@ -173,174 +363,28 @@ int RunValidate(const ValidateArgs& args, CommandResult* result) {
                        {"abs_imep_error_pct", o->target_imep_pct},
                        {"abs_pmax_error_bar", o->target_pmax_bar},
                        {"abs_ca50_error_deg", o->target_ca50_deg}};
-  Json nus = Json::array();
-  for (const auto& p : r.parameters)
-    nus.push_back(
-        {{"name", p.name},
-         {"nuisance", p.quantity},
-         {"scope", calibration::ScopeName(p.scope)},
-         {"value", Num(p.value)},
-         {"source", p.from_calibration ? "calibration (this session)"
-                    : std::find(o->free.begin(), o->free.end(), p.quantity) != o->free.end()
-                        ? "refitted on the compression"
-                        : "default (not refitted)"},
-         {"points", p.points}});
+  const Json nus = NuisancesJson(o, r);
   report["nuisances"] = nus;
   std::string csv =
       "point,role,session,rms_bar,imep_measured_own_tdc_bar,imep_model_bar,imep_error_own_tdc_pct,"
       "imep_error_pct,"
       "pmax_measured_bar,pmax_model_bar,pmax_error_bar,pmax_angle_error_deg,ca50_measured_deg,"
       "ca50_model_deg,ca50_error_deg,combustion_efficiency_evo,tdc_offset_deg,meets_targets\n";
-  auto fmt = [](double x) {
-    if (!std::isfinite(x)) return std::string("");
-    char b[32];
-    std::snprintf(b, sizeof b, "%.6g", x);
-    return std::string(b);
-  };
-  // Which points the calibration fitted and which it held out (its provenance).
-  std::set<std::string> fitted_names, held_names;
-  const Json& prov = model.provenance;
-  for (const auto& [key, names] :
-       {std::pair<const char*, std::set<std::string>*>{"fitted_points", &fitted_names},
-        {"held_out_points", &held_names}})
-    if (prov.is_object() && prov.contains(key) && prov.at(key).is_array())
-      for (const auto& n : prov.at(key))
-        if (n.is_string()) names->insert(n.get<std::string>());
-  auto role = [&](const std::string& name) {
-    return fitted_names.count(name) ? "fitted"
-           : held_names.count(name) ? "held out"
-                                    : "not in the calibration";
-  };
+  const PointRoles role = RolesOf(model.provenance);
   Json pts = Json::array();
   std::map<std::string, int> used;
   int met = 0, fired = 0;
   // The headline is each point as run (the model's own gas exchange, only the peg from the
   // compression); the figures with the --free nuisances refitted follow as "with_refit".
-  for (std::size_t i = 0; i < r.as_run.size(); ++i) {
-    const calibration::PointMetrics& p = r.as_run[i];
-    Json jp = io::PointMetricsJson(p);
-    jp.erase("used_for");
-    jp["role"] = role(p.name);
-    if (!o->free.empty() && i < r.points.size()) {
-      Json jr = io::PointMetricsJson(r.points[i]);
-      jr.erase("used_for");
-      jp["with_refit"] = jr;
-    }
-    const bool ok = !p.motored && p.rms_bar <= o->target_rms_bar &&
-                    std::fabs(p.imep_error_pct) <= o->target_imep_pct &&
-                    std::fabs(p.pmax_error_bar) <= o->target_pmax_bar &&
-                    std::fabs(p.ca50_error_deg) <= o->target_ca50_deg;
-    if (!p.motored) {
-      ++fired;
-      met += ok ? 1 : 0;
-    }
-    jp["meets_targets"] = p.motored ? Json(nullptr) : Json(ok);
-    std::string base = io::SafeFileName(p.name);
-    if (used[base]++) base += "_" + std::to_string(used[base]);
-    jp["plot"] = nullptr;
-    if (plots) {
-      io::EnsureDirectory(dir + "plots");
-      io::WriteFileAtomic(dir + "plots/" + base + ".csv", io::PointCsv(p));
-      const std::string w = io::WritePlot(
-          dir + "plots", base + ".gp",
-          io::PointPlotScript(p, base + ".csv", base + ".png", role(p.name)), base + ".png");
-      if (w.empty()) jp["plot"] = "plots/" + base + ".png";
-      for (const auto& mp : set.points)
-        if (mp.name == p.name && !p.motored && p.feasible) {
-          const auto ov = io::OverlayOf(p, r.fitted, mp);
-          io::WriteFileAtomic(dir + "plots/" + base + "_heat_release.csv", io::OverlayCsv(ov));
-          io::WritePlot(
-              dir + "plots", base + "_heat_release.gp",
-              io::OverlayPlotScript(p.name + ": apparent heat release", base + "_heat_release.csv",
-                                    base + "_heat_release.png"),
-              base + "_heat_release.png");
-          io::AddOverlayToReport(ov, &jp);
-        }
-    }
-    pts.push_back(jp);
-    csv += p.name + "," + role(p.name) + "," + p.session + "," + fmt(p.rms_bar) + "," +
-           fmt(p.imep_measured_tdc0_bar) + "," + fmt(p.imep_model_bar) + "," +
-           fmt(p.imep_error_own_tdc_pct) + "," + fmt(p.imep_error_pct) + "," +
-           fmt(p.pmax_measured_bar) + "," + fmt(p.pmax_model_bar) + "," + fmt(p.pmax_error_bar) +
-           "," + fmt(p.pmax_angle_error_deg) + "," + fmt(p.ca50_measured_deg) + "," +
-           fmt(p.ca50_model_deg) + "," + fmt(p.ca50_error_deg) + "," +
-           fmt(p.combustion_efficiency_evo) + "," + fmt(p.tdc_offset_deg) + "," +
-           (p.motored ? ""
-            : ok      ? "true"
-                      : "false") +
-           "\n";
-  }
+  for (std::size_t i = 0; i < r.as_run.size(); ++i)
+    pts.push_back(PointEntry(o, r, i, role, set, plots, dir, &used, &met, &fired, &csv));
   report["operating_points"] = pts;
   report["points_meeting_targets"] = met;
   report["fired_points"] = fired;
   report["warnings"] = r.warnings;
-  report["definitions"] = {
-      {"operating_points",
-       "each point as run: the model's own gas exchange and IVC state, the session's TDC offset, "
-       "only the pegging fitted by least squares on the samples up to refit_window_end_deg; "
-       "with_refit: the same with the --free nuisances refitted on the compression"},
-      {"role", "fitted or held out by the calibration (its provenance), or not in the calibration"},
-      {"imep_error_pct",
-       "net IMEP of a full-cycle steady run of the model at the point's operating data vs the "
-       "net IMEP of the whole measured trace at the session's TDC offset (the target's figure)"},
-      {"imep_error_own_tdc_pct", "the same against the trace at its own TDC (offset 0)"},
-      {"rms_bar, pmax_error_bar, ca50_error_deg",
-       "as in calibrate's report.json, with the measured trace read at the session's TDC "
-       "offset of the calibration (0 for a session it does not know, unless refitted)"}};
-  // report.html: the same figures and plots, one self-contained page.
-  io::HtmlReport h("idisim validate: " + o->model + " on " + o->set);
-  h.Status(std::to_string(met) + " of " + std::to_string(fired) +
-               " fired points meet the targets (nothing of the engine or a known session "
-               "refitted)",
-           fired > 0 && met == fired);
-  h.Heading("Inputs");
-  std::vector<io::HtmlReport::KeyValue> kv{
-      {"model", o->model},
-      {"measurement set", o->set},
-      {"refitted (on the compression, to " + io::FormatG(o->window_end_deg, 6) + " deg)",
-       o->free.empty() ? "nothing" : report["refitted"].dump()}};
-  for (const auto& b : io::BuildRows()) kv.push_back(b);
-  h.KeyValues(kv);
-  h.Inputs(inputs);
-  h.Heading("Prediction per operating point, as run");
-  std::vector<std::vector<std::string>> rows;
-  for (const auto& p : pts)
-    rows.push_back({io::CellText(p["name"]), io::CellText(p["role"]), io::CellText(p["session"]),
-                    io::CellText(p["rms_bar"]), io::CellText(p["imep_error_pct"]),
-                    io::CellText(p["imep_error_own_tdc_pct"]), io::CellText(p["pmax_error_bar"]),
-                    io::CellText(p["pmax_angle_error_deg"]), io::CellText(p["ca50_error_deg"]),
-                    io::CellText(p["combustion_efficiency_evo"]), io::CellText(p["tdc_offset_deg"]),
-                    io::CellText(p["meets_targets"])});
-  h.Table({"point", "role", "session", "RMS [bar]", "IMEP error at the session TDC [%]",
-           "IMEP error at own TDC [%]", "p_max error [bar]", "p_max angle error [deg]",
-           "CA50 error [deg]", "combustion efficiency at EVO", "TDC offset applied [deg]",
-           "meets targets"},
-          rows,
-          "targets: RMS <= " + io::CellText(report["targets"]["rms_bar"]) +
-              " bar, |IMEP error| <= " + io::CellText(report["targets"]["abs_imep_error_pct"]) +
-              " %, |p_max error| <= " + io::CellText(report["targets"]["abs_pmax_error_bar"]) +
-              " bar, |CA50 error| <= " + io::CellText(report["targets"]["abs_ca50_error_deg"]) +
-              " deg");
-  io::MeasuredAndModelTable(&h, pts);
-  h.Heading("Nuisances");
-  rows.clear();
-  for (const auto& n : nus)
-    rows.push_back({io::CellText(n["name"]), io::CellText(n["scope"]), io::CellText(n["value"]),
-                    io::CellText(n["source"])});
-  h.Table({"nuisance", "scope", "value", "source"}, rows);
-  h.Heading("Warnings");
-  h.Warnings(r.warnings);
-  h.Heading("Plots");
-  if (!plots) h.Note("no plots: the run was made with --no-plot");
-  for (const auto& p : pts)
-    if (p["plot"].is_string()) {
-      const std::string base = p["plot"].get<std::string>();
-      h.Image(dir + base, p["name"].get<std::string>() + ": measured and predicted pressure");
-      const std::string hr = base.substr(0, base.size() - 4) + "_heat_release.png";
-      if (std::filesystem::exists(dir + hr))
-        h.Image(dir + hr, p["name"].get<std::string>() + ": apparent heat release");
-    }
-  io::WriteFileAtomic(dir + "report.html", h.ToString());
+  report["definitions"] = DefinitionsJson();
+  io::WriteFileAtomic(dir + "report.html",
+                      ValidateHtml(o, report, pts, nus, met, fired, inputs, r, plots, dir));
   io::WriteFileAtomic(dir + "validation.json", report.dump(2) + "\n");
   io::WriteFileAtomic(dir + "validation.csv", csv);
   stage.Commit();
