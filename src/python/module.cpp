@@ -232,41 +232,9 @@ void ModelArg(const py::object& model, const py::object& extra, std::string* pat
   for (const auto& s : SetItems(extra)) sets->push_back(s);
 }
 
-}  // namespace
-}  // namespace idisim::python
-
-PYBIND11_MODULE(idisim, m) {
+// The bindings of schema, keys, the binary, models.
+void BindFilesAndModels(py::module_& m) {
   using namespace idisim;
-  using namespace idisim::python;
-  m.doc() =
-      "idisim: IDI diesel cycle model, calibration and transient toolkit (docs/python.md). "
-      "Every run returns its results as Python objects; with out=DIR it also writes the files "
-      "of the command line there (out=None, the default, runs in memory).";
-  // numpy's C API now, under the import's GIL: pybind11 would load it lazily at the first array,
-  // and two threads that reach that point first in a fresh process deadlock (issue 30 item 5).
-  py::module_::import("numpy");
-  (void)py::detail::npy_api::get();
-  m.attr("__version__") = IDISIM_VERSION;
-  m.attr("git_revision") = io::GitRevision();
-
-  static py::exception<Error> error(m, "Error");
-  static py::exception<ConfigError> config_error(m, "ConfigError", error.ptr());
-  static py::exception<DataError> data_error(m, "DataError", error.ptr());
-  error.attr("__doc__") =
-      "Bad input (file, value or argument): the message names the file, the JSON "
-      "pointer and the rule, as the command line's (exit 2) does.";
-  py::register_exception_translator([](std::exception_ptr p) {
-    try {
-      if (p) std::rethrow_exception(p);
-    } catch (const ConfigError& e) {
-      PyErr_SetString(config_error.ptr(), e.what());
-    } catch (const DataError& e) {
-      PyErr_SetString(data_error.ptr(), e.what());
-    } catch (const Error& e) {
-      PyErr_SetString(error.ptr(), e.what());
-    }
-  });
-
   m.def(
       "schema", [](const std::string& kind) { return ToPython(io::JsonSchemaFor(kind)); },
       py::arg("kind"),
@@ -331,7 +299,11 @@ PYBIND11_MODULE(idisim, m) {
       },
       py::arg("path"), py::arg("overrides") = py::none(),
       "Loads and validates a model file; overrides {pointer: value} as --set /pointer=value.");
+}
 
+// The bindings of simulate, transient, measurement sets.
+void BindSimulation(py::module_& m) {
+  using namespace idisim;
   m.def(
       "simulate",
       [](const py::object& model, const py::object& out, std::optional<double> speed_rpm,
@@ -442,7 +414,11 @@ PYBIND11_MODULE(idisim, m) {
       py::arg("path"), py::arg("overrides") = py::none(),
       "Loads a measurement set (docs/measurements.md) as calibrate and analyze read it. Returns "
       "{'name', 'description', 'path', 'points': [dict per point with numpy arrays]}.");
+}
 
+// The bindings of calibrate, study.
+void BindCalibrationAndStudies(py::module_& m) {
+  using namespace idisim;
   m.def(
       "calibrate",
       [](const py::object& recipe, const py::object& out, const py::object& overrides, bool plot,
@@ -531,7 +507,11 @@ PYBIND11_MODULE(idisim, m) {
       "temporary directory removed afterwards (no plots). Returns "
       "{'exit_code' (3: a run failed), 'out', 'report_html', 'study': dict, 'results': "
       "{column: numpy array or list}}.");
+}
 
+// The bindings of analyze, init.
+void BindAnalysisAndSetUp(py::module_& m) {
+  using namespace idisim;
   m.def(
       "analyze",
       [](const py::object& measurement_set, const py::object& model, const py::object& out,
@@ -640,7 +620,11 @@ PYBIND11_MODULE(idisim, m) {
       "p_intake_bar, p_exhaust_bar [bar abs]; T_intake_K [K] (None: the template's). Writes into "
       "out (new or empty unless force). Returns {'exit_code', 'out', 'model', "
       "'measurement_set', 'recipe', 'readme' (paths), 'model_document': dict}.");
+}
 
+// The bindings of synthesize, diagnose, synthesize_speed.
+void BindSynthesisAndDiagnosis(py::module_& m) {
+  using namespace idisim;
   m.def(
       "synthesize",
       [](const py::object& model, const py::object& out, double speed_rpm, double fuel_mg,
@@ -750,7 +734,11 @@ PYBIND11_MODULE(idisim, m) {
       "The crank-speed signal of a multi-cylinder model at a steady point (idisim "
       "synthesize-speed): out is the CSV (tooth edges; teeth=0: one angular speed a degree), "
       "its truth beside it as <out>.json. Returns {'exit_code', 'signal_file', 'truth': dict}.");
+}
 
+// The bindings of to_dataframe, validate.
+void BindTablesAndValidation(py::module_& m) {
+  using namespace idisim;
   m.def(
       "to_dataframe",
       [](const py::object& table) {
@@ -805,4 +793,47 @@ PYBIND11_MODULE(idisim, m) {
       "session refitted, `free` nuisances on the compression only; out=None runs in memory; "
       "quiet silences stderr. Returns {'exit_code', 'out', 'report_html' (None in memory), "
       "'validation': dict}.");
+}
+
+}  // namespace
+}  // namespace idisim::python
+
+PYBIND11_MODULE(idisim, m) {
+  using namespace idisim;
+  using namespace idisim::python;
+  m.doc() =
+      "idisim: IDI diesel cycle model, calibration and transient toolkit (docs/python.md). "
+      "Every run returns its results as Python objects; with out=DIR it also writes the files "
+      "of the command line there (out=None, the default, runs in memory).";
+  // numpy's C API now, under the import's GIL: pybind11 would load it lazily at the first array,
+  // and two threads that reach that point first in a fresh process deadlock (issue 30 item 5).
+  py::module_::import("numpy");
+  (void)py::detail::npy_api::get();
+  m.attr("__version__") = IDISIM_VERSION;
+  m.attr("git_revision") = io::GitRevision();
+
+  static py::exception<Error> error(m, "Error");
+  static py::exception<ConfigError> config_error(m, "ConfigError", error.ptr());
+  static py::exception<DataError> data_error(m, "DataError", error.ptr());
+  error.attr("__doc__") =
+      "Bad input (file, value or argument): the message names the file, the JSON "
+      "pointer and the rule, as the command line's (exit 2) does.";
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const ConfigError& e) {
+      PyErr_SetString(config_error.ptr(), e.what());
+    } catch (const DataError& e) {
+      PyErr_SetString(data_error.ptr(), e.what());
+    } catch (const Error& e) {
+      PyErr_SetString(error.ptr(), e.what());
+    }
+  });
+
+  BindFilesAndModels(m);
+  BindSimulation(m);
+  BindCalibrationAndStudies(m);
+  BindAnalysisAndSetUp(m);
+  BindSynthesisAndDiagnosis(m);
+  BindTablesAndValidation(m);
 }
