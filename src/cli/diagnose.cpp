@@ -70,36 +70,9 @@ plot for [c in "%CYLS%"] 'torque.csv' using "angle_deg":(column("torque_cyl".c."
 unset multiplot
 )";
 
-}  // namespace
-
-int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
-  const DiagnoseArgs* o = &args;
-  if (!(o->inertia_kg_m2 > 0 && o->inertia_kg_m2 < 1e4))
-    throw ConfigError("--inertia-kg-m2 = " + io::FormatG(o->inertia_kg_m2, 10) +
-                      ": violated constraint 0 < inertia_kg_m2 < 10000");
-  const io::LoadedMultiModel m = LoadEngine(o->model, o->sets);
-  const calibration::SpeedSignal sig = io::LoadSpeedSignal(o->signal);
-  io::OutputStage stage(o->out);
-  for (const char* f :
-       {"diagnosis.json", "speed.csv", "torque.csv", "speed.gp", "speed.png", "report.html"}) {
-    io::RefuseOverwritingInput(o->out + "/" + f, o->model, "model");
-    io::RefuseOverwritingInput(o->out + "/" + f, o->signal, "speed signal");
-  }
-  calibration::DiagnoseOptions opt;
-  opt.inertia_kg_m2 = o->inertia_kg_m2;
-  opt.fuel_kg = StartFuelKg(m, o->fuel_mg);
-  opt.noise_rad_s = o->noise_rpm > 0 ? o->noise_rpm * kRadSPerRpm : 0.0;
-  opt.multistart = o->multistart;
-  opt.threads = o->threads > 0 ? o->threads : 2;
-  const int n = m.config.CylinderCount();
-  std::fprintf(Console(), "idisim diagnose: %s, %d cylinders; %zu %s at %.1f rpm mean\n",
-               m.base.model.config.name.c_str(), n, sig.speed_rad_s.size(),
-               sig.intervals ? "tooth intervals" : "samples", sig.MeanSpeed() / kRadSPerRpm);
-  const auto t0 = std::chrono::steady_clock::now();
-  const calibration::Diagnosis d =
-      calibration::Diagnose(m.base.model, *m.base.hardware, m.config, sig, opt);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
+// diagnosis.json of the fit.
+Json DiagnosisJson(const DiagnoseArgs* o, const calibration::DiagnoseOptions& opt,
+                   const calibration::Diagnosis& d, double wall) {
   Json j;
   j["status"] = !d.conclusive ? "inconclusive" : d.converged ? "ok" : "not_converged";
   j["verdict"] = d.verdict;
@@ -159,7 +132,11 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
   j["idisim_version"] = IDISIM_VERSION;
   j["git_revision"] = io::GitRevision();
 
-  const std::string dir = stage.dir();
+  return j;
+}
+
+// speed.csv: the measured and the fitted speed at each sample.
+io::CsvTable SpeedTable(const calibration::SpeedSignal& sig, const calibration::Diagnosis& d) {
   io::CsvTable speed({"angle_deg", "measured_rpm", "model_rpm", "residual_rpm"});
   for (std::size_t k = 0; k < sig.speed_rad_s.size(); ++k) {
     const double a = 0.5 * (sig.from_rad[k] + sig.to_rad[k]);
@@ -167,6 +144,11 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
                   d.model_speed[k] / kRadSPerRpm,
                   (d.model_speed[k] - sig.speed_rad_s[k]) / kRadSPerRpm});
   }
+  return speed;
+}
+
+// torque.csv: the fitted speed and each cylinder's gas torque over the cycle.
+io::CsvTable TorqueTable(const calibration::Diagnosis& d, int n) {
   std::vector<std::string> tcols{"angle_deg", "speed_rpm"};
   for (int i = 0; i < n; ++i) tcols.push_back("torque_cyl" + std::to_string(i + 1) + "_Nm");
   io::CsvTable torque(tcols);
@@ -176,6 +158,79 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
     for (int i = 0; i < n; ++i) row.push_back(d.model.cylinder_torque_nm[i][k]);
     torque.AddRow(row);
   }
+  return torque;
+}
+
+std::string DiagnoseHtml(const DiagnoseArgs* o, const std::string& model_name,
+                         const calibration::DiagnoseOptions& opt, const calibration::Diagnosis& d,
+                         const Json& j, const std::string& dir) {
+  io::HtmlReport h("idisim diagnose: " + model_name);
+  h.Status("verdict: " + d.verdict, d.converged && d.conclusive);
+  h.Heading("Inputs");
+  h.KeyValues({{"model", o->model},
+               {"speed signal", o->signal},
+               {"mean speed [rpm]", io::FormatG(d.mean_speed_rad_s / kRadSPerRpm, 6)},
+               {"inertia [kg m2]", io::FormatG(opt.inertia_kg_m2, 6)},
+               {"noise [rpm]", io::FormatG(d.noise_rad_s / kRadSPerRpm, 3) + " (" +
+                                   j["noise_source"].get<std::string>() + ")"}});
+  h.Heading("Cylinders");
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& c : d.cylinders)
+    rows.push_back({std::to_string(c.cylinder),
+                    io::FormatG(c.timing_relative_deg, 3) + " ± " +
+                        io::FormatG(c.timing_relative_sigma_deg, 2),
+                    io::FormatG(c.fuel_mg, 4) + " ± " + io::FormatG(c.fuel_sigma_mg, 2),
+                    io::FormatG(c.fuel_ratio, 3) + " ± " + io::FormatG(c.fuel_ratio_sigma, 2),
+                    io::FormatG(c.z, 3), c.finding});
+  h.Table(
+      {"cylinder", "timing against the median [deg]", "fuel [mg]", "fuel / median", "z", "finding"},
+      rows);
+  h.Heading("Warnings");
+  h.Warnings(d.warnings);
+  h.Heading("Plots");
+  if (o->no_plot)
+    h.Note("no plots: the run was made with --no-plot");
+  else
+    h.Image(dir + "speed.png",
+            "speed.png: measured and fitted crank speed; gas torque of "
+            "each cylinder");
+  return h.ToString();
+}
+
+}  // namespace
+
+int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
+  const DiagnoseArgs* o = &args;
+  if (!(o->inertia_kg_m2 > 0 && o->inertia_kg_m2 < 1e4))
+    throw ConfigError("--inertia-kg-m2 = " + io::FormatG(o->inertia_kg_m2, 10) +
+                      ": violated constraint 0 < inertia_kg_m2 < 10000");
+  const io::LoadedMultiModel m = LoadEngine(o->model, o->sets);
+  const calibration::SpeedSignal sig = io::LoadSpeedSignal(o->signal);
+  io::OutputStage stage(o->out);
+  for (const char* f :
+       {"diagnosis.json", "speed.csv", "torque.csv", "speed.gp", "speed.png", "report.html"}) {
+    io::RefuseOverwritingInput(o->out + "/" + f, o->model, "model");
+    io::RefuseOverwritingInput(o->out + "/" + f, o->signal, "speed signal");
+  }
+  calibration::DiagnoseOptions opt;
+  opt.inertia_kg_m2 = o->inertia_kg_m2;
+  opt.fuel_kg = StartFuelKg(m, o->fuel_mg);
+  opt.noise_rad_s = o->noise_rpm > 0 ? o->noise_rpm * kRadSPerRpm : 0.0;
+  opt.multistart = o->multistart;
+  opt.threads = o->threads > 0 ? o->threads : 2;
+  const int n = m.config.CylinderCount();
+  std::fprintf(Console(), "idisim diagnose: %s, %d cylinders; %zu %s at %.1f rpm mean\n",
+               m.base.model.config.name.c_str(), n, sig.speed_rad_s.size(),
+               sig.intervals ? "tooth intervals" : "samples", sig.MeanSpeed() / kRadSPerRpm);
+  const auto t0 = std::chrono::steady_clock::now();
+  const calibration::Diagnosis d =
+      calibration::Diagnose(m.base.model, *m.base.hardware, m.config, sig, opt);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  const Json j = DiagnosisJson(o, opt, d, wall);
+  const std::string dir = stage.dir();
+  const io::CsvTable speed = SpeedTable(sig, d);
+  const io::CsvTable torque = TorqueTable(d, n);
   io::WriteFileAtomic(dir + "diagnosis.json", j.dump(2) + "\n");
   io::WriteFileAtomic(dir + "speed.csv", speed.ToString());
   io::WriteFileAtomic(dir + "torque.csv", torque.ToString());
@@ -194,39 +249,8 @@ int RunDiagnose(const DiagnoseArgs& args, CommandResult* result) {
     if (!warn.empty())
       std::fprintf(Console(), "idisim diagnose: warning: plot skipped: %s\n", warn.c_str());
   }
-  {
-    io::HtmlReport h("idisim diagnose: " + m.base.model.config.name);
-    h.Status("verdict: " + d.verdict, d.converged && d.conclusive);
-    h.Heading("Inputs");
-    h.KeyValues({{"model", o->model},
-                 {"speed signal", o->signal},
-                 {"mean speed [rpm]", io::FormatG(d.mean_speed_rad_s / kRadSPerRpm, 6)},
-                 {"inertia [kg m2]", io::FormatG(opt.inertia_kg_m2, 6)},
-                 {"noise [rpm]", io::FormatG(d.noise_rad_s / kRadSPerRpm, 3) + " (" +
-                                     j["noise_source"].get<std::string>() + ")"}});
-    h.Heading("Cylinders");
-    std::vector<std::vector<std::string>> rows;
-    for (const auto& c : d.cylinders)
-      rows.push_back({std::to_string(c.cylinder),
-                      io::FormatG(c.timing_relative_deg, 3) + " ± " +
-                          io::FormatG(c.timing_relative_sigma_deg, 2),
-                      io::FormatG(c.fuel_mg, 4) + " ± " + io::FormatG(c.fuel_sigma_mg, 2),
-                      io::FormatG(c.fuel_ratio, 3) + " ± " + io::FormatG(c.fuel_ratio_sigma, 2),
-                      io::FormatG(c.z, 3), c.finding});
-    h.Table({"cylinder", "timing against the median [deg]", "fuel [mg]", "fuel / median", "z",
-             "finding"},
-            rows);
-    h.Heading("Warnings");
-    h.Warnings(d.warnings);
-    h.Heading("Plots");
-    if (o->no_plot)
-      h.Note("no plots: the run was made with --no-plot");
-    else
-      h.Image(dir + "speed.png",
-              "speed.png: measured and fitted crank speed; gas torque of "
-              "each cylinder");
-    io::WriteFileAtomic(dir + "report.html", h.ToString());
-  }
+  io::WriteFileAtomic(dir + "report.html",
+                      DiagnoseHtml(o, m.base.model.config.name, opt, d, j, dir));
   stage.Commit();
   for (const auto& w : d.warnings)
     std::fprintf(Console(), "idisim diagnose: warning: %s\n", w.c_str());
