@@ -889,6 +889,103 @@ bool UnderMpiLauncher() {
   return false;
 }
 
+// Every run of the study loaded and checked (on up to `threads_max` threads) and its input hash
+// and table values: the first bad run is a ConfigError naming it.
+void PlanRuns(const io::Study& st, bool plot, int threads_max, std::vector<RunPlan>* plans) {
+  const int n = static_cast<int>(st.runs.size());
+  plans->resize(st.runs.size());
+  std::vector<std::string> errors(st.runs.size());
+  std::mutex sha_mutex;
+  std::map<std::string, std::string> sha;
+  auto sha_of = [&](const std::string& f) -> Json {
+    if (f.empty()) return Json(nullptr);
+    std::lock_guard<std::mutex> lock(sha_mutex);
+    auto it = sha.find(f);
+    if (it == sha.end()) it = sha.emplace(f, io::Sha256File(f)).first;
+    return Json(it->second);
+  };
+  std::atomic<int> next{0};
+  const io::JsonFileCache cache;  // every run reads the same few files
+  auto validate = [&] {
+    for (int i = next++; i < n; i = next++) {
+      const io::StudyRun& r = st.runs[i];
+      RunPlan& p = (*plans)[i];
+      try {
+        Json h;
+        std::vector<std::optional<Json>> vals;
+        if (st.kind == io::StudyRunKind::kTransient) {
+          const io::LoadedScenario ls =
+              io::LoadScenario(r.scenario, r.model, r.sets, r.cylinder_model);
+          h["command"] = "transient";
+          h["scenario_sha256"] = sha_of(r.scenario);
+          h["model_sha256"] = sha_of(ls.scenario.model_path);
+          h["cylinder_model_sha256"] =
+              ls.multi_cylinder ? sha_of(ls.cylinder_model_path) : Json(nullptr);
+          vals = io::ResolvedValues(ls, st.parameter_pointers);
+        } else {
+          const io::LoadedModel m = io::LoadModel(r.model, r.sets);
+          h["command"] = "simulate";
+          h["model_sha256"] = sha_of(r.model);
+          vals = io::ResolvedValues(m, st.parameter_pointers);
+        }
+        h["sets"] = r.sets;
+        h["per_degree"] = st.per_degree;
+        h["plot"] = plot;
+        h["idisim_version"] = IDISIM_VERSION;
+        p.hash_inputs = h;
+        p.hash = io::Sha256Hex(h.dump());
+        p.values = Json::array();
+        for (const auto& v : vals) p.values.push_back(v ? *v : Json(nullptr));
+      } catch (const Error& e) {
+        errors[i] = r.where + ", run " + r.design + "/" + r.name + ": " + e.what();
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int k = 0; k < std::max(1, std::min(threads_max, n)); ++k) threads.emplace_back(validate);
+  for (auto& t : threads) t.join();
+  for (const auto& e : errors)
+    if (!e.empty()) throw ConfigError(e);
+}
+
+// What killed runs left: their private directories (the caller holds the lock of `out`).
+void RemoveDeadRunFolders(const std::string& out) {
+  std::error_code ec;
+  const fs::path runs_dir = fs::path(out) / "runs";
+  if (fs::is_directory(runs_dir, ec))
+    for (const auto& d : fs::directory_iterator(runs_dir, ec)) {
+      if (!d.is_directory()) continue;
+      for (const auto& e : fs::directory_iterator(d.path(), ec)) {
+        const std::string nm = e.path().filename().string();
+        if (!nm.empty() && nm[0] == '.' &&
+            (nm.find(".part-") != std::string::npos || nm.find(".old-") != std::string::npos))
+          fs::remove_all(e.path(), ec);
+      }
+    }
+}
+
+// A finished run's summary and its compact trace (transient: cycle, speed, fuel; simulate:
+// θ and p_main) into `rec`.
+void ReadRunResult(const fs::path& dir, bool transient, RunRecord* rec) {
+  std::error_code ec;
+  const fs::path s = dir / "summary.json";
+  if (!fs::is_regular_file(s, ec)) return;
+  rec->summary = io::ReadFileToString(s.string());
+  if (transient) {
+    const fs::path c = dir / "cycles.csv";
+    if (fs::is_regular_file(c, ec)) {
+      const std::string text = io::ReadFileToString(c.string());
+      const bool multi =
+          text.substr(0, text.find('\n')).find(",total_fuel_mg,") != std::string::npos;
+      rec->trace = SelectColumns(text, {"cycle", "speed_rpm", multi ? "total_fuel_mg" : "fuel_mg"});
+    }
+  } else {
+    const fs::path c = dir / "trace.csv";
+    if (fs::is_regular_file(c, ec))
+      rec->trace = SelectColumns(io::ReadFileToString(c.string()), {"theta_deg", "p_main_bar"});
+  }
+}
+
 }  // namespace
 
 int RunStudy(const StudyArgs& study_args, CommandResult* result) {
@@ -916,61 +1013,7 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
     try {
       st = io::LoadStudy(o->study, lo);
       const bool plot = st.run_plots && run_plots_flag;
-      const int n = static_cast<int>(st.runs.size());
-      plans.resize(st.runs.size());
-      std::vector<std::string> errors(st.runs.size());
-      std::mutex sha_mutex;
-      std::map<std::string, std::string> sha;
-      auto sha_of = [&](const std::string& f) -> Json {
-        if (f.empty()) return Json(nullptr);
-        std::lock_guard<std::mutex> lock(sha_mutex);
-        auto it = sha.find(f);
-        if (it == sha.end()) it = sha.emplace(f, io::Sha256File(f)).first;
-        return Json(it->second);
-      };
-      std::atomic<int> next{0};
-      const io::JsonFileCache cache;  // every run reads the same few files
-      auto validate = [&] {
-        for (int i = next++; i < n; i = next++) {
-          const io::StudyRun& r = st.runs[i];
-          RunPlan& p = plans[i];
-          try {
-            Json h;
-            std::vector<std::optional<Json>> vals;
-            if (st.kind == io::StudyRunKind::kTransient) {
-              const io::LoadedScenario ls =
-                  io::LoadScenario(r.scenario, r.model, r.sets, r.cylinder_model);
-              h["command"] = "transient";
-              h["scenario_sha256"] = sha_of(r.scenario);
-              h["model_sha256"] = sha_of(ls.scenario.model_path);
-              h["cylinder_model_sha256"] =
-                  ls.multi_cylinder ? sha_of(ls.cylinder_model_path) : Json(nullptr);
-              vals = io::ResolvedValues(ls, st.parameter_pointers);
-            } else {
-              const io::LoadedModel m = io::LoadModel(r.model, r.sets);
-              h["command"] = "simulate";
-              h["model_sha256"] = sha_of(r.model);
-              vals = io::ResolvedValues(m, st.parameter_pointers);
-            }
-            h["sets"] = r.sets;
-            h["per_degree"] = st.per_degree;
-            h["plot"] = plot;
-            h["idisim_version"] = IDISIM_VERSION;
-            p.hash_inputs = h;
-            p.hash = io::Sha256Hex(h.dump());
-            p.values = Json::array();
-            for (const auto& v : vals) p.values.push_back(v ? *v : Json(nullptr));
-          } catch (const Error& e) {
-            errors[i] = r.where + ", run " + r.design + "/" + r.name + ": " + e.what();
-          }
-        }
-      };
-      std::vector<std::thread> threads;
-      for (int k = 0; k < std::max(1, std::min(jobs * w.size, n)); ++k)
-        threads.emplace_back(validate);
-      for (auto& t : threads) t.join();
-      for (const auto& e : errors)
-        if (!e.empty()) throw ConfigError(e);
+      PlanRuns(st, plot, jobs * w.size, &plans);
       // Nothing of the study may be a file it reads.
       for (const char* f : {"results.csv", "results.json", "study.json"})
         io::RefuseOverwritingInput(o->out + "/" + f, o->study, "study file");
@@ -980,19 +1023,7 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
         io::RefuseOverwritingInput(o->out + "/" + f, o->study, "study file");
       stage = std::make_unique<io::OutputStage>(o->out);
       forwarding.Arm();
-      // What killed runs left: their private directories (we hold the lock of --out).
-      std::error_code ec;
-      const fs::path runs_dir = fs::path(o->out) / "runs";
-      if (fs::is_directory(runs_dir, ec))
-        for (const auto& d : fs::directory_iterator(runs_dir, ec)) {
-          if (!d.is_directory()) continue;
-          for (const auto& e : fs::directory_iterator(d.path(), ec)) {
-            const std::string nm = e.path().filename().string();
-            if (!nm.empty() && nm[0] == '.' &&
-                (nm.find(".part-") != std::string::npos || nm.find(".old-") != std::string::npos))
-              fs::remove_all(e.path(), ec);
-          }
-        }
+      RemoveDeadRunFolders(o->out);
       Json hl = Json::array();
       for (const auto& p : plans) hl.push_back(p.hash);
       hashes = hl.dump();
@@ -1020,24 +1051,7 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
   const std::string exe = !o->isolate || !o->idisim_exe.empty() ? o->idisim_exe : SelfExe();
 
   auto read_result = [&](const fs::path& dir, RunRecord* rec) {
-    std::error_code ec;
-    const fs::path s = dir / "summary.json";
-    if (!fs::is_regular_file(s, ec)) return;
-    rec->summary = io::ReadFileToString(s.string());
-    if (transient) {
-      const fs::path c = dir / "cycles.csv";
-      if (fs::is_regular_file(c, ec)) {
-        const std::string text = io::ReadFileToString(c.string());
-        const bool multi =
-            text.substr(0, text.find('\n')).find(",total_fuel_mg,") != std::string::npos;
-        rec->trace =
-            SelectColumns(text, {"cycle", "speed_rpm", multi ? "total_fuel_mg" : "fuel_mg"});
-      }
-    } else {
-      const fs::path c = dir / "trace.csv";
-      if (fs::is_regular_file(c, ec))
-        rec->trace = SelectColumns(io::ReadFileToString(c.string()), {"theta_deg", "p_main_bar"});
-    }
+    ReadRunResult(dir, transient, rec);
   };
   auto execute = [&](int i) -> RunRecord {
     const io::StudyRun& r = st.runs[i];
