@@ -504,37 +504,33 @@ void SweepOutputs(const io::Study& st, const io::StudyDesign& d, const std::vect
   out->Plot("plots/", base + "_kpi.gp", kg, base + "_kpi.png");
 }
 
-// Statistics, draws and the band of one ensemble.
-void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
-                     const std::vector<RunRecord>& recs, const Table& table,
-                     const std::vector<std::size_t>& table_row, Outputs* out) {
+// ensembles/<design>_draws.csv: the parameter values of every sample.
+void WriteDraws(const io::Study& st, const io::StudyDesign& d,
+                const std::vector<std::size_t>& samples, Outputs* out) {
   const io::EnsembleSpec& e = d.ensemble;
   const std::size_t np = e.parameters.size();
-  std::size_t nominal = 0;
-  std::vector<std::size_t> samples;
-  std::vector<std::array<std::size_t, 2>> fd(np, {SIZE_MAX, SIZE_MAX});
-  for (std::size_t k : d.runs) {
-    const io::StudyRun& r = st.runs[k];
-    if (r.role == "nominal") nominal = k;
-    if (r.role == "sample") samples.push_back(k);
-    if (r.role == "fd_plus") fd[r.index][0] = k;
-    if (r.role == "fd_minus") fd[r.index][1] = k;
+  std::vector<std::string> head{"sample", "run"};
+  for (const auto& p : e.parameters) head.push_back(p.name);
+  Table t;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    std::vector<std::pair<std::string, Json>> row{{"sample", Json(i + 1)},
+                                                  {"run", Json(st.runs[samples[i]].name)}};
+    for (std::size_t q = 0; q < np; ++q)
+      row.emplace_back(e.parameters[q].name, Json(e.draws[i][q]));
+    t.Add(row);
   }
-  // Draws.
-  {
-    std::vector<std::string> head{"sample", "run"};
-    for (const auto& p : e.parameters) head.push_back(p.name);
-    Table t;
-    for (std::size_t i = 0; i < samples.size(); ++i) {
-      std::vector<std::pair<std::string, Json>> row{{"sample", Json(i + 1)},
-                                                    {"run", Json(st.runs[samples[i]].name)}};
-      for (std::size_t q = 0; q < np; ++q)
-        row.emplace_back(e.parameters[q].name, Json(e.draws[i][q]));
-      t.Add(row);
-    }
-    if (samples.empty()) t.columns = head;
-    out->Write("ensembles/" + d.name + "_draws.csv", t.Csv());
-  }
+  if (samples.empty()) t.columns = head;
+  out->Write("ensembles/" + d.name + "_draws.csv", t.Csv());
+}
+
+// ensembles/<design>_kpis.csv and the kpis of <design>.json: each numeric figure of the runs'
+// summaries over the samples (Monte Carlo) and, if asked, linearised.
+Json EnsembleKpis(const io::Study& st, const io::StudyDesign& d, const std::vector<RunRecord>& recs,
+                  const Table& table, const std::vector<std::size_t>& table_row,
+                  std::size_t nominal, const std::vector<std::size_t>& samples,
+                  const std::vector<std::array<std::size_t, 2>>& fd, Outputs* out) {
+  const io::EnsembleSpec& e = d.ensemble;
+  const std::size_t np = e.parameters.size();
   // KPIs: the numeric figures of the nominal run's summary.
   std::vector<std::string> kpis;
   for (const auto& c : table.columns) {
@@ -558,8 +554,6 @@ void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
     const Json* v = table.Get(table_row[run], c);
     return v && v->is_number() ? v->get<double>() : kNaN;
   };
-  int failed = 0;
-  for (std::size_t k : d.runs) failed += recs[k].complete ? 0 : 1;
   Json kj = Json::array();
   Table kt;
   const double z95 = study::NormalQuantile(0.95);
@@ -617,6 +611,12 @@ void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
     kt.Add(row);
   }
   out->Write("ensembles/" + d.name + "_kpis.csv", kt.Csv());
+  return kj;
+}
+
+// ensembles/<design>.json: how the ensemble was drawn and its KPIs.
+Json EnsembleJson(const io::StudyDesign& d, int failed, const Json& kj) {
+  const io::EnsembleSpec& e = d.ensemble;
   Json j;
   j["design"] = d.name;
   j["from"] = e.from;
@@ -644,10 +644,14 @@ void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
         "fd_step_sigma sigma_i; std = sqrt(g^T Sigma g); q05/q95 = nominal -/+ 1.6449 std (normal)";
   }
   j["kpis"] = kj;
-  out->Write("ensembles/" + d.name + ".json", j.dump(2) + "\n");
+  return j;
+}
 
+// plots/<design>_band.csv, .gp, .png: the 5-95 % band of the samples' speed and fuel per cycle,
+// their median and the nominal run (transients).
+void EnsembleBand(const io::Study& st, const io::StudyDesign& d, const std::vector<RunRecord>& recs,
+                  std::size_t nominal, const std::vector<std::size_t>& samples, Outputs* out) {
   // The band of the per-cycle traces (transients).
-  if (st.kind != io::StudyRunKind::kTransient) return;
   struct Series {
     std::vector<double> cycle, speed, fuel;
   };
@@ -738,6 +742,30 @@ void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
   gp += "set key top right\n" + deviation("fuel - nominal [mg/cycle]", "fuel", "mg", "#cc6677");
   gp += "unset multiplot\n";
   out->Plot("plots/", d.name + "_band.gp", gp, d.name + "_band.png");
+}
+
+// Statistics, draws and the band of one ensemble.
+void EnsembleOutputs(const io::Study& st, const io::StudyDesign& d,
+                     const std::vector<RunRecord>& recs, const Table& table,
+                     const std::vector<std::size_t>& table_row, Outputs* out) {
+  const io::EnsembleSpec& e = d.ensemble;
+  const std::size_t np = e.parameters.size();
+  std::size_t nominal = 0;
+  std::vector<std::size_t> samples;
+  std::vector<std::array<std::size_t, 2>> fd(np, {SIZE_MAX, SIZE_MAX});
+  for (std::size_t k : d.runs) {
+    const io::StudyRun& r = st.runs[k];
+    if (r.role == "nominal") nominal = k;
+    if (r.role == "sample") samples.push_back(k);
+    if (r.role == "fd_plus") fd[r.index][0] = k;
+    if (r.role == "fd_minus") fd[r.index][1] = k;
+  }
+  WriteDraws(st, d, samples, out);
+  const Json kj = EnsembleKpis(st, d, recs, table, table_row, nominal, samples, fd, out);
+  int failed = 0;
+  for (std::size_t k : d.runs) failed += recs[k].complete ? 0 : 1;
+  out->Write("ensembles/" + d.name + ".json", EnsembleJson(d, failed, kj).dump(2) + "\n");
+  if (st.kind == io::StudyRunKind::kTransient) EnsembleBand(st, d, recs, nominal, samples, out);
 }
 
 // ---------------------------------------------------------------------------------------------
