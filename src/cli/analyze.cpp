@@ -803,18 +803,11 @@ int RunAnalyze(const AnalyzeArgs& args, CommandResult* result) {
   std::vector<io::InputFile> inputs;  // provenance (SHA-256 of every file read)
   inputs.push_back({"measurement_set", o->set_path, io::Sha256File(o->set_path)});
   inputs.push_back({"model", o->model, io::Sha256File(o->model)});
-  std::set<std::string> seen;
-  for (const auto& p : set.points)
-    for (const auto& f : p.source_files)
-      if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
+  io::AppendTraceInputs(set, &inputs);
 
   const auto t_read = std::chrono::steady_clock::now();
   io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
-  {
-    std::vector<std::string> read;
-    for (const auto& f : inputs) read.push_back(f.path);
-    stage.ProtectInputs(read);
-  }
+  stage.ProtectInputs(io::PathsOf(inputs));
   for (const char* f : {"/summary.json", "/report.html"})
     io::RefuseOverwritingInput(o->out + f, o->set_path, "measurement set");
   if (!o->no_plot) {

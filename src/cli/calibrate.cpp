@@ -204,57 +204,15 @@ std::string CalibrationHtml(const Json& report, const calibration::Recipe& recip
   return h.ToString();
 }
 
-}  // namespace
-
-int RunCalibrate(const CalibrateArgs& args, CommandResult* result) {
-  const CalibrateArgs* o = &args;
-  // Everything is read and validated before the fit, and the fit before any file is written.
-  calibration::Recipe recipe = io::LoadRecipe(o->recipe, o->sets);
-  if (o->starts > 0) recipe.multistart.starts = o->starts;
-  if (o->folds == 1) throw ConfigError("--cross-validate 1: at least 2 folds (0: none)");
-  if (o->folds >= 0) recipe.cross_validate_folds = o->folds;
-  if (o->threads >= 0) recipe.multistart.threads = o->threads;
-  const io::LoadedModel model = io::LoadModel(recipe.model_path);
-  const engine::MeasurementSet set = io::LoadMeasurementSet(recipe.measurements_path);
-  std::fprintf(stderr, "idisim calibrate: %s: model %s, measurements %s (%zu points)\n",
-               recipe.path.c_str(), recipe.model_path.c_str(), recipe.measurements_path.c_str(),
-               set.points.size());
-  std::vector<io::InputFile> inputs;
-  inputs.push_back({"recipe", recipe.path, io::Sha256File(recipe.path)});
-  inputs.push_back({"model", recipe.model_path, io::Sha256File(recipe.model_path)});
-  inputs.push_back(
-      {"measurement_set", recipe.measurements_path, io::Sha256File(recipe.measurements_path)});
-  std::set<std::string> seen;
-  for (const auto& p : set.points)
-    for (const auto& f : p.source_files)
-      if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
-
-  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
-  {
-    std::vector<std::string> read;
-    for (const auto& f : inputs) read.push_back(f.path);
-    stage.ProtectInputs(read);
-  }
-  for (const char* f : {"/calibrated.json", "/report.html"})
-    io::RefuseOverwritingInput(o->out + f, recipe.model_path, "model");
-  if (recipe.plots && !o->no_plot) {
-    std::error_code ec;  // an existing non-directory "plots" in --out would block the move
-    const auto st = std::filesystem::symlink_status(o->out + "/plots", ec);
-    if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
-      throw ConfigError(o->out + "/plots: exists and is not a directory");
-  }
-  const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set);
-  const calibration::StageResult* failed = nullptr;
-  for (const auto& s : r.stages)
-    if (!s.usable && !failed) failed = &s;
-  // A gate that fails: report.json, report.html and the plots, no calibrated.json unless
-  // --allow-failed; a failed stage: the two reports only.
-  const bool gate_failed = r.status != "ok" && !failed;
-  const bool refuse = gate_failed && !o->allow_failed;
-
-  // Plots only for a usable calibration; files of an earlier run that this one does not
-  // produce are removed, and the report names only the pictures that exist.
-  const bool plots = recipe.plots && !o->no_plot && !failed;
+// Each point's pressure plot and heat-release overlay under plots/ (none when `plots` is false or
+// a stage failed: the earlier run's are removed at the commit); returns the pictures drawn ("" for
+// none) by point. `overlays` gets the points' heat-release overlays, `plot_warning` gnuplot's first
+// complaint.
+std::vector<std::string> PointPlots(const calibration::CalibrationResult& r,
+                                    const engine::MeasurementSet& set, bool plots, bool failed,
+                                    const std::string& dir, io::OutputStage* stage,
+                                    std::vector<std::optional<io::HeatReleaseOverlay>>* overlays,
+                                    std::string* plot_warning) {
   std::vector<std::string> pngs, bases;
   std::map<std::string, int> used;
   for (const auto& p : r.points) {
@@ -262,26 +220,18 @@ int RunCalibrate(const CalibrateArgs& args, CommandResult* result) {
     if (used[base]++) base += "_" + std::to_string(used[base]);
     bases.push_back(base);
   }
-  // The calibrated model, built and validated (it must load back) before anything is written.
-  io::Json calibrated;
-  if (!failed && !refuse) {
-    calibrated = io::CalibratedModelJson(r, model, recipe, set, inputs);
-    io::ModelFromJson(calibrated, o->out + "/calibrated.json");
-  }
-  const std::string dir = stage.dir();
-  std::string plot_warning;
   // Apparent heat release and MFB of measured and model by the same analysis (docs/analysis.md).
-  std::vector<std::optional<io::HeatReleaseOverlay>> overlays(r.points.size());
+  overlays->assign(r.points.size(), std::nullopt);
   for (std::size_t i = 0; i < r.points.size() && !failed; ++i)
     for (const auto& mp : set.points)
-      if (mp.name == r.points[i].name) overlays[i] = io::OverlayOf(r.points[i], r.fitted, mp);
+      if (mp.name == r.points[i].name) (*overlays)[i] = io::OverlayOf(r.points[i], r.fitted, mp);
   for (std::size_t i = 0; i < r.points.size(); ++i) {
     const std::string csv = bases[i] + ".csv", gp = bases[i] + ".gp", png = bases[i] + ".png";
     const std::string hcsv = bases[i] + "_heat_release.csv", hgp = bases[i] + "_heat_release.gp",
                       hpng = bases[i] + "_heat_release.png";
     if (!plots) {
-      stage.RemoveAtCommit({"plots/" + csv, "plots/" + gp, "plots/" + png, "plots/" + hcsv,
-                            "plots/" + hgp, "plots/" + hpng});
+      stage->RemoveAtCommit({"plots/" + csv, "plots/" + gp, "plots/" + png, "plots/" + hcsv,
+                             "plots/" + hgp, "plots/" + hpng});
       pngs.push_back("");
       continue;
     }
@@ -289,62 +239,39 @@ int RunCalibrate(const CalibrateArgs& args, CommandResult* result) {
     io::WriteFileAtomic(dir + "plots/" + csv, io::PointCsv(r.points[i]));
     const std::string w =
         io::WritePlot(dir + "plots", gp, io::PointPlotScript(r.points[i], csv, png), png);
-    if (plot_warning.empty()) plot_warning = w;
+    if (plot_warning->empty()) *plot_warning = w;
     pngs.push_back(w.empty() ? "plots/" + png : "");
-    if (overlays[i]) {
-      io::WriteFileAtomic(dir + "plots/" + hcsv, io::OverlayCsv(*overlays[i]));
+    if ((*overlays)[i]) {
+      io::WriteFileAtomic(dir + "plots/" + hcsv, io::OverlayCsv(*(*overlays)[i]));
       io::WritePlot(dir + "plots", hgp,
                     io::OverlayPlotScript(r.points[i].name + ": apparent heat release", hcsv, hpng,
                                           !r.points[i].motored),
                     hpng);
     }
   }
-  if (!plot_warning.empty())
-    std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", plot_warning.c_str());
-  io::Json report = io::ReportJson(r, recipe, pngs);
-  // When it ran: in the report only (a timing field), never in the calibrated file, whose bytes
-  // and hash depend on its inputs alone.
-  report["timing"]["date_utc"] = UtcNow();
-  for (std::size_t i = 0; i < overlays.size() && i < report["operating_points"].size(); ++i)
-    if (overlays[i]) io::AddOverlayToReport(*overlays[i], &report["operating_points"][i]);
-  if (failed || refuse) {
-    // The report says what happened; no calibrated model is written (nor left from before).
-    stage.RemoveAtCommit({"calibrated.json"});
-    io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
-    io::WriteFileAtomic(dir + "report.html", CalibrationHtml(report, recipe, inputs, failed,
-                                                             o->no_plot, dir, o->sets, false));
-    stage.Commit();
-    if (result) {
-      result->exit_code = 3;
-      result->out = o->out;
-      result->documents.emplace("report.json", report);
-    }
-    if (failed)
-      std::fprintf(stderr,
-                   "idisim calibrate: stage \"%s\" failed: %s; wrote %sreport.json and "
-                   "report.html (no plots, no calibrated.json)\n",
-                   failed->name.c_str(), failed->message.c_str(), stage.final_dir().c_str());
-    for (const auto& f : r.failures)
-      std::fprintf(stderr, "idisim calibrate: FAILED: %s\n", f.c_str());
-    if (!failed)
-      std::fprintf(stderr,
-                   "idisim calibrate: the fit failed %zu gate(s) (status failed); wrote "
-                   "%sreport.json, report.html and the plots (no calibrated.json; --allow-failed "
-                   "writes it)\n",
-                   r.failures.size(), stage.final_dir().c_str());
-    return 3;
-  }
-  io::WriteFileAtomic(dir + "calibrated.json", io::JsonDocumentText(calibrated));
-  io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
-  io::WriteFileAtomic(dir + "report.html", CalibrationHtml(report, recipe, inputs, nullptr,
-                                                           o->no_plot, dir, o->sets, true));
-  stage.Commit();
-  if (result) {
-    result->exit_code = 0;
-    result->out = o->out;
-    result->documents.emplace("report.json", report);
-    result->documents.emplace("calibrated.json", calibrated);
-  }
+  return pngs;
+}
+
+// The console's account of a calibration that wrote no calibrated file.
+void PrintFailure(const calibration::CalibrationResult& r, const calibration::StageResult* failed,
+                  const std::string& final_dir) {
+  if (failed)
+    std::fprintf(stderr,
+                 "idisim calibrate: stage \"%s\" failed: %s; wrote %sreport.json and "
+                 "report.html (no plots, no calibrated.json)\n",
+                 failed->name.c_str(), failed->message.c_str(), final_dir.c_str());
+  for (const auto& f : r.failures)
+    std::fprintf(stderr, "idisim calibrate: FAILED: %s\n", f.c_str());
+  if (!failed)
+    std::fprintf(stderr,
+                 "idisim calibrate: the fit failed %zu gate(s) (status failed); wrote "
+                 "%sreport.json, report.html and the plots (no calibrated.json; --allow-failed "
+                 "writes it)\n",
+                 r.failures.size(), final_dir.c_str());
+}
+
+// The console's account of a calibration that wrote its calibrated file.
+void PrintCalibrated(const calibration::CalibrationResult& r, const std::string& final_dir) {
   io::PrintPointLines(stderr, "idisim calibrate", r.as_run);
   io::PrintPointLines(stderr, "idisim calibrate", r.points);
   for (const auto& f : r.folds)
@@ -365,8 +292,99 @@ int RunCalibrate(const CalibrateArgs& args, CommandResult* result) {
   std::fprintf(stderr,
                "idisim calibrate: status %s, final cost %.6e, %.2f s; wrote %scalibrated.json, "
                "%sreport.json\n",
-               r.status.c_str(), r.final_cost, r.wall_s, stage.final_dir().c_str(),
-               stage.final_dir().c_str());
+               r.status.c_str(), r.final_cost, r.wall_s, final_dir.c_str(), final_dir.c_str());
+}
+
+}  // namespace
+
+int RunCalibrate(const CalibrateArgs& args, CommandResult* result) {
+  const CalibrateArgs* o = &args;
+  // Everything is read and validated before the fit, and the fit before any file is written.
+  calibration::Recipe recipe = io::LoadRecipe(o->recipe, o->sets);
+  if (o->starts > 0) recipe.multistart.starts = o->starts;
+  if (o->folds == 1) throw ConfigError("--cross-validate 1: at least 2 folds (0: none)");
+  if (o->folds >= 0) recipe.cross_validate_folds = o->folds;
+  if (o->threads >= 0) recipe.multistart.threads = o->threads;
+  const io::LoadedModel model = io::LoadModel(recipe.model_path);
+  const engine::MeasurementSet set = io::LoadMeasurementSet(recipe.measurements_path);
+  std::fprintf(stderr, "idisim calibrate: %s: model %s, measurements %s (%zu points)\n",
+               recipe.path.c_str(), recipe.model_path.c_str(), recipe.measurements_path.c_str(),
+               set.points.size());
+  std::vector<io::InputFile> inputs;
+  inputs.push_back({"recipe", recipe.path, io::Sha256File(recipe.path)});
+  inputs.push_back({"model", recipe.model_path, io::Sha256File(recipe.model_path)});
+  inputs.push_back(
+      {"measurement_set", recipe.measurements_path, io::Sha256File(recipe.measurements_path)});
+  io::AppendTraceInputs(set, &inputs);
+
+  io::OutputStage stage(o->out);  // checked and locked now; outputs appear at Commit
+  stage.ProtectInputs(io::PathsOf(inputs));
+  for (const char* f : {"/calibrated.json", "/report.html"})
+    io::RefuseOverwritingInput(o->out + f, recipe.model_path, "model");
+  if (recipe.plots && !o->no_plot) {
+    std::error_code ec;  // an existing non-directory "plots" in --out would block the move
+    const auto st = std::filesystem::symlink_status(o->out + "/plots", ec);
+    if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
+      throw ConfigError(o->out + "/plots: exists and is not a directory");
+  }
+  const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set);
+  const calibration::StageResult* failed = nullptr;
+  for (const auto& s : r.stages)
+    if (!s.usable && !failed) failed = &s;
+  // A gate that fails: report.json, report.html and the plots, no calibrated.json unless
+  // --allow-failed; a failed stage: the two reports only.
+  const bool gate_failed = r.status != "ok" && !failed;
+  const bool refuse = gate_failed && !o->allow_failed;
+
+  // Plots only for a usable calibration; files of an earlier run that this one does not
+  // produce are removed, and the report names only the pictures that exist.
+  const bool plots = recipe.plots && !o->no_plot && !failed;
+  // The calibrated model, built and validated (it must load back) before anything is written.
+  io::Json calibrated;
+  if (!failed && !refuse) {
+    calibrated = io::CalibratedModelJson(r, model, recipe, set, inputs);
+    io::ModelFromJson(calibrated, o->out + "/calibrated.json");
+  }
+  const std::string dir = stage.dir();
+  std::string plot_warning;
+  std::vector<std::optional<io::HeatReleaseOverlay>> overlays;
+  const std::vector<std::string> pngs =
+      PointPlots(r, set, plots, failed != nullptr, dir, &stage, &overlays, &plot_warning);
+  if (!plot_warning.empty())
+    std::fprintf(stderr, "idisim calibrate: warning: plots skipped: %s\n", plot_warning.c_str());
+  io::Json report = io::ReportJson(r, recipe, pngs);
+  // When it ran: in the report only (a timing field), never in the calibrated file, whose bytes
+  // and hash depend on its inputs alone.
+  report["timing"]["date_utc"] = UtcNow();
+  for (std::size_t i = 0; i < overlays.size() && i < report["operating_points"].size(); ++i)
+    if (overlays[i]) io::AddOverlayToReport(*overlays[i], &report["operating_points"][i]);
+  if (failed || refuse) {
+    // The report says what happened; no calibrated model is written (nor left from before).
+    stage.RemoveAtCommit({"calibrated.json"});
+    io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
+    io::WriteFileAtomic(dir + "report.html", CalibrationHtml(report, recipe, inputs, failed,
+                                                             o->no_plot, dir, o->sets, false));
+    stage.Commit();
+    if (result) {
+      result->exit_code = 3;
+      result->out = o->out;
+      result->documents.emplace("report.json", report);
+    }
+    PrintFailure(r, failed, stage.final_dir());
+    return 3;
+  }
+  io::WriteFileAtomic(dir + "calibrated.json", io::JsonDocumentText(calibrated));
+  io::WriteFileAtomic(dir + "report.json", report.dump(2) + "\n");
+  io::WriteFileAtomic(dir + "report.html", CalibrationHtml(report, recipe, inputs, nullptr,
+                                                           o->no_plot, dir, o->sets, true));
+  stage.Commit();
+  if (result) {
+    result->exit_code = 0;
+    result->out = o->out;
+    result->documents.emplace("report.json", report);
+    result->documents.emplace("calibrated.json", calibrated);
+  }
+  PrintCalibrated(r, stage.final_dir());
   return 0;  // a failed gate reaches here only with --allow-failed (status in the provenance)
 }
 

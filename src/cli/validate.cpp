@@ -329,17 +329,10 @@ int RunValidate(const ValidateArgs& args, CommandResult* result) {
   std::vector<io::InputFile> inputs;
   inputs.push_back({"model", o->model, io::Sha256File(o->model)});
   inputs.push_back({"measurement_set", o->set, io::Sha256File(o->set)});
-  std::set<std::string> seen;
-  for (const auto& p : set.points)
-    for (const auto& f : p.source_files)
-      if (seen.insert(f).second) inputs.push_back({"trace", f, io::Sha256File(f)});
+  io::AppendTraceInputs(set, &inputs);
 
   io::OutputStage stage(o->out);
-  {
-    std::vector<std::string> read;
-    for (const auto& f : inputs) read.push_back(f.path);
-    stage.ProtectInputs(read);
-  }
+  stage.ProtectInputs(io::PathsOf(inputs));
   calibration::CalibrationOptions copt;
   copt.progress = nullptr;  // a prediction is quick; its warnings are printed below
   const calibration::CalibrationResult r = calibration::Calibrate(recipe, model.model, set, copt);

@@ -9,9 +9,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <set>
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "io/files.h"
 #include "io/outputs.h"
 #include "io/text.h"
 #include "io/version.h"
@@ -316,6 +318,19 @@ const char* kCovarianceMethod =
     "method)";
 
 }  // namespace
+
+void AppendTraceInputs(const engine::MeasurementSet& set, std::vector<InputFile>* inputs) {
+  std::set<std::string> seen;
+  for (const auto& p : set.points)
+    for (const auto& f : p.source_files)
+      if (seen.insert(f).second) inputs->push_back({"trace", f, Sha256File(f)});
+}
+
+std::vector<std::string> PathsOf(const std::vector<InputFile>& inputs) {
+  std::vector<std::string> paths;
+  for (const auto& f : inputs) paths.push_back(f.path);
+  return paths;
+}
 
 std::optional<OperatingRange> ReadOperatingRange(const Json& provenance, const std::string& file) {
   if (!provenance.is_object() || !provenance.contains("operating_range")) return std::nullopt;

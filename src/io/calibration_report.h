@@ -21,6 +21,12 @@ struct InputFile {
   std::string sha256;
 };
 
+/// Appends every trace file the set's points were read from (each once, in the order read) with
+/// its SHA-256.
+void AppendTraceInputs(const engine::MeasurementSet& set, std::vector<InputFile>* inputs);
+/// The inputs' paths (e.g. for OutputStage::ProtectInputs).
+std::vector<std::string> PathsOf(const std::vector<InputFile>& inputs);
+
 /// The operating range a calibrated model was fitted on: /provenance/operating_range as
 /// CalibratedModelJson writes it ({"speed_rpm": [lo, hi], "fuel_mg": [lo, hi]}).
 struct OperatingRange {
