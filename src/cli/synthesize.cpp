@@ -76,63 +76,64 @@ double FileValue(double si, const char* pointer) {
   throw ConfigError(opt + " = " + ShortText(v) + ": violated constraint " + rule);
 }
 
+// The options' ranges (nothing is written on bad input); returns the samples per cycle.
+std::size_t CheckSynthesisOptions(const SynthesizeArgs* o) {
+  if (o->cycles < 1 || o->cycles > 10000) BadOption("--cycles", o->cycles, "1 <= cycles <= 10000");
+  if (!(o->noise_bar >= 0.0 && o->noise_bar <= 10.0))
+    BadOption("--noise-bar", o->noise_bar, "0 <= noise-bar <= 10");
+  if (!(o->scatter_pct >= 0.0 && o->scatter_pct <= 20.0))
+    BadOption("--cycle-scatter-pct", o->scatter_pct, "0 <= cycle-scatter-pct <= 20");
+  if (!(std::fabs(o->peg_bar) <= 10.0))
+    BadOption("--peg-offset-bar", o->peg_bar, "|peg-offset-bar| <= 10");
+  if (!(std::fabs(o->tdc_deg) <= 10.0))
+    BadOption("--tdc-offset-deg", o->tdc_deg, "|tdc-offset-deg| <= 10");
+  if (!(o->res_deg >= 0.01 && o->res_deg <= 5.0))
+    BadOption("--resolution-deg", o->res_deg, "0.01 <= resolution-deg <= 5");
+  const long m_long = std::lround(720.0 / o->res_deg);
+  if (std::fabs(static_cast<double>(m_long) * o->res_deg - 720.0) > 1e-9 * 720.0)
+    BadOption("--resolution-deg", o->res_deg, "720 / resolution-deg is an integer");
+  return static_cast<std::size_t>(m_long);
+}
+
+// Writes both files or neither or neither: each is written in full under a temporary name first (a
+// full disk fails here, and both temporaries go), then both are renamed into place (no space
+// needed; only a kill between the two renames could pair the new trace with an old set file).
+void WriteTraceAndSet(const fs::path& out, const fs::path& set_path, const std::string& csv,
+                      const Json& set) {
+  const std::string tag = ".synthesize-" + std::to_string(::getpid());
+  const std::string csv_tmp = out.string() + tag, set_tmp = set_path.string() + tag;
+  auto drop = [&] {
+    std::error_code ec;
+    fs::remove(csv_tmp, ec);
+    fs::remove(set_tmp, ec);
+  };
+  try {
+    io::WriteFileAtomic(csv_tmp, csv);
+    io::WriteFileAtomic(set_tmp, set.dump(2) + "\n");
+  } catch (...) {
+    drop();
+    throw;
+  }
+  std::error_code ec;
+  fs::rename(csv_tmp, out, ec);
+  if (!ec) fs::rename(set_tmp, set_path, ec);
+  if (ec) {
+    drop();
+    throw Error(out.string() +
+                ": cannot move the written trace and set file into place: " + ec.message());
+  }
+}
+
 }  // namespace
 
-SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const SynthesisSpec& spec) {
+// The measurement set that reads the synthetic file (offsets deliberately not corrected: that is
+// the calibration's job), with the provenance of the trace.
+Json SyntheticSet(const engine::EngineModel& model, const SynthesisSpec& spec, std::size_t m,
+                  const engine::SteadyResult& fired, const std::string& csv) {
   using namespace units;
   const std::string& name = spec.name;
   const auto& p = model.config;
   const bool idi = model.HasPrechamber();
-  const engine::SteadyResult fired = engine::RunSteady(model);
-  if (!Finite(fired))
-    throw Error("the model diverged at this operating point (non-finite state); nothing written");
-  if (!fired.summary.converged)
-    std::fprintf(stderr,
-                 "idisim synthesize: warning: not periodic-steady after %d cycles; using the "
-                 "last cycle\n",
-                 fired.summary.cycles_simulated);
-  const bool scatter_on = spec.scatter_pct > 0.0 && p.operating.fuel_kg > 0.0;
-  engine::SteadyResult motored;
-  if (scatter_on) {
-    auto pm = model;
-    pm.config.operating.fuel_kg = 0.0;
-    motored = engine::RunSteady(pm);
-    if (!Finite(motored)) throw Error("the motored baseline diverged; nothing written");
-  }
-  engine::SyntheticTraceOptions so;
-  so.step_deg = spec.res_deg;
-  so.tdc_shift_deg = spec.tdc_deg;
-  so.offset_pa = -BarToPa(spec.peg_bar);
-  so.noise_pa = BarToPa(spec.noise_bar);
-  so.interpolation = engine::TraceInterpolation::kLinear;
-  const engine::TraceSynthesizer synth(fired, scatter_on ? &motored : nullptr, so);
-  const std::vector<double>& a_deg = synth.angles_deg();
-  const std::size_t m = synth.samples();
-
-  engine::StandardNormal normal(spec.seed, engine::StandardNormal::Sequence::kBoxMuller);
-  const int adec = DecimalsFor(spec.res_deg);
-  // One header line with the units (the set's header_lines skips it).
-  std::string csv = idi ? "crank_angle_deg,p_main_bar,p_pre_bar\n" : "crank_angle_deg,p_main_bar\n";
-  csv.reserve(static_cast<std::size_t>(spec.cycles) * m * 28);
-  char line[128];
-  std::vector<double> factors;
-  for (int k = 0; k < spec.cycles; ++k) {
-    const double fk = 1.0 + 0.01 * spec.scatter_pct * normal();  // drawn also without scatter
-    factors.push_back(fk);
-    const engine::SyntheticCycle c = synth.Cycle(fk, normal);
-    for (std::size_t j = 0; j < m; ++j) {
-      if (idi) {
-        std::snprintf(line, sizeof line, "%.*f,%.4f,%.4f\n", adec, a_deg[j],
-                      PaToBar(c.p_main_pa[j]), PaToBar(c.p_pre_pa[j]));
-      } else {
-        std::snprintf(line, sizeof line, "%.*f,%.4f\n", adec, a_deg[j], PaToBar(c.p_main_pa[j]));
-      }
-      csv += line;
-    }
-  }
-
-  // The measurement set that reads the file (offsets deliberately not corrected: that is the
-  // calibration's job).
   const double floor_bar = spec.noise_bar > 0.0 ? 0.5 * spec.noise_bar : 0.05;
   Json fmt;
   fmt["delimiter"] = ",";
@@ -207,6 +208,63 @@ SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const Synthes
   set["sigma_floor_bar"] = floor_bar;
   set["points"] = Json::array({point});
 
+  return set;
+}
+
+SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const SynthesisSpec& spec) {
+  using namespace units;
+  const auto& p = model.config;
+  const bool idi = model.HasPrechamber();
+  const engine::SteadyResult fired = engine::RunSteady(model);
+  if (!Finite(fired))
+    throw Error("the model diverged at this operating point (non-finite state); nothing written");
+  if (!fired.summary.converged)
+    std::fprintf(stderr,
+                 "idisim synthesize: warning: not periodic-steady after %d cycles; using the "
+                 "last cycle\n",
+                 fired.summary.cycles_simulated);
+  const bool scatter_on = spec.scatter_pct > 0.0 && p.operating.fuel_kg > 0.0;
+  engine::SteadyResult motored;
+  if (scatter_on) {
+    auto pm = model;
+    pm.config.operating.fuel_kg = 0.0;
+    motored = engine::RunSteady(pm);
+    if (!Finite(motored)) throw Error("the motored baseline diverged; nothing written");
+  }
+  engine::SyntheticTraceOptions so;
+  so.step_deg = spec.res_deg;
+  so.tdc_shift_deg = spec.tdc_deg;
+  so.offset_pa = -BarToPa(spec.peg_bar);
+  so.noise_pa = BarToPa(spec.noise_bar);
+  so.interpolation = engine::TraceInterpolation::kLinear;
+  const engine::TraceSynthesizer synth(fired, scatter_on ? &motored : nullptr, so);
+  const std::vector<double>& a_deg = synth.angles_deg();
+  const std::size_t m = synth.samples();
+
+  engine::StandardNormal normal(spec.seed, engine::StandardNormal::Sequence::kBoxMuller);
+  const int adec = DecimalsFor(spec.res_deg);
+  // One header line with the units (the set's header_lines skips it).
+  std::string csv = idi ? "crank_angle_deg,p_main_bar,p_pre_bar\n" : "crank_angle_deg,p_main_bar\n";
+  csv.reserve(static_cast<std::size_t>(spec.cycles) * m * 28);
+  char line[128];
+  std::vector<double> factors;
+  for (int k = 0; k < spec.cycles; ++k) {
+    const double fk = 1.0 + 0.01 * spec.scatter_pct * normal();  // drawn also without scatter
+    factors.push_back(fk);
+    const engine::SyntheticCycle c = synth.Cycle(fk, normal);
+    for (std::size_t j = 0; j < m; ++j) {
+      if (idi) {
+        std::snprintf(line, sizeof line, "%.*f,%.4f,%.4f\n", adec, a_deg[j],
+                      PaToBar(c.p_main_pa[j]), PaToBar(c.p_pre_pa[j]));
+      } else {
+        std::snprintf(line, sizeof line, "%.*f,%.4f\n", adec, a_deg[j], PaToBar(c.p_main_pa[j]));
+      }
+      csv += line;
+    }
+  }
+
+  Json set = SyntheticSet(model, spec, m, fired, csv);
+
   SynthesizedTrace out;
   out.csv = std::move(csv);
   out.set = std::move(set);
@@ -220,22 +278,7 @@ SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const Synthes
 int RunSynthesize(const SynthesizeArgs& args, CommandResult* result) {
   const SynthesizeArgs* o = &args;
   using namespace units;
-  // Options first (nothing is written on bad input).
-  if (o->cycles < 1 || o->cycles > 10000) BadOption("--cycles", o->cycles, "1 <= cycles <= 10000");
-  if (!(o->noise_bar >= 0.0 && o->noise_bar <= 10.0))
-    BadOption("--noise-bar", o->noise_bar, "0 <= noise-bar <= 10");
-  if (!(o->scatter_pct >= 0.0 && o->scatter_pct <= 20.0))
-    BadOption("--cycle-scatter-pct", o->scatter_pct, "0 <= cycle-scatter-pct <= 20");
-  if (!(std::fabs(o->peg_bar) <= 10.0))
-    BadOption("--peg-offset-bar", o->peg_bar, "|peg-offset-bar| <= 10");
-  if (!(std::fabs(o->tdc_deg) <= 10.0))
-    BadOption("--tdc-offset-deg", o->tdc_deg, "|tdc-offset-deg| <= 10");
-  if (!(o->res_deg >= 0.01 && o->res_deg <= 5.0))
-    BadOption("--resolution-deg", o->res_deg, "0.01 <= resolution-deg <= 5");
-  const long m_long = std::lround(720.0 / o->res_deg);
-  if (std::fabs(static_cast<double>(m_long) * o->res_deg - 720.0) > 1e-9 * 720.0)
-    BadOption("--resolution-deg", o->res_deg, "720 / resolution-deg is an integer");
-  const std::size_t m = static_cast<std::size_t>(m_long);
+  const std::size_t m = CheckSynthesisOptions(o);
   // Both go into the set file (JSON, UTF-8).
   io::RequireUtf8(o->name, "--name");
   io::RequireUtf8(o->out, "--out");
@@ -290,33 +333,7 @@ int RunSynthesize(const SynthesizeArgs& args, CommandResult* result) {
   const engine::SteadySummary& fired_summary = t.fired;
   const auto& factors = t.factors;
   const bool scatter_on = t.scatter_on;
-  // Both files or neither: each is written in full under a temporary name first (a full disk
-  // fails here, and both temporaries go), then both are renamed into place (no space needed;
-  // only a kill between the two renames could pair the new trace with an old set file).
-  {
-    const std::string tag = ".synthesize-" + std::to_string(::getpid());
-    const std::string csv_tmp = out.string() + tag, set_tmp = set_path.string() + tag;
-    auto drop = [&] {
-      std::error_code ec;
-      fs::remove(csv_tmp, ec);
-      fs::remove(set_tmp, ec);
-    };
-    try {
-      io::WriteFileAtomic(csv_tmp, csv);
-      io::WriteFileAtomic(set_tmp, set.dump(2) + "\n");
-    } catch (...) {
-      drop();
-      throw;
-    }
-    std::error_code ec;
-    fs::rename(csv_tmp, out, ec);
-    if (!ec) fs::rename(set_tmp, set_path, ec);
-    if (ec) {
-      drop();
-      throw Error(out.string() +
-                  ": cannot move the written trace and set file into place: " + ec.message());
-    }
-  }
+  WriteTraceAndSet(out, set_path, csv, set);
   double fmin = 1, fmax = 1;
   for (double f : factors) {
     fmin = std::min(fmin, f);
