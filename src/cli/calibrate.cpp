@@ -66,6 +66,77 @@ void MultiStartTable(io::HtmlReport* h, const Json& report) {
                (ms.contains("stop_rule") ? " (" + ms["stop_rule"].get<std::string>() + ")" : ""));
 }
 
+// The page's parameters, per-point parameters and the correlations of the fitted ones.
+void ParametersSection(const Json& report, io::HtmlReport* h) {
+  std::vector<std::vector<std::string>> rows;
+  h->Heading("Parameters");
+  for (const auto& p : report["parameters"])
+    rows.push_back({CellText(p["name"]), CellText(p["value"]), CellText(p["std_error"]),
+                    CellText(p["initial"]), CellText(p["lower"]), CellText(p["upper"]),
+                    CellText(p["at_bound"])});
+  h->Table({"parameter", "value", "sigma (std. error)", "initial", "lower", "upper", "at bound"},
+           rows, "fitted parameters (sigma from the covariance at the optimum)");
+  if (!report["nuisances"].empty()) {
+    rows.clear();
+    for (const auto& p : report["nuisances"])
+      rows.push_back({CellText(p["name"]), CellText(p.value("point", Json())), CellText(p["value"]),
+                      CellText(p["std_error"]), CellText(p["at_bound"])});
+    h->Table({"per-point parameter", "point", "value", "sigma", "at bound"}, rows,
+             "per-point (nuisance) parameters");
+  }
+  const Json& cov = report["covariance"];
+  if (cov.value("available", false) && cov.contains("correlation")) {
+    // The model parameters' block; the per-point parameters' rows are in report.json.
+    const Json& c = cov["correlation"];
+    std::vector<std::size_t> idx;
+    std::vector<std::string> head{""};
+    for (std::size_t i = 0; i < c["names"].size(); ++i)
+      for (const auto& p : report["parameters"])
+        if (p["name"] == c["names"][i]) {
+          idx.push_back(i);
+          head.push_back(c["names"][i].get<std::string>());
+        }
+    rows.clear();
+    for (const std::size_t i : idx) {
+      std::vector<std::string> r{c["names"][i].get<std::string>()};
+      for (const std::size_t k : idx) r.push_back(CellText(c["matrix"][i][k]));
+      rows.push_back(r);
+    }
+    h->Table(head, rows,
+             "correlations of the fitted parameters (with the per-point parameters: report.json, "
+             "/covariance/correlation)");
+  } else {
+    h->Note("no covariance: " + CellText(cov.value("message", Json())));
+  }
+}
+
+// The page's plots of each point (or why there are none).
+void PointPlotsSection(const Json& report, const calibration::Recipe& recipe,
+                       const calibration::StageResult* failed, bool no_plot, const std::string& dir,
+                       io::HtmlReport* h) {
+  h->Heading("Fit of each point");
+  if (no_plot) {
+    h->Note("no plots: the run was made with --no-plot");
+  } else if (failed) {
+    h->Note("no plots: the calibration failed");
+  } else if (!recipe.plots) {
+    h->Note("no plots: the recipe turns them off (/plots)");
+  } else {
+    for (const auto& p : report["operating_points"]) {
+      if (!p["plot"].is_string()) {
+        h->Note("plot not available: " + p["name"].get<std::string>());
+        continue;
+      }
+      const std::string png = p["plot"].get<std::string>();
+      h->Image(dir + png, png + ": " + p["name"].get<std::string>() + ", measured and fitted");
+      const std::string hr = png.substr(0, png.size() - 4) + "_heat_release.png";
+      if (std::filesystem::exists(dir + hr))
+        h->Image(dir + hr, hr + ": " + p["name"].get<std::string>() +
+                               ", apparent heat release and MFB, measured and model");
+    }
+  }
+}
+
 // report.html of a calibration: the verdict, the inputs, the per-point fit with its plots, the
 // parameters with sigma and their correlations, identifiability warnings and the stages.
 std::string CalibrationHtml(const Json& report, const calibration::Recipe& recipe,
@@ -123,46 +194,7 @@ std::string CalibrationHtml(const Json& report, const calibration::Recipe& recip
            "CA50 error [deg]", "combustion efficiency at EVO"},
           rows, "fit per operating point");
   io::MeasuredAndModelTable(&h, report["operating_points"]);
-  h.Heading("Parameters");
-  rows.clear();
-  for (const auto& p : report["parameters"])
-    rows.push_back({CellText(p["name"]), CellText(p["value"]), CellText(p["std_error"]),
-                    CellText(p["initial"]), CellText(p["lower"]), CellText(p["upper"]),
-                    CellText(p["at_bound"])});
-  h.Table({"parameter", "value", "sigma (std. error)", "initial", "lower", "upper", "at bound"},
-          rows, "fitted parameters (sigma from the covariance at the optimum)");
-  if (!report["nuisances"].empty()) {
-    rows.clear();
-    for (const auto& p : report["nuisances"])
-      rows.push_back({CellText(p["name"]), CellText(p.value("point", Json())), CellText(p["value"]),
-                      CellText(p["std_error"]), CellText(p["at_bound"])});
-    h.Table({"per-point parameter", "point", "value", "sigma", "at bound"}, rows,
-            "per-point (nuisance) parameters");
-  }
-  const Json& cov = report["covariance"];
-  if (cov.value("available", false) && cov.contains("correlation")) {
-    // The model parameters' block; the per-point parameters' rows are in report.json.
-    const Json& c = cov["correlation"];
-    std::vector<std::size_t> idx;
-    std::vector<std::string> head{""};
-    for (std::size_t i = 0; i < c["names"].size(); ++i)
-      for (const auto& p : report["parameters"])
-        if (p["name"] == c["names"][i]) {
-          idx.push_back(i);
-          head.push_back(c["names"][i].get<std::string>());
-        }
-    rows.clear();
-    for (const std::size_t i : idx) {
-      std::vector<std::string> r{c["names"][i].get<std::string>()};
-      for (const std::size_t k : idx) r.push_back(CellText(c["matrix"][i][k]));
-      rows.push_back(r);
-    }
-    h.Table(head, rows,
-            "correlations of the fitted parameters (with the per-point parameters: report.json, "
-            "/covariance/correlation)");
-  } else {
-    h.Note("no covariance: " + CellText(cov.value("message", Json())));
-  }
+  ParametersSection(report, &h);
   h.Heading("Warnings");
   std::vector<std::string> warnings;
   for (const auto& w : report["identifiability"]["warnings"]) warnings.push_back(w);
@@ -180,27 +212,7 @@ std::string CalibrationHtml(const Json& report, const calibration::Recipe& recip
   h.Table({"stage", "termination", "iterations", "initial cost", "final cost", "usable", "message"},
           rows);
   MultiStartTable(&h, report);
-  h.Heading("Fit of each point");
-  if (no_plot) {
-    h.Note("no plots: the run was made with --no-plot");
-  } else if (failed) {
-    h.Note("no plots: the calibration failed");
-  } else if (!recipe.plots) {
-    h.Note("no plots: the recipe turns them off (/plots)");
-  } else {
-    for (const auto& p : report["operating_points"]) {
-      if (!p["plot"].is_string()) {
-        h.Note("plot not available: " + p["name"].get<std::string>());
-        continue;
-      }
-      const std::string png = p["plot"].get<std::string>();
-      h.Image(dir + png, png + ": " + p["name"].get<std::string>() + ", measured and fitted");
-      const std::string hr = png.substr(0, png.size() - 4) + "_heat_release.png";
-      if (std::filesystem::exists(dir + hr))
-        h.Image(dir + hr, hr + ": " + p["name"].get<std::string>() +
-                              ", apparent heat release and MFB, measured and model");
-    }
-  }
+  PointPlotsSection(report, recipe, failed, no_plot, dir, &h);
   return h.ToString();
 }
 
