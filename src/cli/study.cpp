@@ -777,6 +777,77 @@ struct RunPlan {
   Json values;       // the table's parameter values (array by study.parameter_pointers)
 };
 
+// The page's key figures: each ensemble's spread of the figures.
+void EnsembleFiguresSection(const io::Study& st, const std::string& dir, io::HtmlReport* h) {
+  using io::CellText;
+  std::vector<std::vector<std::string>> rows;
+  h->Heading("Key figures");
+  for (const auto& d : st.designs) {
+    if (d.kind != "ensemble") continue;
+    const std::string path = dir + "ensembles/" + d.name + ".json";
+    if (!fs::is_regular_file(path)) continue;
+    const Json e = Json::parse(io::ReadFileToString(path));
+    if (!e.contains("kpis") || !e["kpis"].is_array()) continue;
+    // Per figure: the nominal run, the Monte Carlo statistics, the linearised estimate.
+    const std::vector<std::string> head{"figure",
+                                        "nominal",
+                                        "n",
+                                        "mean",
+                                        "std",
+                                        "q05",
+                                        "q50",
+                                        "q95",
+                                        "min",
+                                        "max",
+                                        "linearised std",
+                                        "linearised q05",
+                                        "linearised q95"};
+    rows.clear();
+    for (const auto& k : e["kpis"]) {
+      const Json mc = k.value("monte_carlo", Json::object());
+      const Json lin = k.value("linearised", Json::object());
+      auto cell = [](const Json& obj, const char* key) {
+        return obj.is_object() && obj.contains(key) ? CellText(obj[key]) : std::string();
+      };
+      rows.push_back({CellText(k.value("kpi", Json())), cell(k, "nominal"), cell(mc, "n"),
+                      cell(mc, "mean"), cell(mc, "std"), cell(mc, "q05"), cell(mc, "q50"),
+                      cell(mc, "q95"), cell(mc, "min"), cell(mc, "max"), cell(lin, "std"),
+                      cell(lin, "q05"), cell(lin, "q95")});
+    }
+    h->Table(head, rows, "ensemble " + d.name + ": spread of the figures");
+  }
+}
+
+// The page's table of the runs (the key columns of results.csv, the first 200 runs).
+void RunsSection(const io::Study& st, const Table& table, io::HtmlReport* h) {
+  using io::CellText;
+  std::vector<std::vector<std::string>> rows;
+  const bool transient = st.kind == io::StudyRunKind::kTransient;
+  std::vector<std::string> cols{"design", "run", "run_status"};
+  for (const auto& p : st.parameter_pointers) cols.push_back(p);
+  for (const char* k :
+       transient ? std::vector<const char*>{"speed_droop_pct", "min_speed_rpm", "final_speed_rpm",
+                                            "final_fuel_mg", "recovery_period_s", "stalled",
+                                            "within_windows"}
+                 : std::vector<const char*>{"imep_net_bar", "pmax_main_bar", "ca50_deg",
+                                            "indicated_efficiency", "bsfc_g_kwh"})
+    if (std::find(table.columns.begin(), table.columns.end(), k) != table.columns.end())
+      cols.push_back(k);
+  constexpr std::size_t kMaxRows = 200;
+  for (std::size_t r = 0; r < table.rows.size() && r < kMaxRows; ++r) {
+    std::vector<std::string> row;
+    for (const auto& c : cols) {
+      const Json* v = table.Get(r, c);
+      row.push_back(v ? CellText(*v) : "");
+    }
+    rows.push_back(row);
+  }
+  h->Table(cols, rows, "runs (every column in results.csv)");
+  if (table.rows.size() > kMaxRows)
+    h->Note("the first " + std::to_string(kMaxRows) + " of " + std::to_string(table.rows.size()) +
+            " runs; results.csv has them all");
+}
+
 // report.html of a study: the inputs, the counts, the failures, the table (its key columns) and
 // every picture the study drew.
 std::string StudyHtml(const io::Study& st, const StudyArgs& o, const Json& sj, const Table& table,
@@ -836,66 +907,8 @@ std::string StudyHtml(const io::Study& st, const StudyArgs& o, const Json& sj, c
                          "and run.log say what)");
     h.Warnings(warnings);
   }
-  h.Heading("Key figures");
-  for (const auto& d : st.designs) {
-    if (d.kind != "ensemble") continue;
-    const std::string path = dir + "ensembles/" + d.name + ".json";
-    if (!fs::is_regular_file(path)) continue;
-    const Json e = Json::parse(io::ReadFileToString(path));
-    if (!e.contains("kpis") || !e["kpis"].is_array()) continue;
-    // Per figure: the nominal run, the Monte Carlo statistics, the linearised estimate.
-    const std::vector<std::string> head{"figure",
-                                        "nominal",
-                                        "n",
-                                        "mean",
-                                        "std",
-                                        "q05",
-                                        "q50",
-                                        "q95",
-                                        "min",
-                                        "max",
-                                        "linearised std",
-                                        "linearised q05",
-                                        "linearised q95"};
-    rows.clear();
-    for (const auto& k : e["kpis"]) {
-      const Json mc = k.value("monte_carlo", Json::object());
-      const Json lin = k.value("linearised", Json::object());
-      auto cell = [](const Json& obj, const char* key) {
-        return obj.is_object() && obj.contains(key) ? CellText(obj[key]) : std::string();
-      };
-      rows.push_back({CellText(k.value("kpi", Json())), cell(k, "nominal"), cell(mc, "n"),
-                      cell(mc, "mean"), cell(mc, "std"), cell(mc, "q05"), cell(mc, "q50"),
-                      cell(mc, "q95"), cell(mc, "min"), cell(mc, "max"), cell(lin, "std"),
-                      cell(lin, "q05"), cell(lin, "q95")});
-    }
-    h.Table(head, rows, "ensemble " + d.name + ": spread of the figures");
-  }
-  const bool transient = st.kind == io::StudyRunKind::kTransient;
-  std::vector<std::string> cols{"design", "run", "run_status"};
-  for (const auto& p : st.parameter_pointers) cols.push_back(p);
-  for (const char* k :
-       transient ? std::vector<const char*>{"speed_droop_pct", "min_speed_rpm", "final_speed_rpm",
-                                            "final_fuel_mg", "recovery_period_s", "stalled",
-                                            "within_windows"}
-                 : std::vector<const char*>{"imep_net_bar", "pmax_main_bar", "ca50_deg",
-                                            "indicated_efficiency", "bsfc_g_kwh"})
-    if (std::find(table.columns.begin(), table.columns.end(), k) != table.columns.end())
-      cols.push_back(k);
-  rows.clear();
-  constexpr std::size_t kMaxRows = 200;
-  for (std::size_t r = 0; r < table.rows.size() && r < kMaxRows; ++r) {
-    std::vector<std::string> row;
-    for (const auto& c : cols) {
-      const Json* v = table.Get(r, c);
-      row.push_back(v ? CellText(*v) : "");
-    }
-    rows.push_back(row);
-  }
-  h.Table(cols, rows, "runs (every column in results.csv)");
-  if (table.rows.size() > kMaxRows)
-    h.Note("the first " + std::to_string(kMaxRows) + " of " + std::to_string(table.rows.size()) +
-           " runs; results.csv has them all");
+  EnsembleFiguresSection(st, dir, &h);
+  RunsSection(st, table, &h);
   h.Heading("Plots");
   if (!plots_flag) {
     h.Note("no plots: the run was made with --no-plot");
