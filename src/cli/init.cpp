@@ -296,11 +296,8 @@ Json Recipe(bool idi, double p_intake_bar) {
   return r;
 }
 
-}  // namespace
-
-int RunInit(const InitArgs& args, CommandResult* result) {
-  const InitArgs* o = &args;
-  // Every check before anything is written.
+// Every option's rule, before anything is written.
+void CheckInitOptions(const InitArgs* o) {
   for (const auto& [opt, v] :
        std::vector<std::pair<std::string, double>>{{"--bore-mm", o->bore},
                                                    {"--stroke-mm", o->stroke},
@@ -354,16 +351,11 @@ int RunInit(const InitArgs& args, CommandResult* result) {
     throw ConfigError("--out " + o->out +
                       ": the directory exists and is not empty; give another one, or --force "
                       "to write init's files into it (replacing files of the same names)");
+}
 
-  // The model, checked by the project's own loader, and its steady run.
-  std::vector<std::string> notes;
-  const Json model = ScaledModel(*o, &notes);
-  const std::string template_path = o->templ == "idi" ? kIdiTemplatePath : kDiTemplatePath;
-  const io::LoadedModel lm = io::ModelFromJson(model, "engine.json (written by idisim init)");
-  std::fprintf(stderr, "idisim init: %s from %s; running the model at %g rpm, %g mg/cycle\n",
-               o->name.c_str(), template_path.c_str(), o->speed,
-               At(model, "/operating_point/fuel_mg"));
-  const std::string model_text = io::JsonDocumentText(model);
+// The synthetic example trace of the new model (`trace`) and the measurement set that reads it.
+Json ExampleSet(const InitArgs* o, const Json& model, const io::LoadedModel& lm,
+                const std::string& model_text, SynthesizedTrace* trace) {
   SynthesisSpec spec;
   spec.speed_rpm = o->speed;
   spec.fuel_mg = At(model, "/operating_point/fuel_mg");
@@ -375,8 +367,8 @@ int RunInit(const InitArgs& args, CommandResult* result) {
   spec.trace_file = "example.csv";
   spec.model_label = "../engine.json";
   spec.model_sha256 = io::Sha256Hex(model_text);
-  const SynthesizedTrace trace = SynthesizeTrace(lm.model, spec);
-  Json set = trace.set;
+  *trace = SynthesizeTrace(lm.model, spec);
+  Json set = trace->set;
   set["name"] = o->name;
   set["description"] =
       "Measurement set of " + o->name +
@@ -388,6 +380,25 @@ int RunInit(const InitArgs& args, CommandResult* result) {
   set["points"][0]["description"] = "SYNTHETIC example (engine.json at " + Num(o->speed) +
                                     " rpm, " + Num(spec.fuel_mg) +
                                     " mg/cycle): replace with your own trace";
+  return set;
+}
+
+}  // namespace
+
+int RunInit(const InitArgs& args, CommandResult* result) {
+  const InitArgs* o = &args;
+  CheckInitOptions(o);
+  // The model, checked by the project's own loader, and its steady run.
+  std::vector<std::string> notes;
+  const Json model = ScaledModel(*o, &notes);
+  const std::string template_path = o->templ == "idi" ? kIdiTemplatePath : kDiTemplatePath;
+  const io::LoadedModel lm = io::ModelFromJson(model, "engine.json (written by idisim init)");
+  std::fprintf(stderr, "idisim init: %s from %s; running the model at %g rpm, %g mg/cycle\n",
+               o->name.c_str(), template_path.c_str(), o->speed,
+               At(model, "/operating_point/fuel_mg"));
+  const std::string model_text = io::JsonDocumentText(model);
+  SynthesizedTrace trace;
+  const Json set = ExampleSet(o, model, lm, model_text, &trace);
   // The first run's warnings (simulate's), on stderr and in README.md.
   const std::vector<std::string> warnings = engine::SteadyRunWarnings(
       lm.model.config.operating.fuel_kg, thermo::GasModel(lm.model.config.gas).StoichiometricAfr(),
