@@ -519,6 +519,37 @@ std::string ConvertHint(const std::string& label) {
          "\"Format versions\")";
 }
 
+// The fuel-pump map of the transient hardware: speeds, racks and one row of fuel per speed.
+void ReadPumpMap(Reader* r, Problems* pr, transient::Hardware* hardware) {
+  std::vector<double> speeds, racks, fuel;
+  std::vector<std::size_t> rows;
+  const bool ok = r->NumberArray(kPumpSpeeds, units::kRadSPerRpm, &speeds) &&
+                  r->NumberArray(kPumpRacks, units::kMPerMm, &racks) &&
+                  r->NumberArray(kPumpFuel, units::kKgPerMg, &fuel, &rows);
+  if (ok) {
+    // One row per speed, each with one value per rack: a ragged map whose total still matches
+    // would shift values between rows.
+    std::size_t ragged = rows.size();
+    for (std::size_t i = 0; i < rows.size() && ragged == rows.size(); ++i)
+      if (rows[i] != racks.size()) ragged = i;
+    if (rows.size() != speeds.size()) {
+      pr->Add(kPumpFuel, std::string(kPumpFuel) + ": violated constraint " +
+                             std::to_string(speeds.size()) + " rows of " +
+                             std::to_string(racks.size()) + " values (speeds x racks), got " +
+                             std::to_string(rows.size()) + " rows");
+    } else if (ragged < rows.size()) {
+      const std::string row = std::string(kPumpFuel) + "/" + std::to_string(ragged);
+      pr->Add(row, row + ": violated constraint " + std::to_string(racks.size()) +
+                       " values (one per rack of " + kPumpRacks + "), got " +
+                       std::to_string(rows[ragged]) + " (the row of speed " +
+                       Num(speeds[ragged] / units::kRadSPerRpm) + " rpm)");
+    } else {
+      hardware->pump = governor::PumpMap{speeds, racks, fuel};
+      if (auto e = governor::Validate(hardware->pump)) pr->Add("/fuel_pump", "/fuel_pump: " + *e);
+    }
+  }
+}
+
 LoadedModel ParseModel(const Json& j, const std::string& label, const SetOrigins* origins,
                        bool require_hardware) {
   Problems pr(label, origins);
@@ -603,36 +634,7 @@ LoadedModel ParseModel(const Json& j, const std::string& label, const SetOrigins
   VisitLoadedFields(out, [&](double& v, const FieldInfo& f) {
     if (!UnderBad(f.Pointer(), bad)) r.Scalar(v, f);
   });
-  if (out.hardware) {
-    std::vector<double> speeds, racks, fuel;
-    std::vector<std::size_t> rows;
-    const bool ok = r.NumberArray(kPumpSpeeds, units::kRadSPerRpm, &speeds) &&
-                    r.NumberArray(kPumpRacks, units::kMPerMm, &racks) &&
-                    r.NumberArray(kPumpFuel, units::kKgPerMg, &fuel, &rows);
-    if (ok) {
-      // One row per speed, each with one value per rack: a ragged map whose total still matches
-      // would shift values between rows.
-      std::size_t ragged = rows.size();
-      for (std::size_t i = 0; i < rows.size() && ragged == rows.size(); ++i)
-        if (rows[i] != racks.size()) ragged = i;
-      if (rows.size() != speeds.size()) {
-        pr.Add(kPumpFuel, std::string(kPumpFuel) + ": violated constraint " +
-                              std::to_string(speeds.size()) + " rows of " +
-                              std::to_string(racks.size()) + " values (speeds x racks), got " +
-                              std::to_string(rows.size()) + " rows");
-      } else if (ragged < rows.size()) {
-        const std::string row = std::string(kPumpFuel) + "/" + std::to_string(ragged);
-        pr.Add(row, row + ": violated constraint " + std::to_string(racks.size()) +
-                        " values (one per rack of " + kPumpRacks + "), got " +
-                        std::to_string(rows[ragged]) + " (the row of speed " +
-                        Num(speeds[ragged] / units::kRadSPerRpm) + " rpm)");
-      } else {
-        out.hardware->pump = governor::PumpMap{speeds, racks, fuel};
-        if (auto e = governor::Validate(out.hardware->pump))
-          pr.Add("/fuel_pump", "/fuel_pump: " + *e);
-      }
-    }
-  }
+  if (out.hardware) ReadPumpMap(&r, &pr, &*out.hardware);
   pr.ThrowIfAny();
   CheckCrossFields(out, r);
   pr.ThrowIfAny();
