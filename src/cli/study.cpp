@@ -1027,6 +1027,309 @@ void ReadRunResult(const fs::path& dir, bool transient, RunRecord* rec) {
   }
 }
 
+// The study's table (one row per run, in the study's order) and what it counts.
+struct StudyTable {
+  Table table;
+  std::vector<std::size_t> table_row;  ///< the table's row of each run
+  int failed = 0, resumed = 0;
+  Json failures = Json::array();
+  std::vector<std::string> warnings;
+};
+
+// The table of the runs' records: their design, status, parameter values and summary figures,
+// and whether they lie inside the study's windows. A window whose figure no complete run has is a
+// warning (printed).
+StudyTable BuildStudyTable(const io::Study& st, const std::vector<RunPlan>& plans,
+                           const std::vector<RunRecord>& recs) {
+  const int n = static_cast<int>(st.runs.size());
+  StudyTable t;
+  t.table_row.resize(st.runs.size());
+  // Window figures that some complete run has, and the figure names of the runs (for a
+  // suggestion when a window names a figure no run has).
+  std::set<std::string> window_figures_seen;
+  std::vector<std::string> figure_names;
+  for (int i = 0; i < n; ++i) {
+    const io::StudyRun& r = st.runs[i];
+    const RunRecord& rec = recs[i];
+    std::vector<std::pair<std::string, Json>> row{
+        {"design", Json(r.design)},
+        {"run", Json(r.name)},
+        {"run_status", Json(rec.complete ? "complete" : "failed")},
+        {"exit_code", Json(rec.exit_code)}};
+    for (std::size_t k = 0; k < st.parameter_pointers.size(); ++k)
+      row.emplace_back(st.parameter_pointers[k], plans[i].values[k]);
+    if (rec.complete && !rec.summary.empty()) {
+      const auto figures = SummaryFigures(Json::parse(rec.summary));
+      for (const auto& kv : figures) row.push_back(kv);
+      for (const auto& kv : figures) {
+        if (kv.second.is_number()) window_figures_seen.insert(kv.first);
+        if (figure_names.size() < figures.size()) figure_names.push_back(kv.first);
+      }
+      if (!st.windows.empty()) {
+        bool inside = true;
+        double worst = 0;
+        for (const auto& [k, lohi] : st.windows) {
+          const auto it = std::find_if(figures.begin(), figures.end(),
+                                       [&](const auto& f) { return f.first == k; });
+          const double w_lo = lohi.first, w_hi = lohi.second;
+          if (it == figures.end() || !it->second.is_number()) {
+            inside = false;
+            worst = kNaN;
+            continue;
+          }
+          const double v = it->second.get<double>();
+          inside = inside && w_lo <= v && v <= w_hi;
+          worst = std::max(worst, std::fabs(v - 0.5 * (w_lo + w_hi)) / (0.5 * (w_hi - w_lo)));
+        }
+        row.emplace_back("within_windows", Json(inside));
+        row.emplace_back("worst_window_ratio", io::NumberOrNull(worst));
+      }
+    } else {
+      ++t.failed;
+      t.failures.push_back(
+          {{"run", r.design + "/" + r.name}, {"exit_code", rec.exit_code}, {"error", rec.error}});
+    }
+    t.resumed += rec.resumed ? 1 : 0;
+    t.table_row[i] = t.table.rows.size();
+    t.table.Add(row);
+  }
+  // A window whose figure no complete run has is a misspelling or a figure of another kind
+  // of run: every row is outside it. Say so, with the nearest figure.
+  for (const auto& [k, lohi] : st.windows) {
+    if (figure_names.empty() || window_figures_seen.count(k)) continue;
+    const std::string hint = io::Suggest(k, figure_names);
+    t.warnings.push_back("/windows/" + k + ": no run has the figure " + k +
+                         (hint.empty() ? "" : " (did you mean " + hint + "?)") +
+                         "; within_windows is false for every run");
+    std::fprintf(stderr, "idisim study: warning: %s\n", t.warnings.back().c_str());
+  }
+  return t;
+}
+
+// Each design's outputs (sweeps' tables and plots, ensembles' statistics and bands), the plots
+// drawn on `jobs` threads; study.json's /designs with every design's files.
+Json DesignOutputs(const io::Study& st, const std::vector<RunRecord>& recs, const Table& table,
+                   const std::vector<std::size_t>& table_row, int jobs, Outputs* out_ptr) {
+  Outputs& out = *out_ptr;
+  Json designs = Json::array();
+  for (const auto& d : st.designs) {
+    out.current = static_cast<int>(designs.size());
+    if (d.kind == "sweep") SweepOutputs(st, d, recs, table, table_row, &out);
+    if (d.kind == "ensemble") {
+      io::EnsureDirectory(out.dir + "ensembles");
+      EnsembleOutputs(st, d, recs, table, table_row, &out);
+    }
+    Json dj;
+    dj["name"] = d.name;
+    dj["kind"] = d.kind;
+    dj["pointers"] = d.pointers;
+    dj["runs"] = d.runs.size();
+    if (d.seed) dj["seed"] = *d.seed;
+    designs.push_back(dj);
+  }
+  out.RunPlots(jobs);
+  for (std::size_t k = 0; k < st.designs.size(); ++k) {
+    std::vector<std::string> files;
+    for (const auto& [owner, name] : out.owned)
+      if (owner == static_cast<int>(k)) files.push_back(name);
+    designs[k]["outputs"] = files;
+  }
+  return designs;
+}
+
+// study.json.
+Json StudyJson(const io::Study& st, const StudyArgs* o, const StudyTable& t, const Json& designs,
+               int jobs, int ranks, double wall) {
+  const bool transient = st.kind == io::StudyRunKind::kTransient;
+  const int n = static_cast<int>(st.runs.size());
+  Json sj;
+  sj["name"] = st.name;
+  sj["description"] = st.description;
+  sj["study_file"] = o->study;
+  sj["study_sha256"] = io::Sha256File(o->study);
+  sj["kind"] = transient ? "transient" : "simulate";
+  sj["runs"] = n;
+  sj["runs_resumed"] = t.resumed;
+  sj["runs_failed"] = t.failed;
+  sj["failures"] = t.failures;
+  sj["warnings"] = t.warnings;
+  sj["jobs"] = jobs;
+  sj["mpi_ranks"] = ranks;
+  sj["timing"] = {{"wall_s", wall}};
+  sj["designs"] = designs;
+  sj["parameter_columns"] = st.parameter_pointers;
+  sj["table"] =
+      "results.csv and results.json: one row per run (design, run, run_status, "
+      "exit_code, the value of every pointer the study varies, and every summary "
+      "figure of the run but its timing); the run's files are in runs/<design>/<run>/";
+  sj["idisim_version"] = IDISIM_VERSION;
+  sj["git_revision"] = io::GitRevision();
+  return sj;
+}
+
+// One run of the study in its hidden folder `part`: the command line it is (`args`, the --out value
+// at `out_at`), run as a child process (isolate) or on this thread. Returns its exit code.
+int RunOne(const io::Study& st, const io::StudyRun& r, const std::string& exe, bool isolate,
+           bool plot, const fs::path& part, std::vector<std::string>* args, std::size_t* out_at) {
+  const bool transient = st.kind == io::StudyRunKind::kTransient;
+  *args = {exe, transient ? "transient" : "simulate"};
+  if (transient) {
+    args->push_back(r.scenario);
+    if (!r.model.empty()) args->insert(args->end(), {"--model", r.model});
+    if (!r.cylinder_model.empty())
+      args->insert(args->end(), {"--cylinder-model", r.cylinder_model});
+  } else {
+    args->push_back(r.model);
+  }
+  for (const auto& s : r.sets) args->insert(args->end(), {"--set", s});
+  *out_at = args->size() + 1;
+  args->insert(args->end(), {"--out", part.string()});
+  if (!plot) args->push_back("--no-plot");
+  if (transient && st.per_degree) args->push_back("--per-degree");
+  int rc = 0;
+  if (isolate) {
+    rc = Spawn(*args, (part / "run.log").string());
+  } else if (transient) {
+    TransientArgs a;
+    a.scenario = r.scenario;
+    a.model = r.model;
+    a.cylinder_model = r.cylinder_model;
+    a.sets = r.sets;
+    a.out = part.string();
+    a.no_plot = !plot;
+    a.per_degree = st.per_degree;
+    rc = RunHere([&] { return RunTransient(a); }, (part / "run.log").string());
+  } else {
+    SimulateArgs a;
+    a.model = r.model;
+    a.sets = r.sets;
+    a.out = part.string();
+    a.no_plot = !plot;
+    rc = RunHere([&] { return RunSimulate(a); }, (part / "run.log").string());
+  }
+  return rc;
+}
+
+// What every run of a study shares.
+struct RunContext {
+  const StudyArgs* o = nullptr;
+  const io::Study* st = nullptr;
+  const std::vector<std::string>* hash = nullptr;  ///< each run's input hash
+  std::string exe;
+  bool plot = false, transient = false;
+  int rank = 0;
+};
+
+// Run i of the study: resumed when a complete result of the same inputs is in place, else run in
+// a hidden folder that is recorded (run.json) and moved into place; a run that cannot be recorded
+// (a full disk) leaves no folder.
+RunRecord ExecuteRun(const RunContext& c, int i) {
+  const io::StudyRun& r = c.st->runs[i];
+  RunRecord rec;
+  rec.index = i;
+  rec.rank = c.rank;
+  fs::path part;  // the run's hidden folder, until it is moved into place
+  try {
+    std::error_code ec;
+    const fs::path ddir = fs::path(c.o->out) / "runs" / r.design;
+    const fs::path final_dir = ddir / r.name;
+    // A complete result of the same inputs: not rerun.
+    if (!c.o->force && fs::is_regular_file(final_dir / "run.json", ec)) {
+      try {
+        const Json rj = Json::parse(io::ReadFileToString((final_dir / "run.json").string()));
+        if (rj.value("status", "") == "complete" && rj.value("input_hash", "") == (*c.hash)[i] &&
+            fs::is_regular_file(final_dir / "summary.json", ec)) {
+          rec.resumed = true;
+          rec.complete = true;
+          rec.exit_code = rj.value("exit_code", 0);
+          ReadRunResult(final_dir, c.transient, &rec);
+          return rec;
+        }
+      } catch (const std::exception&) {  // unreadable: run it again
+      }
+    }
+    fs::create_directories(ddir, ec);
+    const std::string tag = std::to_string(c.rank) + "-" + std::to_string(::getpid());
+    part = ddir / ("." + r.name + ".part-" + tag);
+    fs::remove_all(part, ec);
+    if (!fs::create_directories(part, ec))
+      throw Error(part.string() + ": cannot create: " + ec.message());
+    std::vector<std::string> args;
+    std::size_t out_at = 0;
+    const int rc = RunOne(*c.st, r, c.exe, c.o->isolate, c.plot, part, &args, &out_at);
+    rec.exit_code = rc;
+    rec.complete = (rc == 0 || rc == 3) && fs::is_regular_file(part / "summary.json", ec);
+    Json rj;
+    rj["study_file"] = c.st->path;
+    rj["design"] = r.design;
+    rj["run"] = r.name;
+    rj["status"] = rec.complete ? "complete" : "failed";
+    rj["exit_code"] = rc;
+    rj["input_hash"] = (*c.hash)[i];
+    rj["rank"] = c.rank;
+    args[out_at] = final_dir.string();
+    args[0] = "idisim";
+    rj["command"] = args;
+    io::WriteFileAtomic((part / "run.json").string(), rj.dump(2) + "\n");
+    // Into place: the old directory aside, the new one in, the old one removed.
+    const fs::path old = ddir / ("." + r.name + ".old-" + tag);
+    if (fs::exists(final_dir, ec)) {
+      fs::remove_all(old, ec);
+      fs::rename(final_dir, old, ec);
+      if (ec) throw Error(final_dir.string() + ": cannot move aside: " + ec.message());
+    }
+    fs::rename(part, final_dir, ec);
+    if (ec) throw Error(final_dir.string() + ": cannot move into place: " + ec.message());
+    fs::remove_all(old, ec);
+    if (rec.complete)
+      ReadRunResult(final_dir, c.transient, &rec);
+    else
+      rec.error = Tail(io::ReadFileToString((final_dir / "run.log").string()), 3);
+  } catch (const std::exception& e) {
+    rec.complete = false;
+    rec.error = e.what();
+    // A run that could not be recorded (a full disk) leaves no half-written folder: it is
+    // simply not there, and the next study runs it.
+    std::error_code ec;
+    if (!part.empty()) fs::remove_all(part, ec);
+  }
+  return rec;
+}
+
+// Rank 0 after the runs: the table, the designs' outputs, study.json and report.html, committed
+// together; the console line. Returns the exit code.
+int FinishStudy(const StudyArgs* o, const io::Study& st, const std::vector<RunPlan>& plans,
+                const std::vector<RunRecord>& recs, int jobs, int ranks, bool run_plots_flag,
+                std::chrono::steady_clock::time_point t0, io::OutputStage* stage,
+                CommandResult* result) {
+  const int n = static_cast<int>(st.runs.size());
+  const StudyTable t = BuildStudyTable(st, plans, recs);
+  const Table& table = t.table;
+  const int failed = t.failed, resumed = t.resumed;
+  Outputs out;
+  out.dir = stage->dir();
+  out.plots = run_plots_flag;
+  io::EnsureDirectory(out.dir + "plots");
+  out.Write("results.csv", table.Csv());
+  out.Write("results.json", table.Records().dump(2) + "\n");
+  const Json designs = DesignOutputs(st, recs, table, t.table_row, jobs, &out);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const Json sj = StudyJson(st, o, t, designs, jobs, ranks, wall);
+  io::WriteFileAtomic(out.dir + "study.json", sj.dump(2) + "\n");
+  io::WriteFileAtomic(out.dir + "report.html",
+                      StudyHtml(st, *o, sj, table, out.dir, out.files, run_plots_flag));
+  stage->Commit();
+  if (result) {
+    result->exit_code = failed > 0 ? 3 : 0;
+    result->out = o->out;
+    result->documents.emplace("study.json", sj);
+    result->documents.emplace("results.json", table.Records());
+  }
+  std::fprintf(stderr, "idisim study: %d runs (%d resumed, %d failed) in %.1f s; %sresults.csv\n",
+               n, resumed, failed, wall, (o->out + "/").c_str());
+  return failed > 0 ? 3 : 0;
+}
+
 }  // namespace
 
 int RunStudy(const StudyArgs& study_args, CommandResult* result) {
@@ -1091,113 +1394,15 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
         w.size > 1 ? (" on each of " + std::to_string(w.size) + " MPI ranks").c_str() : "");
   const std::string exe = !o->isolate || !o->idisim_exe.empty() ? o->idisim_exe : SelfExe();
 
-  auto read_result = [&](const fs::path& dir, RunRecord* rec) {
-    ReadRunResult(dir, transient, rec);
-  };
-  auto execute = [&](int i) -> RunRecord {
-    const io::StudyRun& r = st.runs[i];
-    RunRecord rec;
-    rec.index = i;
-    rec.rank = w.rank;
-    fs::path part;  // the run's hidden folder, until it is moved into place
-    try {
-      std::error_code ec;
-      const fs::path ddir = fs::path(o->out) / "runs" / r.design;
-      const fs::path final_dir = ddir / r.name;
-      // A complete result of the same inputs: not rerun.
-      if (!o->force && fs::is_regular_file(final_dir / "run.json", ec)) {
-        try {
-          const Json rj = Json::parse(io::ReadFileToString((final_dir / "run.json").string()));
-          if (rj.value("status", "") == "complete" && rj.value("input_hash", "") == hash[i] &&
-              fs::is_regular_file(final_dir / "summary.json", ec)) {
-            rec.resumed = true;
-            rec.complete = true;
-            rec.exit_code = rj.value("exit_code", 0);
-            read_result(final_dir, &rec);
-            return rec;
-          }
-        } catch (const std::exception&) {  // unreadable: run it again
-        }
-      }
-      fs::create_directories(ddir, ec);
-      const std::string tag = std::to_string(w.rank) + "-" + std::to_string(::getpid());
-      part = ddir / ("." + r.name + ".part-" + tag);
-      fs::remove_all(part, ec);
-      if (!fs::create_directories(part, ec))
-        throw Error(part.string() + ": cannot create: " + ec.message());
-      std::vector<std::string> args{exe, transient ? "transient" : "simulate"};
-      if (transient) {
-        args.push_back(r.scenario);
-        if (!r.model.empty()) args.insert(args.end(), {"--model", r.model});
-        if (!r.cylinder_model.empty())
-          args.insert(args.end(), {"--cylinder-model", r.cylinder_model});
-      } else {
-        args.push_back(r.model);
-      }
-      for (const auto& s : r.sets) args.insert(args.end(), {"--set", s});
-      const std::size_t out_at = args.size() + 1;
-      args.insert(args.end(), {"--out", part.string()});
-      if (!plot) args.push_back("--no-plot");
-      if (transient && st.per_degree) args.push_back("--per-degree");
-      int rc = 0;
-      if (o->isolate) {
-        rc = Spawn(args, (part / "run.log").string());
-      } else if (transient) {
-        TransientArgs a;
-        a.scenario = r.scenario;
-        a.model = r.model;
-        a.cylinder_model = r.cylinder_model;
-        a.sets = r.sets;
-        a.out = part.string();
-        a.no_plot = !plot;
-        a.per_degree = st.per_degree;
-        rc = RunHere([&] { return RunTransient(a); }, (part / "run.log").string());
-      } else {
-        SimulateArgs a;
-        a.model = r.model;
-        a.sets = r.sets;
-        a.out = part.string();
-        a.no_plot = !plot;
-        rc = RunHere([&] { return RunSimulate(a); }, (part / "run.log").string());
-      }
-      rec.exit_code = rc;
-      rec.complete = (rc == 0 || rc == 3) && fs::is_regular_file(part / "summary.json", ec);
-      Json rj;
-      rj["study_file"] = st.path;
-      rj["design"] = r.design;
-      rj["run"] = r.name;
-      rj["status"] = rec.complete ? "complete" : "failed";
-      rj["exit_code"] = rc;
-      rj["input_hash"] = hash[i];
-      rj["rank"] = w.rank;
-      args[out_at] = final_dir.string();
-      args[0] = "idisim";
-      rj["command"] = args;
-      io::WriteFileAtomic((part / "run.json").string(), rj.dump(2) + "\n");
-      // Into place: the old directory aside, the new one in, the old one removed.
-      const fs::path old = ddir / ("." + r.name + ".old-" + tag);
-      if (fs::exists(final_dir, ec)) {
-        fs::remove_all(old, ec);
-        fs::rename(final_dir, old, ec);
-        if (ec) throw Error(final_dir.string() + ": cannot move aside: " + ec.message());
-      }
-      fs::rename(part, final_dir, ec);
-      if (ec) throw Error(final_dir.string() + ": cannot move into place: " + ec.message());
-      fs::remove_all(old, ec);
-      if (rec.complete)
-        read_result(final_dir, &rec);
-      else
-        rec.error = Tail(io::ReadFileToString((final_dir / "run.log").string()), 3);
-    } catch (const std::exception& e) {
-      rec.complete = false;
-      rec.error = e.what();
-      // A run that could not be recorded (a full disk) leaves no half-written folder: it is
-      // simply not there, and the next study runs it.
-      std::error_code ec;
-      if (!part.empty()) fs::remove_all(part, ec);
-    }
-    return rec;
-  };
+  RunContext ctx;
+  ctx.o = o;
+  ctx.st = &st;
+  ctx.hash = &hash;
+  ctx.exe = exe;
+  ctx.plot = plot;
+  ctx.transient = transient;
+  ctx.rank = w.rank;
+  auto execute = [&](int i) { return ExecuteRun(ctx, i); };
   std::unique_ptr<Progress> progress;
   if (root) progress = std::make_unique<Progress>(n, o->quiet);
   std::optional<io::JsonFileCache> run_cache;  // in-process runs read the same few files
@@ -1209,139 +1414,7 @@ int RunStudy(const StudyArgs& study_args, CommandResult* result) {
   std::exception_ptr failure;  // rank 0's, after the other ranks have been told (no hang)
   if (root) try {
       progress->Final();
-      // The table: one row per run, in the study's order.
-      Table table;
-      std::vector<std::size_t> table_row(st.runs.size());
-      int failed = 0, resumed = 0;
-      Json failures = Json::array();
-      // Window figures that some complete run has, and the figure names of the runs (for a
-      // suggestion when a window names a figure no run has).
-      std::set<std::string> window_figures_seen;
-      std::vector<std::string> figure_names;
-      for (int i = 0; i < n; ++i) {
-        const io::StudyRun& r = st.runs[i];
-        const RunRecord& rec = recs[i];
-        std::vector<std::pair<std::string, Json>> row{
-            {"design", Json(r.design)},
-            {"run", Json(r.name)},
-            {"run_status", Json(rec.complete ? "complete" : "failed")},
-            {"exit_code", Json(rec.exit_code)}};
-        for (std::size_t k = 0; k < st.parameter_pointers.size(); ++k)
-          row.emplace_back(st.parameter_pointers[k], plans[i].values[k]);
-        if (rec.complete && !rec.summary.empty()) {
-          const auto figures = SummaryFigures(Json::parse(rec.summary));
-          for (const auto& kv : figures) row.push_back(kv);
-          for (const auto& kv : figures) {
-            if (kv.second.is_number()) window_figures_seen.insert(kv.first);
-            if (figure_names.size() < figures.size()) figure_names.push_back(kv.first);
-          }
-          if (!st.windows.empty()) {
-            bool inside = true;
-            double worst = 0;
-            for (const auto& [k, lohi] : st.windows) {
-              const auto it = std::find_if(figures.begin(), figures.end(),
-                                           [&](const auto& f) { return f.first == k; });
-              const double w_lo = lohi.first, w_hi = lohi.second;
-              if (it == figures.end() || !it->second.is_number()) {
-                inside = false;
-                worst = kNaN;
-                continue;
-              }
-              const double v = it->second.get<double>();
-              inside = inside && w_lo <= v && v <= w_hi;
-              worst = std::max(worst, std::fabs(v - 0.5 * (w_lo + w_hi)) / (0.5 * (w_hi - w_lo)));
-            }
-            row.emplace_back("within_windows", Json(inside));
-            row.emplace_back("worst_window_ratio", io::NumberOrNull(worst));
-          }
-        } else {
-          ++failed;
-          failures.push_back({{"run", r.design + "/" + r.name},
-                              {"exit_code", rec.exit_code},
-                              {"error", rec.error}});
-        }
-        resumed += rec.resumed ? 1 : 0;
-        table_row[i] = table.rows.size();
-        table.Add(row);
-      }
-      // A window whose figure no complete run has is a misspelling or a figure of another kind
-      // of run: every row is outside it. Say so, with the nearest figure.
-      std::vector<std::string> study_warnings;
-      for (const auto& [k, lohi] : st.windows) {
-        if (figure_names.empty() || window_figures_seen.count(k)) continue;
-        const std::string hint = io::Suggest(k, figure_names);
-        study_warnings.push_back("/windows/" + k + ": no run has the figure " + k +
-                                 (hint.empty() ? "" : " (did you mean " + hint + "?)") +
-                                 "; within_windows is false for every run");
-        std::fprintf(stderr, "idisim study: warning: %s\n", study_warnings.back().c_str());
-      }
-      Outputs out;
-      out.dir = stage->dir();
-      out.plots = run_plots_flag;
-      io::EnsureDirectory(out.dir + "plots");
-      out.Write("results.csv", table.Csv());
-      out.Write("results.json", table.Records().dump(2) + "\n");
-      Json designs = Json::array();
-      for (const auto& d : st.designs) {
-        out.current = static_cast<int>(designs.size());
-        if (d.kind == "sweep") SweepOutputs(st, d, recs, table, table_row, &out);
-        if (d.kind == "ensemble") {
-          io::EnsureDirectory(out.dir + "ensembles");
-          EnsembleOutputs(st, d, recs, table, table_row, &out);
-        }
-        Json dj;
-        dj["name"] = d.name;
-        dj["kind"] = d.kind;
-        dj["pointers"] = d.pointers;
-        dj["runs"] = d.runs.size();
-        if (d.seed) dj["seed"] = *d.seed;
-        designs.push_back(dj);
-      }
-      out.RunPlots(jobs);
-      for (std::size_t k = 0; k < st.designs.size(); ++k) {
-        std::vector<std::string> files;
-        for (const auto& [owner, name] : out.owned)
-          if (owner == static_cast<int>(k)) files.push_back(name);
-        designs[k]["outputs"] = files;
-      }
-      const double wall =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      Json sj;
-      sj["name"] = st.name;
-      sj["description"] = st.description;
-      sj["study_file"] = o->study;
-      sj["study_sha256"] = io::Sha256File(o->study);
-      sj["kind"] = transient ? "transient" : "simulate";
-      sj["runs"] = n;
-      sj["runs_resumed"] = resumed;
-      sj["runs_failed"] = failed;
-      sj["failures"] = failures;
-      sj["warnings"] = study_warnings;
-      sj["jobs"] = jobs;
-      sj["mpi_ranks"] = w.size;
-      sj["timing"] = {{"wall_s", wall}};
-      sj["designs"] = designs;
-      sj["parameter_columns"] = st.parameter_pointers;
-      sj["table"] =
-          "results.csv and results.json: one row per run (design, run, run_status, "
-          "exit_code, the value of every pointer the study varies, and every summary "
-          "figure of the run but its timing); the run's files are in runs/<design>/<run>/";
-      sj["idisim_version"] = IDISIM_VERSION;
-      sj["git_revision"] = io::GitRevision();
-      io::WriteFileAtomic(out.dir + "study.json", sj.dump(2) + "\n");
-      io::WriteFileAtomic(out.dir + "report.html",
-                          StudyHtml(st, *o, sj, table, out.dir, out.files, run_plots_flag));
-      stage->Commit();
-      if (result) {
-        result->exit_code = failed > 0 ? 3 : 0;
-        result->out = o->out;
-        result->documents.emplace("study.json", sj);
-        result->documents.emplace("results.json", table.Records());
-      }
-      std::fprintf(stderr,
-                   "idisim study: %d runs (%d resumed, %d failed) in %.1f s; %sresults.csv\n", n,
-                   resumed, failed, wall, (o->out + "/").c_str());
-      rc = failed > 0 ? 3 : 0;
+      rc = FinishStudy(o, st, plans, recs, jobs, w.size, run_plots_flag, t0, stage.get(), result);
     } catch (const Error& e) {
       // Nothing of the study's own outputs is in place (they commit together); the runs that
       // completed are, each in its own folder, and a second run resumes them. The same error
