@@ -83,6 +83,15 @@ foreach(mode positive negative)
   set_tests_properties("${name}" PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
 
+# The edges' function-length rule (issue 26; docs/architecture.md): no function in io/, cli/ or
+# python/ over 120 lines.
+add_test(NAME "style: no function in io/, cli/ or python/ is over 120 lines"
+  COMMAND bash -c "command -v python3 >/dev/null || { echo 'SKIPPED: no python3' >&2; exit 77; }; exec python3 \"$0\" \"$@\""
+    ${CMAKE_SOURCE_DIR}/scripts/function_lengths.py --max 120 ${CMAKE_SOURCE_DIR}/src/io
+    ${CMAKE_SOURCE_DIR}/src/cli ${CMAKE_SOURCE_DIR}/src/python)
+set_tests_properties("style: no function in io/, cli/ or python/ is over 120 lines"
+  PROPERTIES SKIP_RETURN_CODE 77)
+
 # The MPI variant of idisim study (-DIDISIM_WITH_MPI=ON, docs/studies.md): two ranks under mpirun.
 if(IDISIM_WITH_MPI)
   add_test(NAME "study under mpirun with two ranks gives the table of one process"
