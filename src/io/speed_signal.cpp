@@ -10,6 +10,7 @@
 #include "core/errors.h"
 #include "core/units.h"
 #include "io/files.h"
+#include "io/json.h"
 #include "io/text.h"
 
 namespace idisim::io {
@@ -41,6 +42,12 @@ calibration::SpeedSignal LoadSpeedSignal(const std::string& path) {
   RequireRegularFile(path, "speed signal");
   RequireFileSizeAtMost(path, kMaxBytes, "speed signal");
   const std::string text = ReadFileToString(path);
+  // Another of idisim's files (a model given where the signal goes) is named as such.
+  const std::size_t first = text.find_first_not_of(" \t\r\n");
+  if (first != std::string::npos && text[first] == '{') {
+    const Json j = Json::parse(text, nullptr, /*allow_exceptions=*/false);
+    if (!j.is_discarded()) RefuseOtherFileKind(j, path, "speed signal");
+  }
   const auto fail = [&](std::size_t line, const std::string& msg) -> void {
     throw DataError(path + ": line " + std::to_string(line) + ": " + msg);
   };

@@ -135,6 +135,10 @@ TEST_CASE("diagnose: a file that is not a speed signal exits 2 naming the file a
        "line 4: time_s = 0.0005: violated constraint times ascending"},
       {"crank_angle_deg,speed_rpm\n0,1500\n1,-3\n",
        "line 3: speed_rpm = -3: violated constraint 0 < speed_rpm"},
+      // Another of idisim's files where the signal goes.
+      {"{\"geometry\": {}, \"combustion\": {}}\n",
+       "this is a model file (read by idisim simulate, calibrate's /model, a scenario's /model), "
+       "not a speed signal file"},
   };
   int k = 0;
   for (const auto& c : cases) {
