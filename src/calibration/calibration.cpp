@@ -1270,11 +1270,12 @@ PointMetrics Calibrator::Metrics(const PointRun& pr) const {
   if (pr.use_pre) p_pre_model.resize(n, kNaN);
   double ss = 0, ss_pre = 0, cost = 0;
   for (size_t i = 0; i < n; ++i) {
-    const double e = p_model[i] - p_meas[i];
+    const double e = SampleResidual(p_model[i], d.main.At(d.sample_phi[i] + tdc), peg, 1.0);
     ss += e * e;
     cost += 0.5 * std::pow(e * d.w_main[i], 2);
     if (pr.use_pre) {
-      const double ep = p_pre_model[i] - p_pre_meas[i];
+      const double ep =
+          SampleResidual(p_pre_model[i], d.pre.At(d.sample_phi[i] + tdc), peg_pre, 1.0);
       ss_pre += ep * ep;
       cost += 0.5 * std::pow(ep * d.w_pre[i], 2);
     }

@@ -183,7 +183,7 @@ bool PointCostFunction::Evaluate(double const* const* parameters, double* residu
     double f, df;
     d_->main.At(d_->sample_phi[i] + tdc, &f, &df);
     const double w = d_->w_main[i];
-    residuals[i] = (pm[i] - f - peg) * w;
+    residuals[i] = SampleResidual(pm[i], f, peg, w);
     if (j_peg) j_peg[i] = -w * units::kPaPerBar;
     if (j_peg_pre) j_peg_pre[i] = 0.0;
     if (j_tdc) j_tdc[i] = -w * df * units::kRadPerDeg;
@@ -193,7 +193,7 @@ bool PointCostFunction::Evaluate(double const* const* parameters, double* residu
       double f, df;
       d_->pre.At(d_->sample_phi[i] + tdc, &f, &df);
       const double w = d_->w_pre[i];
-      residuals[n + i] = (pp[i] - f - peg_pre) * w;
+      residuals[n + i] = SampleResidual(pp[i], f, peg_pre, w);
       if (j_peg) j_peg[n + i] = shares ? -w * units::kPaPerBar : 0.0;
       if (j_peg_pre) j_peg_pre[n + i] = -w * units::kPaPerBar;
       if (j_tdc) j_tdc[n + i] = -w * df * units::kRadPerDeg;

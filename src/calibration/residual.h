@@ -214,6 +214,15 @@ engine::CycleState<T> LiveInitialState(const ClosedCycleSetup& s) {
   return y;
 }
 
+/// The residual of one sample, the one formula of the functor, the analytic Jacobian's cost
+/// function and the reported fit figures: the model pressure less the measured one, which is the
+/// trace's value `trace` at the sample's angle plus the TDC offset, plus the peg; times the
+/// sample's weight √w/σ (1 for the unweighted error in Pa).
+template <typename T>
+T SampleResidual(const T& model, const T& trace, const T& peg, double weight) {
+  return (model - trace - peg) * weight;
+}
+
 /// The measured-side nuisances of a point: the pegging offsets of both traces [Pa] and the TDC
 /// offset [rad], from the inputs `v` (file units) where they are free, else the fixed values; the
 /// prechamber trace shares the main peg unless it has its own. `k_*` (optional) receive the
@@ -316,16 +325,13 @@ class PointResidual {
     const Nuisances<T> nu = NuisancesOf(*d_, v);
     const T &peg = nu.peg, &peg_pre = nu.peg_pre, &tdc = nu.tdc;
     const size_t n = d_->sample_phi.size();
-    for (size_t i = 0; i < n; ++i) {
-      const T meas = d_->main.At(T(d_->sample_phi[i]) + tdc) + peg;
-      residuals[i] = (pm[i] - meas) * d_->w_main[i];
-    }
-    if (!d_->w_pre.empty()) {
-      for (size_t i = 0; i < n; ++i) {
-        const T meas = d_->pre.At(T(d_->sample_phi[i]) + tdc) + peg_pre;
-        residuals[n + i] = (pp[i] - meas) * d_->w_pre[i];
-      }
-    }
+    for (size_t i = 0; i < n; ++i)
+      residuals[i] =
+          SampleResidual(pm[i], d_->main.At(T(d_->sample_phi[i]) + tdc), peg, d_->w_main[i]);
+    if (!d_->w_pre.empty())
+      for (size_t i = 0; i < n; ++i)
+        residuals[n + i] =
+            SampleResidual(pp[i], d_->pre.At(T(d_->sample_phi[i]) + tdc), peg_pre, d_->w_pre[i]);
     for (int i = 0; i < d_->NumResiduals(); ++i)
       if (!std::isfinite(Value(residuals[i]))) return false;
     return true;
