@@ -404,9 +404,12 @@ void SweepOutputs(const io::Study& st, const io::StudyDesign& d, const std::vect
   std::vector<Trace> traces;
   std::vector<std::string> labels;
   std::size_t rows = 0;
+  std::map<std::string, int> seen;  // column names unique (the plot script names them)
   for (std::size_t k : d.runs) {
     traces.push_back(recs[k].complete ? ParseTrace(recs[k].trace) : Trace{});
-    labels.push_back(SafeColumn(st.runs[k].label));
+    std::string label = SafeColumn(st.runs[k].label);
+    if (seen[label]++) label += "_" + std::to_string(seen[label]);
+    labels.push_back(label);
     if (!traces.back().col.empty()) rows = std::max(rows, traces.back().col[0].size());
   }
   std::string head;
@@ -442,15 +445,16 @@ void SweepOutputs(const io::Study& st, const io::StudyDesign& d, const std::vect
                    PlotHead(base + "_overlay.png", tr ? 900 : 600) + "set multiplot layout " +
                    (tr ? "2" : "1") + ",1 title " + io::GnuplotQuoted(title) +
                    "\nset grid\nset key outside right\n";
-  const int nc = static_cast<int>(cols.size());
+  // Each run's columns by name: its x column and its column `ycol` of `cols`.
+  auto column = [&](std::size_t r, std::size_t c) {
+    return io::GnuplotQuoted(labels[r] + "_" + (tr && c == 2 ? fuel_name : cols[c]));
+  };
   auto curves = [&](int ycol) {
     std::string s = "plot ";
-    for (std::size_t r = 0; r < traces.size(); ++r) {
-      const int x = static_cast<int>(r) * nc + 1;
-      s += std::string(r ? ", " : "") + "'" + base + "_traces.csv' using " + std::to_string(x) +
-           ":" + std::to_string(x + ycol) + " with lines lw 2 title " +
+    for (std::size_t r = 0; r < traces.size(); ++r)
+      s += std::string(r ? ", " : "") + "'" + base + "_traces.csv' using " + column(r, 0) + ":" +
+           column(r, static_cast<std::size_t>(ycol)) + " with lines lw 2 title " +
            io::GnuplotQuoted(st.runs[d.runs[r]].label);
-    }
     return s + "\n";
   };
   if (tr) {
@@ -488,7 +492,8 @@ void SweepOutputs(const io::Study& st, const io::StudyDesign& d, const std::vect
     kt.Add(row);
   }
   out->Write("plots/" + base + "_kpi.csv", kt.Csv());
-  const std::string xt = numeric ? "" : ":xtic(2)";
+  // Columns by name: the parameter, the first two figures, the runs' labels as tics.
+  const std::string xt = numeric ? "" : ":xtic(stringcolumn('label'))";
   std::string kg = "# gnuplot script written by idisim study; data: " + base + "_kpi.csv\n" +
                    PlotHead(base + "_kpi.png", 500) + "set multiplot layout 1,2 title " +
                    io::GnuplotQuoted(title) + "\nset grid\nset key off\nset xlabel " +
@@ -498,7 +503,8 @@ void SweepOutputs(const io::Study& st, const io::StudyDesign& d, const std::vect
                                {"IMEP net [bar]", "p_max main chamber [bar]"}};
   for (int p = 0; p < 2; ++p)
     kg += std::string("set ylabel '") + ylabels[tr ? 0 : 1][p] + "'\nplot '" + base +
-          "_kpi.csv' using 3:" + std::to_string(4 + p) + xt +
+          "_kpi.csv' using " + io::GnuplotQuoted(d.pointers[0]) + ":" +
+          io::GnuplotQuoted(kpis[static_cast<std::size_t>(p)]) + xt +
           " with linespoints lw 2 pt 7 ps 1.2\n";
   kg += "unset multiplot\n";
   out->Plot("plots/", base + "_kpi.gp", kg, base + "_kpi.png");

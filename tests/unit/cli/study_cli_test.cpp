@@ -15,6 +15,7 @@
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <string>
 #include <thread>
 
@@ -136,6 +137,15 @@ TEST_CASE("study: a sweep gives the same table with one and two threads and resu
     CHECK(fs::exists(dir / "a" / "plots" / f));
   CHECK_FALSE(fs::exists(dir / "b" / "plots" / "final_load_overlay.png"));  // --no-plot
   CHECK(fs::exists(dir / "b" / "plots" / "final_load_overlay.gp"));
+  // Every plot script names its columns (a numbered column breaks when a table gains one).
+  for (const auto& e : fs::directory_iterator(dir / "a" / "plots"))
+    if (e.path().extension() == ".gp") {
+      INFO(e.path().string());
+      CHECK_FALSE(std::regex_search(Read(e.path()), std::regex("using [0-9$]")));
+    }
+  CHECK(Read(dir / "a" / "plots" / "load_type_kpi.gp")
+            .find("using '/load/type':'speed_droop_pct':xtic(stringcolumn('label'))") !=
+        std::string::npos);
   const std::string traces = Read(dir / "a" / "plots" / "final_load_traces.csv");
   CHECK(traces.rfind("0.45_cycle,0.45_speed_rpm,0.45_fuel_mg,0.6_cycle,", 0) == 0);
   const auto sj = Json::parse(Read(dir / "a" / "study.json"));
