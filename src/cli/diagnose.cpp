@@ -277,12 +277,11 @@ int RunSynthesizeSpeed(const SynthesizeSpeedArgs& args, CommandResult* result) {
   if (!(o->inertia_kg_m2 > 0 && o->inertia_kg_m2 < 1e4))
     throw ConfigError("--inertia-kg-m2 = " + io::FormatG(o->inertia_kg_m2, 10) +
                       ": violated constraint 0 < inertia_kg_m2 < 10000");
-  if (o->teeth != 0 &&
-      (o->teeth < 8 || o->teeth > 1000 || o->missing < 0 || o->missing >= o->teeth / 2))
+  if (!transient::ValidWheel(transient::Wheel{o->teeth, o->missing}))
     throw ConfigError("--teeth " + std::to_string(o->teeth) + " --missing " +
-                      std::to_string(o->missing) +
-                      ": violated constraint 8 <= teeth <= 1000, 0 <= missing < teeth / 2 (or "
-                      "--teeth 0: an encoder's angular speed every degree)");
+                      std::to_string(o->missing) + ": violated constraint " +
+                      transient::kWheelRule +
+                      " (or --teeth 0: an encoder's angular speed every degree)");
   if (o->cycles < 1 || o->cycles > 1000)
     throw ConfigError("--cycles " + std::to_string(o->cycles) + ": violated constraint 1..1000");
   if (!(o->noise_pct >= 0 && o->noise_pct < 10) || !(o->tooth_error_deg >= 0) ||

@@ -23,6 +23,11 @@ bool ParseInt(const std::string& s, int* v) {
 
 }  // namespace
 
+bool ValidWheel(const Wheel& w) {
+  return w.encoder() ||
+         (w.teeth >= 8 && w.teeth <= 1000 && w.missing >= 0 && w.missing < w.teeth / 2);
+}
+
 Wheel ParseWheel(const std::string& spec, const std::string& what) {
   if (spec == "encoder") return Wheel{0, 0};
   const std::size_t dash = spec.find('-');
@@ -32,9 +37,8 @@ Wheel ParseWheel(const std::string& spec, const std::string& what) {
   if (!ok)
     throw ConfigError(what + " \"" + spec +
                       "\": expected TEETH-MISSING (e.g. 60-2, 36-1), TEETH or \"encoder\"");
-  if (w.teeth < 8 || w.teeth > 1000 || w.missing < 0 || w.missing >= w.teeth / 2)
-    throw ConfigError(what + " \"" + spec +
-                      "\": violated constraint 8 <= teeth <= 1000, 0 <= missing < teeth / 2");
+  if (w.encoder() || !ValidWheel(w))  // "0" is no wheel: the encoder is spelled out
+    throw ConfigError(what + " \"" + spec + "\": violated constraint " + kWheelRule);
   return w;
 }
 

@@ -16,6 +16,10 @@ struct Wheel {
   bool encoder() const { return teeth == 0; }
 };
 
+/// The rule a wheel meets (8 <= teeth <= 1000, 0 <= missing < teeth / 2; or an encoder).
+inline constexpr const char* kWheelRule = "8 <= teeth <= 1000, 0 <= missing < teeth / 2";
+bool ValidWheel(const Wheel& w);
+
 /// "60-2", "36-1", "60" (no gap) or "encoder". Throws ConfigError naming `what` and the rule
 /// (8 <= teeth <= 1000, 0 <= missing < teeth / 2).
 Wheel ParseWheel(const std::string& spec, const std::string& what);
