@@ -1260,22 +1260,29 @@ PointMetrics Calibrator::Metrics(const PointRun& pr) const {
   std::vector<double> p_model, p_pre_model;
   pm.feasible = pr.functor->Model(v, &p_model, &p_pre_model);
   const size_t n = d.sample_phi.size();
-  std::vector<double> p_meas(n), p_pre_meas;
-  for (size_t i = 0; i < n; ++i) p_meas[i] = d.main.At(d.sample_phi[i] + tdc) + peg;
+  // The traces at the samples (the TDC offset applied) and with the peg: the measured pressures.
+  std::vector<double> trace(n), p_meas(n), trace_pre, p_pre_meas;
+  for (size_t i = 0; i < n; ++i) {
+    trace[i] = d.main.At(d.sample_phi[i] + tdc);
+    p_meas[i] = trace[i] + peg;
+  }
   if (pr.use_pre) {
+    trace_pre.resize(n);
     p_pre_meas.resize(n);
-    for (size_t i = 0; i < n; ++i) p_pre_meas[i] = d.pre.At(d.sample_phi[i] + tdc) + peg_pre;
+    for (size_t i = 0; i < n; ++i) {
+      trace_pre[i] = d.pre.At(d.sample_phi[i] + tdc);
+      p_pre_meas[i] = trace_pre[i] + peg_pre;
+    }
   }
   p_model.resize(n, kNaN);
   if (pr.use_pre) p_pre_model.resize(n, kNaN);
   double ss = 0, ss_pre = 0, cost = 0;
   for (size_t i = 0; i < n; ++i) {
-    const double e = SampleResidual(p_model[i], d.main.At(d.sample_phi[i] + tdc), peg, 1.0);
+    const double e = SampleResidual(p_model[i], trace[i], peg, 1.0);
     ss += e * e;
     cost += 0.5 * std::pow(e * d.w_main[i], 2);
     if (pr.use_pre) {
-      const double ep =
-          SampleResidual(p_pre_model[i], d.pre.At(d.sample_phi[i] + tdc), peg_pre, 1.0);
+      const double ep = SampleResidual(p_pre_model[i], trace_pre[i], peg_pre, 1.0);
       ss_pre += ep * ep;
       cost += 0.5 * std::pow(ep * d.w_pre[i], 2);
     }

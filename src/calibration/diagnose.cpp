@@ -17,6 +17,7 @@
 
 #include "core/errors.h"
 #include "core/units.h"
+#include "transient/wheel_signal.h"
 
 namespace idisim::calibration {
 namespace {
@@ -177,11 +178,11 @@ SpeedSignal ModelSignal(const multicyl::SpeedRipple& ripple, int teeth, int miss
     return s;
   }
   s.intervals = true;
-  const double pitch = 2.0 * kPi / teeth;
+  // The same edges as a wheel's signal file (transient::WheelEdges; the first edge of the next
+  // cycle closes it).
   std::vector<double> edges;
-  for (int rev = 0; rev < 2 * cycles; ++rev)
-    for (int t = 0; t < teeth - missing; ++t) edges.push_back(rev * 2.0 * kPi + t * pitch);
-  edges.push_back(2.0 * cycles * 2.0 * kPi);  // the first edge of the next cycle closes it
+  for (const auto& e : transient::WheelEdges(transient::Wheel{teeth, missing}, cycles))
+    edges.push_back(e.angle_rad);
   for (std::size_t j = 0; j + 1 < edges.size(); ++j) {
     s.from_rad.push_back(edges[j]);
     s.to_rad.push_back(edges[j + 1]);

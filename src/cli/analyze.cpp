@@ -597,8 +597,7 @@ Json AnalysePoint(AnalyzeRun* run, std::size_t ip) {
   const analysis::Settings s = PointSettings(o, eng, op);
   const bool two =
       s.use_prechamber && !mp.p_pre_pa.empty() && eng.geometry.prechamber_volume_m3 > 0;
-  std::string base = io::SafeFileName(mp.name);
-  if (run->used[base]++) base += "_" + std::to_string(run->used[base]);
+  const std::string base = io::UniqueName(io::SafeFileName(mp.name), &run->used);
   const std::size_t ncyc = mp.cycle_p_main_pa.size();
   std::fprintf(stderr, "idisim analyze: point %zu/%zu %s: %zu cycle%s × %zu samples\n", ip + 1,
                set.points.size(), mp.name.c_str(), ncyc, ncyc == 1 ? "" : "s", mp.theta_rad.size());

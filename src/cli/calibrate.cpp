@@ -228,8 +228,7 @@ std::vector<std::string> PointPlots(const calibration::CalibrationResult& r,
   std::vector<std::string> pngs, bases;
   std::map<std::string, int> used;
   for (const auto& p : r.points) {
-    std::string base = io::SafeFileName(p.name);
-    if (used[base]++) base += "_" + std::to_string(used[base]);
+    const std::string base = io::UniqueName(io::SafeFileName(p.name), &used);
     bases.push_back(base);
   }
   // Apparent heat release and MFB of measured and model by the same analysis (docs/analysis.md).

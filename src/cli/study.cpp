@@ -407,9 +407,7 @@ void SweepOutputs(const io::Study& st, const io::StudyDesign& d, const std::vect
   std::map<std::string, int> seen;  // column names unique (the plot script names them)
   for (std::size_t k : d.runs) {
     traces.push_back(recs[k].complete ? ParseTrace(recs[k].trace) : Trace{});
-    std::string label = SafeColumn(st.runs[k].label);
-    if (seen[label]++) label += "_" + std::to_string(seen[label]);
-    labels.push_back(label);
+    labels.push_back(io::UniqueName(SafeColumn(st.runs[k].label), &seen));
     if (!traces.back().col.empty()) rows = std::max(rows, traces.back().col[0].size());
   }
   std::string head;

@@ -95,7 +95,7 @@ std::size_t CheckSynthesisOptions(const SynthesizeArgs* o) {
   return static_cast<std::size_t>(m_long);
 }
 
-// Writes both files or neither or neither: each is written in full under a temporary name first (a
+// Writes both files or neither: each is written in full under a temporary name first (a
 // full disk fails here, and both temporaries go), then both are renamed into place (no space
 // needed; only a kill between the two renames could pair the new trace with an old set file).
 void WriteTraceAndSet(const fs::path& out, const fs::path& set_path, const std::string& csv,
@@ -123,8 +123,6 @@ void WriteTraceAndSet(const fs::path& out, const fs::path& set_path, const std::
                 ": cannot move the written trace and set file into place: " + ec.message());
   }
 }
-
-}  // namespace
 
 // The measurement set that reads the synthetic file (offsets deliberately not corrected: that is
 // the calibration's job), with the provenance of the trace.
@@ -210,6 +208,8 @@ Json SyntheticSet(const engine::EngineModel& model, const SynthesisSpec& spec, s
 
   return set;
 }
+
+}  // namespace
 
 SynthesizedTrace SynthesizeTrace(const engine::EngineModel& model, const SynthesisSpec& spec) {
   using namespace units;

@@ -485,7 +485,7 @@ std::string TransientHtml(const TransientArgs* o, const io::LoadedScenario& ls,
                           const std::string& dir) {
   io::HtmlReport h("idisim transient: " + ls.scenario.name);
   h.Status(std::string("stop reason: ") + r.stop_reason + (r.stalled ? " (stalled)" : "") +
-               (r.diverged ? " (diverged)" : ""),
+               (r.diverged ? " (diverged)" : "") + (r.cannot_start ? " (cannot start)" : ""),
            !r.diverged && !r.cannot_start && !r.stalled && r.converged);
   h.Heading("Inputs");
   std::string overrides;

@@ -269,8 +269,7 @@ Json PointEntry(const ValidateArgs* o, const calibration::CalibrationResult& r, 
     *met += ok ? 1 : 0;
   }
   jp["meets_targets"] = p.motored ? Json(nullptr) : Json(ok);
-  std::string base = io::SafeFileName(p.name);
-  if ((*used)[base]++) base += "_" + std::to_string((*used)[base]);
+  const std::string base = io::UniqueName(io::SafeFileName(p.name), used);
   jp["plot"] = nullptr;
   if (plots) {
     io::EnsureDirectory(dir + "plots");

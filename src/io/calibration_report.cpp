@@ -326,6 +326,15 @@ void AppendTraceInputs(const engine::MeasurementSet& set, std::vector<InputFile>
       if (seen.insert(f).second) inputs->push_back({"trace", f, Sha256File(f)});
 }
 
+std::string UniqueName(const std::string& base, std::map<std::string, int>* used) {
+  int& n = (*used)[base];
+  if (n++ == 0) return base;
+  std::string name = base + "_" + std::to_string(n);
+  while (used->count(name)) name = base + "_" + std::to_string(++n);
+  (*used)[name] = 1;
+  return name;
+}
+
 std::vector<std::string> PathsOf(const std::vector<InputFile>& inputs) {
   std::vector<std::string> paths;
   for (const auto& f : inputs) paths.push_back(f.path);

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdio>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -68,5 +69,8 @@ std::string PointPlotScript(const calibration::PointMetrics& p, const std::strin
                             const std::string& png_name, const std::string& role = "");
 /// A file-name-safe version of a point name.
 std::string SafeFileName(const std::string& name);
+/// `base`, or `base_2`, `base_3`, … when `used` already holds it: a name not given before (the
+/// names given are counted in `used`), e.g. for the files of points with the same safe name.
+std::string UniqueName(const std::string& base, std::map<std::string, int>* used);
 
 }  // namespace idisim::io

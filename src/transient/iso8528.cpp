@@ -37,8 +37,10 @@ Iso8528Grade GradeIso8528(const TransientResult& r, double initial_fraction,
     g.reason = "the load does not change";
     return g;
   }
-  if (r.stalled || r.diverged) {
-    g.reason = r.stalled ? "the engine stalled" : "the run diverged";
+  if (r.stalled || r.diverged || r.cannot_start) {
+    g.reason = r.stalled    ? "the engine stalled"
+               : r.diverged ? "the run diverged"
+                            : "the run could not start (no positive full-load torque)";
     return g;
   }
   if (!r.converged || r.cycles.size() < 2) {

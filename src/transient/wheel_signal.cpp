@@ -97,7 +97,8 @@ WheelSignal SampleWheel(const AngleTimeRecord& r, const Wheel& wheel, int cycles
   const int whole = static_cast<int>(std::floor((r.last_angle() - first) / kCycle + 1e-12));
   if (whole < 1) return s;
   s.cycles = cycles == 0 ? whole : std::min(cycles, whole);
-  s.from_rad = first + (whole - s.cycles) * kCycle;
+  // The first whole cycle's TDC lies at or after the record's start (rounding aside).
+  s.from_rad = std::max(first + (whole - s.cycles) * kCycle, r.first_angle());
   const double end = std::min(s.from_rad + s.cycles * kCycle, r.last_angle());
   s.start_time_s = r.TimeAt(s.from_rad);
   s.end_time_s = r.TimeAt(end);

@@ -7,9 +7,11 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <stdexcept>
 #include <string>
 
+#include "io/calibration_report.h"
 #include "io/files.h"
 
 namespace {
@@ -108,4 +110,14 @@ TEST_CASE("FillTemplate replaces each placeholder of the template once, never in
         "set title '%PRE_P% %TITLE%'\nplot , 'f' using 1:4");
   // Order of the fields does not matter.
   CHECK(FillTemplate("%B%-%A%", {{"%A%", "1"}, {"%B%", "%A%"}}) == "%A%-1");
+}
+
+TEST_CASE("UniqueName gives every name once, also when a suffixed one is taken", "[io]") {
+  std::map<std::string, int> used;
+  CHECK(idisim::io::UniqueName("x", &used) == "x");
+  CHECK(idisim::io::UniqueName("x_2", &used) == "x_2");
+  CHECK(idisim::io::UniqueName("x", &used) == "x_3");  // x_2 is taken
+  CHECK(idisim::io::UniqueName("x", &used) == "x_4");
+  CHECK(idisim::io::UniqueName("y", &used) == "y");
+  CHECK(idisim::io::UniqueName("y", &used) == "y_2");
 }
