@@ -657,6 +657,7 @@ bool Calibrator::LiveSetup(int k, const std::vector<double>& v, ClosedCycleSetup
   engine::SteadyOptions so;
   so.record_trace = false;
   so.cycle_start_rad = d.setup.grid.front();
+  so.fixed_steps = true;  // enters the residual
   so.initial_state = &pr.live_warm;
   so.initial_exhaust_products_fraction = pr.live_warm_y_ex;
   const engine::SteadyResult res = engine::RunSteady(m, so);
@@ -697,6 +698,7 @@ void Calibrator::RefreshReference(PointRun* pr, bool initial) {
   engine::SteadyOptions so;
   so.record_trace = false;
   so.cycle_start_rad = pr->data->setup.grid.front();
+  so.fixed_steps = true;  // the reference of the fixed-grid closed-cycle residual
   const engine::SteadyResult res = engine::RunSteady(p, so);
   bool finite = std::isfinite(res.summary.imep_net_pa);
   for (double v : res.ivc_state) finite = finite && std::isfinite(v);

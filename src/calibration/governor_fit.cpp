@@ -99,7 +99,9 @@ struct Problem {
         if (!steady[i]) {
           engine::EngineModel m = PointModel(p, recipe.points[i]);
           ++*simulations;
-          steady[i].emplace(engine::RunSteady(m), m);
+          engine::SteadyOptions so;
+          so.fixed_steps = true;  // a fit target: smooth in the constants
+          steady[i].emplace(engine::RunSteady(m, so), m);
         }
         return SteadyQuantity(steady[i]->first, steady[i]->second, name);
       }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "cli/commands.h"
@@ -34,10 +35,20 @@ double TimeCycles(const engine::EngineModel& pd, const engine::CycleState<double
   for (int i = 0; i < engine::kStateSize; ++i) y[i] = T(y0[i]);
   const auto cond = engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
                                            p.operating.fuel_kg, 0.0);
+  // Error-controlled steps for double when the model asks for them (Jets, as in calibrations,
+  // always step on the fixed grid).
+  const double rtol = std::is_same_v<T, double> ? p.numerics.step_tolerance : 0.0;
   const auto t0 = Clock::now();
   for (int c = 0; c < cycles; ++c) {
     engine::ResetForNewCycle(&y);
-    engine::IntegrateCycle(model, cond, grid, &y, [](int, double, const auto&, const auto&) {});
+    auto none = [](int, double, const auto&, const auto&) {};
+    if constexpr (std::is_same_v<T, double>) {
+      if (rtol > 0) {
+        engine::IntegrateCycleAdaptive(model, cond, grid, rtol, &y, none);
+        continue;
+      }
+    }
+    engine::IntegrateCycle(model, cond, grid, &y, none);
   }
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -101,17 +112,22 @@ Runner RegisterBench(CLI::App& app) {
     const int jet_cycles = std::max(1, o->cycles / 50);
     const double t_jet =
         best([&](int c) { return TimeCycles<ceres::Jet<double, 8>>(em, y0, c); }, jet_cycles);
-    // Accuracy against a 4x finer step.
+    // Accuracy against a 4x finer fixed step (CA50 needs the recorded trace).
     engine::EngineModel fine = em;
     fine.config.numerics.step_rad = p.numerics.step_rad / 4.0;
     fine.config.numerics.coarse_step_rad = p.numerics.coarse_step_rad / 4.0;
-    const engine::SteadyResult rf = engine::RunSteady(fine, opt);
+    fine.config.numerics.step_tolerance = 0.0;
+    engine::SteadyOptions rec;
+    const engine::SteadyResult rf = engine::RunSteady(fine, rec);
+    const engine::SteadyResult rr = engine::RunSteady(em, rec);
     const auto rel = [](double a, double b) { return std::fabs(a - b) / std::fabs(b); };
     io::Json j;
     j["model"] = p.name;
     j["step_deg"] = units::RadToDeg(p.numerics.step_rad);
     j["coarse_step_deg"] = units::RadToDeg(p.numerics.coarse_step_rad);
-    j["steps_per_cycle"] = engine::CycleGrid(p).size() - 1;
+    j["step_tolerance"] = p.numerics.step_tolerance;
+    j["steps_per_cycle"] = rr.summary.steps_per_cycle;
+    j["steps_rejected_per_cycle"] = rr.summary.steps_rejected;
     j["timing"] = "best of 5 repetitions, one core";
     j["cycles_per_second_double"] = reps_cycles / t_double;
     j["cycles_per_second_jet8"] = jet_cycles / t_jet;
@@ -125,6 +141,11 @@ Runner RegisterBench(CLI::App& app) {
         io::NumberOrNull(rel(ref.summary.pmax_main_pa, rf.summary.pmax_main_pa));
     j["imep_rel_error_vs_fine"] =
         io::NumberOrNull(rel(ref.summary.imep_net_pa, rf.summary.imep_net_pa));
+    j["ca50_deg"] = io::NumberOrNull(units::RadToDeg(rr.summary.ca50_rad));
+    j["ca50_error_deg_vs_fine"] =
+        io::NumberOrNull(units::RadToDeg(rr.summary.ca50_rad - rf.summary.ca50_rad));
+    j["trapped_mass_rel_error_vs_fine"] =
+        io::NumberOrNull(rel(rr.summary.trapped_mass_kg, rf.summary.trapped_mass_kg));
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   };

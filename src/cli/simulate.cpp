@@ -241,7 +241,14 @@ Json SimulateSummary(const SimulateArgs* o, const io::LoadedModel& m,
   j["cycles_simulated"] = s.cycles_simulated;
   j["steady_tolerance"] = p.numerics.steady_tolerance;
   j["step_deg"] = RadToDeg(s.step_rad);
-  j["integrator"] = "ROS2 (Rosenbrock-W, order 2), fixed step";
+  if (s.adaptive_steps) {
+    j["integrator"] = "ROS2 (Rosenbrock-W, order 2), error-controlled steps";
+    j["step_tolerance"] = p.numerics.step_tolerance;
+    j["steps_per_cycle"] = s.steps_per_cycle;
+    j["steps_rejected_per_cycle"] = s.steps_rejected;
+  } else {
+    j["integrator"] = "ROS2 (Rosenbrock-W, order 2), fixed step";
+  }
   j["timing"] = {{"wall_s", wall}};
   Json inputs;
   inputs["model_file"] = o->model;

@@ -96,6 +96,8 @@ SteadyResult RunSteady(const EngineModel& m, const SteadyOptions& opt) {
   SteadySummary& s = res.summary;
   s.step_rad = p.numerics.step_rad;
   s.steps_per_cycle = n;
+  const bool adaptive = p.numerics.step_tolerance > 0 && !opt.fixed_steps;
+  s.adaptive_steps = adaptive;
   s.cycles_to_converge = -1;
   double prev_imep = kNaN;
   double total_release = 0;
@@ -165,7 +167,14 @@ SteadyResult RunSteady(const EngineModel& m, const SteadyOptions& opt) {
         res.trace.push_back(row);
       }
     };
-    IntegrateCycle(model, cond, grid, &y, obs);
+    if (adaptive) {
+      AdaptiveStepStats st;
+      IntegrateCycleAdaptive(model, cond, grid, p.numerics.step_tolerance, &y, obs, &st);
+      s.steps_per_cycle = st.accepted;
+      s.steps_rejected = st.rejected;
+    } else {
+      IntegrateCycle(model, cond, grid, &y, obs);
+    }
     total_release = y[kCombMain] + y[kCombPre];
     const double vs = g.SweptVolume();
     const double imep = y[kWork] / vs;

@@ -137,19 +137,52 @@ class CycleStepper {
   const CycleMemory<T>& memory() const { return mem_; }
   const T& k1_factor() const { return mem_.k1_factor; }
 
+  /// What a step changes besides the state (the memory and where the cycle is): saved before a
+  /// trial step of the error-controlled integration and restored if the step is rejected.
+  struct Checkpoint {
+    CycleMemory<T> mem;
+    bool sampled = false, started = false;
+  };
+  Checkpoint Save() const { return Checkpoint{mem_, sampled_, started_}; }
+  void Restore(const Checkpoint& c) {
+    mem_ = c.mem;
+    sampled_ = c.sampled;
+    started_ = c.started;
+  }
+
   /// One ROS2 step from phi to phi + h.
   void Step(double phi, double h, CycleState<T>* y) {
-    const auto& inj = model_.config().injection;
     if (!started_) Start(phi, *y);
+    CycleState<T> f0;
+    CycleJacobian<T> jac;
+    model_.Rhs(phi, *y, cond_, mem_, &f0, &jac, nullptr);
+    numerics::WoodburySolver<T, kStateSize, kMaxJacobianTerms> w;
+    StepFrom(phi, h, y, f0, jac, &w);
+  }
+
+  /// f(φ, y) and its low-rank Jacobian with the memory in force (the first call of a cycle takes
+  /// the IVC state, as the first Step does).
+  void Evaluate(double phi, const CycleState<T>& y, CycleState<T>* f, CycleJacobian<T>* jac) {
+    if (!started_) Start(phi, y);
+    jac->Reset();
+    model_.Rhs(phi, y, cond_, mem_, f, jac, nullptr);
+  }
+
+  /// One ROS2 step from phi to phi + h from f0 = f(φ, y) and its Jacobian (Evaluate); the step's
+  /// factored W is left in `w` (numerics::Ros2StepFrom).
+  void StepFrom(double phi, double h, CycleState<T>* y, const CycleState<T>& f0,
+                const CycleJacobian<T>& jac,
+                numerics::WoodburySolver<T, kStateSize, kMaxJacobianTerms>* w) {
+    const auto& inj = model_.config().injection;
     const double soi = cond_.injection.start_rad;
     const bool scale_smd = inj.smd_scaling && cond_.fuel_kg > 0;
     const bool crosses = !sampled_ && scale_smd && soi < phi + h && soi >= phi - 1e-12;
     T rho0 = T(0.0);
     if (crosses) rho0 = Density(phi, *y);
-    auto rhs = [&](double ph, const CycleState<T>& s, CycleState<T>* dy, CycleJacobian<T>* jac) {
-      model_.Rhs(ph, s, cond_, mem_, dy, jac, nullptr);
+    auto rhs = [&](double ph, const CycleState<T>& s, CycleState<T>* dy, CycleJacobian<T>* jc) {
+      model_.Rhs(ph, s, cond_, mem_, dy, jc, nullptr);
     };
-    numerics::Ros2Step<T, kStateSize, kMaxJacobianTerms>(rhs, phi, h, y);
+    numerics::Ros2StepFrom<T, kStateSize, kMaxJacobianTerms>(rhs, phi, h, y, f0, jac, w);
     if (crosses) {
       // ρ_g at the start of injection, interpolated within the step (keeps the K1 factor
       // second-order accurate in h). The preparation rate in this first step is negligible
@@ -218,6 +251,177 @@ T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond, double
   std::vector<double> grid(n + 1);
   for (int i = 0; i <= n; ++i) grid[i] = phi0 + i * h;
   return IntegrateCycle(model, cond, grid, y, std::forward<Obs>(obs));
+}
+
+/// What the error-controlled integration of one cycle did.
+struct AdaptiveStepStats {
+  int accepted = 0;         ///< accepted steps
+  int rejected = 0;         ///< rejected trial steps (each one more step's work)
+  double min_step_rad = 0;  ///< smallest accepted step that was not cut by an event [rad]
+  double max_step_rad = 0;  ///< largest accepted step [rad]
+};
+
+/// Limits of the error-controlled steps [rad]: the step never exceeds kMaxAdaptiveStepRad, so the
+/// valve-lift and flow shapes between events are always sampled; below kMinAdaptiveStepRad a step
+/// is accepted whatever its error estimate (a diverging cycle still ends, and is reported so by
+/// its non-finite state).
+constexpr double kMaxAdaptiveStepRad = 6.0 * kPi / 180.0;
+constexpr double kMinAdaptiveStepRad = 1e-3 * kPi / 180.0;
+constexpr double kFirstAdaptiveStepRad = 1.0 * kPi / 180.0;
+
+/// The angles inside (phi0, phi0 + 4π) that an error-controlled step lands on exactly, sorted:
+/// where the valve lifts start, change law (1/6 and 5/6 of the event) and end, and the dynamic
+/// start of injection (the rate starts as (φ − φ_s)^n, and the spray's density is sampled there).
+inline std::vector<double> CycleBreakpoints(const ModelConfig& p, const CycleConditions& cond,
+                                            double phi0) {
+  std::vector<double> b;
+  const double end = phi0 + 4.0 * kPi;
+  auto add = [&](double phi) {
+    const double w = WrapToCycle(phi, phi0);
+    if (w > phi0 + 1e-9 && w < end - 1e-9) b.push_back(w);
+  };
+  if (cond.gas_exchange)
+    for (const gas_exchange::Valve* v : {&p.intake, &p.exhaust}) {
+      const double dur = v->close_rad - v->open_rad;
+      for (double f : {0.0, 1.0 / 6.0, 5.0 / 6.0, 1.0}) add(v->Opens() + f * dur);
+    }
+  if (cond.fuel_kg > 0) add(cond.injection.start_rad);
+  std::sort(b.begin(), b.end());
+  b.push_back(end);
+  return b;
+}
+
+/// Integrates one cycle with error-controlled steps (double only: the steps follow the state's
+/// values, so a Jet's derivatives would not be those of a smooth residual; calibrations keep the
+/// fixed grid).
+///
+/// Error estimate: after a step [φ_n, φ_n + h], f_{n+1} = f(y_{n+1}) is evaluated (it is the next
+/// step's first stage, so an accepted step costs what a fixed one does) and the step's defect
+/// against the trapezoidal rule, d = y_{n+1} − y_n − h (f_n + f_{n+1})/2, which is O(h³) like
+/// ROS2's local error, is filtered through the step's W = I − γhJ (Shampine's filter: est = W⁻¹ d,
+/// so that the stiff components, where d overstates the error by |hλ|/2, do not force small
+/// steps). Every component is held to |est_i| ≤ rtol (|y_i| + s_i), with s_i the scale of its
+/// kind: the trapped mass, the fuel, the temperature and the internal energy at the cycle's start,
+/// 1 for the ignition integrals. A failed step is retried with h · max(0.2, 0.9 err^(−1/3)); after
+/// an accepted one the step grows by at most 2×. Steps land on CycleBreakpoints and never exceed
+/// kMaxAdaptiveStepRad.
+/// obs(i, phi, y, memory) is called at every point of `out_grid` as IntegrateCycle calls it; points
+/// between step ends get the step's cubic Hermite interpolant (its ends and f at both), so the
+/// observers (traces, p_max, the work at BDC) see the fixed grid's angles. Returns the K1 factor
+/// that was applied.
+template <typename Obs>
+double IntegrateCycleAdaptive(const CycleModel<double>& model, const CycleConditions& cond,
+                              const std::vector<double>& out_grid, double rtol,
+                              CycleState<double>* y, Obs&& obs,
+                              AdaptiveStepStats* stats = nullptr) {
+  using State = CycleState<double>;
+  const int n_out = static_cast<int>(out_grid.size()) - 1;
+  const double phi0 = out_grid.front();
+  const double phi_end = out_grid.back();
+  const std::vector<double> breaks = CycleBreakpoints(model.config(), cond, phi0);
+  CycleStepper<double> stepper(model, cond);
+
+  // Error scales of each component's kind, from the state at the cycle's start.
+  State scale;
+  {
+    const double vm = geometry::MainVolume(model.cylinder().geometry, phi0);
+    const ChamberProps<double> c = model.Props(*y, kMain, vm);
+    const double m = (*y)[kMain + kMass] + (model.HasPrechamber() ? (*y)[kPre + kMass] : 0.0);
+    const double fuel = std::max(cond.fuel_kg, 1e-3 * m);
+    const double energy = m * c.cv * c.temp;
+    scale.fill(m);
+    for (int b : {kMain, kPre}) {
+      scale[b + kTemp] = c.temp;
+      for (int i = kFuelIn; i <= kFuelPrep; ++i) scale[b + i] = fuel;
+    }
+    for (int i : {kWork, kHeatMain, kHeatPre, kCombMain, kCombPre, kEnthIn, kEnthEx, kCreviceEnth,
+                  kBlowByEnth})
+      scale[i] = energy;
+    scale[kFuelInjected] = fuel;
+    scale[kIgnitionMain] = scale[kIgnitionPre] = 1.0;
+  }
+
+  obs(0, phi0, *y, stepper.memory());
+  int next_out = 1;
+  // Output points in (phi_a, phi_b] of an accepted step, from its Hermite interpolant.
+  auto emit = [&](double phi_a, const State& y_a, const State& f_a, const CycleMemory<double>& m_a,
+                  double phi_b, const State& y_b, const State& f_b,
+                  const CycleMemory<double>& m_b) {
+    const double h = phi_b - phi_a;
+    while (next_out <= n_out && out_grid[next_out] <= phi_b + 1e-12) {
+      const double phi = out_grid[next_out];
+      const double t = std::clamp((phi - phi_a) / h, 0.0, 1.0);
+      if (t >= 1.0 - 1e-12) {
+        obs(next_out, phi, y_b, m_b);
+      } else {
+        const double t2 = t * t, t3 = t2 * t;
+        const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2,
+                     h11 = t3 - t2;
+        State yi;
+        for (int i = 0; i < kStateSize; ++i)
+          yi[i] = h00 * y_a[i] + h10 * h * f_a[i] + h01 * y_b[i] + h11 * h * f_b[i];
+        obs(next_out, phi, yi, m_a);
+      }
+      ++next_out;
+    }
+  };
+
+  AdaptiveStepStats st;
+  double phi = phi0, h = kFirstAdaptiveStepRad;
+  std::size_t ib = 0;
+  State f, f_next, y_try, est;
+  CycleJacobian<double> jac, jac_next;
+  numerics::WoodburySolver<double, kStateSize, kMaxJacobianTerms> w;
+  stepper.Evaluate(phi, *y, &f, &jac);
+  while (phi < phi_end - 1e-12) {
+    while (ib + 1 < breaks.size() && breaks[ib] <= phi + 1e-12) ++ib;
+    const double to_break = breaks[ib] - phi;
+    h = std::min(h, kMaxAdaptiveStepRad);
+    // A step the controller asks for beyond the next event ends on it (cut short); one that
+    // would leave less than a fifth of itself before the event is split into two equal halves
+    // of the rest instead (never longer than asked for).
+    bool cut = false;
+    double h_try = h;
+    if (h >= to_break * (1.0 - 1e-9)) {
+      cut = h > to_break;
+      h_try = to_break;
+    } else if (to_break < 1.2 * h) {
+      h_try = 0.5 * to_break;
+    }
+    const bool on_break = h_try == to_break;
+    const double phi_next = on_break ? breaks[ib] : phi + h_try;
+    const auto saved = stepper.Save();
+    y_try = *y;
+    stepper.StepFrom(phi, phi_next - phi, &y_try, f, jac, &w);
+    stepper.Evaluate(phi_next, y_try, &f_next, &jac_next);
+    for (int i = 0; i < kStateSize; ++i)
+      est[i] = y_try[i] - (*y)[i] - 0.5 * (phi_next - phi) * (f[i] + f_next[i]);
+    w.Solve(&est);
+    double err = 0;
+    for (int i = 0; i < kStateSize; ++i)
+      err = std::max(err, std::fabs(est[i]) / (rtol * (std::fabs(y_try[i]) + scale[i])));
+    if (!std::isfinite(err)) err = 1e10;
+    const double factor = err > 0 ? 0.9 / std::cbrt(err) : 2.0;
+    if (err > 1.0 && h_try > kMinAdaptiveStepRad) {
+      stepper.Restore(saved);
+      ++st.rejected;
+      h = std::max(kMinAdaptiveStepRad, h_try * std::max(0.2, factor));
+      continue;
+    }
+    ++st.accepted;
+    if (!cut) st.min_step_rad = st.min_step_rad == 0 ? h_try : std::min(st.min_step_rad, h_try);
+    st.max_step_rad = std::max(st.max_step_rad, h_try);
+    emit(phi, *y, f, saved.mem, phi_next, y_try, f_next, stepper.memory());
+    phi = phi_next;
+    *y = y_try;
+    f = f_next;
+    jac = jac_next;
+    // The next step: this one's grown by the controller (at most 2×); after a step cut short by
+    // an event, the step the controller asked for.
+    if (!cut) h = h_try * std::min(2.0, factor);
+  }
+  if (stats) *stats = st;
+  return stepper.k1_factor();
 }
 
 /// Start of a cycle at IVC: the fuel pools of both chambers and the accumulators are reset; the

@@ -149,6 +149,9 @@ struct NumericsConfig {
   int max_cycles = 40;                                  ///< cycle limit of the periodic iteration
   double steady_tolerance = 1e-4;  ///< max relative change of IVC state and IMEP
   double flow_band = 0.02;         ///< low-Δp band of the orifice law [-]
+  /// Relative local-error tolerance of error-controlled steps in steady runs (not in calibration
+  /// residuals or transients: SteadyOptions::fixed_steps); 0: the fixed grid [-]
+  double step_tolerance = 0.0;
 };
 
 /// Operating point of a steady run.
@@ -493,6 +496,14 @@ void VisitModel(CylinderParams<T>* c, ModelConfig* m, F&& f) {
                         .AtLeast(1e-4)
                         .AtMost(0.2)
                         .Doc("low-Δp regularization band of the orifice law [-]"));
+    n(nm.step_tolerance,
+      Field("step_tolerance")
+          .AtLeast(0)
+          .AtMost(0.1)
+          .Optional(0)
+          .Doc("relative local-error tolerance of error-controlled steps in the steady runs of "
+               "simulate and synthesize (calibration residuals and transients keep the fixed "
+               "grid); 0: the fixed steps step_deg and coarse_step_deg [-]"));
   }
 }
 

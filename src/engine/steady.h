@@ -59,7 +59,9 @@ struct SteadySummary {
   bool converged = false;
   bool diverged = false;  ///< a non-finite state: every figure above is NaN
   double step_rad = 0;
-  int steps_per_cycle = 0;
+  int steps_per_cycle = 0;      ///< steps of the last cycle (accepted ones if error-controlled)
+  bool adaptive_steps = false;  ///< error-controlled steps (numerics.step_tolerance > 0)
+  int steps_rejected = 0;       ///< rejected trial steps of the last cycle
 };
 
 struct SteadyResult {
@@ -85,6 +87,10 @@ struct SteadyOptions {
   /// IVC when NaN; else an angle in [IVC, IVC + 60°] with both valves closed (a calibration whose
   /// intake timing offset is free starts every run at the latest IVC its bounds allow).
   double cycle_start_rad = std::numeric_limits<double>::quiet_NaN();
+  /// The fixed grid whatever numerics.step_tolerance says: for runs whose figures enter a
+  /// residual (the steps of error control follow the state, so they would put jumps into it) or
+  /// start a transient, which steps on the fixed grid.
+  bool fixed_steps = false;
 };
 
 /// Runs cycles at the model's operating point until periodic (or numerics.max_cycles).

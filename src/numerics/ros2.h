@@ -94,6 +94,15 @@ struct LowRankJacobian {
   std::array<RankOneTerm<T, N>, K> terms;
   int count = 0;
   RankOneTerm<T, N>& Add() { return terms[count++]; }
+  /// Empties it for another evaluation (as a new one: no term, each term's v and u lists empty).
+  void Reset() {
+    for (int k = 0; k < count; ++k) {
+      terms[k].nz = 0;
+      terms[k].u_nz = -1;
+      terms[k].rate_dphi = T(0.0);
+    }
+    count = 0;
+  }
 };
 
 /// Solver for W = I − γh Σ u_k v_kᵀ: the k×k capacitance matrix M = I − Vᵀ U is LU-factored
@@ -211,27 +220,38 @@ class WoodburySolver {
 /// ROS2 constants.
 constexpr double kRos2Gamma = 1.0 + 0.70710678118654752440;
 
+/// One ROS2 step from a given f(φ_n, y_n) = `f0` and its low-rank Jacobian `jac` (neither depends
+/// on h, so a rejected step's retry and the next step's start reuse them). The step's W is factored
+/// into `w`, owned by the caller (it refers to `jac`), so that the caller can apply W⁻¹ to an error
+/// estimate afterwards. rhs(phi, y, dydphi, nullptr) evaluates f at the second stage.
+template <typename T, int N, int K, typename Rhs>
+void Ros2StepFrom(Rhs& rhs, double phi, double h, std::array<T, N>* y, const std::array<T, N>& f0,
+                  const LowRankJacobian<T, N, K>& jac, WoodburySolver<T, N, K>* w) {
+  std::array<T, N> k1 = f0, k2, y1;
+  const double gh = kRos2Gamma * h;
+  w->Factor(jac, gh);
+  // The forcing γh f_φ = U c, c_k = γh ∂r_k/∂φ, enters both stages as W⁻¹ U c = U M⁻¹ c = U d
+  // (W U = U M), so it is carried as the k coefficients d and never formed as a vector.
+  std::array<T, K> d;
+  for (int k = 0; k < K; ++k) d[k] = k < jac.count ? gh * jac.terms[k].rate_dphi : T(0.0);
+  w->SolveCapacitance(&d);
+  w->Solve(&k1, d, 1.0);
+  for (int i = 0; i < N; ++i) y1[i] = (*y)[i] + h * k1[i];
+  rhs(phi + h, y1, &k2, static_cast<LowRankJacobian<T, N, K>*>(nullptr));
+  for (int i = 0; i < N; ++i) k2[i] -= 2.0 * k1[i];
+  w->Solve(&k2, d, -1.0);
+  for (int i = 0; i < N; ++i) (*y)[i] += h * (1.5 * k1[i] + 0.5 * k2[i]);
+}
+
 /// One ROS2 step. rhs(phi, y, dydphi, jac_or_null) evaluates f and, if jac is non-null, its
 /// low-rank Jacobian approximation.
 template <typename T, int N, int K, typename Rhs>
 void Ros2Step(Rhs& rhs, double phi, double h, std::array<T, N>* y) {
-  std::array<T, N> k1, k2, y1;
+  std::array<T, N> f0;
   LowRankJacobian<T, N, K> jac;
-  rhs(phi, *y, &k1, &jac);
+  rhs(phi, *y, &f0, &jac);
   WoodburySolver<T, N, K> w;
-  const double gh = kRos2Gamma * h;
-  w.Factor(jac, gh);
-  // The forcing γh f_φ = U c, c_k = γh ∂r_k/∂φ, enters both stages as W⁻¹ U c = U M⁻¹ c = U d
-  // (W U = U M), so it is carried as the k coefficients d and never formed as a vector.
-  std::array<T, K> d;
-  for (int k = 0; k < jac.count; ++k) d[k] = gh * jac.terms[k].rate_dphi;
-  w.SolveCapacitance(&d);
-  w.Solve(&k1, d, 1.0);
-  for (int i = 0; i < N; ++i) y1[i] = (*y)[i] + h * k1[i];
-  rhs(phi + h, y1, &k2, static_cast<LowRankJacobian<T, N, K>*>(nullptr));
-  for (int i = 0; i < N; ++i) k2[i] -= 2.0 * k1[i];
-  w.Solve(&k2, d, -1.0);
-  for (int i = 0; i < N; ++i) (*y)[i] += h * (1.5 * k1[i] + 0.5 * k2[i]);
+  Ros2StepFrom<T, N, K>(rhs, phi, h, y, f0, jac, &w);
 }
 
 /// Classical RK4 step (reference integrator for the convergence study and tests).

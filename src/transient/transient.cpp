@@ -42,6 +42,7 @@ double SteadyBrakeTorque(const engine::EngineModel& base, double omega, double f
   p.config.operating.fuel_kg = fuel;
   engine::SteadyOptions opt;
   opt.record_trace = false;
+  opt.fixed_steps = true;  // the transient steps on the fixed grid
   if (seed) {
     opt.initial_state = &seed->end_state;
     opt.initial_exhaust_products_fraction = seed->exhaust_products_fraction;

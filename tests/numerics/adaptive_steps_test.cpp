@@ -1,0 +1,159 @@
+// Error-controlled steps of the cycle (engine::IntegrateCycleAdaptive, numerics.step_tolerance):
+// accuracy against the fine fixed grid on the shipped models, convergence in the tolerance, the
+// observers' points and the events the steps land on.
+// SPDX-License-Identifier: MIT
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "core/cycle_angle.h"
+#include "core/units.h"
+#include "engine/cycle.h"
+#include "engine/integrate.h"
+#include "engine/steady.h"
+#include "io/model_json.h"
+
+namespace {
+
+using idisim::engine::CycleState;
+using idisim::engine::EngineModel;
+using idisim::engine::SteadySummary;
+
+EngineModel Shipped(const std::string& name) {
+  return idisim::io::LoadModel(std::string(IDISIM_SOURCE_DIR) + "/models/" + name + "/engine.json")
+      .model;
+}
+
+SteadySummary Steady(EngineModel m, double tolerance) {
+  m.config.numerics.step_tolerance = tolerance;
+  idisim::engine::SteadyOptions opt;  // the trace recorded: CA50 comes from it
+  return idisim::engine::RunSteady(m, opt).summary;
+}
+
+// The fixed grid four times finer than the models' default (0.1° in the window, 0.25° outside).
+SteadySummary FineReference(EngineModel m) {
+  m.config.numerics.step_rad /= 4.0;
+  m.config.numerics.coarse_step_rad /= 4.0;
+  return Steady(m, 0.0);
+}
+
+struct Errors {
+  double imep, pmax, ca50_deg, trapped;
+};
+Errors ErrorsOf(const SteadySummary& s, const SteadySummary& ref) {
+  auto rel = [](double a, double b) { return std::fabs(a - b) / std::fabs(b); };
+  return Errors{rel(s.imep_net_pa, ref.imep_net_pa), rel(s.pmax_main_pa, ref.pmax_main_pa),
+                std::fabs(idisim::units::RadToDeg(s.ca50_rad - ref.ca50_rad)),
+                rel(s.trapped_mass_kg, ref.trapped_mass_kg)};
+}
+
+}  // namespace
+
+TEST_CASE("error-controlled steps: steady cycles of the shipped models against the fine grid",
+          "[numerics][adaptive]") {
+  for (const std::string name : {"ricardo-e6", "di-example"}) {
+    const EngineModel m = Shipped(name);
+    const SteadySummary ref = FineReference(m);
+    const SteadySummary fixed = Steady(m, 0.0);
+    const SteadySummary a = Steady(m, 1e-4);
+    const Errors e = ErrorsOf(a, ref);
+    INFO(name << ": " << a.steps_per_cycle << " steps (" << a.steps_rejected
+              << " rejected) against " << fixed.steps_per_cycle << " fixed; errors IMEP " << e.imep
+              << ", p_max " << e.pmax << ", CA50 " << e.ca50_deg << " deg, trapped mass "
+              << e.trapped);
+    CHECK(a.adaptive_steps);
+    CHECK_FALSE(fixed.adaptive_steps);
+    CHECK(a.converged);
+    CHECK(a.energy_closure_rel < 1e-3);
+    CHECK(a.mass_closure_rel < 1e-9);
+    // Measured: E-6 512 steps, IMEP 3e-4, p_max 3.2e-3, CA50 0.03°, trapped 5e-4.
+    CHECK(e.imep < 2e-3);
+    CHECK(e.pmax < 5e-3);
+    CHECK(e.ca50_deg < 0.1);
+    CHECK(e.trapped < 2e-3);
+    CHECK(a.steps_per_cycle < fixed.steps_per_cycle);
+    CHECK(a.steps_rejected < a.steps_per_cycle / 5);
+  }
+}
+
+TEST_CASE("error-controlled steps converge as the tolerance is tightened", "[numerics][adaptive]") {
+  const EngineModel m = Shipped("ricardo-e6");
+  const SteadySummary ref = FineReference(m);
+  const SteadySummary loose = Steady(m, 1e-3), tight = Steady(m, 1e-5);
+  const Errors el = ErrorsOf(loose, ref), et = ErrorsOf(tight, ref);
+  INFO("1e-3: " << loose.steps_per_cycle << " steps, p_max " << el.pmax << ", IMEP " << el.imep
+                << "; 1e-5: " << tight.steps_per_cycle << " steps, p_max " << et.pmax << ", IMEP "
+                << et.imep);
+  CHECK(tight.steps_per_cycle > 2 * loose.steps_per_cycle);
+  CHECK(et.pmax < 0.5 * el.pmax);
+  CHECK(et.imep < 1e-3);
+  CHECK(et.ca50_deg < 0.05);
+}
+
+TEST_CASE("error-controlled steps: the observers see every point of the fixed grid in order",
+          "[numerics][adaptive]") {
+  const EngineModel m = Shipped("ricardo-e6");
+  const auto& p = m.config;
+  const idisim::thermo::GasModel gas(p.gas);
+  const idisim::engine::CycleModel<double> model(m.cylinder, p, gas);
+  const auto cond = idisim::engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
+                                                   p.operating.fuel_kg, 0.0);
+  const std::vector<double> grid = idisim::engine::CycleGrid(p);
+  const double phi0 = grid.front();
+  CycleState<double> y = idisim::engine::InitialState<double>(model, phi0, p.boundary.p_intake_pa,
+                                                              p.boundary.t_intake_k + 40.0, 0.0);
+  std::vector<int> seen;
+  std::vector<double> angles;
+  double p_max = 0;
+  idisim::engine::AdaptiveStepStats st;
+  idisim::engine::IntegrateCycleAdaptive(
+      model, cond, grid, 1e-3, &y,
+      [&](int i, double phi, const CycleState<double>& s, const auto&) {
+        seen.push_back(i);
+        angles.push_back(phi);
+        const double v = idisim::geometry::MainVolume(m.cylinder.geometry, phi);
+        p_max = std::max(p_max, model.Props(s, idisim::engine::kMain, v).p);
+      },
+      &st);
+  REQUIRE(seen.size() == grid.size());
+  for (std::size_t i = 0; i < seen.size(); ++i) {
+    CHECK(seen[i] == static_cast<int>(i));
+    CHECK(angles[i] == grid[i]);
+  }
+  INFO(st.accepted << " accepted, " << st.rejected << " rejected, steps "
+                   << idisim::units::RadToDeg(st.min_step_rad) << "…"
+                   << idisim::units::RadToDeg(st.max_step_rad) << " deg");
+  CHECK(st.accepted < static_cast<int>(grid.size()) - 1);
+  CHECK(st.max_step_rad <= idisim::engine::kMaxAdaptiveStepRad * (1 + 1e-12));
+  CHECK(st.min_step_rad >= idisim::engine::kMinAdaptiveStepRad);
+  // The first cycle from the estimate fires: the interpolated points show the combustion peak.
+  CHECK(p_max > 60e5);
+}
+
+TEST_CASE("error-controlled steps land on the valve events and the start of injection",
+          "[numerics][adaptive]") {
+  const EngineModel m = Shipped("ricardo-e6");
+  const auto& p = m.config;
+  auto cond = idisim::engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
+                                             p.operating.fuel_kg, 0.0);
+  const double phi0 = idisim::engine::IvcAngle(p);
+  const std::vector<double> b = idisim::engine::CycleBreakpoints(p, cond, phi0);
+  CHECK(std::is_sorted(b.begin(), b.end()));
+  CHECK(b.back() == phi0 + 4.0 * idisim::kPi);
+  auto has = [&](double phi) {
+    const double w = idisim::WrapToCycle(phi, phi0);
+    return std::any_of(b.begin(), b.end(), [&](double x) { return std::fabs(x - w) < 1e-12; });
+  };
+  CHECK(has(p.intake.Opens()));
+  CHECK(has(p.exhaust.Opens()));
+  CHECK(has(p.exhaust.Closes()));
+  CHECK(has(cond.injection.start_rad));
+  // IVC is the cycle's start, not inside it: 4 events of the exhaust valve, 3 of the intake
+  // (its closing is the start), the start of injection and the end.
+  CHECK(b.size() == 9);
+  cond.gas_exchange = false;
+  cond.fuel_kg = 0.0;
+  CHECK(idisim::engine::CycleBreakpoints(p, cond, phi0).size() == 1);
+}
