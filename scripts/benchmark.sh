@@ -114,6 +114,14 @@ items = [
     {"label": "cycles per second, Jet<double, 8>", "kind": "stdout", "key": "cycles_per_second_jet8",
      "args": ["bench", "models/ricardo-e6/engine.json", "--cycles", "1000"], "higher": True,
      "command": "idisim bench models/ricardo-e6/engine.json --cycles 1000"},
+    # The reference build runs its fixed grid (it may predate the key): the ratio is the speed-up
+    # of the error-controlled steps over the reference's default.
+    {"label": "cycles per second, double, E-6, error-controlled steps 1e-4", "kind": "stdout",
+     "key": "cycles_per_second_double",
+     "args": ["bench", "models/ricardo-e6/engine.json", "--cycles", "1000", "--set",
+              "/numerics/step_tolerance=1e-4"],
+     "reference_args": ["bench", "models/ricardo-e6/engine.json", "--cycles", "1000"], "higher": True,
+     "command": "idisim bench models/ricardo-e6/engine.json --cycles 1000 --set /numerics/step_tolerance=1e-4"},
     {"label": "real-time factor, nominal transient, single cylinder", "kind": "summary", "key": "real_time_factor",
      "args": ["transient", "models/ricardo-e6/scenarios/nominal.json", "--no-plot", "--out", "DIR"], "higher": True,
      "command": "idisim transient models/ricardo-e6/scenarios/nominal.json --no-plot --out DIR"},
@@ -139,9 +147,10 @@ for it in items:
     for rep in range(reps):
         for b in builds:  # interleaved: this, reference, this, reference, ...
             if it["kind"] == "stdout":  # one bench run gives both cycle rates
-                k = (b[0], rep)
+                args = it.get("reference_args", it["args"]) if b[0] == "reference" else it["args"]
+                k = (b[0], tuple(args), rep)
                 if k not in bench_cache:
-                    bench_cache[k] = json.loads(run(b, it["args"]).stdout)
+                    bench_cache[k] = json.loads(run(b, args).stdout)
                 vals[b[0]].append(bench_cache[k][it["key"]])
             else:
                 vals[b[0]].append(measure(b, it))
@@ -150,6 +159,8 @@ for it in items:
     row = {"figure": it["label"], "best": best(vals["this"]), "worst": worst(vals["this"]),
            "note": "higher is better" if it["higher"] else "lower is better", "command": it["command"],
            "values": vals["this"]}
+    if ref_bin and "reference_args" in it:
+        row["reference_command"] = "idisim " + " ".join(it["reference_args"])
     if ref_bin:
         r = vals["reference"]
         # Speed-up of each interleaved pair: > 1 means this build is faster.
