@@ -1329,6 +1329,7 @@ PointMetrics Calibrator::Metrics(const PointRun& pr) const {
   // IMEP: full-cycle steady run of the fitted model against the whole measured trace.
   engine::SteadyOptions so;
   so.record_trace = false;
+  so.fixed_steps = true;  // the figures of the gates, on the grid the residual was fitted on
   const engine::SteadyResult sr = engine::RunSteady(p, so);
   pm.imep_model_bar = sr.summary.imep_net_pa / units::kPaPerBar;
   pm.combustion_efficiency_evo = sr.summary.combustion_efficiency_evo;

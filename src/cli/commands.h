@@ -62,6 +62,9 @@ struct SimulateArgs {
   std::vector<std::string> sets;  ///< "/json/pointer=value", as --set
   std::optional<double> speed_rpm, fuel_mg;
   bool no_plot = false;
+  /// The fixed grid whatever numerics/step_tolerance says (an ensemble's runs: its finite
+  /// differences must be smooth in the parameters).
+  bool fixed_steps = false;
 };
 int RunSimulate(const SimulateArgs& args, CommandResult* result = nullptr);
 

@@ -391,7 +391,9 @@ int RunSimulate(const SimulateArgs& args, CommandResult* result) {
   std::fprintf(Console(), "idisim simulate: %s at %.1f rpm, %.3f mg/cycle\n", p.name.c_str(),
                units::RadSToRpm(p.operating.speed_rad_s), p.operating.fuel_kg / units::kKgPerMg);
   const auto t0 = std::chrono::steady_clock::now();
-  const engine::SteadyResult r = engine::RunSteady(m.model);
+  engine::SteadyOptions so;
+  so.fixed_steps = o->fixed_steps;
+  const engine::SteadyResult r = engine::RunSteady(m.model, so);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto& s = r.summary;
   const bool finite = !s.diverged && TraceFinite(r) && std::isfinite(s.imep_net_pa);
@@ -440,6 +442,8 @@ Runner RegisterSimulate(CLI::App& app) {
                   "override a model value: /json/pointer=value (repeatable)");
   cmd->add_option("--out", o->args.out, "output directory")->required();
   cmd->add_flag("--no-plot", o->args.no_plot, "do not run gnuplot");
+  cmd->add_flag("--fixed-steps", o->args.fixed_steps,
+                "the fixed grid (step_deg, coarse_step_deg) whatever numerics/step_tolerance says");
   return [o]() -> int {
     if (o->speed_opt->count()) o->args.speed_rpm = o->speed_rpm;
     if (o->fuel_opt->count()) o->args.fuel_mg = o->fuel_mg;

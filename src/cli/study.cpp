@@ -1190,6 +1190,10 @@ int RunOne(const io::Study& st, const io::StudyRun& r, const std::string& exe, b
   args->insert(args->end(), {"--out", part.string()});
   if (!plot) args->push_back("--no-plot");
   if (transient && st.per_degree) args->push_back("--per-degree");
+  // An ensemble's runs share one integrator, the fixed grid: its linearised estimate takes
+  // central differences of them (error-controlled steps would add noise of the tolerance's size).
+  const bool fixed_steps = !transient && !r.role.empty();
+  if (fixed_steps) args->push_back("--fixed-steps");
   int rc = 0;
   if (isolate) {
     rc = Spawn(*args, (part / "run.log").string());
@@ -1209,6 +1213,7 @@ int RunOne(const io::Study& st, const io::StudyRun& r, const std::string& exe, b
     a.sets = r.sets;
     a.out = part.string();
     a.no_plot = !plot;
+    a.fixed_steps = fixed_steps;
     rc = RunHere([&] { return RunSimulate(a); }, (part / "run.log").string());
   }
   return rc;

@@ -255,10 +255,12 @@ T IntegrateCycle(const CycleModel<T>& model, const CycleConditions& cond, double
 
 /// What the error-controlled integration of one cycle did.
 struct AdaptiveStepStats {
-  int accepted = 0;         ///< accepted steps
-  int rejected = 0;         ///< rejected trial steps (each one more step's work)
-  double min_step_rad = 0;  ///< smallest accepted step that was not cut by an event [rad]
-  double max_step_rad = 0;  ///< largest accepted step [rad]
+  int accepted = 0;          ///< accepted steps
+  int rejected = 0;          ///< rejected trial steps (each one more step's work)
+  double min_step_rad = 0;   ///< smallest accepted step that was not cut by an event [rad]
+  double max_step_rad = 0;   ///< largest accepted step [rad]
+  bool record_ends = false;  ///< set by the caller: list every accepted step's end in `ends`
+  std::vector<double> ends;  ///< the accepted steps' ends [rad], if record_ends
 };
 
 /// Limits of the error-controlled steps [rad]: the step never exceeds kMaxAdaptiveStepRad, so the
@@ -367,6 +369,7 @@ double IntegrateCycleAdaptive(const CycleModel<double>& model, const CycleCondit
   };
 
   AdaptiveStepStats st;
+  st.record_ends = stats && stats->record_ends;
   double phi = phi0, h = kFirstAdaptiveStepRad;
   std::size_t ib = 0;
   State f, f_next, y_try, est;
@@ -397,10 +400,17 @@ double IntegrateCycleAdaptive(const CycleModel<double>& model, const CycleCondit
     for (int i = 0; i < kStateSize; ++i)
       est[i] = y_try[i] - (*y)[i] - 0.5 * (phi_next - phi) * (f[i] + f_next[i]);
     w.Solve(&est);
+    // A non-finite component (a trial step too long for the state, e.g. a negative temperature)
+    // is a failed step, retried shorter.
     double err = 0;
-    for (int i = 0; i < kStateSize; ++i)
-      err = std::max(err, std::fabs(est[i]) / (rtol * (std::fabs(y_try[i]) + scale[i])));
-    if (!std::isfinite(err)) err = 1e10;
+    for (int i = 0; i < kStateSize; ++i) {
+      const double r = std::fabs(est[i]) / (rtol * (std::fabs(y_try[i]) + scale[i]));
+      if (!std::isfinite(r) || !std::isfinite(y_try[i])) {
+        err = 1e10;
+        break;
+      }
+      err = std::max(err, r);
+    }
     const double factor = err > 0 ? 0.9 / std::cbrt(err) : 2.0;
     if (err > 1.0 && h_try > kMinAdaptiveStepRad) {
       stepper.Restore(saved);
@@ -409,6 +419,7 @@ double IntegrateCycleAdaptive(const CycleModel<double>& model, const CycleCondit
       continue;
     }
     ++st.accepted;
+    if (st.record_ends) st.ends.push_back(phi_next);
     if (!cut) st.min_step_rad = st.min_step_rad == 0 ? h_try : std::min(st.min_step_rad, h_try);
     st.max_step_rad = std::max(st.max_step_rad, h_try);
     emit(phi, *y, f, saved.mem, phi_next, y_try, f_next, stepper.memory());
@@ -416,11 +427,20 @@ double IntegrateCycleAdaptive(const CycleModel<double>& model, const CycleCondit
     *y = y_try;
     f = f_next;
     jac = jac_next;
-    // The next step: this one's grown by the controller (at most 2×); after a step cut short by
-    // an event, the step the controller asked for.
-    if (!cut) h = h_try * std::min(2.0, factor);
+    // A state that is not finite even at the smallest step: the cycle diverged. It ends here
+    // with that state, as a fixed-grid cycle ends with it (the caller reports the divergence).
+    bool finite = true;
+    for (double v : *y) finite = finite && std::isfinite(v);
+    if (!finite) break;
+    // The next step: this one's grown by the controller (at most 2×, never below the smallest
+    // step); after a step cut short by an event, the step the controller asked for.
+    if (!cut) h = std::max(kMinAdaptiveStepRad, h_try * std::min(2.0, factor));
   }
-  if (stats) *stats = st;
+  if (stats) {
+    st.record_ends = stats->record_ends;
+    if (!st.record_ends) st.ends.clear();
+    *stats = std::move(st);
+  }
   return stepper.k1_factor();
 }
 

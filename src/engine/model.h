@@ -502,8 +502,9 @@ void VisitModel(CylinderParams<T>* c, ModelConfig* m, F&& f) {
           .AtMost(0.1)
           .Optional(0)
           .Doc("relative local-error tolerance of error-controlled steps in the steady runs of "
-               "simulate and synthesize (calibration residuals and transients keep the fixed "
-               "grid); 0: the fixed steps step_deg and coarse_step_deg [-]"));
+               "simulate, synthesize, bench and study sweeps (calibrations, the governor fit, "
+               "transients and ensembles keep the fixed grid); 0: the fixed steps step_deg and "
+               "coarse_step_deg [-]"));
   }
 }
 

@@ -153,7 +153,107 @@ TEST_CASE("error-controlled steps land on the valve events and the start of inje
   // IVC is the cycle's start, not inside it: 4 events of the exhaust valve, 3 of the intake
   // (its closing is the start), the start of injection and the end.
   CHECK(b.size() == 9);
+  // A cycle's accepted steps end exactly on each of them.
+  const idisim::thermo::GasModel gas(p.gas);
+  const idisim::engine::CycleModel<double> model(m.cylinder, p, gas);
+  CycleState<double> y = idisim::engine::InitialState<double>(model, phi0, p.boundary.p_intake_pa,
+                                                              p.boundary.t_intake_k + 40.0, 0.0);
+  idisim::engine::AdaptiveStepStats st;
+  st.record_ends = true;
+  idisim::engine::IntegrateCycleAdaptive(
+      model, cond, idisim::engine::CycleGrid(p), 1e-3, &y,
+      [](int, double, const auto&, const auto&) {}, &st);
+  REQUIRE(st.ends.size() == static_cast<std::size_t>(st.accepted));
+  for (double x : b) {
+    INFO("event at " << idisim::units::RadToDeg(x) << " deg");
+    CHECK(std::count(st.ends.begin(), st.ends.end(), x) == 1);
+  }
   cond.gas_exchange = false;
   cond.fuel_kg = 0.0;
   CHECK(idisim::engine::CycleBreakpoints(p, cond, phi0).size() == 1);
+}
+
+TEST_CASE("error-controlled steps: the interpolated points follow the fine fixed grid",
+          "[numerics][adaptive]") {
+  // The observers' points between step ends come from each step's cubic Hermite interpolant: at
+  // every point of the fine grid the main-chamber pressure of one cycle from the same start
+  // against the fine fixed grid's own.
+  const EngineModel m = Shipped("ricardo-e6");
+  auto p = m.config;
+  p.numerics.step_rad /= 4.0;
+  p.numerics.coarse_step_rad /= 4.0;
+  const idisim::thermo::GasModel gas(p.gas);
+  const idisim::engine::CycleModel<double> model(m.cylinder, p, gas);
+  const auto cond = idisim::engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
+                                                   p.operating.fuel_kg, 0.0);
+  const std::vector<double> grid = idisim::engine::CycleGrid(p);
+  const CycleState<double> y0 = idisim::engine::InitialState<double>(
+      model, grid.front(), p.boundary.p_intake_pa, p.boundary.t_intake_k + 40.0, 0.0);
+  auto pressure = [&](double phi, const CycleState<double>& s) {
+    return model
+        .Props(s, idisim::engine::kMain, idisim::geometry::MainVolume(m.cylinder.geometry, phi))
+        .p;
+  };
+  std::vector<double> p_fixed(grid.size()), p_adaptive(grid.size());
+  CycleState<double> y = y0;
+  idisim::engine::IntegrateCycle(model, cond, grid, &y,
+                                 [&](int i, double phi, const CycleState<double>& s, const auto&) {
+                                   p_fixed[i] = pressure(phi, s);
+                                 });
+  y = y0;
+  idisim::engine::AdaptiveStepStats st;
+  idisim::engine::IntegrateCycleAdaptive(
+      model, cond, grid, 1e-4, &y,
+      [&](int i, double phi, const CycleState<double>& s, const auto&) {
+        p_adaptive[i] = pressure(phi, s);
+      },
+      &st);
+  double worst = 0, peak = 0;
+  for (std::size_t i = 0; i < grid.size(); ++i) {
+    worst = std::max(worst, std::fabs(p_adaptive[i] - p_fixed[i]));
+    peak = std::max(peak, p_fixed[i]);
+  }
+  INFO(st.accepted << " steps for " << grid.size() - 1 << " points; largest difference "
+                   << worst / 1e5 << " bar of a " << peak / 1e5 << " bar peak");
+  CHECK(st.accepted * 4 < static_cast<int>(grid.size()));
+  CHECK(worst < 0.01 * peak);
+}
+
+TEST_CASE("error-controlled steps end a cycle whose state is not finite", "[numerics][adaptive]") {
+  const EngineModel m = Shipped("ricardo-e6");
+  const auto& p = m.config;
+  const idisim::thermo::GasModel gas(p.gas);
+  const idisim::engine::CycleModel<double> model(m.cylinder, p, gas);
+  const auto cond = idisim::engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
+                                                   p.operating.fuel_kg, 0.0);
+  const std::vector<double> grid = idisim::engine::CycleGrid(p);
+  CycleState<double> y =
+      idisim::engine::InitialState<double>(model, grid.front(), p.boundary.p_intake_pa, 350.0, 0.0);
+  y[idisim::engine::kMain + idisim::engine::kTemp] = std::nan("");
+  idisim::engine::AdaptiveStepStats st;
+  idisim::engine::IntegrateCycleAdaptive(
+      model, cond, grid, 1e-3, &y, [](int, double, const auto&, const auto&) {}, &st);
+  // Retried down to the smallest step, accepted there, and the cycle ends with that state.
+  CHECK(st.accepted == 1);
+  CHECK(st.rejected >= 3);
+  CHECK(st.rejected < 50);
+  CHECK_FALSE(std::isfinite(y[idisim::engine::kMain + idisim::engine::kTemp]));
+}
+
+TEST_CASE("error-controlled steps: fixed_steps keeps a steady run on the fixed grid",
+          "[numerics][adaptive]") {
+  // What a calibration residual, the governor fit and a transient's start rely on.
+  EngineModel m = Shipped("ricardo-e6");
+  const auto fixed = idisim::engine::RunSteady(m);
+  m.config.numerics.step_tolerance = 1e-4;
+  idisim::engine::SteadyOptions opt;
+  opt.fixed_steps = true;
+  const auto kept = idisim::engine::RunSteady(m, opt);
+  const auto adaptive = idisim::engine::RunSteady(m);
+  CHECK_FALSE(kept.summary.adaptive_steps);
+  CHECK(kept.summary.imep_net_pa == fixed.summary.imep_net_pa);
+  CHECK(kept.summary.pmax_main_pa == fixed.summary.pmax_main_pa);
+  CHECK(kept.end_state == fixed.end_state);
+  CHECK(adaptive.summary.adaptive_steps);
+  CHECK(adaptive.summary.imep_net_pa != fixed.summary.imep_net_pa);
 }

@@ -61,6 +61,33 @@ TEST_CASE("simulate motored with --fuel-mg 0 has no CA50", "[cli]") {
   CHECK(j["pmax_main_bar"].get<double>() < 80.0);
 }
 
+TEST_CASE(
+    "simulate takes error-controlled steps when the model asks, and --fixed-steps keeps the "
+    "grid",
+    "[cli][adaptive]") {
+  auto run = [](const std::string& name, const std::string& flags) {
+    const fs::path out = FreshDir(name);
+    std::string err;
+    REQUIRE(RunCli("simulate " + Model() + " --set /numerics/step_tolerance=1e-4 --no-plot " +
+                       flags + " --out " + out.string(),
+                   &err) == 0);
+    std::ifstream f(out / "summary.json");
+    return nlohmann::json::parse(f);
+  };
+  const auto a = run("simulate_adaptive", "");
+  CHECK(a["integrator"].get<std::string>().find("error-controlled") != std::string::npos);
+  CHECK(a["step_tolerance"] == 1e-4);
+  CHECK(a["steps_per_cycle"].get<int>() > 100);
+  CHECK(a["steps_per_cycle"].get<int>() < 930);
+  CHECK(a["steps_rejected_per_cycle"].get<int>() >= 0);
+  const auto f = run("simulate_fixed_steps", "--fixed-steps");
+  CHECK(f["integrator"].get<std::string>().find("fixed step") != std::string::npos);
+  CHECK_FALSE(f.contains("steps_per_cycle"));
+  // The same engine within the tolerance's accuracy, not the same numbers.
+  CHECK(a["imep_net_bar"].get<double>() == Approx(f["imep_net_bar"].get<double>()).epsilon(3e-3));
+  CHECK(a["imep_net_bar"].get<double>() != f["imep_net_bar"].get<double>());
+}
+
 TEST_CASE("bad input gives a clear error and writes no output", "[cli]") {
   struct Case {
     std::string args, must_contain;
