@@ -194,20 +194,28 @@ TEST_CASE("error-controlled steps: the interpolated points follow the fine fixed
         .Props(s, idisim::engine::kMain, idisim::geometry::MainVolume(m.cylinder.geometry, phi))
         .p;
   };
+  using idisim::engine::kMain;
+  using idisim::engine::kTemp;
   std::vector<double> p_fixed(grid.size()), p_adaptive(grid.size());
+  std::vector<double> t_fixed(grid.size()), t_adaptive(grid.size());
   CycleState<double> y = y0;
   idisim::engine::IntegrateCycle(model, cond, grid, &y,
                                  [&](int i, double phi, const CycleState<double>& s, const auto&) {
                                    p_fixed[i] = pressure(phi, s);
+                                   t_fixed[i] = s[kMain + kTemp];
                                  });
   y = y0;
   idisim::engine::AdaptiveStepStats st;
+  st.record_ends = true;
   idisim::engine::IntegrateCycleAdaptive(
       model, cond, grid, 1e-4, &y,
       [&](int i, double phi, const CycleState<double>& s, const auto&) {
         p_adaptive[i] = pressure(phi, s);
+        t_adaptive[i] = s[kMain + kTemp];
       },
       &st);
+  REQUIRE(st.ends.size() == static_cast<std::size_t>(st.accepted));
+  REQUIRE(st.ends.back() == grid.back());
   double worst = 0, peak = 0;
   for (std::size_t i = 0; i < grid.size(); ++i) {
     worst = std::max(worst, std::fabs(p_adaptive[i] - p_fixed[i]));
@@ -217,6 +225,38 @@ TEST_CASE("error-controlled steps: the interpolated points follow the fine fixed
                    << worst / 1e5 << " bar of a " << peak / 1e5 << " bar peak");
   CHECK(st.accepted * 4 < static_cast<int>(grid.size()));
   CHECK(worst < 0.01 * peak);
+
+  // In the compression (IVC to 40° BTDC), where the steps are long and the integration error is
+  // small, much of the points' error is the interpolant's: there the cubic Hermite points' gas
+  // temperature is closer to the fine grid's than a straight line between the same steps' ends.
+  // The steps do not depend on where the observers look, so a second run observed at the step
+  // ends gives those.
+  std::vector<double> ends{grid.front()};
+  ends.insert(ends.end(), st.ends.begin(), st.ends.end());
+  std::vector<double> t_ends(ends.size());
+  y = y0;
+  idisim::engine::AdaptiveStepStats st2;
+  st2.record_ends = true;
+  idisim::engine::IntegrateCycleAdaptive(
+      model, cond, ends, 1e-4, &y,
+      [&](int i, double, const CycleState<double>& s, const auto&) {
+        t_ends[i] = s[kMain + kTemp];
+      },
+      &st2);
+  REQUIRE(st2.ends == st.ends);
+  const double end_compression = idisim::WrapToCycle(idisim::units::DegToRad(-40.0), grid.front());
+  double worst_hermite = 0, worst_line = 0;
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < grid.size() && grid[i] < end_compression; ++i) {
+    while (k + 2 < ends.size() && ends[k + 1] < grid[i]) ++k;
+    const double t = (grid[i] - ends[k]) / (ends[k + 1] - ends[k]);
+    const double line = (1 - t) * t_ends[k] + t * t_ends[k + 1];
+    worst_hermite = std::max(worst_hermite, std::fabs(t_adaptive[i] - t_fixed[i]));
+    worst_line = std::max(worst_line, std::fabs(line - t_fixed[i]));
+  }
+  INFO("compression: Hermite points within " << worst_hermite << " K, straight lines " << worst_line
+                                             << " K");
+  CHECK(worst_hermite < 0.6 * worst_line);
 }
 
 TEST_CASE("error-controlled steps end a cycle whose state is not finite", "[numerics][adaptive]") {
