@@ -373,9 +373,12 @@ double IntegrateCycleAdaptive(const CycleModel<double>& model, const CycleCondit
   double phi = phi0, h = kFirstAdaptiveStepRad;
   std::size_t ib = 0;
   State f, f_next, y_try, est;
-  CycleJacobian<double> jac, jac_next;
+  // The Jacobian at the step's start and at its end: the end's becomes the next start's by
+  // swapping which is which (no copy on the step's path).
+  CycleJacobian<double> jacs[2];
+  int at_start = 0;
   numerics::WoodburySolver<double, kStateSize, kMaxJacobianTerms> w;
-  stepper.Evaluate(phi, *y, &f, &jac);
+  stepper.Evaluate(phi, *y, &f, &jacs[at_start]);
   while (phi < phi_end - 1e-12) {
     while (ib + 1 < breaks.size() && breaks[ib] <= phi + 1e-12) ++ib;
     const double to_break = breaks[ib] - phi;
@@ -395,21 +398,19 @@ double IntegrateCycleAdaptive(const CycleModel<double>& model, const CycleCondit
     const double phi_next = on_break ? breaks[ib] : phi + h_try;
     const auto saved = stepper.Save();
     y_try = *y;
-    stepper.StepFrom(phi, phi_next - phi, &y_try, f, jac, &w);
-    stepper.Evaluate(phi_next, y_try, &f_next, &jac_next);
+    stepper.StepFrom(phi, phi_next - phi, &y_try, f, jacs[at_start], &w);
+    stepper.Evaluate(phi_next, y_try, &f_next, &jacs[1 - at_start]);
     for (int i = 0; i < kStateSize; ++i)
       est[i] = y_try[i] - (*y)[i] - 0.5 * (phi_next - phi) * (f[i] + f_next[i]);
     w.Solve(&est);
     // A non-finite component (a trial step too long for the state, e.g. a negative temperature)
     // is a failed step, retried shorter.
     double err = 0;
-    for (int i = 0; i < kStateSize; ++i) {
+    bool finite = true;
+    for (int i = 0; i < kStateSize && finite; ++i) {
       const double r = std::fabs(est[i]) / (rtol * (std::fabs(y_try[i]) + scale[i]));
-      if (!std::isfinite(r) || !std::isfinite(y_try[i])) {
-        err = 1e10;
-        break;
-      }
-      err = std::max(err, r);
+      finite = std::isfinite(r) && std::isfinite(y_try[i]);
+      err = finite ? std::max(err, r) : 1e10;
     }
     const double factor = err > 0 ? 0.9 / std::cbrt(err) : 2.0;
     if (err > 1.0 && h_try > kMinAdaptiveStepRad) {
@@ -426,21 +427,15 @@ double IntegrateCycleAdaptive(const CycleModel<double>& model, const CycleCondit
     phi = phi_next;
     *y = y_try;
     f = f_next;
-    jac = jac_next;
+    at_start = 1 - at_start;
     // A state that is not finite even at the smallest step: the cycle diverged. It ends here
     // with that state, as a fixed-grid cycle ends with it (the caller reports the divergence).
-    bool finite = true;
-    for (double v : *y) finite = finite && std::isfinite(v);
     if (!finite) break;
     // The next step: this one's grown by the controller (at most 2×, never below the smallest
     // step); after a step cut short by an event, the step the controller asked for.
     if (!cut) h = std::max(kMinAdaptiveStepRad, h_try * std::min(2.0, factor));
   }
-  if (stats) {
-    st.record_ends = stats->record_ends;
-    if (!st.record_ends) st.ends.clear();
-    *stats = std::move(st);
-  }
+  if (stats) *stats = std::move(st);
   return stepper.k1_factor();
 }
 

@@ -49,6 +49,34 @@ Errors ErrorsOf(const SteadySummary& s, const SteadySummary& ref) {
                 rel(s.trapped_mass_kg, ref.trapped_mass_kg)};
 }
 
+// One cycle of a model from the usual start at IVC (intake pressure, T_intake + 40 K).
+struct OneCycle {
+  explicit OneCycle(const EngineModel& em)
+      : m(em),
+        gas(m.config.gas),
+        model(m.cylinder, m.config, gas),
+        cond(idisim::engine::MakeConditions(m.config, m.config.operating.speed_rad_s,
+                                            m.config.operating.fuel_kg, m.config.operating.fuel_kg,
+                                            0.0)),
+        grid(idisim::engine::CycleGrid(m.config)),
+        y0(idisim::engine::InitialState<double>(model, grid.front(), m.config.boundary.p_intake_pa,
+                                                m.config.boundary.t_intake_k + 40.0, 0.0)) {}
+  OneCycle(const OneCycle&) = delete;
+  OneCycle& operator=(const OneCycle&) = delete;
+  /// Main-chamber pressure of state s at φ [Pa].
+  double Pressure(double phi, const CycleState<double>& s) const {
+    return model
+        .Props(s, idisim::engine::kMain, idisim::geometry::MainVolume(m.cylinder.geometry, phi))
+        .p;
+  }
+  const EngineModel m;
+  const idisim::thermo::GasModel gas;
+  const idisim::engine::CycleModel<double> model;
+  const idisim::engine::CycleConditions cond;
+  const std::vector<double> grid;
+  const CycleState<double> y0;
+};
+
 }  // namespace
 
 TEST_CASE("error-controlled steps: steady cycles of the shipped models against the fine grid",
@@ -94,27 +122,19 @@ TEST_CASE("error-controlled steps converge as the tolerance is tightened", "[num
 
 TEST_CASE("error-controlled steps: the observers see every point of the fixed grid in order",
           "[numerics][adaptive]") {
-  const EngineModel m = Shipped("ricardo-e6");
-  const auto& p = m.config;
-  const idisim::thermo::GasModel gas(p.gas);
-  const idisim::engine::CycleModel<double> model(m.cylinder, p, gas);
-  const auto cond = idisim::engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
-                                                   p.operating.fuel_kg, 0.0);
-  const std::vector<double> grid = idisim::engine::CycleGrid(p);
-  const double phi0 = grid.front();
-  CycleState<double> y = idisim::engine::InitialState<double>(model, phi0, p.boundary.p_intake_pa,
-                                                              p.boundary.t_intake_k + 40.0, 0.0);
+  const OneCycle c(Shipped("ricardo-e6"));
+  const std::vector<double>& grid = c.grid;
+  CycleState<double> y = c.y0;
   std::vector<int> seen;
   std::vector<double> angles;
   double p_max = 0;
   idisim::engine::AdaptiveStepStats st;
   idisim::engine::IntegrateCycleAdaptive(
-      model, cond, grid, 1e-3, &y,
+      c.model, c.cond, grid, 1e-3, &y,
       [&](int i, double phi, const CycleState<double>& s, const auto&) {
         seen.push_back(i);
         angles.push_back(phi);
-        const double v = idisim::geometry::MainVolume(m.cylinder.geometry, phi);
-        p_max = std::max(p_max, model.Props(s, idisim::engine::kMain, v).p);
+        p_max = std::max(p_max, c.Pressure(phi, s));
       },
       &st);
   REQUIRE(seen.size() == grid.size());
@@ -154,15 +174,12 @@ TEST_CASE("error-controlled steps land on the valve events and the start of inje
   // (its closing is the start), the start of injection and the end.
   CHECK(b.size() == 9);
   // A cycle's accepted steps end exactly on each of them.
-  const idisim::thermo::GasModel gas(p.gas);
-  const idisim::engine::CycleModel<double> model(m.cylinder, p, gas);
-  CycleState<double> y = idisim::engine::InitialState<double>(model, phi0, p.boundary.p_intake_pa,
-                                                              p.boundary.t_intake_k + 40.0, 0.0);
+  const OneCycle c(m);
+  CycleState<double> y = c.y0;
   idisim::engine::AdaptiveStepStats st;
   st.record_ends = true;
   idisim::engine::IntegrateCycleAdaptive(
-      model, cond, idisim::engine::CycleGrid(p), 1e-3, &y,
-      [](int, double, const auto&, const auto&) {}, &st);
+      c.model, c.cond, c.grid, 1e-3, &y, [](int, double, const auto&, const auto&) {}, &st);
   REQUIRE(st.ends.size() == static_cast<std::size_t>(st.accepted));
   for (double x : b) {
     INFO("event at " << idisim::units::RadToDeg(x) << " deg");
@@ -178,22 +195,14 @@ TEST_CASE("error-controlled steps: the interpolated points follow the fine fixed
   // The observers' points between step ends come from each step's cubic Hermite interpolant: at
   // every point of the fine grid the main-chamber pressure of one cycle from the same start
   // against the fine fixed grid's own.
-  const EngineModel m = Shipped("ricardo-e6");
-  auto p = m.config;
-  p.numerics.step_rad /= 4.0;
-  p.numerics.coarse_step_rad /= 4.0;
-  const idisim::thermo::GasModel gas(p.gas);
-  const idisim::engine::CycleModel<double> model(m.cylinder, p, gas);
-  const auto cond = idisim::engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
-                                                   p.operating.fuel_kg, 0.0);
-  const std::vector<double> grid = idisim::engine::CycleGrid(p);
-  const CycleState<double> y0 = idisim::engine::InitialState<double>(
-      model, grid.front(), p.boundary.p_intake_pa, p.boundary.t_intake_k + 40.0, 0.0);
-  auto pressure = [&](double phi, const CycleState<double>& s) {
-    return model
-        .Props(s, idisim::engine::kMain, idisim::geometry::MainVolume(m.cylinder.geometry, phi))
-        .p;
-  };
+  EngineModel fine = Shipped("ricardo-e6");
+  fine.config.numerics.step_rad /= 4.0;
+  fine.config.numerics.coarse_step_rad /= 4.0;
+  const OneCycle c(fine);
+  const auto& model = c.model;
+  const auto& cond = c.cond;
+  const std::vector<double>& grid = c.grid;
+  const CycleState<double>& y0 = c.y0;
   using idisim::engine::kMain;
   using idisim::engine::kTemp;
   std::vector<double> p_fixed(grid.size()), p_adaptive(grid.size());
@@ -201,7 +210,7 @@ TEST_CASE("error-controlled steps: the interpolated points follow the fine fixed
   CycleState<double> y = y0;
   idisim::engine::IntegrateCycle(model, cond, grid, &y,
                                  [&](int i, double phi, const CycleState<double>& s, const auto&) {
-                                   p_fixed[i] = pressure(phi, s);
+                                   p_fixed[i] = c.Pressure(phi, s);
                                    t_fixed[i] = s[kMain + kTemp];
                                  });
   y = y0;
@@ -210,7 +219,7 @@ TEST_CASE("error-controlled steps: the interpolated points follow the fine fixed
   idisim::engine::IntegrateCycleAdaptive(
       model, cond, grid, 1e-4, &y,
       [&](int i, double phi, const CycleState<double>& s, const auto&) {
-        p_adaptive[i] = pressure(phi, s);
+        p_adaptive[i] = c.Pressure(phi, s);
         t_adaptive[i] = s[kMain + kTemp];
       },
       &st);
@@ -260,19 +269,12 @@ TEST_CASE("error-controlled steps: the interpolated points follow the fine fixed
 }
 
 TEST_CASE("error-controlled steps end a cycle whose state is not finite", "[numerics][adaptive]") {
-  const EngineModel m = Shipped("ricardo-e6");
-  const auto& p = m.config;
-  const idisim::thermo::GasModel gas(p.gas);
-  const idisim::engine::CycleModel<double> model(m.cylinder, p, gas);
-  const auto cond = idisim::engine::MakeConditions(p, p.operating.speed_rad_s, p.operating.fuel_kg,
-                                                   p.operating.fuel_kg, 0.0);
-  const std::vector<double> grid = idisim::engine::CycleGrid(p);
-  CycleState<double> y =
-      idisim::engine::InitialState<double>(model, grid.front(), p.boundary.p_intake_pa, 350.0, 0.0);
+  const OneCycle c(Shipped("ricardo-e6"));
+  CycleState<double> y = c.y0;
   y[idisim::engine::kMain + idisim::engine::kTemp] = std::nan("");
   idisim::engine::AdaptiveStepStats st;
   idisim::engine::IntegrateCycleAdaptive(
-      model, cond, grid, 1e-3, &y, [](int, double, const auto&, const auto&) {}, &st);
+      c.model, c.cond, c.grid, 1e-3, &y, [](int, double, const auto&, const auto&) {}, &st);
   // Retried down to the smallest step, accepted there, and the cycle ends with that state.
   CHECK(st.accepted == 1);
   CHECK(st.rejected >= 3);
